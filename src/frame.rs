@@ -1,0 +1,205 @@
+//! Frames: one image plus its time, and their file formats.
+//!
+//! Takes rendered digital numbers or an image file (PNG, TIFF 8/16-bit,
+//! BMP, JPEG; colour or grey), gives a [`Frame`] holding interleaved RGB
+//! `u16` samples at the file's bit depth. Grey images are replicated to three
+//! channels; alpha is dropped. Pixel centres are at integer `(u, v)`, `v` down.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use image::{DynamicImage, ImageBuffer, Rgb};
+
+/// One image of a sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Index in the sequence.
+    pub index: u32,
+    /// Time of the frame, s (for rendered frames: the middle of the exposure).
+    pub time_s: f64,
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// 8 or 16.
+    pub bit_depth: u8,
+    /// Interleaved RGB samples, row-major, `width × height × 3`.
+    pub data: Vec<u16>,
+}
+
+/// What went wrong reading or writing a frame file.
+#[derive(Debug)]
+pub enum FrameErrorKind {
+    /// Occurs when the file cannot be opened, read or written.
+    Io(std::io::Error),
+    /// Occurs when the file is not a decodable image (truncated, corrupt,
+    /// unsupported format).
+    Decode(String),
+    /// Occurs when the image has zero width or height.
+    Empty,
+}
+
+/// A frame file error: the path and what went wrong.
+#[derive(Debug)]
+pub struct FrameError {
+    /// The file.
+    pub path: PathBuf,
+    /// The failure.
+    pub kind: FrameErrorKind,
+}
+
+impl fmt::Display for FrameError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let p = self.path.display();
+        match &self.kind {
+            FrameErrorKind::Io(e) => write!(f, "{p}: {e}"),
+            FrameErrorKind::Decode(e) => write!(f, "{p}: not a readable image: {e}"),
+            FrameErrorKind::Empty => write!(f, "{p}: image has no pixels"),
+        }
+    }
+}
+
+impl std::error::Error for FrameError {}
+
+impl Frame {
+    /// Largest sample value, `2^bit_depth − 1`.
+    pub fn max_value(&self) -> u16 {
+        if self.bit_depth == 16 { u16::MAX } else { 255 }
+    }
+
+    /// RGB at pixel `(u, v)`; `u < width`, `v < height`.
+    pub fn rgb(&self, u: u32, v: u32) -> [u16; 3] {
+        let i = (v as usize * self.width as usize + u as usize) * 3;
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+
+    /// The samples scaled to 8-bit units (0–255) as `f32`, interleaved RGB.
+    pub fn to_f32_8bit(&self) -> Vec<f32> {
+        let k = 255.0 / self.max_value() as f32;
+        self.data.iter().map(|&x| x as f32 * k).collect()
+    }
+
+    /// Writes the frame as PNG (8- or 16-bit RGB, as `bit_depth` says).
+    ///
+    /// # Errors
+    /// [`FrameError`] if the file cannot be written.
+    pub fn save_png(&self, path: &Path) -> Result<(), FrameError> {
+        let err = |kind| FrameError {
+            path: path.to_path_buf(),
+            kind,
+        };
+        let img = if self.bit_depth == 16 {
+            ImageBuffer::<Rgb<u16>, _>::from_raw(self.width, self.height, self.data.clone())
+                .map(DynamicImage::ImageRgb16)
+        } else {
+            ImageBuffer::<Rgb<u8>, _>::from_raw(
+                self.width,
+                self.height,
+                self.data.iter().map(|&x| x.min(255) as u8).collect(),
+            )
+            .map(DynamicImage::ImageRgb8)
+        }
+        .ok_or_else(|| {
+            err(FrameErrorKind::Decode(
+                "buffer size does not match dimensions".into(),
+            ))
+        })?;
+        img.save_with_format(path, image::ImageFormat::Png)
+            .map_err(|e| match e {
+                image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
+                other => err(FrameErrorKind::Decode(other.to_string())),
+            })
+    }
+
+    /// Reads an image file as frame `index` at time `time_s`.
+    ///
+    /// # Errors
+    /// [`FrameError`] for unreadable, truncated or empty images.
+    pub fn load(path: &Path, index: u32, time_s: f64) -> Result<Frame, FrameError> {
+        let err = |kind| FrameError {
+            path: path.to_path_buf(),
+            kind,
+        };
+        let reader = image::ImageReader::open(path)
+            .map_err(|e| err(FrameErrorKind::Io(e)))?
+            .with_guessed_format()
+            .map_err(|e| err(FrameErrorKind::Io(e)))?;
+        let img = reader.decode().map_err(|e| match e {
+            image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
+            other => err(FrameErrorKind::Decode(other.to_string())),
+        })?;
+        if img.width() == 0 || img.height() == 0 {
+            return Err(err(FrameErrorKind::Empty));
+        }
+        Ok(Frame::from_image(&img, index, time_s))
+    }
+
+    /// Converts a decoded image (any colour type) into a frame.
+    pub fn from_image(img: &DynamicImage, index: u32, time_s: f64) -> Frame {
+        let sixteen = matches!(
+            img,
+            DynamicImage::ImageLuma16(_)
+                | DynamicImage::ImageLumaA16(_)
+                | DynamicImage::ImageRgb16(_)
+                | DynamicImage::ImageRgba16(_)
+        );
+        let (width, height) = (img.width(), img.height());
+        let data = if sixteen {
+            img.to_rgb16().into_raw()
+        } else {
+            img.to_rgb8()
+                .into_raw()
+                .into_iter()
+                .map(u16::from)
+                .collect()
+        };
+        Frame {
+            index,
+            time_s,
+            width,
+            height,
+            bit_depth: if sixteen { 16 } else { 8 },
+            data,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(bits: u8) -> Frame {
+        let max = if bits == 16 { 65535u32 } else { 255 };
+        Frame {
+            index: 0,
+            time_s: 0.0,
+            width: 5,
+            height: 3,
+            bit_depth: bits,
+            data: (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect(),
+        }
+    }
+
+    #[test]
+    fn png_round_trip_8_and_16_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        for bits in [8, 16] {
+            let f = frame(bits);
+            let p = dir.path().join(format!("f{bits}.png"));
+            f.save_png(&p).unwrap();
+            let g = Frame::load(&p, 0, 0.0).unwrap();
+            assert_eq!(g, f);
+        }
+    }
+
+    #[test]
+    fn truncated_file_is_an_error_not_a_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.png");
+        frame(8).save_png(&p).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+        let e = Frame::load(&p, 0, 0.0).unwrap_err();
+        assert!(e.to_string().contains("t.png"), "{e}");
+    }
+}

@@ -1,0 +1,27 @@
+//! # spinbench
+//!
+//! Validates and tunes the image-based method of Lin & Yang for measuring the
+//! 3D angular velocity of a sphere from the coloured stickers glued on it.
+//!
+//! The crate follows the data flow:
+//! scene → render → frames → measure → sweep → report.
+//! - [`scene`]: a rig as an experimentalist describes it (TOML), validated.
+//! - [`render`]: a ray tracer turning a scene into the frames a high-speed
+//!   camera would record; [`truth`] gives the exact ground truth beside them,
+//!   and [`sequence`] writes both to a folder.
+//! - [`frame`]: one image plus its time, and image file formats.
+//!
+//! Conventions (pixels, frames, units) are in [`geom`].
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod frame;
+pub mod geom;
+pub mod render;
+pub mod scene;
+pub mod sequence;
+pub mod truth;
+
+pub use frame::Frame;
+pub use render::Renderer;
+pub use scene::Scene;

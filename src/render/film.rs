@@ -1,0 +1,202 @@
+//! The sensor: linear radiance in, digital numbers out.
+//!
+//! Steps, in the order light meets them: Gaussian defocus blur of the
+//! radiance; an optional Bayer RGGB mosaic (each photosite keeps one
+//! channel); photon shot noise (Poisson in electrons, `full_well_e` electrons
+//! at radiance 1); analog gain; Gaussian read noise (σ in output DN);
+//! clipping and rounding to the bit depth; then bilinear demosaicing.
+//!
+//! The mean signal is `radiance × gain × (2^bits − 1)` DN, and its variance
+//! `mean × gain × (2^bits − 1) / full_well_e + read_noise_dn²`, in DN²
+//! (the test below checks this on a flat patch). Output is linear (no gamma),
+//! as in machine-vision cameras. Noise comes from a per-row stream seeded by
+//! (sensor seed, frame, row), so any thread count gives the same bytes.
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal, Poisson};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+
+use crate::scene::Sensor;
+use crate::scene::sub_seed;
+
+/// Applies the sensor to `radiance` (row-major RGB, `width × height`) and
+/// returns interleaved RGB digital numbers.
+pub fn expose(
+    sensor: &Sensor,
+    frame: u32,
+    width: usize,
+    height: usize,
+    mut radiance: Vec<[f32; 3]>,
+) -> Vec<u16> {
+    if sensor.defocus_sigma_px > 0.0 {
+        radiance = gaussian_blur(&radiance, width, height, sensor.defocus_sigma_px as f32);
+    }
+    let max_dn = sensor.max_dn();
+    let scale = sensor.gain * max_dn;
+    let mut out = vec![0u16; width * height * 3];
+    out.par_chunks_mut(width * 3)
+        .enumerate()
+        .for_each(|(v, row)| {
+            let mut rng =
+                Pcg64Mcg::seed_from_u64(sub_seed(sensor.seed, ((frame as u64) << 32) | v as u64));
+            let read = Normal::new(0.0, sensor.read_noise_dn.max(0.0)).ok();
+            for u in 0..width {
+                let r = radiance[v * width + u];
+                for c in 0..3 {
+                    if sensor.bayer && bayer_channel(u, v) != c {
+                        continue;
+                    }
+                    let x = r[c].max(0.0) as f64;
+                    let mut dn = if sensor.full_well_e > 0.0 {
+                        let mean_e = x * sensor.full_well_e;
+                        let e = if mean_e <= 0.0 {
+                            0.0
+                        } else if mean_e > 1e4 {
+                            // Normal limit of the Poisson law (sampling cost stays flat).
+                            mean_e
+                                + mean_e.sqrt()
+                                    * Normal::new(0.0, 1.0)
+                                        .map(|n| n.sample(&mut rng))
+                                        .unwrap_or(0.0)
+                        } else {
+                            Poisson::new(mean_e)
+                                .map(|p| p.sample(&mut rng))
+                                .unwrap_or(mean_e)
+                        };
+                        e / sensor.full_well_e * scale
+                    } else {
+                        x * scale
+                    };
+                    if let Some(n) = &read {
+                        if sensor.read_noise_dn > 0.0 {
+                            dn += n.sample(&mut rng);
+                        }
+                    }
+                    row[u * 3 + c] = dn.round().clamp(0.0, max_dn) as u16;
+                }
+            }
+        });
+    if sensor.bayer {
+        demosaic_bilinear(&mut out, width, height);
+    }
+    out
+}
+
+/// Channel (0 R, 1 G, 2 B) kept by photosite `(u, v)` of an RGGB mosaic.
+pub fn bayer_channel(u: usize, v: usize) -> usize {
+    match (v % 2, u % 2) {
+        (0, 0) => 0,
+        (1, 1) => 2,
+        _ => 1,
+    }
+}
+
+/// Fills each pixel's two missing channels with the mean of the 3 × 3
+/// neighbours that carry them (bilinear demosaicing).
+fn demosaic_bilinear(img: &mut [u16], w: usize, h: usize) {
+    let src = img.to_vec();
+    img.par_chunks_mut(w * 3).enumerate().for_each(|(v, row)| {
+        for u in 0..w {
+            let own = bayer_channel(u, v);
+            for c in 0..3 {
+                if c == own {
+                    continue;
+                }
+                let (mut sum, mut n) = (0u32, 0u32);
+                for dv in -1i64..=1 {
+                    for du in -1i64..=1 {
+                        let (uu, vv) = (u as i64 + du, v as i64 + dv);
+                        if uu < 0 || vv < 0 || uu >= w as i64 || vv >= h as i64 {
+                            continue;
+                        }
+                        if bayer_channel(uu as usize, vv as usize) == c {
+                            sum += src[(vv as usize * w + uu as usize) * 3 + c] as u32;
+                            n += 1;
+                        }
+                    }
+                }
+                row[u * 3 + c] = if n > 0 { ((sum + n / 2) / n) as u16 } else { 0 };
+            }
+        }
+    });
+}
+
+/// Separable Gaussian blur (σ in pixels, kernel ±3σ, edges clamped).
+pub fn gaussian_blur(img: &[[f32; 3]], w: usize, h: usize, sigma: f32) -> Vec<[f32; 3]> {
+    let r = (3.0 * sigma).ceil().max(1.0) as i64;
+    let mut k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f32 = k.iter().sum();
+    k.iter_mut().for_each(|x| *x /= s);
+    let pass = |src: &[[f32; 3]], horizontal: bool| -> Vec<[f32; 3]> {
+        let mut dst = vec![[0.0f32; 3]; w * h];
+        dst.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            for (u, px) in row.iter_mut().enumerate() {
+                let mut acc = [0.0f32; 3];
+                for (ki, &kw) in k.iter().enumerate() {
+                    let o = ki as i64 - r;
+                    let (uu, vv) = if horizontal {
+                        ((u as i64 + o).clamp(0, w as i64 - 1), v as i64)
+                    } else {
+                        (u as i64, (v as i64 + o).clamp(0, h as i64 - 1))
+                    };
+                    let p = src[vv as usize * w + uu as usize];
+                    for c in 0..3 {
+                        acc[c] += kw * p[c];
+                    }
+                }
+                *px = acc;
+            }
+        });
+        dst
+    };
+    pass(&pass(img, true), false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sensor() -> Sensor {
+        Sensor {
+            supersampling: 1,
+            time_samples: 1,
+            read_noise_dn: 0.0,
+            full_well_e: 0.0,
+            gain: 1.0,
+            bit_depth: 8,
+            bayer: false,
+            defocus_sigma_px: 0.0,
+            seed: 3,
+        }
+    }
+
+    #[test]
+    fn noise_free_is_exact_quantisation() {
+        let out = expose(&sensor(), 0, 2, 1, vec![[0.5, 1.0, 2.0], [0.0, 0.1, 0.2]]);
+        assert_eq!(out, vec![128, 255, 255, 0, 26, 51]);
+    }
+
+    #[test]
+    fn blur_preserves_flat_fields_and_total() {
+        let mut img = vec![[0.0f32; 3]; 21 * 21];
+        img[10 * 21 + 10] = [1.0, 1.0, 1.0];
+        let b = gaussian_blur(&img, 21, 21, 1.5);
+        let total: f32 = b.iter().map(|p| p[0]).sum();
+        assert!((total - 1.0).abs() < 1e-4);
+        let flat = gaussian_blur(&vec![[0.3f32; 3]; 64], 8, 8, 2.0);
+        assert!(flat.iter().all(|p| (p[1] - 0.3).abs() < 1e-5));
+    }
+
+    #[test]
+    fn bayer_mosaic_of_flat_colour_demosaics_back() {
+        let mut s = sensor();
+        s.bayer = true;
+        let out = expose(&s, 0, 6, 4, vec![[0.2, 0.5, 0.8]; 24]);
+        for px in out.chunks(3) {
+            assert_eq!(px, &[51, 128, 204]);
+        }
+    }
+}

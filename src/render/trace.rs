@@ -1,0 +1,324 @@
+//! Ray tracing one frame into linear radiance.
+//!
+//! Takes a scene and a frame index, gives a `width × height` buffer of
+//! linear RGB radiance (before the sensor). Per frame, every sphere's pose is
+//! evaluated once per time sample (camera frame, f32); each pixel then
+//! traces `n × n` stratified, jittered sub-pixel rays for each time sample
+//! (motion blur is just sampling over time, as in pbrt) against the spheres
+//! whose screen bounding box covers it. Stickers are spherical caps on the
+//! surface, so their foreshortening near the limb comes from the geometry.
+//! Rows are traced in parallel; every random number comes from a hash of
+//! (seed, frame, pixel, sample), so any thread count gives the same bytes.
+
+use glam::{Mat3A, Vec3A};
+use rayon::prelude::*;
+
+use super::camera::Camera;
+use super::shading::{CamLight, Surface, shade, texture_factor};
+use crate::scene::{Projection, Scene, Texture};
+
+/// One sphere at one time sample, camera frame.
+#[derive(Debug, Clone, Copy)]
+struct Pose {
+    center: Vec3A,
+    body_from_camera: Mat3A,
+}
+
+/// Per-sphere data that does not change within a frame.
+#[derive(Debug, Clone)]
+struct SphereKit {
+    radius: f32,
+    r2: f32,
+    albedo: Vec3A,
+    texture: Texture,
+    specular: f32,
+    shininess: f32,
+    /// (direction body frame, cos of angular radius, colour).
+    stickers: Vec<(Vec3A, f32, Vec3A)>,
+    /// Screen box [u0, u1] × [v0, v1] (inclusive pixel indices) over the exposure.
+    bbox: Option<(u32, u32, u32, u32)>,
+    poses: Vec<Pose>,
+}
+
+/// Everything the per-pixel loop needs for one frame.
+struct FrameKit {
+    width: u32,
+    ortho: Option<f32>,
+    persp: Option<(f32, f32)>,
+    cx: f32,
+    cy: f32,
+    spheres: Vec<SphereKit>,
+    lights: Vec<CamLight>,
+    ambient: Vec3A,
+    background: Vec3A,
+    /// Wall: point, normal, albedo, texture (camera frame).
+    wall: Option<(Vec3A, Vec3A, Vec3A, Texture)>,
+    n: u32,
+    time_samples: u32,
+    seed: u64,
+    frame: u32,
+}
+
+/// Time of sample `j` of `m` within frame `index`'s exposure, s: the centres
+/// of `m` equal strata, so one sample sits at mid-exposure.
+pub fn sample_time(scene: &Scene, index: u32, j: u32, m: u32) -> f64 {
+    scene.camera.frame_start_s(index) + scene.camera.exposure_s * (j as f64 + 0.5) / m as f64
+}
+
+fn kit(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
+    let m = scene.sensor.time_samples;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let rot = scene.camera.camera_from_world;
+    let spheres = scene
+        .spheres
+        .iter()
+        .map(|s| {
+            let mut poses = Vec::with_capacity(m as usize);
+            let mut bbox: Option<(f64, f64, f64, f64)> = None;
+            let mut whole = false;
+            for j in 0..m {
+                let t = sample_time(scene, index, j, m);
+                let c = cam.camera_from_world_point(s.motion.position(t));
+                let camera_from_body = rot * s.motion.orientation(t);
+                poses.push(Pose {
+                    center: Vec3A::from(c.as_vec3()),
+                    body_from_camera: Mat3A::from_quat(camera_from_body.inverse().as_quat()),
+                });
+                match cam.outline(c, s.radius_mm) {
+                    Some(o) => {
+                        let b = (
+                            o.center.x - o.half_width - 1.0,
+                            o.center.x + o.half_width + 1.0,
+                            o.center.y - o.half_height - 1.0,
+                            o.center.y + o.half_height + 1.0,
+                        );
+                        bbox = Some(match bbox {
+                            None => b,
+                            Some(a) => (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)),
+                        });
+                    }
+                    // Too close to (or behind) a perspective camera for an outline:
+                    // trace it everywhere if any of it can be in front.
+                    None => whole |= c.z - s.radius_mm < 0.0,
+                }
+            }
+            let clip = |lo: f64, hi: f64, n: u32| -> Option<(u32, u32)> {
+                let lo = lo.floor().max(0.0);
+                let hi = hi.ceil().min(n as f64 - 1.0);
+                (lo <= hi).then_some((lo as u32, hi as u32))
+            };
+            let bbox = if whole {
+                Some((0, w - 1, 0, h - 1))
+            } else {
+                bbox.and_then(|b| {
+                    let (u0, u1) = clip(b.0, b.1, w)?;
+                    let (v0, v1) = clip(b.2, b.3, h)?;
+                    Some((u0, u1, v0, v1))
+                })
+            };
+            SphereKit {
+                radius: s.radius_mm as f32,
+                r2: (s.radius_mm * s.radius_mm) as f32,
+                albedo: Vec3A::from(s.material.albedo.as_vec3()),
+                texture: s.material.texture,
+                specular: s.material.specular as f32,
+                shininess: s.material.shininess as f32,
+                stickers: s
+                    .stickers
+                    .iter()
+                    .map(|k| {
+                        (
+                            Vec3A::from(k.direction.as_vec3()),
+                            k.angular_radius.cos() as f32,
+                            Vec3A::from(k.color.as_vec3()),
+                        )
+                    })
+                    .collect(),
+                bbox,
+                poses,
+            }
+        })
+        .collect();
+    let (ortho, persp) = match scene.camera.projection {
+        Projection::Orthographic { mm_per_px } => (Some(mm_per_px as f32), None),
+        Projection::Perspective {
+            focal_length_mm,
+            pixel_pitch_mm,
+        } => (None, Some((focal_length_mm as f32, pixel_pitch_mm as f32))),
+    };
+    let wall = scene.background.wall.as_ref().map(|wl| {
+        (
+            Vec3A::from(cam.camera_from_world_point(wl.point_mm).as_vec3()),
+            Vec3A::from((rot * wl.normal).as_vec3()),
+            Vec3A::from(wl.color.as_vec3()),
+            wl.texture,
+        )
+    });
+    FrameKit {
+        width: w,
+        ortho,
+        persp,
+        cx: cam.cx as f32,
+        cy: cam.cy as f32,
+        spheres,
+        lights: scene
+            .lighting
+            .lights
+            .iter()
+            .map(|l| CamLight::new(l, cam))
+            .collect(),
+        ambient: Vec3A::from(scene.lighting.ambient.as_vec3()),
+        background: Vec3A::from(scene.background.color.as_vec3()),
+        wall,
+        n: scene.sensor.supersampling,
+        time_samples: m,
+        seed: scene.sensor.seed,
+        frame: index,
+    }
+}
+
+/// A 64-bit mix (SplitMix64 finaliser) used for per-sample jitter.
+#[inline]
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl FrameKit {
+    #[inline]
+    fn ray(&self, u: f32, v: f32) -> (Vec3A, Vec3A) {
+        if let Some(s) = self.ortho {
+            (
+                Vec3A::new((u - self.cx) * s, (self.cy - v) * s, 0.0),
+                Vec3A::NEG_Z,
+            )
+        } else {
+            let (f, p) = self.persp.unwrap_or((1.0, 1.0));
+            (
+                Vec3A::ZERO,
+                Vec3A::new((u - self.cx) * p, (self.cy - v) * p, -f).normalize(),
+            )
+        }
+    }
+
+    fn miss(&self, o: Vec3A, d: Vec3A) -> Vec3A {
+        if let Some((p0, n, albedo, tex)) = &self.wall {
+            let dn = d.dot(*n);
+            if dn < -1e-6 {
+                let t = (*p0 - o).dot(*n) / dn;
+                if t > 0.0 {
+                    let p = o + d * t;
+                    let s = Surface {
+                        albedo: *albedo * texture_factor(tex, p),
+                        specular: 0.0,
+                        shininess: 1.0,
+                    };
+                    return shade(&s, p, *n, -d, self.ambient, &self.lights);
+                }
+            }
+        }
+        self.background
+    }
+
+    /// Radiance along one ray at time sample `j`, against candidate spheres.
+    #[inline]
+    fn trace(&self, o: Vec3A, d: Vec3A, j: usize, cands: &[usize]) -> Vec3A {
+        let mut best = f32::INFINITY;
+        let mut hit: Option<(usize, Vec3A)> = None;
+        for &i in cands {
+            let s = &self.spheres[i];
+            let oc = o - s.poses[j].center;
+            let b = oc.dot(d);
+            // Perpendicular offset from the centre: stable near the limb.
+            let l = oc - d * b;
+            let disc = s.r2 - l.length_squared();
+            if disc < 0.0 {
+                continue;
+            }
+            let sq = disc.sqrt();
+            let t = -b - sq;
+            if t > 0.0 && t < best {
+                best = t;
+                hit = Some((i, (l - d * sq) / s.radius));
+            }
+        }
+        let Some((i, n)) = hit else {
+            return self.miss(o, d);
+        };
+        let s = &self.spheres[i];
+        let pose = &s.poses[j];
+        let nb = pose.body_from_camera * n;
+        let mut albedo = s.albedo;
+        let mut on_sticker = false;
+        for (dir, cos_r, col) in &s.stickers {
+            if nb.dot(*dir) > *cos_r {
+                albedo = *col;
+                on_sticker = true;
+                break;
+            }
+        }
+        if !on_sticker {
+            albedo *= texture_factor(&s.texture, nb * s.radius);
+        }
+        let surf = Surface {
+            albedo,
+            specular: s.specular,
+            shininess: s.shininess,
+        };
+        let p = pose.center + n * s.radius;
+        shade(&surf, p, n, -d, self.ambient, &self.lights)
+    }
+
+    fn row(&self, v: u32, out: &mut [[f32; 3]]) {
+        let active: Vec<usize> = (0..self.spheres.len())
+            .filter(|&i| matches!(self.spheres[i].bbox, Some((_, _, v0, v1)) if v >= v0 && v <= v1))
+            .collect();
+        let n = self.n;
+        let per_pixel = (n * n * self.time_samples) as f32;
+        let mut cands = Vec::with_capacity(active.len());
+        for (u, px) in out.iter_mut().enumerate() {
+            let u = u as u32;
+            cands.clear();
+            cands.extend(active.iter().copied().filter(
+                |&i| matches!(self.spheres[i].bbox, Some((u0, u1, _, _)) if u >= u0 && u <= u1),
+            ));
+            if cands.is_empty() && self.wall.is_none() {
+                *px = self.background.to_array();
+                continue;
+            }
+            let mut acc = Vec3A::ZERO;
+            let base =
+                mix(self.seed ^ mix(((self.frame as u64) << 40) ^ ((v as u64) << 20) ^ u as u64));
+            let mut k = 0u64;
+            for j in 0..self.time_samples as usize {
+                for sy in 0..n {
+                    for sx in 0..n {
+                        // Stratified jitter: one uniform point in each of n × n cells.
+                        let h = mix(base.wrapping_add(k));
+                        k += 1;
+                        let jx = (h >> 40) as f32 * (1.0 / 16_777_216.0);
+                        let jy = ((h >> 16) & 0xFF_FFFF) as f32 * (1.0 / 16_777_216.0);
+                        let fu = u as f32 - 0.5 + (sx as f32 + jx) / n as f32;
+                        let fv = v as f32 - 0.5 + (sy as f32 + jy) / n as f32;
+                        let (o, d) = self.ray(fu, fv);
+                        acc += self.trace(o, d, j, &cands);
+                    }
+                }
+            }
+            *px = (acc / per_pixel).to_array();
+        }
+    }
+}
+
+/// Traces frame `index` of `scene` into linear radiance, row-major
+/// `width × height`, channels RGB.
+pub fn radiance(scene: &Scene, cam: &Camera, index: u32) -> Vec<[f32; 3]> {
+    let k = kit(scene, cam, index);
+    let w = k.width as usize;
+    let mut buf = vec![[0.0f32; 3]; w * scene.camera.height as usize];
+    buf.par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, row)| k.row(v as u32, row));
+    buf
+}
