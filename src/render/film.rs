@@ -12,8 +12,8 @@
 //! as in machine-vision cameras. Noise comes from a per-row stream seeded by
 //! (sensor seed, frame, row), so any thread count gives the same bytes.
 
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal, Poisson};
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Poisson, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 
@@ -35,48 +35,41 @@ pub fn expose(
     let max_dn = sensor.max_dn();
     let scale = sensor.gain * max_dn;
     let mut out = vec![0u16; width * height * 3];
-    out.par_chunks_mut(width * 3)
-        .enumerate()
-        .for_each(|(v, row)| {
-            let mut rng =
-                Pcg64Mcg::seed_from_u64(sub_seed(sensor.seed, ((frame as u64) << 32) | v as u64));
-            let read = Normal::new(0.0, sensor.read_noise_dn.max(0.0)).ok();
-            for u in 0..width {
-                let r = radiance[v * width + u];
-                for c in 0..3 {
-                    if sensor.bayer && bayer_channel(u, v) != c {
-                        continue;
-                    }
-                    let x = r[c].max(0.0) as f64;
-                    let mut dn = if sensor.full_well_e > 0.0 {
-                        let mean_e = x * sensor.full_well_e;
-                        let e = if mean_e <= 0.0 {
-                            0.0
-                        } else if mean_e > 1e4 {
-                            // Normal limit of the Poisson law (sampling cost stays flat).
-                            mean_e
-                                + mean_e.sqrt()
-                                    * Normal::new(0.0, 1.0)
-                                        .map(|n| n.sample(&mut rng))
-                                        .unwrap_or(0.0)
-                        } else {
-                            Poisson::new(mean_e)
-                                .map(|p| p.sample(&mut rng))
-                                .unwrap_or(mean_e)
-                        };
-                        e / sensor.full_well_e * scale
-                    } else {
-                        x * scale
-                    };
-                    if let Some(n) = &read {
-                        if sensor.read_noise_dn > 0.0 {
-                            dn += n.sample(&mut rng);
-                        }
-                    }
-                    row[u * 3 + c] = dn.round().clamp(0.0, max_dn) as u16;
+    let sigma = sensor.read_noise_dn.max(0.0);
+    let e_scale = if sensor.full_well_e > 0.0 { scale / sensor.full_well_e } else { 0.0 };
+    out.par_chunks_mut(width * 3).enumerate().for_each(|(v, row)| {
+        let mut rng = Pcg64Mcg::seed_from_u64(sub_seed(sensor.seed, ((frame as u64) << 32) | v as u64));
+        let rad_row = &radiance[v * width..(v + 1) * width];
+        for (u, (r, px)) in rad_row.iter().zip(row.chunks_exact_mut(3)).enumerate() {
+            for c in 0..3 {
+                if sensor.bayer && bayer_channel(u, v) != c {
+                    continue;
                 }
+                let x = r[c].max(0.0) as f64;
+                let mut dn = if e_scale > 0.0 {
+                    let mean_e = x * sensor.full_well_e;
+                    let e = if mean_e <= 0.0 {
+                        0.0
+                    } else if mean_e > 1e4 {
+                        // Normal limit of the Poisson law (sampling cost stays flat).
+                        let z: f64 = rng.sample(StandardNormal);
+                        mean_e + mean_e.sqrt() * z
+                    } else {
+                        Poisson::new(mean_e).map(|p| p.sample(&mut rng)).unwrap_or(mean_e)
+                    };
+                    e * e_scale
+                } else {
+                    x * scale
+                };
+                if sigma > 0.0 {
+                    let z: f64 = rng.sample(StandardNormal);
+                    dn += sigma * z;
+                }
+                // Round half up after clipping (no libm call in the hot loop).
+                px[c] = (dn.clamp(0.0, max_dn) + 0.5) as u16;
             }
-        });
+        }
+    });
     if sensor.bayer {
         demosaic_bilinear(&mut out, width, height);
     }
@@ -163,6 +156,7 @@ mod tests {
         Sensor {
             supersampling: 1,
             time_samples: 1,
+            adaptive_sampling: true,
             read_noise_dn: 0.0,
             full_well_e: 0.0,
             gain: 1.0,

@@ -86,37 +86,59 @@ pub fn shade(
     s.albedo * diffuse + spec
 }
 
-/// Integer lattice hash → [0, 1).
+/// Ken Perlin's permutation of 0..256, doubled so lookups need no wrap.
+const PERM: [u8; 512] = {
+    const P: [u8; 256] = [
+        151, 160, 137, 91, 90, 15, 131, 13, 201, 95, 96, 53, 194, 233, 7, 225, 140, 36, 103, 30,
+        69, 142, 8, 99, 37, 240, 21, 10, 23, 190, 6, 148, 247, 120, 234, 75, 0, 26, 197, 62, 94,
+        252, 219, 203, 117, 35, 11, 32, 57, 177, 33, 88, 237, 149, 56, 87, 174, 20, 125, 136, 171,
+        168, 68, 175, 74, 165, 71, 134, 139, 48, 27, 166, 77, 146, 158, 231, 83, 111, 229, 122, 60,
+        211, 133, 230, 220, 105, 92, 41, 55, 46, 245, 40, 244, 102, 143, 54, 65, 25, 63, 161, 1,
+        216, 80, 73, 209, 76, 132, 187, 208, 89, 18, 169, 200, 196, 135, 130, 116, 188, 159, 86,
+        164, 100, 109, 198, 173, 186, 3, 64, 52, 217, 226, 250, 124, 123, 5, 202, 38, 147, 118,
+        126, 255, 82, 85, 212, 207, 206, 59, 227, 47, 16, 58, 17, 182, 189, 28, 42, 223, 183, 170,
+        213, 119, 248, 152, 2, 44, 154, 163, 70, 221, 153, 101, 155, 167, 43, 172, 9, 129, 22, 39,
+        253, 19, 98, 108, 110, 79, 113, 224, 232, 178, 185, 112, 104, 218, 246, 97, 228, 251, 34,
+        242, 193, 238, 210, 144, 12, 191, 179, 162, 241, 81, 51, 145, 235, 249, 14, 239, 107, 49,
+        192, 214, 31, 181, 199, 106, 157, 184, 84, 204, 176, 115, 121, 50, 45, 127, 4, 150, 254,
+        138, 236, 205, 93, 222, 114, 67, 29, 24, 72, 243, 141, 128, 195, 78, 66, 215, 61, 156, 180,
+    ];
+    let mut out = [0u8; 512];
+    let mut i = 0;
+    while i < 512 {
+        out[i] = P[i % 256];
+        i += 1;
+    }
+    out
+};
+
+/// `floor` as an integer without a libm call (baseline x86-64 has no SSE4.1
+/// `roundps`); exact for |x| < 2³¹.
 #[inline]
-fn lattice(x: i32, y: i32, z: i32) -> f32 {
-    let mut h = (x as u32).wrapping_mul(0x8da6_b343)
-        ^ (y as u32).wrapping_mul(0xd816_3841)
-        ^ (z as u32).wrapping_mul(0xcb1a_b31f);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x2c1b_3c6d);
-    h ^= h >> 12;
-    h = h.wrapping_mul(0x297a_2d39);
-    h ^= h >> 15;
-    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+fn floor_i32(x: f32) -> i32 {
+    let i = x as i32;
+    i - ((x < i as f32) as i32)
 }
 
-/// Trilinear value noise with smoothstep weights, in [0, 1).
+/// Trilinear value noise with smoothstep weights, in [0, 1); lattice values
+/// come from Perlin's permutation table (period 256 cells).
 pub fn value_noise(p: Vec3A) -> f32 {
-    let f = p.floor();
-    let t = p - f;
+    let (fx, fy, fz) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
+    let t = p - Vec3A::new(fx as f32, fy as f32, fz as f32);
     let w = t * t * (Vec3A::splat(3.0) - 2.0 * t);
-    let (x, y, z) = (f.x as i32, f.y as i32, f.z as i32);
-    let mut acc = 0.0;
-    for dz in 0..2 {
-        let wz = if dz == 0 { 1.0 - w.z } else { w.z };
-        for dy in 0..2 {
-            let wy = if dy == 0 { 1.0 - w.y } else { w.y };
-            let a = lattice(x, y + dy, z + dz);
-            let b = lattice(x + 1, y + dy, z + dz);
-            acc += wz * wy * (a + (b - a) * w.x);
-        }
-    }
-    acc
+    let (x, y, z) = (
+        (fx & 255) as usize,
+        (fy & 255) as usize,
+        (fz & 255) as usize,
+    );
+    let h = |a: usize, b: usize, c: usize| PERM[PERM[PERM[a] as usize + b] as usize + c] as f32;
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let (x1, y1, z1) = (x + 1, y + 1, z + 1);
+    let c00 = lerp(h(x, y, z), h(x1, y, z), w.x);
+    let c10 = lerp(h(x, y1, z), h(x1, y1, z), w.x);
+    let c01 = lerp(h(x, y, z1), h(x1, y, z1), w.x);
+    let c11 = lerp(h(x, y1, z1), h(x1, y1, z1), w.x);
+    lerp(lerp(c00, c10, w.y), lerp(c01, c11, w.y), w.z) * (1.0 / 256.0)
 }
 
 /// Albedo multiplier of a texture at `p` (mm, in the frame the texture is
@@ -125,8 +147,9 @@ pub fn texture_factor(t: &Texture, p: Vec3A) -> f32 {
     match *t {
         Texture::None => 1.0,
         Texture::Checker { scale_mm } => {
-            let q = (p / scale_mm as f32).floor();
-            let parity = (q.x as i64 + q.y as i64 + q.z as i64).rem_euclid(2);
+            let q = p / scale_mm as f32;
+            let parity = (floor_i32(q.x) as i64 + floor_i32(q.y) as i64 + floor_i32(q.z) as i64)
+                .rem_euclid(2);
             if parity == 0 { 1.0 } else { 0.55 }
         }
         Texture::Grain {

@@ -7,6 +7,15 @@
 //! (motion blur is just sampling over time, as in pbrt) against the spheres
 //! whose screen bounding box covers it. Stickers are spherical caps on the
 //! surface, so their foreshortening near the limb comes from the geometry.
+//!
+//! Sampling is adaptive by default (`sensor.adaptive_sampling`): a pixel
+//! whose footprint lies wholly inside one surface region — no limb, no
+//! sticker edge, no other sphere's outline, and a texture coarser than the
+//! footprint — is shaded once at its centre, since the mean of smooth
+//! shading over the pixel equals its centre value to second order; every
+//! other pixel gets all `n × n` stratified samples. The classification is
+//! conservative (footprint = the pixel's half-diagonal, grown by the
+//! surface's tilt), and a test bounds the difference from full sampling.
 //! Rows are traced in parallel; every random number comes from a hash of
 //! (seed, frame, pixel, sample), so any thread count gives the same bytes.
 
@@ -35,6 +44,8 @@ struct SphereKit {
     shininess: f32,
     /// (direction body frame, cos of angular radius, colour).
     stickers: Vec<(Vec3A, f32, Vec3A)>,
+    /// (cos, sin) of each sticker's angular radius, for edge tests.
+    sticker_cs: Vec<(f32, f32)>,
     /// Screen box [u0, u1] × [v0, v1] (inclusive pixel indices) over the exposure.
     bbox: Option<(u32, u32, u32, u32)>,
     poses: Vec<Pose>,
@@ -54,6 +65,7 @@ struct FrameKit {
     /// Wall: point, normal, albedo, texture (camera frame).
     wall: Option<(Vec3A, Vec3A, Vec3A, Texture)>,
     n: u32,
+    adaptive: bool,
     time_samples: u32,
     seed: u64,
     frame: u32,
@@ -134,6 +146,11 @@ fn kit(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
                         )
                     })
                     .collect(),
+                sticker_cs: s
+                    .stickers
+                    .iter()
+                    .map(|k| (k.angular_radius.cos() as f32, k.angular_radius.sin() as f32))
+                    .collect(),
                 bbox,
                 poses,
             }
@@ -171,6 +188,7 @@ fn kit(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
         background: Vec3A::from(scene.background.color.as_vec3()),
         wall,
         n: scene.sensor.supersampling,
+        adaptive: scene.sensor.adaptive_sampling,
         time_samples: m,
         seed: scene.sensor.seed,
         frame: index,
@@ -200,6 +218,81 @@ impl FrameKit {
                 Vec3A::new((u - self.cx) * p, (self.cy - v) * p, -f).normalize(),
             )
         }
+    }
+
+    /// Half-diagonal of a pixel's footprint, mm, at distance `dist` mm.
+    #[inline]
+    fn footprint(&self, dist: f32) -> f32 {
+        match (self.ortho, self.persp) {
+            (Some(s), _) => 0.7072 * s,
+            (None, Some((f, p))) => 0.7072 * p / f * dist,
+            _ => f32::INFINITY,
+        }
+    }
+
+    /// Whether one ray through the pixel centre stands for the whole pixel
+    /// at time sample `j` (see the module doc).
+    fn smooth_pixel(&self, o: Vec3A, d: Vec3A, j: usize, cands: &[usize]) -> bool {
+        let mut inside: Option<usize> = None;
+        for &i in cands {
+            let s = &self.spheres[i];
+            let oc = o - s.poses[j].center;
+            let fp = self.footprint(oc.length());
+            let dist = (oc - d * oc.dot(d)).length();
+            if dist > s.radius + fp {
+                continue;
+            }
+            if dist > s.radius - fp || inside.is_some() {
+                return false; // a limb, or two spheres, inside the footprint
+            }
+            inside = Some(i);
+        }
+        let Some(i) = inside else {
+            // Background only: flat colour, or a wall without sharp texture.
+            return match &self.wall {
+                None => true,
+                Some((_, _, _, Texture::None)) => true,
+                Some((p0, _, _, Texture::Grain { scale_mm, .. })) => {
+                    (*scale_mm as f32) > 3.0 * self.footprint((*p0 - o).length())
+                }
+                Some(_) => false,
+            };
+        };
+        let s = &self.spheres[i];
+        let pose = &s.poses[j];
+        let oc = o - pose.center;
+        let b = oc.dot(d);
+        let l = oc - d * b;
+        let sq = (s.r2 - l.length_squared()).max(0.0).sqrt();
+        let n = (l - d * sq) / s.radius;
+        let facing = (-d).dot(n);
+        let fp = self.footprint(oc.length());
+        if facing < 0.05 {
+            return false;
+        }
+        if let Texture::Grain { scale_mm, .. } | Texture::Checker { scale_mm } = s.texture {
+            if (scale_mm as f32) * facing < 3.0 * fp {
+                return false;
+            }
+        }
+        // Angular size of the footprint on the surface, seen from the centre.
+        let delta = fp / (s.radius * facing);
+        if delta > 0.3 {
+            return false;
+        }
+        // cos δ and sin δ by series, rounded toward a wider band (δ ≤ 0.3).
+        let (cd, sd) = (1.0 - 0.5 * delta * delta, delta);
+        let nb = pose.body_from_camera * n;
+        for ((dir, _, _), &(cb, sb)) in s.stickers.iter().zip(&s.sticker_cs) {
+            let c = nb.dot(*dir);
+            // Edge band: angle to the cap centre within [β − δ, β + δ].
+            let outer = cb * cd - sb * sd;
+            let inner = if sb > sd { cb * cd + sb * sd } else { 1.0 };
+            if c >= outer && c <= inner {
+                return false;
+            }
+        }
+        true
     }
 
     fn miss(&self, o: Vec3A, d: Vec3A) -> Vec3A {
@@ -292,6 +385,13 @@ impl FrameKit {
                 mix(self.seed ^ mix(((self.frame as u64) << 40) ^ ((v as u64) << 20) ^ u as u64));
             let mut k = 0u64;
             for j in 0..self.time_samples as usize {
+                if self.adaptive {
+                    let (o, d) = self.ray(u as f32, v as f32);
+                    if self.smooth_pixel(o, d, j, &cands) {
+                        acc += self.trace(o, d, j, &cands) * (n * n) as f32;
+                        continue;
+                    }
+                }
                 for sy in 0..n {
                     for sx in 0..n {
                         // Stratified jitter: one uniform point in each of n × n cells.

@@ -186,6 +186,9 @@ pub struct Sensor {
     pub supersampling: u32,
     /// Time samples over the exposure, 1–64.
     pub time_samples: u32,
+    /// Shade pixels wholly inside one smooth region once (see
+    /// [`crate::render::trace`]); `false` samples every pixel `n × n` times.
+    pub adaptive_sampling: bool,
     /// Read noise σ, output DN.
     pub read_noise_dn: f64,
     /// Electrons from a radiance-1 pixel at gain 1 (0 = no shot noise).

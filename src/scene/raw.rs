@@ -321,6 +321,10 @@ pub struct RawSensor {
     /// Time samples over the exposure (motion blur). Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_samples: Option<i64>,
+    /// Shade pixels wholly inside one smooth region with a single ray.
+    /// Default true; false forces n × n samples everywhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive_sampling: Option<bool>,
     /// Read noise σ in output digital numbers (DN). Default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub read_noise_dn: Option<f64>,

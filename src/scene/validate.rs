@@ -269,6 +269,7 @@ fn sensor(s: &RawSensor, seed: u64) -> Check<Sensor> {
         full_well_e: non_negative("sensor.full_well_e", s.full_well_e.unwrap_or(0.0))?,
         gain: positive("sensor.gain", s.gain.unwrap_or(1.0))?,
         bit_depth,
+        adaptive_sampling: s.adaptive_sampling.unwrap_or(true),
         bayer: s.bayer.unwrap_or(false),
         defocus_sigma_px: defocus,
         seed: s.seed.unwrap_or(seed),

@@ -1,0 +1,43 @@
+//! Shared builders for test scenes and image statistics.
+
+use spinbench::scene::Scene;
+
+/// A scene from TOML text; panics with the error (tests only).
+pub fn scene(text: &str) -> Scene {
+    match Scene::from_toml(text, Some("test")) {
+        Ok(s) => s,
+        Err(e) => panic!("test scene invalid: {e}"),
+    }
+}
+
+/// Orthographic camera section: non-square by default in the tests.
+pub fn ortho(width: u32, height: u32, mm_per_px: f64, fps: f64, frames: u32) -> String {
+    format!(
+        "[camera]\nkind = \"orthographic\"\nwidth = {width}\nheight = {height}\nmm_per_px = {mm_per_px}\nfps = {fps}\nframes = {frames}\n"
+    )
+}
+
+/// Lighting that makes every surface radiate exactly its albedo (no shading).
+pub const FLAT_LIGHT: &str = "[light]\nambient = 1.0\ndirectional = []\n";
+
+/// Area (in pixels) and centroid of a coverage map, `coverage = value / full`.
+pub fn moments(values: &[f32], width: usize, full: f32) -> (f64, f64, f64, [f64; 3]) {
+    let (mut m0, mut mu, mut mv) = (0.0, 0.0, 0.0);
+    for (i, &x) in values.iter().enumerate() {
+        let c = (x / full) as f64;
+        let (u, v) = ((i % width) as f64, (i / width) as f64);
+        m0 += c;
+        mu += c * u;
+        mv += c * v;
+    }
+    let (cu, cv) = (mu / m0, mv / m0);
+    let (mut suu, mut suv, mut svv) = (0.0, 0.0, 0.0);
+    for (i, &x) in values.iter().enumerate() {
+        let c = (x / full) as f64;
+        let (du, dv) = ((i % width) as f64 - cu, (i / width) as f64 - cv);
+        suu += c * du * du;
+        suv += c * du * dv;
+        svv += c * dv * dv;
+    }
+    (m0, cu, cv, [suu / m0, suv / m0, svv / m0])
+}
