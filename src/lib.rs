@@ -10,6 +10,8 @@
 //!   camera would record; [`truth`] gives the exact ground truth beside them,
 //!   and [`sequence`] writes both to a folder.
 //! - [`frame`]: one image plus its time, and image file formats.
+//! - [`measure`]: the paper's algorithm and better estimators beside it,
+//!   from frames (rendered or from a real camera) to ω per sphere per window.
 //!
 //! Conventions (pixels, frames, units) are in [`geom`].
 #![deny(missing_docs)]
@@ -17,9 +19,11 @@
 
 pub mod frame;
 pub mod geom;
+pub mod measure;
 pub mod render;
 pub mod scene;
 pub mod sequence;
+pub mod sweep;
 pub mod truth;
 
 pub use frame::Frame;

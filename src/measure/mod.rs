@@ -1,0 +1,748 @@
+//! The measurement: frames in, ω per sphere per window out (or a typed
+//! failure that says why). Never sees ground truth.
+//!
+//! Stages (each a module with its options struct):
+//! [`sphere`] (Hough, peaks, sub-pixel limb fit, tracking) →
+//! [`stickers`] (colour mask, labels, blob centres) → [`lift`] (pixel →
+//! sphere point) → [`track`] (link stickers across frames) → [`axis`]
+//! (paper / tls / rigid estimators and the speed fit).
+//!
+//! [`Measurer`] streams: push frames one at a time; it keeps only the
+//! current window's observations, so memory does not grow with the
+//! sequence. Windows of `k` frames slide by one frame; each finished window
+//! yields one [`WindowResult`] per sphere.
+//!
+//! Choices where the paper is silent (Lin & Yang stop after eq. 2):
+//! - the swept angle is measured about the fitted axis between consecutive
+//!   positions and |ω| is the least-squares slope over the window;
+//! - the paper's method uses the paper's 2D pixel-mean centre and the single
+//!   longest track in the window; our estimators use the sphere-surface centre
+//!   and every track;
+//! - stickers cut by the limb are left out of every fit (their centres are
+//!   biased whatever the estimator);
+//! - `auto` takes `rigid` when two or more stickers are tracked across the
+//!   window's frame pairs, else `tls`, else `paper`.
+
+pub mod axis;
+pub mod lift;
+pub mod planes;
+pub mod sphere;
+pub mod stickers;
+pub mod track;
+
+use std::collections::VecDeque;
+use std::fmt;
+
+use glam::{DQuat, DVec2, DVec3};
+
+use crate::frame::Frame;
+use axis::{FitError, Track};
+use lift::Lifter;
+use planes::Planes;
+use sphere::{Circle, SphereError, SphereOptions};
+use stickers::{Blob, StickerOptions};
+use track::TrackOptions;
+
+/// Which estimator turns tracks into ω.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Lin & Yang: plane fit `z' = A x' + B y' + C` on one sticker, eq. (1)–(2).
+    Paper,
+    /// Total least squares: one plane normal shared by all tracks.
+    Tls,
+    /// Rigid rotation between consecutive frames (Kabsch).
+    Rigid,
+    /// The best estimator the window's data supports.
+    Auto,
+}
+
+impl Method {
+    /// Parses `paper`, `tls`, `rigid` or `auto`.
+    pub fn parse(s: &str) -> Option<Method> {
+        match s {
+            "paper" => Some(Method::Paper),
+            "tls" => Some(Method::Tls),
+            "rigid" => Some(Method::Rigid),
+            "auto" => Some(Method::Auto),
+            _ => None,
+        }
+    }
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::Tls => "tls",
+            Method::Rigid => "rigid",
+            Method::Auto => "auto",
+        }
+    }
+}
+
+/// Options of the whole measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasureOptions {
+    /// Frame rate, frames per second (> 0).
+    pub fps: f64,
+    /// Frames per window, k ≥ 2 (the paper uses 1–5). Default 5.
+    pub window: usize,
+    /// Estimator. Default [`Method::Auto`].
+    pub method: Method,
+    /// Sphere detection.
+    pub sphere: SphereOptions,
+    /// Sticker segmentation.
+    pub stickers: StickerOptions,
+    /// Track linking.
+    pub track: TrackOptions,
+    /// Pixel → sphere lift. Default orthographic (the paper's).
+    pub lifter: Lifter,
+    /// Paper method: largest fitted axis angle from the optical axis, degrees.
+    /// Default 85.
+    pub paper_limit_deg: f64,
+    /// Run a full Hough detection every this many frames even when every
+    /// sphere is tracked, to pick up spheres entering the view. Default 25.
+    pub redetect_every: usize,
+}
+
+impl MeasureOptions {
+    /// Defaults at frame rate `fps`.
+    pub fn new(fps: f64) -> MeasureOptions {
+        MeasureOptions {
+            fps,
+            window: 5,
+            method: Method::Auto,
+            sphere: SphereOptions::default(),
+            stickers: StickerOptions::default(),
+            track: TrackOptions::default(),
+            lifter: Lifter::Orthographic,
+            paper_limit_deg: 85.0,
+            redetect_every: 25,
+        }
+    }
+}
+
+/// Why a window gave no ω. Each variant carries its numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Failure {
+    /// Occurs when the sphere is not found in a frame of the window (or no
+    /// sphere at all is found in the frame).
+    SphereNotFound {
+        /// Frame where it was missing.
+        frame: u32,
+        /// Best limb support reached (0 if no candidate).
+        best_support: f64,
+        /// Required support.
+        min_support: f64,
+    },
+    /// Occurs when no frame of the window holds a sticker blob of at least
+    /// the minimum area.
+    TooFewStickerPixels {
+        /// Largest blob found, pixels.
+        count: usize,
+        /// Minimum blob area, pixels.
+        minimum: usize,
+    },
+    /// Occurs when every sticker in the window is cut by the limb.
+    StickerAtLimb {
+        /// Stickers seen, all at the limb.
+        count: usize,
+    },
+    /// Occurs when the stickers could not be linked across frames without
+    /// guessing (aliasing: they move about as far as they are apart).
+    TrackAmbiguous {
+        /// Ambiguous links in the window.
+        count: usize,
+    },
+    /// Occurs when the sequence is shorter than the window, or no sticker is
+    /// tracked over enough frames of it.
+    TooFewFrames {
+        /// Frames (or track length) available.
+        got: usize,
+        /// Needed.
+        need: usize,
+    },
+    /// Occurs when positions are nearly coincident or collinear.
+    DegenerateFit {
+        /// Numerical rank of the fit.
+        rank: usize,
+    },
+    /// Occurs when the paper's method meets an axis near the image plane,
+    /// which its plane form `z' = Ax' + By' + C` cannot represent.
+    AxisInImagePlane {
+        /// Fitted axis angle from the optical axis, degrees.
+        polar_deg: f64,
+        /// Limit, degrees.
+        limit_deg: f64,
+    },
+}
+
+impl Failure {
+    /// The snake_case name used in the CSV `status` column.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Failure::SphereNotFound { .. } => "sphere_not_found",
+            Failure::TooFewStickerPixels { .. } => "too_few_sticker_pixels",
+            Failure::StickerAtLimb { .. } => "sticker_at_limb",
+            Failure::TrackAmbiguous { .. } => "track_ambiguous",
+            Failure::TooFewFrames { .. } => "too_few_frames",
+            Failure::DegenerateFit { .. } => "degenerate_fit",
+            Failure::AxisInImagePlane { .. } => "axis_in_image_plane",
+        }
+    }
+
+    fn from_fit(e: FitError) -> Failure {
+        match e {
+            FitError::TooFewPoints { got, need } => Failure::TooFewFrames { got, need },
+            FitError::Degenerate { rank } => Failure::DegenerateFit { rank },
+            FitError::AxisNearImagePlane { polar_deg, limit_deg } => {
+                Failure::AxisInImagePlane { polar_deg, limit_deg }
+            }
+        }
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::SphereNotFound {
+                frame,
+                best_support,
+                min_support,
+            } => write!(
+                f,
+                "frame {frame}: sphere not found (limb support {best_support:.2} < {min_support:.2})"
+            ),
+            Failure::TooFewStickerPixels { count, minimum } => {
+                write!(f, "too few sticker pixels (largest blob {count} px, minimum {minimum} px)")
+            }
+            Failure::StickerAtLimb { count } => write!(f, "all {count} stickers are cut by the limb"),
+            Failure::TrackAmbiguous { count } => write!(f, "{count} ambiguous sticker links"),
+            Failure::TooFewFrames { got, need } => write!(f, "too few frames ({got}, need {need})"),
+            Failure::DegenerateFit { rank } => write!(f, "degenerate fit (rank {rank})"),
+            Failure::AxisInImagePlane { polar_deg, limit_deg } => write!(
+                f,
+                "axis {polar_deg:.1} deg from the optical axis (paper form limit {limit_deg:.1} deg)"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for Failure {}
+
+/// A successful window estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Angular velocity, rad/s, camera frame.
+    pub omega: DVec3,
+    /// Stickers (tracks) used.
+    pub stickers: usize,
+    /// RMS angle residual of the fit, rad.
+    pub residual: f64,
+    /// The estimator that produced it (for `auto`, the one chosen).
+    pub method: Method,
+}
+
+/// One sphere's result for one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowResult {
+    /// Sphere id, stable across frames; `None` when no sphere was found at all.
+    pub sphere: Option<usize>,
+    /// First frame index of the window.
+    pub frame_start: u32,
+    /// Last frame index of the window.
+    pub frame_end: u32,
+    /// Middle of the window, s.
+    pub time_s: f64,
+    /// Mean detected centre over the window, pixels.
+    pub center: Option<DVec2>,
+    /// Mean detected radius, pixels.
+    pub radius: Option<f64>,
+    /// ω or why not.
+    pub outcome: Result<Estimate, Failure>,
+}
+
+/// CSV header of `spinbench measure` (column names shared with `truth.csv`).
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status";
+
+impl WindowResult {
+    /// One CSV row (no newline); ω fields empty on failure.
+    pub fn csv_row(&self) -> String {
+        let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
+        let head = format!(
+            "{},{},{},{:.9},{},{},{}",
+            self.sphere.map(|s| s.to_string()).unwrap_or_default(),
+            self.frame_start,
+            self.frame_end,
+            self.time_s,
+            opt(self.center.map(|c| c.x)),
+            opt(self.center.map(|c| c.y)),
+            opt(self.radius),
+        );
+        match &self.outcome {
+            Ok(e) => format!(
+                "{head},{:.9},{:.9},{:.9},{:.9},{},{:.6e},ok",
+                e.omega.x,
+                e.omega.y,
+                e.omega.z,
+                e.omega.length(),
+                e.stickers,
+                e.residual
+            ),
+            Err(f) => format!("{head},,,,,,,{}", f.name()),
+        }
+    }
+}
+
+/// One frame's observation of one sphere.
+#[derive(Debug, Clone)]
+struct FrameObs {
+    index: u32,
+    time_s: f64,
+    circle: Result<Circle, f64>,
+    /// (track id, blob).
+    blobs: Vec<(usize, Blob)>,
+    largest_blob: usize,
+    ambiguous: usize,
+}
+
+#[derive(Debug, Clone)]
+struct SphereState {
+    id: usize,
+    last: Circle,
+    velocity: DVec2,
+    history: VecDeque<FrameObs>,
+    omega: Option<DVec3>,
+    next_track: usize,
+    missing: u32,
+}
+
+/// Streaming measurement over a sequence.
+#[derive(Debug, Clone)]
+pub struct Measurer {
+    opts: MeasureOptions,
+    spheres: Vec<SphereState>,
+    next_id: usize,
+    frames_seen: usize,
+    size: Option<(u32, u32)>,
+}
+
+/// Errors that stop a measurement (as opposed to per-window failures).
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeasureError {
+    /// Occurs when a frame's size differs from the first frame's.
+    FrameSizeMismatch {
+        /// Frame index.
+        frame: u32,
+        /// Expected width × height.
+        expected: (u32, u32),
+        /// Found width × height.
+        found: (u32, u32),
+    },
+    /// Occurs when the options are out of range.
+    BadOptions(String),
+}
+
+impl fmt::Display for MeasureError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MeasureError::FrameSizeMismatch { frame, expected, found } => write!(
+                f,
+                "frame {frame}: size {}x{} differs from the first frame's {}x{}",
+                found.0, found.1, expected.0, expected.1
+            ),
+            MeasureError::BadOptions(m) => write!(f, "bad options: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for MeasureError {}
+
+impl Measurer {
+    /// A measurer with the given options.
+    ///
+    /// # Errors
+    /// [`MeasureError::BadOptions`] for a non-positive fps or a window < 2.
+    pub fn new(opts: MeasureOptions) -> Result<Measurer, MeasureError> {
+        if !(opts.fps.is_finite() && opts.fps > 0.0) {
+            return Err(MeasureError::BadOptions(format!("fps must be > 0, got {}", opts.fps)));
+        }
+        if opts.window < 2 {
+            return Err(MeasureError::BadOptions(format!("window must be >= 2, got {}", opts.window)));
+        }
+        Ok(Measurer {
+            opts,
+            spheres: Vec::new(),
+            next_id: 0,
+            frames_seen: 0,
+            size: None,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &MeasureOptions {
+        &self.opts
+    }
+
+    /// Processes the next frame; returns the windows it completes.
+    /// Frame times are `index / fps` (the frame's own `time_s` is ignored so
+    /// files and renders are treated alike).
+    ///
+    /// # Errors
+    /// [`MeasureError::FrameSizeMismatch`].
+    pub fn push(&mut self, frame: &Frame) -> Result<Vec<WindowResult>, MeasureError> {
+        let size = (frame.width, frame.height);
+        match self.size {
+            None => self.size = Some(size),
+            Some(s) if s != size => {
+                return Err(MeasureError::FrameSizeMismatch {
+                    frame: frame.index,
+                    expected: s,
+                    found: size,
+                });
+            }
+            _ => {}
+        }
+        let time_s = frame.index as f64 / self.opts.fps;
+        let planes = Planes::from_frame(frame);
+        let circles = self.locate(&planes, frame.index);
+        let mut out = Vec::new();
+        if self.spheres.is_empty() {
+            let best = circles.err().unwrap_or(0.0);
+            out.push(WindowResult {
+                sphere: None,
+                frame_start: frame.index,
+                frame_end: frame.index,
+                time_s,
+                center: None,
+                radius: None,
+                outcome: Err(Failure::SphereNotFound {
+                    frame: frame.index,
+                    best_support: best,
+                    min_support: self.opts.sphere.min_support,
+                }),
+            });
+        }
+        self.frames_seen += 1;
+        let dt = 1.0 / self.opts.fps;
+        for s in 0..self.spheres.len() {
+            self.observe(s, &planes, frame.index, time_s, dt);
+            if let Some(w) = self.window(s) {
+                out.push(w);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Call after the last frame: reports spheres whose sequence was shorter
+    /// than one window.
+    pub fn finish(&self) -> Vec<WindowResult> {
+        if self.frames_seen >= self.opts.window {
+            return Vec::new();
+        }
+        self.spheres
+            .iter()
+            .map(|s| WindowResult {
+                sphere: Some(s.id),
+                frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
+                frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
+                time_s: 0.0,
+                center: Some(s.last.center),
+                radius: Some(s.last.radius),
+                outcome: Err(Failure::TooFewFrames {
+                    got: self.frames_seen,
+                    need: self.opts.window,
+                }),
+            })
+            .collect()
+    }
+
+    /// Tracks known spheres, runs full detection when needed, and records
+    /// each sphere's circle for this frame in its pending state. Returns the
+    /// best support reached when nothing at all was found.
+    fn locate(&mut self, planes: &Planes, index: u32) -> Result<(), f64> {
+        let o = &self.opts.sphere;
+        let mut tracked: Vec<Option<Circle>> = self
+            .spheres
+            .iter()
+            .map(|s| {
+                let predicted = Circle {
+                    center: s.last.center + s.velocity,
+                    ..s.last
+                };
+                sphere::track(&planes.luma, &predicted, o)
+            })
+            .collect();
+        let need_full = self.spheres.is_empty()
+            || tracked.iter().any(Option::is_none)
+            || self.frames_seen % self.opts.redetect_every.max(1) == 0;
+        let mut best_support = 0.0;
+        if need_full {
+            match sphere::detect(&planes.luma, o) {
+                Ok(found) => {
+                    for c in found {
+                        // Same sphere as a known one (tracked or lost)?
+                        let near = self
+                            .spheres
+                            .iter()
+                            .position(|s| (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius);
+                        match near {
+                            Some(k) if tracked[k].is_none() => tracked[k] = Some(c),
+                            Some(_) => {}
+                            None => {
+                                self.spheres.push(SphereState {
+                                    id: self.next_id,
+                                    last: c,
+                                    velocity: DVec2::ZERO,
+                                    history: VecDeque::new(),
+                                    omega: None,
+                                    next_track: 0,
+                                    missing: 0,
+                                });
+                                self.next_id += 1;
+                                tracked.push(Some(c));
+                            }
+                        }
+                    }
+                }
+                Err(SphereError::NotFound { best_support: b, .. }) => best_support = b,
+                Err(_) => {}
+            }
+        }
+        for (s, c) in self.spheres.iter_mut().zip(tracked) {
+            match c {
+                Some(c) => {
+                    if s.missing == 0 && !s.history.is_empty() {
+                        s.velocity = c.center - s.last.center;
+                    }
+                    s.last = c;
+                    s.missing = 0;
+                    s.history.push_back(FrameObs {
+                        index,
+                        time_s: 0.0,
+                        circle: Ok(c),
+                        blobs: Vec::new(),
+                        largest_blob: 0,
+                        ambiguous: 0,
+                    });
+                }
+                None => {
+                    s.missing += 1;
+                    s.history.push_back(FrameObs {
+                        index,
+                        time_s: 0.0,
+                        circle: Err(best_support),
+                        blobs: Vec::new(),
+                        largest_blob: 0,
+                        ambiguous: 0,
+                    });
+                }
+            }
+            while s.history.len() > self.opts.window {
+                s.history.pop_front();
+            }
+        }
+        // Forget spheres lost for a whole window.
+        let window = self.opts.window as u32;
+        self.spheres.retain(|s| s.missing <= window);
+        if self.spheres.is_empty() { Err(best_support) } else { Ok(()) }
+    }
+
+    /// Segments sphere `s`'s stickers in this frame and links them to the
+    /// previous frame's.
+    fn observe(&mut self, s: usize, planes: &Planes, index: u32, time_s: f64, dt: f64) {
+        let opts = &self.opts;
+        let st = &mut self.spheres[s];
+        let n = st.history.len();
+        let Some(cur) = st.history.back_mut() else { return };
+        cur.time_s = time_s;
+        let Ok(circle) = cur.circle else { return };
+        debug_assert_eq!(cur.index, index);
+        let all = stickers::stickers(planes, &circle, &opts.lifter, &opts.stickers);
+        cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
+        // Link to the previous frame (if it is the previous frame index).
+        let prev: Option<Vec<(usize, DVec3)>> = if n >= 2 {
+            let p = &st.history[n - 2];
+            (p.index + 1 == index && p.circle.is_ok())
+                .then(|| p.blobs.iter().map(|(id, b)| (*id, b.surface_dir)).collect())
+        } else {
+            None
+        };
+        let dirs: Vec<DVec3> = all.iter().map(|b| b.surface_dir).collect();
+        let rotation = st
+            .omega
+            .map(|w| DQuat::from_scaled_axis(w * dt))
+            .unwrap_or(DQuat::IDENTITY);
+        let (ids, ambiguous) = match prev {
+            Some(prev) => {
+                let pdirs: Vec<DVec3> = prev.iter().map(|(_, d)| *d).collect();
+                let links = track::link(&pdirs, &dirs, rotation, &opts.track);
+                let ids: Vec<usize> = links
+                    .from
+                    .iter()
+                    .map(|f| match f {
+                        Some(i) => prev[*i].0,
+                        None => {
+                            st.next_track += 1;
+                            st.next_track - 1
+                        }
+                    })
+                    .collect();
+                (ids, links.ambiguous)
+            }
+            None => {
+                let ids = (0..dirs.len())
+                    .map(|_| {
+                        st.next_track += 1;
+                        st.next_track - 1
+                    })
+                    .collect();
+                (ids, 0)
+            }
+        };
+        let Some(cur) = st.history.back_mut() else { return };
+        cur.blobs = ids.into_iter().zip(all).collect();
+        cur.ambiguous = ambiguous;
+    }
+
+    /// The window ending at sphere `s`'s latest frame, once it is full.
+    fn window(&mut self, s: usize) -> Option<WindowResult> {
+        let k = self.opts.window;
+        let st = &self.spheres[s];
+        if st.history.len() < k {
+            return None;
+        }
+        let h = &st.history;
+        let (first, last) = (h[0].index, h[k - 1].index);
+        let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
+        let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
+        let center = (!circles.is_empty()).then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
+        let radius = (!circles.is_empty()).then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
+        let outcome = self.estimate(s);
+        let st = &mut self.spheres[s];
+        if let Ok(e) = &outcome {
+            st.omega = Some(e.omega);
+        }
+        Some(WindowResult {
+            sphere: Some(st.id),
+            frame_start: first,
+            frame_end: last,
+            time_s,
+            center,
+            radius,
+            outcome,
+        })
+    }
+
+    fn estimate(&self, s: usize) -> Result<Estimate, Failure> {
+        let o = &self.opts;
+        let h = &self.spheres[s].history;
+        if let Some(miss) = h.iter().find(|f| f.circle.is_err()) {
+            return Err(Failure::SphereNotFound {
+                frame: miss.index,
+                best_support: miss.circle.err().unwrap_or(0.0),
+                min_support: o.sphere.min_support,
+            });
+        }
+        let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
+        if seen == 0 {
+            return Err(Failure::TooFewStickerPixels {
+                count: h.iter().map(|f| f.largest_blob).max().unwrap_or(0),
+                minimum: o.stickers.min_area_px,
+            });
+        }
+        let usable: usize = h.iter().map(|f| f.blobs.iter().filter(|(_, b)| !b.at_limb).count()).sum();
+        if usable == 0 {
+            return Err(Failure::StickerAtLimb { count: seen });
+        }
+        let ambiguous: usize = h.iter().map(|f| f.ambiguous).sum();
+        // Tracks over the window: surface centres, and the paper's lifted 2D means.
+        let mut ids: Vec<usize> = h.iter().flat_map(|f| f.blobs.iter().map(|(id, _)| *id)).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let build = |paper: bool| -> Vec<Track> {
+            ids.iter()
+                .map(|id| {
+                    h.iter()
+                        .filter_map(|f| {
+                            f.blobs
+                                .iter()
+                                .find(|(i, b)| i == id && !b.at_limb)
+                                .map(|(_, b)| (f.time_s, if paper { b.mean_dir } else { b.surface_dir }))
+                        })
+                        .collect::<Track>()
+                })
+                .filter(|t| t.len() >= 2)
+                .collect()
+        };
+        let tracks = build(false);
+        if tracks.is_empty() {
+            return Err(if ambiguous > 0 {
+                Failure::TrackAmbiguous { count: ambiguous }
+            } else {
+                Failure::TooFewFrames { got: 1, need: 2 }
+            });
+        }
+        let tls = |tracks: &[Track]| -> Result<Estimate, Failure> {
+            let axis = axis::tls_axis(tracks).map_err(Failure::from_fit)?;
+            let (w, res) = axis::speed(axis, tracks).map_err(Failure::from_fit)?;
+            Ok(Estimate {
+                omega: axis * w,
+                stickers: tracks.len(),
+                residual: res,
+                method: Method::Tls,
+            })
+        };
+        let rigid = |tracks: &[Track]| -> Result<Estimate, Failure> {
+            let (w, res) = axis::rigid_omega(tracks).map_err(Failure::from_fit)?;
+            Ok(Estimate {
+                omega: w,
+                stickers: tracks.len(),
+                residual: res,
+                method: Method::Rigid,
+            })
+        };
+        let paper = || -> Result<Estimate, Failure> {
+            let t = build(true);
+            let Some(longest) = t.iter().max_by_key(|t| t.len()) else {
+                return Err(Failure::TooFewFrames { got: 1, need: 3 });
+            };
+            if longest.len() < 3 {
+                return Err(Failure::TooFewFrames { got: longest.len(), need: 3 });
+            }
+            let axis = axis::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
+            let (w, res) = axis::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
+            Ok(Estimate {
+                omega: axis * w,
+                stickers: 1,
+                residual: res,
+                method: Method::Paper,
+            })
+        };
+        let result = match o.method {
+            Method::Paper => paper(),
+            Method::Tls => tls(&tracks),
+            Method::Rigid => rigid(&tracks),
+            Method::Auto => rigid(&tracks).or_else(|_| tls(&tracks)).or_else(|_| paper()),
+        };
+        result.map_err(|e| match e {
+            Failure::TooFewFrames { .. } | Failure::DegenerateFit { .. } if ambiguous > 0 => {
+                Failure::TrackAmbiguous { count: ambiguous }
+            }
+            other => other,
+        })
+    }
+}
+
+/// Measures a whole in-memory sequence; a convenience over [`Measurer`].
+///
+/// # Errors
+/// [`MeasureError`] for bad options or mismatched frame sizes.
+pub fn measure_frames(frames: &[Frame], opts: MeasureOptions) -> Result<Vec<WindowResult>, MeasureError> {
+    let mut m = Measurer::new(opts)?;
+    let mut out = Vec::new();
+    for f in frames {
+        out.extend(m.push(f)?);
+    }
+    out.extend(m.finish());
+    Ok(out)
+}

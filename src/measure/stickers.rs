@@ -1,0 +1,303 @@
+//! Sticker segmentation (Lin & Yang §2.1): colour mask, then connected
+//! labels, then blob statistics.
+//!
+//! Takes a frame's colour planes and one detected sphere, gives the stickers
+//! on it. The mask scans the sphere's bounding square, as the paper does, and
+//! keeps pixels inside the disk that pass a colour condition:
+//! - [`ColorRule::Index`], the paper's index condition: for a red target,
+//!   `R > G + C and R > B + C`; likewise for green or blue (the target's
+//!   dominant channel must exceed both others by C);
+//! - [`ColorRule::Chroma`], our addition: the pixel's chromaticity
+//!   `(r, g, b)/(r + g + b)` lies within a distance of the target's, and the
+//!   pixel is not too dark. Chromaticity does not change with shading, so it
+//!   keeps sticker pixels in the dark limb the index condition loses, and a
+//!   white highlight (grey chromaticity) is never taken for a sticker.
+//!
+//! Each sticker gets two centres: the paper's 2D pixel mean, and a
+//! sphere-surface centre (every pixel lifted onto the sphere and averaged
+//! there, weighted by `1/z'` for the surface area a pixel covers), which
+//! removes the 2D mean's bias toward the disk centre near the limb.
+
+use glam::{DVec2, DVec3};
+
+use super::lift::Lifter;
+use super::planes::Planes;
+use super::sphere::Circle;
+
+/// The colour condition for sticker pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ColorRule {
+    /// The paper's index condition with threshold C (8-bit units).
+    Index {
+        /// Threshold C.
+        c: f32,
+    },
+    /// Chromaticity within `tolerance` of the target's, and `R + G + B`
+    /// above `min_sum` (8-bit units).
+    Chroma {
+        /// Largest Euclidean chromaticity distance.
+        tolerance: f32,
+        /// Smallest channel sum.
+        min_sum: f32,
+    },
+}
+
+/// Options of sticker segmentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StickerOptions {
+    /// Target sticker colour, RGB 0–255. Default green `(30, 160, 40)`.
+    pub target: [f32; 3],
+    /// Colour condition. Default `Chroma { tolerance: 0.12, min_sum: 30 }`.
+    pub rule: ColorRule,
+    /// Blobs smaller than this many pixels are dropped as specks. Default 6.
+    pub min_area_px: usize,
+    /// A blob with a pixel farther than `radius − limb_margin_px` from the
+    /// centre is flagged as cut by the limb. Default 1.5.
+    pub limb_margin_px: f64,
+}
+
+impl Default for StickerOptions {
+    fn default() -> Self {
+        StickerOptions {
+            target: [30.0, 160.0, 40.0],
+            rule: ColorRule::Chroma {
+                tolerance: 0.12,
+                min_sum: 30.0,
+            },
+            min_area_px: 6,
+            limb_margin_px: 1.5,
+        }
+    }
+}
+
+/// One segmented sticker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Blob {
+    /// Number of pixels.
+    pub area_px: usize,
+    /// The paper's centre: the mean pixel position `(Σx/N, Σy/N)`, pixels.
+    pub mean_px: DVec2,
+    /// Sphere-surface centre: unit vector from the sphere centre, camera frame.
+    pub surface_dir: DVec3,
+    /// The paper's centre lifted onto the sphere: unit vector, camera frame.
+    pub mean_dir: DVec3,
+    /// Whether the blob reaches the limb (its outline is cut there).
+    pub at_limb: bool,
+}
+
+/// Whether a pixel's colour passes the rule for `target`.
+#[inline]
+pub fn is_sticker(rgb: [f32; 3], target: [f32; 3], rule: &ColorRule) -> bool {
+    match *rule {
+        ColorRule::Index { c } => {
+            let k = dominant(target);
+            let (o1, o2) = ((k + 1) % 3, (k + 2) % 3);
+            rgb[k] > rgb[o1] + c && rgb[k] > rgb[o2] + c
+        }
+        ColorRule::Chroma { tolerance, min_sum } => {
+            let s = rgb[0] + rgb[1] + rgb[2];
+            let t = target[0] + target[1] + target[2];
+            if s < min_sum || t <= 0.0 {
+                return false;
+            }
+            let d: f32 = (0..3).map(|i| (rgb[i] / s - target[i] / t).powi(2)).sum();
+            d < tolerance * tolerance
+        }
+    }
+}
+
+fn dominant(c: [f32; 3]) -> usize {
+    if c[0] >= c[1] && c[0] >= c[2] {
+        0
+    } else if c[1] >= c[2] {
+        1
+    } else {
+        2
+    }
+}
+
+/// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`.
+pub fn mask(planes: &Planes, circle: &Circle, opts: &StickerOptions) -> (usize, usize, usize, usize, Vec<bool>) {
+    let (w, h) = (planes.width() as i64, planes.height() as i64);
+    let r = circle.radius;
+    let u0 = ((circle.center.x - r).floor() as i64).clamp(0, w - 1);
+    let u1 = ((circle.center.x + r).ceil() as i64).clamp(0, w - 1);
+    let v0 = ((circle.center.y - r).floor() as i64).clamp(0, h - 1);
+    let v1 = ((circle.center.y + r).ceil() as i64).clamp(0, h - 1);
+    let (bw, bh) = ((u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize);
+    let mut m = vec![false; bw * bh];
+    let r2 = r * r;
+    for j in 0..bh {
+        let v = v0 as usize + j;
+        let dv = v as f64 - circle.center.y;
+        for i in 0..bw {
+            let u = u0 as usize + i;
+            let du = u as f64 - circle.center.x;
+            if du * du + dv * dv < r2 {
+                m[j * bw + i] = is_sticker(planes.rgb(u, v), opts.target, &opts.rule);
+            }
+        }
+    }
+    (u0 as usize, v0 as usize, bw, bh, m)
+}
+
+/// Connected components (8-connectivity) of a mask by two-pass union–find;
+/// returns one label per pixel (0 = background) and the label count.
+pub fn label(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, u32) {
+    let mut labels = vec![0u32; w * h];
+    let mut parent: Vec<u32> = vec![0];
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for v in 0..h {
+        for u in 0..w {
+            if !mask[v * w + u] {
+                continue;
+            }
+            let mut best = 0u32;
+            let neigh = [
+                (u as i64 - 1, v as i64),
+                (u as i64 - 1, v as i64 - 1),
+                (u as i64, v as i64 - 1),
+                (u as i64 + 1, v as i64 - 1),
+            ];
+            for (nu, nv) in neigh {
+                if nu < 0 || nv < 0 || nu >= w as i64 {
+                    continue;
+                }
+                let l = labels[nv as usize * w + nu as usize];
+                if l == 0 {
+                    continue;
+                }
+                if best == 0 {
+                    best = l;
+                } else if l != best {
+                    let (a, b) = (find(&mut parent, best), find(&mut parent, l));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+            }
+            if best == 0 {
+                best = parent.len() as u32;
+                parent.push(best);
+            }
+            labels[v * w + u] = best;
+        }
+    }
+    // Flatten to consecutive labels.
+    let mut remap = vec![0u32; parent.len()];
+    let mut next = 0u32;
+    for l in 1..parent.len() as u32 {
+        let root = find(&mut parent, l);
+        if remap[root as usize] == 0 {
+            next += 1;
+            remap[root as usize] = next;
+        }
+        remap[l as usize] = remap[root as usize];
+    }
+    for l in labels.iter_mut() {
+        *l = remap[*l as usize];
+    }
+    (labels, next)
+}
+
+/// Segments the stickers on one sphere.
+pub fn stickers(planes: &Planes, circle: &Circle, lifter: &Lifter, opts: &StickerOptions) -> Vec<Blob> {
+    let (u0, v0, w, h, m) = mask(planes, circle, opts);
+    let (labels, n) = label(&m, w, h);
+    struct Acc {
+        n: usize,
+        su: f64,
+        sv: f64,
+        dir: DVec3,
+        limb: bool,
+    }
+    let mut acc: Vec<Acc> = (0..n)
+        .map(|_| Acc {
+            n: 0,
+            su: 0.0,
+            sv: 0.0,
+            dir: DVec3::ZERO,
+            limb: false,
+        })
+        .collect();
+    let limb_r = circle.radius - opts.limb_margin_px;
+    for j in 0..h {
+        for i in 0..w {
+            let l = labels[j * w + i];
+            if l == 0 {
+                continue;
+            }
+            let a = &mut acc[l as usize - 1];
+            let (u, v) = ((u0 + i) as f64, (v0 + j) as f64);
+            a.n += 1;
+            a.su += u;
+            a.sv += v;
+            let d = lifter.direction(circle, DVec2::new(u, v));
+            // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
+            a.dir += d * (1.0 / d.z.max(0.1));
+            if (DVec2::new(u, v) - circle.center).length() > limb_r {
+                a.limb = true;
+            }
+        }
+    }
+    acc.into_iter()
+        .filter(|a| a.n >= opts.min_area_px)
+        .map(|a| {
+            let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
+            Blob {
+                area_px: a.n,
+                mean_px: mean,
+                surface_dir: a.dir.normalize_or_zero(),
+                mean_dir: lifter.direction(circle, mean),
+                at_limb: a.limb,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_index_condition_for_red_and_green() {
+        let red = [200.0, 40.0, 50.0];
+        let rule = ColorRule::Index { c: 40.0 };
+        assert!(is_sticker([180.0, 60.0, 70.0], red, &rule));
+        assert!(!is_sticker([253.0, 250.0, 251.0], red, &rule)); // white (paper's example)
+        assert!(!is_sticker([27.0, 20.0, 23.0], red, &rule)); // black
+        assert!(is_sticker([20.0, 120.0, 30.0], [0.0, 255.0, 0.0], &rule));
+    }
+
+    #[test]
+    fn chroma_rule_keeps_dark_sticker_pixels_and_rejects_highlights() {
+        let target = [30.0, 160.0, 40.0];
+        let rule = ColorRule::Chroma { tolerance: 0.12, min_sum: 30.0 };
+        assert!(is_sticker([6.0, 32.0, 8.0], target, &rule)); // same hue at 20 % brightness
+        assert!(!is_sticker([240.0, 250.0, 240.0], target, &rule)); // near-white highlight
+        let index = ColorRule::Index { c: 40.0 };
+        assert!(!is_sticker([6.0, 32.0, 8.0], target, &index)); // the paper's rule loses it
+    }
+
+    #[test]
+    fn labels_split_blobs_and_join_diagonals() {
+        #[rustfmt::skip]
+        let m = [
+            true,  false, false, true,
+            false, true,  false, true,
+            false, false, false, false,
+            true,  true,  false, false,
+        ];
+        let (l, n) = label(&m, 4, 4);
+        assert_eq!(n, 3);
+        assert_eq!(l[0], l[5]); // diagonal neighbours join
+        assert_ne!(l[0], l[3]);
+        assert_eq!(l[12], l[13]);
+    }
+}
