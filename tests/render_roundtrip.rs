@@ -243,7 +243,12 @@ fn adaptive_sampling_stays_close_to_full_sampling() {
     let full = scene(&format!("{base}adaptive_sampling = false\n"));
     let a = Renderer::new(&adaptive).frame(0);
     let f = Renderer::new(&full).frame(0);
-    let diffs: Vec<i32> = a.data.iter().zip(&f.data).map(|(x, y)| *x as i32 - *y as i32).collect();
+    let diffs: Vec<i32> = a
+        .data
+        .iter()
+        .zip(&f.data)
+        .map(|(x, y)| *x as i32 - *y as i32)
+        .collect();
     let mean_abs = diffs.iter().map(|d| d.abs() as f64).sum::<f64>() / diffs.len() as f64;
     let max = diffs.iter().map(|d| d.abs()).max().unwrap_or(0);
     // Smooth interiors differ only by second-order shading variation within a pixel.

@@ -22,7 +22,6 @@
 use glam::DVec3;
 use nalgebra::{Matrix3, Vector3};
 
-
 /// One sticker's positions over a window: `(time s, unit direction)`, in
 /// time order, at least one entry.
 pub type Track = Vec<(f64, DVec3)>;
@@ -56,9 +55,14 @@ pub enum FitError {
 impl std::fmt::Display for FitError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            FitError::TooFewPoints { got, need } => write!(f, "too few positions ({got}, need {need})"),
+            FitError::TooFewPoints { got, need } => {
+                write!(f, "too few positions ({got}, need {need})")
+            }
             FitError::Degenerate { rank } => write!(f, "degenerate fit (rank {rank})"),
-            FitError::AxisNearImagePlane { polar_deg, limit_deg } => write!(
+            FitError::AxisNearImagePlane {
+                polar_deg,
+                limit_deg,
+            } => write!(
                 f,
                 "axis {polar_deg:.1} deg from the optical axis, beyond the paper form's limit {limit_deg:.1} deg"
             ),
@@ -88,7 +92,10 @@ fn orient(axis: DVec3, tracks: &[Track]) -> DVec3 {
 /// (collinear in the image), [`FitError::AxisNearImagePlane`].
 pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
     if track.len() < 3 {
-        return Err(FitError::TooFewPoints { got: track.len(), need: 3 });
+        return Err(FitError::TooFewPoints {
+            got: track.len(),
+            need: 3,
+        });
     }
     // Normal equations (2a–c): ∂S/∂A = ∂S/∂B = ∂S/∂C = 0 for
     // S = Σ (z' − A x' − B y' − C)², eq. (1a,b). Solved on data centred on
@@ -120,7 +127,10 @@ pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
     let n = DVec3::new(sol[0], sol[1], -1.0).normalize();
     let polar = n.z.abs().acos().to_degrees();
     if polar > limit_deg || !n.is_finite() {
-        return Err(FitError::AxisNearImagePlane { polar_deg: polar, limit_deg });
+        return Err(FitError::AxisNearImagePlane {
+            polar_deg: polar,
+            limit_deg,
+        });
     }
     Ok(orient(n, std::slice::from_ref(track)))
 }
@@ -137,7 +147,10 @@ pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
         rows.extend(t.iter().map(|(_, p)| *p - mean));
     }
     if rows.len() < 3 {
-        return Err(FitError::TooFewPoints { got: rows.len(), need: 3 });
+        return Err(FitError::TooFewPoints {
+            got: rows.len(),
+            need: 3,
+        });
     }
     // Scatter matrix of the centred rows; its smallest eigenvector is the normal.
     let mut s = Matrix3::zeros();
@@ -150,7 +163,9 @@ pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
     idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
     let (l0, l1) = (eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]]);
     if l0 <= 0.0 || l1 < RANK_TOL * RANK_TOL * l0 * 100.0 {
-        return Err(FitError::Degenerate { rank: if l0 > 0.0 { 1 } else { 0 } });
+        return Err(FitError::Degenerate {
+            rank: if l0 > 0.0 { 1 } else { 0 },
+        });
     }
     let v = eig.eigenvectors.column(idx[2]);
     Ok(orient(DVec3::new(v[0], v[1], v[2]).normalize(), tracks))
@@ -185,7 +200,10 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
         .iter()
         .map(|s| {
             let n = s.len() as f64;
-            (s.iter().map(|x| x.0).sum::<f64>() / n, s.iter().map(|x| x.1).sum::<f64>() / n)
+            (
+                s.iter().map(|x| x.0).sum::<f64>() / n,
+                s.iter().map(|x| x.1).sum::<f64>() / n,
+            )
         })
         .collect();
     for (s, (tm, pm)) in series.iter().zip(&means) {
@@ -224,7 +242,10 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
     for t in tracks {
         for w in t.windows(2) {
             let key = (w[0].0, w[1].0);
-            match steps.iter_mut().find(|s| (s.0 - key.0).abs() < 1e-12 && (s.1 - key.1).abs() < 1e-12) {
+            match steps
+                .iter_mut()
+                .find(|s| (s.0 - key.0).abs() < 1e-12 && (s.1 - key.1).abs() < 1e-12)
+            {
                 Some(s) => s.2.push((w[0].1, w[1].1)),
                 None => steps.push((key.0, key.1, vec![(w[0].1, w[1].1)])),
             }
@@ -258,7 +279,15 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
         let d = (v * u.transpose()).determinant().signum();
         let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
         let m = glam::DMat3::from_cols_array(&[
-            r[(0, 0)], r[(1, 0)], r[(2, 0)], r[(0, 1)], r[(1, 1)], r[(2, 1)], r[(0, 2)], r[(1, 2)], r[(2, 2)],
+            r[(0, 0)],
+            r[(1, 0)],
+            r[(2, 0)],
+            r[(0, 1)],
+            r[(1, 1)],
+            r[(2, 1)],
+            r[(0, 2)],
+            r[(1, 2)],
+            r[(2, 2)],
         ]);
         let q = glam::DQuat::from_mat3(&m).normalize();
         let (axis, angle) = q.to_axis_angle();
@@ -274,7 +303,10 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
         return Err(if degenerate {
             FitError::Degenerate { rank: 1 }
         } else {
-            FitError::TooFewPoints { got: best_got, need: 2 }
+            FitError::TooFewPoints {
+                got: best_got,
+                need: 2,
+            }
         });
     }
     Ok((sum_rotvec / sum_dt, (ss / n.max(1) as f64).sqrt()))
@@ -320,7 +352,12 @@ mod tests {
     #[test]
     fn tls_and_rigid_handle_an_axis_in_the_image_plane() {
         let w = DVec3::new(1.0, 0.5, 0.0).normalize() * 20.0;
-        let t = tracks(w, &[DVec3::new(0.2, 0.4, 0.9), DVec3::new(-0.5, 0.1, 0.8)], 5, 0.002);
+        let t = tracks(
+            w,
+            &[DVec3::new(0.2, 0.4, 0.9), DVec3::new(-0.5, 0.1, 0.8)],
+            5,
+            0.002,
+        );
         let axis = tls_axis(&t).unwrap();
         assert!(crate::geom::angle_between(axis, w) < 1e-9);
         let (speed, res) = speed(axis, &t).unwrap();
@@ -332,10 +369,20 @@ mod tests {
     #[test]
     fn collinear_positions_are_degenerate() {
         // In the image, collinear through the centre: the paper's design has rank 2.
-        let t: Track = (0..4).map(|k| (k as f64, DVec3::new(0.1 * k as f64, 0.0, 1.0).normalize())).collect();
-        assert!(matches!(paper_axis(&t, 85.0), Err(FitError::Degenerate { rank: 2 })));
+        let t: Track = (0..4)
+            .map(|k| (k as f64, DVec3::new(0.1 * k as f64, 0.0, 1.0).normalize()))
+            .collect();
+        assert!(matches!(
+            paper_axis(&t, 85.0),
+            Err(FitError::Degenerate { rank: 2 })
+        ));
         // Collinear in 3D: no plane at all.
-        let line: Track = (0..4).map(|k| (k as f64, DVec3::new(0.1 * k as f64, 0.05 * k as f64, 1.0))).collect();
-        assert!(matches!(tls_axis(&[line]), Err(FitError::Degenerate { .. })));
+        let line: Track = (0..4)
+            .map(|k| (k as f64, DVec3::new(0.1 * k as f64, 0.05 * k as f64, 1.0)))
+            .collect();
+        assert!(matches!(
+            tls_axis(&[line]),
+            Err(FitError::Degenerate { .. })
+        ));
     }
 }

@@ -83,7 +83,11 @@ mod tests {
 
     #[test]
     fn pinhole_lift_of_the_centre_faces_the_camera() {
-        let l = Lifter::Pinhole { focal_px: 1000.0, cx: 100.0, cy: 80.0 };
+        let l = Lifter::Pinhole {
+            focal_px: 1000.0,
+            cx: 100.0,
+            cy: 80.0,
+        };
         let d = l.direction(&circle(), DVec2::new(100.0, 80.0));
         assert!((d - DVec3::Z).length() < 1e-9, "{d:?}");
     }

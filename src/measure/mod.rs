@@ -38,7 +38,7 @@ use glam::{DQuat, DVec2, DVec3};
 use crate::frame::Frame;
 use axis::{FitError, Track};
 use lift::Lifter;
-use planes::Planes;
+use planes::Image;
 use sphere::{Circle, SphereError, SphereOptions};
 use stickers::{Blob, StickerOptions};
 use track::TrackOptions;
@@ -194,9 +194,13 @@ impl Failure {
         match e {
             FitError::TooFewPoints { got, need } => Failure::TooFewFrames { got, need },
             FitError::Degenerate { rank } => Failure::DegenerateFit { rank },
-            FitError::AxisNearImagePlane { polar_deg, limit_deg } => {
-                Failure::AxisInImagePlane { polar_deg, limit_deg }
-            }
+            FitError::AxisNearImagePlane {
+                polar_deg,
+                limit_deg,
+            } => Failure::AxisInImagePlane {
+                polar_deg,
+                limit_deg,
+            },
         }
     }
 }
@@ -213,13 +217,21 @@ impl fmt::Display for Failure {
                 "frame {frame}: sphere not found (limb support {best_support:.2} < {min_support:.2})"
             ),
             Failure::TooFewStickerPixels { count, minimum } => {
-                write!(f, "too few sticker pixels (largest blob {count} px, minimum {minimum} px)")
+                write!(
+                    f,
+                    "too few sticker pixels (largest blob {count} px, minimum {minimum} px)"
+                )
             }
-            Failure::StickerAtLimb { count } => write!(f, "all {count} stickers are cut by the limb"),
+            Failure::StickerAtLimb { count } => {
+                write!(f, "all {count} stickers are cut by the limb")
+            }
             Failure::TrackAmbiguous { count } => write!(f, "{count} ambiguous sticker links"),
             Failure::TooFewFrames { got, need } => write!(f, "too few frames ({got}, need {need})"),
             Failure::DegenerateFit { rank } => write!(f, "degenerate fit (rank {rank})"),
-            Failure::AxisInImagePlane { polar_deg, limit_deg } => write!(
+            Failure::AxisInImagePlane {
+                polar_deg,
+                limit_deg,
+            } => write!(
                 f,
                 "axis {polar_deg:.1} deg from the optical axis (paper form limit {limit_deg:.1} deg)"
             ),
@@ -345,7 +357,11 @@ pub enum MeasureError {
 impl fmt::Display for MeasureError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            MeasureError::FrameSizeMismatch { frame, expected, found } => write!(
+            MeasureError::FrameSizeMismatch {
+                frame,
+                expected,
+                found,
+            } => write!(
                 f,
                 "frame {frame}: size {}x{} differs from the first frame's {}x{}",
                 found.0, found.1, expected.0, expected.1
@@ -364,10 +380,16 @@ impl Measurer {
     /// [`MeasureError::BadOptions`] for a non-positive fps or a window < 2.
     pub fn new(opts: MeasureOptions) -> Result<Measurer, MeasureError> {
         if !(opts.fps.is_finite() && opts.fps > 0.0) {
-            return Err(MeasureError::BadOptions(format!("fps must be > 0, got {}", opts.fps)));
+            return Err(MeasureError::BadOptions(format!(
+                "fps must be > 0, got {}",
+                opts.fps
+            )));
         }
         if opts.window < 2 {
-            return Err(MeasureError::BadOptions(format!("window must be >= 2, got {}", opts.window)));
+            return Err(MeasureError::BadOptions(format!(
+                "window must be >= 2, got {}",
+                opts.window
+            )));
         }
         Ok(Measurer {
             opts,
@@ -403,7 +425,7 @@ impl Measurer {
             _ => {}
         }
         let time_s = frame.index as f64 / self.opts.fps;
-        let planes = Planes::from_frame(frame);
+        let planes = Image::new(frame);
         let circles = self.locate(&planes, frame.index);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
@@ -459,7 +481,7 @@ impl Measurer {
     /// Tracks known spheres, runs full detection when needed, and records
     /// each sphere's circle for this frame in its pending state. Returns the
     /// best support reached when nothing at all was found.
-    fn locate(&mut self, planes: &Planes, index: u32) -> Result<(), f64> {
+    fn locate(&mut self, planes: &Image, index: u32) -> Result<(), f64> {
         let o = &self.opts.sphere;
         let mut tracked: Vec<Option<Circle>> = self
             .spheres
@@ -469,7 +491,7 @@ impl Measurer {
                     center: s.last.center + s.velocity,
                     ..s.last
                 };
-                sphere::track(&planes.luma, &predicted, o)
+                sphere::track(planes, &predicted, o)
             })
             .collect();
         let need_full = self.spheres.is_empty()
@@ -477,14 +499,13 @@ impl Measurer {
             || self.frames_seen % self.opts.redetect_every.max(1) == 0;
         let mut best_support = 0.0;
         if need_full {
-            match sphere::detect(&planes.luma, o) {
+            match sphere::detect(planes, o) {
                 Ok(found) => {
                     for c in found {
                         // Same sphere as a known one (tracked or lost)?
-                        let near = self
-                            .spheres
-                            .iter()
-                            .position(|s| (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius);
+                        let near = self.spheres.iter().position(|s| {
+                            (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius
+                        });
                         match near {
                             Some(k) if tracked[k].is_none() => tracked[k] = Some(c),
                             Some(_) => {}
@@ -504,7 +525,9 @@ impl Measurer {
                         }
                     }
                 }
-                Err(SphereError::NotFound { best_support: b, .. }) => best_support = b,
+                Err(SphereError::NotFound {
+                    best_support: b, ..
+                }) => best_support = b,
                 Err(_) => {}
             }
         }
@@ -544,16 +567,22 @@ impl Measurer {
         // Forget spheres lost for a whole window.
         let window = self.opts.window as u32;
         self.spheres.retain(|s| s.missing <= window);
-        if self.spheres.is_empty() { Err(best_support) } else { Ok(()) }
+        if self.spheres.is_empty() {
+            Err(best_support)
+        } else {
+            Ok(())
+        }
     }
 
     /// Segments sphere `s`'s stickers in this frame and links them to the
     /// previous frame's.
-    fn observe(&mut self, s: usize, planes: &Planes, index: u32, time_s: f64, dt: f64) {
+    fn observe(&mut self, s: usize, planes: &Image, index: u32, time_s: f64, dt: f64) {
         let opts = &self.opts;
         let st = &mut self.spheres[s];
         let n = st.history.len();
-        let Some(cur) = st.history.back_mut() else { return };
+        let Some(cur) = st.history.back_mut() else {
+            return;
+        };
         cur.time_s = time_s;
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
@@ -599,7 +628,9 @@ impl Measurer {
                 (ids, 0)
             }
         };
-        let Some(cur) = st.history.back_mut() else { return };
+        let Some(cur) = st.history.back_mut() else {
+            return;
+        };
         cur.blobs = ids.into_iter().zip(all).collect();
         cur.ambiguous = ambiguous;
     }
@@ -615,8 +646,10 @@ impl Measurer {
         let (first, last) = (h[0].index, h[k - 1].index);
         let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
         let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
-        let center = (!circles.is_empty()).then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
-        let radius = (!circles.is_empty()).then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
+        let center = (!circles.is_empty())
+            .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
+        let radius = (!circles.is_empty())
+            .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
         let outcome = self.estimate(s);
         let st = &mut self.spheres[s];
         if let Ok(e) = &outcome {
@@ -650,13 +683,19 @@ impl Measurer {
                 minimum: o.stickers.min_area_px,
             });
         }
-        let usable: usize = h.iter().map(|f| f.blobs.iter().filter(|(_, b)| !b.at_limb).count()).sum();
+        let usable: usize = h
+            .iter()
+            .map(|f| f.blobs.iter().filter(|(_, b)| !b.at_limb).count())
+            .sum();
         if usable == 0 {
             return Err(Failure::StickerAtLimb { count: seen });
         }
         let ambiguous: usize = h.iter().map(|f| f.ambiguous).sum();
         // Tracks over the window: surface centres, and the paper's lifted 2D means.
-        let mut ids: Vec<usize> = h.iter().flat_map(|f| f.blobs.iter().map(|(id, _)| *id)).collect();
+        let mut ids: Vec<usize> = h
+            .iter()
+            .flat_map(|f| f.blobs.iter().map(|(id, _)| *id))
+            .collect();
         ids.sort_unstable();
         ids.dedup();
         let build = |paper: bool| -> Vec<Track> {
@@ -667,7 +706,9 @@ impl Measurer {
                             f.blobs
                                 .iter()
                                 .find(|(i, b)| i == id && !b.at_limb)
-                                .map(|(_, b)| (f.time_s, if paper { b.mean_dir } else { b.surface_dir }))
+                                .map(|(_, b)| {
+                                    (f.time_s, if paper { b.mean_dir } else { b.surface_dir })
+                                })
                         })
                         .collect::<Track>()
                 })
@@ -707,10 +748,14 @@ impl Measurer {
                 return Err(Failure::TooFewFrames { got: 1, need: 3 });
             };
             if longest.len() < 3 {
-                return Err(Failure::TooFewFrames { got: longest.len(), need: 3 });
+                return Err(Failure::TooFewFrames {
+                    got: longest.len(),
+                    need: 3,
+                });
             }
             let axis = axis::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
-            let (w, res) = axis::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
+            let (w, res) =
+                axis::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
             Ok(Estimate {
                 omega: axis * w,
                 stickers: 1,
@@ -722,7 +767,9 @@ impl Measurer {
             Method::Paper => paper(),
             Method::Tls => tls(&tracks),
             Method::Rigid => rigid(&tracks),
-            Method::Auto => rigid(&tracks).or_else(|_| tls(&tracks)).or_else(|_| paper()),
+            Method::Auto => rigid(&tracks)
+                .or_else(|_| tls(&tracks))
+                .or_else(|_| paper()),
         };
         result.map_err(|e| match e {
             Failure::TooFewFrames { .. } | Failure::DegenerateFit { .. } if ambiguous > 0 => {
@@ -737,7 +784,10 @@ impl Measurer {
 ///
 /// # Errors
 /// [`MeasureError`] for bad options or mismatched frame sizes.
-pub fn measure_frames(frames: &[Frame], opts: MeasureOptions) -> Result<Vec<WindowResult>, MeasureError> {
+pub fn measure_frames(
+    frames: &[Frame],
+    opts: MeasureOptions,
+) -> Result<Vec<WindowResult>, MeasureError> {
     let mut m = Measurer::new(opts)?;
     let mut out = Vec::new();
     for f in frames {

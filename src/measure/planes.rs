@@ -1,6 +1,7 @@
-//! Image planes for measurement: a [`Frame`] split into `f32` colour planes
-//! in 8-bit units (0–255, whatever the file's bit depth), plus luminance,
-//! bilinear sampling and a 2× box downsample for coarse detection.
+//! Image access for measurement: a [`Frame`] seen in 8-bit units (0–255,
+//! whatever the file's bit depth) through [`Image`], converted on access,
+//! and [`Plane`]s of luminance for the coarse levels of detection. Both give
+//! bilinear sampling and 2× box downsampling through [`Luma`].
 
 use crate::frame::Frame;
 
@@ -21,99 +22,136 @@ impl Plane {
     pub fn at(&self, u: usize, v: usize) -> f32 {
         self.data[v * self.width + u]
     }
+}
 
-    /// Bilinear sample at pixel position `(u, v)` (pixel centres at integers);
-    /// `None` outside `[0, w − 1] × [0, h − 1]`.
+/// Read access to a luminance image (8-bit units), pixel centres at integers.
+pub trait Luma {
+    /// Width and height, pixels.
+    fn dims(&self) -> (usize, usize);
+
+    /// Luminance at integer pixel `(u, v)`; `u < width`, `v < height`.
+    fn luma(&self, u: usize, v: usize) -> f32;
+
+    /// Bilinear sample at `(u, v)`; `None` outside `[0, w − 1] × [0, h − 1]`.
     #[inline]
-    pub fn bilinear(&self, u: f64, v: f64) -> Option<f32> {
-        if !(u >= 0.0 && v >= 0.0 && u <= (self.width - 1) as f64 && v <= (self.height - 1) as f64) {
+    fn bilinear(&self, u: f64, v: f64) -> Option<f32> {
+        let (w, h) = self.dims();
+        if !(u >= 0.0 && v >= 0.0 && u <= (w - 1) as f64 && v <= (h - 1) as f64) {
             return None;
         }
-        let (u0, v0) = (u.floor() as usize, v.floor() as usize);
-        let (u1, v1) = ((u0 + 1).min(self.width - 1), (v0 + 1).min(self.height - 1));
+        let (u0, v0) = (u as usize, v as usize);
+        let (u1, v1) = ((u0 + 1).min(w - 1), (v0 + 1).min(h - 1));
         let (fu, fv) = ((u - u0 as f64) as f32, (v - v0 as f64) as f32);
-        let top = self.at(u0, v0) * (1.0 - fu) + self.at(u1, v0) * fu;
-        let bot = self.at(u0, v1) * (1.0 - fu) + self.at(u1, v1) * fu;
+        let top = self.luma(u0, v0) * (1.0 - fu) + self.luma(u1, v0) * fu;
+        let bot = self.luma(u0, v1) * (1.0 - fu) + self.luma(u1, v1) * fu;
         Some(top * (1.0 - fv) + bot * fv)
     }
 
     /// 2 × 2 box downsample (odd trailing row/column dropped). Pixel `(i, j)`
     /// of the result is centred on `(2i + 0.5, 2j + 0.5)` of the source.
-    pub fn half(&self) -> Plane {
-        let (w, h) = (self.width / 2, self.height / 2);
-        let mut data = Vec::with_capacity(w * h);
-        for j in 0..h {
-            let r0 = &self.data[2 * j * self.width..];
-            let r1 = &self.data[(2 * j + 1) * self.width..];
-            for i in 0..w {
-                data.push(0.25 * (r0[2 * i] + r0[2 * i + 1] + r1[2 * i] + r1[2 * i + 1]));
+    fn half(&self) -> Plane {
+        let (w, h) = self.dims();
+        let (w2, h2) = (w / 2, h / 2);
+        let mut data = Vec::with_capacity(w2 * h2);
+        for j in 0..h2 {
+            for i in 0..w2 {
+                let (u, v) = (2 * i, 2 * j);
+                data.push(
+                    0.25 * (self.luma(u, v)
+                        + self.luma(u + 1, v)
+                        + self.luma(u, v + 1)
+                        + self.luma(u + 1, v + 1)),
+                );
             }
         }
         Plane {
-            width: w,
-            height: h,
+            width: w2,
+            height: h2,
             data,
         }
     }
 }
 
-/// A frame as colour planes and luminance, 8-bit units.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Planes {
-    /// Red.
-    pub r: Plane,
-    /// Green.
-    pub g: Plane,
-    /// Blue.
-    pub b: Plane,
-    /// Luminance `(R + G + B) / 3`.
-    pub luma: Plane,
+impl Luma for Plane {
+    #[inline]
+    fn dims(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    #[inline]
+    fn luma(&self, u: usize, v: usize) -> f32 {
+        self.data[v * self.width + u]
+    }
 }
 
-impl Planes {
-    /// Splits a frame into planes scaled to 8-bit units.
-    pub fn from_frame(frame: &Frame) -> Planes {
-        let (w, h) = (frame.width as usize, frame.height as usize);
-        let k = 255.0 / frame.max_value() as f32;
-        let mut r = Vec::with_capacity(w * h);
-        let mut g = Vec::with_capacity(w * h);
-        let mut b = Vec::with_capacity(w * h);
-        let mut l = Vec::with_capacity(w * h);
-        for px in frame.data.chunks_exact(3) {
-            let (x, y, z) = (px[0] as f32 * k, px[1] as f32 * k, px[2] as f32 * k);
-            r.push(x);
-            g.push(y);
-            b.push(z);
-            l.push((x + y + z) * (1.0 / 3.0));
-        }
-        let plane = |data| Plane {
-            width: w,
-            height: h,
-            data,
-        };
-        Planes {
-            r: plane(r),
-            g: plane(g),
-            b: plane(b),
-            luma: plane(l),
+/// A frame seen in 8-bit units, converted on access, so that tracking and
+/// segmentation touch only the pixels around each sphere.
+#[derive(Debug, Clone, Copy)]
+pub struct Image<'a> {
+    frame: &'a Frame,
+    k: f32,
+}
+
+impl<'a> Image<'a> {
+    /// A view of `frame`.
+    pub fn new(frame: &'a Frame) -> Image<'a> {
+        Image {
+            frame,
+            k: 255.0 / frame.max_value() as f32,
         }
     }
 
-    /// Width, pixels.
-    pub fn width(&self) -> usize {
-        self.luma.width
-    }
-
-    /// Height, pixels.
-    pub fn height(&self) -> usize {
-        self.luma.height
-    }
-
-    /// RGB at pixel `(u, v)`.
+    /// RGB at pixel `(u, v)`, 8-bit units.
     #[inline]
     pub fn rgb(&self, u: usize, v: usize) -> [f32; 3] {
-        let i = v * self.luma.width + u;
-        [self.r.data[i], self.g.data[i], self.b.data[i]]
+        let i = (v * self.frame.width as usize + u) * 3;
+        let d = &self.frame.data[i..i + 3];
+        [
+            d[0] as f32 * self.k,
+            d[1] as f32 * self.k,
+            d[2] as f32 * self.k,
+        ]
+    }
+}
+
+impl Luma for Image<'_> {
+    #[inline]
+    fn dims(&self) -> (usize, usize) {
+        (self.frame.width as usize, self.frame.height as usize)
+    }
+
+    #[inline]
+    fn luma(&self, u: usize, v: usize) -> f32 {
+        let i = (v * self.frame.width as usize + u) * 3;
+        let d = &self.frame.data[i..i + 3];
+        (d[0] as u32 + d[1] as u32 + d[2] as u32) as f32 * (self.k / 3.0)
+    }
+
+    fn half(&self) -> Plane {
+        // Fused conversion and downsample straight from the samples.
+        let (w, h) = self.dims();
+        let (w2, h2) = (w / 2, h / 2);
+        let k = self.k / 12.0;
+        let d = &self.frame.data;
+        let mut data = Vec::with_capacity(w2 * h2);
+        for j in 0..h2 {
+            let r0 = &d[2 * j * w * 3..(2 * j + 1) * w * 3];
+            let r1 = &d[(2 * j + 1) * w * 3..(2 * j + 2) * w * 3];
+            for i in 0..w2 {
+                let o = 6 * i;
+                let s: u32 = r0[o..o + 6]
+                    .iter()
+                    .chain(&r1[o..o + 6])
+                    .map(|&x| x as u32)
+                    .sum();
+                data.push(s as f32 * k);
+            }
+        }
+        Plane {
+            width: w2,
+            height: h2,
+            data,
+        }
     }
 }
 
@@ -138,13 +176,17 @@ mod tests {
         let f = Frame {
             index: 0,
             time_s: 0.0,
-            width: 1,
-            height: 1,
+            width: 2,
+            height: 2,
             bit_depth: 16,
-            data: vec![65535, 0, 32768],
+            data: vec![65535, 0, 32768, 0, 0, 0, 0, 0, 0, 65535, 65535, 65535],
         };
-        let p = Planes::from_frame(&f);
-        assert_eq!(p.r.data[0], 255.0);
-        assert!((p.b.data[0] - 127.5).abs() < 0.01);
+        let img = Image::new(&f);
+        assert_eq!(img.rgb(0, 0)[0], 255.0);
+        assert!((img.rgb(0, 0)[2] - 127.5).abs() < 0.01);
+        assert!((img.luma(1, 1) - 255.0).abs() < 1e-3);
+        let half = img.half();
+        let expect = (255.0 + 127.5 + 3.0 * 255.0) / 12.0;
+        assert!((half.data[0] - expect).abs() < 0.01, "{}", half.data[0]);
     }
 }

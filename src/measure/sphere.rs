@@ -22,7 +22,7 @@
 use glam::DVec2;
 use nalgebra::{Matrix3, Vector3};
 
-use super::planes::Plane;
+use super::planes::{Luma, Plane};
 
 /// Which Hough accumulator to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,6 +130,22 @@ struct Edge {
     gv: f32,
 }
 
+/// The full-resolution luminance as a plane (for the finest octave).
+fn full_plane<L: Luma>(luma: &L) -> Plane {
+    let (w, h) = luma.dims();
+    let mut data = Vec::with_capacity(w * h);
+    for v in 0..h {
+        for u in 0..w {
+            data.push(luma.luma(u, v));
+        }
+    }
+    Plane {
+        width: w,
+        height: h,
+        data,
+    }
+}
+
 /// Sobel edges above `fraction` of the largest gradient magnitude.
 fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     let (w, h) = (p.width, p.height);
@@ -140,9 +156,14 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     let mut grads = vec![(0.0f32, 0.0f32); w * h];
     let mut max = 0.0f32;
     for v in 1..h - 1 {
-        let (a, b, c) = (&p.data[(v - 1) * w..v * w], &p.data[v * w..(v + 1) * w], &p.data[(v + 1) * w..(v + 2) * w]);
+        let (a, b, c) = (
+            &p.data[(v - 1) * w..v * w],
+            &p.data[v * w..(v + 1) * w],
+            &p.data[(v + 1) * w..(v + 2) * w],
+        );
         for u in 1..w - 1 {
-            let gu = (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
+            let gu =
+                (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
             let gv = (c[u - 1] + 2.0 * c[u] + c[u + 1]) - (a[u - 1] + 2.0 * a[u] + a[u + 1]);
             let m = gu * gu + gv * gv;
             mags[v * w + u] = m;
@@ -193,7 +214,14 @@ fn accumulate_gradient(w: usize, h: usize, edges: &[Edge], rmin: f32, rmax: f32)
 
 /// The paper's accumulator: every edge point votes its cone into (a, b, r);
 /// returns the cells of highest count (ties averaged) one circle at a time.
-fn paper_circles(w: usize, h: usize, edges: &[Edge], rmin: usize, rmax: usize, max: usize) -> Vec<(f64, f64, f64)> {
+fn paper_circles(
+    w: usize,
+    h: usize,
+    edges: &[Edge],
+    rmin: usize,
+    rmax: usize,
+    max: usize,
+) -> Vec<(f64, f64, f64)> {
     let nr = rmax - rmin + 1;
     let mut acc = vec![0u16; w * h * nr];
     for e in edges {
@@ -289,11 +317,12 @@ fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f3
     out
 }
 
-/// Radius (coarse pixels) best supported by edges around centre `(a, b)`:
-/// the distance histogram bin with most edges per unit circumference.
-fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<f32> {
+/// Radius (coarse pixels) best supported by edges around centre `(a, b)`,
+/// and how many radial edges lie within ±1 px of it: the distance histogram
+/// bin (3 px wide) with most edges whose gradient points along the radius.
+fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f32, usize)> {
     let n = (rmax - rmin).ceil() as usize + 2;
-    let mut hist = vec![0.0f32; n];
+    let mut hist = vec![0usize; n];
     for e in edges {
         let (du, dv) = (e.u - a, e.v - b);
         let d = (du * du + dv * dv).sqrt();
@@ -306,36 +335,59 @@ fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<f32
         }
         let i = ((d - rmin) + 0.5).floor().max(0.0) as usize;
         if i < n {
-            hist[i] += 1.0 / d;
+            hist[i] += 1;
         }
     }
-    let (best, &score) = hist
-        .iter()
-        .enumerate()
-        .max_by(|x, y| (x.1 + 0.0).total_cmp(y.1))?;
-    (score > 0.0).then_some(rmin + best as f32)
+    let score = |i: usize| {
+        hist[i] + if i > 0 { hist[i - 1] } else { 0 } + hist.get(i + 1).copied().unwrap_or(0)
+    };
+    let best = (0..n).max_by_key(|&i| (score(i), i))?;
+    (score(best) > 0).then_some((rmin + best as f32, score(best)))
 }
 
 /// Refines a circle at full resolution from its approximate centre and
 /// radius; `None` if too few limb rays find an edge.
-pub fn refine(luma: &Plane, center: DVec2, radius: f64, opts: &SphereOptions) -> Option<Circle> {
+pub fn refine<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    opts: &SphereOptions,
+) -> Option<Circle> {
+    refine_from(luma, center, radius, (0.25 * radius).clamp(3.0, 8.0), opts)
+}
+
+/// [`refine`] with the first pass searching `±band` px around the guess.
+fn refine_from<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    opts: &SphereOptions,
+) -> Option<Circle> {
     let mut c = Circle {
         center,
         radius,
         support: 0.0,
         rms: f64::INFINITY,
     };
-    // Two passes: a wide search band, then a narrow one around the first fit.
-    for half_band in [(0.25 * radius).clamp(3.0, 8.0), 2.5] {
-        c = refine_once(luma, c.center, c.radius, half_band, opts)?;
+    // Two passes: a wide search band, then a narrower one around the first fit.
+    for (half_band, precise) in [(band, false), (4.0, true)] {
+        c = refine_once(luma, c.center, c.radius, half_band, precise, opts)?;
     }
     Some(c)
 }
 
-fn refine_once(luma: &Plane, center: DVec2, radius: f64, band: f64, opts: &SphereOptions) -> Option<Circle> {
+fn refine_once<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    precise: bool,
+    opts: &SphereOptions,
+) -> Option<Circle> {
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, 1440);
     let step = 0.25;
-    let n = (2.0 * band / step) as usize + 1;
+    let n = ((2.0 * band / step) as usize + 1).min(255);
     let mut pts = Vec::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     for k in 0..rays {
@@ -356,24 +408,68 @@ fn refine_once(luma: &Plane, center: DVec2, radius: f64, band: f64, opts: &Spher
         if !ok {
             continue;
         }
-        // Step across 1 px (4 samples) to average noise; the steepest is the limb.
-        let mut best = (0usize, 0.0f32);
-        for i in 2..n - 2 {
-            let d = (prof[i + 2] - prof[i - 2]).abs();
-            if d > best.1 {
-                best = (i, d);
-            }
-        }
-        let (i, d) = best;
-        if d < opts.min_contrast || i < 3 || i + 3 >= n {
+        // The limb is the outermost place where the profile leaves the
+        // background level: shading (a terminator, a highlight) can make a
+        // steeper step further inside, never outside. Background level and
+        // noise come from the outer 1.5 px of the ray (neighbouring samples are
+        // correlated by the interpolation, hence the factor 2 on σ).
+        let outer = &prof[n - 6..];
+        let bg = outer.iter().sum::<f32>() / 6.0;
+        let sd = (outer.iter().map(|x| (x - bg) * (x - bg)).sum::<f32>() / 5.0).sqrt();
+        let thr = opts.min_contrast.max(8.0 * sd);
+        let Some(cross) = (0..n - 4).rev().find(|&i| (prof[i] - bg).abs() > thr) else {
+            continue;
+        };
+        // Steepest step across 1 px (4 samples) within ±1.5 px of the crossing.
+        let step_at = |i: usize| (prof[i + 2] - prof[i - 2]).abs();
+        let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
+        if lo > hi {
             continue;
         }
-        // Parabolic peak of |step| for the sub-sample position.
-        let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
-        let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
-        let denom = dm - 2.0 * d as f64 + dp;
-        let off = if denom.abs() > 1e-9 { (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5) } else { 0.0 };
-        let rho = radius - band + (i as f64 + off) * step;
+        let i = (lo..=hi)
+            .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
+            .unwrap_or(lo);
+        let d = step_at(i);
+        if d < opts.min_contrast {
+            continue;
+        }
+        // Sub-sample position: where the profile crosses half-way between the
+        // background and the level just inside the step (0.75–1.5 px in). This
+        // is less pulled inward than the steepest point by the Lambert
+        // brightening just inside a lit limb.
+        let rho = if !precise {
+            // Parabolic peak of |step| (coarse passes: robust to a poor guess).
+            let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
+            let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
+            let denom = dm - 2.0 * d as f64 + dp;
+            let off = if denom.abs() > 1e-9 {
+                (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            radius - band + (i as f64 + off) * step
+        } else if i >= 6 {
+            let inside = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+            let level = 0.5 * (inside + bg);
+            let sign = if inside > bg { 1.0 } else { -1.0 };
+            // First sample past the crossing, walking outward from inside the step.
+            let j =
+                (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0);
+            match j {
+                Some(j) if j > 0 => {
+                    let (a, b) = (prof[j - 1] - level, prof[j] - level);
+                    let t = if (a - b).abs() > 1e-6 {
+                        (a / (a - b)) as f64
+                    } else {
+                        0.5
+                    };
+                    radius - band + ((j - 1) as f64 + t.clamp(0.0, 1.0)) * step
+                }
+                _ => continue,
+            }
+        } else {
+            continue;
+        };
         pts.push(center + dir * rho);
     }
     let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
@@ -388,14 +484,24 @@ fn refine_once(luma: &Plane, center: DVec2, radius: f64, band: f64, opts: &Spher
         abs.sort_by(f64::total_cmp);
         let mad = abs[abs.len() / 2];
         let cut = (3.0 * 1.4826 * mad).max(0.5);
-        let keep: Vec<DVec2> = pts.iter().zip(&res).filter(|(_, r)| r.abs() <= cut).map(|(p, _)| *p).collect();
+        let keep: Vec<DVec2> = pts
+            .iter()
+            .zip(&res)
+            .filter(|(_, r)| r.abs() <= cut)
+            .map(|(p, _)| *p)
+            .collect();
         if keep.len() < min_pts {
             return None;
         }
         pts = keep;
         fit = fit_circle(&pts)?;
     }
-    let rms = (pts.iter().map(|p| ((*p - fit.0).length() - fit.1).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
+    let rms = (pts
+        .iter()
+        .map(|p| ((*p - fit.0).length() - fit.1).powi(2))
+        .sum::<f64>()
+        / pts.len() as f64)
+        .sqrt();
     Some(Circle {
         center: fit.0,
         radius: fit.1,
@@ -411,7 +517,12 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
         return None;
     }
     let mean = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
-    let scale = (pts.iter().map(|p| (*p - mean).length_squared()).sum::<f64>() / pts.len() as f64).sqrt();
+    let scale = (pts
+        .iter()
+        .map(|p| (*p - mean).length_squared())
+        .sum::<f64>()
+        / pts.len() as f64)
+        .sqrt();
     if scale <= 1e-12 {
         return None;
     }
@@ -457,6 +568,11 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 
 /// Finds every sphere in a frame's luminance.
 ///
+/// Radii are searched an octave at a time on an image pyramid: radii in
+/// `[4s, 8s]` px on the level downsampled `s`× (s = 1, 2, 4, …), so every
+/// octave costs about the same few votes per edge point, and large spheres
+/// are found on small images.
+///
 /// # Errors
 /// [`SphereError::NotFound`] with the best support reached, or
 /// [`SphereError::ImageTooSmall`].
@@ -475,71 +591,146 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 /// let found = detect(&Plane { width: w, height: h, data }, &SphereOptions::default()).unwrap();
 /// assert!((found[0].center.x - 20.3).abs() < 0.3 && (found[0].radius - 12.0).abs() < 0.5);
 /// ```
-pub fn detect(luma: &Plane, opts: &SphereOptions) -> Result<Vec<Circle>, SphereError> {
-    let (w, h) = (luma.width, luma.height);
+pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, SphereError> {
+    let (w, h) = luma.dims();
     let short = w.min(h);
     let (rmin, rmax) = opts.radius_px.unwrap_or((8.0, short as f64 / 2.0));
-    let rmin = rmin.max(2.0);
+    let rmin = rmin.max(3.0);
     if short < 8 || rmax < rmin {
-        return Err(SphereError::ImageTooSmall { width: w, height: h });
+        return Err(SphereError::ImageTooSmall {
+            width: w,
+            height: h,
+        });
     }
-    // Coarse level: halve until the short side fits the accumulator budget.
-    let budget = if opts.method == HoughMethod::Paper { 192 } else { 512 };
-    let mut coarse = luma.clone();
-    let mut scale = 1.0f64;
-    while coarse.width.min(coarse.height) > budget && rmin / (2.0 * scale) >= 3.0 {
-        coarse = coarse.half();
+    // The pyramid: (scale, plane); scale 1 only when radii below 8 px are wanted.
+    let mut pyramid: Vec<(f64, Plane)> = Vec::new();
+    if rmin < 8.0 {
+        pyramid.push((1.0, full_plane(luma)));
+    }
+    let mut scale = 2.0f64;
+    let mut plane = luma.half();
+    loop {
+        let done = 16.0 * scale >= rmax || short as f64 / (2.0 * scale) < 16.0;
+        let next = (!done).then(|| plane.half());
+        pyramid.push((scale, plane));
+        match next {
+            Some(p) => plane = p,
+            None => break,
+        }
         scale *= 2.0;
     }
-    // Coarse pixel i ↔ full pixel scale·i + (scale − 1)/2.
-    let to_full = |x: f64| x * scale + (scale - 1.0) / 2.0;
-    let (cw, ch) = (coarse.width, coarse.height);
-    let e = edges(&coarse, opts.edge_fraction);
-    let (crmin, crmax) = ((rmin / scale) as f32, (rmax / scale) as f32);
-    let mut candidates: Vec<(f64, f64, f64)> = Vec::new();
-    match opts.method {
-        HoughMethod::Gradient => {
-            let acc = accumulate_gradient(cw, ch, &e, crmin, crmax);
-            for (a, b, _) in peaks(&acc, cw, ch, 4 * opts.max_spheres) {
-                if let Some(r) = radius_at(&e, a as f32, b as f32, crmin, crmax) {
-                    candidates.push((a as f64, b as f64, r as f64));
+    // Candidates per level: (level index, u, v, r) in that level's pixels.
+    let mut candidates: Vec<(usize, f64, f64, f64)> = Vec::new();
+    for (k, (scale, plane)) in pyramid.iter().enumerate() {
+        // Each level searches radii of 4–16 of its pixels: octaves overlap.
+        let (lo, hi) = (4.0 * scale, 16.0 * scale);
+        if hi <= rmin || lo > rmax {
+            continue;
+        }
+        let (crmin, crmax) = (
+            (lo.max(rmin) / scale - 1.0).max(2.0),
+            hi.min(rmax) / scale + 1.0,
+        );
+        let e = edges(plane, opts.edge_fraction);
+        match opts.method {
+            HoughMethod::Gradient => {
+                let acc =
+                    accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
+                for (a, b, _) in peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres) {
+                    if let Some((r, count)) =
+                        radius_at(&e, a as f32, b as f32, crmin as f32, crmax as f32)
+                    {
+                        // Coarse support: radial edges on the circle vs its circumference.
+                        if (count as f64)
+                            >= 0.5 * opts.min_support * std::f64::consts::TAU * r as f64
+                        {
+                            candidates.push((k, a as f64, b as f64, r as f64));
+                        }
+                    }
                 }
             }
-        }
-        HoughMethod::Paper => {
-            candidates = paper_circles(cw, ch, &e, crmin.floor().max(2.0) as usize, crmax.ceil() as usize, opts.max_spheres);
-        }
-    }
-    // Refine every candidate, then accept largest first: a circle lying inside
-    // an accepted one is a sticker or a highlight on it, not a sphere.
-    let mut refined: Vec<Circle> = Vec::new();
-    let mut best_support = 0.0f64;
-    for (a, b, r) in candidates {
-        let (cu, cv, cr) = (to_full(a), to_full(b), r * scale);
-        if refined.iter().any(|f| (f.center - DVec2::new(cu, cv)).length() < 0.25 * f.radius.min(cr)) {
-            continue; // a second peak of a circle already refined
-        }
-        if let Some(c) = refine(luma, DVec2::new(cu, cv), cr, opts) {
-            if c.radius >= rmin * 0.9 && c.radius <= rmax * 1.1 {
-                best_support = best_support.max(c.support);
-                // A real limb is a clean circle; texture and sticker edges that
-                // happen to fit one scatter by a pixel or more.
-                if c.support >= opts.min_support && c.rms <= opts.max_rms_px {
-                    refined.push(c);
-                }
+            HoughMethod::Paper => {
+                let found = paper_circles(
+                    plane.width,
+                    plane.height,
+                    &e,
+                    crmin.floor() as usize,
+                    crmax.ceil() as usize,
+                    opts.max_spheres,
+                );
+                candidates.extend(found.into_iter().map(|(a, b, r)| (k, a, b, r)));
             }
         }
     }
-    refined.sort_by(|x, y| y.radius.total_cmp(&x.radius));
+    // Largest candidates first; a candidate whose centre lies inside an
+    // accepted sphere is a sticker or highlight on it (spheres do not
+    // interpenetrate, and one hidden that far is lost anyway), so it is
+    // skipped before paying for its refinement. Refinement runs coarse to
+    // fine: on the candidate's own level (cheap, and it rejects most false
+    // peaks), then on each finer level, then at full resolution.
+    let full = |k: usize, x: f64| x * pyramid[k].0 + (pyramid[k].0 - 1.0) / 2.0;
+    candidates.sort_by(|x, y| (y.3 * pyramid[y.0].0).total_cmp(&(x.3 * pyramid[x.0].0)));
     let mut found: Vec<Circle> = Vec::new();
-    for c in refined {
-        let inside = found.iter().any(|f| (f.center - c.center).length() + c.radius <= 1.1 * f.radius + 2.0);
-        let duplicate = found.iter().any(|f| (f.center - c.center).length() < 0.5 * f.radius.min(c.radius));
-        if !inside && !duplicate {
-            found.push(c);
+    let mut best_support = 0.0f64;
+    for (k, a, b, r) in candidates {
+        let (guess, gr) = (DVec2::new(full(k, a), full(k, b)), r * pyramid[k].0);
+        // (A failed try does not block a candidate of another level there:
+        // each level sees the same sphere at a different blur.)
+        if found
+            .iter()
+            .any(|f| (f.center - guess).length() < f.radius.max(0.5 * gr))
+        {
+            continue;
         }
-        if found.len() >= opts.max_spheres {
-            break;
+        let first = refine_once(
+            &pyramid[k].1,
+            DVec2::new(a, b),
+            r,
+            (0.35 * r).max(2.0),
+            false,
+            opts,
+        );
+        let Some(mut c) = first else {
+            continue;
+        };
+        let mut ok = true;
+        for j in (0..k).rev() {
+            // Level j has half the scale of level j + 1: x_j = 2 x_{j+1} + 0.5.
+            let ratio = pyramid[j + 1].0 / pyramid[j].0;
+            let center = c.center * ratio + DVec2::splat((ratio - 1.0) / 2.0);
+            let nx = refine_once(&pyramid[j].1, center, c.radius * ratio, 4.0, false, opts);
+            match nx {
+                Some(next) => c = next,
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let s0 = pyramid[0].0;
+        let center = c.center * s0 + DVec2::splat((s0 - 1.0) / 2.0);
+        let Some(c) = refine_from(luma, center, c.radius * s0, 4.0 + s0 / 2.0, opts) else {
+            continue;
+        };
+        if c.radius < rmin * 0.9 || c.radius > rmax * 1.1 {
+            continue;
+        }
+        best_support = best_support.max(c.support);
+        // A real limb is a clean circle; texture and sticker edges that
+        // happen to fit one scatter by a pixel or more.
+        if c.support >= opts.min_support
+            && c.rms <= opts.max_rms_px
+            && !found
+                .iter()
+                .any(|f| (f.center - c.center).length() < f.radius.max(c.radius))
+        {
+            found.push(c);
+            if found.len() >= opts.max_spheres {
+                break;
+            }
         }
     }
     if found.is_empty() {
@@ -553,7 +744,7 @@ pub fn detect(luma: &Plane, opts: &SphereOptions) -> Result<Vec<Circle>, SphereE
 
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.
-pub fn track(luma: &Plane, predicted: &Circle, opts: &SphereOptions) -> Option<Circle> {
+pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Option<Circle> {
     let c = refine(luma, predicted.center, predicted.radius, opts)?;
     let ok = c.support >= opts.min_support
         && (c.radius - predicted.radius).abs() < 0.15 * predicted.radius + 1.0
@@ -583,7 +774,11 @@ mod tests {
                 data[v * w + u] = 30.0 + 170.0 * cov as f32;
             }
         }
-        Plane { width: w, height: h, data }
+        Plane {
+            width: w,
+            height: h,
+            data,
+        }
     }
 
     #[test]
@@ -602,24 +797,44 @@ mod tests {
     fn gradient_and_paper_hough_find_an_off_centre_disk() {
         let p = disk(150, 110, 61.3, 47.8, 30.0);
         for method in [HoughMethod::Gradient, HoughMethod::Paper] {
-            let opts = SphereOptions { method, radius_px: Some((10.0, 50.0)), ..Default::default() };
+            let opts = SphereOptions {
+                method,
+                radius_px: Some((10.0, 50.0)),
+                ..Default::default()
+            };
             let c = detect(&p, &opts).unwrap();
             assert_eq!(c.len(), 1, "{method:?}: {c:?}");
-            assert!((c[0].center - DVec2::new(61.3, 47.8)).length() < 0.02, "{method:?}: {:?}", c[0]);
+            assert!(
+                (c[0].center - DVec2::new(61.3, 47.8)).length() < 0.02,
+                "{method:?}: {:?}",
+                c[0]
+            );
             assert!((c[0].radius - 30.0).abs() < 0.05, "{method:?}: {:?}", c[0]);
         }
     }
 
     #[test]
     fn blank_image_reports_not_found() {
-        let p = Plane { width: 64, height: 48, data: vec![17.0; 64 * 48] };
-        assert!(matches!(detect(&p, &SphereOptions::default()), Err(SphereError::NotFound { .. })));
+        let p = Plane {
+            width: 64,
+            height: 48,
+            data: vec![17.0; 64 * 48],
+        };
+        assert!(matches!(
+            detect(&p, &SphereOptions::default()),
+            Err(SphereError::NotFound { .. })
+        ));
     }
 
     #[test]
     fn tracking_follows_a_moved_disk() {
         let p = disk(120, 100, 52.0, 50.0, 25.0);
-        let prev = Circle { center: DVec2::new(49.0, 48.5), radius: 24.0, support: 1.0, rms: 0.0 };
+        let prev = Circle {
+            center: DVec2::new(49.0, 48.5),
+            radius: 24.0,
+            support: 1.0,
+            rms: 0.0,
+        };
         let c = track(&p, &prev, &SphereOptions::default()).unwrap();
         assert!((c.center - DVec2::new(52.0, 50.0)).length() < 0.02);
     }

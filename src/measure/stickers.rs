@@ -21,7 +21,7 @@
 use glam::{DVec2, DVec3};
 
 use super::lift::Lifter;
-use super::planes::Planes;
+use super::planes::{Image, Luma};
 use super::sphere::Circle;
 
 /// The colour condition for sticker pixels.
@@ -117,8 +117,13 @@ fn dominant(c: [f32; 3]) -> usize {
 }
 
 /// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`.
-pub fn mask(planes: &Planes, circle: &Circle, opts: &StickerOptions) -> (usize, usize, usize, usize, Vec<bool>) {
-    let (w, h) = (planes.width() as i64, planes.height() as i64);
+pub fn mask(
+    planes: &Image,
+    circle: &Circle,
+    opts: &StickerOptions,
+) -> (usize, usize, usize, usize, Vec<bool>) {
+    let (w, h) = planes.dims();
+    let (w, h) = (w as i64, h as i64);
     let r = circle.radius;
     let u0 = ((circle.center.x - r).floor() as i64).clamp(0, w - 1);
     let u1 = ((circle.center.x + r).ceil() as i64).clamp(0, w - 1);
@@ -207,7 +212,12 @@ pub fn label(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, u32) {
 }
 
 /// Segments the stickers on one sphere.
-pub fn stickers(planes: &Planes, circle: &Circle, lifter: &Lifter, opts: &StickerOptions) -> Vec<Blob> {
+pub fn stickers(
+    planes: &Image,
+    circle: &Circle,
+    lifter: &Lifter,
+    opts: &StickerOptions,
+) -> Vec<Blob> {
     let (u0, v0, w, h, m) = mask(planes, circle, opts);
     let (labels, n) = label(&m, w, h);
     struct Acc {
@@ -278,7 +288,10 @@ mod tests {
     #[test]
     fn chroma_rule_keeps_dark_sticker_pixels_and_rejects_highlights() {
         let target = [30.0, 160.0, 40.0];
-        let rule = ColorRule::Chroma { tolerance: 0.12, min_sum: 30.0 };
+        let rule = ColorRule::Chroma {
+            tolerance: 0.12,
+            min_sum: 30.0,
+        };
         assert!(is_sticker([6.0, 32.0, 8.0], target, &rule)); // same hue at 20 % brightness
         assert!(!is_sticker([240.0, 250.0, 240.0], target, &rule)); // near-white highlight
         let index = ColorRule::Index { c: 40.0 };

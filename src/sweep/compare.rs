@@ -7,7 +7,7 @@
 use glam::DVec3;
 
 use crate::geom::angle_between;
-use crate::measure::{Measurer, MeasureError, MeasureOptions, WindowResult};
+use crate::measure::{MeasureError, MeasureOptions, Measurer, WindowResult};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::truth::frame_truth;
@@ -32,7 +32,11 @@ pub struct Compared {
 ///
 /// # Errors
 /// [`MeasureError`] from the measurement's options.
-pub fn verify(scene: &Scene, opts: MeasureOptions, mut progress: impl FnMut(u32, u32)) -> Result<Vec<Compared>, MeasureError> {
+pub fn verify(
+    scene: &Scene,
+    opts: MeasureOptions,
+    mut progress: impl FnMut(u32, u32),
+) -> Result<Vec<Compared>, MeasureError> {
     let renderer = Renderer::new(scene);
     let mut m = Measurer::new(opts)?;
     let mut results = Vec::new();
@@ -54,7 +58,9 @@ pub fn verify(scene: &Scene, opts: MeasureOptions, mut progress: impl FnMut(u32,
                     .min_by(|a, b| a.0.total_cmp(&b.0))
                     .map(|x| x.1)
             });
-            let t_mid = 0.5 * (scene.camera.frame_time_s(r.frame_start) + scene.camera.frame_time_s(r.frame_end));
+            let t_mid = 0.5
+                * (scene.camera.frame_time_s(r.frame_start)
+                    + scene.camera.frame_time_s(r.frame_end));
             let truth_omega = k.map(|k| scene.omega_camera(k, t_mid));
             let (speed_error, axis_error) = match (&r.outcome, truth_omega) {
                 (Ok(e), Some(w)) if w.length() > 0.0 => (
@@ -88,5 +94,9 @@ pub fn quantile(xs: &[f64], q: f64) -> Option<f64> {
     v.sort_by(f64::total_cmp);
     let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
     let (i, f) = (pos.floor() as usize, pos - pos.floor());
-    Some(if i + 1 < v.len() { v[i] * (1.0 - f) + v[i + 1] * f } else { v[i] })
+    Some(if i + 1 < v.len() {
+        v[i] * (1.0 - f) + v[i + 1] * f
+    } else {
+        v[i]
+    })
 }

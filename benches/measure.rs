@@ -1,0 +1,75 @@
+//! Measurement speed: full-frame detection plus segmentation of a 1024×1024
+//! frame with one sphere of radius 100 px (target ≤ 2 ms on one core), and a
+//! tracked frame (target ≤ 0.3 ms).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use spinbench::measure::lift::Lifter;
+use spinbench::measure::planes::Image;
+use spinbench::measure::sphere::{SphereOptions, detect, track};
+use spinbench::measure::stickers::{StickerOptions, stickers};
+use spinbench::{Renderer, Scene};
+
+const SCENE: &str = r#"
+[camera]
+kind = "orthographic"
+width = 1024
+height = 1024
+mm_per_px = 0.2
+fps = 500
+frames = 2
+[[spheres]]
+diameter_mm = 40
+position_mm = [13, -7, 0]
+spin = { polar_deg = 35, rpm = 600 }
+[spheres.material]
+albedo = 0.92
+texture = "grain"
+grain_amplitude = 0.06
+grain_scale_mm = 0.6
+[[spheres.stickers]]
+count = 14
+diameter_mm = 5
+color = [0.08, 0.62, 0.12]
+[sensor]
+supersampling = 2
+read_noise_dn = 5
+"#;
+
+fn bench(c: &mut Criterion) {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let scene = Scene::from_toml(SCENE, None).unwrap();
+    let r = Renderer::new(&scene);
+    let (f0, f1) = (r.frame(0), r.frame(1));
+    let sphere = SphereOptions::default();
+    let st = StickerOptions::default();
+    c.bench_function("detect+segment 1024x1024 r=100px (1 core)", |b| {
+        b.iter(|| {
+            one.install(|| {
+                let p = Image::new(&f0);
+                let circles = detect(&p, &sphere).unwrap();
+                stickers(&p, &circles[0], &Lifter::Orthographic, &st).len()
+            })
+        })
+    });
+    let p0 = Image::new(&f0);
+    let first = detect(&p0, &sphere).unwrap()[0];
+    c.bench_function("tracked frame 1024x1024 r=100px (1 core)", |b| {
+        b.iter(|| {
+            one.install(|| {
+                let p = Image::new(&f1);
+                let c = track(&p, &first, &sphere).unwrap();
+                stickers(&p, &c, &Lifter::Orthographic, &st).len()
+            })
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = bench
+}
+criterion_main!(benches);
