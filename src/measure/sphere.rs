@@ -356,8 +356,9 @@ pub fn refine<L: Luma>(
     refine_from(luma, center, radius, (0.25 * radius).clamp(3.0, 8.0), opts)
 }
 
-/// [`refine`] with the first pass searching `±band` px around the guess.
-fn refine_from<L: Luma>(
+/// [`refine`] with the first pass searching `±band` px around the guess
+/// (use a wide band when the guess comes from a coarse level).
+pub fn refine_from<L: Luma>(
     luma: &L,
     center: DVec2,
     radius: f64,
@@ -386,8 +387,9 @@ fn refine_once<L: Luma>(
     opts: &SphereOptions,
 ) -> Option<Circle> {
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, 1440);
-    let step = 0.25;
-    let n = ((2.0 * band / step) as usize + 1).min(255);
+    // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
+    let step = (2.0 * band / 254.0).max(0.25);
+    let n = (2.0 * band / step) as usize + 1;
     let mut pts = Vec::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     for k in 0..rays {
@@ -665,9 +667,9 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
     // Largest candidates first; a candidate whose centre lies inside an
     // accepted sphere is a sticker or highlight on it (spheres do not
     // interpenetrate, and one hidden that far is lost anyway), so it is
-    // skipped before paying for its refinement. Refinement runs coarse to
-    // fine: on the candidate's own level (cheap, and it rejects most false
-    // peaks), then on each finer level, then at full resolution.
+    // skipped before paying for its refinement. Refinement runs on the
+    // candidate's own level first (cheap, and it rejects most false peaks),
+    // then at full resolution.
     let full = |k: usize, x: f64| x * pyramid[k].0 + (pyramid[k].0 - 1.0) / 2.0;
     candidates.sort_by(|x, y| (y.3 * pyramid[y.0].0).total_cmp(&(x.3 * pyramid[x.0].0)));
     let mut found: Vec<Circle> = Vec::new();
@@ -690,29 +692,15 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             false,
             opts,
         );
-        let Some(mut c) = first else {
+        let Some(c) = first else {
             continue;
         };
-        let mut ok = true;
-        for j in (0..k).rev() {
-            // Level j has half the scale of level j + 1: x_j = 2 x_{j+1} + 0.5.
-            let ratio = pyramid[j + 1].0 / pyramid[j].0;
-            let center = c.center * ratio + DVec2::splat((ratio - 1.0) / 2.0);
-            let nx = refine_once(&pyramid[j].1, center, c.radius * ratio, 4.0, false, opts);
-            match nx {
-                Some(next) => c = next,
-                None => {
-                    ok = false;
-                    break;
-                }
-            }
-        }
-        if !ok {
-            continue;
-        }
-        let s0 = pyramid[0].0;
+        // Straight to full resolution with a band that covers the coarse
+        // level's uncertainty (its pixel, and a tenth of the radius).
+        let s0 = pyramid[k].0;
         let center = c.center * s0 + DVec2::splat((s0 - 1.0) / 2.0);
-        let Some(c) = refine_from(luma, center, c.radius * s0, 4.0 + s0 / 2.0, opts) else {
+        let band = (1.5 * s0 + 0.1 * c.radius * s0).max(8.0);
+        let Some(c) = refine_from(luma, center, c.radius * s0, band, opts) else {
             continue;
         };
         if c.radius < rmin * 0.9 || c.radius > rmax * 1.1 {
