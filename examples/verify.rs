@@ -11,7 +11,7 @@ fn main() {
     for m in ["paper", "tls", "rigid", "auto"] {
         let mut o = MeasureOptions::new(scene.camera.fps);
         o.method = Method::parse(m).unwrap();
-        o.stickers.target = [color[0], color[1], color[2]];
+        o.stickers.targets = vec![[color[0], color[1], color[2]]];
         let t = std::time::Instant::now();
         let c = verify(&scene, o, |_, _| {}).unwrap();
         let se: Vec<f64> = c

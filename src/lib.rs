@@ -12,6 +12,8 @@
 //! - [`frame`]: one image plus its time, and image file formats.
 //! - [`measure`]: the paper's algorithm and better estimators beside it,
 //!   from frames (rendered or from a real camera) to ω per sphere per window.
+//! - [`input`]: a real camera's image sequence (folder or file list).
+//! - [`sweep`]: the only code that compares measurements with the truth.
 //!
 //! Conventions (pixels, frames, units) are in [`geom`].
 #![deny(missing_docs)]
@@ -19,6 +21,7 @@
 
 pub mod frame;
 pub mod geom;
+pub mod input;
 pub mod measure;
 pub mod render;
 pub mod scene;

@@ -1,47 +1,115 @@
 //! The `spinbench` command line. The only code that prints or exits.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use spinbench::frame::Frame;
+use spinbench::measure::lift::Lifter;
+use spinbench::measure::stickers::ColorRule;
+use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, Method};
 use spinbench::scene::Scene;
+use spinbench::sweep::compare::{median, verify};
 
 /// Exit codes (also listed in `--help` and the README).
 mod exit {
-    /// Bad command-line usage (clap's own code).
+    /// Bad command-line usage (clap's own code), or a flag out of range.
     pub const USAGE: u8 = 2;
     /// A scene file is unreadable or invalid.
     pub const SCENE: u8 = 3;
+    /// Input frames unreadable, truncated, of mixed sizes, or an empty folder.
+    pub const INPUT: u8 = 4;
     /// Output could not be written.
     pub const OUTPUT: u8 = 5;
+    /// `verify`: the scene's tolerance was exceeded.
+    pub const TOLERANCE: u8 = 6;
 }
+
+const EXIT_HELP: &str = "Exit codes: 0 success; 2 usage error or flag out of range; 3 bad scene file; \
+4 unreadable input frames (missing, truncated, mixed sizes, empty folder); 5 output not writable; \
+6 verify tolerance exceeded.";
+
+/// The embedded default scene (the paper's calibration rig).
+const DEFAULT_SCENE: &str = include_str!("../scenes/calibration_motor.toml");
 
 #[derive(Parser)]
 #[command(
     name = "spinbench",
     version,
     about = "Validate and tune image-based 3D angular velocity measurement of spheres (Lin & Yang)",
-    after_help = "Exit codes: 0 success, 2 usage error, 3 bad scene file, 5 output not writable."
+    after_help = EXIT_HELP
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+#[derive(clap::Args)]
+struct MethodArgs {
+    /// Estimator: paper (Lin & Yang eq. 1-2), tls, rigid or auto.
+    #[arg(long, default_value = "auto", value_parser = ["paper", "tls", "rigid", "auto"])]
+    method: String,
+    /// Frames per window (the paper uses up to 5).
+    #[arg(long, default_value_t = 5)]
+    window: usize,
+    /// Sticker pixel rule: chroma (survives shading) or index (the paper's R > G + C, R > B + C).
+    #[arg(long, default_value = "chroma", value_parser = ["chroma", "index"])]
+    rule: String,
+    /// Threshold C of the paper's index rule, 8-bit units.
+    #[arg(long, default_value_t = 40.0)]
+    index_c: f32,
+    /// Sphere radius range in pixels, MIN:MAX (default 8 to half the short side).
+    #[arg(long, value_name = "MIN:MAX")]
+    radius_px: Option<String>,
+    /// Pinhole focal length in pixels (focal length / pixel pitch): exact
+    /// back-projection instead of the paper's orthographic lift.
+    #[arg(long)]
+    focal_px: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene to frames plus exact ground truth.
+    /// Render a scene to frames plus exact ground truth (default: the embedded calibration scene).
     Render {
-        /// Scene file (TOML).
-        scene: PathBuf,
+        /// Scene file (TOML); omit for the embedded calibration_motor scene.
+        scene: Option<PathBuf>,
         /// Output folder (created if missing).
         #[arg(long)]
         out: PathBuf,
         /// Render only the first N frames.
         #[arg(long)]
         frames: Option<u32>,
+    },
+    /// Measure omega per sphere per window on a real (or rendered) image sequence.
+    Measure {
+        /// A folder of frames (natural order, non-images skipped) or image files.
+        #[arg(required = true)]
+        frames: Vec<PathBuf>,
+        /// Frame rate of the recording, frames per second.
+        #[arg(long)]
+        fps: f64,
+        /// Sticker colour: red, green, blue or R,G,B (0-255); repeat for several.
+        #[arg(long = "sticker-color", required = true)]
+        sticker_color: Vec<String>,
+        #[command(flatten)]
+        method: MethodArgs,
+        /// Output CSV (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Render a scene in memory, measure it and compare with the truth.
+    Verify {
+        /// Scene file (TOML); omit for the embedded calibration_motor scene.
+        scene: Option<PathBuf>,
+        /// Sticker colour(s) to look for (default: the scene's sticker colours).
+        #[arg(long = "sticker-color")]
+        sticker_color: Vec<String>,
+        #[command(flatten)]
+        method: MethodArgs,
     },
 }
 
@@ -55,6 +123,290 @@ fn progress_bar(total: u64, what: &str) -> ProgressBar {
     pb
 }
 
+fn fail(code: u8, msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::from(code)
+}
+
+fn parse_color(s: &str) -> Result<[f32; 3], String> {
+    match s.to_ascii_lowercase().as_str() {
+        "red" => Ok([200.0, 30.0, 30.0]),
+        "green" => Ok([30.0, 160.0, 40.0]),
+        "blue" => Ok([30.0, 60.0, 200.0]),
+        other => {
+            let v: Vec<f32> = other
+                .split(',')
+                .map(|x| x.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("--sticker-color {s}: expected red, green, blue or R,G,B"))?;
+            if v.len() != 3
+                || v.iter().any(|c| !(0.0..=255.0).contains(c))
+                || v.iter().sum::<f32>() <= 0.0
+            {
+                return Err(format!(
+                    "--sticker-color {s}: expected three values in 0-255, not all 0"
+                ));
+            }
+            Ok([v[0], v[1], v[2]])
+        }
+    }
+}
+
+fn options(fps: f64, m: &MethodArgs, colors: Vec<[f32; 3]>) -> Result<MeasureOptions, String> {
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(format!("--fps must be > 0, got {fps}"));
+    }
+    if m.window < 2 {
+        return Err(format!("--window must be >= 2, got {}", m.window));
+    }
+    let mut o = MeasureOptions::new(fps);
+    o.window = m.window;
+    o.method = Method::parse(&m.method).ok_or_else(|| format!("unknown --method {}", m.method))?;
+    o.stickers.targets = colors;
+    if m.rule == "index" {
+        o.stickers.rule = ColorRule::Index { c: m.index_c };
+    }
+    if let Some(r) = &m.radius_px {
+        let parts: Vec<f64> = r
+            .split(':')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("--radius-px {r}: expected MIN:MAX in pixels"))?;
+        if parts.len() != 2 || !(parts[0] > 0.0 && parts[1] >= parts[0]) {
+            return Err(format!("--radius-px {r}: expected 0 < MIN <= MAX"));
+        }
+        o.sphere.radius_px = Some((parts[0], parts[1]));
+    }
+    if let Some(f) = m.focal_px {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(format!("--focal-px must be > 0, got {f}"));
+        }
+        // The principal point is set per frame size below.
+        o.lifter = Lifter::Pinhole {
+            focal_px: f,
+            cx: f64::NAN,
+            cy: f64::NAN,
+        };
+    }
+    Ok(o)
+}
+
+fn load_scene(path: &Option<PathBuf>) -> Result<Scene, String> {
+    match path {
+        Some(p) => Scene::load(p).map_err(|e| e.to_string()),
+        None => {
+            Scene::from_toml(DEFAULT_SCENE, Some("calibration_motor")).map_err(|e| e.to_string())
+        }
+    }
+}
+
+fn run_measure(
+    frames: &[PathBuf],
+    fps: f64,
+    colors: &[String],
+    m: &MethodArgs,
+    out: &Option<PathBuf>,
+) -> ExitCode {
+    let targets = match colors
+        .iter()
+        .map(|c| parse_color(c))
+        .collect::<Result<Vec<_>, _>>()
+    {
+        Ok(t) => t,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let mut opts = match options(fps, m, targets) {
+        Ok(o) => o,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let files = match spinbench::input::list_frames(frames) {
+        Ok(f) => f,
+        Err(e) => return fail(exit::INPUT, e),
+    };
+    let mut sink: Box<dyn Write> = match out {
+        Some(p) => match File::create(p) {
+            Ok(f) => Box::new(BufWriter::new(f)),
+            Err(e) => return fail(exit::OUTPUT, format!("{}: {e}", p.display())),
+        },
+        None => Box::new(BufWriter::new(std::io::stdout())),
+    };
+    let write_err = |e: std::io::Error| {
+        let name = out
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "stdout".into());
+        fail(exit::OUTPUT, format!("{name}: {e}"))
+    };
+    if let Err(e) = writeln!(sink, "{CSV_HEADER}").and_then(|_| sink.flush()) {
+        return write_err(e);
+    }
+    let pb = progress_bar(files.len() as u64, "measure");
+    if out.is_none() || files.len() < 50 {
+        pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut measurer: Option<Measurer> = None;
+    for (i, path) in files.iter().enumerate() {
+        let frame = match Frame::load(path, i as u32, i as f64 / fps) {
+            Ok(f) => f,
+            Err(e) => {
+                pb.finish_and_clear();
+                return fail(exit::INPUT, e);
+            }
+        };
+        if measurer.is_none() {
+            if let Lifter::Pinhole { focal_px, .. } = opts.lifter {
+                let (cx, cy) = spinbench::geom::principal_point(frame.width, frame.height);
+                opts.lifter = Lifter::Pinhole { focal_px, cx, cy };
+            }
+            measurer = match Measurer::new(opts.clone()) {
+                Ok(m) => Some(m),
+                Err(e) => return fail(exit::USAGE, e),
+            };
+        }
+        let Some(m) = measurer.as_mut() else { continue };
+        let rows = match m.push(&frame) {
+            Ok(r) => r,
+            Err(e) => {
+                pb.finish_and_clear();
+                return fail(exit::INPUT, format!("{}: {e}", path.display()));
+            }
+        };
+        // Each row is written and flushed as soon as it exists.
+        for r in rows {
+            if let Err(e) = writeln!(sink, "{}", r.csv_row()).and_then(|_| sink.flush()) {
+                return write_err(e);
+            }
+        }
+        pb.inc(1);
+    }
+    if let Some(m) = &measurer {
+        for r in m.finish() {
+            if let Err(e) = writeln!(sink, "{}", r.csv_row()).and_then(|_| sink.flush()) {
+                return write_err(e);
+            }
+        }
+    }
+    pb.finish_and_clear();
+    ExitCode::SUCCESS
+}
+
+fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCode {
+    let scene = match load_scene(scene) {
+        Ok(s) => s,
+        Err(e) => return fail(exit::SCENE, e),
+    };
+    let mut targets = match colors
+        .iter()
+        .map(|c| parse_color(c))
+        .collect::<Result<Vec<_>, _>>()
+    {
+        Ok(t) => t,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    if targets.is_empty() {
+        // The experimentalist knows the colours glued on: take the scene's.
+        for s in &scene.spheres {
+            for k in &s.stickers {
+                let c = [
+                    (k.color.x * 255.0) as f32,
+                    (k.color.y * 255.0) as f32,
+                    (k.color.z * 255.0) as f32,
+                ];
+                if !targets.contains(&c) {
+                    targets.push(c);
+                }
+            }
+        }
+    }
+    let mut opts = match options(scene.camera.fps, m, targets) {
+        Ok(o) => o,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    if let Lifter::Pinhole { focal_px, .. } = opts.lifter {
+        let (cx, cy) = spinbench::geom::principal_point(scene.camera.width, scene.camera.height);
+        opts.lifter = Lifter::Pinhole { focal_px, cx, cy };
+    }
+    let pb = progress_bar(scene.camera.frames as u64, "verify");
+    let compared = match verify(&scene, opts, |d, _| pb.set_position(d as u64)) {
+        Ok(c) => c,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    pb.finish_and_clear();
+    println!(
+        "scene {} ({} frames, method {}): tolerance |omega| {:.2} %, axis {:.2} deg",
+        scene.name,
+        scene.camera.frames,
+        m.method,
+        100.0 * scene.tolerance.omega_rel,
+        scene.tolerance.axis_rad.to_degrees()
+    );
+    println!(
+        "sphere  windows  ok  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures"
+    );
+    let mut pass = true;
+    for k in 0..scene.spheres.len() {
+        let mine: Vec<_> = compared
+            .iter()
+            .filter(|c| c.truth_sphere == Some(k))
+            .collect();
+        let speed: Vec<f64> = mine
+            .iter()
+            .filter_map(|c| c.speed_error.map(f64::abs))
+            .collect();
+        let axis: Vec<f64> = mine
+            .iter()
+            .filter_map(|c| c.axis_error.map(f64::to_degrees))
+            .collect();
+        let mut fails: Vec<(String, usize)> = Vec::new();
+        for c in &mine {
+            if let Err(f) = &c.result.outcome {
+                match fails.iter_mut().find(|(n, _)| n == f.name()) {
+                    Some(x) => x.1 += 1,
+                    None => fails.push((f.name().to_string(), 1)),
+                }
+            }
+        }
+        let worst = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
+        let (ms, ma) = (median(&speed), median(&axis));
+        let ok = matches!((ms, ma), (Some(s), Some(a)) if s <= scene.tolerance.omega_rel && a <= scene.tolerance.axis_rad.to_degrees());
+        pass &= ok;
+        println!(
+            "{k:>6}  {:>7}  {:>2}  {:>13}  {:>12}  {:>15}  {:>14}  {}",
+            mine.len(),
+            speed.len(),
+            ms.map(|x| format!("{:.3}", 100.0 * x))
+                .unwrap_or_else(|| "-".into()),
+            if speed.is_empty() {
+                "-".into()
+            } else {
+                format!("{:.3}", 100.0 * worst(&speed))
+            },
+            ma.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into()),
+            if axis.is_empty() {
+                "-".into()
+            } else {
+                format!("{:.3}", worst(&axis))
+            },
+            if fails.is_empty() {
+                "-".to_string()
+            } else {
+                fails
+                    .iter()
+                    .map(|(n, c)| format!("{n}:{c}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            }
+        );
+    }
+    if pass {
+        println!("PASS");
+        ExitCode::SUCCESS
+    } else {
+        println!("FAIL: tolerance exceeded (or no successful window) for at least one sphere");
+        ExitCode::from(exit::TOLERANCE)
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -65,12 +417,9 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Render { scene, out, frames } => {
-            let mut scene = match Scene::load(&scene) {
+            let mut scene = match load_scene(&scene) {
                 Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(exit::SCENE);
-                }
+                Err(e) => return fail(exit::SCENE, e),
             };
             if let Some(n) = frames {
                 scene.camera.frames = n.clamp(1, scene.camera.frames);
@@ -89,11 +438,20 @@ fn main() -> ExitCode {
                     );
                     ExitCode::SUCCESS
                 }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(exit::OUTPUT)
-                }
+                Err(e) => fail(exit::OUTPUT, e),
             }
         }
+        Command::Measure {
+            frames,
+            fps,
+            sticker_color,
+            method,
+            out,
+        } => run_measure(&frames, fps, &sticker_color, &method, &out),
+        Command::Verify {
+            scene,
+            sticker_color,
+            method,
+        } => run_verify(&scene, &sticker_color, &method),
     }
 }

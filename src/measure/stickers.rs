@@ -45,8 +45,9 @@ pub enum ColorRule {
 /// Options of sticker segmentation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StickerOptions {
-    /// Target sticker colour, RGB 0–255. Default green `(30, 160, 40)`.
-    pub target: [f32; 3],
+    /// Target sticker colours, RGB 0–255; a pixel matching any of them is a
+    /// sticker pixel. Default one green `(30, 160, 40)`.
+    pub targets: Vec<[f32; 3]>,
     /// Colour condition. Default `Chroma { tolerance: 0.12, min_sum: 30 }`.
     pub rule: ColorRule,
     /// Blobs smaller than this many pixels are dropped as specks. Default 6.
@@ -59,7 +60,7 @@ pub struct StickerOptions {
 impl Default for StickerOptions {
     fn default() -> Self {
         StickerOptions {
-            target: [30.0, 160.0, 40.0],
+            targets: vec![[30.0, 160.0, 40.0]],
             rule: ColorRule::Chroma {
                 tolerance: 0.12,
                 min_sum: 30.0,
@@ -139,7 +140,8 @@ pub fn mask(
             let u = u0 as usize + i;
             let du = u as f64 - circle.center.x;
             if du * du + dv * dv < r2 {
-                m[j * bw + i] = is_sticker(planes.rgb(u, v), opts.target, &opts.rule);
+                let rgb = planes.rgb(u, v);
+                m[j * bw + i] = opts.targets.iter().any(|t| is_sticker(rgb, *t, &opts.rule));
             }
         }
     }

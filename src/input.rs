@@ -1,0 +1,162 @@
+//! Frame sequences from files: a folder or a list of image paths.
+//!
+//! Takes the paths a user gives, gives the ordered list of image files to
+//! read one at a time (so only the current frame is in memory). A folder is
+//! read in natural sort order (`frame_2` before `frame_10`); files that are
+//! not images by extension (a camera's `.cih` metadata, `.txt`, `.csv`) are
+//! skipped. Explicit file paths are kept in the order given.
+
+use std::cmp::Ordering;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Image file extensions read as frames (case-insensitive).
+pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];
+
+/// Why a sequence could not be listed.
+#[derive(Debug)]
+pub enum InputError {
+    /// Occurs when a given path does not exist or cannot be read.
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Occurs when a folder holds no image files.
+    EmptyFolder(PathBuf),
+    /// Occurs when no path was given at all.
+    NoInput,
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            InputError::EmptyFolder(p) => write!(
+                f,
+                "{}: no image files (looked for {})",
+                p.display(),
+                IMAGE_EXTENSIONS.join(", ")
+            ),
+            InputError::NoInput => write!(f, "no frames given"),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Whether `path` has an image extension.
+pub fn is_image(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| IMAGE_EXTENSIONS.iter().any(|x| x.eq_ignore_ascii_case(e)))
+        .unwrap_or(false)
+}
+
+/// Natural order of two strings: runs of digits compare as numbers.
+pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
+    loop {
+        match (x.first(), y.first()) {
+            (None, None) => return Ordering::Equal,
+            (None, _) => return Ordering::Less,
+            (_, None) => return Ordering::Greater,
+            (Some(c), Some(d)) if c.is_ascii_digit() && d.is_ascii_digit() => {
+                let lx = x.iter().take_while(|c| c.is_ascii_digit()).count();
+                let ly = y.iter().take_while(|c| c.is_ascii_digit()).count();
+                let (nx, ny) = (&x[..lx], &y[..ly]);
+                // Compare without leading zeros by length, then digits, then zeros.
+                let tx = nx.iter().skip_while(|&&c| c == b'0').count();
+                let ty = ny.iter().skip_while(|&&c| c == b'0').count();
+                let o = tx
+                    .cmp(&ty)
+                    .then_with(|| nx[lx - tx..].cmp(&ny[ly - ty..]))
+                    .then_with(|| lx.cmp(&ly));
+                if o != Ordering::Equal {
+                    return o;
+                }
+                x = &x[lx..];
+                y = &y[ly..];
+            }
+            (Some(c), Some(d)) => {
+                if c != d {
+                    return c.cmp(d);
+                }
+                x = &x[1..];
+                y = &y[1..];
+            }
+        }
+    }
+}
+
+/// The image files of a sequence given as folders and/or files.
+///
+/// # Errors
+/// [`InputError`] for a missing path, an unreadable or image-less folder, or
+/// no paths.
+pub fn list_frames(paths: &[PathBuf]) -> Result<Vec<PathBuf>, InputError> {
+    if paths.is_empty() {
+        return Err(InputError::NoInput);
+    }
+    let mut out = Vec::new();
+    for p in paths {
+        let meta = std::fs::metadata(p).map_err(|source| InputError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        if meta.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|source| InputError::Io {
+                    path: p.clone(),
+                    source,
+                })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && is_image(f))
+                .collect();
+            if files.is_empty() {
+                return Err(InputError::EmptyFolder(p.clone()));
+            }
+            files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn natural_order_compares_numbers() {
+        let mut v = vec!["f10.png", "f2.png", "f1.png", "f02.png", "g1.png"];
+        v.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(v, vec!["f1.png", "f2.png", "f02.png", "f10.png", "g1.png"]);
+    }
+
+    #[test]
+    fn folders_skip_non_images_and_empty_ones_are_errors() {
+        let d = tempfile::tempdir().unwrap();
+        for n in ["b_10.png", "b_9.TIF", "notes.txt", "cam.cih"] {
+            std::fs::write(d.path().join(n), b"x").unwrap();
+        }
+        let l = list_frames(&[d.path().to_path_buf()]).unwrap();
+        let names: Vec<_> = l
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, vec!["b_9.TIF", "b_10.png"]);
+        let e = tempfile::tempdir().unwrap();
+        assert!(matches!(
+            list_frames(&[e.path().to_path_buf()]),
+            Err(InputError::EmptyFolder(_))
+        ));
+        assert!(matches!(
+            list_frames(&[e.path().join("missing")]),
+            Err(InputError::Io { .. })
+        ));
+    }
+}
