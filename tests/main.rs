@@ -1,5 +1,6 @@
 //! spinbench's one integration-test binary, built from modules (after ripgrep).
 
 mod helpers;
+mod measure_roundtrip;
 mod render_roundtrip;
 mod scenes;

@@ -172,33 +172,37 @@ pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
 }
 
 /// Signed angular speed about `axis` (rad/s) by a least-squares slope of the
-/// cumulated swept angle against time, every track with its own intercept;
-/// also the RMS angle residual (rad).
+/// cumulated swept angle against time, every track with its own intercept
+/// and weighted by its squared lever arm about the axis; also the RMS angle
+/// residual (rad).
 ///
 /// # Errors
 /// [`FitError::TooFewPoints`] when no track has two positions.
 pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
-    // Per track: (t, cumulative angle) samples.
-    let mut series: Vec<Vec<(f64, f64)>> = Vec::new();
+    // Per track: (t, cumulative angle) samples, and its weight: the squared
+    // lever arm |p − (p·n)n|², since a sticker's angle noise grows as it
+    // nears the axis (position noise / lever arm).
+    let mut series: Vec<(Vec<(f64, f64)>, f64)> = Vec::new();
     for t in tracks.iter().filter(|t| t.len() >= 2) {
         let mut phi = 0.0;
         let mut s = vec![(t[0].0, 0.0)];
+        let mut arm = 0.0;
         for w in t.windows(2) {
             let a = w[0].1 - axis * w[0].1.dot(axis);
             let b = w[1].1 - axis * w[1].1.dot(axis);
             phi += a.cross(b).dot(axis).atan2(a.dot(b));
+            arm += a.length_squared();
             s.push((w[1].0, phi));
         }
-        series.push(s);
+        series.push((s, arm / (t.len() - 1) as f64));
     }
     if series.is_empty() {
         return Err(FitError::TooFewPoints { got: 0, need: 2 });
     }
-    // Pooled slope: Σ(t − t̄_k)(φ − φ̄_k) / Σ(t − t̄_k)².
-    let (mut num, mut den) = (0.0, 0.0);
+    // Weighted pooled slope: Σ w_k (t − t̄_k)(φ − φ̄_k) / Σ w_k (t − t̄_k)².
     let means: Vec<(f64, f64)> = series
         .iter()
-        .map(|s| {
+        .map(|(s, _)| {
             let n = s.len() as f64;
             (
                 s.iter().map(|x| x.0).sum::<f64>() / n,
@@ -206,10 +210,11 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
             )
         })
         .collect();
-    for (s, (tm, pm)) in series.iter().zip(&means) {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((s, wk), (tm, pm)) in series.iter().zip(&means) {
         for (t, p) in s {
-            num += (t - tm) * (p - pm);
-            den += (t - tm) * (t - tm);
+            num += wk * (t - tm) * (p - pm);
+            den += wk * (t - tm) * (t - tm);
         }
     }
     if den <= 0.0 {
@@ -217,7 +222,7 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
     }
     let w = num / den;
     let (mut ss, mut n) = (0.0, 0usize);
-    for (s, (tm, pm)) in series.iter().zip(&means) {
+    for ((s, _), (tm, pm)) in series.iter().zip(&means) {
         for (t, p) in s {
             ss += (p - pm - w * (t - tm)).powi(2);
             n += 1;

@@ -20,8 +20,10 @@
 //!   and every track;
 //! - stickers cut by the limb are left out of every fit (their centres are
 //!   biased whatever the estimator);
-//! - `auto` takes `rigid` when two or more stickers are tracked across the
-//!   window's frame pairs, else `tls`, else `paper`.
+//! - `auto` takes `tls` (it pools every position of the window), else
+//!   `rigid` (two frames suffice), else `paper`. With few stickers per frame
+//!   pair, `rigid`'s per-pair rotations are noisy (a seeded case: 9.6 % for
+//!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
 pub mod axis;
 pub mod lift;
@@ -767,8 +769,8 @@ impl Measurer {
             Method::Paper => paper(),
             Method::Tls => tls(&tracks),
             Method::Rigid => rigid(&tracks),
-            Method::Auto => rigid(&tracks)
-                .or_else(|_| tls(&tracks))
+            Method::Auto => tls(&tracks)
+                .or_else(|_| rigid(&tracks))
                 .or_else(|_| paper()),
         };
         result.map_err(|e| match e {

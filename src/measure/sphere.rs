@@ -386,7 +386,12 @@ fn refine_once<L: Luma>(
     precise: bool,
     opts: &SphereOptions,
 ) -> Option<Circle> {
-    let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, 1440);
+    // One ray per 1.5 px of limb; coarse passes only need a rough circle.
+    let max_rays = if precise { 1440 } else { 256 };
+    let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
+    let thr = opts
+        .min_contrast
+        .max(4.0 * noise_sigma(luma, center, radius + 0.8 * band));
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
@@ -412,14 +417,14 @@ fn refine_once<L: Luma>(
         }
         // The limb is the outermost place where the profile leaves the
         // background level: shading (a terminator, a highlight) can make a
-        // steeper step further inside, never outside. Background level and
-        // noise come from the outer 1.5 px of the ray (neighbouring samples are
-        // correlated by the interpolation, hence the factor 2 on σ).
-        let outer = &prof[n - 6..];
-        let bg = outer.iter().sum::<f32>() / 6.0;
-        let sd = (outer.iter().map(|x| (x - bg) * (x - bg)).sum::<f32>() / 5.0).sqrt();
-        let thr = opts.min_contrast.max(8.0 * sd);
-        let Some(cross) = (0..n - 4).rev().find(|&i| (prof[i] - bg).abs() > thr) else {
+        // steeper step further inside, never outside. The background level is
+        // the mean of the ray's outer 1.5 px; leaving it means the 1 px running
+        // mean differs from it by more than 4 σ of the image noise.
+        let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+        let Some(cross) = (1..n - 6).rev().find(|&i| {
+            let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
+            (m - bg).abs() > thr
+        }) else {
             continue;
         };
         // Steepest step across 1 px (4 samples) within ±1.5 px of the crossing.
@@ -510,6 +515,27 @@ fn refine_once<L: Luma>(
         support: pts.len() as f64 / rays as f64,
         rms,
     })
+}
+
+/// Robust σ of the image noise on a ring of radius `r` around `center`:
+/// 1.4826 · median |I(u+1, v) − I(u, v)| / √2 over up to 256 pixels.
+fn noise_sigma<L: Luma>(luma: &L, center: DVec2, r: f64) -> f32 {
+    let (w, h) = luma.dims();
+    let mut d: Vec<f32> = (0..256)
+        .filter_map(|k| {
+            let t = k as f64 / 256.0 * std::f64::consts::TAU;
+            let (u, v) = (center.x + r * t.cos(), center.y + r * t.sin());
+            (u >= 0.0 && v >= 0.0 && (u as usize) + 1 < w && (v as usize) < h).then(|| {
+                let (u, v) = (u as usize, v as usize);
+                (luma.luma(u + 1, v) - luma.luma(u, v)).abs()
+            })
+        })
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    d.sort_by(f32::total_cmp);
+    1.4826 * d[d.len() / 2] / std::f32::consts::SQRT_2
 }
 
 /// Least-squares circle through points: algebraic (Kåsa) fit on centred,
@@ -700,7 +726,8 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         let s0 = pyramid[k].0;
         let center = c.center * s0 + DVec2::splat((s0 - 1.0) / 2.0);
         let band = (1.5 * s0 + 0.1 * c.radius * s0).max(8.0);
-        let Some(c) = refine_from(luma, center, c.radius * s0, band, opts) else {
+        let fin = refine_from(luma, center, c.radius * s0, band, opts);
+        let Some(c) = fin else {
             continue;
         };
         if c.radius < rmin * 0.9 || c.radius > rmax * 1.1 {

@@ -55,6 +55,12 @@ pub struct StickerOptions {
     /// A blob with a pixel farther than `radius − limb_margin_px` from the
     /// centre is flagged as cut by the limb. Default 1.5.
     pub limb_margin_px: f64,
+    /// A blob whose surface centre is farther than this from the view
+    /// direction is flagged too, degrees. Default 72. Near the limb the
+    /// shading is dark enough that a sticker's last pixels fail the colour
+    /// rule before the limb is reached, so the pixel test alone misses
+    /// stickers that are partly hidden.
+    pub max_view_angle_deg: f64,
 }
 
 impl Default for StickerOptions {
@@ -67,6 +73,7 @@ impl Default for StickerOptions {
             },
             min_area_px: 6,
             limb_margin_px: 1.5,
+            max_view_angle_deg: 72.0,
         }
     }
 }
@@ -262,12 +269,16 @@ pub fn stickers(
         .filter(|a| a.n >= opts.min_area_px)
         .map(|a| {
             let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
+            let surface_dir = a.dir.normalize_or_zero();
+            let mean_dir = lifter.direction(circle, mean);
+            let view = lifter.direction(circle, circle.center);
+            let too_far = surface_dir.dot(view) < opts.max_view_angle_deg.to_radians().cos();
             Blob {
                 area_px: a.n,
                 mean_px: mean,
-                surface_dir: a.dir.normalize_or_zero(),
-                mean_dir: lifter.direction(circle, mean),
-                at_limb: a.limb,
+                surface_dir,
+                mean_dir,
+                at_limb: a.limb || too_far,
             }
         })
         .collect()

@@ -1,0 +1,186 @@
+//! Measurement round trips: render a known scene, measure it, compare.
+
+use std::path::Path;
+
+use glam::DVec3;
+use proptest::prelude::*;
+use spinbench::Renderer;
+use spinbench::geom::angle_between;
+use spinbench::measure::lift::Lifter;
+use spinbench::measure::planes::Image;
+use spinbench::measure::sphere::{SphereOptions, detect};
+use spinbench::measure::stickers::{StickerOptions, stickers};
+use spinbench::measure::{MeasureOptions, Method};
+use spinbench::scene::Scene;
+use spinbench::sweep::compare::{Compared, median, verify};
+use spinbench::truth::frame_truth;
+
+use crate::helpers::scene;
+
+fn calibration() -> Scene {
+    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/calibration_motor.toml"))
+        .unwrap()
+}
+
+fn run(scene: &Scene, method: Method) -> Vec<Compared> {
+    let mut o = MeasureOptions::new(scene.camera.fps);
+    o.method = method;
+    o.stickers.targets = vec![[20.0, 158.0, 31.0]]; // the scene's green, 8-bit
+    verify(scene, o, |_, _| {}).unwrap()
+}
+
+fn medians(c: &[Compared]) -> (f64, f64, usize) {
+    let s: Vec<f64> = c
+        .iter()
+        .filter_map(|x| x.speed_error.map(f64::abs))
+        .collect();
+    let a: Vec<f64> = c.iter().filter_map(|x| x.axis_error).collect();
+    (
+        median(&s).unwrap_or(f64::INFINITY),
+        median(&a).unwrap_or(f64::INFINITY).to_degrees(),
+        s.len(),
+    )
+}
+
+#[test]
+fn paper_method_meets_the_papers_five_percent_on_calibration() {
+    let c = run(&calibration(), Method::Paper);
+    let (speed, _, ok) = medians(&c);
+    assert!(ok >= 20, "only {ok} windows succeeded");
+    // Measured 1.3 %; the paper claims < 5 %.
+    assert!(
+        speed < 0.05,
+        "paper median |omega| error {:.2} %",
+        100.0 * speed
+    );
+}
+
+#[test]
+fn best_method_reaches_half_a_percent_and_half_a_degree() {
+    for m in [Method::Rigid, Method::Tls, Method::Auto] {
+        let c = run(&calibration(), m);
+        let (speed, axis, ok) = medians(&c);
+        assert_eq!(ok, 26, "{m:?}: every window should succeed");
+        // Measured: rigid 0.11 % / 0.16°, tls 0.17 % / 0.30°.
+        assert!(
+            speed <= 0.005,
+            "{m:?}: median |omega| error {:.3} %",
+            100.0 * speed
+        );
+        assert!(axis <= 0.5, "{m:?}: median axis error {axis:.3} deg");
+    }
+}
+
+#[test]
+fn tls_and_rigid_hold_with_the_axis_85_degrees_from_the_optical_axis() {
+    let mut s = calibration();
+    let w = s.spheres[0].motion.omega_rad_s.length();
+    s.spheres[0].motion.omega_rad_s =
+        spinbench::geom::axis_from_polar_azimuth(85f64.to_radians(), 0.4) * w;
+    for m in [Method::Tls, Method::Rigid] {
+        let (speed, axis, ok) = medians(&run(&s, m));
+        assert!(ok >= 20, "{m:?}: {ok} windows");
+        assert!(
+            axis <= 1.0,
+            "{m:?}: median axis error {axis:.3} deg at 85 deg"
+        );
+        assert!(
+            speed <= 0.01,
+            "{m:?}: median |omega| error {:.3} %",
+            100.0 * speed
+        );
+    }
+}
+
+#[test]
+fn sphere_centre_and_radius_are_sub_pixel_at_noise_sigma_5() {
+    // Radius 100 px, read noise σ = 5 DN (8-bit), off-centre in a non-square frame.
+    let s = scene(
+        "[camera]\nkind = \"orthographic\"\nwidth = 420\nheight = 330\nmm_per_px = 0.2\nfps = 100\nframes = 1\n\
+         [[spheres]]\ndiameter_mm = 40\nposition_mm = [5.3, -3.1, 0]\nomega_rad_s = [1, 2, 3]\n\
+         [spheres.material]\nalbedo = 0.9\ntexture = \"grain\"\n\
+         [[spheres.stickers]]\ncount = 12\ndiameter_mm = 5\ncolor = [0.1, 0.6, 0.1]\n\
+         [sensor]\nsupersampling = 3\nread_noise_dn = 5\nseed = 4\n",
+    );
+    let r = Renderer::new(&s);
+    let f = r.frame(0);
+    let c = detect(&Image::new(&f), &SphereOptions::default()).unwrap();
+    assert_eq!(c.len(), 1, "{c:?}");
+    let (t, _) = frame_truth(&s, &r.camera, 0);
+    let o = t[0].outline.unwrap();
+    let d = c[0].center - o.center;
+    // Measured ≈ 0.03 px and 0.03 px.
+    assert!(d.x.abs() < 0.05 && d.y.abs() < 0.05, "centre off by {d:?}");
+    assert!((c[0].radius - 100.0).abs() < 0.1, "radius {}", c[0].radius);
+}
+
+#[test]
+fn surface_centre_removes_the_limb_bias_of_the_2d_mean() {
+    // A sticker 65° from the view direction: its 2D pixel mean is pulled toward
+    // the disk centre; the foreshortening-weighted surface centre is not.
+    let dir = DVec3::new(65f64.to_radians().sin(), 0.0, 65f64.to_radians().cos());
+    let s = scene(&format!(
+        "[camera]\nkind = \"orthographic\"\nwidth = 300\nheight = 260\nmm_per_px = 0.2\nfps = 100\nframes = 1\n\
+         [light]\nambient = 0.9\ndirectional = []\n\
+         [[spheres]]\ndiameter_mm = 40\nposition_mm = [-2, 1, 0]\n[spheres.material]\nalbedo = 0.9\n\
+         [[spheres.stickers]]\ndirections = [[{}, {}, {}]]\nangular_radius_deg = 15\ncolor = [0.1, 0.7, 0.1]\n\
+         [sensor]\nsupersampling = 4\n",
+        dir.x, dir.y, dir.z
+    ));
+    let r = Renderer::new(&s);
+    let f = r.frame(0);
+    let img = Image::new(&f);
+    let c = detect(&img, &SphereOptions::default()).unwrap()[0];
+    let opts = StickerOptions {
+        targets: vec![[25.0, 178.0, 25.0]],
+        ..Default::default()
+    };
+    let blobs = stickers(&img, &c, &Lifter::Orthographic, &opts);
+    assert_eq!(blobs.len(), 1);
+    assert!(
+        !blobs[0].at_limb,
+        "the sticker must be whole to isolate the bias"
+    );
+    let e_mean = angle_between(blobs[0].mean_dir, dir).to_degrees();
+    let e_surf = angle_between(blobs[0].surface_dir, dir).to_degrees();
+    // Measured: 2D mean 3.9° off, surface centre 0.4°.
+    assert!(e_mean > 2.0, "2D mean bias {e_mean:.3} deg");
+    assert!(
+        e_surf < 0.6 && e_surf < e_mean / 5.0,
+        "surface {e_surf:.3} vs mean {e_mean:.3} deg"
+    );
+}
+
+fn spin_scene(polar_deg: f64, azimuth_deg: f64, deg_per_frame: f64, seed: u64) -> Scene {
+    scene(&format!(
+        "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = 240\nheight = 200\nmm_per_px = 0.25\nfps = 500\nframes = 9\n\
+         [[spheres]]\ndiameter_mm = 36\nposition_mm = [1.5, -2.0, 0]\norientation = {{ random = true }}\n\
+         spin = {{ polar_deg = {polar_deg}, azimuth_deg = {azimuth_deg}, deg_per_frame = {deg_per_frame} }}\n\
+         [spheres.material]\nalbedo = 0.9\n\
+         [[spheres.stickers]]\ncount = 16\nlayout = \"random\"\ndiameter_mm = 4.5\ncolor = [0.08, 0.62, 0.12]\n\
+         [sensor]\nsupersampling = 2\nread_noise_dn = 2\nseed = {seed}\n"
+    ))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any axis and a moderate speed (3–10°/frame, 16 random stickers): the
+    /// auto estimator is within 3 % and 3° on median, and no ok window
+    /// carries a non-finite ω.
+    #[test]
+    fn auto_round_trip_over_axes_and_speeds(
+        polar in 0.0f64..90.0, azimuth in -180.0f64..180.0, speed in 3.0f64..10.0, seed in 0u64..1000
+    ) {
+        let s = spin_scene(polar, azimuth, speed, seed);
+        let c = run(&s, Method::Auto);
+        for x in &c {
+            if let Ok(e) = &x.result.outcome {
+                prop_assert!(e.omega.is_finite(), "seed {seed}: non-finite omega");
+            }
+        }
+        let (sp, ax, ok) = medians(&c);
+        prop_assert!(ok >= 3, "seed {seed} polar {polar:.1} az {azimuth:.1} speed {speed:.2}: {ok} ok windows");
+        prop_assert!(sp < 0.03 && ax < 3.0, "seed {seed} polar {polar:.1} az {azimuth:.1} speed {speed:.2}: {:.2} % {ax:.2} deg", 100.0 * sp);
+    }
+}
