@@ -75,6 +75,11 @@ impl std::error::Error for FitError {}
 /// Relative singular-value threshold below which a direction counts as missing.
 const RANK_TOL: f64 = 1e-3;
 
+/// Largest accepted angular uncertainty of a `tls` normal, rad (tan 5°):
+/// short arcs of few stickers whose curvature is lost in the noise are
+/// reported as degenerate instead of giving an arbitrary axis.
+const MAX_AXIS_UNCERTAINTY: f64 = 0.0875;
+
 /// Orients `axis` by the right-hand rule with the tracks' travel: the summed
 /// `p_k × p_{k+1}` must point along it.
 fn orient(axis: DVec3, tracks: &[Track]) -> DVec3 {
@@ -137,12 +142,72 @@ pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
 
 /// One normal shared by all tracks (total least squares).
 ///
+/// Robust to one bad track (a wrong link, a blob that merged or lost pixels):
+/// a track whose out-of-plane RMS exceeds 3× the median of the others (and
+/// 0.002 rad) is dropped and the plane refitted, up to twice.
+///
 /// # Errors
 /// [`FitError::TooFewPoints`] when fewer than 3 centred positions exist,
-/// [`FitError::Degenerate`] when they do not span a plane.
+/// [`FitError::Degenerate`] when they do not span a plane, or span it too
+/// thinly to resolve its normal to 5°.
 pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
+    tls_fit(tracks).map(|(n, _)| n)
+}
+
+/// [`tls_axis`], also returning the indices of the tracks kept.
+///
+/// # Errors
+/// As [`tls_axis`].
+pub fn tls_fit(tracks: &[Track]) -> Result<(DVec3, Vec<usize>), FitError> {
+    let mut ids: Vec<usize> = (0..tracks.len())
+        .filter(|&i| tracks[i].len() >= 2)
+        .collect();
+    let mut kept: Vec<&Track> = ids.iter().map(|&i| &tracks[i]).collect();
+    for _ in 0..2 {
+        // Provisional normal without the uncertainty check: a bad track is
+        // what makes the plane look thick.
+        let n = tls_normal(&kept, f64::INFINITY)?;
+        if kept.len() < 3 {
+            break;
+        }
+        let rms: Vec<f64> = kept
+            .iter()
+            .map(|t| {
+                let mean = t.iter().map(|(_, p)| *p).sum::<DVec3>() / t.len() as f64;
+                (t.iter()
+                    .map(|(_, p)| (*p - mean).dot(n).powi(2))
+                    .sum::<f64>()
+                    / t.len() as f64)
+                    .sqrt()
+            })
+            .collect();
+        let mut sorted = rms.clone();
+        sorted.sort_by(f64::total_cmp);
+        let med = sorted[sorted.len() / 2];
+        let (worst, &wr) = rms
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        if wr > 3.0 * med && wr > 0.002 {
+            kept.remove(worst);
+            ids.remove(worst);
+        } else {
+            break;
+        }
+    }
+    let kept_owned: Vec<Track> = kept.iter().map(|t| (*t).clone()).collect();
+    Ok((
+        orient(tls_normal(&kept, MAX_AXIS_UNCERTAINTY)?, &kept_owned),
+        ids,
+    ))
+}
+
+/// Smallest-eigenvector normal of the per-track-centred positions; fails
+/// when the normal's angular uncertainty exceeds `max_uncertainty` (rad).
+fn tls_normal(tracks: &[&Track], max_uncertainty: f64) -> Result<DVec3, FitError> {
     let mut rows: Vec<DVec3> = Vec::new();
-    for t in tracks.iter().filter(|t| t.len() >= 2) {
+    for t in tracks {
         let mean = t.iter().map(|(_, p)| *p).sum::<DVec3>() / t.len() as f64;
         rows.extend(t.iter().map(|(_, p)| *p - mean));
     }
@@ -167,8 +232,15 @@ pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
             rank: if l0 > 0.0 { 1 } else { 0 },
         });
     }
+    // The normal is resolved only if the scatter across the plane (the
+    // smallest eigenvalue: noise) is small beside the plane's second extent:
+    // sqrt(λ_min / λ_mid) approximates the normal's angular uncertainty.
+    let l2 = eig.eigenvalues[idx[2]].max(0.0);
+    if (l2 / l1).sqrt() > max_uncertainty {
+        return Err(FitError::Degenerate { rank: 2 });
+    }
     let v = eig.eigenvectors.column(idx[2]);
-    Ok(orient(DVec3::new(v[0], v[1], v[2]).normalize(), tracks))
+    Ok(DVec3::new(v[0], v[1], v[2]).normalize())
 }
 
 /// Signed angular speed about `axis` (rad/s) by a least-squares slope of the

@@ -687,7 +687,7 @@ impl Measurer {
         }
         let usable: usize = h
             .iter()
-            .map(|f| f.blobs.iter().filter(|(_, b)| !b.at_limb).count())
+            .map(|f| f.blobs.iter().filter(|(_, b)| b.usable()).count())
             .sum();
         if usable == 0 {
             return Err(Failure::StickerAtLimb { count: seen });
@@ -707,7 +707,7 @@ impl Measurer {
                         .filter_map(|f| {
                             f.blobs
                                 .iter()
-                                .find(|(i, b)| i == id && !b.at_limb)
+                                .find(|(i, b)| i == id && b.usable())
                                 .map(|(_, b)| {
                                     (f.time_s, if paper { b.mean_dir } else { b.surface_dir })
                                 })
@@ -718,6 +718,7 @@ impl Measurer {
                 .collect()
         };
         let tracks = build(false);
+
         if tracks.is_empty() {
             return Err(if ambiguous > 0 {
                 Failure::TrackAmbiguous { count: ambiguous }
@@ -726,11 +727,12 @@ impl Measurer {
             });
         }
         let tls = |tracks: &[Track]| -> Result<Estimate, Failure> {
-            let axis = axis::tls_axis(tracks).map_err(Failure::from_fit)?;
-            let (w, res) = axis::speed(axis, tracks).map_err(Failure::from_fit)?;
+            let (axis, kept) = axis::tls_fit(tracks).map_err(Failure::from_fit)?;
+            let kept: Vec<Track> = kept.into_iter().map(|i| tracks[i].clone()).collect();
+            let (w, res) = axis::speed(axis, &kept).map_err(Failure::from_fit)?;
             Ok(Estimate {
                 omega: axis * w,
-                stickers: tracks.len(),
+                stickers: kept.len(),
                 residual: res,
                 method: Method::Tls,
             })

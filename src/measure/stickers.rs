@@ -91,6 +91,19 @@ pub struct Blob {
     pub mean_dir: DVec3,
     /// Whether the blob reaches the limb (its outline is cut there).
     pub at_limb: bool,
+    /// Surface area covered on the sphere, in units of the sphere radius²
+    /// (Σ 1/z' over the pixels, divided by R²).
+    pub surface_area: f64,
+    /// Whether the blob looks like two or more touching stickers merged
+    /// (surface area over 1.7 × the median of the frame's whole blobs).
+    pub merged: bool,
+}
+
+impl Blob {
+    /// Whether the blob's centre can be trusted in a fit.
+    pub fn usable(&self) -> bool {
+        !self.at_limb && !self.merged
+    }
 }
 
 /// Whether a pixel's colour passes the rule for `target`.
@@ -234,6 +247,7 @@ pub fn stickers(
         su: f64,
         sv: f64,
         dir: DVec3,
+        area: f64,
         limb: bool,
     }
     let mut acc: Vec<Acc> = (0..n)
@@ -242,6 +256,7 @@ pub fn stickers(
             su: 0.0,
             sv: 0.0,
             dir: DVec3::ZERO,
+            area: 0.0,
             limb: false,
         })
         .collect();
@@ -259,13 +274,17 @@ pub fn stickers(
             a.sv += v;
             let d = lifter.direction(circle, DVec2::new(u, v));
             // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
-            a.dir += d * (1.0 / d.z.max(0.1));
+            let weight = 1.0 / d.z.max(0.1);
+            a.dir += d * weight;
+            a.area += weight;
             if (DVec2::new(u, v) - circle.center).length() > limb_r {
                 a.limb = true;
             }
         }
     }
-    acc.into_iter()
+    let r2 = circle.radius * circle.radius;
+    let mut blobs: Vec<Blob> = acc
+        .into_iter()
         .filter(|a| a.n >= opts.min_area_px)
         .map(|a| {
             let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
@@ -279,9 +298,25 @@ pub fn stickers(
                 surface_dir,
                 mean_dir,
                 at_limb: a.limb || too_far,
+                surface_area: a.area / r2,
+                merged: false,
             }
         })
-        .collect()
+        .collect();
+    // Touching stickers merge into one blob whose centre is neither's.
+    let mut whole: Vec<f64> = blobs
+        .iter()
+        .filter(|b| !b.at_limb)
+        .map(|b| b.surface_area)
+        .collect();
+    if whole.len() >= 3 {
+        whole.sort_by(f64::total_cmp);
+        let median = whole[whole.len() / 2];
+        for b in blobs.iter_mut() {
+            b.merged = b.surface_area > 1.7 * median;
+        }
+    }
+    blobs
 }
 
 #[cfg(test)]
