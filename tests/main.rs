@@ -1,5 +1,7 @@
 //! spinbench's one integration-test binary, built from modules (after ripgrep).
 
+mod cli;
+mod formats;
 mod helpers;
 mod measure_roundtrip;
 mod render_roundtrip;

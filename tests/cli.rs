@@ -1,0 +1,152 @@
+//! The command line on real files: rendered folders, bad input, exit codes.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spinbench"))
+}
+
+const SCENE: &str = r#"
+name = "cli"
+seed = 3
+[camera]
+kind = "orthographic"
+width = 220
+height = 180
+mm_per_px = 0.25
+fps = 400
+frames = 8
+[[spheres]]
+diameter_mm = 34
+position_mm = [-1.5, 1.0, 0]
+spin = { polar_deg = 40, azimuth_deg = 60, deg_per_frame = 6 }
+[spheres.material]
+albedo = 0.9
+[[spheres.stickers]]
+count = 20
+diameter_mm = 4
+color = [0.85, 0.08, 0.08]
+[sensor]
+supersampling = 2
+read_noise_dn = 2
+"#;
+
+fn render(dir: &Path) {
+    let scene = dir.join("scene_in.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let out = bin().arg("render").arg(&scene).arg("--out").arg(dir.join("frames")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn col(header: &str, name: &str) -> usize {
+    header.split(',').position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
+    let d = tempfile::tempdir().unwrap();
+    render(d.path());
+    let frames = d.path().join("frames");
+    // The folder also holds truth.csv, stickers.csv and scene.toml: skipped as non-images.
+    let csv = d.path().join("omega.csv");
+    let out = bin()
+        .args(["measure"])
+        .arg(&frames)
+        .args(["--fps", "400", "--sticker-color", "red", "--out"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert_eq!(
+        header,
+        "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status"
+    );
+    let truth = std::fs::read_to_string(frames.join("truth.csv")).unwrap();
+    let mut tl = truth.lines();
+    let th = tl.next().unwrap();
+    let t0: Vec<&str> = tl.next().unwrap().split(',').collect();
+    let true_w: f64 = t0[col(th, "omega_rad_s")].parse().unwrap();
+    let true_cx: f64 = t0[col(th, "center_x_px")].parse().unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "8 frames, window 5: 4 windows");
+    for r in &rows {
+        assert_eq!(r[col(header, "status")], "ok", "{r:?}");
+        let w: f64 = r[col(header, "omega_rad_s")].parse().unwrap();
+        let cx: f64 = r[col(header, "center_x_px")].parse().unwrap();
+        assert!((w / true_w - 1.0).abs() < 0.02, "omega {w} vs {true_w}");
+        assert!((cx - true_cx).abs() < 0.1, "centre {cx} vs {true_cx}");
+    }
+}
+
+#[test]
+fn bad_input_gets_one_line_and_a_distinct_exit_code() {
+    let d = tempfile::tempdir().unwrap();
+    render(d.path());
+    let frames = d.path().join("frames");
+    let run = |args: &[&str]| {
+        let o = bin().args(args).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let f = frames.to_str().unwrap();
+    // fps of 0: usage error.
+    let (code, err) = run(&["measure", f, "--fps", "0", "--sticker-color", "red"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--fps") && !err.contains("panicked"));
+    // Empty folder and a missing path: input error.
+    let empty = d.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let (code, err) = run(&["measure", empty.to_str().unwrap(), "--fps", "400", "--sticker-color", "red"]);
+    assert_eq!(code, Some(4), "{err}");
+    assert!(err.contains("no image files"));
+    // A truncated frame: input error naming the file, rows before it kept.
+    let broken = d.path().join("broken");
+    std::fs::create_dir(&broken).unwrap();
+    for i in 0..7 {
+        let name = format!("frame_{i:05}.png");
+        std::fs::copy(frames.join(&name), broken.join(&name)).unwrap();
+    }
+    let last = std::fs::read(frames.join("frame_00007.png")).unwrap();
+    std::fs::write(broken.join("frame_00007.png"), &last[..last.len() / 3]).unwrap();
+    let csv = d.path().join("partial.csv");
+    let o = bin()
+        .args(["measure", broken.to_str().unwrap(), "--fps", "400", "--sticker-color", "red", "--out"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(4));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("frame_00007.png") && !err.contains("panicked"), "{err}");
+    let kept = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(kept.lines().count(), 1 + 3, "header and the 3 windows finished before the bad frame");
+    // Mixed frame sizes: input error.
+    let mixed = d.path().join("mixed");
+    std::fs::create_dir(&mixed).unwrap();
+    std::fs::copy(frames.join("frame_00000.png"), mixed.join("a_1.png")).unwrap();
+    image::RgbImage::new(50, 40).save(mixed.join("a_2.png")).unwrap();
+    let (code, err) = run(&["measure", mixed.to_str().unwrap(), "--fps", "400", "--sticker-color", "red"]);
+    assert_eq!(code, Some(4), "{err}");
+    assert!(err.contains("differs"), "{err}");
+    // A bad scene: its own code, naming the file and key.
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, SCENE.replace("diameter_mm = 34", "diameter_mm = -3")).unwrap();
+    let (code, err) = run(&["render", bad.to_str().unwrap(), "--out", d.path().join("x").to_str().unwrap()]);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("bad.toml") && err.contains("spheres[0].diameter_mm must be > 0, got -3"), "{err}");
+    // Arbitrary bytes as a scene file.
+    std::fs::write(&bad, [0xff, 0x00, 0x13, 0x37]).unwrap();
+    let (code, err) = run(&["verify", bad.to_str().unwrap()]);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("bad.toml"));
+}
+
+#[test]
+fn verify_passes_the_embedded_calibration_scene() {
+    let o = bin().arg("verify").output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("PASS"));
+}
