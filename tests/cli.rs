@@ -35,12 +35,25 @@ read_noise_dn = 2
 fn render(dir: &Path) {
     let scene = dir.join("scene_in.toml");
     std::fs::write(&scene, SCENE).unwrap();
-    let out = bin().arg("render").arg(&scene).arg("--out").arg(dir.join("frames")).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("frames"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 fn col(header: &str, name: &str) -> usize {
-    header.split(',').position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
+    header
+        .split(',')
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 #[test]
@@ -57,7 +70,11 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
         .arg(&csv)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap();
@@ -89,7 +106,10 @@ fn bad_input_gets_one_line_and_a_distinct_exit_code() {
     let frames = d.path().join("frames");
     let run = |args: &[&str]| {
         let o = bin().args(args).output().unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
     };
     let f = frames.to_str().unwrap();
     // fps of 0: usage error.
@@ -99,7 +119,14 @@ fn bad_input_gets_one_line_and_a_distinct_exit_code() {
     // Empty folder and a missing path: input error.
     let empty = d.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
-    let (code, err) = run(&["measure", empty.to_str().unwrap(), "--fps", "400", "--sticker-color", "red"]);
+    let (code, err) = run(&[
+        "measure",
+        empty.to_str().unwrap(),
+        "--fps",
+        "400",
+        "--sticker-color",
+        "red",
+    ]);
     assert_eq!(code, Some(4), "{err}");
     assert!(err.contains("no image files"));
     // A truncated frame: input error naming the file, rows before it kept.
@@ -113,29 +140,61 @@ fn bad_input_gets_one_line_and_a_distinct_exit_code() {
     std::fs::write(broken.join("frame_00007.png"), &last[..last.len() / 3]).unwrap();
     let csv = d.path().join("partial.csv");
     let o = bin()
-        .args(["measure", broken.to_str().unwrap(), "--fps", "400", "--sticker-color", "red", "--out"])
+        .args([
+            "measure",
+            broken.to_str().unwrap(),
+            "--fps",
+            "400",
+            "--sticker-color",
+            "red",
+            "--out",
+        ])
         .arg(&csv)
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(4));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("frame_00007.png") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("frame_00007.png") && !err.contains("panicked"),
+        "{err}"
+    );
     let kept = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(kept.lines().count(), 1 + 3, "header and the 3 windows finished before the bad frame");
+    assert_eq!(
+        kept.lines().count(),
+        1 + 3,
+        "header and the 3 windows finished before the bad frame"
+    );
     // Mixed frame sizes: input error.
     let mixed = d.path().join("mixed");
     std::fs::create_dir(&mixed).unwrap();
     std::fs::copy(frames.join("frame_00000.png"), mixed.join("a_1.png")).unwrap();
-    image::RgbImage::new(50, 40).save(mixed.join("a_2.png")).unwrap();
-    let (code, err) = run(&["measure", mixed.to_str().unwrap(), "--fps", "400", "--sticker-color", "red"]);
+    image::RgbImage::new(50, 40)
+        .save(mixed.join("a_2.png"))
+        .unwrap();
+    let (code, err) = run(&[
+        "measure",
+        mixed.to_str().unwrap(),
+        "--fps",
+        "400",
+        "--sticker-color",
+        "red",
+    ]);
     assert_eq!(code, Some(4), "{err}");
     assert!(err.contains("differs"), "{err}");
     // A bad scene: its own code, naming the file and key.
     let bad = d.path().join("bad.toml");
     std::fs::write(&bad, SCENE.replace("diameter_mm = 34", "diameter_mm = -3")).unwrap();
-    let (code, err) = run(&["render", bad.to_str().unwrap(), "--out", d.path().join("x").to_str().unwrap()]);
+    let (code, err) = run(&[
+        "render",
+        bad.to_str().unwrap(),
+        "--out",
+        d.path().join("x").to_str().unwrap(),
+    ]);
     assert_eq!(code, Some(3), "{err}");
-    assert!(err.contains("bad.toml") && err.contains("spheres[0].diameter_mm must be > 0, got -3"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("spheres[0].diameter_mm must be > 0, got -3"),
+        "{err}"
+    );
     // Arbitrary bytes as a scene file.
     std::fs::write(&bad, [0xff, 0x00, 0x13, 0x37]).unwrap();
     let (code, err) = run(&["verify", bad.to_str().unwrap()]);

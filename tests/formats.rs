@@ -24,7 +24,9 @@ fn disk16() -> image::ImageBuffer<image::Luma<u16>, Vec<u16>> {
 fn every_format_reads_and_the_disk_is_found_where_drawn() {
     let d = tempfile::tempdir().unwrap();
     let g16 = disk16();
-    let g8: image::GrayImage = image::ImageBuffer::from_fn(150, 110, |u, v| image::Luma([(g16.get_pixel(u, v)[0] >> 8) as u8]));
+    let g8: image::GrayImage = image::ImageBuffer::from_fn(150, 110, |u, v| {
+        image::Luma([(g16.get_pixel(u, v)[0] >> 8) as u8])
+    });
     let rgb8 = image::DynamicImage::ImageLuma8(g8.clone()).to_rgb8();
     let rgb16 = image::DynamicImage::ImageLuma16(g16.clone()).to_rgb16();
     g16.save(d.path().join("g16.tif")).unwrap();
@@ -33,13 +35,25 @@ fn every_format_reads_and_the_disk_is_found_where_drawn() {
     g8.save(d.path().join("g8.png")).unwrap();
     rgb8.save(d.path().join("c8.bmp")).unwrap();
     rgb8.save(d.path().join("c8.jpg")).unwrap();
-    for (name, bits) in [("g16.tif", 16), ("g16.png", 16), ("c16.tif", 16), ("g8.png", 8), ("c8.bmp", 8), ("c8.jpg", 8)] {
+    for (name, bits) in [
+        ("g16.tif", 16),
+        ("g16.png", 16),
+        ("c16.tif", 16),
+        ("g8.png", 8),
+        ("c8.bmp", 8),
+        ("c8.jpg", 8),
+    ] {
         let f = Frame::load(&d.path().join(name), 0, 0.0).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!((f.width, f.height, f.bit_depth), (150, 110, bits), "{name}");
-        let c = detect(&Image::new(&f), &SphereOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let c = detect(&Image::new(&f), &SphereOptions::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         // JPEG's lossy blocks cost a little precision.
         let tol = if name.ends_with("jpg") { 0.1 } else { 0.03 };
-        assert!((c[0].center.x - 71.3).abs() < tol && (c[0].center.y - 52.8).abs() < tol, "{name}: {:?}", c[0]);
+        assert!(
+            (c[0].center.x - 71.3).abs() < tol && (c[0].center.y - 52.8).abs() < tol,
+            "{name}: {:?}",
+            c[0]
+        );
         assert!((c[0].radius - 30.0).abs() < 2.0 * tol, "{name}: {:?}", c[0]);
     }
 }
@@ -59,5 +73,10 @@ fn zero_byte_and_misnamed_files_are_errors_naming_the_file() {
     // Text named .png.
     let txt = d.path().join("text.png");
     std::fs::write(&txt, b"not an image at all").unwrap();
-    assert!(Frame::load(&txt, 0, 0.0).unwrap_err().to_string().contains("text.png"));
+    assert!(
+        Frame::load(&txt, 0, 0.0)
+            .unwrap_err()
+            .to_string()
+            .contains("text.png")
+    );
 }

@@ -151,14 +151,18 @@ pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
 /// [`FitError::Degenerate`] when they do not span a plane, or span it too
 /// thinly to resolve its normal to 5°.
 pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
-    tls_fit(tracks).map(|(n, _)| n)
+    tls_fit(tracks, 0.0).map(|(n, _)| n)
 }
 
 /// [`tls_axis`], also returning the indices of the tracks kept.
+/// `noise_floor` is the smallest credible error of one position (unit-vector
+/// units, e.g. 0.05 px / R): centroid errors are partly systematic and
+/// smooth, so the scatter about the plane underestimates them, and a short
+/// single arc would otherwise pass as well resolved.
 ///
 /// # Errors
 /// As [`tls_axis`].
-pub fn tls_fit(tracks: &[Track]) -> Result<(DVec3, Vec<usize>), FitError> {
+pub fn tls_fit(tracks: &[Track], noise_floor: f64) -> Result<(DVec3, Vec<usize>), FitError> {
     let mut ids: Vec<usize> = (0..tracks.len())
         .filter(|&i| tracks[i].len() >= 2)
         .collect();
@@ -166,7 +170,7 @@ pub fn tls_fit(tracks: &[Track]) -> Result<(DVec3, Vec<usize>), FitError> {
     for _ in 0..2 {
         // Provisional normal without the uncertainty check: a bad track is
         // what makes the plane look thick.
-        let n = tls_normal(&kept, f64::INFINITY)?;
+        let n = tls_normal(&kept, f64::INFINITY, 0.0)?;
         if kept.len() < 3 {
             break;
         }
@@ -198,14 +202,21 @@ pub fn tls_fit(tracks: &[Track]) -> Result<(DVec3, Vec<usize>), FitError> {
     }
     let kept_owned: Vec<Track> = kept.iter().map(|t| (*t).clone()).collect();
     Ok((
-        orient(tls_normal(&kept, MAX_AXIS_UNCERTAINTY)?, &kept_owned),
+        orient(
+            tls_normal(&kept, MAX_AXIS_UNCERTAINTY, noise_floor)?,
+            &kept_owned,
+        ),
         ids,
     ))
 }
 
 /// Smallest-eigenvector normal of the per-track-centred positions; fails
 /// when the normal's angular uncertainty exceeds `max_uncertainty` (rad).
-fn tls_normal(tracks: &[&Track], max_uncertainty: f64) -> Result<DVec3, FitError> {
+fn tls_normal(
+    tracks: &[&Track],
+    max_uncertainty: f64,
+    noise_floor: f64,
+) -> Result<DVec3, FitError> {
     let mut rows: Vec<DVec3> = Vec::new();
     for t in tracks {
         let mean = t.iter().map(|(_, p)| *p).sum::<DVec3>() / t.len() as f64;
@@ -235,7 +246,7 @@ fn tls_normal(tracks: &[&Track], max_uncertainty: f64) -> Result<DVec3, FitError
     // The normal is resolved only if the scatter across the plane (the
     // smallest eigenvalue: noise) is small beside the plane's second extent:
     // sqrt(λ_min / λ_mid) approximates the normal's angular uncertainty.
-    let l2 = eig.eigenvalues[idx[2]].max(0.0);
+    let l2 = eig.eigenvalues[idx[2]].max(0.0) + rows.len() as f64 * noise_floor * noise_floor;
     if (l2 / l1).sqrt() > max_uncertainty {
         return Err(FitError::Degenerate { rank: 2 });
     }

@@ -21,7 +21,8 @@
 //! - stickers cut by the limb are left out of every fit (their centres are
 //!   biased whatever the estimator);
 //! - `auto` takes `tls` (it pools every position of the window), else
-//!   `rigid` (two frames suffice), else `paper`. With few stickers per frame
+//!   `rigid` (two frames suffice), never `paper` (a one-track tls, so it
+//!   cannot succeed where tls finds the data degenerate). With few stickers per frame
 //!   pair, `rigid`'s per-pair rotations are noisy (a seeded case: 9.6 % for
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
@@ -104,6 +105,10 @@ pub struct MeasureOptions {
     /// Run a full Hough detection every this many frames even when every
     /// sphere is tracked, to pick up spheres entering the view. Default 25.
     pub redetect_every: usize,
+    /// Smallest credible error of a sticker centre, pixels (segmentation
+    /// quantisation, shading): sets when a `tls` plane counts as resolved.
+    /// Default 0.05.
+    pub centroid_floor_px: f64,
 }
 
 impl MeasureOptions {
@@ -119,6 +124,7 @@ impl MeasureOptions {
             lifter: Lifter::Orthographic,
             paper_limit_deg: 85.0,
             redetect_every: 25,
+            centroid_floor_px: 0.05,
         }
     }
 }
@@ -727,7 +733,13 @@ impl Measurer {
             });
         }
         let tls = |tracks: &[Track]| -> Result<Estimate, Failure> {
-            let (axis, kept) = axis::tls_fit(tracks).map_err(Failure::from_fit)?;
+            let r = h
+                .iter()
+                .filter_map(|f| f.circle.ok())
+                .map(|c| c.radius)
+                .fold(0.0, f64::max);
+            let floor = o.centroid_floor_px / r.max(1.0);
+            let (axis, kept) = axis::tls_fit(tracks, floor).map_err(Failure::from_fit)?;
             let kept: Vec<Track> = kept.into_iter().map(|i| tracks[i].clone()).collect();
             let (w, res) = axis::speed(axis, &kept).map_err(Failure::from_fit)?;
             Ok(Estimate {
@@ -771,9 +783,9 @@ impl Measurer {
             Method::Paper => paper(),
             Method::Tls => tls(&tracks),
             Method::Rigid => rigid(&tracks),
-            Method::Auto => tls(&tracks)
-                .or_else(|_| rigid(&tracks))
-                .or_else(|_| paper()),
+            // The paper's fit is tls restricted to one track: where tls finds
+            // the data degenerate, the paper's answer would only look precise.
+            Method::Auto => tls(&tracks).or_else(|e| rigid(&tracks).map_err(|_| e)),
         };
         result.map_err(|e| match e {
             Failure::TooFewFrames { .. } | Failure::DegenerateFit { .. } if ambiguous > 0 => {

@@ -760,7 +760,24 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.
 pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Option<Circle> {
-    let c = refine(luma, predicted.center, predicted.radius, opts)?;
+    // A good prediction needs only the narrow precise pass (twice, the
+    // second around the first fit); otherwise the full two-band refinement.
+    let quick = refine_once(luma, predicted.center, predicted.radius, 4.0, true, opts)
+        .filter(|c| (c.center - predicted.center).length() < 1.5 && c.rms <= opts.max_rms_px)
+        .and_then(|c| {
+            // Re-centre the band only if the first fit moved noticeably.
+            let moved =
+                (c.center - predicted.center).length() + (c.radius - predicted.radius).abs();
+            if moved < 0.5 {
+                Some(c)
+            } else {
+                refine_once(luma, c.center, c.radius, 4.0, true, opts)
+            }
+        });
+    let c = match quick {
+        Some(c) => c,
+        None => refine(luma, predicted.center, predicted.radius, opts)?,
+    };
     let ok = c.support >= opts.min_support
         && (c.radius - predicted.radius).abs() < 0.15 * predicted.radius + 1.0
         && (c.center - predicted.center).length() < 0.5 * predicted.radius;
