@@ -171,7 +171,8 @@ fn spin_scene(
 
 proptest! {
     #![proptest_config(ProptestConfig {
-        cases: 12,
+        // 12 seeded cases in CI; PROPTEST_CASES=500 to fuzz longer.
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(12),
         failure_persistence: None,
         rng_seed: proptest::test_runner::RngSeed::Fixed(20261214),
         .. ProptestConfig::default()
