@@ -12,6 +12,7 @@
 //! - [`frame`]: one image plus its time, and image file formats.
 //! - [`measure`]: the paper's algorithm and better estimators beside it,
 //!   from frames (rendered or from a real camera) to ω per sphere per window.
+//! - [`overlay`]: frames annotated with what was found, for a person to check.
 //! - [`input`]: a real camera's image sequence (folder or file list).
 //! - [`sweep`]: the only code that compares measurements with the truth.
 //!
@@ -23,6 +24,7 @@ pub mod frame;
 pub mod geom;
 pub mod input;
 pub mod measure;
+pub mod overlay;
 pub mod render;
 pub mod scene;
 pub mod sequence;

@@ -100,6 +100,9 @@ enum Command {
         /// Output CSV (default: standard output).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write each frame annotated with circles, sticker centres and the axis.
+        #[arg(long)]
+        overlay: Option<PathBuf>,
     },
     /// Render a scene in memory, measure it and compare with the truth.
     Verify {
@@ -206,6 +209,7 @@ fn run_measure(
     colors: &[String],
     m: &MethodArgs,
     out: &Option<PathBuf>,
+    overlay: &Option<PathBuf>,
 ) -> ExitCode {
     let targets = match colors
         .iter()
@@ -223,6 +227,11 @@ fn run_measure(
         Ok(f) => f,
         Err(e) => return fail(exit::INPUT, e),
     };
+    if let Some(dir) = overlay {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return fail(exit::OUTPUT, format!("{}: {e}", dir.display()));
+        }
+    }
     let mut sink: Box<dyn Write> = match out {
         Some(p) => match File::create(p) {
             Ok(f) => Box::new(BufWriter::new(f)),
@@ -271,6 +280,20 @@ fn run_measure(
                 return fail(exit::INPUT, format!("{}: {e}", path.display()));
             }
         };
+        if let Some(dir) = overlay {
+            let name = path
+                .file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| format!("{i:05}"));
+            if let Err(e) = spinbench::overlay::save(
+                &frame,
+                &m.latest(),
+                &dir.join(format!("{name}_overlay.png")),
+            ) {
+                pb.finish_and_clear();
+                return fail(exit::OUTPUT, e);
+            }
+        }
         // Each row is written and flushed as soon as it exists.
         for r in rows {
             if let Err(e) = writeln!(sink, "{}", r.csv_row()).and_then(|_| sink.flush()) {
@@ -447,7 +470,8 @@ fn main() -> ExitCode {
             sticker_color,
             method,
             out,
-        } => run_measure(&frames, fps, &sticker_color, &method, &out),
+            overlay,
+        } => run_measure(&frames, fps, &sticker_color, &method, &out, &overlay),
         Command::Verify {
             scene,
             sticker_color,

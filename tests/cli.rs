@@ -68,6 +68,8 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
         .arg(&frames)
         .args(["--fps", "400", "--sticker-color", "red", "--out"])
         .arg(&csv)
+        .arg("--overlay")
+        .arg(d.path().join("overlay"))
         .output()
         .unwrap();
     assert!(
@@ -75,6 +77,17 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // One annotated frame per input frame, the input's size, with the circle drawn in yellow.
+    for i in 0..8 {
+        let o = image::open(d.path().join(format!("overlay/frame_{i:05}_overlay.png")))
+            .unwrap()
+            .to_rgb8();
+        assert_eq!(o.dimensions(), (220, 180));
+        assert!(
+            o.pixels().any(|p| p[0] > 240 && p[1] > 200 && p[2] < 40),
+            "no circle drawn in frame {i}"
+        );
+    }
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap();

@@ -313,6 +313,19 @@ impl WindowResult {
     }
 }
 
+/// One sphere as seen in the latest frame (see [`Measurer::latest`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SphereView {
+    /// Sphere id.
+    pub id: usize,
+    /// Detected circle.
+    pub circle: Circle,
+    /// Stickers: (track id, blob).
+    pub stickers: Vec<(usize, Blob)>,
+    /// Latest ω estimate (rad/s, camera frame), if any window succeeded.
+    pub omega: Option<DVec3>,
+}
+
 /// One frame's observation of one sphere.
 #[derive(Debug, Clone)]
 struct FrameObs {
@@ -461,6 +474,23 @@ impl Measurer {
             }
         }
         Ok(out)
+    }
+
+    /// What was found in the latest frame, for drawing an overlay: per
+    /// sphere its id, circle, stickers (track id, blob) and latest ω.
+    pub fn latest(&self) -> Vec<SphereView> {
+        self.spheres
+            .iter()
+            .filter_map(|s| {
+                let h = s.history.back()?;
+                Some(SphereView {
+                    id: s.id,
+                    circle: h.circle.ok()?,
+                    stickers: h.blobs.clone(),
+                    omega: s.omega,
+                })
+            })
+            .collect()
     }
 
     /// Call after the last frame: reports spheres whose sequence was shorter

@@ -230,9 +230,10 @@ impl FrameKit {
         }
     }
 
-    /// Whether one ray through the pixel centre stands for the whole pixel
-    /// at time sample `j` (see the module doc).
-    fn smooth_pixel(&self, o: Vec3A, d: Vec3A, j: usize, cands: &[usize]) -> bool {
+    /// The radiance of the ray through the pixel centre when that one ray
+    /// stands for the whole pixel at time sample `j` (see the module doc);
+    /// `None` when the pixel needs all its samples.
+    fn smooth_pixel(&self, o: Vec3A, d: Vec3A, j: usize, cands: &[usize]) -> Option<Vec3A> {
         let mut inside: Option<usize> = None;
         for &i in cands {
             let s = &self.spheres[i];
@@ -243,13 +244,13 @@ impl FrameKit {
                 continue;
             }
             if dist > s.radius - fp || inside.is_some() {
-                return false; // a limb, or two spheres, inside the footprint
+                return None; // a limb, or two spheres, inside the footprint
             }
             inside = Some(i);
         }
         let Some(i) = inside else {
             // Background only: flat colour, or a wall without sharp texture.
-            return match &self.wall {
+            let smooth = match &self.wall {
                 None => true,
                 Some((_, _, _, Texture::None)) => true,
                 Some((p0, _, _, Texture::Grain { scale_mm, .. })) => {
@@ -257,6 +258,7 @@ impl FrameKit {
                 }
                 Some(_) => false,
             };
+            return smooth.then(|| self.miss(o, d));
         };
         let s = &self.spheres[i];
         let pose = &s.poses[j];
@@ -268,31 +270,35 @@ impl FrameKit {
         let facing = (-d).dot(n);
         let fp = self.footprint(oc.length());
         if facing < 0.05 {
-            return false;
+            return None;
         }
         if let Texture::Grain { scale_mm, .. } | Texture::Checker { scale_mm } = s.texture {
             if (scale_mm as f32) * facing < 3.0 * fp {
-                return false;
+                return None;
             }
         }
         // Angular size of the footprint on the surface, seen from the centre.
         let delta = fp / (s.radius * facing);
         if delta > 0.3 {
-            return false;
+            return None;
         }
         // cos δ and sin δ by series, rounded toward a wider band (δ ≤ 0.3).
         let (cd, sd) = (1.0 - 0.5 * delta * delta, delta);
         let nb = pose.body_from_camera * n;
-        for ((dir, _, _), &(cb, sb)) in s.stickers.iter().zip(&s.sticker_cs) {
+        let mut sticker = None;
+        for (k, ((dir, _, _), &(cb, sb))) in s.stickers.iter().zip(&s.sticker_cs).enumerate() {
             let c = nb.dot(*dir);
             // Edge band: angle to the cap centre within [β − δ, β + δ].
             let outer = cb * cd - sb * sd;
             let inner = if sb > sd { cb * cd + sb * sd } else { 1.0 };
             if c >= outer && c <= inner {
-                return false;
+                return None;
+            }
+            if sticker.is_none() && c > inner {
+                sticker = Some(k);
             }
         }
-        true
+        Some(self.shade_sphere(i, j, n, nb, sticker, d))
     }
 
     fn miss(&self, o: Vec3A, d: Vec3A) -> Vec3A {
@@ -339,27 +345,37 @@ impl FrameKit {
         let Some((i, n)) = hit else {
             return self.miss(o, d);
         };
+        let nb = self.spheres[i].poses[j].body_from_camera * n;
+        let sticker = self.spheres[i]
+            .stickers
+            .iter()
+            .position(|(dir, cos_r, _)| nb.dot(*dir) > *cos_r);
+        self.shade_sphere(i, j, n, nb, sticker, d)
+    }
+
+    /// Radiance of sphere `i` at time sample `j` where its unit normal is `n`
+    /// (camera frame; `nb` in the body frame), on sticker `sticker` if any.
+    #[inline]
+    fn shade_sphere(
+        &self,
+        i: usize,
+        j: usize,
+        n: Vec3A,
+        nb: Vec3A,
+        sticker: Option<usize>,
+        d: Vec3A,
+    ) -> Vec3A {
         let s = &self.spheres[i];
-        let pose = &s.poses[j];
-        let nb = pose.body_from_camera * n;
-        let mut albedo = s.albedo;
-        let mut on_sticker = false;
-        for (dir, cos_r, col) in &s.stickers {
-            if nb.dot(*dir) > *cos_r {
-                albedo = *col;
-                on_sticker = true;
-                break;
-            }
-        }
-        if !on_sticker {
-            albedo *= texture_factor(&s.texture, nb * s.radius);
-        }
+        let albedo = match sticker {
+            Some(k) => s.stickers[k].2,
+            None => s.albedo * texture_factor(&s.texture, nb * s.radius),
+        };
         let surf = Surface {
             albedo,
             specular: s.specular,
             shininess: s.shininess,
         };
-        let p = pose.center + n * s.radius;
+        let p = s.poses[j].center + n * s.radius;
         shade(&surf, p, n, -d, self.ambient, &self.lights)
     }
 
@@ -387,8 +403,8 @@ impl FrameKit {
             for j in 0..self.time_samples as usize {
                 if self.adaptive {
                     let (o, d) = self.ray(u as f32, v as f32);
-                    if self.smooth_pixel(o, d, j, &cands) {
-                        acc += self.trace(o, d, j, &cands) * (n * n) as f32;
+                    if let Some(radiance) = self.smooth_pixel(o, d, j, &cands) {
+                        acc += radiance * (n * n) as f32;
                         continue;
                     }
                 }
