@@ -32,58 +32,63 @@ pub fn expose(
     if sensor.defocus_sigma_px > 0.0 {
         radiance = gaussian_blur(&radiance, width, height, sensor.defocus_sigma_px as f32);
     }
+    let mut out = vec![0u16; width * height * 3];
+    out.par_chunks_mut(width * 3)
+        .enumerate()
+        .for_each(|(v, row)| {
+            expose_row(sensor, frame, v, &radiance[v * width..(v + 1) * width], row)
+        });
+    if sensor.bayer {
+        demosaic_bilinear(&mut out, width, height);
+    }
+    out
+}
+
+/// Exposes one row `v` of radiance into interleaved RGB digital numbers
+/// (mosaic, shot and read noise, gain, quantisation; no blur, no
+/// demosaicing). Its noise stream depends only on (seed, frame, row).
+pub fn expose_row(sensor: &Sensor, frame: u32, v: usize, radiance: &[[f32; 3]], row: &mut [u16]) {
     let max_dn = sensor.max_dn();
     let scale = sensor.gain * max_dn;
-    let mut out = vec![0u16; width * height * 3];
     let sigma = sensor.read_noise_dn.max(0.0);
     let e_scale = if sensor.full_well_e > 0.0 {
         scale / sensor.full_well_e
     } else {
         0.0
     };
-    out.par_chunks_mut(width * 3)
-        .enumerate()
-        .for_each(|(v, row)| {
-            let mut rng =
-                Pcg64Mcg::seed_from_u64(sub_seed(sensor.seed, ((frame as u64) << 32) | v as u64));
-            let rad_row = &radiance[v * width..(v + 1) * width];
-            for (u, (r, px)) in rad_row.iter().zip(row.chunks_exact_mut(3)).enumerate() {
-                for c in 0..3 {
-                    if sensor.bayer && bayer_channel(u, v) != c {
-                        continue;
-                    }
-                    let x = r[c].max(0.0) as f64;
-                    let mut dn = if e_scale > 0.0 {
-                        let mean_e = x * sensor.full_well_e;
-                        let e = if mean_e <= 0.0 {
-                            0.0
-                        } else if mean_e > 50.0 {
-                            // Normal limit of the Poisson law: above 50 electrons its
-                            // skewness (λ^-1/2 < 0.15) is far below what any test resolves.
-                            let z: f64 = rng.sample(StandardNormal);
-                            mean_e + mean_e.sqrt() * z
-                        } else {
-                            Poisson::new(mean_e)
-                                .map(|p| p.sample(&mut rng))
-                                .unwrap_or(mean_e)
-                        };
-                        e * e_scale
-                    } else {
-                        x * scale
-                    };
-                    if sigma > 0.0 {
-                        let z: f64 = rng.sample(StandardNormal);
-                        dn += sigma * z;
-                    }
-                    // Round half up after clipping (no libm call in the hot loop).
-                    px[c] = (dn.clamp(0.0, max_dn) + 0.5) as u16;
-                }
+    let mut rng = Pcg64Mcg::seed_from_u64(sub_seed(sensor.seed, ((frame as u64) << 32) | v as u64));
+    for (u, (r, px)) in radiance.iter().zip(row.chunks_exact_mut(3)).enumerate() {
+        for c in 0..3 {
+            if sensor.bayer && bayer_channel(u, v) != c {
+                continue;
             }
-        });
-    if sensor.bayer {
-        demosaic_bilinear(&mut out, width, height);
+            let x = r[c].max(0.0) as f64;
+            let mut dn = if e_scale > 0.0 {
+                let mean_e = x * sensor.full_well_e;
+                let e = if mean_e <= 0.0 {
+                    0.0
+                } else if mean_e > 50.0 {
+                    // Normal limit of the Poisson law: above 50 electrons its
+                    // skewness (λ^-1/2 < 0.15) is far below what any test resolves.
+                    let z: f64 = rng.sample(StandardNormal);
+                    mean_e + mean_e.sqrt() * z
+                } else {
+                    Poisson::new(mean_e)
+                        .map(|p| p.sample(&mut rng))
+                        .unwrap_or(mean_e)
+                };
+                e * e_scale
+            } else {
+                x * scale
+            };
+            if sigma > 0.0 {
+                let z: f64 = rng.sample(StandardNormal);
+                dn += sigma * z;
+            }
+            // Round half up after clipping (no libm call in the hot loop).
+            px[c] = (dn.clamp(0.0, max_dn) + 0.5) as u16;
+        }
     }
-    out
 }
 
 /// Channel (0 R, 1 G, 2 B) kept by photosite `(u, v)` of an RGGB mosaic.

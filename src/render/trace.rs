@@ -51,8 +51,8 @@ struct SphereKit {
     poses: Vec<Pose>,
 }
 
-/// Everything the per-pixel loop needs for one frame.
-struct FrameKit {
+/// Everything the per-pixel loop needs for one frame (see [`prepare`]).
+pub struct FrameKit {
     width: u32,
     ortho: Option<f32>,
     persp: Option<(f32, f32)>,
@@ -77,7 +77,9 @@ pub fn sample_time(scene: &Scene, index: u32, j: u32, m: u32) -> f64 {
     scene.camera.frame_start_s(index) + scene.camera.exposure_s * (j as f64 + 0.5) / m as f64
 }
 
-fn kit(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
+/// Evaluates every sphere's pose at each time sample of frame `index` and
+/// gathers what tracing its rows needs.
+pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
     let m = scene.sensor.time_samples;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let rot = scene.camera.camera_from_world;
@@ -379,7 +381,8 @@ impl FrameKit {
         shade(&surf, p, n, -d, self.ambient, &self.lights)
     }
 
-    fn row(&self, v: u32, out: &mut [[f32; 3]]) {
+    /// Traces row `v` into linear radiance, one `[r, g, b]` per pixel.
+    pub fn row(&self, v: u32, out: &mut [[f32; 3]]) {
         let active: Vec<usize> = (0..self.spheres.len())
             .filter(|&i| matches!(self.spheres[i].bbox, Some((_, _, v0, v1)) if v >= v0 && v <= v1))
             .collect();
@@ -430,7 +433,7 @@ impl FrameKit {
 /// Traces frame `index` of `scene` into linear radiance, row-major
 /// `width × height`, channels RGB.
 pub fn radiance(scene: &Scene, cam: &Camera, index: u32) -> Vec<[f32; 3]> {
-    let k = kit(scene, cam, index);
+    let k = prepare(scene, cam, index);
     let w = k.width as usize;
     let mut buf = vec![[0.0f32; 3]; w * scene.camera.height as usize];
     buf.par_chunks_mut(w)
