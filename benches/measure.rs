@@ -67,9 +67,61 @@ fn bench(c: &mut Criterion) {
     });
 }
 
+const SMALL: &str = r#"
+[camera]
+kind = "orthographic"
+width = 640
+height = 480
+mm_per_px = 0.2
+fps = 500
+frames = 10
+[[spheres]]
+diameter_mm = 30
+position_mm = [4, -3, 0]
+spin = { polar_deg = 35, deg_per_frame = 6 }
+[spheres.material]
+albedo = 0.92
+texture = "grain"
+[[spheres.stickers]]
+count = 16
+diameter_mm = 4
+color = [0.08, 0.62, 0.12]
+[sensor]
+supersampling = 2
+read_noise_dn = 2
+"#;
+
+/// The streaming pipeline on 640×480 frames: 100 frames per iteration
+/// (10 rendered frames replayed with increasing indices).
+fn pipeline(c: &mut Criterion) {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let scene = Scene::from_toml(SMALL, None).unwrap();
+    let r = Renderer::new(&scene);
+    let frames: Vec<_> = (0..10).map(|i| r.frame(i)).collect();
+    c.bench_function("measure 100 frames 640x480 (1 core)", |b| {
+        b.iter(|| {
+            one.install(|| {
+                let mut o = spinbench::measure::MeasureOptions::new(500.0);
+                o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+                let mut m = spinbench::measure::Measurer::new(o).unwrap();
+                let mut rows = 0;
+                for i in 0..100u32 {
+                    let mut f = frames[(i % 10) as usize].clone();
+                    f.index = i;
+                    rows += m.push(&f).unwrap().len();
+                }
+                rows
+            })
+        })
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench
+    targets = bench, pipeline
 }
 criterion_main!(benches);

@@ -207,3 +207,27 @@ proptest! {
         prop_assert!(sp < 0.03 && ax < 3.0, "seed {seed} polar {polar:.1} az {azimuth:.1} speed {speed:.2}: {:.2} % {ax:.2} deg", 100.0 * sp);
     }
 }
+
+#[test]
+fn memory_does_not_grow_with_the_sequence() {
+    // 600 frames through the streaming measurer: it holds at most one window
+    // per sphere in view (the frames are rendered once and replayed).
+    let s = spin_scene(30.0, 20.0, 6.0, 7, "fibonacci", 20);
+    let r = Renderer::new(&s);
+    let frames: Vec<_> = (0..9).map(|i| r.frame(i)).collect();
+    let mut o = MeasureOptions::new(500.0);
+    o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+    let mut m = spinbench::measure::Measurer::new(o).unwrap();
+    let mut rows = 0;
+    for i in 0..600u32 {
+        let mut f = frames[(i % 9) as usize].clone();
+        f.index = i;
+        rows += m.push(&f).unwrap().len();
+        assert!(
+            m.held_frames() <= 5,
+            "frame {i}: {} frames held",
+            m.held_frames()
+        );
+    }
+    assert_eq!(rows, 596, "one row per window of the single sphere");
+}

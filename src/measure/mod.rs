@@ -426,6 +426,12 @@ impl Measurer {
         &self.opts
     }
 
+    /// Frames of observations held (summed over spheres): bounded by
+    /// `window × spheres in view`, whatever the sequence length.
+    pub fn held_frames(&self) -> usize {
+        self.spheres.iter().map(|s| s.history.len()).sum()
+    }
+
     /// Processes the next frame; returns the windows it completes.
     /// Frame times are `index / fps` (the frame's own `time_s` is ignored so
     /// files and renders are treated alike).
