@@ -34,13 +34,18 @@ fn bench(c: &mut Criterion) {
         .build()
         .unwrap();
     let scene = Scene::from_toml(ONE_SPHERE, None).unwrap();
-    c.bench_function("render 640x480 r=120px 3x3 grain + read noise (1 core)", |b| {
-        let r = Renderer::new(&scene);
-        b.iter(|| one.install(|| r.frame(0)))
-    });
+    c.bench_function(
+        "render 640x480 r=120px 3x3 grain + read noise (1 core)",
+        |b| {
+            let r = Renderer::new(&scene);
+            b.iter(|| one.install(|| r.frame(0)))
+        },
+    );
     // The target's scene as stated: one sphere with stickers, no texture, no noise.
     let plain = Scene::from_toml(
-        &ONE_SPHERE.replace("texture = \"grain\"\n", "").replace("read_noise_dn = 2\n", ""),
+        &ONE_SPHERE
+            .replace("texture = \"grain\"\n", "")
+            .replace("read_noise_dn = 2\n", ""),
         None,
     )
     .unwrap();

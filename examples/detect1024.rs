@@ -17,8 +17,11 @@ fn main() {
     let f = r.frame(0);
     let p = Image::new(&f);
     let t = std::time::Instant::now();
+    for _ in 0..30 {
+        std::hint::black_box(detect(&p, &SphereOptions::default()).ok());
+    }
+    println!("{:?}", t.elapsed() / 30);
     let c = detect(&p, &SphereOptions::default());
-    println!("{:?}", t.elapsed());
     let (truth, _) = spinbench::truth::frame_truth(&scene, &r.camera, 0);
     println!("truth {:?}", truth[0].outline.map(|o| o.center));
     for c in c.unwrap_or_default() {

@@ -130,6 +130,16 @@ struct Edge {
     gv: f32,
 }
 
+/// Whether a circle (`center`, `radius`) is explained by the accepted sphere
+/// `f`: its centre lies inside `f` (a sticker or highlight on it, or the
+/// same sphere), or it is a small circle straddling `f`'s limb (a sticker
+/// cut by the limb, whose fit takes in a piece of the limb). A neighbour
+/// touching `f` has its centre a whole radius outside and is kept.
+fn covered(f: &Circle, center: DVec2, radius: f64) -> bool {
+    let d = (f.center - center).length();
+    d < f.radius || (radius < 0.5 * f.radius && d < f.radius + 0.25 * radius)
+}
+
 /// The full-resolution luminance as a plane (for the finest octave).
 fn full_plane<L: Luma>(luma: &L) -> Plane {
     let (w, h) = luma.dims();
@@ -152,23 +162,25 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     if w < 3 || h < 3 {
         return Vec::new();
     }
+    let sobel = |u: usize, v: usize| -> (f32, f32) {
+        let (a, b, c) = (
+            &p.data[(v - 1) * w..],
+            &p.data[v * w..],
+            &p.data[(v + 1) * w..],
+        );
+        let gu = (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
+        let gv = (c[u - 1] + 2.0 * c[u] + c[u + 1]) - (a[u - 1] + 2.0 * a[u] + a[u + 1]);
+        (gu, gv)
+    };
+    // Pass 1: squared magnitudes only; pass 2: gradients of the edge pixels.
     let mut mags = vec![0.0f32; w * h];
-    let mut grads = vec![(0.0f32, 0.0f32); w * h];
     let mut max = 0.0f32;
     for v in 1..h - 1 {
-        let (a, b, c) = (
-            &p.data[(v - 1) * w..v * w],
-            &p.data[v * w..(v + 1) * w],
-            &p.data[(v + 1) * w..(v + 2) * w],
-        );
-        for u in 1..w - 1 {
-            let gu =
-                (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
-            let gv = (c[u - 1] + 2.0 * c[u] + c[u + 1]) - (a[u - 1] + 2.0 * a[u] + a[u + 1]);
-            let m = gu * gu + gv * gv;
-            mags[v * w + u] = m;
-            grads[v * w + u] = (gu, gv);
-            max = max.max(m);
+        let row = &mut mags[v * w..(v + 1) * w];
+        for (u, m) in row.iter_mut().enumerate().take(w - 1).skip(1) {
+            let (gu, gv) = sobel(u, v);
+            *m = gu * gu + gv * gv;
+            max = max.max(*m);
         }
     }
     if max <= 0.0 {
@@ -178,11 +190,12 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     let mut out = Vec::new();
     for (i, &m) in mags.iter().enumerate() {
         if m > thr {
-            let (gu, gv) = grads[i];
+            let (u, v) = (i % w, i / w);
+            let (gu, gv) = sobel(u, v);
             let n = m.sqrt();
             out.push(Edge {
-                u: (i % w) as f32,
-                v: (i / w) as f32,
+                u: u as f32,
+                v: v as f32,
                 gu: gu / n,
                 gv: gv / n,
             });
@@ -700,6 +713,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
     candidates.sort_by(|x, y| (y.3 * pyramid[y.0].0).total_cmp(&(x.3 * pyramid[x.0].0)));
     let mut found: Vec<Circle> = Vec::new();
     let mut best_support = 0.0f64;
+    let mut judged: Vec<(DVec2, f64)> = Vec::new();
     for (k, a, b, r) in candidates {
         let (guess, gr) = (DVec2::new(full(k, a), full(k, b)), r * pyramid[k].0);
         // (A failed try does not block a candidate of another level there:
@@ -718,15 +732,54 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             false,
             opts,
         );
-        let Some(c) = first else {
+        // A coarse circle must already be a clean one (in its level's pixels)
+        // and stay near the radius its level searched.
+        let Some(mut c) =
+            first.filter(|c| c.rms <= 2.0 * opts.max_rms_px && c.radius < 1.5 * r + 2.0)
+        else {
             continue;
         };
-        // Straight to full resolution with a band that covers the coarse
-        // level's uncertainty (its pixel, and a tenth of the radius).
+        // One hop to the finest level where the circle spans at most 32 px,
+        // so the full-resolution band can stay narrow.
+        let mut kk = k;
+        while kk > 0 && c.radius * pyramid[kk].0 / pyramid[kk - 1].0 <= 32.0 {
+            kk -= 1;
+        }
+        if kk < k {
+            let ratio = pyramid[k].0 / pyramid[kk].0;
+            let center = c.center * ratio + DVec2::splat((ratio - 1.0) / 2.0);
+            match refine_once(
+                &pyramid[kk].1,
+                center,
+                c.radius * ratio,
+                (1.5 * ratio).max(4.0),
+                false,
+                opts,
+            ) {
+                Some(next) if next.rms <= 2.0 * opts.max_rms_px => c = next,
+                // Keep the coarse circle; the wider band below covers it.
+                _ => kk = k,
+            }
+        }
+        let k = kk;
         let s0 = pyramid[k].0;
         let center = c.center * s0 + DVec2::splat((s0 - 1.0) / 2.0);
-        let band = (1.5 * s0 + 0.1 * c.radius * s0).max(8.0);
-        let fin = refine_from(luma, center, c.radius * s0, band, opts);
+        let radius = c.radius * s0;
+        // Skip what full resolution has already judged: a circle inside an
+        // accepted sphere, or one another level's candidate refined to.
+        if found
+            .iter()
+            .any(|f| f.radius >= 0.7 * radius && covered(f, center, radius))
+            || judged.iter().any(|(jc, jr): &(DVec2, f64)| {
+                (*jc - center).length() < 0.1 * jr && (jr - radius).abs() < 0.1 * jr
+            })
+        {
+            continue;
+        }
+        judged.push((center, radius));
+        // Then full resolution, with a band covering that level's uncertainty.
+        let band = (1.5 * s0 + 0.1 * radius).max(6.0);
+        let fin = refine_from(luma, center, radius, band, opts);
         let Some(c) = fin else {
             continue;
         };
@@ -738,10 +791,10 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         // happen to fit one scatter by a pixel or more.
         if c.support >= opts.min_support
             && c.rms <= opts.max_rms_px
-            && !found
-                .iter()
-                .any(|f| (f.center - c.center).length() < f.radius.max(c.radius))
+            && !found.iter().any(|f| covered(f, c.center, c.radius))
         {
+            // A larger sphere explains smaller circles accepted before it.
+            found.retain(|f| !covered(&c, f.center, f.radius));
             found.push(c);
             if found.len() >= opts.max_spheres {
                 break;
