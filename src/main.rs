@@ -104,6 +104,24 @@ enum Command {
         #[arg(long)]
         overlay: Option<PathBuf>,
     },
+    /// Sweep axis angle, speed, sticker count and size, noise, radius, window
+    /// and method; write trials.csv and cells.csv (default: the embedded sweep).
+    Sweep {
+        /// Sweep config (TOML); omit for the embedded default.
+        config: Option<PathBuf>,
+        /// Output folder (created if missing; an existing run is resumed).
+        #[arg(long, default_value = "sweep_out")]
+        out: PathBuf,
+        /// The small embedded quick sweep instead of the default.
+        #[arg(long, conflicts_with = "config")]
+        quick: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run one slice of the cells, I/N (0-based), e.g. for a Slurm array.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+    },
     /// Render a scene in memory, measure it and compare with the truth.
     Verify {
         /// Scene file (TOML); omit for the embedded calibration_motor scene.
@@ -430,6 +448,88 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
     }
 }
 
+fn run_sweep(
+    config: &Option<PathBuf>,
+    out: &std::path::Path,
+    quick: bool,
+    threads: Option<usize>,
+    shard: &Option<String>,
+) -> ExitCode {
+    use spinbench::sweep::{
+        QUICK_SWEEP, Shard,
+        grid::{DEFAULT_SWEEP, SweepConfig},
+    };
+    let text = match (config, quick) {
+        (Some(p), _) => match std::fs::read_to_string(p) {
+            Ok(t) => t,
+            Err(e) => return fail(exit::SCENE, format!("{}: {e}", p.display())),
+        },
+        (None, true) => QUICK_SWEEP.to_string(),
+        (None, false) => DEFAULT_SWEEP.to_string(),
+    };
+    let name = config
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "<embedded sweep>".into());
+    let cfg = match SweepConfig::from_toml(&text) {
+        Ok(c) => c,
+        Err(e) => return fail(exit::SCENE, format!("{name}: {e}")),
+    };
+    let shard = match shard {
+        None => Shard { index: 0, count: 1 },
+        Some(s) => {
+            let parts: Vec<usize> = s.split('/').filter_map(|x| x.trim().parse().ok()).collect();
+            match parts.as_slice() {
+                [i, n] if *n >= 1 && i < n => Shard {
+                    index: *i,
+                    count: *n,
+                },
+                _ => {
+                    return fail(
+                        exit::USAGE,
+                        format!("--shard {s}: expected I/N with 0 <= I < N"),
+                    );
+                }
+            }
+        }
+    };
+    if let Some(t) = threads {
+        if t == 0 {
+            return fail(exit::USAGE, "--threads must be >= 1");
+        }
+        // The global pool is set once, before any parallel work.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global();
+    }
+    let pb = ProgressBar::new(0);
+    if let Ok(style) =
+        ProgressStyle::with_template("sweep [{bar:40}] {pos}/{len} cells ({eta} left)")
+    {
+        pb.set_style(style);
+    }
+    let start = std::time::Instant::now();
+    let result = spinbench::sweep::run_sweep(&cfg, out, shard, |done, total| {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    });
+    pb.finish_and_clear();
+    match result {
+        Ok(()) => {
+            println!(
+                "sweep of {} cells x {} trials x {} methods written to {} in {:.1} s",
+                cfg.cells().len(),
+                cfg.trials,
+                cfg.methods.len(),
+                out.display(),
+                start.elapsed().as_secs_f64()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(exit::OUTPUT, e),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -477,5 +577,12 @@ fn main() -> ExitCode {
             sticker_color,
             method,
         } => run_verify(&scene, &sticker_color, &method),
+        Command::Sweep {
+            config,
+            out,
+            quick,
+            threads,
+            shard,
+        } => run_sweep(&config, &out, quick, threads, &shard),
     }
 }

@@ -6,3 +6,4 @@ mod helpers;
 mod measure_roundtrip;
 mod render_roundtrip;
 mod scenes;
+mod sweep;

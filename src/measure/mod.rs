@@ -47,7 +47,7 @@ use stickers::{Blob, StickerOptions};
 use track::TrackOptions;
 
 /// Which estimator turns tracks into ω.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
     /// Lin & Yang: plane fit `z' = A x' + B y' + C` on one sticker, eq. (1)–(2).
     Paper,

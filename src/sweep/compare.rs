@@ -46,7 +46,33 @@ pub fn verify(
         progress(i + 1, n);
     }
     results.extend(m.finish());
-    Ok(results
+    Ok(pair(scene, &renderer, results))
+}
+
+/// Like [`verify`] on frames already rendered (the sweep renders once and
+/// measures with every method).
+///
+/// # Errors
+/// [`MeasureError`] from the measurement's options.
+pub fn verify_frames(
+    scene: &Scene,
+    renderer: &Renderer,
+    frames: &[crate::frame::Frame],
+    opts: MeasureOptions,
+) -> Result<Vec<Compared>, MeasureError> {
+    let mut m = Measurer::new(opts)?;
+    let mut results = Vec::new();
+    for f in frames {
+        results.extend(m.push(f)?);
+    }
+    results.extend(m.finish());
+    Ok(pair(scene, renderer, results))
+}
+
+/// Pairs each window result with the truth at its middle.
+fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<Compared> {
+    let n = scene.camera.frames;
+    results
         .into_iter()
         .map(|r| {
             let mid = (r.frame_start + r.frame_end) / 2;
@@ -77,7 +103,7 @@ pub fn verify(
                 axis_error,
             }
         })
-        .collect())
+        .collect()
 }
 
 /// Median of a non-empty slice (NaN-free), or `None`.

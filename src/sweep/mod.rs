@@ -1,4 +1,144 @@
-//! The bench: runs scenes through the renderer and the measurement and
-//! compares the two. [`compare`] pairs each measured window with the truth.
+//! The bench: runs rigs through the renderer and the measurement and
+//! compares the two — the only code that does.
+//!
+//! [`grid`] turns a config into cells, [`run`] runs a cell's seeded trials
+//! with every method, [`compare`] pairs measured windows with the truth, and
+//! [`aggregate`] turns trials into per-cell, per-method metrics.
 
+pub mod aggregate;
 pub mod compare;
+pub mod grid;
+pub mod run;
+
+use std::collections::BTreeSet;
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use grid::{CELL_COLUMNS, SweepConfig};
+
+/// The embedded quick sweep (seconds): a small grid that still shows the
+/// physics the bench is for.
+pub const QUICK_SWEEP: &str = include_str!("../../scenes/sweep_quick.toml");
+
+/// Which slice of the cells to run: `index` of `count` (cells with
+/// `cell % count == index`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard, 0-based.
+    pub index: usize,
+    /// Number of shards, ≥ 1.
+    pub count: usize,
+}
+
+/// A failure of the sweep as a whole (per-trial failures are data).
+#[derive(Debug)]
+pub struct SweepError {
+    /// The path involved.
+    pub path: std::path::PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+impl std::fmt::Display for SweepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.message)
+    }
+}
+
+impl std::error::Error for SweepError {}
+
+/// Cells already in `cells.csv` (for resuming).
+fn done_cells(path: &Path, header: &str) -> BTreeSet<usize> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return BTreeSet::new();
+    };
+    let mut lines = text.lines();
+    if lines.next() != Some(header) {
+        return BTreeSet::new();
+    }
+    lines
+        .filter_map(|l| l.split(',').next()?.parse().ok())
+        .collect()
+}
+
+/// Runs the sweep into `dir`: `trials.csv` (one row per trial and method)
+/// and `cells.csv` (one row per cell and method), appended and flushed a
+/// chunk of cells at a time in cell order, so the files are the same on any
+/// thread count, and an interrupted sweep resumes where it stopped.
+/// `progress(done, total)` is called after each chunk.
+///
+/// # Errors
+/// [`SweepError`] when the folder or its files cannot be written.
+pub fn run_sweep(
+    cfg: &SweepConfig,
+    dir: &Path,
+    shard: Shard,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<(), SweepError> {
+    let err = |p: &Path, e: std::io::Error| SweepError {
+        path: p.to_path_buf(),
+        message: e.to_string(),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
+    let cfg_path = dir.join("sweep.toml");
+    std::fs::write(&cfg_path, toml::to_string(cfg).unwrap_or_default())
+        .map_err(|e| err(&cfg_path, e))?;
+    let cells_path = dir.join("cells.csv");
+    let trials_path = dir.join("trials.csv");
+    let cells_header = format!("{CELL_COLUMNS},{}", aggregate::cell_metric_columns());
+    let trials_header = format!("{CELL_COLUMNS},{}", aggregate::TRIAL_COLUMNS);
+    let done = done_cells(&cells_path, &cells_header);
+    if done.is_empty() {
+        std::fs::write(&cells_path, format!("{cells_header}\n"))
+            .map_err(|e| err(&cells_path, e))?;
+        std::fs::write(&trials_path, format!("{trials_header}\n"))
+            .map_err(|e| err(&trials_path, e))?;
+    }
+    let todo: Vec<grid::Cell> = cfg
+        .cells()
+        .into_iter()
+        .filter(|c| c.index % shard.count.max(1) == shard.index && !done.contains(&c.index))
+        .collect();
+    let total = todo.len();
+    let open = |p: &Path| {
+        OpenOptions::new()
+            .append(true)
+            .open(p)
+            .map_err(|e| err(p, e))
+    };
+    let mut cells_file = open(&cells_path)?;
+    let mut trials_file = open(&trials_path)?;
+    let methods = cfg.methods();
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    let mut finished = 0;
+    for part in todo.chunks(chunk) {
+        let results: Vec<Vec<run::Outcome>> =
+            part.par_iter().map(|c| run::run_cell(cfg, c)).collect();
+        let (mut cells_text, mut trials_text) = (String::new(), String::new());
+        for (cell, outcomes) in part.iter().zip(&results) {
+            let cols = cell.csv(cfg.fps);
+            for o in outcomes {
+                trials_text.push_str(&format!("{cols},{}\n", aggregate::trial_csv(o)));
+            }
+            for &m in &methods {
+                let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
+                cells_text.push_str(&format!("{cols},{}\n", aggregate::cell_metrics(m, &mine)));
+            }
+        }
+        // Trials first: a cell counts as done only once its trials are on disk.
+        trials_file
+            .write_all(trials_text.as_bytes())
+            .and_then(|_| trials_file.flush())
+            .map_err(|e| err(&trials_path, e))?;
+        cells_file
+            .write_all(cells_text.as_bytes())
+            .and_then(|_| cells_file.flush())
+            .map_err(|e| err(&cells_path, e))?;
+        finished += part.len();
+        progress(finished, total);
+    }
+    Ok(())
+}

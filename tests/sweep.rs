@@ -1,0 +1,150 @@
+//! The bench: a quick sweep shows the physics it exists to reveal, and its
+//! files do not depend on threads, shards or interruptions.
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+use spinbench::measure::Method;
+use spinbench::sweep::aggregate::trial_ok;
+use spinbench::sweep::grid::SweepConfig;
+use spinbench::sweep::run::{Outcome, run_cell};
+use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep};
+
+/// (success rate, median |speed error|, median axis error °) per (cell, method).
+fn metrics() -> (SweepConfig, HashMap<(usize, Method), (f64, f64, f64)>) {
+    let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
+    let outcomes: Vec<Vec<Outcome>> = cfg.cells().par_iter().map(|c| run_cell(&cfg, c)).collect();
+    let mut m = HashMap::new();
+    for (cell, out) in cfg.cells().iter().zip(&outcomes) {
+        for method in cfg.methods() {
+            let mine: Vec<&Outcome> = out.iter().filter(|o| o.method == method).collect();
+            let ok: Vec<&&Outcome> = mine.iter().filter(|o| trial_ok(o)).collect();
+            let mut s: Vec<f64> = ok
+                .iter()
+                .filter_map(|o| o.speed_error.map(f64::abs))
+                .collect();
+            let mut a: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
+            s.sort_by(f64::total_cmp);
+            a.sort_by(f64::total_cmp);
+            let med = |v: &[f64]| {
+                if v.is_empty() {
+                    f64::INFINITY
+                } else {
+                    v[v.len() / 2]
+                }
+            };
+            m.insert(
+                (cell.index, method),
+                (ok.len() as f64 / mine.len() as f64, med(&s), med(&a)),
+            );
+        }
+    }
+    (cfg, m)
+}
+
+/// The cell index of (polar, deg/frame, sticker count) in the quick grid.
+fn cell(cfg: &SweepConfig, polar: f64, speed: f64, count: u32) -> usize {
+    cfg.cells()
+        .iter()
+        .find(|c| c.polar_deg == polar && c.deg_per_frame == speed && c.sticker_count == count)
+        .map(|c| c.index)
+        .unwrap()
+}
+
+#[test]
+fn quick_sweep_shows_the_physics() {
+    let (cfg, m) = metrics();
+    let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), meth)];
+    // The paper's plane form degrades as the axis nears the image plane;
+    // tls/auto do not (measured: paper 11° at 0°, 27° at 88°; auto ≈ 1°).
+    let (paper0, paper88) = (
+        at(0.0, 4.0, 20, Method::Paper).2,
+        at(88.0, 4.0, 20, Method::Paper).2,
+    );
+    assert!(
+        paper88 > 1.5 * paper0 && paper88 > 10.0,
+        "paper axis error {paper0:.1} -> {paper88:.1} deg"
+    );
+    for meth in [Method::Auto, Method::Rigid] {
+        let a88 = at(88.0, 4.0, 20, meth).2;
+        assert!(a88 < 3.0, "{meth:?} axis error {a88:.2} deg at 88 deg");
+    }
+    // Too slow a rotation drowns in noise: |omega| error grows as speed falls
+    // (measured, auto: 8 % at 0.5 deg/frame vs 0.8 % at 4 for polar 0;
+    // 4.6 % vs 1.5 % for polar 45).
+    for polar in [0.0, 45.0] {
+        let (slow, fine) = (
+            at(polar, 0.5, 20, Method::Auto).1,
+            at(polar, 4.0, 20, Method::Auto).1,
+        );
+        assert!(
+            slow > 2.0 * fine,
+            "polar {polar}: {slow:.4} at 0.5 vs {fine:.4} at 4 deg/frame"
+        );
+    }
+    // Too fast a rotation aliases the tracking: at 50 deg/frame, with stickers
+    // about 45 deg apart, auto either fails or is off by more than 20 %.
+    for polar in [0.0, 45.0, 88.0] {
+        let (rate, err, _) = at(polar, 50.0, 20, Method::Auto);
+        assert!(
+            rate < 0.5 || err > 0.2,
+            "polar {polar}: success {rate}, error {err}"
+        );
+    }
+    // Too few stickers leave windows with nothing to track.
+    for polar in [0.0, 45.0, 88.0] {
+        let (few, many) = (
+            at(polar, 4.0, 2, Method::Auto).0,
+            at(polar, 4.0, 20, Method::Auto).0,
+        );
+        assert!(
+            few <= 0.5 && many >= 0.8,
+            "polar {polar}: success {few} with 2 stickers, {many} with 20"
+        );
+    }
+}
+
+#[test]
+fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
+    let mut cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
+    cfg.trials = 2;
+    let run = |threads: usize, shard: Shard| {
+        let d = tempfile::tempdir().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run_sweep(&cfg, d.path(), shard, |_, _| {}))
+            .unwrap();
+        let cells = std::fs::read_to_string(d.path().join("cells.csv")).unwrap();
+        (d, cells)
+    };
+    let whole = Shard { index: 0, count: 1 };
+    let (_d1, one) = run(1, whole);
+    let (d2, two) = run(2, whole);
+    assert_eq!(one, two, "cells.csv differs between 1 and 2 threads");
+    assert_eq!(
+        one.lines().count(),
+        1 + cfg.cells().len() * cfg.methods().len()
+    );
+    // Shards partition the cells.
+    let (_a, s0) = run(2, Shard { index: 0, count: 2 });
+    let (_b, s1) = run(2, Shard { index: 1, count: 2 });
+    let mut rows: Vec<&str> = s0.lines().skip(1).chain(s1.lines().skip(1)).collect();
+    rows.sort_by_key(|r| r.split(',').next().and_then(|c| c.parse::<usize>().ok()));
+    let mut expect: Vec<&str> = one.lines().skip(1).collect();
+    expect.sort_by_key(|r| r.split(',').next().and_then(|c| c.parse::<usize>().ok()));
+    assert_eq!(rows, expect);
+    // Interrupted after the first cells: a rerun computes only the rest.
+    let keep = 1 + 8 * cfg.methods().len();
+    let truncated: String = one.lines().take(keep).map(|l| format!("{l}\n")).collect();
+    std::fs::write(d2.path().join("cells.csv"), &truncated).unwrap();
+    run_sweep(&cfg, d2.path(), whole, |_, total| {
+        assert_eq!(total, cfg.cells().len() - 8)
+    })
+    .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(d2.path().join("cells.csv")).unwrap(),
+        one
+    );
+}
