@@ -93,6 +93,10 @@ pub struct MeasureOptions {
     pub method: Method,
     /// Sphere detection.
     pub sphere: SphereOptions,
+    /// Further estimators run on the same tracks, reported in
+    /// [`WindowResult::also`] (the sweep measures every method at the cost
+    /// of one detection). Default none.
+    pub also: Vec<Method>,
     /// Sticker segmentation.
     pub stickers: StickerOptions,
     /// Track linking.
@@ -118,6 +122,7 @@ impl MeasureOptions {
             fps,
             window: 5,
             method: Method::Auto,
+            also: Vec::new(),
             sphere: SphereOptions::default(),
             stickers: StickerOptions::default(),
             track: TrackOptions::default(),
@@ -279,6 +284,8 @@ pub struct WindowResult {
     pub radius: Option<f64>,
     /// ω or why not.
     pub outcome: Result<Estimate, Failure>,
+    /// The outcomes of [`MeasureOptions::also`]'s methods on the same tracks.
+    pub also: Vec<(Method, Result<Estimate, Failure>)>,
 }
 
 /// CSV header of `spinbench measure` (column names shared with `truth.csv`).
@@ -464,6 +471,7 @@ impl Measurer {
                 time_s,
                 center: None,
                 radius: None,
+                also: Vec::new(),
                 outcome: Err(Failure::SphereNotFound {
                     frame: frame.index,
                     best_support: best,
@@ -514,6 +522,7 @@ impl Measurer {
                 time_s: 0.0,
                 center: Some(s.last.center),
                 radius: Some(s.last.radius),
+                also: Vec::new(),
                 outcome: Err(Failure::TooFewFrames {
                     got: self.frames_seen,
                     need: self.opts.window,
@@ -694,7 +703,13 @@ impl Measurer {
             .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
         let radius = (!circles.is_empty())
             .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
-        let outcome = self.estimate(s);
+        let outcome = self.estimate(s, self.opts.method);
+        let also = self
+            .opts
+            .also
+            .iter()
+            .map(|&m| (m, self.estimate(s, m)))
+            .collect();
         let st = &mut self.spheres[s];
         if let Ok(e) = &outcome {
             st.omega = Some(e.omega);
@@ -707,10 +722,11 @@ impl Measurer {
             center,
             radius,
             outcome,
+            also,
         })
     }
 
-    fn estimate(&self, s: usize) -> Result<Estimate, Failure> {
+    fn estimate(&self, s: usize, method: Method) -> Result<Estimate, Failure> {
         let o = &self.opts;
         let h = &self.spheres[s].history;
         if let Some(miss) = h.iter().find(|f| f.circle.is_err()) {
@@ -815,7 +831,7 @@ impl Measurer {
                 method: Method::Paper,
             })
         };
-        let result = match o.method {
+        let result = match method {
             Method::Paper => paper(),
             Method::Tls => tls(&tracks),
             Method::Rigid => rigid(&tracks),

@@ -84,26 +84,32 @@ fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<C
                     .min_by(|a, b| a.0.total_cmp(&b.0))
                     .map(|x| x.1)
             });
-            let t_mid = 0.5
-                * (scene.camera.frame_time_s(r.frame_start)
-                    + scene.camera.frame_time_s(r.frame_end));
-            let truth_omega = k.map(|k| scene.omega_camera(k, t_mid));
-            let (speed_error, axis_error) = match (&r.outcome, truth_omega) {
-                (Ok(e), Some(w)) if w.length() > 0.0 => (
-                    Some((e.omega.length() - w.length()) / w.length()),
-                    Some(angle_between(e.omega, w)),
-                ),
-                _ => (None, None),
-            };
-            Compared {
+            score(Compared {
+                truth_omega: k.map(|k| {
+                    let t_mid = 0.5
+                        * (scene.camera.frame_time_s(r.frame_start)
+                            + scene.camera.frame_time_s(r.frame_end));
+                    scene.omega_camera(k, t_mid)
+                }),
                 result: r,
                 truth_sphere: k,
-                truth_omega,
-                speed_error,
-                axis_error,
-            }
+                speed_error: None,
+                axis_error: None,
+            })
         })
         .collect()
+}
+
+/// Fills in the errors of a pairing from its outcome and truth.
+pub fn score(mut c: Compared) -> Compared {
+    (c.speed_error, c.axis_error) = match (&c.result.outcome, c.truth_omega) {
+        (Ok(e), Some(w)) if w.length() > 0.0 => (
+            Some((e.omega.length() - w.length()) / w.length()),
+            Some(angle_between(e.omega, w)),
+        ),
+        _ => (None, None),
+    };
+    c
 }
 
 /// Median of a non-empty slice (NaN-free), or `None`.

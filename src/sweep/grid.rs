@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::measure::Method;
 
 /// The embedded default sweep.
-pub const DEFAULT_SWEEP: &str = include_str!("../../scenes/sweep_default.toml");
+pub const DEFAULT_SWEEP: &str = include_str!("../../scenes/sweeps/default.toml");
 
 /// A sweep config as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -21,7 +21,7 @@ use grid::{CELL_COLUMNS, SweepConfig};
 
 /// The embedded quick sweep (seconds): a small grid that still shows the
 /// physics the bench is for.
-pub const QUICK_SWEEP: &str = include_str!("../../scenes/sweep_quick.toml");
+pub const QUICK_SWEEP: &str = include_str!("../../scenes/sweeps/quick.toml");
 
 /// Which slice of the cells to run: `index` of `count` (cells with
 /// `cell % count == index`).

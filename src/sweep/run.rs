@@ -8,7 +8,7 @@
 //! and measures them with every method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
-use super::compare::verify_frames;
+use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, SweepConfig};
 use crate::measure::{MeasureOptions, Method};
 use crate::render::Renderer;
@@ -78,44 +78,63 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
         let frames: Vec<_> = (0..scene.camera.frames)
             .map(|i| renderer.frame(i))
             .collect();
+        // One measurement, every method on the same tracks. Tracking is
+        // predicted from the auto estimate, so the methods differ only in
+        // the estimator (a bad estimate would otherwise also spoil its
+        // method's sticker linking).
+        let mut o = MeasureOptions::new(cfg.fps);
+        o.window = cell.window;
+        o.method = Method::Auto;
+        o.also = methods.clone();
+        o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+        let compared = verify_frames(&scene, &renderer, &frames, o).unwrap_or_default();
         for &method in &methods {
-            let mut o = MeasureOptions::new(cfg.fps);
-            o.window = cell.window;
-            o.method = method;
-            o.stickers.targets = vec![[20.0, 158.0, 31.0]];
-            let compared = verify_frames(&scene, &renderer, &frames, o).unwrap_or_default();
-            let speed: Vec<f64> = compared.iter().filter_map(|c| c.speed_error).collect();
-            let axis: Vec<f64> = compared
+            // The method's own outcome for each window.
+            let view: Vec<Compared> = compared
                 .iter()
-                .filter_map(|c| c.axis_error.map(f64::to_degrees))
-                .collect();
-            let used: Vec<f64> = compared
-                .iter()
-                .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
-                .collect();
-            let mut fails: Vec<(&'static str, usize)> = Vec::new();
-            for c in &compared {
-                if let Err(f) = &c.result.outcome {
-                    match fails.iter_mut().find(|(n, _)| *n == f.name()) {
-                        Some(x) => x.1 += 1,
-                        None => fails.push((f.name(), 1)),
+                .map(|c| {
+                    let mut c = c.clone();
+                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
+                        c.result.outcome = r.clone();
                     }
-                }
-            }
-            out.push(Outcome {
-                cell: cell.index,
-                trial,
-                seed,
-                method,
-                windows: compared.len(),
-                ok: speed.len(),
-                speed_error: super::compare::median(&speed),
-                axis_error_deg: super::compare::median(&axis),
-                stickers_used: (!used.is_empty())
-                    .then(|| used.iter().sum::<f64>() / used.len() as f64),
-                failure: fails.iter().max_by_key(|(_, c)| *c).map(|(n, _)| *n),
-            });
+                    super::compare::score(c)
+                })
+                .collect();
+            out.push(summarize(cell, trial, seed, method, &view));
         }
     }
     out
+}
+
+fn summarize(cell: &Cell, trial: u32, seed: u64, method: Method, compared: &[Compared]) -> Outcome {
+    let speed: Vec<f64> = compared.iter().filter_map(|c| c.speed_error).collect();
+    let axis: Vec<f64> = compared
+        .iter()
+        .filter_map(|c| c.axis_error.map(f64::to_degrees))
+        .collect();
+    let used: Vec<f64> = compared
+        .iter()
+        .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
+        .collect();
+    let mut fails: Vec<(&'static str, usize)> = Vec::new();
+    for c in compared {
+        if let Err(f) = &c.result.outcome {
+            match fails.iter_mut().find(|(n, _)| *n == f.name()) {
+                Some(x) => x.1 += 1,
+                None => fails.push((f.name(), 1)),
+            }
+        }
+    }
+    Outcome {
+        cell: cell.index,
+        trial,
+        seed,
+        method,
+        windows: compared.len(),
+        ok: speed.len(),
+        speed_error: super::compare::median(&speed),
+        axis_error_deg: super::compare::median(&axis),
+        stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
+        failure: fails.iter().max_by_key(|(_, c)| *c).map(|(n, _)| *n),
+    }
 }
