@@ -122,6 +122,15 @@ enum Command {
         #[arg(long, value_name = "I/N")]
         shard: Option<String>,
     },
+    /// Join the folders of sweep shards into one.
+    Merge {
+        /// Shard folders (each from `sweep --shard I/N`).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Render a scene in memory, measure it and compare with the truth.
     Verify {
         /// Scene file (TOML); omit for the embedded calibration_motor scene.
@@ -584,5 +593,16 @@ fn main() -> ExitCode {
             threads,
             shard,
         } => run_sweep(&config, &out, quick, threads, &shard),
+        Command::Merge { dirs, out } => match spinbench::sweep::merge(&dirs, &out) {
+            Ok(n) => {
+                println!(
+                    "merged {} shards ({n} cells) into {}",
+                    dirs.len(),
+                    out.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(exit::INPUT, e),
+        },
     }
 }

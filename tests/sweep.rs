@@ -135,6 +135,23 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
     let mut expect: Vec<&str> = one.lines().skip(1).collect();
     expect.sort_by_key(|r| r.split(',').next().and_then(|c| c.parse::<usize>().ok()));
     assert_eq!(rows, expect);
+    // `merge` joins the shard folders into the unsharded files.
+    let merged = tempfile::tempdir().unwrap();
+    let n = spinbench::sweep::merge(
+        &[_a.path().to_path_buf(), _b.path().to_path_buf()],
+        merged.path(),
+    )
+    .unwrap();
+    assert_eq!(n, cfg.cells().len());
+    assert_eq!(
+        std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
+        one
+    );
+    let trials_one = std::fs::read_to_string(_d1.path().join("trials.csv")).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(merged.path().join("trials.csv")).unwrap(),
+        trials_one
+    );
     // Interrupted after the first cells: a rerun computes only the rest.
     let keep = 1 + 8 * cfg.methods().len();
     let truncated: String = one.lines().take(keep).map(|l| format!("{l}\n")).collect();

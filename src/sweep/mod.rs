@@ -142,3 +142,81 @@ pub fn run_sweep(
     }
     Ok(())
 }
+
+/// Joins the `cells.csv` and `trials.csv` of shard folders into `out`: rows
+/// sorted by cell (stable, so a cell's methods and trials keep their order),
+/// a cell found in several shards kept once. The result equals an unsharded
+/// run's files.
+///
+/// # Errors
+/// [`SweepError`] when a folder is unreadable, or the shards' headers or
+/// configs differ.
+pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, SweepError> {
+    let err = |p: &Path, m: String| SweepError {
+        path: p.to_path_buf(),
+        message: m,
+    };
+    let mut config: Option<String> = None;
+    let mut cells_total = 0;
+    for name in ["cells.csv", "trials.csv"] {
+        let mut header: Option<String> = None;
+        let mut rows: Vec<(usize, usize, String)> = Vec::new(); // (cell, shard, row)
+        for (k, d) in dirs.iter().enumerate() {
+            let p = d.join(name);
+            let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e.to_string()))?;
+            let mut lines = text.lines();
+            let h = lines.next().unwrap_or_default().to_string();
+            match &header {
+                None => header = Some(h),
+                Some(h0) if *h0 != h => {
+                    return Err(err(&p, "header differs from the first shard's".into()));
+                }
+                _ => {}
+            }
+            for l in lines {
+                let cell = l
+                    .split(',')
+                    .next()
+                    .and_then(|c| c.parse().ok())
+                    .ok_or_else(|| err(&p, format!("bad row: {l}")))?;
+                rows.push((cell, k, l.to_string()));
+            }
+            if name == "cells.csv" {
+                let cp = d.join("sweep.toml");
+                let c = std::fs::read_to_string(&cp).map_err(|e| err(&cp, e.to_string()))?;
+                match &config {
+                    None => config = Some(c),
+                    Some(c0) if *c0 != c => {
+                        return Err(err(
+                            &cp,
+                            "sweep config differs from the first shard's".into(),
+                        ));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // Keep each cell from the first shard that has it.
+        let mut owner: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+        for (cell, k, _) in &rows {
+            owner.entry(*cell).or_insert(*k);
+        }
+        rows.retain(|(cell, k, _)| owner.get(cell) == Some(k));
+        rows.sort_by_key(|(cell, _, _)| *cell);
+        if name == "cells.csv" {
+            cells_total = owner.len();
+        }
+        std::fs::create_dir_all(out).map_err(|e| err(out, e.to_string()))?;
+        let mut text = header.unwrap_or_default();
+        text.push('\n');
+        for (_, _, r) in rows {
+            text.push_str(&r);
+            text.push('\n');
+        }
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| err(&p, e.to_string()))?;
+    }
+    let p = out.join("sweep.toml");
+    std::fs::write(&p, config.unwrap_or_default()).map_err(|e| err(&p, e.to_string()))?;
+    Ok(cells_total)
+}
