@@ -14,7 +14,8 @@
 //!   from frames (rendered or from a real camera) to ω per sphere per window.
 //! - [`overlay`]: frames annotated with what was found, for a person to check.
 //! - [`input`]: a real camera's image sequence (folder or file list).
-//! - [`sweep`]: the only code that compares measurements with the truth.
+//! - [`sweep`]: the only code that compares measurements with the truth;
+//!   [`report`] turns its `cells.csv` into a self-contained HTML page.
 //!
 //! Conventions (pixels, frames, units) are in [`geom`].
 #![deny(missing_docs)]
@@ -26,6 +27,7 @@ pub mod input;
 pub mod measure;
 pub mod overlay;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod sequence;
 pub mod sweep;

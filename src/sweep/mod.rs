@@ -140,7 +140,31 @@ pub fn run_sweep(
         finished += part.len();
         progress(finished, total);
     }
-    Ok(())
+    write_report(dir)
+}
+
+/// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`.
+///
+/// # Errors
+/// [`SweepError`] when the files cannot be read, parsed or written.
+pub fn write_report(dir: &Path) -> Result<(), SweepError> {
+    let read = |n: &str| {
+        let p = dir.join(n);
+        std::fs::read_to_string(&p).map_err(|e| SweepError {
+            path: p,
+            message: e.to_string(),
+        })
+    };
+    let (cells, config) = (read("cells.csv")?, read("sweep.toml")?);
+    let page = crate::report::html(&cells, &config).map_err(|message| SweepError {
+        path: dir.join("cells.csv"),
+        message,
+    })?;
+    let p = dir.join("report.html");
+    std::fs::write(&p, page).map_err(|e| SweepError {
+        path: p,
+        message: e.to_string(),
+    })
 }
 
 /// Joins the `cells.csv` and `trials.csv` of shard folders into `out`: rows
@@ -218,5 +242,6 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, SweepErro
     }
     let p = out.join("sweep.toml");
     std::fs::write(&p, config.unwrap_or_default()).map_err(|e| err(&p, e.to_string()))?;
+    write_report(out)?;
     Ok(cells_total)
 }

@@ -1,0 +1,336 @@
+//! The sweep's report: a self-contained HTML page (inline SVG, no scripts,
+//! readable offline) built from `cells.csv`.
+//!
+//! For each method and sticker count: heatmaps of success rate and of median
+//! |ω| error over rotation-axis angle × speed (other axes pooled: success
+//! rates averaged, errors by median), with labelled axes and colour bars; a
+//! map of which failure mode dominates where; and the config and version
+//! that produced it.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// One parsed `cells.csv` row (the columns the report uses).
+#[derive(Debug, Clone, PartialEq)]
+struct Row {
+    polar: f64,
+    speed: f64,
+    count: u32,
+    method: String,
+    success: f64,
+    error: Option<f64>,
+    failure: String,
+}
+
+fn parse(cells_csv: &str) -> Result<Vec<Row>, String> {
+    let mut lines = cells_csv.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("cells.csv is empty")?
+        .split(',')
+        .collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .ok_or(format!("cells.csv has no column {n}"))
+    };
+    let (p, s, c, m, ok, e, f) = (
+        col("polar_deg")?,
+        col("deg_per_frame")?,
+        col("sticker_count")?,
+        col("method")?,
+        col("success_rate")?,
+        col("speed_err_median")?,
+        col("dominant_failure")?,
+    );
+    let mut rows = Vec::new();
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        if v.len() < header.len() {
+            return Err(format!("short row in cells.csv: {l}"));
+        }
+        let num = |i: usize| {
+            v[i].parse::<f64>()
+                .map_err(|_| format!("bad number {:?} in cells.csv", v[i]))
+        };
+        rows.push(Row {
+            polar: num(p)?,
+            speed: num(s)?,
+            count: v[c]
+                .parse()
+                .map_err(|_| format!("bad sticker_count {:?}", v[c]))?,
+            method: v[m].to_string(),
+            success: num(ok)?,
+            error: v[e].parse().ok(),
+            failure: v[f].to_string(),
+        });
+    }
+    Ok(rows)
+}
+
+/// Colour of `t` in [0, 1] on a dark-blue → yellow ramp (viridis-like).
+fn ramp(t: f64) -> String {
+    let t = t.clamp(0.0, 1.0);
+    let stops = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let x = t * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let (a, b) = (stops[i], stops[i + 1]);
+    format!(
+        "rgb({:.0},{:.0},{:.0})",
+        a.0 + (b.0 - a.0) * f,
+        a.1 + (b.1 - a.1) * f,
+        a.2 + (b.2 - a.2) * f
+    )
+}
+
+const FAILURE_COLOURS: [(&str, &str); 8] = [
+    ("", "#2e7d32"),
+    ("sphere_not_found", "#6d4c41"),
+    ("too_few_sticker_pixels", "#ef6c00"),
+    ("sticker_at_limb", "#ad1457"),
+    ("track_ambiguous", "#c62828"),
+    ("too_few_frames", "#f9a825"),
+    ("degenerate_fit", "#5e35b1"),
+    ("axis_in_image_plane", "#1565c0"),
+];
+
+/// One heatmap: `value(polar, speed)` in [0, 1] for the colour, `label` the text.
+fn heatmap(
+    title: &str,
+    polars: &[f64],
+    speeds: &[f64],
+    cell: impl Fn(f64, f64) -> Option<(String, String)>,
+    legend: &str,
+) -> String {
+    let (cw, ch, left, top) = (56.0, 28.0, 70.0, 30.0);
+    let w = left + cw * speeds.len() as f64 + 20.0;
+    let h = top + ch * polars.len() as f64 + 60.0;
+    let mut s = format!(
+        r##"<figure><svg width="{w}" height="{h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##
+    );
+    let _ = write!(
+        s,
+        r##"<text x="{left}" y="16" font-weight="bold">{title}</text>"##
+    );
+    for (i, &p) in polars.iter().enumerate() {
+        let y = top + ch * i as f64;
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{}" text-anchor="end">{p}°</text>"##,
+            left - 6.0,
+            y + ch / 2.0 + 4.0
+        );
+        for (j, &sp) in speeds.iter().enumerate() {
+            let x = left + cw * j as f64;
+            let (fill, label) = cell(p, sp).unwrap_or(("#ddd".into(), "–".into()));
+            let _ = write!(
+                s,
+                r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{fill}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle" fill="#fff" stroke="#000" stroke-width="0.3">{label}</text>"##,
+                x + cw / 2.0,
+                y + ch / 2.0 + 4.0
+            );
+        }
+    }
+    let yb = top + ch * polars.len() as f64;
+    for (j, &sp) in speeds.iter().enumerate() {
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{}" text-anchor="middle">{sp}</text>"##,
+            left + cw * (j as f64 + 0.5),
+            yb + 14.0
+        );
+    }
+    let _ = write!(
+        s,
+        r##"<text x="{}" y="{}" text-anchor="middle">speed, degrees per frame</text><text x="12" y="{}" transform="rotate(-90 12 {})" text-anchor="middle">axis from optical axis</text>"##,
+        left + cw * speeds.len() as f64 / 2.0,
+        yb + 30.0,
+        top + ch * polars.len() as f64 / 2.0,
+        top + ch * polars.len() as f64 / 2.0
+    );
+    s.push_str("</svg>");
+    let _ = write!(s, "<figcaption>{legend}</figcaption></figure>");
+    s
+}
+
+fn colour_bar(lo: &str, hi: &str, what: &str) -> String {
+    let mut s = String::from(
+        r##"<svg width="260" height="34" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##,
+    );
+    for i in 0..50 {
+        let _ = write!(
+            s,
+            r##"<rect x="{}" y="2" width="4" height="14" fill="{}"/>"##,
+            30 + i * 4,
+            ramp(i as f64 / 49.0)
+        );
+    }
+    let _ = write!(
+        s,
+        r##"<text x="0" y="13">{lo}</text><text x="236" y="13">{hi}</text><text x="30" y="30">{what}</text></svg>"##
+    );
+    s
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// The report page for a sweep's `cells.csv` and config text.
+///
+/// # Errors
+/// A message when `cells.csv` cannot be parsed.
+pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
+    let rows = parse(cells_csv)?;
+    let uniq = |f: &dyn Fn(&Row) -> f64| -> Vec<f64> {
+        let mut v: Vec<f64> = rows.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let polars = uniq(&|r| r.polar);
+    let speeds = uniq(&|r| r.speed);
+    let mut counts: Vec<u32> = rows.iter().map(|r| r.count).collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let mut methods: Vec<String> = Vec::new();
+    for r in &rows {
+        if !methods.contains(&r.method) {
+            methods.push(r.method.clone());
+        }
+    }
+    let mut out = String::from(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>spinbench sweep report</title>\
+         <style>body{font-family:sans-serif;margin:2em;max-width:1400px}figure{display:inline-block;margin:0.5em}\
+         figcaption{font-size:12px;color:#444}pre{background:#f4f4f4;padding:1em}h2{margin-top:2em}</style></head><body>",
+    );
+    let _ = write!(
+        out,
+        "<h1>spinbench sweep report</h1><p>spinbench {} · {} cell rows · methods: {}</p>",
+        env!("CARGO_PKG_VERSION"),
+        rows.len(),
+        methods.join(", ")
+    );
+    out.push_str(&colour_bar(
+        "0",
+        "1",
+        "success rate (fraction of trials whose windows mostly gave ω)",
+    ));
+    out.push_str(&colour_bar(
+        "10%",
+        "0.1%",
+        "median |ω| error, log scale (yellow is better)",
+    ));
+    for &n in &counts {
+        let _ = write!(out, "<h2>{n} stickers</h2>");
+        for m in &methods {
+            let pick = |p: f64, s: f64| -> Vec<&Row> {
+                rows.iter()
+                    .filter(|r| r.count == n && &r.method == m && r.polar == p && r.speed == s)
+                    .collect()
+            };
+            out.push_str(&heatmap(
+                &format!("{m}: success rate"),
+                &polars,
+                &speeds,
+                |p, s| {
+                    let v = pick(p, s);
+                    (!v.is_empty()).then(|| {
+                        let rate = v.iter().map(|r| r.success).sum::<f64>() / v.len() as f64;
+                        (ramp(rate), format!("{:.0}%", 100.0 * rate))
+                    })
+                },
+                "pooled over the other axes",
+            ));
+            out.push_str(&heatmap(
+                &format!("{m}: median |ω| error"),
+                &polars,
+                &speeds,
+                |p, s| {
+                    let e = median(
+                        pick(p, s)
+                            .iter()
+                            .filter_map(|r| r.error.map(f64::abs))
+                            .collect(),
+                    )?;
+                    // log scale: 10 % → 0, 0.1 % → 1.
+                    let t = (-(e.max(1e-6)).log10() - 1.0) / 2.0;
+                    Some((
+                        ramp(t),
+                        if e >= 1.0 {
+                            format!("{:.0}×", e)
+                        } else {
+                            format!("{:.1}%", 100.0 * e)
+                        },
+                    ))
+                },
+                "successful trials only",
+            ));
+            out.push_str(&heatmap(
+                &format!("{m}: dominant failure"),
+                &polars,
+                &speeds,
+                |p, s| {
+                    let v = pick(p, s);
+                    let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
+                    for r in &v {
+                        *tally.entry(r.failure.as_str()).or_insert(0) += 1;
+                    }
+                    let (name, _) = tally.into_iter().max_by_key(|(_, c)| *c)?;
+                    let colour = FAILURE_COLOURS
+                        .iter()
+                        .find(|(n, _)| *n == name)
+                        .map(|(_, c)| *c)
+                        .unwrap_or("#999");
+                    let short: String = if name.is_empty() {
+                        "none".into()
+                    } else {
+                        name.split('_').map(|w| &w[..1]).collect()
+                    };
+                    Some((colour.to_string(), short))
+                },
+                "initials of the failure mode most cells show (none = most trials succeed)",
+            ));
+        }
+    }
+    out.push_str("<h2>Failure modes</h2><ul>");
+    for (n, c) in FAILURE_COLOURS.iter().skip(1) {
+        let _ = write!(
+            out,
+            r##"<li><span style="background:{c};color:#fff;padding:0 6px">{}</span> {n}</li>"##,
+            n.split('_').map(|w| &w[..1]).collect::<String>()
+        );
+    }
+    out.push_str("</ul><h2>Config</h2><pre>");
+    out.push_str(&config_toml.replace('&', "&amp;").replace('<', "&lt;"));
+    out.push_str("</pre></body></html>\n");
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_has_a_heatmap_per_method_and_count() {
+        let csv = "cell,polar_deg,deg_per_frame,sticker_count,method,success_rate,speed_err_median,dominant_failure\n\
+                   0,0,1,4,tls,1.0,0.01,\n0,0,1,4,paper,0.5,0.2,degenerate_fit\n1,60,1,4,tls,0.0,,too_few_frames\n1,60,1,4,paper,0.0,,axis_in_image_plane\n";
+        let h = html(csv, "seed = 1").unwrap();
+        assert_eq!(h.matches("<svg width=\"").count(), 2 + 3 * 2);
+        assert!(h.contains("tls: success rate") && h.contains("paper: dominant failure"));
+        assert!(h.contains("100%") && h.contains("1.0%") && h.contains("seed = 1"));
+        assert!(html("cell\n0\n", "").is_err());
+    }
+}
