@@ -111,8 +111,8 @@ fn heatmap(
     legend: &str,
 ) -> String {
     let (cw, ch, left, top) = (56.0, 28.0, 70.0, 30.0);
-    let w = left + cw * speeds.len() as f64 + 20.0;
-    let h = top + ch * polars.len() as f64 + 60.0;
+    let w = (left + cw * speeds.len() as f64 + 20.0).max(300.0);
+    let h = top + ch * polars.len() as f64 + 54.0;
     let mut s = format!(
         r##"<figure><svg width="{w}" height="{h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##
     );
@@ -133,9 +133,10 @@ fn heatmap(
             let (fill, label) = cell(p, sp).unwrap_or(("#ddd".into(), "–".into()));
             let _ = write!(
                 s,
-                r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{fill}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle" fill="#fff" stroke="#000" stroke-width="0.3">{label}</text>"##,
+                r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{fill}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle" fill="{}">{label}</text>"##,
                 x + cw / 2.0,
-                y + ch / 2.0 + 4.0
+                y + ch / 2.0 + 4.0,
+                ink(&fill)
             );
         }
     }
@@ -156,14 +157,43 @@ fn heatmap(
         top + ch * polars.len() as f64 / 2.0,
         top + ch * polars.len() as f64 / 2.0
     );
-    s.push_str("</svg>");
-    let _ = write!(s, "<figcaption>{legend}</figcaption></figure>");
+    let _ = write!(
+        s,
+        r##"<text x="4" y="{}" fill="#555" font-size="10">{legend}</text>"##,
+        yb + 46.0
+    );
+    s.push_str("</svg></figure>");
     s
+}
+
+/// Black or white text, whichever reads on `fill` (an `rgb(r,g,b)` or `#rrggbb`).
+fn ink(fill: &str) -> &'static str {
+    let rgb: Vec<f64> = if let Some(hex) = fill.strip_prefix('#') {
+        (0..3)
+            .filter_map(|i| {
+                hex.get(2 * i..2 * i + 2)
+                    .and_then(|h| u8::from_str_radix(h, 16).ok())
+                    .map(f64::from)
+            })
+            .collect()
+    } else {
+        fill.trim_start_matches("rgb(")
+            .trim_end_matches(')')
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect()
+    };
+    let lum = if rgb.len() == 3 {
+        0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
+    } else {
+        255.0
+    };
+    if lum > 140.0 { "#000" } else { "#fff" }
 }
 
 fn colour_bar(lo: &str, hi: &str, what: &str) -> String {
     let mut s = String::from(
-        r##"<svg width="260" height="34" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##,
+        r##"<svg width="460" height="34" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##,
     );
     for i in 0..50 {
         let _ = write!(
@@ -213,8 +243,8 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
     }
     let mut out = String::from(
         "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>spinbench sweep report</title>\
-         <style>body{font-family:sans-serif;margin:2em;max-width:1400px}figure{display:inline-block;margin:0.5em}\
-         figcaption{font-size:12px;color:#444}pre{background:#f4f4f4;padding:1em}h2{margin-top:2em}</style></head><body>",
+         <style>body{font-family:sans-serif;margin:2em;max-width:1400px}figure{display:inline-block;margin:0.5em;vertical-align:top}\
+         pre{background:#f4f4f4;padding:1em}h2{margin-top:2em}</style></head><body>",
     );
     let _ = write!(
         out,
@@ -301,7 +331,7 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
                     };
                     Some((colour.to_string(), short))
                 },
-                "initials of the failure mode most cells show (none = most trials succeed)",
+                "initials of the commonest failure (none: trials succeed)",
             ));
         }
     }
