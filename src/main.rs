@@ -122,6 +122,30 @@ enum Command {
         #[arg(long, value_name = "I/N")]
         shard: Option<String>,
     },
+    /// Which sticker count and size to glue on for a rig (a focused sweep).
+    Advise {
+        /// Sphere diameter, mm.
+        #[arg(long)]
+        sphere_diameter_mm: f64,
+        /// Image scale, pixels per mm.
+        #[arg(long)]
+        px_per_mm: f64,
+        /// Frame rate, frames per second.
+        #[arg(long)]
+        fps: f64,
+        /// Fastest expected spin, rpm.
+        #[arg(long)]
+        max_rpm: f64,
+        /// Read noise sigma, 8-bit DN.
+        #[arg(long, default_value_t = 2.0)]
+        noise: f64,
+        /// Axis angles from the optical axis: any, or MIN:MAX degrees.
+        #[arg(long, default_value = "any")]
+        axis: String,
+        /// Trials per cell.
+        #[arg(long, default_value_t = 8)]
+        trials: u32,
+    },
     /// Join the folders of sweep shards into one.
     Merge {
         /// Shard folders (each from `sweep --shard I/N`).
@@ -539,6 +563,84 @@ fn run_sweep(
     }
 }
 
+fn run_advise(
+    diameter_mm: f64,
+    px_per_mm: f64,
+    fps: f64,
+    max_rpm: f64,
+    noise_dn: f64,
+    axis: &str,
+    trials: u32,
+) -> ExitCode {
+    use spinbench::sweep::advise::{Rig, advise, check};
+    let polar_deg = if axis == "any" {
+        (0.0, 90.0)
+    } else {
+        let v: Vec<f64> = axis
+            .split(':')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect();
+        match v.as_slice() {
+            [a, b] => (*a, *b),
+            _ => {
+                return fail(
+                    exit::USAGE,
+                    format!("--axis {axis}: expected any or MIN:MAX"),
+                );
+            }
+        }
+    };
+    let rig = Rig {
+        diameter_mm,
+        px_per_mm,
+        fps,
+        max_rpm,
+        noise_dn,
+        polar_deg,
+        trials: trials.max(1),
+    };
+    if let Err(e) = check(&rig) {
+        return fail(exit::USAGE, e);
+    }
+    let a = advise(&rig, 0.95, 0.01);
+    println!(
+        "rig: {diameter_mm} mm sphere at {px_per_mm} px/mm (radius {:.1} px), {fps} fps, up to {max_rpm} rpm ({:.2} deg/frame), noise {noise_dn} DN, axis {:.0}-{:.0} deg",
+        diameter_mm * px_per_mm / 2.0,
+        a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
+        polar_deg.0,
+        polar_deg.1
+    );
+    println!("stickers  diameter_mm  success  median_err  p90_err");
+    for s in &a.setups {
+        let pct = |x: Option<f64>| {
+            x.map(|v| format!("{:.2}%", 100.0 * v))
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "{:>8}  {:>11.2}  {:>6.0}%  {:>10}  {:>7}",
+            s.count,
+            s.diameter_mm,
+            100.0 * s.success,
+            pct(s.median_error),
+            pct(s.p90_error)
+        );
+    }
+    match &a.recommendation {
+        Ok(i) => {
+            let s = &a.setups[*i];
+            println!(
+                "recommendation: {} stickers of {:.2} mm ({:.0} % success, median |omega| error {:.2} %)",
+                s.count,
+                s.diameter_mm,
+                100.0 * s.success,
+                100.0 * s.median_error.unwrap_or(0.0)
+            );
+        }
+        Err(why) => println!("recommendation: none. {why}"),
+    }
+    ExitCode::SUCCESS
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -593,6 +695,23 @@ fn main() -> ExitCode {
             threads,
             shard,
         } => run_sweep(&config, &out, quick, threads, &shard),
+        Command::Advise {
+            sphere_diameter_mm,
+            px_per_mm,
+            fps,
+            max_rpm,
+            noise,
+            axis,
+            trials,
+        } => run_advise(
+            sphere_diameter_mm,
+            px_per_mm,
+            fps,
+            max_rpm,
+            noise,
+            &axis,
+            trials,
+        ),
         Command::Merge { dirs, out } => match spinbench::sweep::merge(&dirs, &out) {
             Ok(n) => {
                 println!(

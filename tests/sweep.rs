@@ -165,3 +165,42 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         one
     );
 }
+
+#[test]
+fn advise_prefers_enough_small_stickers_and_rejects_bad_rigs() {
+    use spinbench::sweep::advise::{Rig, advise, check};
+    let rig = Rig {
+        diameter_mm: 5.0,
+        px_per_mm: 16.0,
+        fps: 2000.0,
+        max_rpm: 3000.0,
+        noise_dn: 3.0,
+        polar_deg: (0.0, 90.0),
+        trials: 3,
+    };
+    check(&rig).unwrap();
+    let a = advise(&rig, 0.95, 0.01);
+    assert_eq!(a.setups.len(), 24);
+    let success = |n: u32, frac: f64| {
+        a.setups
+            .iter()
+            .find(|s| s.count == n && (s.diameter_mm - frac * 5.0).abs() < 1e-9)
+            .map(|s| s.success)
+            .unwrap()
+    };
+    // Too few stickers leave windows with nothing to track (measured 30-40 %
+    // with 4 stickers, ~100 % with 20 or 30 of 0.5 mm).
+    assert!(
+        success(4, 0.1) < 0.7 && success(20, 0.1) > 0.8,
+        "{:?}",
+        a.setups
+    );
+    // Many big stickers touch, merge and break at the limb (measured 47 %).
+    assert!(success(45, 0.22) < success(30, 0.1), "{:?}", a.setups);
+    let mut bad = rig.clone();
+    bad.fps = 0.0;
+    assert!(check(&bad).unwrap_err().contains("--fps"));
+    bad = rig.clone();
+    bad.polar_deg = (60.0, 10.0);
+    assert!(check(&bad).is_err());
+}

@@ -5,6 +5,7 @@
 //! with every method, [`compare`] pairs measured windows with the truth, and
 //! [`aggregate`] turns trials into per-cell, per-method metrics.
 
+pub mod advise;
 pub mod aggregate;
 pub mod compare;
 pub mod grid;

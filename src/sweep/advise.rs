@@ -1,0 +1,186 @@
+//! Sticker advice for a rig: which sticker count and size to glue on.
+//!
+//! Takes a rig (sphere diameter, image scale, frame rate, fastest spin,
+//! noise, the range of axis angles expected), runs a focused sweep of sticker
+//! count × sticker diameter over speeds up to the fastest spin and axes over
+//! the range, with the `auto` estimator, and gives a table of success rate
+//! and error per setup plus a recommendation: the setup with the fewest
+//! stickers, then the smallest, that reaches the success and error targets.
+
+use rayon::prelude::*;
+
+use super::aggregate::trial_ok;
+use super::grid::SweepConfig;
+use super::run::run_cell;
+
+/// The rig a user describes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    /// Sphere diameter, mm.
+    pub diameter_mm: f64,
+    /// Image scale, pixels per mm.
+    pub px_per_mm: f64,
+    /// Frame rate, frames per second.
+    pub fps: f64,
+    /// Fastest expected spin, rpm.
+    pub max_rpm: f64,
+    /// Read noise σ, 8-bit DN.
+    pub noise_dn: f64,
+    /// Range of axis angles from the optical axis, degrees.
+    pub polar_deg: (f64, f64),
+    /// Trials per cell.
+    pub trials: u32,
+}
+
+/// One setup's expected performance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setup {
+    /// Stickers per sphere.
+    pub count: u32,
+    /// Sticker diameter, mm.
+    pub diameter_mm: f64,
+    /// Fraction of trials that succeed (most windows give ω).
+    pub success: f64,
+    /// Median |ω| relative error of the successful trials.
+    pub median_error: Option<f64>,
+    /// 90th percentile of the same.
+    pub p90_error: Option<f64>,
+}
+
+/// The table and the recommendation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Advice {
+    /// Every setup tried.
+    pub setups: Vec<Setup>,
+    /// The recommended setup (index into `setups`), or why none qualifies.
+    pub recommendation: Result<usize, String>,
+    /// Speeds tried, degrees per frame.
+    pub speeds_deg_per_frame: Vec<f64>,
+}
+
+/// Sticker counts tried.
+pub const COUNTS: [u32; 6] = [4, 8, 12, 20, 30, 45];
+/// Sticker diameters tried, as fractions of the sphere diameter.
+pub const SIZES: [f64; 4] = [0.06, 0.1, 0.15, 0.22];
+
+/// Checks a rig's numbers.
+///
+/// # Errors
+/// A message naming the bad value.
+pub fn check(rig: &Rig) -> Result<(), String> {
+    let pos = |n: &str, x: f64| {
+        if x.is_finite() && x > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{n} must be > 0, got {x}"))
+        }
+    };
+    pos("--sphere-diameter-mm", rig.diameter_mm)?;
+    pos("--px-per-mm", rig.px_per_mm)?;
+    pos("--fps", rig.fps)?;
+    pos("--max-rpm", rig.max_rpm)?;
+    if !(rig.noise_dn.is_finite() && rig.noise_dn >= 0.0) {
+        return Err(format!("--noise must be >= 0, got {}", rig.noise_dn));
+    }
+    let r = rig.diameter_mm * rig.px_per_mm / 2.0;
+    if !(8.0..=400.0).contains(&r) {
+        return Err(format!(
+            "the sphere's image radius is {r:.1} px; spinbench advises for 8-400 px"
+        ));
+    }
+    let (a, b) = rig.polar_deg;
+    if !(0.0..=90.0).contains(&a) || !(0.0..=90.0).contains(&b) || a > b {
+        return Err(format!("--axis {a}:{b}: expected 0 <= MIN <= MAX <= 90"));
+    }
+    Ok(())
+}
+
+/// The focused sweep for a rig.
+pub fn config(rig: &Rig) -> SweepConfig {
+    let top = rig.max_rpm * 360.0 / 60.0 / rig.fps;
+    let (a, b) = rig.polar_deg;
+    let polar = if (b - a).abs() < 1e-9 {
+        vec![a]
+    } else {
+        vec![a, 0.5 * (a + b), b]
+    };
+    SweepConfig {
+        seed: 11,
+        trials: rig.trials,
+        fps: rig.fps,
+        polar_deg: polar,
+        azimuth_deg: vec![30.0],
+        deg_per_frame: vec![0.25 * top, 0.5 * top, top],
+        sticker_count: COUNTS.to_vec(),
+        sticker_size: SIZES.to_vec(),
+        noise_dn: vec![rig.noise_dn],
+        radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
+        window: vec![5],
+        methods: vec!["auto".into()],
+    }
+}
+
+/// Runs the focused sweep and recommends the smallest setup reaching
+/// `min_success` (e.g. 0.95) and `max_error` (e.g. 0.01).
+pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
+    let cfg = config(rig);
+    let cells = cfg.cells();
+    let outcomes: Vec<_> = cells.par_iter().map(|c| run_cell(&cfg, c)).collect();
+    let mut setups = Vec::new();
+    for &count in &COUNTS {
+        for &size in &SIZES {
+            let mine: Vec<_> = cells
+                .iter()
+                .zip(&outcomes)
+                .filter(|(c, _)| c.sticker_count == count && c.sticker_size == size)
+                .flat_map(|(_, o)| o.iter())
+                .collect();
+            let ok: Vec<_> = mine.iter().filter(|o| trial_ok(o)).collect();
+            let errs: Vec<f64> = ok
+                .iter()
+                .filter_map(|o| o.speed_error.map(f64::abs))
+                .collect();
+            setups.push(Setup {
+                count,
+                diameter_mm: size * rig.diameter_mm,
+                success: if mine.is_empty() {
+                    0.0
+                } else {
+                    ok.len() as f64 / mine.len() as f64
+                },
+                median_error: super::compare::quantile(&errs, 0.5),
+                p90_error: super::compare::quantile(&errs, 0.9),
+            });
+        }
+    }
+    let good =
+        |s: &Setup| s.success >= min_success && s.median_error.is_some_and(|e| e <= max_error);
+    let recommendation = match setups.iter().position(good) {
+        Some(i) => Ok(i),
+        None => {
+            let best = setups
+                .iter()
+                .max_by(|a, b| a.success.total_cmp(&b.success))
+                .map(|s| {
+                    format!(
+                        "the best setup ({} stickers of {:.2} mm) succeeds in {:.0} % of trials",
+                        s.count,
+                        s.diameter_mm,
+                        100.0 * s.success
+                    )
+                })
+                .unwrap_or_default();
+            Err(format!(
+                "no setup reaches {:.0} % success and {:.1} % error: {best}; try a higher frame rate (speeds tried up to {:.1} deg/frame) or a larger image of the sphere",
+                100.0 * min_success,
+                100.0 * max_error,
+                cfg.deg_per_frame.last().copied().unwrap_or(0.0)
+            ))
+        }
+    };
+    Advice {
+        setups,
+        recommendation,
+        speeds_deg_per_frame: cfg.deg_per_frame,
+    }
+}
