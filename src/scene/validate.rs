@@ -164,6 +164,12 @@ fn camera(c: &RawCamera) -> Check<CameraSpec> {
     };
     let width = int_in("camera.width", c.width, 1, 1 << 15)?;
     let height = int_in("camera.height", c.height, 1, 1 << 15)?;
+    if width as u64 * height as u64 > 64 << 20 {
+        return bad(
+            "camera.width",
+            format!("times camera.height must be at most 64 Mpx, got {width} x {height}"),
+        );
+    }
     let fps = positive("camera.fps", c.fps)?;
     let exposure_s = non_negative("camera.exposure_s", c.exposure_s.unwrap_or(0.0))?;
     if exposure_s > 1.0 / fps * (1.0 + 1e-9) {
