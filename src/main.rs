@@ -69,6 +69,9 @@ struct MethodArgs {
     /// back-projection instead of the paper's orthographic lift.
     #[arg(long)]
     focal_px: Option<f64>,
+    /// Circle detector: gradient (fast, default) or paper (full (a, b, r) votes).
+    #[arg(long, default_value = "gradient", value_parser = ["gradient", "paper"])]
+    hough: String,
 }
 
 #[derive(Subcommand)]
@@ -230,6 +233,9 @@ fn options(fps: f64, m: &MethodArgs, colors: Vec<[f32; 3]>) -> Result<MeasureOpt
             return Err(format!("--radius-px {r}: expected 0 < MIN <= MAX"));
         }
         o.sphere.radius_px = Some((parts[0], parts[1]));
+    }
+    if m.hough == "paper" {
+        o.sphere.method = spinbench::measure::sphere::HoughMethod::Paper;
     }
     if let Some(f) = m.focal_px {
         if !(f.is_finite() && f > 0.0) {
@@ -396,9 +402,25 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
         Ok(o) => o,
         Err(e) => return fail(exit::USAGE, e),
     };
-    if let Lifter::Pinhole { focal_px, .. } = opts.lifter {
-        let (cx, cy) = spinbench::geom::principal_point(scene.camera.width, scene.camera.height);
-        opts.lifter = Lifter::Pinhole { focal_px, cx, cy };
+    // The rig's intrinsics are known to the experimentalist: a pinhole scene
+    // is lifted by exact back-projection unless --focal-px says otherwise.
+    let (cx, cy) = spinbench::geom::principal_point(scene.camera.width, scene.camera.height);
+    match (opts.lifter, scene.camera.projection) {
+        (Lifter::Pinhole { focal_px, .. }, _) => opts.lifter = Lifter::Pinhole { focal_px, cx, cy },
+        (
+            Lifter::Orthographic,
+            spinbench::scene::Projection::Perspective {
+                focal_length_mm,
+                pixel_pitch_mm,
+            },
+        ) => {
+            opts.lifter = Lifter::Pinhole {
+                focal_px: focal_length_mm / pixel_pitch_mm,
+                cx,
+                cy,
+            }
+        }
+        _ => {}
     }
     let pb = progress_bar(scene.camera.frames as u64, "verify");
     let compared = match verify(&scene, opts, |d, _| pb.set_position(d as u64)) {

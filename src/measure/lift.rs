@@ -7,9 +7,11 @@
 //! that cannot be meant (z' would depend on where the sphere sits in the
 //! image), so we use the centred `x', y'`.
 //!
-//! With known pinhole intrinsics, [`Lifter::Pinhole`] back-projects exactly
-//! instead: the pixel's ray meets a unit sphere placed along the ray through
-//! the circle's centre at the distance its angular radius implies.
+//! With known pinhole intrinsics, [`Lifter::Pinhole`] back-projects instead:
+//! the pixel's ray meets a unit sphere placed on the tangent cone's axis (from
+//! the rays to the outline's radial extremes) at the distance its angular
+//! radius implies. Exact for the true outline; our circle fit to the
+//! elliptical outline makes it approximate far off axis.
 
 use glam::{DVec2, DVec3};
 
@@ -45,8 +47,19 @@ impl Lifter {
             }
             Lifter::Pinhole { focal_px, cx, cy } => {
                 let ray = |p: DVec2| DVec3::new(p.x - cx, -(p.y - cy), -focal_px).normalize();
-                let c_dir = ray(circle.center);
-                let alpha = (circle.radius / focal_px).atan();
+                // The outline's radial extremes are symmetric about the
+                // tangent cone's axis: their rays give the centre direction
+                // and the angular radius (the outline centre itself is not
+                // the centre's projection under perspective).
+                let radial = (circle.center - DVec2::new(cx, cy))
+                    .try_normalize()
+                    .unwrap_or(DVec2::X);
+                let (near, far) = (
+                    ray(circle.center - radial * circle.radius),
+                    ray(circle.center + radial * circle.radius),
+                );
+                let c_dir = (near + far).normalize();
+                let alpha = 0.5 * crate::geom::angle_between(near, far);
                 let c = c_dir / alpha.sin();
                 let d = ray(uv);
                 let b = d.dot(c);
