@@ -284,10 +284,10 @@ fn run_measure(
         Ok(f) => f,
         Err(e) => return fail(exit::INPUT, e),
     };
-    if let Some(dir) = overlay {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            return fail(exit::OUTPUT, format!("{}: {e}", dir.display()));
-        }
+    if let Some(dir) = overlay
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        return fail(exit::OUTPUT, format!("{}: {e}", dir.display()));
     }
     let mut sink: Box<dyn Write> = match out {
         Some(p) => match File::create(p) {

@@ -549,7 +549,9 @@ impl Measurer {
             .collect();
         let need_full = self.spheres.is_empty()
             || tracked.iter().any(Option::is_none)
-            || self.frames_seen % self.opts.redetect_every.max(1) == 0;
+            || self
+                .frames_seen
+                .is_multiple_of(self.opts.redetect_every.max(1));
         let mut best_support = 0.0;
         if need_full {
             match sphere::detect(planes, o) {

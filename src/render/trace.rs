@@ -274,10 +274,10 @@ impl FrameKit {
         if facing < 0.05 {
             return None;
         }
-        if let Texture::Grain { scale_mm, .. } | Texture::Checker { scale_mm } = s.texture {
-            if (scale_mm as f32) * facing < 3.0 * fp {
-                return None;
-            }
+        if let Texture::Grain { scale_mm, .. } | Texture::Checker { scale_mm } = s.texture
+            && (scale_mm as f32) * facing < 3.0 * fp
+        {
+            return None;
         }
         // Angular size of the footprint on the surface, seen from the centre.
         let delta = fp / (s.radius * facing);

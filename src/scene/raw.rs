@@ -248,7 +248,7 @@ pub struct RawSpin {
 }
 
 /// `[spheres.material]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMaterial {
     /// Base albedo. Default 0.9 (white).
@@ -269,19 +269,6 @@ pub struct RawMaterial {
     /// Blinn–Phong exponent; larger is a tighter highlight. Default 60.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shininess: Option<f64>,
-}
-
-impl Default for RawMaterial {
-    fn default() -> Self {
-        RawMaterial {
-            albedo: None,
-            texture: None,
-            grain_amplitude: None,
-            grain_scale_mm: None,
-            specular: None,
-            shininess: None,
-        }
-    }
 }
 
 /// `[[spheres.stickers]]`: a group of stickers of one size and colour.

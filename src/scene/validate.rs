@@ -314,7 +314,7 @@ fn sphere(key: &str, s: &RawSphere, index: usize, seed: u64, cam: &CameraSpec) -
         }
     };
     let omega_rad_s = match (&s.omega_rad_s, &s.spin) {
-        (Some(_), Some(_)) => return bad(&k("spin"), "conflicts with omega_rad_s: give one"),
+        (Some(_), Some(_)) => return bad(k("spin"), "conflicts with omega_rad_s: give one"),
         (Some(w), None) => vec3(&k("omega_rad_s"), *w)?,
         (None, None) => DVec3::ZERO,
         (None, Some(sp)) => spin(&k("spin"), sp, cam)?,
