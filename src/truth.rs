@@ -155,36 +155,45 @@ fn blocks(cam: &Camera, p: DVec3, c: DVec3, r: f64) -> bool {
     t > 1e-9 && t < tmax
 }
 
+/// Ground truth of the spheres alone in frame `index` (no sticker
+/// integration; what the sweep's comparison needs).
+pub fn sphere_truth(scene: &Scene, cam: &Camera, index: u32) -> Vec<SphereTruth> {
+    let t = scene.camera.frame_time_s(index);
+    let rot = scene.camera.camera_from_world;
+    scene
+        .spheres
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let c = cam.camera_from_world_point(s.motion.position(t));
+            SphereTruth {
+                frame: index,
+                sphere: i,
+                time_s: t,
+                outline: cam.outline(c, s.radius_mm),
+                center_mm: c,
+                projected_center_px: cam.project(c),
+                omega: scene.omega_camera(i, t),
+                camera_from_body: (rot * s.motion.orientation(t)).normalize(),
+            }
+        })
+        .collect()
+}
+
 /// Ground truth of frame `index`.
 pub fn frame_truth(
     scene: &Scene,
     cam: &Camera,
     index: u32,
 ) -> (Vec<SphereTruth>, Vec<StickerTruth>) {
-    let t = scene.camera.frame_time_s(index);
-    let rot = scene.camera.camera_from_world;
-    let centers: Vec<DVec3> = scene
-        .spheres
-        .iter()
-        .map(|s| cam.camera_from_world_point(s.motion.position(t)))
-        .collect();
-    let mut spheres = Vec::with_capacity(scene.spheres.len());
+    let spheres = sphere_truth(scene, cam, index);
+    let centers: Vec<DVec3> = spheres.iter().map(|s| s.center_mm).collect();
     let mut stickers = Vec::new();
     let (w, h) = (scene.camera.width as f64, scene.camera.height as f64);
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     for (i, s) in scene.spheres.iter().enumerate() {
         let c = centers[i];
-        let camera_from_body = (rot * s.motion.orientation(t)).normalize();
-        spheres.push(SphereTruth {
-            frame: index,
-            sphere: i,
-            time_s: t,
-            outline: cam.outline(c, s.radius_mm),
-            center_mm: c,
-            projected_center_px: cam.project(c),
-            omega: scene.omega_camera(i, t),
-            camera_from_body,
-        });
+        let camera_from_body = spheres[i].camera_from_body;
         for (k, st) in s.stickers.iter().enumerate() {
             let dir = camera_from_body * st.direction;
             // An orthonormal frame (e1, e2, dir) around the cap centre.

@@ -10,7 +10,7 @@ use crate::geom::angle_between;
 use crate::measure::{MeasureError, MeasureOptions, Measurer, WindowResult};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::truth::frame_truth;
+use crate::truth::sphere_truth;
 
 /// One measured window beside its truth.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,7 +76,7 @@ fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<C
         .into_iter()
         .map(|r| {
             let mid = (r.frame_start + r.frame_end) / 2;
-            let (truth, _) = frame_truth(scene, &renderer.camera, mid.min(n - 1));
+            let truth = sphere_truth(scene, &renderer.camera, mid.min(n - 1));
             let k = r.center.and_then(|c| {
                 truth
                     .iter()

@@ -4,7 +4,8 @@
 //! Takes a config and a cell, gives one [`Outcome`] per trial and method.
 //! Each trial builds its own small scene (a frame just around the sphere, for
 //! speed) with a random initial orientation and random sticker placement
-//! drawn from (config seed, cell, trial), renders `window + 2` frames once,
+//! drawn from (config seed, cell, trial), renders `window + 1` frames once
+//! (two windows),
 //! and measures them with every method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
@@ -44,7 +45,7 @@ pub fn trial_scene(cfg: &SweepConfig, cell: &Cell, seed: u64) -> Result<Scene, S
     let mm_per_px = 0.1;
     let diameter = 2.0 * cell.radius_px * mm_per_px;
     let size = (2.0 * cell.radius_px + 24.0).ceil() as i64;
-    let frames = cell.window + 2;
+    let frames = cell.window + 1;
     let text = format!(
         "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = {size}\nheight = {size}\nmm_per_px = {mm_per_px}\n\
          fps = {fps}\nframes = {frames}\n\
