@@ -444,6 +444,7 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
         let mine: Vec<_> = compared
             .iter()
             .filter(|c| c.truth_sphere == Some(k))
+            .cloned()
             .collect();
         let speed: Vec<f64> = mine
             .iter()
@@ -453,15 +454,7 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
             .iter()
             .filter_map(|c| c.axis_error.map(f64::to_degrees))
             .collect();
-        let mut fails: Vec<(String, usize)> = Vec::new();
-        for c in &mine {
-            if let Err(f) = &c.result.outcome {
-                match fails.iter_mut().find(|(n, _)| n == f.name()) {
-                    Some(x) => x.1 += 1,
-                    None => fails.push((f.name().to_string(), 1)),
-                }
-            }
-        }
+        let fails = spinbench::sweep::compare::failure_counts(&mine);
         let worst = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
         let (ms, ma) = (median(&speed), median(&axis));
         let ok = matches!((ms, ma), (Some(s), Some(a)) if s <= scene.tolerance.omega_rel && a <= scene.tolerance.axis_rad.to_degrees());

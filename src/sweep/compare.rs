@@ -112,6 +112,21 @@ pub fn score(mut c: Compared) -> Compared {
     c
 }
 
+/// How many windows failed with each failure mode, in order of first
+/// appearance.
+pub fn failure_counts(compared: &[Compared]) -> Vec<(&'static str, usize)> {
+    let mut fails: Vec<(&'static str, usize)> = Vec::new();
+    for c in compared {
+        if let Err(f) = &c.result.outcome {
+            match fails.iter_mut().find(|(n, _)| *n == f.name()) {
+                Some(x) => x.1 += 1,
+                None => fails.push((f.name(), 1)),
+            }
+        }
+    }
+    fails
+}
+
 /// Median of a non-empty slice (NaN-free), or `None`.
 pub fn median(xs: &[f64]) -> Option<f64> {
     quantile(xs, 0.5)

@@ -117,15 +117,7 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Method, compared: &[Com
         .iter()
         .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
         .collect();
-    let mut fails: Vec<(&'static str, usize)> = Vec::new();
-    for c in compared {
-        if let Err(f) = &c.result.outcome {
-            match fails.iter_mut().find(|(n, _)| *n == f.name()) {
-                Some(x) => x.1 += 1,
-                None => fails.push((f.name(), 1)),
-            }
-        }
-    }
+    let fails = super::compare::failure_counts(compared);
     Outcome {
         cell: cell.index,
         trial,
