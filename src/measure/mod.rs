@@ -460,7 +460,7 @@ impl Measurer {
         }
         let time_s = frame.index as f64 / self.opts.fps;
         let planes = Image::new(frame);
-        let circles = self.locate(&planes, frame.index);
+        let circles = self.locate(&planes, frame.index, time_s);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
             let best = circles.err().unwrap_or(0.0);
@@ -482,7 +482,7 @@ impl Measurer {
         self.frames_seen += 1;
         let dt = 1.0 / self.opts.fps;
         for s in 0..self.spheres.len() {
-            self.observe(s, &planes, frame.index, time_s, dt);
+            self.observe(s, &planes, frame.index, dt);
             if let Some(w) = self.window(s) {
                 out.push(w);
             }
@@ -534,7 +534,7 @@ impl Measurer {
     /// Tracks known spheres, runs full detection when needed, and records
     /// each sphere's circle for this frame in its pending state. Returns the
     /// best support reached when nothing at all was found.
-    fn locate(&mut self, planes: &Image, index: u32) -> Result<(), f64> {
+    fn locate(&mut self, planes: &Image, index: u32, time_s: f64) -> Result<(), f64> {
         let o = &self.opts.sphere;
         let mut tracked: Vec<Option<Circle>> = self
             .spheres
@@ -587,34 +587,28 @@ impl Measurer {
             }
         }
         for (s, c) in self.spheres.iter_mut().zip(tracked) {
-            match c {
+            let circle = match c {
                 Some(c) => {
                     if s.missing == 0 && !s.history.is_empty() {
                         s.velocity = c.center - s.last.center;
                     }
                     s.last = c;
                     s.missing = 0;
-                    s.history.push_back(FrameObs {
-                        index,
-                        time_s: 0.0,
-                        circle: Ok(c),
-                        blobs: Vec::new(),
-                        largest_blob: 0,
-                        ambiguous: 0,
-                    });
+                    Ok(c)
                 }
                 None => {
                     s.missing += 1;
-                    s.history.push_back(FrameObs {
-                        index,
-                        time_s: 0.0,
-                        circle: Err(best_support),
-                        blobs: Vec::new(),
-                        largest_blob: 0,
-                        ambiguous: 0,
-                    });
+                    Err(best_support)
                 }
-            }
+            };
+            s.history.push_back(FrameObs {
+                index,
+                time_s,
+                circle,
+                blobs: Vec::new(),
+                largest_blob: 0,
+                ambiguous: 0,
+            });
             while s.history.len() > self.opts.window {
                 s.history.pop_front();
             }
@@ -631,14 +625,13 @@ impl Measurer {
 
     /// Segments sphere `s`'s stickers in this frame and links them to the
     /// previous frame's.
-    fn observe(&mut self, s: usize, planes: &Image, index: u32, time_s: f64, dt: f64) {
+    fn observe(&mut self, s: usize, planes: &Image, index: u32, dt: f64) {
         let opts = &self.opts;
         let st = &mut self.spheres[s];
         let n = st.history.len();
         let Some(cur) = st.history.back_mut() else {
             return;
         };
-        cur.time_s = time_s;
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
         let all = stickers::stickers(planes, &circle, &opts.lifter, &opts.stickers);

@@ -16,14 +16,6 @@ pub struct Plane {
     pub data: Vec<f32>,
 }
 
-impl Plane {
-    /// Sample at integer pixel `(u, v)`; `u < width`, `v < height`.
-    #[inline]
-    pub fn at(&self, u: usize, v: usize) -> f32 {
-        self.data[v * self.width + u]
-    }
-}
-
 /// Read access to a luminance image (8-bit units), pixel centres at integers.
 pub trait Luma {
     /// Width and height, pixels.

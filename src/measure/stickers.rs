@@ -283,6 +283,8 @@ pub fn stickers(
         }
     }
     let r2 = circle.radius * circle.radius;
+    let view = lifter.direction(circle, circle.center);
+    let cos_max_view = opts.max_view_angle_deg.to_radians().cos();
     let mut blobs: Vec<Blob> = acc
         .into_iter()
         .filter(|a| a.n >= opts.min_area_px)
@@ -290,8 +292,7 @@ pub fn stickers(
             let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
             let surface_dir = a.dir.normalize_or_zero();
             let mean_dir = lifter.direction(circle, mean);
-            let view = lifter.direction(circle, circle.center);
-            let too_far = surface_dir.dot(view) < opts.max_view_angle_deg.to_radians().cos();
+            let too_far = surface_dir.dot(view) < cos_max_view;
             Blob {
                 area_px: a.n,
                 mean_px: mean,
