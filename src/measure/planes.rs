@@ -76,6 +76,115 @@ impl Luma for Plane {
     }
 }
 
+/// The luminance of an annulus, copied once into a plane so that the many
+/// bilinear samples of a limb search read one `f32` each instead of
+/// converting RGB samples four times over. Pixels of the bounding box
+/// outside the annulus are left at 0 and must not be sampled; coordinates
+/// are those of the source image.
+#[derive(Debug, Clone)]
+pub struct RingPatch {
+    u0: usize,
+    v0: usize,
+    plane: Plane,
+}
+
+impl RingPatch {
+    /// The pixels of `src` between radii `inner` and `outer` (plus one
+    /// pixel either side, for bilinear neighbours) around `center`,
+    /// clipped to the image.
+    pub fn new<L: Luma>(src: &L, center: (f64, f64), inner: f64, outer: f64) -> RingPatch {
+        let (w, h) = src.dims();
+        let (cx, cy) = center;
+        let (ri, ro) = ((inner - 1.5).max(0.0), outer + 1.5);
+        let clip = |x: f64, n: usize| x.clamp(0.0, n as f64) as usize;
+        let (u0, u1) = (clip((cx - ro).floor(), w), clip((cx + ro).ceil() + 1.0, w));
+        let (v0, v1) = (clip((cy - ro).floor(), h), clip((cy + ro).ceil() + 1.0, h));
+        let (pw, ph) = (u1.saturating_sub(u0), v1.saturating_sub(v0));
+        let mut data = vec![0.0f32; pw * ph];
+        for v in v0..v1 {
+            let dy = v as f64 - cy;
+            let xo = (ro * ro - dy * dy).max(0.0).sqrt();
+            let row = &mut data[(v - v0) * pw..(v - v0 + 1) * pw];
+            let mut fill = |a: f64, b: f64| {
+                let (a, b) = (clip(a.floor(), w).max(u0), clip(b.ceil() + 1.0, w).min(u1));
+                for u in a..b {
+                    row[u - u0] = src.luma(u, v);
+                }
+            };
+            if dy.abs() < ri {
+                let xi = (ri * ri - dy * dy).sqrt();
+                fill(cx - xo, cx - xi);
+                fill(cx + xi, cx + xo);
+            } else {
+                fill(cx - xo, cx + xo);
+            }
+        }
+        RingPatch {
+            u0,
+            v0,
+            plane: Plane {
+                width: pw,
+                height: ph,
+                data,
+            },
+        }
+    }
+
+    /// Bilinear sample at image position `(u, v)`; `None` outside the image.
+    #[inline]
+    pub fn bilinear(&self, u: f64, v: f64) -> Option<f32> {
+        self.plane.bilinear(u - self.u0 as f64, v - self.v0 as f64)
+    }
+
+    /// Bilinear samples along a ray: `out[i]` at image position
+    /// `start + i · step · dir`. `false` (and `out` unspecified) if the ray
+    /// leaves the image.
+    pub fn profile(&self, start: (f64, f64), dir: (f64, f64), step: f64, out: &mut [f32]) -> bool {
+        let n = out.len();
+        if n == 0 {
+            return true;
+        }
+        let (x0, y0) = (start.0 - self.u0 as f64, start.1 - self.v0 as f64);
+        let len = (n - 1) as f64 * step;
+        let (x1, y1) = (x0 + dir.0 * len, y0 + dir.1 * len);
+        let (wl, hl) = (
+            self.plane.width as f64 - 1.0,
+            self.plane.height as f64 - 1.0,
+        );
+        // Strictly inside, so that every sample has its right and lower
+        // neighbours (a ray touching the last row or column is dropped).
+        let inside = |x: f64, y: f64| x >= 0.0 && y >= 0.0 && x < wl && y < hl;
+        // The patch is convex: both ends inside means every sample is.
+        if !(inside(x0, y0) && inside(x1, y1)) {
+            return false;
+        }
+        let w = self.plane.width;
+        let (ul, vl) = (w - 2, self.plane.height - 2);
+        let d = &self.plane.data;
+        let (sx, sy) = ((dir.0 * step) as f32, (dir.1 * step) as f32);
+        let (x0, y0) = (x0 as f32, y0 as f32);
+        for (i, o) in out.iter_mut().enumerate() {
+            let (x, y) = (x0 + i as f32 * sx, y0 + i as f32 * sy);
+            // (The clamp only guards against f32 rounding at the far edge.)
+            let (u, v) = ((x as usize).min(ul), (y as usize).min(vl));
+            let (fu, fv) = (x - u as f32, y - v as f32);
+            let k = v * w + u;
+            let (top, bot) = (&d[k..k + 2], &d[k + w..k + w + 2]);
+            let t = top[0] + (top[1] - top[0]) * fu;
+            let b = bot[0] + (bot[1] - bot[0]) * fu;
+            *o = t + (b - t) * fv;
+        }
+        true
+    }
+
+    /// Luminance at image pixel `(u, v)`, which must lie in the annulus.
+    #[inline]
+    pub fn luma(&self, u: usize, v: usize) -> Option<f32> {
+        let (x, y) = (u.checked_sub(self.u0)?, v.checked_sub(self.v0)?);
+        (x < self.plane.width && y < self.plane.height).then(|| self.plane.luma(x, y))
+    }
+}
+
 /// A frame seen in 8-bit units, converted on access, so that tracking and
 /// segmentation touch only the pixels around each sphere.
 #[derive(Debug, Clone, Copy)]
@@ -91,6 +200,20 @@ impl<'a> Image<'a> {
             frame,
             k: 255.0 / frame.max_value() as f32,
         }
+    }
+
+    /// The raw samples of row `v`, pixels `u0..u1`, RGB interleaved; multiply
+    /// by [`Image::scale`] for 8-bit units.
+    #[inline]
+    pub fn row_rgb(&self, v: usize, u0: usize, u1: usize) -> &[u16] {
+        let w = self.frame.width as usize;
+        &self.frame.data[(v * w + u0) * 3..(v * w + u1) * 3]
+    }
+
+    /// The factor from raw samples to 8-bit units (255 / the largest value).
+    #[inline]
+    pub fn scale(&self) -> f32 {
+        self.k
     }
 
     /// RGB at pixel `(u, v)`, 8-bit units.
@@ -120,23 +243,23 @@ impl Luma for Image<'_> {
     }
 
     fn half(&self) -> Plane {
-        // Fused conversion and downsample straight from the samples.
+        // Fused conversion and downsample straight from the samples: sum row
+        // pairs first (a loop the compiler vectorises), then groups of 6
+        // (two RGB pixels).
         let (w, h) = self.dims();
         let (w2, h2) = (w / 2, h / 2);
         let k = self.k / 12.0;
         let d = &self.frame.data;
-        let mut data = Vec::with_capacity(w2 * h2);
-        for j in 0..h2 {
-            let r0 = &d[2 * j * w * 3..(2 * j + 1) * w * 3];
-            let r1 = &d[(2 * j + 1) * w * 3..(2 * j + 2) * w * 3];
-            for i in 0..w2 {
-                let o = 6 * i;
-                let s: u32 = r0[o..o + 6]
-                    .iter()
-                    .chain(&r1[o..o + 6])
-                    .map(|&x| x as u32)
-                    .sum();
-                data.push(s as f32 * k);
+        let mut data = vec![0.0f32; w2 * h2];
+        let mut pair = vec![0u32; 6 * w2];
+        for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
+            let r0 = &d[2 * j * w * 3..][..6 * w2];
+            let r1 = &d[(2 * j + 1) * w * 3..][..6 * w2];
+            for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
+                *p = a as u32 + b as u32;
+            }
+            for (o, s) in out.iter_mut().zip(pair.chunks_exact(6)) {
+                *o = (s[0] + s[1] + s[2] + s[3] + s[4] + s[5]) as f32 * k;
             }
         }
         Plane {
@@ -161,6 +284,42 @@ mod tests {
         assert_eq!(p.bilinear(0.5, 0.5), Some(15.0));
         assert_eq!(p.bilinear(1.0, 0.0), Some(10.0));
         assert_eq!(p.bilinear(1.01, 0.0), None);
+    }
+
+    #[test]
+    fn ring_patch_profiles_match_bilinear_sampling_and_stop_at_the_edge() {
+        let (w, h) = (61, 47);
+        let data = (0..w * h)
+            .map(|i| ((i * 37 % 101) as f32) * 0.7 + (i / w) as f32)
+            .collect();
+        let p = Plane {
+            width: w,
+            height: h,
+            data,
+        };
+        let (c, r) = ((30.3, 22.8), 15.0);
+        let patch = RingPatch::new(&p, c, r - 4.0, r + 4.0);
+        let mut out = [0.0f32; 33];
+        for k in 0..24 {
+            let t = k as f64 / 24.0 * std::f64::consts::TAU;
+            let dir = (t.cos(), t.sin());
+            let start = (c.0 + dir.0 * (r - 4.0), c.1 + dir.1 * (r - 4.0));
+            assert!(patch.profile(start, dir, 0.25, &mut out));
+            for (i, o) in out.iter().enumerate() {
+                let q = (
+                    start.0 + dir.0 * 0.25 * i as f64,
+                    start.1 + dir.1 * 0.25 * i as f64,
+                );
+                let want = p.bilinear(q.0, q.1).unwrap();
+                assert!((o - want).abs() < 1e-3, "ray {k} sample {i}: {o} vs {want}");
+            }
+        }
+        // A ring cut by the image edge: rays leaving the image are refused,
+        // including one that ends exactly on the last column.
+        let cut = RingPatch::new(&p, (55.0, 20.0), 6.0, 10.0);
+        assert!(!cut.profile((55.0 + 6.0, 20.0), (1.0, 0.0), 0.25, &mut out));
+        let edge = (w - 1) as f64 - 8.0;
+        assert!(!cut.profile((edge, 20.0), (1.0, 0.0), 0.25, &mut out));
     }
 
     #[test]

@@ -22,7 +22,7 @@
 use glam::DVec2;
 use nalgebra::{Matrix3, Vector3};
 
-use super::planes::{Luma, Plane};
+use super::planes::{Luma, Plane, RingPatch};
 
 /// Which Hough accumulator to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -156,49 +156,94 @@ fn full_plane<L: Luma>(luma: &L) -> Plane {
     }
 }
 
+/// Sobel gradient `(gu, gv)` at interior pixel `(u, v)`.
+#[inline]
+fn sobel(p: &Plane, u: usize, v: usize) -> (f32, f32) {
+    let w = p.width;
+    let (a, b, c) = (
+        &p.data[(v - 1) * w..],
+        &p.data[v * w..],
+        &p.data[(v + 1) * w..],
+    );
+    let gu = (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
+    let gv = (c[u - 1] + 2.0 * c[u] + c[u + 1]) - (a[u - 1] + 2.0 * a[u] + a[u + 1]);
+    (gu, gv)
+}
+
+/// Largest of `x` (0 if empty), in eight lanes so that it vectorises.
+fn max_of(x: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let chunks = x.chunks_exact(8);
+    let rest = chunks.remainder().iter().copied().fold(0.0f32, f32::max);
+    for c in chunks {
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l = if v > *l { v } else { *l };
+        }
+    }
+    lanes.iter().copied().fold(rest, f32::max)
+}
+
 /// Sobel edges above `fraction` of the largest gradient magnitude.
 fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     let (w, h) = (p.width, p.height);
     if w < 3 || h < 3 {
         return Vec::new();
     }
-    let sobel = |u: usize, v: usize| -> (f32, f32) {
-        let (a, b, c) = (
-            &p.data[(v - 1) * w..],
-            &p.data[v * w..],
-            &p.data[(v + 1) * w..],
-        );
-        let gu = (a[u + 1] + 2.0 * b[u + 1] + c[u + 1]) - (a[u - 1] + 2.0 * b[u - 1] + c[u - 1]);
-        let gv = (c[u - 1] + 2.0 * c[u] + c[u + 1]) - (a[u - 1] + 2.0 * a[u] + a[u + 1]);
-        (gu, gv)
-    };
-    // Pass 1: squared magnitudes only; pass 2: gradients of the edge pixels.
-    let mut mags = vec![0.0f32; w * h];
-    let mut max = 0.0f32;
+    // Pass 1: squared magnitudes, separably, row by row (vectorised):
+    // gu = d/du of the vertical [1 2 1] smoothing, gv = [1 2 1] of d/dv.
+    let mut mags = Vec::with_capacity(w * h);
+    mags.resize(w, 0.0f32);
+    let mut row_max = vec![0.0f32; h];
+    let (mut sm, mut dv) = (vec![0.0f32; w], vec![0.0f32; w]);
     for v in 1..h - 1 {
-        let row = &mut mags[v * w..(v + 1) * w];
-        for (u, m) in row.iter_mut().enumerate().take(w - 1).skip(1) {
-            let (gu, gv) = sobel(u, v);
-            *m = gu * gu + gv * gv;
-            max = max.max(*m);
+        let (a, b, c) = (
+            &p.data[(v - 1) * w..v * w],
+            &p.data[v * w..(v + 1) * w],
+            &p.data[(v + 1) * w..(v + 2) * w],
+        );
+        for (((s, d), (&x, &y)), &z) in sm.iter_mut().zip(dv.iter_mut()).zip(a.iter().zip(b)).zip(c)
+        {
+            *s = x + 2.0 * y + z;
+            *d = z - x;
         }
+        let start = mags.len();
+        mags.push(0.0);
+        mags.extend(sm.windows(3).zip(dv.windows(3)).map(|(s, d)| {
+            let gu = s[2] - s[0];
+            let gv = d[0] + 2.0 * d[1] + d[2];
+            gu * gu + gv * gv
+        }));
+        mags.push(0.0);
+        row_max[v] = max_of(&mags[start..]);
     }
+    mags.resize(w * h, 0.0);
+    let max = max_of(&row_max);
     if max <= 0.0 {
         return Vec::new();
     }
+    // Pass 2: gradients of the (few) edge pixels, skipping rows and runs of
+    // 16 pixels that hold none.
     let thr = max * fraction * fraction;
     let mut out = Vec::new();
-    for (i, &m) in mags.iter().enumerate() {
-        if m > thr {
-            let (u, v) = (i % w, i / w);
-            let (gu, gv) = sobel(u, v);
-            let n = m.sqrt();
-            out.push(Edge {
-                u: u as f32,
-                v: v as f32,
-                gu: gu / n,
-                gv: gv / n,
-            });
+    for v in (1..h - 1).filter(|&v| row_max[v] > thr) {
+        let row = &mags[v * w..(v + 1) * w];
+        for (ci, chunk) in row.chunks(16).enumerate() {
+            if max_of(chunk) <= thr {
+                continue;
+            }
+            for (j, &m) in chunk.iter().enumerate() {
+                if m > thr {
+                    let u = ci * 16 + j;
+                    let (gu, gv) = sobel(p, u, v);
+                    let n = m.sqrt();
+                    out.push(Edge {
+                        u: u as f32,
+                        v: v as f32,
+                        gu: gu / n,
+                        gv: gv / n,
+                    });
+                }
+            }
         }
     }
     out
@@ -289,39 +334,59 @@ fn paper_circles(
 
 /// Local maxima of a 3 × 3-smoothed accumulator, strongest first.
 fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f32)> {
-    let mut sm = vec![0.0f32; w * h];
-    for v in 1..h.saturating_sub(1) {
-        for u in 1..w - 1 {
-            let mut s = 0.0;
-            for dv in 0..3 {
-                let row = &acc[(v + dv - 1) * w..];
-                s += row[u - 1] + row[u] + row[u + 1];
-            }
-            sm[v * w + u] = s;
-        }
+    if w < 5 || h < 5 {
+        return Vec::new();
     }
-    let max = sm.iter().copied().fold(0.0f32, f32::max);
+    // Separable 3 × 3 box sum: vertical triples, then horizontal; rows are
+    // appended in order so the plane is written once, never zero-filled.
+    let mut sm = Vec::with_capacity(w * h);
+    sm.resize(w, 0.0f32);
+    let mut row_max = vec![0.0f32; h];
+    let mut col = vec![0.0f32; w];
+    for v in 1..h - 1 {
+        let (a, b, c) = (
+            &acc[(v - 1) * w..v * w],
+            &acc[v * w..(v + 1) * w],
+            &acc[(v + 1) * w..(v + 2) * w],
+        );
+        for (((s, &x), &y), &z) in col.iter_mut().zip(a).zip(b).zip(c) {
+            *s = x + y + z;
+        }
+        let start = sm.len();
+        sm.push(0.0);
+        sm.extend(col.windows(3).map(|t| t[0] + t[1] + t[2]));
+        sm.push(0.0);
+        row_max[v] = max_of(&sm[start..]);
+    }
+    sm.resize(w * h, 0.0);
+    let thr = 0.2 * max_of(&row_max);
     let mut out = Vec::new();
-    for v in 2..h.saturating_sub(2) {
-        for u in 2..w - 2 {
-            let x = sm[v * w + u];
-            if x < 0.2 * max || x <= 0.0 {
+    for v in (2..h - 2).filter(|&v| row_max[v] >= thr && row_max[v] > 0.0) {
+        let row = &sm[v * w..(v + 1) * w];
+        for (ci, chunk) in row.chunks(16).enumerate() {
+            if max_of(chunk) < thr {
                 continue;
             }
-            let mut is_max = true;
-            'n: for dv in -2i64..=2 {
-                for du in -2i64..=2 {
-                    if (du, dv) != (0, 0) {
-                        let y = sm[(v as i64 + dv) as usize * w + (u as i64 + du) as usize];
-                        if y > x || (y == x && (dv, du) < (0, 0)) {
-                            is_max = false;
-                            break 'n;
+            for (j, &x) in chunk.iter().enumerate() {
+                let u = ci * 16 + j;
+                if x < thr || x <= 0.0 || u < 2 || u >= w - 2 {
+                    continue;
+                }
+                let mut is_max = true;
+                'n: for dv in 0..5 {
+                    for du in 0..5 {
+                        if (du, dv) != (2, 2) {
+                            let y = sm[(v + dv - 2) * w + u + du - 2];
+                            if y > x || (y == x && (dv, du) < (2, 2)) {
+                                is_max = false;
+                                break 'n;
+                            }
                         }
                     }
                 }
-            }
-            if is_max {
-                out.push((u, v, x));
+                if is_max {
+                    out.push((u, v, x));
+                }
             }
         }
     }
@@ -330,22 +395,28 @@ fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f3
     out
 }
 
-/// Radius (coarse pixels) best supported by edges around centre `(a, b)`,
-/// and how many radial edges lie within ±1 px of it: the distance histogram
-/// bin (3 px wide) with most edges whose gradient points along the radius.
-fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f32, usize)> {
+/// Radius (coarse pixels) best supported by edges around centre `(a, b)`:
+/// the distance histogram bin (3 px wide) with most edges whose gradient
+/// points along the radius. Returns the radius and the fraction of angular
+/// sectors around the centre holding at least one of those edges (a real
+/// limb covers many sectors; an arc of a neighbouring circle only a few).
+fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f32, f64)> {
     let n = (rmax - rmin).ceil() as usize + 2;
     let mut hist = vec![0usize; n];
-    for e in edges {
+    let (lo2, hi2) = ((rmin - 0.5).max(0.0).powi(2), (rmax + 0.5).powi(2));
+    // Edges at distance d from the centre whose gradient is radial (only
+    // those support a circle here), within the searched radii.
+    let radial = |e: &Edge| {
         let (du, dv) = (e.u - a, e.v - b);
-        let d = (du * du + dv * dv).sqrt();
-        if d < rmin - 0.5 || d > rmax + 0.5 || d <= 0.0 {
-            continue;
+        let d2 = du * du + dv * dv;
+        if d2 < lo2 || d2 > hi2 || d2 <= 0.0 {
+            return None;
         }
-        // Only edges whose gradient is radial support a circle here.
-        if ((du * e.gu + dv * e.gv) / d).abs() < 0.8 {
-            continue;
-        }
+        let along = du * e.gu + dv * e.gv;
+        (along * along >= 0.64 * d2).then(|| (du, dv, d2.sqrt()))
+    };
+    for e in edges {
+        let Some((_, _, d)) = radial(e) else { continue };
         let i = ((d - rmin) + 0.5).floor().max(0.0) as usize;
         if i < n {
             hist[i] += 1;
@@ -355,7 +426,23 @@ fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f3
         hist[i] + if i > 0 { hist[i - 1] } else { 0 } + hist.get(i + 1).copied().unwrap_or(0)
     };
     let best = (0..n).max_by_key(|&i| (score(i), i))?;
-    (score(best) > 0).then_some((rmin + best as f32, score(best)))
+    if score(best) == 0 {
+        return None;
+    }
+    let r = rmin + best as f32;
+    // One sector per ~2 px of circumference, 12 to 64 of them.
+    let sectors = ((std::f32::consts::PI * r) as u32).clamp(12, 64);
+    let mut hit = 0u64;
+    for e in edges {
+        let Some((du, dv, d)) = radial(e) else {
+            continue;
+        };
+        if (d - r).abs() <= 1.5 {
+            let t = dv.atan2(du) / std::f32::consts::TAU + 0.5;
+            hit |= 1 << ((t * sectors as f32) as u32).min(sectors - 1);
+        }
+    }
+    Some((r, hit.count_ones() as f64 / sectors as f64))
 }
 
 /// Refines a circle at full resolution from its approximate centre and
@@ -385,10 +472,24 @@ pub fn refine_from<L: Luma>(
         rms: f64::INFINITY,
     };
     // Two passes: a wide search band, then a narrower one around the first fit.
-    for (half_band, precise) in [(band, false), (4.0, true)] {
-        c = refine_once(luma, c.center, c.radius, half_band, precise, opts)?;
+    for (half_band, pass) in [(band, Pass::Wide), (4.0, Pass::Precise)] {
+        c = refine_once(luma, c.center, c.radius, half_band, pass, opts)?;
     }
     Some(c)
+}
+
+/// How one refinement pass finds the limb on each ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    /// On a pyramid level (texture averaged away): the steepest step near
+    /// where the profile first leaves the background, from outside.
+    Coarse,
+    /// Full resolution, wide band: the outermost step at least half as
+    /// steep as the ray's steepest (background texture is not a limb).
+    Wide,
+    /// Full resolution, narrow band around a good circle: the half-height
+    /// crossing of the outermost step (sub-pixel).
+    Precise,
 }
 
 fn refine_once<L: Luma>(
@@ -396,59 +497,75 @@ fn refine_once<L: Luma>(
     center: DVec2,
     radius: f64,
     band: f64,
-    precise: bool,
+    pass: Pass,
     opts: &SphereOptions,
 ) -> Option<Circle> {
+    let precise = pass == Pass::Precise;
     // One ray per 1.5 px of limb; coarse passes only need a rough circle.
-    let max_rays = if precise { 1440 } else { 256 };
+    let max_rays = if precise { 1440 } else { 160 };
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
+    let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
     let thr = opts
         .min_contrast
-        .max(4.0 * noise_sigma(luma, center, radius + 0.8 * band));
+        .max(4.0 * noise_sigma(&patch, center, radius + 0.8 * band));
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
     let mut pts = Vec::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
+    // Ray directions by repeated rotation (no trigonometry per ray).
+    let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
+    let mut dir = DVec2::X;
     for k in 0..rays {
-        let t = k as f64 / rays as f64 * std::f64::consts::TAU;
-        let dir = DVec2::new(t.cos(), t.sin());
-        let mut ok = true;
-        for (i, p) in prof.iter_mut().enumerate() {
-            let rho = radius - band + i as f64 * step;
-            let q = center + dir * rho;
-            match luma.bilinear(q.x, q.y) {
-                Some(x) => *p = x,
-                None => {
-                    ok = false;
-                    break;
-                }
-            }
+        if k > 0 {
+            dir = turn.rotate(dir);
         }
-        if !ok {
+        let start = center + dir * (radius - band);
+        if !patch.profile((start.x, start.y), (dir.x, dir.y), step, &mut prof) {
             continue;
         }
-        // The limb is the outermost place where the profile leaves the
-        // background level: shading (a terminator, a highlight) can make a
-        // steeper step further inside, never outside. The background level is
-        // the mean of the ray's outer 1.5 px; leaving it means the 1 px running
-        // mean differs from it by more than 4 σ of the image noise.
-        let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
-        let Some(cross) = (1..n - 6).rev().find(|&i| {
-            let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
-            (m - bg).abs() > thr
-        }) else {
-            continue;
-        };
-        // Steepest step across 1 px (4 samples) within ±1.5 px of the crossing.
+        // Steepness across 1 px (4 samples).
         let step_at = |i: usize| (prof[i + 2] - prof[i - 2]).abs();
-        let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
-        if lo > hi {
-            continue;
-        }
-        let i = (lo..=hi)
-            .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
-            .unwrap_or(lo);
+        let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+        let i = if pass != Pass::Wide {
+            // The limb is the outermost place where the profile leaves the
+            // background level: shading (a terminator, a highlight) can make
+            // a steeper step further inside, never outside. The background
+            // level is the mean of the ray's outer 1.5 px; leaving it means
+            // the 1 px running mean differs from it by more than 4 σ of the
+            // image noise. Then the steepest step within ±1.5 px of there.
+            let Some(cross) = (1..n - 6).rev().find(|&i| {
+                let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
+                (m - bg).abs() > thr
+            }) else {
+                continue;
+            };
+            let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
+            if lo > hi {
+                continue;
+            }
+            (lo..=hi)
+                .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
+                .unwrap_or(lo)
+        } else {
+            // A wide band reaches into the background, whose texture (a
+            // grainy wall) leaves its level by more than the noise: take
+            // the outermost local maximum of the step that is at least half
+            // the ray's steepest (a sticker edge inside, steeper than a dim
+            // limb, becomes an outlier for the trimming below).
+            if n < 8 {
+                continue;
+            }
+            let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
+            let floor = (0.5 * dmax).max(thr);
+            match (4..n - 4).rev().find(|&i| {
+                let d = step_at(i);
+                d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
+            }) {
+                Some(i) => i,
+                None => continue,
+            }
+        };
         let d = step_at(i);
         if d < opts.min_contrast {
             continue;
@@ -532,23 +649,26 @@ fn refine_once<L: Luma>(
 
 /// Robust σ of the image noise on a ring of radius `r` around `center`:
 /// 1.4826 · median |I(u+1, v) − I(u, v)| / √2 over up to 256 pixels.
-fn noise_sigma<L: Luma>(luma: &L, center: DVec2, r: f64) -> f32 {
-    let (w, h) = luma.dims();
-    let mut d: Vec<f32> = (0..256)
-        .filter_map(|k| {
-            let t = k as f64 / 256.0 * std::f64::consts::TAU;
-            let (u, v) = (center.x + r * t.cos(), center.y + r * t.sin());
-            (u >= 0.0 && v >= 0.0 && (u as usize) + 1 < w && (v as usize) < h).then(|| {
-                let (u, v) = (u as usize, v as usize);
-                (luma.luma(u + 1, v) - luma.luma(u, v)).abs()
-            })
-        })
-        .collect();
+fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64) -> f32 {
+    let turn = DVec2::from_angle(std::f64::consts::TAU / 256.0);
+    let mut dir = DVec2::X;
+    let mut d: Vec<f32> = Vec::with_capacity(256);
+    for _ in 0..256 {
+        let q = center + r * dir;
+        dir = turn.rotate(dir);
+        if q.x >= 0.0 && q.y >= 0.0 {
+            let (u, v) = (q.x as usize, q.y as usize);
+            if let (Some(a), Some(b)) = (patch.luma(u, v), patch.luma(u + 1, v)) {
+                d.push((b - a).abs());
+            }
+        }
+    }
     if d.is_empty() {
         return 0.0;
     }
-    d.sort_by(f32::total_cmp);
-    1.4826 * d[d.len() / 2] / std::f32::consts::SQRT_2
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
+    1.4826 * *m / std::f32::consts::SQRT_2
 }
 
 /// Least-squares circle through points: algebraic (Kåsa) fit on centred,
@@ -677,14 +797,13 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             HoughMethod::Gradient => {
                 let acc =
                     accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
-                for (a, b, _) in peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres) {
-                    if let Some((r, count)) =
+                let pk = peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres);
+                for (a, b, _) in pk {
+                    if let Some((r, cover)) =
                         radius_at(&e, a as f32, b as f32, crmin as f32, crmax as f32)
                     {
-                        // Coarse support: radial edges on the circle vs its circumference.
-                        if (count as f64)
-                            >= 0.5 * opts.min_support * std::f64::consts::TAU * r as f64
-                        {
+                        // Coarse support: the share of the circle with radial edges on it.
+                        if cover >= opts.min_support {
                             candidates.push((k, a as f64, b as f64, r as f64));
                         }
                     }
@@ -729,7 +848,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             DVec2::new(a, b),
             r,
             (0.35 * r).max(2.0),
-            false,
+            Pass::Coarse,
             opts,
         );
         // A coarse circle must already be a clean one (in its level's pixels)
@@ -739,26 +858,28 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         else {
             continue;
         };
-        // One hop to the finest level where the circle spans at most 32 px,
-        // so the full-resolution band can stay narrow.
+        // Down the pyramid, one level at a time, to the finest level where
+        // the circle spans at most 32 px: each level halves the error of the
+        // one above, so its band can stay narrow (a hop of several levels at
+        // once lands poorly when the limb has little contrast).
         let mut kk = k;
-        while kk > 0 && c.radius * pyramid[kk].0 / pyramid[kk - 1].0 <= 32.0 {
-            kk -= 1;
-        }
-        if kk < k {
-            let ratio = pyramid[k].0 / pyramid[kk].0;
+        while kk > 0 && 2.0 * c.radius * pyramid[kk].0 / pyramid[kk - 1].0 <= 64.0 {
+            let ratio = pyramid[kk].0 / pyramid[kk - 1].0;
             let center = c.center * ratio + DVec2::splat((ratio - 1.0) / 2.0);
             match refine_once(
-                &pyramid[kk].1,
+                &pyramid[kk - 1].1,
                 center,
                 c.radius * ratio,
                 (1.5 * ratio).max(4.0),
-                false,
+                Pass::Coarse,
                 opts,
             ) {
-                Some(next) if next.rms <= 2.0 * opts.max_rms_px => c = next,
-                // Keep the coarse circle; the wider band below covers it.
-                _ => kk = k,
+                Some(next) if next.rms <= 2.0 * opts.max_rms_px => {
+                    c = next;
+                    kk -= 1;
+                }
+                // Keep this level's circle; the wider band below covers it.
+                _ => break,
             }
         }
         let k = kk;
@@ -815,18 +936,24 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
 pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Option<Circle> {
     // A good prediction needs only the narrow precise pass (twice, the
     // second around the first fit); otherwise the full two-band refinement.
-    let quick = refine_once(luma, predicted.center, predicted.radius, 4.0, true, opts)
-        .filter(|c| (c.center - predicted.center).length() < 1.5 && c.rms <= opts.max_rms_px)
-        .and_then(|c| {
-            // Re-centre the band only if the first fit moved noticeably.
-            let moved =
-                (c.center - predicted.center).length() + (c.radius - predicted.radius).abs();
-            if moved < 0.5 {
-                Some(c)
-            } else {
-                refine_once(luma, c.center, c.radius, 4.0, true, opts)
-            }
-        });
+    let quick = refine_once(
+        luma,
+        predicted.center,
+        predicted.radius,
+        4.0,
+        Pass::Precise,
+        opts,
+    )
+    .filter(|c| (c.center - predicted.center).length() < 1.5 && c.rms <= opts.max_rms_px)
+    .and_then(|c| {
+        // Re-centre the band only if the first fit moved noticeably.
+        let moved = (c.center - predicted.center).length() + (c.radius - predicted.radius).abs();
+        if moved < 0.5 {
+            Some(c)
+        } else {
+            refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts)
+        }
+    });
     let c = match quick {
         Some(c) => c,
         None => refine(luma, predicted.center, predicted.radius, opts)?,

@@ -127,6 +127,64 @@ pub fn is_sticker(rgb: [f32; 3], target: [f32; 3], rule: &ColorRule) -> bool {
     }
 }
 
+/// [`is_sticker`] for one target with its constants worked out once, and
+/// no division per pixel (the chromaticity distance is compared after
+/// multiplying through by the pixel's channel sum squared).
+enum Test {
+    Index {
+        k: usize,
+        c: f32,
+    },
+    Chroma {
+        t: [f32; 3],
+        tol2: f32,
+        min_sum: f32,
+    },
+    Never,
+}
+
+impl Test {
+    fn new(target: [f32; 3], rule: &ColorRule) -> Test {
+        match *rule {
+            ColorRule::Index { c } => Test::Index {
+                k: dominant(target),
+                c,
+            },
+            ColorRule::Chroma { tolerance, min_sum } => {
+                let sum = target[0] + target[1] + target[2];
+                if sum > 0.0 {
+                    Test::Chroma {
+                        t: target.map(|x| x / sum),
+                        tol2: tolerance * tolerance,
+                        min_sum,
+                    }
+                } else {
+                    Test::Never
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn passes(&self, rgb: [f32; 3]) -> bool {
+        match *self {
+            Test::Index { k, c } => {
+                let (o1, o2) = ((k + 1) % 3, (k + 2) % 3);
+                rgb[k] > rgb[o1] + c && rgb[k] > rgb[o2] + c
+            }
+            Test::Chroma { t, tol2, min_sum } => {
+                let s = rgb[0] + rgb[1] + rgb[2];
+                if s < min_sum {
+                    return false;
+                }
+                let d = [rgb[0] - t[0] * s, rgb[1] - t[1] * s, rgb[2] - t[2] * s];
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < tol2 * s * s
+            }
+            Test::Never => false,
+        }
+    }
+}
+
 fn dominant(c: [f32; 3]) -> usize {
     if c[0] >= c[1] && c[0] >= c[2] {
         0
@@ -153,15 +211,45 @@ pub fn mask(
     let (bw, bh) = ((u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize);
     let mut m = vec![false; bw * bh];
     let r2 = r * r;
+    let k = planes.scale();
+    let tests: Vec<Test> = opts
+        .targets
+        .iter()
+        .map(|t| Test::new(*t, &opts.rule))
+        .collect();
+    let inside = |u: i64, dv: f64| {
+        let du = u as f64 - circle.center.x;
+        du * du + dv * dv < r2
+    };
     for j in 0..bh {
         let v = v0 as usize + j;
         let dv = v as f64 - circle.center.y;
-        for i in 0..bw {
-            let u = u0 as usize + i;
-            let du = u as f64 - circle.center.x;
-            if du * du + dv * dv < r2 {
-                let rgb = planes.rgb(u, v);
-                m[j * bw + i] = opts.targets.iter().any(|t| is_sticker(rgb, *t, &opts.rule));
+        // Only the row's span inside the disk: a first guess from the
+        // circle, then trimmed or widened by the exact test at its ends.
+        let half = (r2 - dv * dv).max(0.0).sqrt();
+        let mut ua = ((circle.center.x - half).round() as i64).clamp(u0, u1);
+        let mut ub = ((circle.center.x + half).round() as i64).clamp(u0, u1);
+        while ua > u0 && inside(ua - 1, dv) {
+            ua -= 1;
+        }
+        while ua <= ub && !inside(ua, dv) {
+            ua += 1;
+        }
+        while ub < u1 && inside(ub + 1, dv) {
+            ub += 1;
+        }
+        while ub >= ua && !inside(ub, dv) {
+            ub -= 1;
+        }
+        if ua > ub {
+            continue;
+        }
+        let row = &mut m[j * bw..(j + 1) * bw];
+        let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
+        let px = planes.row_rgb(v, ua as usize, ub as usize + 1);
+        for t in &tests {
+            for (o, c) in span.iter_mut().zip(px.chunks_exact(3)) {
+                *o = *o || t.passes([c[0] as f32 * k, c[1] as f32 * k, c[2] as f32 * k]);
             }
         }
     }
@@ -345,6 +433,38 @@ mod tests {
         assert!(!is_sticker([240.0, 250.0, 240.0], target, &rule)); // near-white highlight
         let index = ColorRule::Index { c: 40.0 };
         assert!(!is_sticker([6.0, 32.0, 8.0], target, &index)); // the paper's rule loses it
+    }
+
+    #[test]
+    fn precomputed_test_agrees_with_the_rule() {
+        // A grid of pixel colours against both rules and three targets; the
+        // division-free form may differ only within float rounding of the
+        // boundary, which this grid (integer steps of 7) does not touch.
+        let rules = [
+            ColorRule::Index { c: 40.0 },
+            ColorRule::Chroma {
+                tolerance: 0.12,
+                min_sum: 30.0,
+            },
+        ];
+        let targets = [[200.0, 40.0, 50.0], [30.0, 160.0, 40.0], [0.0, 0.0, 0.0]];
+        let mut hits = 0;
+        for rule in &rules {
+            for t in targets {
+                let test = Test::new(t, rule);
+                for r in (0..256).step_by(7) {
+                    for g in (0..256).step_by(7) {
+                        for b in (0..256).step_by(7) {
+                            let px = [r as f32, g as f32, b as f32];
+                            let want = is_sticker(px, t, rule);
+                            assert_eq!(test.passes(px), want, "{rule:?} {t:?} {px:?}");
+                            hits += want as usize;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(hits > 1000, "{hits}");
     }
 
     #[test]
