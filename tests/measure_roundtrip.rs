@@ -10,7 +10,7 @@ use spinbench::measure::lift::Lifter;
 use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::measure::stickers::{StickerOptions, stickers};
-use spinbench::measure::{MeasureOptions, Method};
+use spinbench::measure::{Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
 use spinbench::sweep::compare::{Compared, median, verify};
 use spinbench::truth::frame_truth;
@@ -149,6 +149,33 @@ fn surface_centre_removes_the_limb_bias_of_the_2d_mean() {
         e_surf < 0.6 && e_surf < e_mean / 5.0,
         "surface {e_surf:.3} vs mean {e_mean:.3} deg"
     );
+}
+
+#[test]
+fn aliased_tracking_fails_as_track_ambiguous_instead_of_a_wrong_omega() {
+    // 50°/frame with 30 stickers about 37° apart: nearest-neighbour links
+    // join different stickers. Before the misfit check every window came
+    // out `ok` with |ω| ~90 % low; now every window is refused, and the
+    // refusal carries the misfit (measured 0.18–0.25 sphere radii).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/edge_fast_alias.toml");
+    let c = run(&Scene::load(&path).unwrap(), Method::Auto);
+    assert_eq!(c.len(), 6);
+    for x in &c {
+        match &x.result.outcome {
+            Err(Failure::TrackAmbiguous {
+                misfit: Some(m), ..
+            }) => assert!(*m > 0.1, "misfit {m}"),
+            Err(Failure::TrackAmbiguous {
+                count, attempted, ..
+            }) => {
+                assert!(4 * count > *attempted, "{count} of {attempted}")
+            }
+            other => panic!("expected track_ambiguous, got {other:?}"),
+        }
+    }
+    // The same check leaves a well-tracked sequence alone.
+    let ok = run(&calibration(), Method::Auto);
+    assert!(ok.iter().all(|x| x.result.outcome.is_ok()));
 }
 
 fn spin_scene(

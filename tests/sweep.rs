@@ -83,12 +83,16 @@ fn quick_sweep_shows_the_physics() {
         );
     }
     // Too fast a rotation aliases the tracking: at 50 deg/frame, with stickers
-    // about 45 deg apart, auto either fails or is off by more than 20 %.
+    // about 45 deg apart, auto refuses most trials (track_ambiguous; measured
+    // 0-17 % success) where at 4 deg/frame it succeeds (83-100 %).
     for polar in [0.0, 45.0, 88.0] {
-        let (rate, err, _) = at(polar, 50.0, 20, Method::Auto);
+        let (fast, fine) = (
+            at(polar, 50.0, 20, Method::Auto).0,
+            at(polar, 4.0, 20, Method::Auto).0,
+        );
         assert!(
-            rate < 0.5 || err > 0.2,
-            "polar {polar}: success {rate}, error {err}"
+            fast < 0.34 && fine >= 0.8,
+            "polar {polar}: success {fast} at 50, {fine} at 4 deg/frame"
         );
     }
     // Too few stickers leave windows with nothing to track.

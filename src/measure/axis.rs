@@ -256,8 +256,10 @@ fn tls_normal(
 
 /// Signed angular speed about `axis` (rad/s) by a least-squares slope of the
 /// cumulated swept angle against time, every track with its own intercept
-/// and weighted by its squared lever arm about the axis; also the RMS angle
-/// residual (rad).
+/// and weighted by its squared lever arm about the axis; also the RMS
+/// residual as an arc on the unit sphere (each angle residual times its
+/// track's lever arm: how far, in sphere radii, the stickers sit from the
+/// fitted rotation, comparable with [`rigid_omega`]'s misfit).
 ///
 /// # Errors
 /// [`FitError::TooFewPoints`] when no track has two positions.
@@ -305,9 +307,9 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
     }
     let w = num / den;
     let (mut ss, mut n) = (0.0, 0usize);
-    for ((s, _), (tm, pm)) in series.iter().zip(&means) {
+    for ((s, wk), (tm, pm)) in series.iter().zip(&means) {
         for (t, p) in s {
-            ss += (p - pm - w * (t - tm)).powi(2);
+            ss += wk * (p - pm - w * (t - tm)).powi(2);
             n += 1;
         }
     }

@@ -165,6 +165,12 @@ pub enum Failure {
     TrackAmbiguous {
         /// Ambiguous links in the window.
         count: usize,
+        /// Links attempted (stickers of each frame but the last, matched
+        /// forward).
+        attempted: usize,
+        /// When the links fitted one rotation badly: the RMS misfit (arc on
+        /// the unit sphere), which is what aliased links look like.
+        misfit: Option<f64>,
     },
     /// Occurs when the sequence is shorter than the window, or no sticker is
     /// tracked over enough frames of it.
@@ -238,7 +244,18 @@ impl fmt::Display for Failure {
             Failure::StickerAtLimb { count } => {
                 write!(f, "all {count} stickers are cut by the limb")
             }
-            Failure::TrackAmbiguous { count } => write!(f, "{count} ambiguous sticker links"),
+            Failure::TrackAmbiguous {
+                count,
+                attempted,
+                misfit: None,
+            } => write!(f, "{count} of {attempted} sticker links ambiguous"),
+            Failure::TrackAmbiguous {
+                misfit: Some(m), ..
+            } => write!(
+                f,
+                "sticker links disagree with one rotation by {m:.3} sphere radii (aliasing: \
+                 stickers move about their spacing per frame)"
+            ),
             Failure::TooFewFrames { got, need } => write!(f, "too few frames ({got}, need {need})"),
             Failure::DegenerateFit { rank } => write!(f, "degenerate fit (rank {rank})"),
             Failure::AxisInImagePlane {
@@ -261,7 +278,8 @@ pub struct Estimate {
     pub omega: DVec3,
     /// Stickers (tracks) used.
     pub stickers: usize,
-    /// RMS angle residual of the fit, rad.
+    /// RMS misfit of the sticker positions about the fitted rotation, as an
+    /// arc on the unit sphere (rad, i.e. sphere radii).
     pub residual: f64,
     /// The estimator that produced it (for `auto`, the one chosen).
     pub method: Method,
@@ -746,6 +764,22 @@ impl Measurer {
             return Err(Failure::StickerAtLimb { count: seen });
         }
         let ambiguous: usize = h.iter().map(|f| f.ambiguous).sum();
+        let attempted: usize = h.iter().take(h.len() - 1).map(|f| f.blobs.len()).sum();
+        let too_ambiguous = Failure::TrackAmbiguous {
+            count: ambiguous,
+            attempted,
+            misfit: None,
+        };
+        // Aliasing: when stickers move about as far per frame as they are
+        // apart, nearest-neighbour links turn ambiguous in numbers (measured:
+        // none at 7°/frame, 30 % at 50°/frame with 37° spacing). Past the
+        // threshold the surviving links are as likely wrong as right, and a
+        // fit on them gives a confident, wrong ω; refuse the window instead.
+        if ambiguous > 0
+            && ambiguous as f64 > o.track.max_ambiguous_fraction * attempted.max(1) as f64
+        {
+            return Err(too_ambiguous);
+        }
         // Tracks over the window: surface centres, and the paper's lifted 2D means.
         let mut ids: Vec<usize> = h
             .iter()
@@ -774,7 +808,7 @@ impl Measurer {
 
         if tracks.is_empty() {
             return Err(if ambiguous > 0 {
-                Failure::TrackAmbiguous { count: ambiguous }
+                too_ambiguous
             } else {
                 Failure::TooFewFrames { got: 1, need: 2 }
             });
@@ -834,9 +868,22 @@ impl Measurer {
             // the data degenerate, the paper's answer would only look precise.
             Method::Auto => tls(&tracks).or_else(|e| rigid(&tracks).map_err(|_| e)),
         };
+        // Links that join different stickers (aliasing) still give an ω, a
+        // confident wrong one; they betray themselves by fitting badly.
+        let result = result.and_then(|e| {
+            if e.residual > o.track.max_misfit {
+                Err(Failure::TrackAmbiguous {
+                    count: ambiguous,
+                    attempted,
+                    misfit: Some(e.residual),
+                })
+            } else {
+                Ok(e)
+            }
+        });
         result.map_err(|e| match e {
             Failure::TooFewFrames { .. } | Failure::DegenerateFit { .. } if ambiguous > 0 => {
-                Failure::TrackAmbiguous { count: ambiguous }
+                too_ambiguous
             }
             other => other,
         })

@@ -23,6 +23,15 @@ pub struct TrackOptions {
     /// A match is ambiguous when the second-best candidate is within this
     /// factor of the best. Default 1.6.
     pub ambiguity_ratio: f64,
+    /// A window whose ambiguous links exceed this fraction of the links
+    /// attempted fails as aliased tracking. Default 0.25.
+    pub max_ambiguous_fraction: f64,
+    /// A window whose stickers sit farther than this from the fitted
+    /// rotation (RMS arc on the unit sphere, i.e. sphere radii) fails as
+    /// aliased tracking: its links join different stickers. Default 0.05
+    /// (measured: ≤ 0.005 on the example scenes, ≤ 0.032 at 0.5°/frame and
+    /// noise 3 DN on 40 px spheres, 0.07–0.3 when tracking aliases).
+    pub max_misfit: f64,
 }
 
 impl Default for TrackOptions {
@@ -30,6 +39,8 @@ impl Default for TrackOptions {
         TrackOptions {
             gate_rad: 0.5,
             ambiguity_ratio: 1.6,
+            max_ambiguous_fraction: 0.25,
+            max_misfit: 0.05,
         }
     }
 }
