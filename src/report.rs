@@ -114,7 +114,7 @@ fn heatmap(
     let w = (left + cw * speeds.len() as f64 + 20.0).max(300.0);
     let h = top + ch * polars.len() as f64 + 54.0;
     let mut s = format!(
-        r##"<figure><svg width="{w}" height="{h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##
+        r##"<svg width="{w}" height="{h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" font-size="11">"##
     );
     let _ = write!(
         s,
@@ -162,7 +162,7 @@ fn heatmap(
         r##"<text x="4" y="{}" fill="#555" font-size="10">{legend}</text>"##,
         yb + 46.0
     );
-    s.push_str("</svg></figure>");
+    s.push_str("</svg>");
     s
 }
 
@@ -218,11 +218,32 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(v[v.len() / 2])
 }
 
-/// The report page for a sweep's `cells.csv` and config text.
+/// One heatmap of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// Sticker count it shows.
+    pub count: u32,
+    /// Method it shows.
+    pub method: String,
+    /// `success`, `error` or `failure`.
+    pub metric: &'static str,
+    /// A standalone SVG document.
+    pub svg: String,
+}
+
+impl Figure {
+    /// A file name for the figure's PNG copy, e.g. `20_stickers_tls_error.png`.
+    pub fn file_name(&self) -> String {
+        format!("{}_stickers_{}_{}.png", self.count, self.method, self.metric)
+    }
+}
+
+/// The heatmaps for a sweep's `cells.csv`: per sticker count and method,
+/// success rate, median |ω| error and dominant failure over axis × speed.
 ///
 /// # Errors
 /// A message when `cells.csv` cannot be parsed.
-pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
+pub fn figures(cells_csv: &str) -> Result<Vec<Figure>, String> {
     let rows = parse(cells_csv)?;
     let uniq = |f: &dyn Fn(&Row) -> f64| -> Vec<f64> {
         let mut v: Vec<f64> = rows.iter().map(f).collect();
@@ -235,12 +256,155 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
     let mut counts: Vec<u32> = rows.iter().map(|r| r.count).collect();
     counts.sort_unstable();
     counts.dedup();
+    let methods = methods(&rows);
+    let mut out = Vec::new();
+    for &n in &counts {
+        for m in &methods {
+            let pick = |p: f64, s: f64| -> Vec<&Row> {
+                rows.iter()
+                    .filter(|r| r.count == n && &r.method == m && r.polar == p && r.speed == s)
+                    .collect()
+            };
+            let mut fig = |metric: &'static str, svg: String| {
+                out.push(Figure {
+                    count: n,
+                    method: m.clone(),
+                    metric,
+                    svg,
+                })
+            };
+            fig(
+                "success",
+                heatmap(
+                    &format!("{m}, {n} stickers: success rate"),
+                    &polars,
+                    &speeds,
+                    |p, s| {
+                        let v = pick(p, s);
+                        (!v.is_empty()).then(|| {
+                            let rate = v.iter().map(|r| r.success).sum::<f64>() / v.len() as f64;
+                            (ramp(rate), format!("{:.0}%", 100.0 * rate))
+                        })
+                    },
+                    "pooled over the other axes",
+                ),
+            );
+            fig(
+                "error",
+                heatmap(
+                    &format!("{m}, {n} stickers: median |ω| error"),
+                    &polars,
+                    &speeds,
+                    |p, s| {
+                        let e = median(
+                            pick(p, s)
+                                .iter()
+                                .filter_map(|r| r.error.map(f64::abs))
+                                .collect(),
+                        )?;
+                        // log scale: 10 % → 0, 0.1 % → 1.
+                        let t = (-(e.max(1e-6)).log10() - 1.0) / 2.0;
+                        Some((
+                            ramp(t),
+                            if e >= 1.0 {
+                                format!("{:.0}×", e)
+                            } else {
+                                format!("{:.1}%", 100.0 * e)
+                            },
+                        ))
+                    },
+                    "successful trials only",
+                ),
+            );
+            fig(
+                "failure",
+                heatmap(
+                    &format!("{m}, {n} stickers: dominant failure"),
+                    &polars,
+                    &speeds,
+                    |p, s| {
+                        let v = pick(p, s);
+                        let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
+                        for r in &v {
+                            *tally.entry(r.failure.as_str()).or_insert(0) += 1;
+                        }
+                        let (name, _) = tally.into_iter().max_by_key(|(_, c)| *c)?;
+                        let colour = FAILURE_COLOURS
+                            .iter()
+                            .find(|(n, _)| *n == name)
+                            .map(|(_, c)| *c)
+                            .unwrap_or("#999");
+                        Some((colour.to_string(), initials(name)))
+                    },
+                    "initials of the commonest failure (none: trials succeed)",
+                ),
+            );
+        }
+    }
+    Ok(out)
+}
+
+fn initials(name: &str) -> String {
+    if name.is_empty() {
+        "none".into()
+    } else {
+        name.split('_').filter_map(|w| w.get(..1)).collect()
+    }
+}
+
+fn methods(rows: &[Row]) -> Vec<String> {
     let mut methods: Vec<String> = Vec::new();
-    for r in &rows {
+    for r in rows {
         if !methods.contains(&r.method) {
             methods.push(r.method.clone());
         }
     }
+    methods
+}
+
+/// Rasterises one of [`figures`]' SVGs to PNG bytes (white background, 2×
+/// scale), with an embedded font (DejaVu Sans) so that the labels render
+/// the same on a machine without fonts.
+///
+/// # Errors
+/// A message when the SVG cannot be parsed or the PNG encoded.
+pub fn png(svg: &str) -> Result<Vec<u8>, String> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        ..usvg::Options::default()
+    };
+    {
+        let db = opt.fontdb_mut();
+        db.load_font_data(dejavu::sans::regular().to_vec());
+        db.load_font_data(dejavu::sans::bold().to_vec());
+        db.set_sans_serif_family("DejaVu Sans");
+    }
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("heatmap SVG: {e}"))?;
+    let scale = 2.0;
+    let size = tree.size();
+    let (w, h) = (
+        (size.width() * scale).ceil() as u32,
+        (size.height() * scale).ceil() as u32,
+    );
+    let mut pixmap = tiny_skia::Pixmap::new(w.max(1), h.max(1))
+        .ok_or_else(|| format!("heatmap of {w}x{h} px cannot be allocated"))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.encode_png().map_err(|e| format!("heatmap PNG: {e}"))
+}
+
+/// The report page for a sweep's `cells.csv` and config text.
+///
+/// # Errors
+/// A message when `cells.csv` cannot be parsed.
+pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
+    let rows = parse(cells_csv)?;
+    let methods = methods(&rows);
     let mut out = String::from(
         "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>spinbench sweep report</title>\
          <style>body{font-family:sans-serif;margin:2em;max-width:1400px}figure{display:inline-block;margin:0.5em;vertical-align:top}\
@@ -263,84 +427,20 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
         "0.1%",
         "median |ω| error, log scale (yellow is better)",
     ));
-    for &n in &counts {
-        let _ = write!(out, "<h2>{n} stickers</h2>");
-        for m in &methods {
-            let pick = |p: f64, s: f64| -> Vec<&Row> {
-                rows.iter()
-                    .filter(|r| r.count == n && &r.method == m && r.polar == p && r.speed == s)
-                    .collect()
-            };
-            out.push_str(&heatmap(
-                &format!("{m}: success rate"),
-                &polars,
-                &speeds,
-                |p, s| {
-                    let v = pick(p, s);
-                    (!v.is_empty()).then(|| {
-                        let rate = v.iter().map(|r| r.success).sum::<f64>() / v.len() as f64;
-                        (ramp(rate), format!("{:.0}%", 100.0 * rate))
-                    })
-                },
-                "pooled over the other axes",
-            ));
-            out.push_str(&heatmap(
-                &format!("{m}: median |ω| error"),
-                &polars,
-                &speeds,
-                |p, s| {
-                    let e = median(
-                        pick(p, s)
-                            .iter()
-                            .filter_map(|r| r.error.map(f64::abs))
-                            .collect(),
-                    )?;
-                    // log scale: 10 % → 0, 0.1 % → 1.
-                    let t = (-(e.max(1e-6)).log10() - 1.0) / 2.0;
-                    Some((
-                        ramp(t),
-                        if e >= 1.0 {
-                            format!("{:.0}×", e)
-                        } else {
-                            format!("{:.1}%", 100.0 * e)
-                        },
-                    ))
-                },
-                "successful trials only",
-            ));
-            out.push_str(&heatmap(
-                &format!("{m}: dominant failure"),
-                &polars,
-                &speeds,
-                |p, s| {
-                    let v = pick(p, s);
-                    let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
-                    for r in &v {
-                        *tally.entry(r.failure.as_str()).or_insert(0) += 1;
-                    }
-                    let (name, _) = tally.into_iter().max_by_key(|(_, c)| *c)?;
-                    let colour = FAILURE_COLOURS
-                        .iter()
-                        .find(|(n, _)| *n == name)
-                        .map(|(_, c)| *c)
-                        .unwrap_or("#999");
-                    let short: String = if name.is_empty() {
-                        "none".into()
-                    } else {
-                        name.split('_').map(|w| &w[..1]).collect()
-                    };
-                    Some((colour.to_string(), short))
-                },
-                "initials of the commonest failure (none: trials succeed)",
-            ));
+    let mut last = None;
+    for f in figures(cells_csv)? {
+        if last != Some(f.count) {
+            let _ = write!(out, "<h2>{} stickers</h2>", f.count);
+            last = Some(f.count);
         }
+        let _ = write!(out, "<figure>{}</figure>", f.svg);
     }
     out.push_str("<h2>Failure modes</h2><ul>");
     for (n, c) in FAILURE_COLOURS.iter().skip(1) {
         let _ = write!(
             out,
             r##"<li><span style="background:{c};color:#fff;padding:0 6px">{}</span> {n}</li>"##,
-            n.split('_').map(|w| &w[..1]).collect::<String>()
+            initials(n)
         );
     }
     out.push_str("</ul><h2>Config</h2><pre>");
@@ -359,7 +459,7 @@ mod tests {
                    0,0,1,4,tls,1.0,0.01,\n0,0,1,4,paper,0.5,0.2,degenerate_fit\n1,60,1,4,tls,0.0,,too_few_frames\n1,60,1,4,paper,0.0,,axis_in_image_plane\n";
         let h = html(csv, "seed = 1").unwrap();
         assert_eq!(h.matches("<svg width=\"").count(), 2 + 3 * 2);
-        assert!(h.contains("tls: success rate") && h.contains("paper: dominant failure"));
+        assert!(h.contains("tls, 4 stickers: success rate") && h.contains("paper, 4 stickers: dominant failure"));
         assert!(h.contains("100%") && h.contains("1.0%") && h.contains("seed = 1"));
         assert!(html("cell\n0\n", "").is_err());
     }

@@ -9,6 +9,114 @@ use serde::{Deserialize, Serialize};
 
 use crate::measure::Method;
 
+/// List values of a sweep key, written either as a list (`[0, 30, 60]`) or
+/// as an inclusive range: `{ from = 0, to = 90, steps = 7 }` (evenly
+/// spaced, `steps` values) or `{ from = 4, to = 20, step = 4 }`.
+mod values {
+    use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+
+    struct Floats;
+
+    impl<'de> Visitor<'de> for Floats {
+        type Value = Vec<f64>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a list of numbers or a range { from, to, steps | step }")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<f64>, A::Error> {
+            let mut out = Vec::new();
+            while let Some(x) = seq.next_element::<f64>()? {
+                out.push(x);
+            }
+            Ok(out)
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Vec<f64>, A::Error> {
+            let (mut from, mut to, mut steps, mut step) = (None, None, None, None);
+            while let Some(k) = map.next_key::<String>()? {
+                match k.as_str() {
+                    "from" => from = Some(map.next_value::<f64>()?),
+                    "to" => to = Some(map.next_value::<f64>()?),
+                    "steps" => steps = Some(map.next_value::<u32>()?),
+                    "step" => step = Some(map.next_value::<f64>()?),
+                    other => {
+                        return Err(de::Error::custom(format!(
+                            "unknown range key `{other}` (use from, to, steps or step)"
+                        )));
+                    }
+                }
+            }
+            let (Some(from), Some(to)) = (from, to) else {
+                return Err(de::Error::custom("a range needs both `from` and `to`"));
+            };
+            range(from, to, steps, step).map_err(de::Error::custom)
+        }
+    }
+
+    /// Expands an inclusive range.
+    pub fn range(
+        from: f64,
+        to: f64,
+        steps: Option<u32>,
+        step: Option<f64>,
+    ) -> Result<Vec<f64>, String> {
+        if !(from.is_finite() && to.is_finite()) {
+            return Err(format!("range ends must be finite, got {from} to {to}"));
+        }
+        match (steps, step) {
+            (Some(n), None) => match n {
+                0 => Err("steps must be >= 1".into()),
+                1 if from != to => Err("steps = 1 needs from = to".into()),
+                1 => Ok(vec![from]),
+                n if n > 10_000 => Err(format!("steps must be <= 10000, got {n}")),
+                n => Ok((0..n)
+                    .map(|i| from + (to - from) * i as f64 / (n - 1) as f64)
+                    .collect()),
+            },
+            (None, Some(d)) => {
+                if !(d.is_finite() && d > 0.0) || to < from {
+                    return Err(format!(
+                        "step must be > 0 with to >= from, got {from} to {to} step {d}"
+                    ));
+                }
+                let n = ((to - from) / d + 1e-9).floor() as u64 + 1;
+                if n > 10_000 {
+                    return Err(format!("the range gives {n} values (at most 10000)"));
+                }
+                Ok((0..n).map(|i| from + d * i as f64).collect())
+            }
+            _ => Err("a range needs exactly one of `steps` and `step`".into()),
+        }
+    }
+
+    pub fn floats<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        d.deserialize_any(Floats)
+    }
+
+    fn integers<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<u64>, D::Error> {
+        let v = d.deserialize_any(Floats)?;
+        v.iter()
+            .map(|&x| {
+                if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 {
+                    Ok(x as u64)
+                } else {
+                    Err(de::Error::custom(format!(
+                        "values must be whole numbers >= 0, got {x}"
+                    )))
+                }
+            })
+            .collect()
+    }
+
+    pub fn counts<'de, D: Deserializer<'de>, T: TryFrom<u64>>(d: D) -> Result<Vec<T>, D::Error> {
+        integers(d)?
+            .into_iter()
+            .map(|x| T::try_from(x).map_err(|_| de::Error::custom(format!("{x} is too large"))))
+            .collect()
+    }
+}
+
 /// The embedded default sweep.
 pub const DEFAULT_SWEEP: &str = include_str!("../../scenes/sweeps/default.toml");
 
@@ -23,20 +131,28 @@ pub struct SweepConfig {
     /// Camera frame rate, frames per second.
     pub fps: f64,
     /// Rotation axis angles from the optical axis, degrees (0–90).
+    #[serde(deserialize_with = "values::floats")]
     pub polar_deg: Vec<f64>,
     /// Rotation axis azimuths, degrees.
+    #[serde(deserialize_with = "values::floats")]
     pub azimuth_deg: Vec<f64>,
     /// Rotation speeds, degrees per frame.
+    #[serde(deserialize_with = "values::floats")]
     pub deg_per_frame: Vec<f64>,
     /// Stickers per sphere.
+    #[serde(deserialize_with = "values::counts")]
     pub sticker_count: Vec<u32>,
     /// Sticker diameters as a fraction of the sphere diameter.
+    #[serde(deserialize_with = "values::floats")]
     pub sticker_size: Vec<f64>,
     /// Read noise σ, 8-bit DN.
+    #[serde(deserialize_with = "values::floats")]
     pub noise_dn: Vec<f64>,
     /// Sphere radius in pixels.
+    #[serde(deserialize_with = "values::floats")]
     pub radius_px: Vec<f64>,
     /// Window lengths k, frames.
+    #[serde(deserialize_with = "values::counts")]
     pub window: Vec<usize>,
     /// Methods: `paper`, `tls`, `rigid`, `auto`.
     pub methods: Vec<String>,
@@ -208,5 +324,51 @@ mod tests {
     fn bad_values_name_their_key() {
         let bad = DEFAULT_SWEEP.replace("methods = [", "methods = [\"magic\", ");
         assert!(SweepConfig::from_toml(&bad).unwrap_err().contains("magic"));
+        for (from, to, key) in [
+            (
+                "polar_deg = [0, 30, 45, 60, 85]",
+                "polar_deg = { from = 0 }",
+                "polar_deg",
+            ),
+            ("window = [3, 5]", "window = [3.5]", "window"),
+            (
+                "sticker_count = [4, 10, 20]",
+                "sticker_count = { from = 4, to = 20, steps = 3, step = 2 }",
+                "sticker_count",
+            ),
+            (
+                "noise_dn = [2, 6]",
+                "noise_dn = { from = 0, to = 6, sep = 1 }",
+                "noise_dn",
+            ),
+        ] {
+            assert!(DEFAULT_SWEEP.contains(from), "{from}");
+            let e = SweepConfig::from_toml(&DEFAULT_SWEEP.replace(from, to)).unwrap_err();
+            assert!(e.contains(key), "{to}: {e}");
+        }
+    }
+
+    #[test]
+    fn ranges_expand_inclusively() {
+        let text = DEFAULT_SWEEP
+            .replace(
+                "polar_deg = [0, 30, 45, 60, 85]",
+                "polar_deg = { from = 0, to = 90, steps = 7 }",
+            )
+            .replace(
+                "sticker_count = [4, 10, 20]",
+                "sticker_count = { from = 4, to = 20, step = 8 }",
+            )
+            .replace(
+                "noise_dn = [2, 6]",
+                "noise_dn = { from = 0.5, to = 1.0, step = 0.25 }",
+            );
+        let c = SweepConfig::from_toml(&text).unwrap();
+        assert_eq!(c.polar_deg, vec![0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0]);
+        assert_eq!(c.sticker_count, vec![4, 12, 20]);
+        assert_eq!(c.noise_dn, vec![0.5, 0.75, 1.0]);
+        // Written back (sweep.toml in the output folder), ranges are lists.
+        let back = toml::to_string(&c).unwrap();
+        assert_eq!(SweepConfig::from_toml(&back).unwrap(), c);
     }
 }

@@ -14,7 +14,7 @@ pub mod run;
 use std::collections::BTreeSet;
 use std::fs::OpenOptions;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
@@ -144,7 +144,9 @@ pub fn run_sweep(
     write_report(dir)
 }
 
-/// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`.
+/// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`, and
+/// PNG copies of its heatmaps under `heatmaps/` (one file per sticker
+/// count, method and metric; see [`crate::report::Figure::file_name`]).
 ///
 /// # Errors
 /// [`SweepError`] when the files cannot be read, parsed or written.
@@ -156,16 +158,38 @@ pub fn write_report(dir: &Path) -> Result<(), SweepError> {
             message: e.to_string(),
         })
     };
+    let write = |p: PathBuf, bytes: &[u8]| {
+        std::fs::write(&p, bytes).map_err(|e| SweepError {
+            path: p,
+            message: e.to_string(),
+        })
+    };
     let (cells, config) = (read("cells.csv")?, read("sweep.toml")?);
-    let page = crate::report::html(&cells, &config).map_err(|message| SweepError {
+    let bad_cells = |message| SweepError {
         path: dir.join("cells.csv"),
         message,
-    })?;
-    let p = dir.join("report.html");
-    std::fs::write(&p, page).map_err(|e| SweepError {
-        path: p,
+    };
+    let page = crate::report::html(&cells, &config).map_err(bad_cells)?;
+    write(dir.join("report.html"), page.as_bytes())?;
+    let maps = dir.join("heatmaps");
+    std::fs::create_dir_all(&maps).map_err(|e| SweepError {
+        path: maps.clone(),
         message: e.to_string(),
-    })
+    })?;
+    let figures = crate::report::figures(&cells).map_err(bad_cells)?;
+    let pngs: Vec<Result<Vec<u8>, String>> = figures
+        .par_iter()
+        .map(|f| crate::report::png(&f.svg))
+        .collect();
+    for (f, png) in figures.iter().zip(pngs) {
+        let p = maps.join(f.file_name());
+        let bytes = png.map_err(|message| SweepError {
+            path: p.clone(),
+            message,
+        })?;
+        write(p, &bytes)?;
+    }
+    Ok(())
 }
 
 /// Joins the `cells.csv` and `trials.csv` of shard folders into `out`: rows
