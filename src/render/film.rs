@@ -63,27 +63,31 @@ pub fn expose_row(sensor: &Sensor, frame: u32, v: usize, radiance: &[[f32; 3]], 
                 continue;
             }
             let x = r[c].max(0.0) as f64;
+            // Gaussian part of the noise, as a variance in DN².
+            let mut var = sigma * sigma;
             let mut dn = if e_scale > 0.0 {
                 let mean_e = x * sensor.full_well_e;
-                let e = if mean_e <= 0.0 {
+                if mean_e <= 0.0 {
                     0.0
                 } else if mean_e > 50.0 {
                     // Normal limit of the Poisson law: above 50 electrons its
-                    // skewness (λ^-1/2 < 0.15) is far below what any test resolves.
-                    let z: f64 = rng.sample(StandardNormal);
-                    mean_e + mean_e.sqrt() * z
+                    // skewness (λ^-1/2 < 0.15) is far below what any test
+                    // resolves. Shot and read noise are then both normal and
+                    // independent: one draw of their summed variance.
+                    var += mean_e * e_scale * e_scale;
+                    mean_e * e_scale
                 } else {
                     Poisson::new(mean_e)
                         .map(|p| p.sample(&mut rng))
                         .unwrap_or(mean_e)
-                };
-                e * e_scale
+                        * e_scale
+                }
             } else {
                 x * scale
             };
-            if sigma > 0.0 {
+            if var > 0.0 {
                 let z: f64 = rng.sample(StandardNormal);
-                dn += sigma * z;
+                dn += var.sqrt() * z;
             }
             // Round half up after clipping (no libm call in the hot loop).
             px[c] = (dn.clamp(0.0, max_dn) + 0.5) as u16;
