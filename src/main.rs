@@ -27,11 +27,13 @@ mod exit {
     pub const OUTPUT: u8 = 5;
     /// `verify`: the scene's tolerance was exceeded.
     pub const TOLERANCE: u8 = 6;
+    /// A bug in spinbench (an internal panic), reported in one line.
+    pub const INTERNAL: i32 = 70;
 }
 
 const EXIT_HELP: &str = "Exit codes: 0 success; 2 usage error or flag out of range; 3 bad scene file; \
-4 unreadable input frames (missing, truncated, mixed sizes, empty folder); 5 output not writable; \
-6 verify tolerance exceeded.";
+4 unreadable input frames (missing, truncated, mixed sizes or bit depths, empty folder); 5 output not writable; \
+6 verify tolerance exceeded; 70 internal error (a bug: please report it).";
 
 /// The embedded default scene (the paper's calibration rig).
 const DEFAULT_SCENE: &str = include_str!("../scenes/calibration_motor.toml");
@@ -657,6 +659,22 @@ fn run_advise(
 }
 
 fn main() -> ExitCode {
+    // A panic is a bug, never the input's fault: one line naming it as such
+    // (rows already written are complete, each is flushed as it is made).
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!("spinbench: internal error (a bug, please report it): {msg}{at}");
+        std::process::exit(exit::INTERNAL);
+    }));
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

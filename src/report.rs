@@ -234,7 +234,10 @@ pub struct Figure {
 impl Figure {
     /// A file name for the figure's PNG copy, e.g. `20_stickers_tls_error.png`.
     pub fn file_name(&self) -> String {
-        format!("{}_stickers_{}_{}.png", self.count, self.method, self.metric)
+        format!(
+            "{}_stickers_{}_{}.png",
+            self.count, self.method, self.metric
+        )
     }
 }
 
@@ -459,7 +462,10 @@ mod tests {
                    0,0,1,4,tls,1.0,0.01,\n0,0,1,4,paper,0.5,0.2,degenerate_fit\n1,60,1,4,tls,0.0,,too_few_frames\n1,60,1,4,paper,0.0,,axis_in_image_plane\n";
         let h = html(csv, "seed = 1").unwrap();
         assert_eq!(h.matches("<svg width=\"").count(), 2 + 3 * 2);
-        assert!(h.contains("tls, 4 stickers: success rate") && h.contains("paper, 4 stickers: dominant failure"));
+        assert!(
+            h.contains("tls, 4 stickers: success rate")
+                && h.contains("paper, 4 stickers: dominant failure")
+        );
         assert!(h.contains("100%") && h.contains("1.0%") && h.contains("seed = 1"));
         assert!(html("cell\n0\n", "").is_err());
     }

@@ -222,3 +222,202 @@ fn verify_passes_the_embedded_calibration_scene() {
     assert_eq!(o.status.code(), Some(0), "{out}");
     assert!(out.contains("PASS"));
 }
+
+/// Runs the binary; (exit code, stderr).
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let o = bin().args(args).output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// One line on stderr, no Rust panic text.
+fn one_clean_line(err: &str) {
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unwritable_outputs_conflicting_flags_and_mixed_depths_are_clean_errors() {
+    let d = tempfile::tempdir().unwrap();
+    render(d.path());
+    let frames = d.path().join("frames");
+    let f = frames.to_str().unwrap();
+    // A regular file where a folder is needed makes every output unwritable
+    // (permissions would not stop root, who runs CI).
+    let file = d.path().join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let under = file.join("sub");
+    let u = under.to_str().unwrap();
+    let csv = under.join("omega.csv");
+    let measure = ["measure", f, "--fps", "400", "--sticker-color", "red"];
+    for extra in [vec!["--out", csv.to_str().unwrap()], vec!["--overlay", u]] {
+        let args: Vec<&str> = measure.iter().copied().chain(extra).collect();
+        let (code, err) = run(&args);
+        assert_eq!(code, Some(5), "{args:?}: {err}");
+        one_clean_line(&err);
+        assert!(err.contains("a_file"), "{err}");
+    }
+    let scene = d.path().join("scene_in.toml");
+    let (code, err) = run(&["render", scene.to_str().unwrap(), "--out", u]);
+    assert_eq!(code, Some(5), "{err}");
+    one_clean_line(&err);
+    let (code, err) = run(&["sweep", "--quick", "--out", u]);
+    assert_eq!(code, Some(5), "{err}");
+    one_clean_line(&err);
+    // Flags out of range or in conflict: usage errors.
+    for args in [
+        vec!["measure", f, "--fps", "-5", "--sticker-color", "red"],
+        vec!["measure", f, "--fps", "nan", "--sticker-color", "red"],
+        vec![
+            "measure",
+            f,
+            "--fps",
+            "400",
+            "--sticker-color",
+            "red",
+            "--radius-px",
+            "50:10",
+        ],
+        vec![
+            "measure",
+            f,
+            "--fps",
+            "400",
+            "--sticker-color",
+            "red",
+            "--window",
+            "1",
+        ],
+        vec!["measure", f, "--fps", "400", "--sticker-color", "300,0,0"],
+        vec!["sweep", "scenes/sweeps/quick.toml", "--quick"],
+        vec!["sweep", "--quick", "--shard", "3/2"],
+    ] {
+        let (code, err) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // A missing file, and a folder mixing 8- and 16-bit frames: input errors
+    // naming the file.
+    let (code, err) = run(&[
+        "measure",
+        "no/such/frames",
+        "--fps",
+        "400",
+        "--sticker-color",
+        "red",
+    ]);
+    assert_eq!(code, Some(4), "{err}");
+    one_clean_line(&err);
+    assert!(err.contains("no/such/frames"), "{err}");
+    let mixed = d.path().join("mixed_depths");
+    std::fs::create_dir(&mixed).unwrap();
+    std::fs::copy(frames.join("frame_00000.png"), mixed.join("f_1.png")).unwrap();
+    let img = image::open(frames.join("frame_00001.png"))
+        .unwrap()
+        .to_rgb16();
+    img.save(mixed.join("f_2.png")).unwrap();
+    let (code, err) = run(&[
+        "measure",
+        mixed.to_str().unwrap(),
+        "--fps",
+        "400",
+        "--sticker-color",
+        "red",
+    ]);
+    assert_eq!(code, Some(4), "{err}");
+    one_clean_line(&err);
+    assert!(err.contains("f_2.png") && err.contains("16-bit"), "{err}");
+}
+
+/// Peak resident memory (kB) of a child process, polled from /proc.
+fn peak_rss_kb(mut child: std::process::Child) -> (std::process::ExitStatus, u64) {
+    let status_path = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        if let Ok(s) = std::fs::read_to_string(&status_path) {
+            // VmHWM: the high-water mark, so short peaks between polls count.
+            if let Some(kb) = s
+                .lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+            {
+                peak = peak.max(kb);
+            }
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            return (st, peak);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_50000_frame_folder_runs_in_bounded_memory() {
+    // 50 000 hard links to one small frame (a sphere with stickers), so the
+    // folder costs no disk; memory must not grow with the frame count.
+    let d = tempfile::tempdir().unwrap();
+    let s = format!(
+        "{}",
+        SCENE
+            .replace("width = 220", "width = 64")
+            .replace("height = 180", "height = 56")
+            .replace("mm_per_px = 0.25", "mm_per_px = 1.0")
+            .replace("frames = 8", "frames = 1")
+    );
+    let scene = d.path().join("small.toml");
+    std::fs::write(&scene, s).unwrap();
+    let one = d.path().join("one");
+    let (code, err) = run(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        one.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let peak = |n: usize| {
+        let dir = d.path().join(format!("n{n}"));
+        std::fs::create_dir(&dir).unwrap();
+        for i in 0..n {
+            std::fs::hard_link(one.join("frame_00000.png"), dir.join(format!("f{i}.png"))).unwrap();
+        }
+        let csv = d.path().join(format!("n{n}.csv"));
+        let child = bin()
+            .args([
+                "measure",
+                dir.to_str().unwrap(),
+                "--fps",
+                "400",
+                "--sticker-color",
+                "red",
+                "--out",
+            ])
+            .arg(&csv)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let (st, kb) = peak_rss_kb(child);
+        assert!(st.success(), "{n} frames: {st:?}");
+        let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+        (kb, rows)
+    };
+    let (small, rows_small) = peak(500);
+    let (big, rows_big) = peak(50_000);
+    eprintln!("peak RSS: {small} kB at 500 frames, {big} kB at 50000 ({rows_big} rows)");
+    assert!(
+        rows_small >= 496 && rows_big >= 49_996,
+        "{rows_small} {rows_big}"
+    );
+    // Measured: 6.3 MB peak at 500 frames, 10.5 MB at 50 000; the list of
+    // 50 000 paths is the only thing that grows.
+    assert!(
+        big < small + 16 * 1024,
+        "peak {small} kB at 500 frames, {big} kB at 50000"
+    );
+    assert!(big < 200 * 1024, "peak {big} kB");
+}

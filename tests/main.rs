@@ -2,6 +2,7 @@
 
 mod cli;
 mod formats;
+mod fuzz;
 mod helpers;
 mod measure_roundtrip;
 mod render_roundtrip;

@@ -159,7 +159,11 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         .collect();
     assert_eq!(maps.len(), 2 * cfg.methods().len() * 3, "{maps:?}");
     let png = image::open(_d1.path().join("heatmaps/20_stickers_auto_success.png")).unwrap();
-    assert!(png.width() >= 600 && png.height() >= 300, "{:?}", (png.width(), png.height()));
+    assert!(
+        png.width() >= 600 && png.height() >= 300,
+        "{:?}",
+        (png.width(), png.height())
+    );
     // Not blank: the success colour ramp and white both appear.
     let rgb = png.to_rgb8();
     let distinct: std::collections::BTreeSet<[u8; 3]> = rgb.pixels().map(|p| p.0).collect();

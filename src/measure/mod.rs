@@ -381,7 +381,8 @@ pub struct Measurer {
     spheres: Vec<SphereState>,
     next_id: usize,
     frames_seen: usize,
-    size: Option<(u32, u32)>,
+    /// The first frame's size and bit depth.
+    size: Option<((u32, u32), u8)>,
 }
 
 /// Errors that stop a measurement (as opposed to per-window failures).
@@ -395,6 +396,24 @@ pub enum MeasureError {
         expected: (u32, u32),
         /// Found width × height.
         found: (u32, u32),
+    },
+    /// Occurs when a frame's bit depth differs from the first frame's (a
+    /// folder mixing two exports of a recording, say).
+    BitDepthMismatch {
+        /// Frame index.
+        frame: u32,
+        /// The first frame's bits per sample.
+        expected: u8,
+        /// This frame's.
+        found: u8,
+    },
+    /// Occurs when a frame's samples do not match its size, or its bit depth
+    /// is neither 8 nor 16 (a [`Frame`] built by hand).
+    BadFrame {
+        /// Frame index.
+        frame: u32,
+        /// What is wrong.
+        message: String,
     },
     /// Occurs when the options are out of range.
     BadOptions(String),
@@ -412,6 +431,15 @@ impl fmt::Display for MeasureError {
                 "frame {frame}: size {}x{} differs from the first frame's {}x{}",
                 found.0, found.1, expected.0, expected.1
             ),
+            MeasureError::BitDepthMismatch {
+                frame,
+                expected,
+                found,
+            } => write!(
+                f,
+                "frame {frame}: {found}-bit samples differ from the first frame's {expected}-bit"
+            ),
+            MeasureError::BadFrame { frame, message } => write!(f, "frame {frame}: {message}"),
             MeasureError::BadOptions(m) => write!(f, "bad options: {m}"),
         }
     }
@@ -462,16 +490,38 @@ impl Measurer {
     /// files and renders are treated alike).
     ///
     /// # Errors
-    /// [`MeasureError::FrameSizeMismatch`].
+    /// [`MeasureError::FrameSizeMismatch`], [`MeasureError::BitDepthMismatch`]
+    /// or [`MeasureError::BadFrame`]; the measurer is unchanged by a refused
+    /// frame.
     pub fn push(&mut self, frame: &Frame) -> Result<Vec<WindowResult>, MeasureError> {
         let size = (frame.width, frame.height);
+        let samples = frame.width as u64 * frame.height as u64 * 3;
+        if frame.data.len() as u64 != samples || !matches!(frame.bit_depth, 8 | 16) {
+            return Err(MeasureError::BadFrame {
+                frame: frame.index,
+                message: format!(
+                    "{} samples for {}x{} RGB at {} bits (need {samples} at 8 or 16 bits)",
+                    frame.data.len(),
+                    frame.width,
+                    frame.height,
+                    frame.bit_depth
+                ),
+            });
+        }
         match self.size {
-            None => self.size = Some(size),
-            Some(s) if s != size => {
+            None => self.size = Some((size, frame.bit_depth)),
+            Some((s, _)) if s != size => {
                 return Err(MeasureError::FrameSizeMismatch {
                     frame: frame.index,
                     expected: s,
                     found: size,
+                });
+            }
+            Some((_, bits)) if bits != frame.bit_depth => {
+                return Err(MeasureError::BitDepthMismatch {
+                    frame: frame.index,
+                    expected: bits,
+                    found: frame.bit_depth,
                 });
             }
             _ => {}
