@@ -362,14 +362,11 @@ fn a_50000_frame_folder_runs_in_bounded_memory() {
     // 50 000 hard links to one small frame (a sphere with stickers), so the
     // folder costs no disk; memory must not grow with the frame count.
     let d = tempfile::tempdir().unwrap();
-    let s = format!(
-        "{}",
-        SCENE
-            .replace("width = 220", "width = 64")
-            .replace("height = 180", "height = 56")
-            .replace("mm_per_px = 0.25", "mm_per_px = 1.0")
-            .replace("frames = 8", "frames = 1")
-    );
+    let s = SCENE
+        .replace("width = 220", "width = 64")
+        .replace("height = 180", "height = 56")
+        .replace("mm_per_px = 0.25", "mm_per_px = 1.0")
+        .replace("frames = 8", "frames = 1");
     let scene = d.path().join("small.toml");
     std::fs::write(&scene, s).unwrap();
     let one = d.path().join("one");

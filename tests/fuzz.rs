@@ -109,13 +109,11 @@ fn arb_scene() -> impl Strategy<Value = String> {
 fn check_windows(rows: &[WindowResult]) -> Result<(), TestCaseError> {
     for r in rows {
         let outcomes = std::iter::once(&r.outcome).chain(r.also.iter().map(|(_, o)| o));
-        for o in outcomes {
-            if let Ok(e) = o {
-                prop_assert!(
-                    e.omega.is_finite() && e.residual.is_finite() && e.stickers > 0,
-                    "ok row with {e:?}"
-                );
-            }
+        for e in outcomes.flatten() {
+            prop_assert!(
+                e.omega.is_finite() && e.residual.is_finite() && e.stickers > 0,
+                "ok row with {e:?}"
+            );
         }
         // The CSV row of a failure has its ω fields empty, never "NaN".
         prop_assert!(!r.csv_row().contains("NaN") && !r.csv_row().contains("inf"));
