@@ -1,4 +1,4 @@
-//! One sweep cell: 20 seeded trials (r = 50 px, 20 stickers, 5-frame
+//! One sweep cell: 20 seeded trials (r = 40 px, 20 stickers, 5-frame
 //! window) rendered and measured with all four methods, on one core.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -18,13 +18,13 @@ fn bench(c: &mut Criterion) {
             c.polar_deg == 45.0
                 && c.deg_per_frame == 6.0
                 && c.sticker_count == 20
-                && c.radius_px == 50.0
+                && c.radius_px == 40.0
                 && c.window == 5
                 && c.noise_dn == 2.0
                 && c.sticker_size == 0.1
         })
         .unwrap();
-    c.bench_function("sweep cell: 20 trials x 4 methods, r=50px (1 core)", |b| {
+    c.bench_function("sweep cell: 20 trials x 4 methods, r=40px (1 core)", |b| {
         b.iter(|| one.install(|| run_cell(&cfg, &cell).len()))
     });
 }
