@@ -151,6 +151,68 @@ fn surface_centre_removes_the_limb_bias_of_the_2d_mean() {
     );
 }
 
+/// Regression (found by `random_layouts_give_finite_omega_or_a_typed_failure`,
+/// seed 284, while reworking detection): a bright sphere with dark stickers
+/// near its limb on a black background was lost when the wide limb pass
+/// took the steepest step on each ray (a sticker edge). Found to 0.1 px now.
+#[test]
+fn regression_seed_284_bright_sphere_with_limb_stickers_is_found() {
+    let s = spin_scene(0.0, 0.0, 3.0, 284, "random", 16);
+    let r = Renderer::new(&s);
+    let f = r.frame(0);
+    let c = detect(&Image::new(&f), &SphereOptions::default()).unwrap();
+    let (t, _) = frame_truth(&s, &r.camera, 0);
+    let o = t[0].outline.unwrap();
+    assert_eq!(c.len(), 1, "{c:?}");
+    assert!(
+        (c[0].center - o.center).length() < 0.1,
+        "{:?} vs {:?}",
+        c[0],
+        o.center
+    );
+    assert!((c[0].radius - o.semi_major).abs() < 0.1, "{:?}", c[0]);
+}
+
+/// Regression: on `avalanche_wall` (touching beads on a grainy wall) only 4
+/// of 7 beads were found: a multi-level hop landed poorly, and background
+/// texture passed for the limb in the wide pass. Now the 6 beads wholly or
+/// mostly in the frame are found, and nothing else: centres within 0.3 px
+/// for beads in full view, 1 px for the one partly hidden behind its
+/// neighbours (measured 0.02-0.09 px and 0.75 px).
+#[test]
+fn regression_avalanche_wall_finds_the_touching_beads() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/avalanche_wall.toml");
+    let s = Scene::load(&path).unwrap();
+    let r = Renderer::new(&s);
+    let f = r.frame(0);
+    let found = detect(&Image::new(&f), &SphereOptions::default()).unwrap();
+    let (truth, _) = frame_truth(&s, &r.camera, 0);
+    let (mut matched, mut partly_hidden) = (0, 0);
+    for c in &found {
+        let near = truth.iter().filter_map(|t| t.outline).find(|o| {
+            (c.center - o.center).length() < 1.0 && (c.radius - o.semi_major).abs() < 0.3
+        });
+        let Some(o) = near else {
+            panic!("false circle {c:?}")
+        };
+        let d = (c.center - o.center).length();
+        eprintln!(
+            "bead at {:.1?}: centre off {d:.2} px, radius off {:.2} px",
+            o.center,
+            c.radius - o.semi_major
+        );
+        if d > 0.3 {
+            partly_hidden += 1;
+        }
+        matched += 1;
+    }
+    assert!(matched >= 6, "{matched} of 7 beads: {found:?}");
+    assert!(
+        partly_hidden <= 1,
+        "{partly_hidden} beads off by more than 0.3 px"
+    );
+}
+
 #[test]
 fn aliased_tracking_fails_as_track_ambiguous_instead_of_a_wrong_omega() {
     // 50°/frame with 30 stickers about 37° apart: nearest-neighbour links
