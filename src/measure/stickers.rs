@@ -183,6 +183,33 @@ impl Test {
             Test::Never => false,
         }
     }
+
+    /// [`Test::passes`] over a run of raw RGB samples (`k` converts them to
+    /// 8-bit units), OR-ed into `out`. The rule is matched once, not per
+    /// pixel, and its thresholds are moved into raw units (the chromaticity
+    /// is scale-free), so the loops are branch-free.
+    fn mark(&self, raw: &[u16], k: f32, out: &mut [bool]) {
+        let px = raw.chunks_exact(3);
+        match *self {
+            Test::Index { k: ch, c } => {
+                let (o1, o2, c) = ((ch + 1) % 3, (ch + 2) % 3, c / k);
+                for (o, p) in out.iter_mut().zip(px) {
+                    let (a, b, d) = (p[ch] as f32, p[o1] as f32, p[o2] as f32);
+                    *o |= (a > b + c) & (a > d + c);
+                }
+            }
+            Test::Chroma { t, tol2, min_sum } => {
+                let min_sum = min_sum / k;
+                for (o, p) in out.iter_mut().zip(px) {
+                    let (r, g, b) = (p[0] as f32, p[1] as f32, p[2] as f32);
+                    let s = r + g + b;
+                    let (d0, d1, d2) = (r - t[0] * s, g - t[1] * s, b - t[2] * s);
+                    *o |= (s >= min_sum) & (d0 * d0 + d1 * d1 + d2 * d2 < tol2 * s * s);
+                }
+            }
+            Test::Never => {}
+        }
+    }
 }
 
 fn dominant(c: [f32; 3]) -> usize {
@@ -248,9 +275,7 @@ pub fn mask(
         let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
         let px = planes.row_rgb(v, ua as usize, ub as usize + 1);
         for t in &tests {
-            for (o, c) in span.iter_mut().zip(px.chunks_exact(3)) {
-                *o = *o || t.passes([c[0] as f32 * k, c[1] as f32 * k, c[2] as f32 * k]);
-            }
+            t.mark(px, k, span);
         }
     }
     (u0 as usize, v0 as usize, bw, bh, m)
@@ -465,6 +490,28 @@ mod tests {
             }
         }
         assert!(hits > 1000, "{hits}");
+        // The run form in raw units agrees too, for 8- and 16-bit samples.
+        for rule in &rules {
+            for t in targets {
+                let test = Test::new(t, rule);
+                for (bits_k, scale) in [(1.0f32, 1u16), (255.0 / 65535.0, 257)] {
+                    let raw: Vec<u16> = (0..256u16)
+                        .step_by(5)
+                        .flat_map(|r| {
+                            (0..256u16).step_by(9).flat_map(move |g| {
+                                [r * scale, g * scale, ((r + 2 * g) % 256) * scale]
+                            })
+                        })
+                        .collect();
+                    let mut out = vec![false; raw.len() / 3];
+                    test.mark(&raw, bits_k, &mut out);
+                    for (o, p) in out.iter().zip(raw.chunks_exact(3)) {
+                        let px = [p[0], p[1], p[2]].map(|x| x as f32 * bits_k);
+                        assert_eq!(*o, test.passes(px), "{rule:?} {t:?} {p:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
