@@ -117,13 +117,6 @@ fn bad_input_gets_one_line_and_a_distinct_exit_code() {
     let d = tempfile::tempdir().unwrap();
     render(d.path());
     let frames = d.path().join("frames");
-    let run = |args: &[&str]| {
-        let o = bin().args(args).output().unwrap();
-        (
-            o.status.code(),
-            String::from_utf8_lossy(&o.stderr).into_owned(),
-        )
-    };
     let f = frames.to_str().unwrap();
     // fps of 0: usage error.
     let (code, err) = run(&["measure", f, "--fps", "0", "--sticker-color", "red"]);

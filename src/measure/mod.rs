@@ -814,7 +814,11 @@ impl Measurer {
             return Err(Failure::StickerAtLimb { count: seen });
         }
         let ambiguous: usize = h.iter().map(|f| f.ambiguous).sum();
-        let attempted: usize = h.iter().take(h.len() - 1).map(|f| f.blobs.len()).sum();
+        let attempted: usize = h
+            .iter()
+            .take(h.len().saturating_sub(1))
+            .map(|f| f.blobs.len())
+            .sum();
         let too_ambiguous = Failure::TrackAmbiguous {
             count: ambiguous,
             attempted,
