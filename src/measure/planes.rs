@@ -130,12 +130,6 @@ impl RingPatch {
         }
     }
 
-    /// Bilinear sample at image position `(u, v)`; `None` outside the image.
-    #[inline]
-    pub fn bilinear(&self, u: f64, v: f64) -> Option<f32> {
-        self.plane.bilinear(u - self.u0 as f64, v - self.v0 as f64)
-    }
-
     /// Bilinear samples along a ray: `out[i]` at image position
     /// `start + i · step · dir`. `false` (and `out` unspecified) if the ray
     /// leaves the image.

@@ -404,19 +404,21 @@ fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f3
     let n = (rmax - rmin).ceil() as usize + 2;
     let mut hist = vec![0usize; n];
     let (lo2, hi2) = ((rmin - 0.5).max(0.0).powi(2), (rmax + 0.5).powi(2));
-    // Edges at distance d from the centre whose gradient is radial (only
-    // those support a circle here), within the searched radii.
-    let radial = |e: &Edge| {
-        let (du, dv) = (e.u - a, e.v - b);
-        let d2 = du * du + dv * dv;
-        if d2 < lo2 || d2 > hi2 || d2 <= 0.0 {
-            return None;
-        }
-        let along = du * e.gu + dv * e.gv;
-        (along * along >= 0.64 * d2).then(|| (du, dv, d2.sqrt()))
-    };
-    for e in edges {
-        let Some((_, _, d)) = radial(e) else { continue };
+    // Edges within the searched radii whose gradient is radial (only those
+    // support a circle here): offset from the centre and distance.
+    let radial: Vec<(f32, f32, f32)> = edges
+        .iter()
+        .filter_map(|e| {
+            let (du, dv) = (e.u - a, e.v - b);
+            let d2 = du * du + dv * dv;
+            if d2 < lo2 || d2 > hi2 || d2 <= 0.0 {
+                return None;
+            }
+            let along = du * e.gu + dv * e.gv;
+            (along * along >= 0.64 * d2).then(|| (du, dv, d2.sqrt()))
+        })
+        .collect();
+    for &(_, _, d) in &radial {
         let i = ((d - rmin) + 0.5).floor().max(0.0) as usize;
         if i < n {
             hist[i] += 1;
@@ -433,10 +435,7 @@ fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f3
     // One sector per ~2 px of circumference, 12 to 64 of them.
     let sectors = ((std::f32::consts::PI * r) as u32).clamp(12, 64);
     let mut hit = 0u64;
-    for e in edges {
-        let Some((du, dv, d)) = radial(e) else {
-            continue;
-        };
+    for &(du, dv, d) in &radial {
         if (d - r).abs() <= 1.5 {
             let t = dv.atan2(du) / std::f32::consts::TAU + 0.5;
             hit |= 1 << ((t * sectors as f32) as u32).min(sectors - 1);
@@ -797,8 +796,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             HoughMethod::Gradient => {
                 let acc =
                     accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
-                let pk = peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres);
-                for (a, b, _) in pk {
+                for (a, b, _) in peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres) {
                     if let Some((r, cover)) =
                         radius_at(&e, a as f32, b as f32, crmin as f32, crmax as f32)
                     {
@@ -863,7 +861,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         // one above, so its band can stay narrow (a hop of several levels at
         // once lands poorly when the limb has little contrast).
         let mut kk = k;
-        while kk > 0 && 2.0 * c.radius * pyramid[kk].0 / pyramid[kk - 1].0 <= 64.0 {
+        while kk > 0 && c.radius * pyramid[kk].0 / pyramid[kk - 1].0 <= 32.0 {
             let ratio = pyramid[kk].0 / pyramid[kk - 1].0;
             let center = c.center * ratio + DVec2::splat((ratio - 1.0) / 2.0);
             match refine_once(

@@ -165,26 +165,7 @@ impl Test {
         }
     }
 
-    #[inline]
-    fn passes(&self, rgb: [f32; 3]) -> bool {
-        match *self {
-            Test::Index { k, c } => {
-                let (o1, o2) = ((k + 1) % 3, (k + 2) % 3);
-                rgb[k] > rgb[o1] + c && rgb[k] > rgb[o2] + c
-            }
-            Test::Chroma { t, tol2, min_sum } => {
-                let s = rgb[0] + rgb[1] + rgb[2];
-                if s < min_sum {
-                    return false;
-                }
-                let d = [rgb[0] - t[0] * s, rgb[1] - t[1] * s, rgb[2] - t[2] * s];
-                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < tol2 * s * s
-            }
-            Test::Never => false,
-        }
-    }
-
-    /// [`Test::passes`] over a run of raw RGB samples (`k` converts them to
+    /// [`is_sticker`] over a run of raw RGB samples (`k` converts them to
     /// 8-bit units), OR-ed into `out`. The rule is matched once, not per
     /// pixel, and its thresholds are moved into raw units (the chromaticity
     /// is scale-free), so the loops are branch-free.
@@ -462,9 +443,10 @@ mod tests {
 
     #[test]
     fn precomputed_test_agrees_with_the_rule() {
-        // A grid of pixel colours against both rules and three targets; the
-        // division-free form may differ only within float rounding of the
-        // boundary, which this grid (integer steps of 7) does not touch.
+        // A grid of pixel colours against both rules and three targets, as
+        // 8- and 16-bit samples; the division-free form in raw units may
+        // differ only within float rounding of the boundary, which this grid
+        // (integer steps of 7) does not touch.
         let rules = [
             ColorRule::Index { c: 40.0 },
             ColorRule::Chroma {
@@ -473,45 +455,32 @@ mod tests {
             },
         ];
         let targets = [[200.0, 40.0, 50.0], [30.0, 160.0, 40.0], [0.0, 0.0, 0.0]];
+        let grid: Vec<u16> = (0..256u16)
+            .step_by(7)
+            .flat_map(|r| {
+                (0..256u16)
+                    .step_by(7)
+                    .flat_map(move |g| (0..256u16).step_by(7).flat_map(move |b| [r, g, b]))
+            })
+            .collect();
         let mut hits = 0;
         for rule in &rules {
             for t in targets {
                 let test = Test::new(t, rule);
-                for r in (0..256).step_by(7) {
-                    for g in (0..256).step_by(7) {
-                        for b in (0..256).step_by(7) {
-                            let px = [r as f32, g as f32, b as f32];
-                            let want = is_sticker(px, t, rule);
-                            assert_eq!(test.passes(px), want, "{rule:?} {t:?} {px:?}");
-                            hits += want as usize;
-                        }
-                    }
-                }
-            }
-        }
-        assert!(hits > 1000, "{hits}");
-        // The run form in raw units agrees too, for 8- and 16-bit samples.
-        for rule in &rules {
-            for t in targets {
-                let test = Test::new(t, rule);
-                for (bits_k, scale) in [(1.0f32, 1u16), (255.0 / 65535.0, 257)] {
-                    let raw: Vec<u16> = (0..256u16)
-                        .step_by(5)
-                        .flat_map(|r| {
-                            (0..256u16).step_by(9).flat_map(move |g| {
-                                [r * scale, g * scale, ((r + 2 * g) % 256) * scale]
-                            })
-                        })
-                        .collect();
+                for (k, scale) in [(1.0f32, 1u16), (255.0 / 65535.0, 257)] {
+                    let raw: Vec<u16> = grid.iter().map(|&x| x * scale).collect();
                     let mut out = vec![false; raw.len() / 3];
-                    test.mark(&raw, bits_k, &mut out);
-                    for (o, p) in out.iter().zip(raw.chunks_exact(3)) {
-                        let px = [p[0], p[1], p[2]].map(|x| x as f32 * bits_k);
-                        assert_eq!(*o, test.passes(px), "{rule:?} {t:?} {p:?}");
+                    test.mark(&raw, k, &mut out);
+                    for (o, p) in out.iter().zip(grid.chunks_exact(3)) {
+                        let px = [p[0], p[1], p[2]].map(|x| x as f32);
+                        let want = is_sticker(px, t, rule);
+                        assert_eq!(*o, want, "{rule:?} {t:?} {p:?} x {scale}");
+                        hits += want as usize;
                     }
                 }
             }
         }
+        assert!(hits > 2000, "{hits}");
     }
 
     #[test]
