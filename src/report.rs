@@ -373,16 +373,21 @@ fn methods(rows: &[Row]) -> Vec<String> {
 /// A message when the SVG cannot be parsed or the PNG encoded.
 pub fn png(svg: &str) -> Result<Vec<u8>, String> {
     use resvg::{tiny_skia, usvg};
-    let mut opt = usvg::Options {
-        font_family: "DejaVu Sans".into(),
-        ..usvg::Options::default()
-    };
-    {
-        let db = opt.fontdb_mut();
+    // The fonts are loaded once per process, not once per figure.
+    static FONTS: std::sync::OnceLock<std::sync::Arc<usvg::fontdb::Database>> =
+        std::sync::OnceLock::new();
+    let fonts = FONTS.get_or_init(|| {
+        let mut db = usvg::fontdb::Database::new();
         db.load_font_data(dejavu::sans::regular().to_vec());
         db.load_font_data(dejavu::sans::bold().to_vec());
         db.set_sans_serif_family("DejaVu Sans");
-    }
+        std::sync::Arc::new(db)
+    });
+    let opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: fonts.clone(),
+        ..usvg::Options::default()
+    };
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("heatmap SVG: {e}"))?;
     let scale = 2.0;
     let size = tree.size();
@@ -406,6 +411,14 @@ pub fn png(svg: &str) -> Result<Vec<u8>, String> {
 /// # Errors
 /// A message when `cells.csv` cannot be parsed.
 pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
+    page(cells_csv, config_toml).map(|(html, _)| html)
+}
+
+/// The report page and the [`figures`] it shows (for their PNG copies).
+///
+/// # Errors
+/// A message when `cells.csv` cannot be parsed.
+pub fn page(cells_csv: &str, config_toml: &str) -> Result<(String, Vec<Figure>), String> {
     let rows = parse(cells_csv)?;
     let methods = methods(&rows);
     let mut out = String::from(
@@ -431,7 +444,8 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
         "median |ω| error, log scale (yellow is better)",
     ));
     let mut last = None;
-    for f in figures(cells_csv)? {
+    let figs = figures(cells_csv)?;
+    for f in &figs {
         if last != Some(f.count) {
             let _ = write!(out, "<h2>{} stickers</h2>", f.count);
             last = Some(f.count);
@@ -449,7 +463,7 @@ pub fn html(cells_csv: &str, config_toml: &str) -> Result<String, String> {
     out.push_str("</ul><h2>Config</h2><pre>");
     out.push_str(&config_toml.replace('&', "&amp;").replace('<', "&lt;"));
     out.push_str("</pre></body></html>\n");
-    Ok(out)
+    Ok((out, figs))
 }
 
 #[cfg(test)]

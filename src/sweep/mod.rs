@@ -169,14 +169,13 @@ pub fn write_report(dir: &Path) -> Result<(), SweepError> {
         path: dir.join("cells.csv"),
         message,
     };
-    let page = crate::report::html(&cells, &config).map_err(bad_cells)?;
+    let (page, figures) = crate::report::page(&cells, &config).map_err(bad_cells)?;
     write(dir.join("report.html"), page.as_bytes())?;
     let maps = dir.join("heatmaps");
     std::fs::create_dir_all(&maps).map_err(|e| SweepError {
         path: maps.clone(),
         message: e.to_string(),
     })?;
-    let figures = crate::report::figures(&cells).map_err(bad_cells)?;
     let pngs: Vec<Result<Vec<u8>, String>> = figures
         .par_iter()
         .map(|f| crate::report::png(&f.svg))
