@@ -12,18 +12,6 @@ use spinbench::truth::frame_truth;
 
 use crate::helpers::scene;
 
-fn config(default_cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(default_cases),
-        failure_persistence: None,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(5150),
-        ..ProptestConfig::default()
-    }
-}
-
 /// A random scene within the documented ranges, as TOML: camera kind and
 /// size, 1-3 spheres inside the view, any spin, 0-30 stickers of any valid
 /// size and layout, any sensor settings.
@@ -135,7 +123,7 @@ fn measure_all(frames: &[Frame]) -> Vec<WindowResult> {
 }
 
 proptest! {
-    #![proptest_config(config(10))]
+    #![proptest_config(crate::helpers::proptest_config(10, 5150))]
 
     /// Any valid scene renders, and its truth agrees with its geometry.
     #[test]

@@ -41,3 +41,18 @@ pub fn moments(values: &[f32], width: usize, full: f32) -> (f64, f64, f64, [f64;
     }
     (m0, cu, cv, [suu / m0, suv / m0, svv / m0])
 }
+
+/// A seeded proptest config: `default_cases` cases in CI, or
+/// `PROPTEST_CASES` to fuzz longer; the fixed `seed` makes failures
+/// reproduce exactly.
+pub fn proptest_config(default_cases: u32, seed: u64) -> proptest::test_runner::Config {
+    proptest::test_runner::Config {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default_cases),
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(seed),
+        ..proptest::test_runner::Config::default()
+    }
+}

@@ -259,13 +259,8 @@ fn spin_scene(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig {
-        // 12 seeded cases in CI; PROPTEST_CASES=500 to fuzz longer.
-        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(12),
-        failure_persistence: None,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(20261214),
-        .. ProptestConfig::default()
-    })]
+    // 12 seeded cases in CI; PROPTEST_CASES=500 to fuzz longer.
+    #![proptest_config(crate::helpers::proptest_config(12, 20261214))]
 
     /// Any axis, 3–10°/frame, 16 randomly placed stickers (some layouts leave
     /// the visible face nearly bare, some stickers touch): every window gives
