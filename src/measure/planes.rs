@@ -24,6 +24,14 @@ pub trait Luma {
     /// Luminance at integer pixel `(u, v)`; `u < width`, `v < height`.
     fn luma(&self, u: usize, v: usize) -> f32;
 
+    /// Luminance of pixels `u0..u0 + out.len()` of row `v` into `out`
+    /// (a run at once, which the implementations vectorise).
+    fn luma_row(&self, v: usize, u0: usize, out: &mut [f32]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.luma(u0 + i, v);
+        }
+    }
+
     /// Bilinear sample at `(u, v)`; `None` outside `[0, w − 1] × [0, h − 1]`.
     #[inline]
     fn bilinear(&self, u: f64, v: f64) -> Option<f32> {
@@ -74,6 +82,33 @@ impl Luma for Plane {
     fn luma(&self, u: usize, v: usize) -> f32 {
         self.data[v * self.width + u]
     }
+
+    fn luma_row(&self, v: usize, u0: usize, out: &mut [f32]) {
+        let i = v * self.width + u0;
+        out.copy_from_slice(&self.data[i..i + out.len()]);
+    }
+
+    fn half(&self) -> Plane {
+        // Row pairs summed first (vectorised), then neighbouring pairs.
+        let (w, w2, h2) = (self.width, self.width / 2, self.height / 2);
+        let mut data = vec![0.0f32; w2 * h2];
+        let mut pair = vec![0.0f32; 2 * w2];
+        for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
+            let r0 = &self.data[2 * j * w..][..2 * w2];
+            let r1 = &self.data[(2 * j + 1) * w..][..2 * w2];
+            for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
+                *p = a + b;
+            }
+            for (o, s) in out.iter_mut().zip(pair.chunks_exact(2)) {
+                *o = 0.25 * (s[0] + s[1]);
+            }
+        }
+        Plane {
+            width: w2,
+            height: h2,
+            data,
+        }
+    }
 }
 
 /// The luminance of an annulus, copied once into a plane so that the many
@@ -107,8 +142,8 @@ impl RingPatch {
             let row = &mut data[(v - v0) * pw..(v - v0 + 1) * pw];
             let mut fill = |a: f64, b: f64| {
                 let (a, b) = (clip(a.floor(), w).max(u0), clip(b.ceil() + 1.0, w).min(u1));
-                for u in a..b {
-                    row[u - u0] = src.luma(u, v);
+                if a < b {
+                    src.luma_row(v, a, &mut row[a - u0..b - u0]);
                 }
             };
             if dy.abs() < ri {
@@ -153,20 +188,26 @@ impl RingPatch {
             return false;
         }
         let w = self.plane.width;
-        let (ul, vl) = (w - 2, self.plane.height - 2);
         let d = &self.plane.data;
-        let (sx, sy) = ((dir.0 * step) as f32, (dir.1 * step) as f32);
-        let (x0, y0) = (x0 as f32, y0 as f32);
-        for (i, o) in out.iter_mut().enumerate() {
-            let (x, y) = (x0 + i as f32 * sx, y0 + i as f32 * sy);
-            // (The clamp only guards against f32 rounding at the far edge.)
-            let (u, v) = ((x as usize).min(ul), (y as usize).min(vl));
-            let (fu, fv) = (x - u as f32, y - v as f32);
+        // Positions in 32.32 fixed point: one integer add per sample, and
+        // the cell and fractions by shift and mask (several times faster
+        // than converting floats per sample). Both ends are inside, so
+        // every sample is at a non-negative position with its neighbours.
+        const ONE: f64 = 4_294_967_296.0;
+        let fixed = |x: f64| (x * ONE) as i64;
+        let (mut xf, mut yf) = (fixed(x0), fixed(y0));
+        let (dx, dy) = (fixed(dir.0 * step), fixed(dir.1 * step));
+        let frac = |f: i64| (f as u32) as f32 * (1.0 / ONE as f32);
+        for o in out.iter_mut() {
+            let (u, v) = ((xf >> 32) as usize, (yf >> 32) as usize);
+            let (fu, fv) = (frac(xf), frac(yf));
             let k = v * w + u;
-            let (top, bot) = (&d[k..k + 2], &d[k + w..k + w + 2]);
-            let t = top[0] + (top[1] - top[0]) * fu;
-            let b = bot[0] + (bot[1] - bot[0]) * fu;
+            let q = &d[k..k + w + 2];
+            let t = q[0] + (q[1] - q[0]) * fu;
+            let b = q[w] + (q[w + 1] - q[w]) * fu;
             *o = t + (b - t) * fv;
+            xf += dx;
+            yf += dy;
         }
         true
     }
@@ -234,6 +275,14 @@ impl Luma for Image<'_> {
         let i = (v * self.frame.width as usize + u) * 3;
         let d = &self.frame.data[i..i + 3];
         (d[0] as u32 + d[1] as u32 + d[2] as u32) as f32 * (self.k / 3.0)
+    }
+
+    fn luma_row(&self, v: usize, u0: usize, out: &mut [f32]) {
+        let k = self.k / 3.0;
+        let rgb = self.row_rgb(v, u0, u0 + out.len());
+        for (o, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
+            *o = (p[0] as u32 + p[1] as u32 + p[2] as u32) as f32 * k;
+        }
     }
 
     fn half(&self) -> Plane {

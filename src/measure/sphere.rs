@@ -143,11 +143,9 @@ fn covered(f: &Circle, center: DVec2, radius: f64) -> bool {
 /// The full-resolution luminance as a plane (for the finest octave).
 fn full_plane<L: Luma>(luma: &L) -> Plane {
     let (w, h) = luma.dims();
-    let mut data = Vec::with_capacity(w * h);
-    for v in 0..h {
-        for u in 0..w {
-            data.push(luma.luma(u, v));
-        }
+    let mut data = vec![0.0f32; w * h];
+    for (v, row) in data.chunks_exact_mut(w).enumerate() {
+        luma.luma_row(v, 0, row);
     }
     Plane {
         width: w,
@@ -208,11 +206,17 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
         }
         let start = mags.len();
         mags.push(0.0);
-        mags.extend(sm.windows(3).zip(dv.windows(3)).map(|(s, d)| {
-            let gu = s[2] - s[0];
-            let gv = d[0] + 2.0 * d[1] + d[2];
-            gu * gu + gv * gv
-        }));
+        // (Shifted slices rather than `windows`, so that this vectorises.)
+        let n = w - 2;
+        let (s0, s2) = (&sm[..n], &sm[2..]);
+        let (d0, d1, d2) = (&dv[..n], &dv[1..n + 1], &dv[2..]);
+        mags.extend(s0.iter().zip(s2).zip(d0.iter().zip(d1).zip(d2)).map(
+            |((a, c), ((x, y), z))| {
+                let gu = c - a;
+                let gv = x + 2.0 * y + z;
+                gu * gu + gv * gv
+            },
+        ));
         mags.push(0.0);
         row_max[v] = max_of(&mags[start..]);
     }
@@ -249,21 +253,44 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     out
 }
 
-/// Gradient-direction accumulator over centres (a, b), coarse pixels.
+/// Gradient-direction accumulator over centres (a, b), coarse pixels: each
+/// edge votes once per pixel of radius in `[rmin, rmax]`, on both sides
+/// (the sphere may be brighter or darker than what surrounds it).
 fn accumulate_gradient(w: usize, h: usize, edges: &[Edge], rmin: f32, rmax: f32) -> Vec<f32> {
     let mut acc = vec![0.0f32; w * h];
+    let (wl, hl) = ((w - 1) as f32, (h - 1) as f32);
+    // Radii steps that keep `x0 + t · d` inside `[0, limit]`, t ≥ 0.
+    let reach = |x0: f32, d: f32, limit: f32| {
+        if d > 1e-6 {
+            (limit - x0) / d
+        } else if d < -1e-6 {
+            -x0 / d
+        } else {
+            f32::INFINITY
+        }
+    };
+    // Positions in 16.16 fixed point (+ ½ for rounding): one integer add
+    // per vote and no float conversion; rounding to the nearest cell as before.
+    const ONE: f32 = 65536.0;
     for e in edges {
         for sign in [-1.0f32, 1.0] {
-            let mut r = rmin;
-            while r <= rmax {
-                let a = e.u + sign * r * e.gu;
-                let b = e.v + sign * r * e.gv;
-                if a < 0.0 || b < 0.0 || a > (w - 1) as f32 || b > (h - 1) as f32 {
-                    break;
-                }
+            let (du, dv) = (sign * e.gu, sign * e.gv);
+            let (a0, b0) = (e.u + rmin * du, e.v + rmin * dv);
+            if a0 < 0.0 || b0 < 0.0 || a0 > wl || b0 > hl {
+                continue;
+            }
+            let room = reach(a0, du, wl).min(reach(b0, dv, hl));
+            let steps = ((rmax - rmin).min(room).floor() as usize) + 1;
+            let (mut a, mut b) = (((a0 + 0.5) * ONE) as i32, ((b0 + 0.5) * ONE) as i32);
+            let (da, db) = ((du * ONE) as i32, (dv * ONE) as i32);
+            for _ in 0..steps {
                 // Unweighted: a large circle has more edge points and wins.
-                acc[(b + 0.5) as usize * w + (a + 0.5) as usize] += 1.0;
-                r += 1.0;
+                let (i, j) = ((a >> 16) as usize, (b >> 16) as usize);
+                if let Some(x) = acc.get_mut(j * w + i.min(w - 1)) {
+                    *x += 1.0;
+                }
+                a += da;
+                b += db;
             }
         }
     }
@@ -354,7 +381,14 @@ fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f3
         }
         let start = sm.len();
         sm.push(0.0);
-        sm.extend(col.windows(3).map(|t| t[0] + t[1] + t[2]));
+        let n = w - 2;
+        sm.extend(
+            col[..n]
+                .iter()
+                .zip(&col[1..n + 1])
+                .zip(&col[2..])
+                .map(|((a, b), c)| a + b + c),
+        );
         sm.push(0.0);
         row_max[v] = max_of(&sm[start..]);
     }
@@ -395,19 +429,80 @@ fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f3
     out
 }
 
+/// Edges binned into square cells, so that the edges near a point are
+/// found without scanning them all (one candidate centre looks only at the
+/// few cells within its largest radius).
+struct EdgeGrid {
+    cell: f32,
+    cols: usize,
+    rows: usize,
+    /// `edges[start[c]..start[c + 1]]` lie in cell `c`, row-major.
+    start: Vec<usize>,
+    edges: Vec<Edge>,
+}
+
+impl EdgeGrid {
+    fn new(edges: &[Edge], w: usize, h: usize, cell: f32) -> EdgeGrid {
+        let cell = cell.max(1.0);
+        let cols = (w as f32 / cell).ceil().max(1.0) as usize;
+        let rows = (h as f32 / cell).ceil().max(1.0) as usize;
+        let index = |e: &Edge| {
+            let (i, j) = ((e.u / cell) as usize, (e.v / cell) as usize);
+            j.min(rows - 1) * cols + i.min(cols - 1)
+        };
+        // Counting sort by cell.
+        let mut start = vec![0usize; cols * rows + 1];
+        for e in edges {
+            start[index(e) + 1] += 1;
+        }
+        for c in 0..cols * rows {
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut sorted = edges.to_vec();
+        for e in edges {
+            let c = index(e);
+            sorted[next[c]] = *e;
+            next[c] += 1;
+        }
+        EdgeGrid {
+            cell,
+            cols,
+            rows,
+            start,
+            edges: sorted,
+        }
+    }
+
+    /// Every edge in the cells meeting the square of half-side `reach`
+    /// around `(a, b)` (a superset of those within `reach`).
+    fn near(&self, a: f32, b: f32, reach: f32) -> impl Iterator<Item = &Edge> {
+        let span = |x: f32, n: usize| {
+            let lo = ((x - reach) / self.cell).floor().max(0.0) as usize;
+            let hi = (((x + reach) / self.cell).floor().max(0.0) as usize).min(n - 1);
+            lo..=hi
+        };
+        let (cols, rows) = (span(a, self.cols), span(b, self.rows));
+        rows.flat_map(move |j| {
+            let (c0, c1) = (j * self.cols + cols.start(), j * self.cols + cols.end());
+            &self.edges[self.start[c0]..self.start[c1 + 1]]
+        })
+    }
+}
+
 /// Radius (coarse pixels) best supported by edges around centre `(a, b)`:
 /// the distance histogram bin (3 px wide) with most edges whose gradient
 /// points along the radius. Returns the radius and the fraction of angular
 /// sectors around the centre holding at least one of those edges (a real
 /// limb covers many sectors; an arc of a neighbouring circle only a few).
-fn radius_at(edges: &[Edge], a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f32, f64)> {
+fn radius_at(grid: &EdgeGrid, a: f32, b: f32, rmin: f32, rmax: f32) -> Option<(f32, f64)> {
     let n = (rmax - rmin).ceil() as usize + 2;
     let mut hist = vec![0usize; n];
     let (lo2, hi2) = ((rmin - 0.5).max(0.0).powi(2), (rmax + 0.5).powi(2));
     // Edges within the searched radii whose gradient is radial (only those
     // support a circle here): offset from the centre and distance.
-    let radial: Vec<(f32, f32, f32)> = edges
-        .iter()
+    let radial: Vec<(f32, f32, f32)> = grid
+        .near(a, b, rmax + 0.5)
         .filter_map(|e| {
             let (du, dv) = (e.u - a, e.v - b);
             let d2 = du * du + dv * dv;
@@ -617,8 +712,8 @@ fn refine_once<L: Luma>(
     for _ in 0..2 {
         let res: Vec<f64> = pts.iter().map(|p| (*p - fit.0).length() - fit.1).collect();
         let mut abs: Vec<f64> = res.iter().map(|r| r.abs()).collect();
-        abs.sort_by(f64::total_cmp);
-        let mad = abs[abs.len() / 2];
+        let mid = abs.len() / 2;
+        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
         let cut = (3.0 * 1.4826 * mad).max(0.5);
         let keep: Vec<DVec2> = pts
             .iter()
@@ -686,17 +781,25 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     if scale <= 1e-12 {
         return None;
     }
-    // Kåsa: x² + y² + D x + E y + F = 0 on centred, scaled coordinates.
-    let mut m = Matrix3::zeros();
-    let mut rhs = Vector3::zeros();
+    // Kåsa: x² + y² + D x + E y + F = 0 on centred, scaled coordinates;
+    // the normal equations from six sums (a 3 × 3 system).
+    let (mut sxx, mut sxy, mut syy, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut sxz, mut syz, mut sz) = (0.0, 0.0, 0.0);
     for p in pts {
         let q = (*p - mean) / scale;
-        let row = Vector3::new(q.x, q.y, 1.0);
         let z = -(q.x * q.x + q.y * q.y);
-        m += row * row.transpose();
-        rhs += row * z;
+        (sxx, sxy, syy, sx, sy) = (
+            sxx + q.x * q.x,
+            sxy + q.x * q.y,
+            syy + q.y * q.y,
+            sx + q.x,
+            sy + q.y,
+        );
+        (sxz, syz, sz) = (sxz + q.x * z, syz + q.y * z, sz + z);
     }
-    let sol = m.lu().solve(&rhs)?;
+    let n = pts.len() as f64;
+    let m = Matrix3::new(sxx, sxy, sx, sxy, syy, sy, sx, sy, n);
+    let sol = m.lu().solve(&Vector3::new(sxz, syz, sz))?;
     let c0 = DVec2::new(-sol[0] / 2.0, -sol[1] / 2.0);
     let r0sq = c0.length_squared() - sol[2];
     if !(r0sq > 0.0) {
@@ -704,19 +807,22 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     }
     let mut c = c0 * scale + mean;
     let mut r = r0sq.sqrt() * scale;
-    // Geometric refinement.
+    // Geometric refinement: Gauss–Newton on the residuals |p − c| − r, whose
+    // Jacobian rows are (−cos, −sin, −1) of each point's direction.
     for _ in 0..10 {
-        let mut jtj = Matrix3::zeros();
-        let mut jtr = Vector3::zeros();
+        let (mut aa, mut ab, mut bb, mut a1, mut b1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut ra, mut rb, mut r1) = (0.0, 0.0, 0.0);
         for p in pts {
             let d = *p - c;
             let len = d.length().max(1e-12);
             let res = len - r;
-            let j = Vector3::new(-d.x / len, -d.y / len, -1.0);
-            jtj += j * j.transpose();
-            jtr += j * res;
+            let (ja, jb) = (-d.x / len, -d.y / len);
+            (aa, ab, bb, a1, b1) = (aa + ja * ja, ab + ja * jb, bb + jb * jb, a1 + ja, b1 + jb);
+            (ra, rb, r1) = (ra + ja * res, rb + jb * res, r1 + res);
         }
-        let delta = jtj.lu().solve(&(-jtr))?;
+        // (J has a −1 column: its sums enter with that sign.)
+        let jtj = Matrix3::new(aa, ab, -a1, ab, bb, -b1, -a1, -b1, n);
+        let delta = jtj.lu().solve(&Vector3::new(-ra, -rb, r1))?;
         c += DVec2::new(delta[0], delta[1]);
         r += delta[2];
         if delta.norm() < 1e-9 {
@@ -796,9 +902,10 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             HoughMethod::Gradient => {
                 let acc =
                     accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
+                let grid = EdgeGrid::new(&e, plane.width, plane.height, crmax as f32 + 1.0);
                 for (a, b, _) in peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres) {
                     if let Some((r, cover)) =
-                        radius_at(&e, a as f32, b as f32, crmin as f32, crmax as f32)
+                        radius_at(&grid, a as f32, b as f32, crmin as f32, crmax as f32)
                     {
                         // Coarse support: the share of the circle with radial edges on it.
                         if cover >= opts.min_support {

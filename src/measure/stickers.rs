@@ -262,11 +262,26 @@ pub fn mask(
     (u0 as usize, v0 as usize, bw, bh, m)
 }
 
-/// Connected components (8-connectivity) of a mask by two-pass union–find;
-/// returns one label per pixel (0 = background) and the label count.
-pub fn label(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, u32) {
-    let mut labels = vec![0u32; w * h];
-    let mut parent: Vec<u32> = vec![0];
+/// A horizontal run of set mask pixels: row `v`, columns `u0..u1` (mask
+/// coordinates), and the blob it belongs to (labels from 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Run {
+    /// Row.
+    pub v: usize,
+    /// First column.
+    pub u0: usize,
+    /// One past the last column.
+    pub u1: usize,
+    /// Blob label, 1 to the label count.
+    pub label: u32,
+}
+
+/// Connected components (8-connectivity) of a mask, on runs: each row's
+/// runs of set pixels are joined by union–find to the runs of the row above
+/// that touch them (diagonals included). Returns the runs, row by row, and
+/// the label count. Work grows with the runs, not the pixels, so the mostly
+/// empty square around a sphere costs one scan.
+pub fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             p[x as usize] = p[p[x as usize] as usize];
@@ -274,41 +289,48 @@ pub fn label(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, u32) {
         }
         x
     }
-    for v in 0..h {
-        for u in 0..w {
-            if !mask[v * w + u] {
-                continue;
+    let mut runs: Vec<Run> = Vec::new();
+    let mut parent: Vec<u32> = vec![0];
+    let mut above = 0..0;
+    for (v, row) in mask.chunks_exact(w.max(1)).take(h).enumerate() {
+        let first = runs.len();
+        let (mut u, mut p) = (0, above.start);
+        while let Some(a) = row[u..].iter().position(|&b| b).map(|o| u + o) {
+            let e = row[a..].iter().position(|&b| !b).map_or(w, |o| a + o);
+            u = e;
+            // Runs above touching [a, e) with diagonals: u1 ≥ a and u0 ≤ e.
+            while p < above.end && runs[p].u1 < a {
+                p += 1;
             }
-            let mut best = 0u32;
-            let neigh = [
-                (u as i64 - 1, v as i64),
-                (u as i64 - 1, v as i64 - 1),
-                (u as i64, v as i64 - 1),
-                (u as i64 + 1, v as i64 - 1),
-            ];
-            for (nu, nv) in neigh {
-                if nu < 0 || nv < 0 || nu >= w as i64 {
-                    continue;
-                }
-                let l = labels[nv as usize * w + nu as usize];
-                if l == 0 {
-                    continue;
-                }
-                if best == 0 {
-                    best = l;
-                } else if l != best {
-                    let (a, b) = (find(&mut parent, best), find(&mut parent, l));
-                    if a != b {
-                        parent[a.max(b) as usize] = a.min(b);
+            let mut label = 0;
+            let mut q = p;
+            while q < above.end && runs[q].u0 <= e {
+                let l = runs[q].label;
+                if label == 0 {
+                    label = l;
+                } else {
+                    let (x, y) = (find(&mut parent, label), find(&mut parent, l));
+                    if x != y {
+                        parent[x.max(y) as usize] = x.min(y);
                     }
                 }
+                q += 1;
             }
-            if best == 0 {
-                best = parent.len() as u32;
-                parent.push(best);
+            if label == 0 {
+                label = parent.len() as u32;
+                parent.push(label);
             }
-            labels[v * w + u] = best;
+            runs.push(Run {
+                v,
+                u0: a,
+                u1: e,
+                label,
+            });
+            if e >= w {
+                break;
+            }
         }
+        above = first..runs.len();
     }
     // Flatten to consecutive labels.
     let mut remap = vec![0u32; parent.len()];
@@ -321,10 +343,10 @@ pub fn label(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, u32) {
         }
         remap[l as usize] = remap[root as usize];
     }
-    for l in labels.iter_mut() {
-        *l = remap[*l as usize];
+    for r in runs.iter_mut() {
+        r.label = remap[r.label as usize];
     }
-    (labels, next)
+    (runs, next)
 }
 
 /// Segments the stickers on one sphere.
@@ -335,7 +357,7 @@ pub fn stickers(
     opts: &StickerOptions,
 ) -> Vec<Blob> {
     let (u0, v0, w, h, m) = mask(planes, circle, opts);
-    let (labels, n) = label(&m, w, h);
+    let (runs, n) = label_runs(&m, w, h);
     struct Acc {
         n: usize,
         su: f64,
@@ -355,14 +377,11 @@ pub fn stickers(
         })
         .collect();
     let limb_r = circle.radius - opts.limb_margin_px;
-    for j in 0..h {
-        for i in 0..w {
-            let l = labels[j * w + i];
-            if l == 0 {
-                continue;
-            }
-            let a = &mut acc[l as usize - 1];
-            let (u, v) = ((u0 + i) as f64, (v0 + j) as f64);
+    for run in &runs {
+        let a = &mut acc[run.label as usize - 1];
+        let v = (v0 + run.v) as f64;
+        for i in run.u0..run.u1 {
+            let u = (u0 + i) as f64;
             a.n += 1;
             a.su += u;
             a.sv += v;
@@ -371,9 +390,11 @@ pub fn stickers(
             let weight = 1.0 / d.z.max(0.1);
             a.dir += d * weight;
             a.area += weight;
-            if (DVec2::new(u, v) - circle.center).length() > limb_r {
-                a.limb = true;
-            }
+        }
+        // A run's farthest pixels from the centre are its ends.
+        let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
+        if far(run.u0).max(far(run.u1 - 1)) > limb_r {
+            a.limb = true;
         }
     }
     let r2 = circle.radius * circle.radius;
@@ -492,10 +513,75 @@ mod tests {
             false, false, false, false,
             true,  true,  false, false,
         ];
-        let (l, n) = label(&m, 4, 4);
+        let (runs, n) = label_runs(&m, 4, 4);
         assert_eq!(n, 3);
-        assert_eq!(l[0], l[5]); // diagonal neighbours join
-        assert_ne!(l[0], l[3]);
-        assert_eq!(l[12], l[13]);
+        let at = |u: usize, v: usize| {
+            runs.iter()
+                .find(|r| r.v == v && (r.u0..r.u1).contains(&u))
+                .map(|r| r.label)
+        };
+        assert_eq!(at(0, 0), at(1, 1)); // diagonal neighbours join
+        assert_ne!(at(0, 0), at(3, 0));
+        assert_eq!(at(0, 3), at(1, 3));
+        assert_eq!(at(2, 0), None);
+    }
+
+    #[test]
+    fn run_labels_match_a_flood_fill_on_random_masks() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for case in 0..200 {
+            let (w, h) = (rng.gen_range(1..40), rng.gen_range(1..40));
+            let density = rng.gen_range(0.05..0.7);
+            let m: Vec<bool> = (0..w * h).map(|_| rng.gen_bool(density)).collect();
+            let (runs, n) = label_runs(&m, w, h);
+            let mut lab = vec![0u32; w * h];
+            for r in &runs {
+                assert!(r.u0 < r.u1 && r.u1 <= w && r.label >= 1 && r.label <= n);
+                for u in r.u0..r.u1 {
+                    assert!(m[r.v * w + u] && lab[r.v * w + u] == 0, "case {case}");
+                    lab[r.v * w + u] = r.label;
+                }
+            }
+            // Reference: breadth-first flood fill, 8-connected.
+            let mut seen = vec![false; w * h];
+            let mut blobs = 0;
+            for s in 0..w * h {
+                if !m[s] || seen[s] {
+                    continue;
+                }
+                blobs += 1;
+                let mut queue = vec![s];
+                seen[s] = true;
+                while let Some(i) = queue.pop() {
+                    assert!(lab[i] == lab[s], "case {case}: pixel {i} split from {s}");
+                    let (u, v) = ((i % w) as i64, (i / w) as i64);
+                    for (du, dv) in [
+                        (-1, -1),
+                        (0, -1),
+                        (1, -1),
+                        (-1, 0),
+                        (1, 0),
+                        (-1, 1),
+                        (0, 1),
+                        (1, 1),
+                    ] {
+                        let (x, y) = (u + du, v + dv);
+                        if x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
+                            let j = y as usize * w + x as usize;
+                            if m[j] && !seen[j] {
+                                seen[j] = true;
+                                queue.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            assert_eq!(n, blobs, "case {case}: {w}x{h}");
+            assert_eq!(
+                lab.iter().filter(|&&l| l > 0).count(),
+                m.iter().filter(|&&b| b).count()
+            );
+        }
     }
 }
