@@ -2,8 +2,10 @@
 //!
 //! Takes rendered digital numbers or an image file (PNG, TIFF 8/16-bit,
 //! BMP, JPEG; colour or grey), gives a [`Frame`] holding interleaved RGB
-//! `u16` samples at the file's bit depth. Grey images are replicated to three
-//! channels; alpha is dropped. Pixel centres are at integer `(u, v)`, `v` down.
+//! [`Samples`] at the file's bit depth (`u8` or `u16`: an 8-bit sequence
+//! takes half the memory, and detection reads half the bytes). Grey images
+//! are replicated to three channels; alpha is dropped. Pixel centres are at
+//! integer `(u, v)`, `v` down.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -21,10 +23,66 @@ pub struct Frame {
     pub width: u32,
     /// Height, pixels.
     pub height: u32,
-    /// 8 or 16.
-    pub bit_depth: u8,
     /// Interleaved RGB samples, row-major, `width × height × 3`.
-    pub data: Vec<u16>,
+    pub data: Samples,
+}
+
+/// A frame's samples at their bit depth.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Samples {
+    /// 8-bit samples, 0–255.
+    Eight(Vec<u8>),
+    /// 16-bit samples, 0–65535.
+    Sixteen(Vec<u16>),
+}
+
+impl Samples {
+    /// `u16` samples as `bit_depth` says: 8 keeps the low byte range
+    /// (values above 255 saturate), anything else is stored as 16-bit.
+    pub fn from_u16(bit_depth: u8, data: Vec<u16>) -> Samples {
+        if bit_depth == 8 {
+            Samples::Eight(data.into_iter().map(|x| x.min(255) as u8).collect())
+        } else {
+            Samples::Sixteen(data)
+        }
+    }
+
+    /// 8 or 16.
+    pub fn bit_depth(&self) -> u8 {
+        match self {
+            Samples::Eight(_) => 8,
+            Samples::Sixteen(_) => 16,
+        }
+    }
+
+    /// Number of samples (three per pixel).
+    pub fn len(&self) -> usize {
+        match self {
+            Samples::Eight(d) => d.len(),
+            Samples::Sixteen(d) => d.len(),
+        }
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Sample `i` (raw units).
+    pub fn get(&self, i: usize) -> Option<u16> {
+        match self {
+            Samples::Eight(d) => d.get(i).map(|&x| x as u16),
+            Samples::Sixteen(d) => d.get(i).copied(),
+        }
+    }
+
+    /// Every sample widened to `u16` (raw units).
+    pub fn to_u16(&self) -> Vec<u16> {
+        match self {
+            Samples::Eight(d) => d.iter().map(|&x| x as u16).collect(),
+            Samples::Sixteen(d) => d.clone(),
+        }
+    }
 }
 
 /// What went wrong reading or writing a frame file.
@@ -62,21 +120,30 @@ impl fmt::Display for FrameError {
 impl std::error::Error for FrameError {}
 
 impl Frame {
-    /// Largest sample value, `2^bit_depth − 1`.
-    pub fn max_value(&self) -> u16 {
-        if self.bit_depth == 16 { u16::MAX } else { 255 }
+    /// 8 or 16.
+    pub fn bit_depth(&self) -> u8 {
+        self.data.bit_depth()
     }
 
-    /// RGB at pixel `(u, v)`; `u < width`, `v < height`.
-    pub fn rgb(&self, u: u32, v: u32) -> [u16; 3] {
+    /// Largest sample value, `2^bit_depth − 1`.
+    pub fn max_value(&self) -> u16 {
+        if self.bit_depth() == 16 { u16::MAX } else { 255 }
+    }
+
+    /// RGB at pixel `(u, v)` in raw units; `None` outside the frame (or if
+    /// the samples are short of its size).
+    pub fn rgb(&self, u: u32, v: u32) -> Option<[u16; 3]> {
+        if u >= self.width || v >= self.height {
+            return None;
+        }
         let i = (v as usize * self.width as usize + u as usize) * 3;
-        [self.data[i], self.data[i + 1], self.data[i + 2]]
+        Some([self.data.get(i)?, self.data.get(i + 1)?, self.data.get(i + 2)?])
     }
 
     /// The samples scaled to 8-bit units (0–255) as `f32`, interleaved RGB.
     pub fn to_f32_8bit(&self) -> Vec<f32> {
         let k = 255.0 / self.max_value() as f32;
-        self.data.iter().map(|&x| x as f32 * k).collect()
+        self.data.to_u16().iter().map(|&x| x as f32 * k).collect()
     }
 
     /// Writes the frame as PNG (8- or 16-bit RGB, as `bit_depth` says).
@@ -88,16 +155,17 @@ impl Frame {
             path: path.to_path_buf(),
             kind,
         };
-        let img = if self.bit_depth == 16 {
-            ImageBuffer::<Rgb<u16>, _>::from_raw(self.width, self.height, self.data.clone())
-                .map(DynamicImage::ImageRgb16)
-        } else {
-            ImageBuffer::<Rgb<u8>, _>::from_raw(
+        let img = match &self.data {
+            Samples::Sixteen(d) => ImageBuffer::<Rgb<u16>, _>::from_raw(
                 self.width,
                 self.height,
-                self.data.iter().map(|&x| x.min(255) as u8).collect(),
+                d.clone(),
             )
-            .map(DynamicImage::ImageRgb8)
+            .map(DynamicImage::ImageRgb16),
+            Samples::Eight(d) => {
+                ImageBuffer::<Rgb<u8>, _>::from_raw(self.width, self.height, d.clone())
+                    .map(DynamicImage::ImageRgb8)
+            }
         }
         .ok_or_else(|| {
             err(FrameErrorKind::Decode(
@@ -145,20 +213,15 @@ impl Frame {
         );
         let (width, height) = (img.width(), img.height());
         let data = if sixteen {
-            img.to_rgb16().into_raw()
+            Samples::Sixteen(img.to_rgb16().into_raw())
         } else {
-            img.to_rgb8()
-                .into_raw()
-                .into_iter()
-                .map(u16::from)
-                .collect()
+            Samples::Eight(img.to_rgb8().into_raw())
         };
         Frame {
             index,
             time_s,
             width,
             height,
-            bit_depth: if sixteen { 16 } else { 8 },
             data,
         }
     }
@@ -175,8 +238,7 @@ mod tests {
             time_s: 0.0,
             width: 5,
             height: 3,
-            bit_depth: bits,
-            data: (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect(),
+            data: Samples::from_u16(bits, (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect()),
         }
     }
 

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
-use crate::frame::{Frame, FrameError, FrameErrorKind};
+use crate::frame::{Frame, FrameError, FrameErrorKind, Samples};
 use crate::measure::SphereView;
 
 fn line(pm: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3], width: f32) {
@@ -35,16 +35,14 @@ fn line(pm: &mut Pixmap, a: (f32, f32), b: (f32, f32), rgb: [u8; 3], width: f32)
 /// drawing coordinates are shifted by half a pixel.
 pub fn draw(frame: &Frame, views: &[SphereView]) -> Option<Pixmap> {
     let mut pm = Pixmap::new(frame.width, frame.height)?;
-    let shift = if frame.bit_depth == 16 { 8 } else { 0 };
-    for (px, rgb) in pm
-        .data_mut()
-        .chunks_exact_mut(4)
-        .zip(frame.data.chunks_exact(3))
-    {
-        px[0] = (rgb[0] >> shift) as u8;
-        px[1] = (rgb[1] >> shift) as u8;
-        px[2] = (rgb[2] >> shift) as u8;
-        px[3] = 255;
+    fn copy<T: Copy>(dst: &mut [u8], src: &[T], byte: impl Fn(T) -> u8) {
+        for (px, rgb) in dst.chunks_exact_mut(4).zip(src.chunks_exact(3)) {
+            px.copy_from_slice(&[byte(rgb[0]), byte(rgb[1]), byte(rgb[2]), 255]);
+        }
+    }
+    match &frame.data {
+        Samples::Eight(d) => copy(pm.data_mut(), d, |x| x),
+        Samples::Sixteen(d) => copy(pm.data_mut(), d, |x| (x >> 8) as u8),
     }
     let p = |u: f64, v: f64| ((u + 0.5) as f32, (v + 0.5) as f32);
     for s in views {

@@ -44,7 +44,7 @@ fn every_format_reads_and_the_disk_is_found_where_drawn() {
         ("c8.jpg", 8),
     ] {
         let f = Frame::load(&d.path().join(name), 0, 0.0).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!((f.width, f.height, f.bit_depth), (150, 110, bits), "{name}");
+        assert_eq!((f.width, f.height, f.bit_depth()), (150, 110, bits), "{name}");
         let c = detect(&Image::new(&f), &SphereOptions::default())
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         // JPEG's lossy blocks cost a little precision.
@@ -69,7 +69,7 @@ fn zero_byte_and_misnamed_files_are_errors_naming_the_file() {
     disk16().save(d.path().join("real.png")).unwrap();
     std::fs::rename(d.path().join("real.png"), d.path().join("named.tif")).unwrap();
     let f = Frame::load(&d.path().join("named.tif"), 0, 0.0).unwrap();
-    assert_eq!(f.bit_depth, 16);
+    assert_eq!(f.bit_depth(), 16);
     // Text named .png.
     let txt = d.path().join("text.png");
     std::fs::write(&txt, b"not an image at all").unwrap();

@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use spinbench::Renderer;
-use spinbench::frame::Frame;
+use spinbench::frame::{Frame, Samples};
 use spinbench::measure::{MeasureOptions, Measurer, Method, WindowResult};
 use spinbench::scene::{Projection, Scene};
 use spinbench::truth::frame_truth;
@@ -133,7 +133,8 @@ proptest! {
         let f = r.frame(1);
         prop_assert_eq!(f.data.len(), (s.camera.width * s.camera.height * 3) as usize);
         let max = if s.sensor.bit_depth == 16 { 65535 } else { 255 };
-        prop_assert!(f.data.iter().all(|&x| x <= max));
+        prop_assert_eq!(f.bit_depth(), s.sensor.bit_depth);
+        prop_assert!(f.data.to_u16().iter().all(|&x| x <= max));
         let (spheres, stickers) = frame_truth(&s, &r.camera, 1);
         prop_assert_eq!(spheres.len(), s.spheres.len());
         for t in &spheres {
@@ -183,7 +184,7 @@ proptest! {
             })
             .collect();
         let frames: Vec<Frame> = (0..6u32)
-            .map(|i| Frame { index: i, time_s: 0.0, width: w, height: h, bit_depth: if sixteen { 16 } else { 8 }, data: data.clone() })
+            .map(|i| Frame { index: i, time_s: 0.0, width: w, height: h, data: Samples::from_u16(if sixteen { 16 } else { 8 }, data.clone()) })
             .collect();
         check_windows(&measure_all(&frames))?;
     }
@@ -263,24 +264,27 @@ proptest! {
 /// Named hard images: each gives typed failures (or ω), never a panic.
 #[test]
 fn hard_images_give_typed_failures() {
-    let flat = |w: u32, h: u32, v: u16| Frame {
+    let flat = |w: u32, h: u32, v: u8| Frame {
         index: 0,
         time_s: 0.0,
         width: w,
         height: h,
-        bit_depth: 8,
-        data: vec![v; (w * h * 3) as usize],
+        data: Samples::Eight(vec![v; (w * h * 3) as usize]),
     };
     let noise = {
-        let mut f = flat(200, 150, 0);
         let mut x = 12345u32;
-        for v in f.data.iter_mut() {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            *v = (x % 256) as u16;
+        let data = (0..200 * 150 * 3)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                (x % 256) as u8
+            })
+            .collect();
+        Frame {
+            data: Samples::Eight(data),
+            ..flat(200, 150, 0)
         }
-        f
     };
     let rendered = |body: &str| {
         let s = scene(&format!(
@@ -347,25 +351,19 @@ fn inconsistent_frames_are_refused() {
         time_s: 0.0,
         width: 10,
         height: 10,
-        bit_depth: 8,
-        data: vec![0; 299],
+        data: Samples::Eight(vec![0; 299]),
     };
     let e = m.push(&short).unwrap_err().to_string();
     assert!(e.contains("299 samples"), "{e}");
-    let odd = Frame {
-        bit_depth: 12,
-        data: vec![0; 300],
-        ..short.clone()
-    };
-    assert!(m.push(&odd).unwrap_err().to_string().contains("12 bits"));
+    // (A bit depth other than 8 or 16 cannot be built: `Samples` has no such variant.)
     let eight = Frame {
-        data: vec![0; 300],
+        data: Samples::Eight(vec![0; 300]),
         ..short.clone()
     };
     m.push(&eight).unwrap();
     let sixteen = Frame {
         index: 1,
-        bit_depth: 16,
+        data: Samples::Sixteen(vec![0; 300]),
         ..eight.clone()
     };
     let e = m.push(&sixteen).unwrap_err().to_string();

@@ -191,7 +191,8 @@ fn noise_of_a_flat_patch_matches_the_sensor_model() {
         ortho(260, 200, 0.1, 100.0, 1)
     ));
     let f = Renderer::new(&s).frame(0);
-    let g: Vec<f64> = f.data.chunks(3).map(|p| p[1] as f64).collect();
+    let raw = f.data.to_u16();
+    let g: Vec<f64> = raw.chunks(3).map(|p| p[1] as f64).collect();
     let n = g.len() as f64;
     let mean = g.iter().sum::<f64>() / n;
     let var = g.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
@@ -203,7 +204,7 @@ fn noise_of_a_flat_patch_matches_the_sensor_model() {
         "variance {var} vs {expect_var}"
     );
     // Channels are independent: R–G correlation is near zero.
-    let r: Vec<f64> = f.data.chunks(3).map(|p| p[0] as f64).collect();
+    let r: Vec<f64> = raw.chunks(3).map(|p| p[0] as f64).collect();
     let mr = r.iter().sum::<f64>() / n;
     let cov = r
         .iter()
@@ -245,8 +246,9 @@ fn adaptive_sampling_stays_close_to_full_sampling() {
     let f = Renderer::new(&full).frame(0);
     let diffs: Vec<i32> = a
         .data
+        .to_u16()
         .iter()
-        .zip(&f.data)
+        .zip(&f.data.to_u16())
         .map(|(x, y)| *x as i32 - *y as i32)
         .collect();
     let mean_abs = diffs.iter().map(|d| d.abs() as f64).sum::<f64>() / diffs.len() as f64;

@@ -24,7 +24,7 @@ fn every_shipped_scene_loads_and_renders() {
             (f.width, f.height),
             (scene.camera.width, scene.camera.height)
         );
-        let max = f.data.iter().copied().max().unwrap_or(0);
+        let max = f.data.to_u16().into_iter().max().unwrap_or(0);
         assert!(max > 0, "{}: frame is black", path.display());
         let (spheres, stickers) = frame_truth(&scene, &r.camera, 1);
         assert_eq!(spheres.len(), scene.spheres.len());

@@ -407,8 +407,8 @@ pub enum MeasureError {
         /// This frame's.
         found: u8,
     },
-    /// Occurs when a frame's samples do not match its size, or its bit depth
-    /// is neither 8 nor 16 (a [`Frame`] built by hand).
+    /// Occurs when a frame's samples do not match its size (a [`Frame`]
+    /// built by hand).
     BadFrame {
         /// Frame index.
         frame: u32,
@@ -496,20 +496,20 @@ impl Measurer {
     pub fn push(&mut self, frame: &Frame) -> Result<Vec<WindowResult>, MeasureError> {
         let size = (frame.width, frame.height);
         let samples = frame.width as u64 * frame.height as u64 * 3;
-        if frame.data.len() as u64 != samples || !matches!(frame.bit_depth, 8 | 16) {
+        if frame.data.len() as u64 != samples {
             return Err(MeasureError::BadFrame {
                 frame: frame.index,
                 message: format!(
-                    "{} samples for {}x{} RGB at {} bits (need {samples} at 8 or 16 bits)",
+                    "{} samples for {}x{} RGB (need {samples})",
                     frame.data.len(),
                     frame.width,
                     frame.height,
-                    frame.bit_depth
                 ),
             });
         }
+        let bits = frame.bit_depth();
         match self.size {
-            None => self.size = Some((size, frame.bit_depth)),
+            None => self.size = Some((size, bits)),
             Some((s, _)) if s != size => {
                 return Err(MeasureError::FrameSizeMismatch {
                     frame: frame.index,
@@ -517,11 +517,11 @@ impl Measurer {
                     found: size,
                 });
             }
-            Some((_, bits)) if bits != frame.bit_depth => {
+            Some((_, first)) if first != bits => {
                 return Err(MeasureError::BitDepthMismatch {
                     frame: frame.index,
-                    expected: bits,
-                    found: frame.bit_depth,
+                    expected: first,
+                    found: bits,
                 });
             }
             _ => {}

@@ -3,7 +3,7 @@
 //! and [`Plane`]s of luminance for the coarse levels of detection. Both give
 //! bilinear sampling and 2× box downsampling through [`Luma`].
 
-use crate::frame::Frame;
+use crate::frame::{Frame, Samples};
 
 /// A single-channel `f32` image, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -224,15 +224,31 @@ impl RingPatch {
 /// segmentation touch only the pixels around each sphere.
 #[derive(Debug, Clone, Copy)]
 pub struct Image<'a> {
-    frame: &'a Frame,
+    raw: Raw<'a>,
+    width: usize,
+    height: usize,
     k: f32,
+}
+
+/// Raw interleaved RGB samples at their bit depth.
+#[derive(Debug, Clone, Copy)]
+pub enum Raw<'a> {
+    /// 8-bit samples.
+    Eight(&'a [u8]),
+    /// 16-bit samples.
+    Sixteen(&'a [u16]),
 }
 
 impl<'a> Image<'a> {
     /// A view of `frame`.
     pub fn new(frame: &'a Frame) -> Image<'a> {
         Image {
-            frame,
+            raw: match &frame.data {
+                Samples::Eight(d) => Raw::Eight(d),
+                Samples::Sixteen(d) => Raw::Sixteen(d),
+            },
+            width: frame.width as usize,
+            height: frame.height as usize,
             k: 255.0 / frame.max_value() as f32,
         }
     }
@@ -240,9 +256,12 @@ impl<'a> Image<'a> {
     /// The raw samples of row `v`, pixels `u0..u1`, RGB interleaved; multiply
     /// by [`Image::scale`] for 8-bit units.
     #[inline]
-    pub fn row_rgb(&self, v: usize, u0: usize, u1: usize) -> &[u16] {
-        let w = self.frame.width as usize;
-        &self.frame.data[(v * w + u0) * 3..(v * w + u1) * 3]
+    pub fn row_rgb(&self, v: usize, u0: usize, u1: usize) -> Raw<'a> {
+        let (a, b) = ((v * self.width + u0) * 3, (v * self.width + u1) * 3);
+        match self.raw {
+            Raw::Eight(d) => Raw::Eight(&d[a..b]),
+            Raw::Sixteen(d) => Raw::Sixteen(&d[a..b]),
+        }
     }
 
     /// The factor from raw samples to 8-bit units (255 / the largest value).
@@ -254,61 +273,76 @@ impl<'a> Image<'a> {
     /// RGB at pixel `(u, v)`, 8-bit units.
     #[inline]
     pub fn rgb(&self, u: usize, v: usize) -> [f32; 3] {
-        let i = (v * self.frame.width as usize + u) * 3;
-        let d = &self.frame.data[i..i + 3];
-        [
-            d[0] as f32 * self.k,
-            d[1] as f32 * self.k,
-            d[2] as f32 * self.k,
-        ]
+        let i = (v * self.width + u) * 3;
+        let px = |d: [u16; 3]| d.map(|x| x as f32 * self.k);
+        match self.raw {
+            Raw::Eight(d) => px([d[i], d[i + 1], d[i + 2]].map(u16::from)),
+            Raw::Sixteen(d) => px([d[i], d[i + 1], d[i + 2]]),
+        }
+    }
+}
+
+/// Luminance of interleaved RGB samples into `out` (`k` converts the sum
+/// of a pixel's three samples to 8-bit units of luminance).
+fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
+    for (o, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
+        *o = (p[0].into() + p[1].into() + p[2].into()) as f32 * k;
+    }
+}
+
+/// 2 × 2 box downsample of interleaved RGB samples straight to luminance:
+/// sum row pairs first (a loop the compiler vectorises), then groups of 6
+/// (two RGB pixels). `k` converts the sum of 12 samples to 8-bit units.
+fn half_rgb<T: Copy + Into<u32>>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
+    let (w2, h2) = (w / 2, h / 2);
+    let mut data = vec![0.0f32; w2 * h2];
+    let mut pair = vec![0u32; 6 * w2];
+    for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
+        let r0 = &d[2 * j * w * 3..][..6 * w2];
+        let r1 = &d[(2 * j + 1) * w * 3..][..6 * w2];
+        for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
+            *p = a.into() + b.into();
+        }
+        for (o, s) in out.iter_mut().zip(pair.chunks_exact(6)) {
+            *o = (s[0] + s[1] + s[2] + s[3] + s[4] + s[5]) as f32 * k;
+        }
+    }
+    Plane {
+        width: w2,
+        height: h2,
+        data,
     }
 }
 
 impl Luma for Image<'_> {
     #[inline]
     fn dims(&self) -> (usize, usize) {
-        (self.frame.width as usize, self.frame.height as usize)
+        (self.width, self.height)
     }
 
     #[inline]
     fn luma(&self, u: usize, v: usize) -> f32 {
-        let i = (v * self.frame.width as usize + u) * 3;
-        let d = &self.frame.data[i..i + 3];
-        (d[0] as u32 + d[1] as u32 + d[2] as u32) as f32 * (self.k / 3.0)
+        let i = (v * self.width + u) * 3;
+        let sum = match self.raw {
+            Raw::Eight(d) => d[i] as u32 + d[i + 1] as u32 + d[i + 2] as u32,
+            Raw::Sixteen(d) => d[i] as u32 + d[i + 1] as u32 + d[i + 2] as u32,
+        };
+        sum as f32 * (self.k / 3.0)
     }
 
     fn luma_row(&self, v: usize, u0: usize, out: &mut [f32]) {
         let k = self.k / 3.0;
-        let rgb = self.row_rgb(v, u0, u0 + out.len());
-        for (o, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
-            *o = (p[0] as u32 + p[1] as u32 + p[2] as u32) as f32 * k;
+        match self.row_rgb(v, u0, u0 + out.len()) {
+            Raw::Eight(d) => luma_run(d, k, out),
+            Raw::Sixteen(d) => luma_run(d, k, out),
         }
     }
 
     fn half(&self) -> Plane {
-        // Fused conversion and downsample straight from the samples: sum row
-        // pairs first (a loop the compiler vectorises), then groups of 6
-        // (two RGB pixels).
-        let (w, h) = self.dims();
-        let (w2, h2) = (w / 2, h / 2);
-        let k = self.k / 12.0;
-        let d = &self.frame.data;
-        let mut data = vec![0.0f32; w2 * h2];
-        let mut pair = vec![0u32; 6 * w2];
-        for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
-            let r0 = &d[2 * j * w * 3..][..6 * w2];
-            let r1 = &d[(2 * j + 1) * w * 3..][..6 * w2];
-            for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
-                *p = a as u32 + b as u32;
-            }
-            for (o, s) in out.iter_mut().zip(pair.chunks_exact(6)) {
-                *o = (s[0] + s[1] + s[2] + s[3] + s[4] + s[5]) as f32 * k;
-            }
-        }
-        Plane {
-            width: w2,
-            height: h2,
-            data,
+        let (w, h, k) = (self.width, self.height, self.k / 12.0);
+        match self.raw {
+            Raw::Eight(d) => half_rgb(d, w, h, k),
+            Raw::Sixteen(d) => half_rgb(d, w, h, k),
         }
     }
 }
@@ -372,8 +406,7 @@ mod tests {
             time_s: 0.0,
             width: 2,
             height: 2,
-            bit_depth: 16,
-            data: vec![65535, 0, 32768, 0, 0, 0, 0, 0, 0, 65535, 65535, 65535],
+            data: Samples::Sixteen(vec![65535, 0, 32768, 0, 0, 0, 0, 0, 0, 65535, 65535, 65535]),
         };
         let img = Image::new(&f);
         assert_eq!(img.rgb(0, 0)[0], 255.0);

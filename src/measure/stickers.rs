@@ -21,7 +21,7 @@
 use glam::{DVec2, DVec3};
 
 use super::lift::Lifter;
-use super::planes::{Image, Luma};
+use super::planes::{Image, Luma, Raw};
 use super::sphere::Circle;
 
 /// The colour condition for sticker pixels.
@@ -169,20 +169,20 @@ impl Test {
     /// 8-bit units), OR-ed into `out`. The rule is matched once, not per
     /// pixel, and its thresholds are moved into raw units (the chromaticity
     /// is scale-free), so the loops are branch-free.
-    fn mark(&self, raw: &[u16], k: f32, out: &mut [bool]) {
+    fn mark<T: Copy + Into<f32>>(&self, raw: &[T], k: f32, out: &mut [bool]) {
         let px = raw.chunks_exact(3);
         match *self {
             Test::Index { k: ch, c } => {
                 let (o1, o2, c) = ((ch + 1) % 3, (ch + 2) % 3, c / k);
                 for (o, p) in out.iter_mut().zip(px) {
-                    let (a, b, d) = (p[ch] as f32, p[o1] as f32, p[o2] as f32);
+                    let (a, b, d) = (p[ch].into(), p[o1].into(), p[o2].into());
                     *o |= (a > b + c) & (a > d + c);
                 }
             }
             Test::Chroma { t, tol2, min_sum } => {
                 let min_sum = min_sum / k;
                 for (o, p) in out.iter_mut().zip(px) {
-                    let (r, g, b) = (p[0] as f32, p[1] as f32, p[2] as f32);
+                    let (r, g, b): (f32, f32, f32) = (p[0].into(), p[1].into(), p[2].into());
                     let s = r + g + b;
                     let (d0, d1, d2) = (r - t[0] * s, g - t[1] * s, b - t[2] * s);
                     *o |= (s >= min_sum) & (d0 * d0 + d1 * d1 + d2 * d2 < tol2 * s * s);
@@ -256,7 +256,10 @@ pub fn mask(
         let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
         let px = planes.row_rgb(v, ua as usize, ub as usize + 1);
         for t in &tests {
-            t.mark(px, k, span);
+            match px {
+                Raw::Eight(d) => t.mark(d, k, span),
+                Raw::Sixteen(d) => t.mark(d, k, span),
+            }
         }
     }
     (u0 as usize, v0 as usize, bw, bh, m)
@@ -491,7 +494,12 @@ mod tests {
                 for (k, scale) in [(1.0f32, 1u16), (255.0 / 65535.0, 257)] {
                     let raw: Vec<u16> = grid.iter().map(|&x| x * scale).collect();
                     let mut out = vec![false; raw.len() / 3];
-                    test.mark(&raw, k, &mut out);
+                    if scale == 1 {
+                        let narrow: Vec<u8> = raw.iter().map(|&x| x as u8).collect();
+                        test.mark(&narrow, k, &mut out);
+                    } else {
+                        test.mark(&raw, k, &mut out);
+                    }
                     for (o, p) in out.iter().zip(grid.chunks_exact(3)) {
                         let px = [p[0], p[1], p[2]].map(|x| x as f32);
                         let want = is_sticker(px, t, rule);

@@ -9,7 +9,7 @@ pub mod film;
 pub mod shading;
 pub mod trace;
 
-use crate::frame::Frame;
+use crate::frame::{Frame, Samples};
 use crate::scene::Scene;
 use camera::Camera;
 
@@ -52,8 +52,7 @@ impl<'a> Renderer<'a> {
             time_s: c.frame_time_s(index),
             width: c.width,
             height: c.height,
-            bit_depth: self.scene.sensor.bit_depth,
-            data,
+            data: Samples::from_u16(self.scene.sensor.bit_depth, data),
         }
     }
 }
