@@ -290,21 +290,46 @@ fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
     }
 }
 
+/// A sample type and the type its row-pair sums fit in (`u16` for 8-bit
+/// samples, twice as many lanes per vector as `u32`).
+trait Sample: Copy + Into<u32> {
+    type Pair: Copy + Default + Into<u32> + std::ops::Add<Output = Self::Pair>;
+    fn pair(a: Self, b: Self) -> Self::Pair;
+}
+
+impl Sample for u8 {
+    type Pair = u16;
+    #[inline]
+    fn pair(a: u8, b: u8) -> u16 {
+        a as u16 + b as u16
+    }
+}
+
+impl Sample for u16 {
+    type Pair = u32;
+    #[inline]
+    fn pair(a: u16, b: u16) -> u32 {
+        a as u32 + b as u32
+    }
+}
+
 /// 2 × 2 box downsample of interleaved RGB samples straight to luminance:
 /// sum row pairs first (a loop the compiler vectorises), then groups of 6
 /// (two RGB pixels). `k` converts the sum of 12 samples to 8-bit units.
-fn half_rgb<T: Copy + Into<u32>>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
+fn half_rgb<T: Sample>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
     let (w2, h2) = (w / 2, h / 2);
     let mut data = vec![0.0f32; w2 * h2];
-    let mut pair = vec![0u32; 6 * w2];
+    let mut pair = vec![T::Pair::default(); 6 * w2];
     for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
         let r0 = &d[2 * j * w * 3..][..6 * w2];
         let r1 = &d[(2 * j + 1) * w * 3..][..6 * w2];
         for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
-            *p = a.into() + b.into();
+            *p = T::pair(a, b);
         }
         for (o, s) in out.iter_mut().zip(pair.chunks_exact(6)) {
-            *o = (s[0] + s[1] + s[2] + s[3] + s[4] + s[5]) as f32 * k;
+            // (12 samples of at most 65535 fit a u32; of 255, a u16.)
+            let sum = (s[0] + s[1] + s[2]) + (s[3] + s[4] + s[5]);
+            *o = sum.into() as f32 * k;
         }
     }
     Plane {

@@ -255,9 +255,18 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
 
 /// Gradient-direction accumulator over centres (a, b), coarse pixels: each
 /// edge votes once per pixel of radius in `[rmin, rmax]`, on both sides
-/// (the sphere may be brighter or darker than what surrounds it).
-fn accumulate_gradient(w: usize, h: usize, edges: &[Edge], rmin: f32, rmax: f32) -> Vec<f32> {
+/// (the sphere may be brighter or darker than what surrounds it). Returns
+/// the accumulator and which of its rows hold any vote.
+fn accumulate_gradient(
+    w: usize,
+    h: usize,
+    edges: &[Edge],
+    rmin: f32,
+    rmax: f32,
+) -> (Vec<f32>, Vec<bool>) {
     let mut acc = vec![0.0f32; w * h];
+    // Rows each vote segment spans, as a difference array.
+    let mut spans = vec![0i32; h + 1];
     let (wl, hl) = ((w - 1) as f32, (h - 1) as f32);
     // Radii steps that keep `x0 + t · d` inside `[0, limit]`, t ≥ 0.
     let reach = |x0: f32, d: f32, limit: f32| {
@@ -283,6 +292,10 @@ fn accumulate_gradient(w: usize, h: usize, edges: &[Edge], rmin: f32, rmax: f32)
             let steps = ((rmax - rmin).min(room).floor() as usize) + 1;
             let (mut a, mut b) = (((a0 + 0.5) * ONE) as i32, ((b0 + 0.5) * ONE) as i32);
             let (da, db) = ((du * ONE) as i32, (dv * ONE) as i32);
+            let last = (b + (steps as i32 - 1) * db) >> 16;
+            let (j0, j1) = ((b >> 16).min(last).max(0) as usize, (b >> 16).max(last).max(0) as usize);
+            spans[j0.min(h)] += 1;
+            spans[(j1 + 1).min(h)] -= 1;
             for _ in 0..steps {
                 // Unweighted: a large circle has more edge points and wins.
                 let (i, j) = ((a >> 16) as usize, (b >> 16) as usize);
@@ -294,7 +307,15 @@ fn accumulate_gradient(w: usize, h: usize, edges: &[Edge], rmin: f32, rmax: f32)
             }
         }
     }
-    acc
+    let mut open = 0;
+    let voted = spans[..h]
+        .iter()
+        .map(|&d| {
+            open += d;
+            open > 0
+        })
+        .collect();
+    (acc, voted)
 }
 
 /// The paper's accumulator: every edge point votes its cone into (a, b, r);
@@ -359,8 +380,15 @@ fn paper_circles(
     out
 }
 
-/// Local maxima of a 3 × 3-smoothed accumulator, strongest first.
-fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f32)> {
+/// Local maxima of a 3 × 3-smoothed accumulator, strongest first; rows
+/// not `voted` (nor next to one that is) are known to be zero.
+fn peaks(
+    acc: &[f32],
+    voted: &[bool],
+    w: usize,
+    h: usize,
+    limit: usize,
+) -> Vec<(usize, usize, f32)> {
     if w < 5 || h < 5 {
         return Vec::new();
     }
@@ -371,6 +399,10 @@ fn peaks(acc: &[f32], w: usize, h: usize, limit: usize) -> Vec<(usize, usize, f3
     let mut row_max = vec![0.0f32; h];
     let mut col = vec![0.0f32; w];
     for v in 1..h - 1 {
+        if !(voted[v - 1] || voted[v] || voted[v + 1]) {
+            sm.resize(sm.len() + w, 0.0);
+            continue;
+        }
         let (a, b, c) = (
             &acc[(v - 1) * w..v * w],
             &acc[v * w..(v + 1) * w],
@@ -900,10 +932,10 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         let e = edges(plane, opts.edge_fraction);
         match opts.method {
             HoughMethod::Gradient => {
-                let acc =
+                let (acc, voted) =
                     accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
                 let grid = EdgeGrid::new(&e, plane.width, plane.height, crmax as f32 + 1.0);
-                for (a, b, _) in peaks(&acc, plane.width, plane.height, 2 * opts.max_spheres) {
+                for (a, b, _) in peaks(&acc, &voted, plane.width, plane.height, 2 * opts.max_spheres) {
                     if let Some((r, cover)) =
                         radius_at(&grid, a as f32, b as f32, crmin as f32, crmax as f32)
                     {
