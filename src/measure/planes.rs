@@ -313,23 +313,29 @@ impl Sample for u16 {
     }
 }
 
-/// 2 × 2 box downsample of interleaved RGB samples straight to luminance:
-/// sum row pairs first (a loop the compiler vectorises), then groups of 6
-/// (two RGB pixels). `k` converts the sum of 12 samples to 8-bit units.
+/// 2 × 2 box downsample of interleaved RGB samples straight to luminance.
+/// Vectorised steps first: row pairs summed, then each sample with its next
+/// two (so position 3m holds pixel m's R + G + B); then per output pixel
+/// the two sums of its pixels. `k` converts the 12 samples' sum to 8-bit
+/// units.
 fn half_rgb<T: Sample>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
     let (w2, h2) = (w / 2, h / 2);
+    let n = 6 * w2;
     let mut data = vec![0.0f32; w2 * h2];
-    let mut pair = vec![T::Pair::default(); 6 * w2];
+    let mut pair = vec![T::Pair::default(); n + 2];
+    let mut triple = vec![T::Pair::default(); n];
     for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
-        let r0 = &d[2 * j * w * 3..][..6 * w2];
-        let r1 = &d[(2 * j + 1) * w * 3..][..6 * w2];
+        let r0 = &d[2 * j * w * 3..][..n];
+        let r1 = &d[(2 * j + 1) * w * 3..][..n];
         for ((p, &a), &b) in pair.iter_mut().zip(r0).zip(r1) {
             *p = T::pair(a, b);
         }
-        for (o, s) in out.iter_mut().zip(pair.chunks_exact(6)) {
+        for (((t, &x), &y), &z) in triple.iter_mut().zip(&pair).zip(&pair[1..]).zip(&pair[2..]) {
+            *t = x + y + z;
+        }
+        for (o, s) in out.iter_mut().zip(triple.chunks_exact(6)) {
             // (12 samples of at most 65535 fit a u32; of 255, a u16.)
-            let sum = (s[0] + s[1] + s[2]) + (s[3] + s[4] + s[5]);
-            *o = sum.into() as f32 * k;
+            *o = (s[0] + s[3]).into() as f32 * k;
         }
     }
     Plane {

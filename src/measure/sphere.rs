@@ -263,8 +263,10 @@ fn accumulate_gradient(
     edges: &[Edge],
     rmin: f32,
     rmax: f32,
-) -> (Vec<f32>, Vec<bool>) {
-    let mut acc = vec![0.0f32; w * h];
+) -> (Vec<u16>, Vec<bool>) {
+    // Counts as u16 (half the memory of f32, so the random writes stay in
+    // cache; a cell saturates at 65535 votes, far above any real peak).
+    let mut acc = vec![0u16; w * h];
     // Rows each vote segment spans, as a difference array.
     let mut spans = vec![0i32; h + 1];
     let (wl, hl) = ((w - 1) as f32, (h - 1) as f32);
@@ -300,7 +302,7 @@ fn accumulate_gradient(
                 // Unweighted: a large circle has more edge points and wins.
                 let (i, j) = ((a >> 16) as usize, (b >> 16) as usize);
                 if let Some(x) = acc.get_mut(j * w + i.min(w - 1)) {
-                    *x += 1.0;
+                    *x = x.saturating_add(1);
                 }
                 a += da;
                 b += db;
@@ -383,7 +385,7 @@ fn paper_circles(
 /// Local maxima of a 3 × 3-smoothed accumulator, strongest first; rows
 /// not `voted` (nor next to one that is) are known to be zero.
 fn peaks(
-    acc: &[f32],
+    acc: &[u16],
     voted: &[bool],
     w: usize,
     h: usize,
@@ -409,7 +411,7 @@ fn peaks(
             &acc[(v + 1) * w..(v + 2) * w],
         );
         for (((s, &x), &y), &z) in col.iter_mut().zip(a).zip(b).zip(c) {
-            *s = x + y + z;
+            *s = (x as u32 + y as u32 + z as u32) as f32;
         }
         let start = sm.len();
         sm.push(0.0);
