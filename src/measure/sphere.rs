@@ -394,14 +394,23 @@ fn peaks(
     if w < 5 || h < 5 {
         return Vec::new();
     }
-    // Separable 3 × 3 box sum: vertical triples, then horizontal; rows are
-    // appended in order so the plane is written once, never zero-filled.
-    let mut sm = Vec::with_capacity(w * h);
-    sm.resize(w, 0.0f32);
+    // Separable 3 × 3 box sum: vertical triples, then horizontal, over the
+    // rows next to a vote only (the rest are zero) plus the two either side
+    // that the 5 × 5 maximum test reads; rows are appended in order so the
+    // plane is written once, never zero-filled.
+    let near = |v: usize| voted[v - 1] || voted[v] || voted[v + 1];
+    let (Some(lo), Some(hi)) = ((1..h - 1).find(|&v| near(v)), (1..h - 1).rfind(|&v| near(v)))
+    else {
+        return Vec::new();
+    };
+    let (base, end) = (lo.saturating_sub(2), (hi + 3).min(h));
+    let at = |v: usize| (v - base) * w;
+    let mut sm = Vec::with_capacity((end - base) * w);
+    sm.resize((lo - base) * w, 0.0f32);
     let mut row_max = vec![0.0f32; h];
     let mut col = vec![0.0f32; w];
-    for v in 1..h - 1 {
-        if !(voted[v - 1] || voted[v] || voted[v + 1]) {
+    for v in lo..=hi {
+        if !near(v) {
             sm.resize(sm.len() + w, 0.0);
             continue;
         }
@@ -426,11 +435,11 @@ fn peaks(
         sm.push(0.0);
         row_max[v] = max_of(&sm[start..]);
     }
-    sm.resize(w * h, 0.0);
+    sm.resize((end - base) * w, 0.0);
     let thr = 0.2 * max_of(&row_max);
     let mut out = Vec::new();
     for v in (2..h - 2).filter(|&v| row_max[v] >= thr && row_max[v] > 0.0) {
-        let row = &sm[v * w..(v + 1) * w];
+        let row = &sm[at(v)..at(v) + w];
         for (ci, chunk) in row.chunks(16).enumerate() {
             if max_of(chunk) < thr {
                 continue;
@@ -444,7 +453,7 @@ fn peaks(
                 'n: for dv in 0..5 {
                     for du in 0..5 {
                         if (du, dv) != (2, 2) {
-                            let y = sm[(v + dv - 2) * w + u + du - 2];
+                            let y = sm[at(v + dv - 2) + u + du - 2];
                             if y > x || (y == x && (dv, du) < (2, 2)) {
                                 is_max = false;
                                 break 'n;
