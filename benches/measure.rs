@@ -1,6 +1,7 @@
 //! Measurement speed: full-frame detection plus segmentation of a 1024×1024
 //! frame with one sphere of radius 100 px (target ≤ 2 ms on one core), and a
-//! tracked frame (target ≤ 0.3 ms).
+//! tracked frame (target ≤ 0.3 ms); for 8-bit frames (the targets) and for
+//! 16-bit ones of the same scene (read noise σ = 5 in 8-bit units either way).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use spinbench::measure::lift::Lifter;
@@ -32,39 +33,56 @@ diameter_mm = 5
 color = [0.08, 0.62, 0.12]
 [sensor]
 supersampling = 2
-read_noise_dn = 5
 "#;
 
-fn bench(c: &mut Criterion) {
-    let one = rayon::ThreadPoolBuilder::new()
+/// A pool of one thread, so that the numbers are per core.
+fn one_core() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
-        .unwrap();
-    let scene = Scene::from_toml(SCENE, None).unwrap();
-    let r = Renderer::new(&scene);
-    let (f0, f1) = (r.frame(0), r.frame(1));
+        .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let one = one_core();
     let sphere = SphereOptions::default();
     let st = StickerOptions::default();
-    c.bench_function("detect+segment 1024x1024 r=100px (1 core)", |b| {
-        b.iter(|| {
-            one.install(|| {
-                let p = Image::new(&f0);
-                let circles = detect(&p, &sphere).unwrap();
-                stickers(&p, &circles[0], &Lifter::Orthographic, &st).len()
-            })
-        })
-    });
-    let p0 = Image::new(&f0);
-    let first = detect(&p0, &sphere).unwrap()[0];
-    c.bench_function("tracked frame 1024x1024 r=100px (1 core)", |b| {
-        b.iter(|| {
-            one.install(|| {
-                let p = Image::new(&f1);
-                let c = track(&p, &first, &sphere).unwrap();
-                stickers(&p, &c, &Lifter::Orthographic, &st).len()
-            })
-        })
-    });
+    for (bits, noise) in [(8, 5), (16, 5 * 257)] {
+        let text = format!("{SCENE}read_noise_dn = {noise}\nbit_depth = {bits}\n");
+        let scene = Scene::from_toml(&text, None).unwrap();
+        let r = Renderer::new(&scene);
+        let (f0, f1) = (r.frame(0), r.frame(1));
+        let tag = if bits == 8 {
+            String::new()
+        } else {
+            format!(" {bits}-bit")
+        };
+        c.bench_function(
+            &format!("detect+segment 1024x1024 r=100px{tag} (1 core)"),
+            |b| {
+                b.iter(|| {
+                    one.install(|| {
+                        let p = Image::new(&f0);
+                        let circles = detect(&p, &sphere).unwrap();
+                        stickers(&p, &circles[0], &Lifter::Orthographic, &st).len()
+                    })
+                })
+            },
+        );
+        let first = detect(&Image::new(&f0), &sphere).unwrap()[0];
+        c.bench_function(
+            &format!("tracked frame 1024x1024 r=100px{tag} (1 core)"),
+            |b| {
+                b.iter(|| {
+                    one.install(|| {
+                        let p = Image::new(&f1);
+                        let c = track(&p, &first, &sphere).unwrap();
+                        stickers(&p, &c, &Lifter::Orthographic, &st).len()
+                    })
+                })
+            },
+        );
+    }
 }
 
 const SMALL: &str = r#"
@@ -94,10 +112,7 @@ read_noise_dn = 2
 /// The streaming pipeline on 640×480 frames: 100 frames per iteration
 /// (10 rendered frames replayed with increasing indices).
 fn pipeline(c: &mut Criterion) {
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    let one = one_core();
     let scene = Scene::from_toml(SMALL, None).unwrap();
     let r = Renderer::new(&scene);
     let frames: Vec<_> = (0..10).map(|i| r.frame(i)).collect();

@@ -127,7 +127,11 @@ impl Frame {
 
     /// Largest sample value, `2^bit_depth − 1`.
     pub fn max_value(&self) -> u16 {
-        if self.bit_depth() == 16 { u16::MAX } else { 255 }
+        if self.bit_depth() == 16 {
+            u16::MAX
+        } else {
+            255
+        }
     }
 
     /// RGB at pixel `(u, v)` in raw units; `None` outside the frame (or if
@@ -137,7 +141,11 @@ impl Frame {
             return None;
         }
         let i = (v as usize * self.width as usize + u as usize) * 3;
-        Some([self.data.get(i)?, self.data.get(i + 1)?, self.data.get(i + 2)?])
+        Some([
+            self.data.get(i)?,
+            self.data.get(i + 1)?,
+            self.data.get(i + 2)?,
+        ])
     }
 
     /// The samples scaled to 8-bit units (0–255) as `f32`, interleaved RGB.
@@ -156,12 +164,10 @@ impl Frame {
             kind,
         };
         let img = match &self.data {
-            Samples::Sixteen(d) => ImageBuffer::<Rgb<u16>, _>::from_raw(
-                self.width,
-                self.height,
-                d.clone(),
-            )
-            .map(DynamicImage::ImageRgb16),
+            Samples::Sixteen(d) => {
+                ImageBuffer::<Rgb<u16>, _>::from_raw(self.width, self.height, d.clone())
+                    .map(DynamicImage::ImageRgb16)
+            }
             Samples::Eight(d) => {
                 ImageBuffer::<Rgb<u8>, _>::from_raw(self.width, self.height, d.clone())
                     .map(DynamicImage::ImageRgb8)
@@ -238,7 +244,10 @@ mod tests {
             time_s: 0.0,
             width: 5,
             height: 3,
-            data: Samples::from_u16(bits, (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect()),
+            data: Samples::from_u16(
+                bits,
+                (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect(),
+            ),
         }
     }
 

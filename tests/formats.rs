@@ -44,7 +44,11 @@ fn every_format_reads_and_the_disk_is_found_where_drawn() {
         ("c8.jpg", 8),
     ] {
         let f = Frame::load(&d.path().join(name), 0, 0.0).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!((f.width, f.height, f.bit_depth()), (150, 110, bits), "{name}");
+        assert_eq!(
+            (f.width, f.height, f.bit_depth()),
+            (150, 110, bits),
+            "{name}"
+        );
         let c = detect(&Image::new(&f), &SphereOptions::default())
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         // JPEG's lossy blocks cost a little precision.

@@ -290,15 +290,19 @@ fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
     }
 }
 
-/// A sample type and the type its row-pair sums fit in (`u16` for 8-bit
-/// samples, twice as many lanes per vector as `u32`).
+/// A sample type for the pyramid's first level, whose sums of 12 samples
+/// are kept in `u16` (eight lanes per vector): 8-bit samples exactly,
+/// 16-bit ones with their 4 low bits dropped first (12 bits, 0.06 of an
+/// 8-bit unit, far below the noise a 2 × 2 box leaves; the limb is refined
+/// on the full samples).
 trait Sample: Copy + Into<u32> {
-    type Pair: Copy + Default + Into<u32> + std::ops::Add<Output = Self::Pair>;
-    fn pair(a: Self, b: Self) -> Self::Pair;
+    /// Low bits dropped before summing.
+    const SHIFT: u32;
+    fn pair(a: Self, b: Self) -> u16;
 }
 
 impl Sample for u8 {
-    type Pair = u16;
+    const SHIFT: u32 = 0;
     #[inline]
     fn pair(a: u8, b: u8) -> u16 {
         a as u16 + b as u16
@@ -306,10 +310,10 @@ impl Sample for u8 {
 }
 
 impl Sample for u16 {
-    type Pair = u32;
+    const SHIFT: u32 = 4;
     #[inline]
-    fn pair(a: u16, b: u16) -> u32 {
-        a as u32 + b as u32
+    fn pair(a: u16, b: u16) -> u16 {
+        (a >> 4) + (b >> 4)
     }
 }
 
@@ -321,9 +325,10 @@ impl Sample for u16 {
 fn half_rgb<T: Sample>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
     let (w2, h2) = (w / 2, h / 2);
     let n = 6 * w2;
+    let k = k * (1u32 << T::SHIFT) as f32;
     let mut data = vec![0.0f32; w2 * h2];
-    let mut pair = vec![T::Pair::default(); n + 2];
-    let mut triple = vec![T::Pair::default(); n];
+    let mut pair = vec![0u16; n + 2];
+    let mut triple = vec![0u16; n];
     for (j, out) in data.chunks_exact_mut(w2.max(1)).enumerate().take(h2) {
         let r0 = &d[2 * j * w * 3..][..n];
         let r1 = &d[(2 * j + 1) * w * 3..][..n];
@@ -334,8 +339,8 @@ fn half_rgb<T: Sample>(d: &[T], w: usize, h: usize, k: f32) -> Plane {
             *t = x + y + z;
         }
         for (o, s) in out.iter_mut().zip(triple.chunks_exact(6)) {
-            // (12 samples of at most 65535 fit a u32; of 255, a u16.)
-            *o = (s[0] + s[3]).into() as f32 * k;
+            // (12 samples of at most 255, or 4095 after the shift, fit a u16.)
+            *o = (s[0] + s[3]) as f32 * k;
         }
     }
     Plane {
@@ -443,8 +448,11 @@ mod tests {
         assert_eq!(img.rgb(0, 0)[0], 255.0);
         assert!((img.rgb(0, 0)[2] - 127.5).abs() < 0.01);
         assert!((img.luma(1, 1) - 255.0).abs() < 1e-3);
+        // The first pyramid level drops 16-bit samples' 4 low bits: at most
+        // 15/65535 · 255 = 0.058 of an 8-bit unit low.
         let half = img.half();
         let expect = (255.0 + 127.5 + 3.0 * 255.0) / 12.0;
-        assert!((half.data[0] - expect).abs() < 0.01, "{}", half.data[0]);
+        let err = expect - half.data[0];
+        assert!((0.0..0.06).contains(&err), "{}", half.data[0]);
     }
 }

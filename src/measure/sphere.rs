@@ -295,7 +295,10 @@ fn accumulate_gradient(
             let (mut a, mut b) = (((a0 + 0.5) * ONE) as i32, ((b0 + 0.5) * ONE) as i32);
             let (da, db) = ((du * ONE) as i32, (dv * ONE) as i32);
             let last = (b + (steps as i32 - 1) * db) >> 16;
-            let (j0, j1) = ((b >> 16).min(last).max(0) as usize, (b >> 16).max(last).max(0) as usize);
+            let (j0, j1) = (
+                (b >> 16).min(last).max(0) as usize,
+                (b >> 16).max(last).max(0) as usize,
+            );
             spans[j0.min(h)] += 1;
             spans[(j1 + 1).min(h)] -= 1;
             for _ in 0..steps {
@@ -399,8 +402,10 @@ fn peaks(
     // that the 5 × 5 maximum test reads; rows are appended in order so the
     // plane is written once, never zero-filled.
     let near = |v: usize| voted[v - 1] || voted[v] || voted[v + 1];
-    let (Some(lo), Some(hi)) = ((1..h - 1).find(|&v| near(v)), (1..h - 1).rfind(|&v| near(v)))
-    else {
+    let (Some(lo), Some(hi)) = (
+        (1..h - 1).find(|&v| near(v)),
+        (1..h - 1).rfind(|&v| near(v)),
+    ) else {
         return Vec::new();
     };
     let (base, end) = (lo.saturating_sub(2), (hi + 3).min(h));
@@ -946,7 +951,13 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
                 let (acc, voted) =
                     accumulate_gradient(plane.width, plane.height, &e, crmin as f32, crmax as f32);
                 let grid = EdgeGrid::new(&e, plane.width, plane.height, crmax as f32 + 1.0);
-                for (a, b, _) in peaks(&acc, &voted, plane.width, plane.height, 2 * opts.max_spheres) {
+                for (a, b, _) in peaks(
+                    &acc,
+                    &voted,
+                    plane.width,
+                    plane.height,
+                    2 * opts.max_spheres,
+                ) {
                     if let Some((r, cover)) =
                         radius_at(&grid, a as f32, b as f32, crmin as f32, crmax as f32)
                     {
