@@ -173,12 +173,50 @@ fn regression_seed_284_bright_sphere_with_limb_stickers_is_found() {
     assert!((c[0].radius - o.semi_major).abs() < 0.1, "{:?}", c[0]);
 }
 
+/// Regression (a default-sweep trial, cell 11 trial 15): a sphere of 40 px
+/// lit from the upper left, its lower-right limb too dark to give Hough
+/// edges, so the accumulator peak sat 2 px up-left of the centre and the
+/// circle 2 px small. One coarse pass and one narrow pass could not walk
+/// that far, and 3 of 6 frames ended `sphere_not_found` (1 % to 6 % of the
+/// default sweep's trials did). Both passes now repeat around their own fit
+/// while it still moves: found in every frame, centre within 0.1 px.
+#[test]
+fn regression_dark_limb_sphere_is_found_in_every_frame() {
+    let s = scene(
+        "seed = 11945222675980373642\n[camera]\nkind = \"orthographic\"\nwidth = 104\n\
+         height = 104\nmm_per_px = 0.1\nfps = 1000\nframes = 6\n[[spheres]]\ndiameter_mm = 8.0\n\
+         orientation = { random = true }\nspin = { polar_deg = 0, azimuth_deg = 30, deg_per_frame = 1 }\n\
+         [spheres.material]\nalbedo = 0.9\n[[spheres.stickers]]\ncount = 4\nlayout = \"random\"\n\
+         diameter_mm = 0.8\ncolor = [0.08, 0.62, 0.12]\n[sensor]\nsupersampling = 2\n\
+         read_noise_dn = 2\nseed = 11945222675980373642\n",
+    );
+    let r = Renderer::new(&s);
+    for i in 0..6 {
+        let f = r.frame(i);
+        let c = detect(&Image::new(&f), &SphereOptions::default())
+            .unwrap_or_else(|e| panic!("frame {i}: {e}"));
+        let (t, _) = frame_truth(&s, &r.camera, i);
+        let o = t[0].outline.unwrap();
+        assert_eq!(c.len(), 1, "frame {i}: {c:?}");
+        let d = (c[0].center - o.center).length();
+        assert!(d < 0.1, "frame {i}: centre off {d:.3} px: {:?}", c[0]);
+        assert!(
+            (c[0].radius - o.semi_major).abs() < 0.2,
+            "frame {i}: {:?}",
+            c[0]
+        );
+    }
+}
+
 /// Regression: on `avalanche_wall` (touching beads on a grainy wall) only 4
 /// of 7 beads were found: a multi-level hop landed poorly, and background
-/// texture passed for the limb in the wide pass. Now the 6 beads wholly or
-/// mostly in the frame are found, and nothing else: centres within 0.3 px
-/// for beads in full view, 1 px for the one partly hidden behind its
-/// neighbours (measured 0.02-0.09 px and 0.75 px).
+/// texture passed for the limb in the wide pass. Then 6: the seventh, half
+/// out of the frame, has its centre within two accumulator cells of the
+/// edge, where the peak search did not look (and once the coarse pass was
+/// iterated, its red sticker passed for a sphere instead). Now all 7 are
+/// found, and nothing else: centres within 0.3 px for beads in full view
+/// and the one cut by the frame edge, 1 px for the one partly hidden behind
+/// its neighbours (measured 0.02-0.13 px and 0.56 px).
 #[test]
 fn regression_avalanche_wall_finds_the_touching_beads() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/avalanche_wall.toml");
@@ -206,7 +244,7 @@ fn regression_avalanche_wall_finds_the_touching_beads() {
         }
         matched += 1;
     }
-    assert!(matched >= 6, "{matched} of 7 beads: {found:?}");
+    assert_eq!(matched, 7, "{matched} of 7 beads: {found:?}");
     assert!(
         partly_hidden <= 1,
         "{partly_hidden} beads off by more than 0.3 px"

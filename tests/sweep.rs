@@ -185,6 +185,21 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         std::fs::read_to_string(d2.path().join("cells.csv")).unwrap(),
         one
     );
+    // A different config into the same folder is refused, the files kept
+    // (resuming used to mix the old cells into the new sweep's files).
+    let mut other = cfg.clone();
+    other.trials = 3;
+    let e = run_sweep(&other, d2.path(), whole, |_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("different sweep"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(d2.path().join("cells.csv")).unwrap(),
+        one
+    );
+    assert!(
+        std::fs::read_to_string(d2.path().join("sweep.toml"))
+            .unwrap()
+            .contains("trials = 2")
+    );
 }
 
 #[test]

@@ -443,29 +443,29 @@ fn peaks(
     sm.resize((end - base) * w, 0.0);
     let thr = 0.2 * max_of(&row_max);
     let mut out = Vec::new();
-    for v in (2..h - 2).filter(|&v| row_max[v] >= thr && row_max[v] > 0.0) {
+    // Maxima over their 5 × 5 neighbourhood, clipped at the border: a
+    // sphere centred near the frame edge (half out of view) still has its
+    // peak there. Ties go to the first in raster order.
+    for v in (1..h - 1).filter(|&v| row_max[v] >= thr && row_max[v] > 0.0) {
         let row = &sm[at(v)..at(v) + w];
+        let rows = v.saturating_sub(2).max(base)..(v + 3).min(end);
         for (ci, chunk) in row.chunks(16).enumerate() {
             if max_of(chunk) < thr {
                 continue;
             }
             for (j, &x) in chunk.iter().enumerate() {
                 let u = ci * 16 + j;
-                if x < thr || x <= 0.0 || u < 2 || u >= w - 2 {
+                if x < thr || x <= 0.0 {
                     continue;
                 }
-                let mut is_max = true;
-                'n: for dv in 0..5 {
-                    for du in 0..5 {
-                        if (du, dv) != (2, 2) {
-                            let y = sm[at(v + dv - 2) + u + du - 2];
-                            if y > x || (y == x && (dv, du) < (2, 2)) {
-                                is_max = false;
-                                break 'n;
-                            }
-                        }
-                    }
-                }
+                let cols = u.saturating_sub(2)..(u + 3).min(w);
+                let is_max = rows.clone().all(|vv| {
+                    let r = &sm[at(vv)..at(vv) + w];
+                    cols.clone().all(|uu| {
+                        let y = r[uu];
+                        (vv, uu) == (v, u) || y < x || (y == x && (vv, uu) > (v, u))
+                    })
+                });
                 if is_max {
                     out.push((u, v, x));
                 }
@@ -613,9 +613,18 @@ pub fn refine_from<L: Luma>(
         support: 0.0,
         rms: f64::INFINITY,
     };
-    // Two passes: a wide search band, then a narrower one around the first fit.
-    for (half_band, pass) in [(band, Pass::Wide), (4.0, Pass::Precise)] {
-        c = refine_once(luma, c.center, c.radius, half_band, pass, opts)?;
+    // Two passes: a wide search band, then a narrower one around the first
+    // fit; the narrow one is repeated around its own fit while that still
+    // moves and scatters (a guess off by more than the band, e.g. one whose
+    // dark limb had no Hough edges, converges over two or three).
+    c = refine_once(luma, c.center, c.radius, band, Pass::Wide, opts)?;
+    for _ in 0..3 {
+        let next = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts)?;
+        let moved = (next.center - c.center).length() + (next.radius - c.radius).abs();
+        c = next;
+        if c.rms <= opts.max_rms_px || moved < 0.25 {
+            break;
+        }
     }
     Some(c)
 }
@@ -1002,7 +1011,10 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         {
             continue;
         }
-        let first = refine_once(
+        // The Hough peak can be off by a good part of the band when one side
+        // of the limb is too dark to give edges: the coarse pass is repeated
+        // around its own fit while that still moves.
+        let mut first = refine_once(
             &pyramid[k].1,
             DVec2::new(a, b),
             r,
@@ -1010,6 +1022,24 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             Pass::Coarse,
             opts,
         );
+        for _ in 0..2 {
+            let Some(c) = first else { break };
+            let next = refine_once(
+                &pyramid[k].1,
+                c.center,
+                c.radius,
+                (0.35 * c.radius).max(2.0),
+                Pass::Coarse,
+                opts,
+            );
+            let moved = next.map_or(0.0, |n| {
+                (n.center - c.center).length() + (n.radius - c.radius).abs()
+            });
+            if moved < 0.25 {
+                break;
+            }
+            first = next;
+        }
         // A coarse circle must already be a clean one (in its level's pixels)
         // and stay near the radius its level searched.
         let Some(mut c) =

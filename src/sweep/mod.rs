@@ -85,13 +85,26 @@ pub fn run_sweep(
     };
     std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
     let cfg_path = dir.join("sweep.toml");
-    std::fs::write(&cfg_path, toml::to_string(cfg).unwrap_or_default())
-        .map_err(|e| err(&cfg_path, e))?;
+    let cfg_text = toml::to_string(cfg).unwrap_or_default();
     let cells_path = dir.join("cells.csv");
     let trials_path = dir.join("trials.csv");
     let cells_header = format!("{CELL_COLUMNS},{}", aggregate::cell_metric_columns());
     let trials_header = format!("{CELL_COLUMNS},{}", aggregate::TRIAL_COLUMNS);
     let done = done_cells(&cells_path, &cells_header);
+    // Resume only the same sweep: cells of another config (other radii,
+    // say) would be mixed into this one's files under the same indices.
+    // The folder is left as it is.
+    if !done.is_empty() && std::fs::read_to_string(&cfg_path).ok().as_deref() != Some(&cfg_text) {
+        return Err(SweepError {
+            path: dir.to_path_buf(),
+            message: format!(
+                "holds {} finished cells of a different sweep (its sweep.toml is not this \
+                 config); resume it with the same config, or write to another folder",
+                done.len()
+            ),
+        });
+    }
+    std::fs::write(&cfg_path, &cfg_text).map_err(|e| err(&cfg_path, e))?;
     if done.is_empty() {
         std::fs::write(&cells_path, format!("{cells_header}\n"))
             .map_err(|e| err(&cells_path, e))?;
