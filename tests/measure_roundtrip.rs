@@ -109,7 +109,8 @@ fn sphere_centre_and_radius_are_sub_pixel_at_noise_sigma_5() {
     let (t, _) = frame_truth(&s, &r.camera, 0);
     let o = t[0].outline.unwrap();
     let d = c[0].center - o.center;
-    // Measured ≈ 0.03 px and 0.03 px.
+    eprintln!("centre off {d:?}, radius off {:.3} px", c[0].radius - 100.0);
+    // Measured 0.003 and 0.034 px, radius 0.035 px small.
     assert!(d.x.abs() < 0.05 && d.y.abs() < 0.05, "centre off by {d:?}");
     assert!((c[0].radius - 100.0).abs() < 0.1, "radius {}", c[0].radius);
 }
@@ -249,6 +250,34 @@ fn regression_avalanche_wall_finds_the_touching_beads() {
         partly_hidden <= 1,
         "{partly_hidden} beads off by more than 0.3 px"
     );
+}
+
+/// A wide-angle pinhole view (f = 800 px) with the sphere 10° off the
+/// optical axis, wholly in the frame: its outline is an ellipse 1.7 % longer
+/// radially. Lifting through a cone fitted to the limb rays gives 0.3 % and
+/// 0.85° (measured); the cone of the fitted circle gave 1.4 % and 1.0°, the
+/// orthographic lift 5 %.
+#[test]
+fn pinhole_lift_from_the_limb_cone_holds_off_axis() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/edge_perspective_closeup.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("focal_length_mm = 16", "focal_length_mm = 8")
+        .replace("position_mm = [18, -9, 0]", "position_mm = [25, -12, 0]");
+    let s = scene(&text);
+    let (cx, cy) = spinbench::geom::principal_point(s.camera.width, s.camera.height);
+    let mut o = MeasureOptions::new(s.camera.fps);
+    o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+    o.lifter = Lifter::Pinhole {
+        focal_px: 800.0,
+        cx,
+        cy,
+    };
+    let c = verify(&s, o, |_, _| {}).unwrap();
+    let (speed, axis, ok) = medians(&c);
+    assert!(ok >= 6, "{ok} windows ok");
+    assert!(speed < 0.01, "median |omega| error {speed}");
+    assert!(axis < 1.5, "median axis error {axis} deg");
 }
 
 #[test]

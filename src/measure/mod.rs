@@ -702,7 +702,17 @@ impl Measurer {
         };
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
-        let all = stickers::stickers(planes, &circle, &opts.lifter, &opts.stickers);
+        // With pinhole intrinsics the lift comes from a cone fitted to the
+        // limb rays (a circle is not a perspective outline, least of all
+        // part of one cut by the frame edge); else from the circle.
+        let pinhole = matches!(opts.lifter, Lifter::Pinhole { .. });
+        let lift = pinhole
+            .then(|| sphere::limb_points(planes, &circle, &opts.sphere))
+            .flatten()
+            .and_then(|limb| lift::fit_cone_to_limb(&opts.lifter, &circle, &limb))
+            .and_then(|cone| opts.lifter.for_cone(&cone))
+            .unwrap_or_else(|| opts.lifter.for_circle(&circle));
+        let all = stickers::stickers_lifted(planes, &circle, &lift, &opts.stickers);
         cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
         // Link to the previous frame (if it is the previous frame index).
         let prev: Option<Vec<(usize, DVec3)>> = if n >= 2 {

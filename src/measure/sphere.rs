@@ -651,6 +651,24 @@ fn refine_once<L: Luma>(
     pass: Pass,
     opts: &SphereOptions,
 ) -> Option<Circle> {
+    limb_pass(luma, center, radius, band, pass, opts).map(|(c, _)| c)
+}
+
+/// The limb points (inliers of the fit, pixels) found by a precise pass
+/// around `circle`: for fitting a perspective model to the limb itself.
+pub fn limb_points<L: Luma>(luma: &L, circle: &Circle, opts: &SphereOptions) -> Option<Vec<DVec2>> {
+    limb_pass(luma, circle.center, circle.radius, 4.0, Pass::Precise, opts).map(|(_, p)| p)
+}
+
+/// One refinement pass: the fitted circle and its inlier limb points.
+fn limb_pass<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    pass: Pass,
+    opts: &SphereOptions,
+) -> Option<(Circle, Vec<DVec2>)> {
     let precise = pass == Pass::Precise;
     // One ray per 1.5 px of limb; coarse passes only need a rough circle.
     let max_rays = if precise { 1440 } else { 160 };
@@ -790,12 +808,13 @@ fn refine_once<L: Luma>(
         .sum::<f64>()
         / pts.len() as f64)
         .sqrt();
-    Some(Circle {
+    let circle = Circle {
         center: fit.0,
         radius: fit.1,
         support: pts.len() as f64 / rays as f64,
         rms,
-    })
+    };
+    Some((circle, pts))
 }
 
 /// Robust σ of the image noise on a ring of radius `r` around `center`:

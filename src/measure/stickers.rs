@@ -20,7 +20,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lift::Lifter;
+use super::lift::{Lifter, SphereLift};
 use super::planes::{Image, Luma, Raw};
 use super::sphere::Circle;
 
@@ -89,7 +89,10 @@ pub struct Blob {
     pub surface_dir: DVec3,
     /// The paper's centre lifted onto the sphere: unit vector, camera frame.
     pub mean_dir: DVec3,
-    /// Whether the blob reaches the limb (its outline is cut there).
+    /// Whether the blob's outline is cut: it reaches the limb, faces the
+    /// camera too obliquely, or touches the edge of the frame (a sphere
+    /// partly out of view: the visible part of a sticker there moves its
+    /// centroid as the sticker turns into view).
     pub at_limb: bool,
     /// Surface area covered on the sphere, in units of the sphere radius²
     /// (Σ 1/z' over the pixels, divided by R²).
@@ -352,15 +355,28 @@ pub fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
     (runs, next)
 }
 
-/// Segments the stickers on one sphere.
+/// Segments the stickers on one sphere, lifting with `lifter` about its
+/// circle.
 pub fn stickers(
     planes: &Image,
     circle: &Circle,
     lifter: &Lifter,
     opts: &StickerOptions,
 ) -> Vec<Blob> {
+    stickers_lifted(planes, circle, &lifter.for_circle(circle), opts)
+}
+
+/// [`stickers`] with the lift prepared for this sphere (a pinhole lift from
+/// a cone fitted to the limb, say).
+pub fn stickers_lifted(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    opts: &StickerOptions,
+) -> Vec<Blob> {
     let (u0, v0, w, h, m) = mask(planes, circle, opts);
     let (runs, n) = label_runs(&m, w, h);
+    let (img_w, img_h) = planes.dims();
     struct Acc {
         n: usize,
         su: f64,
@@ -388,7 +404,7 @@ pub fn stickers(
             a.n += 1;
             a.su += u;
             a.sv += v;
-            let d = lifter.direction(circle, DVec2::new(u, v));
+            let d = lift.direction(DVec2::new(u, v));
             // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
             let weight = 1.0 / d.z.max(0.1);
             a.dir += d * weight;
@@ -396,12 +412,14 @@ pub fn stickers(
         }
         // A run's farthest pixels from the centre are its ends.
         let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
-        if far(run.u0).max(far(run.u1 - 1)) > limb_r {
+        let (fu, fv) = (u0 + run.u0, v0 + run.v);
+        let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
+        if frame_edge || far(run.u0).max(far(run.u1 - 1)) > limb_r {
             a.limb = true;
         }
     }
     let r2 = circle.radius * circle.radius;
-    let view = lifter.direction(circle, circle.center);
+    let view = lift.direction(circle.center);
     let cos_max_view = opts.max_view_angle_deg.to_radians().cos();
     let mut blobs: Vec<Blob> = acc
         .into_iter()
@@ -409,7 +427,7 @@ pub fn stickers(
         .map(|a| {
             let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
             let surface_dir = a.dir.normalize_or_zero();
-            let mean_dir = lifter.direction(circle, mean);
+            let mean_dir = lift.direction(mean);
             let too_far = surface_dir.dot(view) < cos_max_view;
             Blob {
                 area_px: a.n,
@@ -441,6 +459,52 @@ pub fn stickers(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stickers_cut_by_the_frame_edge_are_flagged() {
+        // A grey sphere of radius 30 centred at (10, 25), two thirds out of
+        // a 60 x 50 frame, with green 6 x 6 squares: one touching the left
+        // edge, one wholly in view.
+        let (w, h) = (60u32, 50u32);
+        let mut data = vec![0u8; (w * h * 3) as usize];
+        for v in 0..h {
+            for u in 0..w {
+                let (du, dv) = (u as f64 - 10.0, v as f64 - 25.0);
+                let i = ((v * w + u) * 3) as usize;
+                let green = (v >= 10 && v < 16) && (u < 6 || (18..24).contains(&u));
+                if du * du + dv * dv < 900.0 {
+                    data[i..i + 3].copy_from_slice(if green {
+                        &[30, 160, 40]
+                    } else {
+                        &[150, 150, 150]
+                    });
+                }
+            }
+        }
+        let f = crate::frame::Frame {
+            index: 0,
+            time_s: 0.0,
+            width: w,
+            height: h,
+            data: crate::frame::Samples::Eight(data),
+        };
+        let c = Circle {
+            center: DVec2::new(10.0, 25.0),
+            radius: 30.0,
+            support: 1.0,
+            rms: 0.0,
+        };
+        let mut blobs = stickers(
+            &Image::new(&f),
+            &c,
+            &Lifter::Orthographic,
+            &StickerOptions::default(),
+        );
+        blobs.sort_by(|a, b| a.mean_px.x.total_cmp(&b.mean_px.x));
+        assert_eq!(blobs.len(), 2, "{blobs:?}");
+        assert!(blobs[0].at_limb && !blobs[0].usable(), "{:?}", blobs[0]);
+        assert!(!blobs[1].at_limb && blobs[1].usable(), "{:?}", blobs[1]);
+    }
 
     #[test]
     fn paper_index_condition_for_red_and_green() {
