@@ -11,7 +11,9 @@ use spinbench::sweep::run::{Outcome, run_cell};
 use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep};
 
 /// (success rate, median |speed error|, median axis error °) per (cell, method).
-fn metrics() -> (SweepConfig, HashMap<(usize, Method), (f64, f64, f64)>) {
+type Metrics = HashMap<(usize, Method), (f64, f64, f64)>;
+
+fn metrics() -> (SweepConfig, Metrics) {
     let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
     let outcomes: Vec<Vec<Outcome>> = cfg.cells().par_iter().map(|c| run_cell(&cfg, c)).collect();
     let mut m = HashMap::new();

@@ -316,6 +316,10 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
     Ok((w, (ss / n as f64).sqrt()))
 }
 
+/// One time step of [`rigid_omega`]: times t0 and t1 and the directions of
+/// the stickers seen at both.
+type Step = (f64, f64, Vec<(DVec3, DVec3)>);
+
 /// Angular velocity (rad/s) from rigid rotations between consecutive frames,
 /// and the RMS misfit of the rotated directions (rad).
 ///
@@ -328,7 +332,7 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
 /// [`FitError::Degenerate`] when the stickers are (anti)parallel.
 pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
     // Collect, per time step (t0, t1), the pairs of directions.
-    let mut steps: Vec<(f64, f64, Vec<(DVec3, DVec3)>)> = Vec::new();
+    let mut steps: Vec<Step> = Vec::new();
     for t in tracks {
         for w in t.windows(2) {
             let key = (w[0].0, w[1].0);

@@ -193,7 +193,7 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
     mags.resize(w, 0.0f32);
     let mut row_max = vec![0.0f32; h];
     let (mut sm, mut dv) = (vec![0.0f32; w], vec![0.0f32; w]);
-    for v in 1..h - 1 {
+    for (v, row_max) in row_max.iter_mut().enumerate().take(h - 1).skip(1) {
         let (a, b, c) = (
             &p.data[(v - 1) * w..v * w],
             &p.data[v * w..(v + 1) * w],
@@ -218,7 +218,7 @@ fn edges(p: &Plane, fraction: f32) -> Vec<Edge> {
             },
         ));
         mags.push(0.0);
-        row_max[v] = max_of(&mags[start..]);
+        *row_max = max_of(&mags[start..]);
     }
     mags.resize(w * h, 0.0);
     let max = max_of(&row_max);
@@ -878,7 +878,7 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     let sol = m.lu().solve(&Vector3::new(sxz, syz, sz))?;
     let c0 = DVec2::new(-sol[0] / 2.0, -sol[1] / 2.0);
     let r0sq = c0.length_squared() - sol[2];
-    if !(r0sq > 0.0) {
+    if r0sq.is_nan() || r0sq <= 0.0 {
         return None;
     }
     let mut c = c0 * scale + mean;

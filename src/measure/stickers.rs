@@ -471,7 +471,7 @@ mod tests {
             for u in 0..w {
                 let (du, dv) = (u as f64 - 10.0, v as f64 - 25.0);
                 let i = ((v * w + u) * 3) as usize;
-                let green = (v >= 10 && v < 16) && (u < 6 || (18..24).contains(&u));
+                let green = (10..16).contains(&v) && (u < 6 || (18..24).contains(&u));
                 if du * du + dv * dv < 900.0 {
                     data[i..i + 3].copy_from_slice(if green {
                         &[30, 160, 40]

@@ -128,7 +128,7 @@ fn demosaic_bilinear(img: &mut [u16], w: usize, h: usize) {
                         }
                     }
                 }
-                row[u * 3 + c] = if n > 0 { ((sum + n / 2) / n) as u16 } else { 0 };
+                row[u * 3 + c] = (sum + n / 2).checked_div(n).unwrap_or(0) as u16;
             }
         }
     });
