@@ -1,7 +1,8 @@
 //! Measurement speed: full-frame detection plus segmentation of a 1024×1024
 //! frame with one sphere of radius 100 px (target ≤ 2 ms on one core), and a
 //! tracked frame (target ≤ 0.3 ms); for 8-bit frames (the targets) and for
-//! 16-bit ones of the same scene (read noise σ = 5 in 8-bit units either way).
+//! 16-bit ones of the same scene (read noise σ = 5 in 8-bit units either way);
+//! the streaming pipeline; full detection of a frame of seven beads.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use spinbench::measure::lift::Lifter;
@@ -134,9 +135,22 @@ fn pipeline(c: &mut Criterion) {
     });
 }
 
+/// Full detection of the seven touching beads of `avalanche_wall` (640×400,
+/// grainy wall, one bead half out of the frame).
+fn many(c: &mut Criterion) {
+    let one = one_core();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/avalanche_wall.toml");
+    let scene = Scene::load(std::path::Path::new(path)).unwrap();
+    let f = Renderer::new(&scene).frame(0);
+    let opts = SphereOptions::default();
+    c.bench_function("detect 7 beads avalanche_wall 640x400 (1 core)", |b| {
+        b.iter(|| one.install(|| detect(&Image::new(&f), &opts).unwrap().len()))
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench, pipeline
+    targets = bench, pipeline, many
 }
 criterion_main!(benches);
