@@ -148,12 +148,6 @@ impl Frame {
         ])
     }
 
-    /// The samples scaled to 8-bit units (0–255) as `f32`, interleaved RGB.
-    pub fn to_f32_8bit(&self) -> Vec<f32> {
-        let k = 255.0 / self.max_value() as f32;
-        self.data.to_u16().iter().map(|&x| x as f32 * k).collect()
-    }
-
     /// Writes the frame as PNG (8- or 16-bit RGB, as `bit_depth` says).
     ///
     /// # Errors
@@ -248,6 +242,18 @@ mod tests {
                 bits,
                 (0..45u32).map(|i| (i * 997 % (max + 1)) as u16).collect(),
             ),
+        }
+    }
+
+    #[test]
+    fn pixel_access_at_both_depths_and_outside() {
+        for bits in [8, 16] {
+            let f = frame(bits);
+            let raw = f.data.to_u16();
+            assert_eq!(f.bit_depth(), bits);
+            assert_eq!(f.rgb(1, 2), Some([raw[33], raw[34], raw[35]]));
+            assert_eq!(f.rgb(5, 0), None);
+            assert_eq!(f.rgb(0, 3), None);
         }
     }
 
