@@ -254,16 +254,12 @@ mod tests {
             cx,
             cy,
         };
-        // Start from a poor circle 3 px and 2 % off.
-        let start = Circle {
-            center: limb[40] + DVec2::new(3.0, -2.0) - (limb[40] - limb[0]) * 0.0,
+        // Start from a poor circle: 3 px off and 150 px for 160.
+        let guess = Circle {
+            center: DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
             radius: 150.0,
             support: 1.0,
             rms: 0.0,
-        };
-        let guess = Circle {
-            center: DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
-            ..start
         };
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(

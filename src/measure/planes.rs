@@ -295,7 +295,7 @@ fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
 /// 16-bit ones with their 4 low bits dropped first (12 bits, 0.06 of an
 /// 8-bit unit, far below the noise a 2 × 2 box leaves; the limb is refined
 /// on the full samples).
-trait Sample: Copy + Into<u32> {
+trait Sample: Copy {
     /// Low bits dropped before summing.
     const SHIFT: u32;
     fn pair(a: Self, b: Self) -> u16;

@@ -1032,32 +1032,20 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         }
         // The Hough peak can be off by a good part of the band when one side
         // of the limb is too dark to give edges: the coarse pass is repeated
-        // around its own fit while that still moves.
-        let mut first = refine_once(
-            &pyramid[k].1,
-            DVec2::new(a, b),
-            r,
-            (0.35 * r).max(2.0),
-            Pass::Coarse,
-            opts,
-        );
-        for _ in 0..2 {
-            let Some(c) = first else { break };
-            let next = refine_once(
-                &pyramid[k].1,
-                c.center,
-                c.radius,
-                (0.35 * c.radius).max(2.0),
-                Pass::Coarse,
-                opts,
-            );
-            let moved = next.map_or(0.0, |n| {
-                (n.center - c.center).length() + (n.radius - c.radius).abs()
-            });
-            if moved < 0.25 {
+        // around its own fit (up to three passes) while that still moves.
+        let mut first: Option<Circle> = None;
+        for _ in 0..3 {
+            let (at, rr) = first.map_or((DVec2::new(a, b), r), |c| (c.center, c.radius));
+            let band = (0.35 * rr).max(2.0);
+            let Some(next) = refine_once(&pyramid[k].1, at, rr, band, Pass::Coarse, opts) else {
+                break;
+            };
+            if let Some(c) = first
+                && (next.center - c.center).length() + (next.radius - c.radius).abs() < 0.25
+            {
                 break;
             }
-            first = next;
+            first = Some(next);
         }
         // A coarse circle must already be a clean one (in its level's pixels)
         // and stay near the radius its level searched.
