@@ -6,9 +6,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use spinbench::measure::lift::Lifter;
+use spinbench::measure::markers::Marker;
 use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect, track};
-use spinbench::measure::stickers::{StickerOptions, stickers};
+use spinbench::measure::stickers::{StickerOptions, learn, stickers_lifted};
 use spinbench::{Renderer, Scene};
 
 const SCENE: &str = r#"
@@ -58,6 +59,17 @@ fn bench(c: &mut Criterion) {
         } else {
             format!(" {bits}-bit")
         };
+        // The markers (auto) are learned once per sphere, outside the loops;
+        // learning has its own line.
+        let first = detect(&Image::new(&f0), &sphere).unwrap()[0];
+        let lift = Lifter::Orthographic.for_circle(&first);
+        let model = learn(&Image::new(&f0), &first, &lift, &st).unwrap();
+        assert!(!model.classes.is_empty());
+        if bits == 8 {
+            c.bench_function("learn markers (auto) r=100px (1 core)", |b| {
+                b.iter(|| one.install(|| learn(&Image::new(&f0), &first, &lift, &st).is_some()))
+            });
+        }
         c.bench_function(
             &format!("detect+segment 1024x1024 r=100px{tag} (1 core)"),
             |b| {
@@ -65,12 +77,12 @@ fn bench(c: &mut Criterion) {
                     one.install(|| {
                         let p = Image::new(&f0);
                         let circles = detect(&p, &sphere).unwrap();
-                        stickers(&p, &circles[0], &Lifter::Orthographic, &st).len()
+                        let lift = Lifter::Orthographic.for_circle(&circles[0]);
+                        stickers_lifted(&p, &circles[0], &lift, Some(&model), &st).len()
                     })
                 })
             },
         );
-        let first = detect(&Image::new(&f0), &sphere).unwrap()[0];
         c.bench_function(
             &format!("tracked frame 1024x1024 r=100px{tag} (1 core)"),
             |b| {
@@ -78,7 +90,8 @@ fn bench(c: &mut Criterion) {
                     one.install(|| {
                         let p = Image::new(&f1);
                         let c = track(&p, &first, &sphere).unwrap();
-                        stickers(&p, &c, &Lifter::Orthographic, &st).len()
+                        let lift = Lifter::Orthographic.for_circle(&c);
+                        stickers_lifted(&p, &c, &lift, Some(&model), &st).len()
                     })
                 })
             },
@@ -121,7 +134,7 @@ fn pipeline(c: &mut Criterion) {
         b.iter(|| {
             one.install(|| {
                 let mut o = spinbench::measure::MeasureOptions::new(500.0);
-                o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+                o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
                 let mut m = spinbench::measure::Measurer::new(o).unwrap();
                 let mut rows = 0;
                 for i in 0..100u32 {

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use spinbench::frame::Frame;
 use spinbench::measure::lift::Lifter;
+use spinbench::measure::markers::Marker;
 use spinbench::measure::stickers::ColorRule;
 use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, Method};
 use spinbench::scene::Scene;
@@ -58,8 +59,10 @@ struct MethodArgs {
     /// Frames per window (the paper uses up to 5).
     #[arg(long, default_value_t = 5)]
     window: usize,
-    /// Sticker pixel rule: chroma (survives shading) or index (the paper's R > G + C, R > B + C).
-    #[arg(long, default_value = "chroma", value_parser = ["chroma", "index"])]
+    /// Sticker pixel rule: surface (departure from the sphere's own surface, learned from the
+    /// frames), chroma (fixed tolerance about the named colour) or index (the paper's
+    /// R > G + C, R > B + C).
+    #[arg(long, default_value = "surface", value_parser = ["surface", "chroma", "index"])]
     rule: String,
     /// Threshold C of the paper's index rule, 8-bit units.
     #[arg(long, default_value_t = 40.0)]
@@ -97,8 +100,14 @@ enum Command {
         /// Frame rate of the recording, frames per second.
         #[arg(long)]
         fps: f64,
-        /// Sticker colour: red, green, blue or R,G,B (0-255); repeat for several.
-        #[arg(long = "sticker-color", required = true)]
+        /// What the marks look like: auto (learned from the first frames), dark, bright, a
+        /// colour (red, orange, yellow, green, cyan, blue, magenta) or R,G,B (0-255); repeat
+        /// for several kinds on one ball.
+        #[arg(
+            long = "markers",
+            visible_alias = "sticker-color",
+            default_value = "auto"
+        )]
         sticker_color: Vec<String>,
         #[command(flatten)]
         method: MethodArgs,
@@ -164,8 +173,8 @@ enum Command {
     Verify {
         /// Scene file (TOML); omit for the embedded calibration_motor scene.
         scene: Option<PathBuf>,
-        /// Sticker colour(s) to look for (default: the scene's sticker colours).
-        #[arg(long = "sticker-color")]
+        /// What the marks look like, as for measure (default: the scene's sticker colours).
+        #[arg(long = "markers", visible_alias = "sticker-color")]
         sticker_color: Vec<String>,
         #[command(flatten)]
         method: MethodArgs,
@@ -187,31 +196,11 @@ fn fail(code: u8, msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(code)
 }
 
-fn parse_color(s: &str) -> Result<[f32; 3], String> {
-    match s.to_ascii_lowercase().as_str() {
-        "red" => Ok([200.0, 30.0, 30.0]),
-        "green" => Ok([30.0, 160.0, 40.0]),
-        "blue" => Ok([30.0, 60.0, 200.0]),
-        other => {
-            let v: Vec<f32> = other
-                .split(',')
-                .map(|x| x.trim().parse::<f32>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| format!("--sticker-color {s}: expected red, green, blue or R,G,B"))?;
-            if v.len() != 3
-                || v.iter().any(|c| !(0.0..=255.0).contains(c))
-                || v.iter().sum::<f32>() <= 0.0
-            {
-                return Err(format!(
-                    "--sticker-color {s}: expected three values in 0-255, not all 0"
-                ));
-            }
-            Ok([v[0], v[1], v[2]])
-        }
-    }
+fn parse_markers(words: &[String]) -> Result<Vec<Marker>, String> {
+    words.iter().map(|w| Marker::parse(w)).collect()
 }
 
-fn options(fps: f64, m: &MethodArgs, colors: Vec<[f32; 3]>) -> Result<MeasureOptions, String> {
+fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<MeasureOptions, String> {
     if !(fps.is_finite() && fps > 0.0) {
         return Err(format!("--fps must be > 0, got {fps}"));
     }
@@ -221,9 +210,22 @@ fn options(fps: f64, m: &MethodArgs, colors: Vec<[f32; 3]>) -> Result<MeasureOpt
     let mut o = MeasureOptions::new(fps);
     o.window = m.window;
     o.method = Method::parse(&m.method).ok_or_else(|| format!("unknown --method {}", m.method))?;
-    o.stickers.targets = colors;
-    if m.rule == "index" {
-        o.stickers.rule = ColorRule::Index { c: m.index_c };
+    if m.rule != "surface" && !markers.iter().any(|k| matches!(k, Marker::Color(_))) {
+        return Err(format!(
+            "--rule {} needs a marker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
+            m.rule
+        ));
+    }
+    o.stickers.markers = markers;
+    match m.rule.as_str() {
+        "index" => o.stickers.rule = ColorRule::Index { c: m.index_c },
+        "chroma" => {
+            o.stickers.rule = ColorRule::Chroma {
+                tolerance: 0.12,
+                min_sum: 30.0,
+            }
+        }
+        _ => {}
     }
     if let Some(r) = &m.radius_px {
         let parts: Vec<f64> = r
@@ -270,11 +272,7 @@ fn run_measure(
     out: &Option<PathBuf>,
     overlay: &Option<PathBuf>,
 ) -> ExitCode {
-    let targets = match colors
-        .iter()
-        .map(|c| parse_color(c))
-        .collect::<Result<Vec<_>, _>>()
-    {
+    let targets = match parse_markers(colors) {
         Ok(t) => t,
         Err(e) => return fail(exit::USAGE, e),
     };
@@ -377,11 +375,7 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
     };
-    let mut targets = match colors
-        .iter()
-        .map(|c| parse_color(c))
-        .collect::<Result<Vec<_>, _>>()
-    {
+    let mut targets = match parse_markers(colors) {
         Ok(t) => t,
         Err(e) => return fail(exit::USAGE, e),
     };
@@ -389,11 +383,11 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
         // The experimentalist knows the colours glued on: take the scene's.
         for s in &scene.spheres {
             for k in &s.stickers {
-                let c = [
+                let c = Marker::Color([
                     (k.color.x * 255.0) as f32,
                     (k.color.y * 255.0) as f32,
                     (k.color.z * 255.0) as f32,
-                ];
+                ]);
                 if !targets.contains(&c) {
                     targets.push(c);
                 }

@@ -91,7 +91,7 @@ fn ramp(t: f64) -> String {
     )
 }
 
-const FAILURE_COLOURS: [(&str, &str); 8] = [
+const FAILURE_COLOURS: [(&str, &str); 9] = [
     ("", "#2e7d32"),
     ("sphere_not_found", "#6d4c41"),
     ("too_few_sticker_pixels", "#ef6c00"),
@@ -100,6 +100,7 @@ const FAILURE_COLOURS: [(&str, &str); 8] = [
     ("too_few_frames", "#f9a825"),
     ("degenerate_fit", "#5e35b1"),
     ("axis_in_image_plane", "#1565c0"),
+    ("no_markers", "#424242"),
 ];
 
 /// One heatmap: `value(polar, speed)` in [0, 1] for the colour, `label` the text.

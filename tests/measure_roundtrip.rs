@@ -7,6 +7,7 @@ use proptest::prelude::*;
 use spinbench::Renderer;
 use spinbench::geom::angle_between;
 use spinbench::measure::lift::Lifter;
+use spinbench::measure::markers::Marker;
 use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::measure::stickers::{StickerOptions, stickers};
@@ -25,7 +26,7 @@ fn calibration() -> Scene {
 fn run(scene: &Scene, method: Method) -> Vec<Compared> {
     let mut o = MeasureOptions::new(scene.camera.fps);
     o.method = method;
-    o.stickers.targets = vec![[20.0, 158.0, 31.0]]; // the scene's green, 8-bit
+    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])]; // the scene's green, 8-bit
     verify(scene, o, |_, _| {}).unwrap()
 }
 
@@ -133,7 +134,7 @@ fn surface_centre_removes_the_limb_bias_of_the_2d_mean() {
     let img = Image::new(&f);
     let c = detect(&img, &SphereOptions::default()).unwrap()[0];
     let opts = StickerOptions {
-        targets: vec![[25.0, 178.0, 25.0]],
+        markers: vec![Marker::Color([25.0, 178.0, 25.0])],
         ..Default::default()
     };
     let blobs = stickers(&img, &c, &Lifter::Orthographic, &opts);
@@ -267,7 +268,7 @@ fn pinhole_lift_from_the_limb_cone_holds_off_axis() {
     let s = scene(&text);
     let (cx, cy) = spinbench::geom::principal_point(s.camera.width, s.camera.height);
     let mut o = MeasureOptions::new(s.camera.fps);
-    o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
     o.lifter = Lifter::Pinhole {
         focal_px: 800.0,
         cx,
@@ -367,7 +368,7 @@ fn memory_does_not_grow_with_the_sequence() {
     let r = Renderer::new(&s);
     let frames: Vec<_> = (0..9).map(|i| r.frame(i)).collect();
     let mut o = MeasureOptions::new(500.0);
-    o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
     let mut m = spinbench::measure::Measurer::new(o).unwrap();
     let mut rows = 0;
     for i in 0..600u32 {

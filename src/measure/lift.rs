@@ -220,6 +220,7 @@ mod tests {
             radius: 50.0,
             support: 1.0,
             rms: 0.0,
+            edge_sigma: 0.0,
         }
     }
 
@@ -260,6 +261,7 @@ mod tests {
             radius: 150.0,
             support: 1.0,
             rms: 0.0,
+            edge_sigma: 0.0,
         };
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(

@@ -28,6 +28,7 @@
 
 pub mod axis;
 pub mod lift;
+pub mod markers;
 pub mod planes;
 pub mod sphere;
 pub mod stickers;
@@ -155,6 +156,12 @@ pub enum Failure {
         /// Minimum blob area, pixels.
         minimum: usize,
     },
+    /// Occurs when no pixel of the sphere departs from its surface the way
+    /// the markers asked for would (a colour not on the sphere, say).
+    NoMarkers {
+        /// The markers looked for, as the user named them.
+        looked_for: String,
+    },
     /// Occurs when every sticker in the window is cut by the limb.
     StickerAtLimb {
         /// Stickers seen, all at the limb.
@@ -201,6 +208,7 @@ impl Failure {
         match self {
             Failure::SphereNotFound { .. } => "sphere_not_found",
             Failure::TooFewStickerPixels { .. } => "too_few_sticker_pixels",
+            Failure::NoMarkers { .. } => "no_markers",
             Failure::StickerAtLimb { .. } => "sticker_at_limb",
             Failure::TrackAmbiguous { .. } => "track_ambiguous",
             Failure::TooFewFrames { .. } => "too_few_frames",
@@ -239,6 +247,12 @@ impl fmt::Display for Failure {
                 write!(
                     f,
                     "too few sticker pixels (largest blob {count} px, minimum {minimum} px)"
+                )
+            }
+            Failure::NoMarkers { looked_for } => {
+                write!(
+                    f,
+                    "no marker pixels ({looked_for}) depart from the sphere's surface"
                 )
             }
             Failure::StickerAtLimb { count } => {
@@ -361,6 +375,8 @@ struct FrameObs {
     blobs: Vec<(usize, Blob)>,
     largest_blob: usize,
     ambiguous: usize,
+    /// No marker class has been learned for the sphere yet.
+    no_markers: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -372,6 +388,10 @@ struct SphereState {
     omega: Option<DVec3>,
     next_track: usize,
     missing: u32,
+    /// The sphere's surface and marker classes, once learned.
+    model: Option<markers::SurfaceModel>,
+    /// Fewest and most stickers seen in a frame.
+    blob_range: (usize, usize),
 }
 
 /// Streaming measurement over a sequence.
@@ -641,6 +661,8 @@ impl Measurer {
                                     omega: None,
                                     next_track: 0,
                                     missing: 0,
+                                    model: None,
+                                    blob_range: (usize::MAX, 0),
                                 });
                                 self.next_id += 1;
                                 tracked.push(Some(c));
@@ -676,6 +698,7 @@ impl Measurer {
                 blobs: Vec::new(),
                 largest_blob: 0,
                 ambiguous: 0,
+                no_markers: false,
             });
             while s.history.len() > self.opts.window {
                 s.history.pop_front();
@@ -712,25 +735,50 @@ impl Measurer {
             .and_then(|limb| lift::fit_cone_to_limb(&opts.lifter, &circle, &limb))
             .and_then(|cone| opts.lifter.for_cone(&cone))
             .unwrap_or_else(|| opts.lifter.for_circle(&circle));
-        let all = stickers::stickers_lifted(planes, &circle, &lift, &opts.stickers);
+        // The surface model is learned once per sphere, on the first frame
+        // where a marker class is found (the fixed-colour rules need none).
+        if st.model.is_none() && opts.stickers.rule == stickers::ColorRule::Surface {
+            st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
+                .filter(|m| !m.classes.is_empty());
+        }
+        let all =
+            stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
         cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
+        cur.no_markers = opts.stickers.rule == stickers::ColorRule::Surface && st.model.is_none();
+        if !cur.no_markers {
+            st.blob_range = (
+                st.blob_range.0.min(all.len()),
+                st.blob_range.1.max(all.len()),
+            );
+        }
         // Link to the previous frame (if it is the previous frame index).
-        let prev: Option<Vec<(usize, DVec3)>> = if n >= 2 {
+        let prev: Option<Vec<(usize, DVec3, u8)>> = if n >= 2 {
             let p = &st.history[n - 2];
-            (p.index + 1 == index && p.circle.is_ok())
-                .then(|| p.blobs.iter().map(|(id, b)| (*id, b.surface_dir)).collect())
+            (p.index + 1 == index && p.circle.is_ok()).then(|| {
+                p.blobs
+                    .iter()
+                    .map(|(id, b)| (*id, b.surface_dir, b.class))
+                    .collect()
+            })
         } else {
             None
         };
         let dirs: Vec<DVec3> = all.iter().map(|b| b.surface_dir).collect();
+        let classes: Vec<u8> = all.iter().map(|b| b.class).collect();
         let rotation = st
             .omega
             .map(|w| DQuat::from_scaled_axis(w * dt))
             .unwrap_or(DQuat::IDENTITY);
         let (ids, ambiguous) = match prev {
             Some(prev) => {
-                let pdirs: Vec<DVec3> = prev.iter().map(|(_, d)| *d).collect();
-                let links = track::link(&pdirs, &dirs, rotation, &opts.track);
+                let pdirs: Vec<DVec3> = prev.iter().map(|(_, d, _)| *d).collect();
+                let pclasses: Vec<u8> = prev.iter().map(|(_, _, c)| *c).collect();
+                let links = track::link(
+                    (&pdirs, &pclasses),
+                    (&dirs, &classes),
+                    rotation,
+                    &opts.track,
+                );
                 let ids: Vec<usize> = links
                     .from
                     .iter()
@@ -810,6 +858,17 @@ impl Measurer {
             });
         }
         let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
+        if seen == 0 && h.iter().all(|f| f.no_markers) {
+            return Err(Failure::NoMarkers {
+                looked_for: o
+                    .stickers
+                    .markers
+                    .iter()
+                    .map(|m| m.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
         if seen == 0 {
             return Err(Failure::TooFewStickerPixels {
                 count: h.iter().map(|f| f.largest_blob).max().unwrap_or(0),

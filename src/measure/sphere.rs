@@ -51,8 +51,22 @@ pub struct SphereOptions {
     /// Smallest step height across the limb, 8-bit units. Default 6.
     pub min_contrast: f32,
     /// Largest RMS scatter of the limb points about the fitted circle,
-    /// pixels. Default 0.6.
+    /// pixels, when the image noise predicts less (a noisy or low-contrast
+    /// limb may scatter up to 2.5 × its predicted scatter, see
+    /// [`SphereOptions::rms_limit`]). Default 0.6.
     pub max_rms_px: f64,
+}
+
+impl SphereOptions {
+    /// The largest RMS scatter accepted for a limb whose scatter predicted
+    /// from the noise and its contrast is `edge_sigma` px: texture and
+    /// sticker edges that happen to fit a circle scatter by a pixel or
+    /// more whatever the noise, a real limb by what its noise explains.
+    /// The factor 2.5 covers shading and the sampling of the profile
+    /// (measured: limb rms 0.9–1.6 × predicted on noisy renders of σ 5–20 DN).
+    pub fn rms_limit(&self, edge_sigma: f64) -> f64 {
+        self.max_rms_px.max(2.5 * edge_sigma)
+    }
 }
 
 impl Default for SphereOptions {
@@ -78,8 +92,11 @@ pub struct Circle {
     pub radius: f64,
     /// Fraction of limb rays that found a consistent edge, 0–1.
     pub support: f64,
-    /// RMS distance of the inlier edge points from the circle, pixels.
+    /// RMS distance of the inlier edge points from the outline, pixels.
     pub rms: f64,
+    /// RMS scatter of the limb points that the image noise and the limb's
+    /// contrast predict, pixels (0 for a circle not fitted to an image).
+    pub edge_sigma: f64,
 }
 
 /// Why no sphere was found.
@@ -612,6 +629,7 @@ pub fn refine_from<L: Luma>(
         radius,
         support: 0.0,
         rms: f64::INFINITY,
+        edge_sigma: 0.0,
     };
     // Two passes: a wide search band, then a narrower one around the first
     // fit; the narrow one is repeated around its own fit while that still
@@ -622,7 +640,7 @@ pub fn refine_from<L: Luma>(
         let next = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts)?;
         let moved = (next.center - c.center).length() + (next.radius - c.radius).abs();
         c = next;
-        if c.rms <= opts.max_rms_px || moved < 0.25 {
+        if c.rms <= opts.rms_limit(c.edge_sigma) || moved < 0.25 {
             break;
         }
     }
@@ -674,13 +692,25 @@ fn limb_pass<L: Luma>(
     let max_rays = if precise { 1440 } else { 160 };
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
     let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
+    let ring = radius + 0.8 * band;
     let thr = opts
         .min_contrast
-        .max(4.0 * noise_sigma(&patch, center, radius + 0.8 * band));
+        .max(4.0 * noise_sigma(&patch, center, ring, 1));
+    // What "leaving the background" means: beyond 4 σ of the background's
+    // own variation, which on a textured wall (grain of a few pixels) is
+    // its texture, seen in differences 3 px apart, not the pixel noise.
+    // (Full-resolution passes only: a pyramid level has averaged the
+    // texture away.)
+    let leave = if pass != Pass::Coarse {
+        thr.max(4.0 * noise_sigma(&patch, center, ring, 3))
+    } else {
+        thr
+    };
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
     let mut pts = Vec::with_capacity(rays);
+    let mut contrast = Vec::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     // Ray directions by repeated rotation (no trigonometry per ray).
     let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
@@ -705,7 +735,7 @@ fn limb_pass<L: Luma>(
             // image noise. Then the steepest step within ±1.5 px of there.
             let Some(cross) = (1..n - 6).rev().find(|&i| {
                 let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
-                (m - bg).abs() > thr
+                (m - bg).abs() > leave
             }) else {
                 continue;
             };
@@ -726,7 +756,7 @@ fn limb_pass<L: Luma>(
                 continue;
             }
             let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
-            let floor = (0.5 * dmax).max(thr);
+            let floor = (0.5 * dmax).max(leave);
             match (4..n - 4).rev().find(|&i| {
                 let d = step_at(i);
                 d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
@@ -777,49 +807,136 @@ fn limb_pass<L: Luma>(
             continue;
         };
         pts.push(center + dir * rho);
+        contrast.push(d);
     }
     let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
     if pts.len() < min_pts {
         return None;
     }
-    let mut fit = fit_circle(&pts)?;
-    // Trim outliers (stickers at the limb, neighbours, highlights) and refit.
-    for _ in 0..2 {
-        let res: Vec<f64> = pts.iter().map(|p| (*p - fit.0).length() - fit.1).collect();
-        let mut abs: Vec<f64> = res.iter().map(|r| r.abs()).collect();
+    let sigma = thr / 4.0;
+    fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, precise)
+}
+
+/// The outline through a ray's limb points: a circle, trimmed of outliers
+/// (stickers at the limb, neighbours, highlights, rays where the limb has
+/// no contrast against a textured wall) until the inlier set stops
+/// changing; then, for a precise pass whose circle scatters more than the
+/// noise explains, an ellipse (a sphere off the axis of a wide-angle lens
+/// images as one), kept when it explains the points and is near round.
+fn fit_outline(
+    pts: &[DVec2],
+    contrast: &[f32],
+    sigma: f32,
+    rays: usize,
+    min_pts: usize,
+    opts: &SphereOptions,
+    precise: bool,
+) -> Option<(Circle, Vec<DVec2>)> {
+    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
+    let (fit, keep) = trimmed(pts, min_pts, fit_circle, residual)?;
+    let predicted = edge_sigma(&keep, contrast, sigma);
+    let mut circle = Circle {
+        center: fit.0,
+        radius: fit.1,
+        support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
+        rms: rms_of(pts, &keep, |p| residual(&fit, p)),
+        edge_sigma: predicted,
+    };
+    if precise && circle.rms > opts.rms_limit(predicted) {
+        if let Some((e, ekeep)) = trimmed(pts, min_pts, fit_ellipse, Ellipse::distance) {
+            let erms = rms_of(pts, &ekeep, |p| e.distance(p));
+            let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+            // Near round: a sphere 45° off the axis of a pinhole lens
+            // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
+            // "ellipse" is something else (two touching beads, a shadow).
+            if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
+                circle = Circle {
+                    center: e.center,
+                    radius: (e.a * e.b).sqrt(),
+                    support,
+                    rms: erms,
+                    edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+                };
+                let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
+                return Some((circle, inliers.collect()));
+            }
+        }
+    }
+    let inliers = pts.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p);
+    Some((circle, inliers.collect()))
+}
+
+/// Robust fit: fit all points, then repeatedly drop those farther than
+/// three robust σ (1.4826 × the median absolute residual, at least 0.5 px)
+/// and refit, until the inlier set stops changing (at most 6 rounds).
+/// Returns the model and which points are inliers.
+fn trimmed<M>(
+    pts: &[DVec2],
+    min_pts: usize,
+    fit: impl Fn(&[DVec2]) -> Option<M>,
+    residual: impl Fn(&M, DVec2) -> f64,
+) -> Option<(M, Vec<bool>)> {
+    let mut keep = vec![true; pts.len()];
+    let mut model = fit(pts)?;
+    for _ in 0..6 {
+        let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
+        let mut abs: Vec<f64> = res
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(r, _)| r.abs())
+            .collect();
         let mid = abs.len() / 2;
         let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
         let cut = (3.0 * 1.4826 * mad).max(0.5);
-        let keep: Vec<DVec2> = pts
-            .iter()
-            .zip(&res)
-            .filter(|(_, r)| r.abs() <= cut)
-            .map(|(p, _)| *p)
-            .collect();
-        if keep.len() < min_pts {
+        let next: Vec<bool> = res.iter().map(|r| r.abs() <= cut).collect();
+        let n = next.iter().filter(|&&k| k).count();
+        if n < min_pts {
             return None;
         }
-        pts = keep;
-        fit = fit_circle(&pts)?;
+        if next == keep {
+            break;
+        }
+        keep = next;
+        let inliers: Vec<DVec2> = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        model = fit(&inliers)?;
     }
-    let rms = (pts
-        .iter()
-        .map(|p| ((*p - fit.0).length() - fit.1).powi(2))
-        .sum::<f64>()
-        / pts.len() as f64)
-        .sqrt();
-    let circle = Circle {
-        center: fit.0,
-        radius: fit.1,
-        support: pts.len() as f64 / rays as f64,
-        rms,
-    };
-    Some((circle, pts))
+    Some((model, keep))
+}
+
+/// RMS of `residual` over the inliers.
+fn rms_of(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for (p, _) in pts.iter().zip(keep).filter(|(_, k)| **k) {
+        s += residual(*p).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// The limb points' scatter that the image noise alone predicts, pixels:
+/// a crossing of a step of height `d` (per pixel) under noise σ lands
+/// within about σ / d of the edge, and the two levels it is taken between
+/// are each means of 4 noisy samples, which adds half as much again; RMS
+/// over the inlier rays.
+fn edge_sigma(keep: &[bool], contrast: &[f32], sigma: f32) -> f64 {
+    let (mut s, mut n) = (0.0f64, 0usize);
+    for (_, &d) in keep.iter().zip(contrast).filter(|(k, _)| **k) {
+        s += (1.5 * sigma as f64 / d.max(1e-3) as f64).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
 }
 
 /// Robust σ of the image noise on a ring of radius `r` around `center`:
-/// 1.4826 · median |I(u+1, v) − I(u, v)| / √2 over up to 256 pixels.
-fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64) -> f32 {
+/// 1.4826 · median |I(u+`lag`, v) − I(u, v)| / √2 over up to 256 pixels
+/// (lag 1: the pixel noise; a larger lag also sees texture of that scale).
+fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64, lag: usize) -> f32 {
     let turn = DVec2::from_angle(std::f64::consts::TAU / 256.0);
     let mut dir = DVec2::X;
     let mut d: Vec<f32> = Vec::with_capacity(256);
@@ -828,7 +945,7 @@ fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64) -> f32 {
         dir = turn.rotate(dir);
         if q.x >= 0.0 && q.y >= 0.0 {
             let (u, v) = (q.x as usize, q.y as usize);
-            if let (Some(a), Some(b)) = (patch.luma(u, v), patch.luma(u + 1, v)) {
+            if let (Some(a), Some(b)) = (patch.luma(u, v), patch.luma(u + lag, v)) {
                 d.push((b - a).abs());
             }
         }
@@ -906,6 +1023,93 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
         }
     }
     (r > 0.0 && c.is_finite() && r.is_finite()).then_some((c, r))
+}
+
+/// An ellipse in pixels: centre, semi-axes `a ≥ b`, and the conic it came
+/// from (on centred, scaled coordinates) for distances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ellipse {
+    center: DVec2,
+    a: f64,
+    b: f64,
+    /// `A x² + B xy + C y² + D x + E y + F` on `q = (p − mean) / scale`.
+    conic: [f64; 6],
+    mean: DVec2,
+    scale: f64,
+}
+
+impl Ellipse {
+    /// Signed distance of `p` from the outline, pixels, to first order
+    /// (Sampson: the conic's value over its gradient's length).
+    fn distance(&self, p: DVec2) -> f64 {
+        let [a, b, c, d, e, f] = self.conic;
+        let q = (p - self.mean) / self.scale;
+        let val = a * q.x * q.x + b * q.x * q.y + c * q.y * q.y + d * q.x + e * q.y + f;
+        let g = DVec2::new(2.0 * a * q.x + b * q.y + d, b * q.x + 2.0 * c * q.y + e);
+        val / g.length().max(1e-12) * self.scale
+    }
+}
+
+/// Least-squares ellipse through points: the conic
+/// `A x² + B xy + C y² + D x + E y + F = 0` with `A + C = 1` (a
+/// normalisation that does not depend on the orientation, and excludes
+/// lines), on centred, scaled data, reweighted twice by the inverse squared
+/// gradient so that the algebraic error approaches the geometric one.
+/// `None` if the conic is not a real ellipse.
+fn fit_ellipse(pts: &[DVec2]) -> Option<Ellipse> {
+    use nalgebra::{SMatrix, SVector};
+    if pts.len() < 6 {
+        return None;
+    }
+    let mean = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
+    let scale = (pts
+        .iter()
+        .map(|p| (*p - mean).length_squared())
+        .sum::<f64>()
+        / pts.len() as f64)
+        .sqrt();
+    if scale <= 1e-12 {
+        return None;
+    }
+    let qs: Vec<DVec2> = pts.iter().map(|p| (*p - mean) / scale).collect();
+    let mut conic = [0.5, 0.0, 0.5, 0.0, 0.0, -0.5];
+    for _ in 0..3 {
+        let [a, b, c, d, e, _] = conic;
+        let mut m = SMatrix::<f64, 5, 5>::zeros();
+        let mut rhs = SVector::<f64, 5>::zeros();
+        for q in &qs {
+            let g = DVec2::new(2.0 * a * q.x + b * q.y + d, b * q.x + 2.0 * c * q.y + e);
+            let w = 1.0 / g.length_squared().max(1e-6);
+            let row = SVector::<f64, 5>::new(q.x * q.x - q.y * q.y, q.x * q.y, q.x, q.y, 1.0);
+            m += row * row.transpose() * w;
+            rhs += row * (-q.y * q.y * w);
+        }
+        let x = m.lu().solve(&rhs)?;
+        conic = [x[0], x[1], 1.0 - x[0], x[2], x[3], x[4]];
+    }
+    let [a, b, c, d, e, f] = conic;
+    let det = 4.0 * a * c - b * b;
+    if det <= 1e-12 {
+        return None;
+    }
+    let q0 = DVec2::new((b * e - 2.0 * c * d) / det, (b * d - 2.0 * a * e) / det);
+    let f0 = a * q0.x * q0.x + b * q0.x * q0.y + c * q0.y * q0.y + d * q0.x + e * q0.y + f;
+    // Eigenvalues of [[A, B/2], [B/2, C]]: the semi-axes are √(−F₀/λ).
+    let (tr, root) = (a + c, ((a - c).powi(2) + b * b).sqrt());
+    let (l1, l2) = (0.5 * (tr - root), 0.5 * (tr + root));
+    if l1 <= 0.0 || -f0 / l1 <= 0.0 {
+        return None;
+    }
+    let (big, small) = ((-f0 / l1).sqrt() * scale, (-f0 / l2).sqrt() * scale);
+    let center = q0 * scale + mean;
+    (center.is_finite() && big.is_finite() && small > 0.0).then_some(Ellipse {
+        center,
+        a: big,
+        b: small,
+        conic,
+        mean,
+        scale,
+    })
 }
 
 /// Finds every sphere in a frame's luminance.
@@ -1049,8 +1253,8 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         }
         // A coarse circle must already be a clean one (in its level's pixels)
         // and stay near the radius its level searched.
-        let Some(mut c) =
-            first.filter(|c| c.rms <= 2.0 * opts.max_rms_px && c.radius < 1.5 * r + 2.0)
+        let Some(mut c) = first
+            .filter(|c| c.rms <= 2.0 * opts.rms_limit(c.edge_sigma) && c.radius < 1.5 * r + 2.0)
         else {
             continue;
         };
@@ -1070,7 +1274,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
                 Pass::Coarse,
                 opts,
             ) {
-                Some(next) if next.rms <= 2.0 * opts.max_rms_px => {
+                Some(next) if next.rms <= 2.0 * opts.rms_limit(next.edge_sigma) => {
                     c = next;
                     kk -= 1;
                 }
@@ -1107,7 +1311,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         // A real limb is a clean circle; texture and sticker edges that
         // happen to fit one scatter by a pixel or more.
         if c.support >= opts.min_support
-            && c.rms <= opts.max_rms_px
+            && c.rms <= opts.rms_limit(c.edge_sigma)
             && !found.iter().any(|f| covered(f, c.center, c.radius))
         {
             // A larger sphere explains smaller circles accepted before it.
@@ -1130,25 +1334,25 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.
 pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Option<Circle> {
-    // A good prediction needs only the narrow precise pass (twice, the
-    // second around the first fit); otherwise the full two-band refinement.
-    let quick = refine_once(
-        luma,
-        predicted.center,
-        predicted.radius,
-        4.0,
-        Pass::Precise,
-        opts,
-    )
-    .filter(|c| (c.center - predicted.center).length() < 1.5 && c.rms <= opts.max_rms_px)
-    .and_then(|c| {
-        // Re-centre the band only if the first fit moved noticeably.
-        let moved = (c.center - predicted.center).length() + (c.radius - predicted.radius).abs();
+    // A good prediction needs only narrow precise passes, each around the
+    // last fit while it still moves (a prediction off by a few pixels
+    // converges in two or three); otherwise the full two-band refinement.
+    let mut quick: Option<Circle> = None;
+    for _ in 0..4 {
+        let from = quick.unwrap_or(*predicted);
+        let Some(c) = refine_once(luma, from.center, from.radius, 4.0, Pass::Precise, opts) else {
+            quick = None;
+            break;
+        };
+        let moved = (c.center - from.center).length() + (c.radius - from.radius).abs();
+        quick = Some(c);
         if moved < 0.5 {
-            Some(c)
-        } else {
-            refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts)
+            break;
         }
+    }
+    let quick = quick.filter(|c| {
+        (c.center - predicted.center).length() < 0.25 * predicted.radius
+            && c.rms <= opts.rms_limit(c.edge_sigma)
     });
     let c = match quick {
         Some(c) => c,
@@ -1242,6 +1446,7 @@ mod tests {
             radius: 24.0,
             support: 1.0,
             rms: 0.0,
+            edge_sigma: 0.0,
         };
         let c = track(&p, &prev, &SphereOptions::default()).unwrap();
         assert!((c.center - DVec2::new(52.0, 50.0)).length() < 0.02);

@@ -21,12 +21,17 @@
 use glam::{DVec2, DVec3};
 
 use super::lift::{Lifter, SphereLift};
+use super::markers::{self, Marker, SurfaceModel};
 use super::planes::{Image, Luma, Raw};
 use super::sphere::Circle;
 
-/// The colour condition for sticker pixels.
+/// The condition for sticker pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ColorRule {
+    /// Departure from the sphere's own surface, learned from the data (see
+    /// [`markers`]): works for any marker colour, dark and bright marks and
+    /// grey frames. The default.
+    Surface,
     /// The paper's index condition with threshold C (8-bit units).
     Index {
         /// Threshold C.
@@ -45,10 +50,11 @@ pub enum ColorRule {
 /// Options of sticker segmentation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StickerOptions {
-    /// Target sticker colours, RGB 0–255; a pixel matching any of them is a
-    /// sticker pixel. Default one green `(30, 160, 40)`.
-    pub targets: Vec<[f32; 3]>,
-    /// Colour condition. Default `Chroma { tolerance: 0.12, min_sum: 30 }`.
+    /// What the marks look like; a pixel of any of them is a sticker pixel.
+    /// Default `[Marker::Auto]`. The paper's index rule and the chroma rule
+    /// use the colours only.
+    pub markers: Vec<Marker>,
+    /// Pixel condition. Default [`ColorRule::Surface`].
     pub rule: ColorRule,
     /// Blobs smaller than this many pixels are dropped as specks. Default 6.
     pub min_area_px: usize,
@@ -66,11 +72,8 @@ pub struct StickerOptions {
 impl Default for StickerOptions {
     fn default() -> Self {
         StickerOptions {
-            targets: vec![[30.0, 160.0, 40.0]],
-            rule: ColorRule::Chroma {
-                tolerance: 0.12,
-                min_sum: 30.0,
-            },
+            markers: vec![Marker::Auto],
+            rule: ColorRule::Surface,
             min_area_px: 6,
             limb_margin_px: 1.5,
             max_view_angle_deg: 72.0,
@@ -98,8 +101,12 @@ pub struct Blob {
     /// (Σ 1/z' over the pixels, divided by R²).
     pub surface_area: f64,
     /// Whether the blob looks like two or more touching stickers merged
-    /// (surface area over 1.7 × the median of the frame's whole blobs).
+    /// (surface area over 1.7 × the median of the frame's whole blobs of
+    /// its class).
     pub merged: bool,
+    /// The marker class it belongs to (index into the learned classes, or
+    /// into the colours for the index and chroma rules).
+    pub class: u8,
 }
 
 impl Blob {
@@ -113,6 +120,8 @@ impl Blob {
 #[inline]
 pub fn is_sticker(rgb: [f32; 3], target: [f32; 3], rule: &ColorRule) -> bool {
     match *rule {
+        // (Needs a learned surface: see [`SurfaceModel::classify`].)
+        ColorRule::Surface => false,
         ColorRule::Index { c } => {
             let k = dominant(target);
             let (o1, o2) = ((k + 1) % 3, (k + 2) % 3);
@@ -149,6 +158,7 @@ enum Test {
 impl Test {
     fn new(target: [f32; 3], rule: &ColorRule) -> Test {
         match *rule {
+            ColorRule::Surface => Test::Never,
             ColorRule::Index { c } => Test::Index {
                 k: dominant(target),
                 c,
@@ -206,37 +216,32 @@ fn dominant(c: [f32; 3]) -> usize {
     }
 }
 
-/// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`.
-pub fn mask(
-    planes: &Image,
-    circle: &Circle,
-    opts: &StickerOptions,
-) -> (usize, usize, usize, usize, Vec<bool>) {
-    let (w, h) = planes.dims();
-    let (w, h) = (w as i64, h as i64);
-    let r = circle.radius;
-    let u0 = ((circle.center.x - r).floor() as i64).clamp(0, w - 1);
-    let u1 = ((circle.center.x + r).ceil() as i64).clamp(0, w - 1);
-    let v0 = ((circle.center.y - r).floor() as i64).clamp(0, h - 1);
-    let v1 = ((circle.center.y + r).ceil() as i64).clamp(0, h - 1);
-    let (bw, bh) = ((u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize);
-    let mut m = vec![false; bw * bh];
-    let r2 = r * r;
-    let k = planes.scale();
-    let tests: Vec<Test> = opts
-        .targets
+/// The colours of the fixed-colour rules (index, chroma).
+fn colors(opts: &StickerOptions) -> Vec<[f32; 3]> {
+    opts.markers
         .iter()
-        .map(|t| Test::new(*t, &opts.rule))
-        .collect();
-    let inside = |u: i64, dv: f64| {
+        .filter_map(|m| match m {
+            Marker::Color(c) => Some(*c),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The disk's rows inside the bounding square `[u0, u1] × [v0, v1]`: for
+/// each row `v`, the span `ua..=ub` of pixels whose centre lies inside.
+fn disk_rows(
+    circle: &Circle,
+    (u0, u1, v0, v1): (i64, i64, i64, i64),
+) -> impl Iterator<Item = (usize, i64, i64)> + '_ {
+    let r2 = circle.radius * circle.radius;
+    let inside = move |u: i64, dv: f64| {
         let du = u as f64 - circle.center.x;
         du * du + dv * dv < r2
     };
-    for j in 0..bh {
-        let v = v0 as usize + j;
+    (v0..=v1).filter_map(move |v| {
         let dv = v as f64 - circle.center.y;
-        // Only the row's span inside the disk: a first guess from the
-        // circle, then trimmed or widened by the exact test at its ends.
+        // A first guess from the circle, then trimmed or widened by the
+        // exact test at its ends.
         let half = (r2 - dv * dv).max(0.0).sqrt();
         let mut ua = ((circle.center.x - half).round() as i64).clamp(u0, u1);
         let mut ub = ((circle.center.x + half).round() as i64).clamp(u0, u1);
@@ -252,16 +257,88 @@ pub fn mask(
         while ub >= ua && !inside(ub, dv) {
             ub -= 1;
         }
-        if ua > ub {
-            continue;
+        (ua <= ub).then_some(((v - v0) as usize, ua, ub))
+    })
+}
+
+/// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`
+/// with `mask` holding 0 for no sticker, 1 + the pixel's class for a
+/// sticker pixel, [`markers::BLIND`] for one too dark to judge. The
+/// [`ColorRule::Surface`] rule reads `model` (and `lift` for the shading);
+/// without a model it marks nothing.
+pub fn mask(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    model: Option<&SurfaceModel>,
+    opts: &StickerOptions,
+) -> (usize, usize, usize, usize, Vec<u8>) {
+    let (w, h) = planes.dims();
+    let (w, h) = (w as i64, h as i64);
+    let r = circle.radius;
+    let u0 = ((circle.center.x - r).floor() as i64).clamp(0, w - 1);
+    let u1 = ((circle.center.x + r).ceil() as i64).clamp(0, w - 1);
+    let v0 = ((circle.center.y - r).floor() as i64).clamp(0, h - 1);
+    let v1 = ((circle.center.y + r).ceil() as i64).clamp(0, h - 1);
+    let (bw, bh) = ((u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize);
+    let mut m = vec![0u8; bw * bh];
+    let k = planes.scale();
+    if opts.rule == ColorRule::Surface {
+        let Some(model) = model else {
+            return (u0 as usize, v0 as usize, bw, bh, m);
+        };
+        let shading = model.needs_shading();
+        for (j, ua, ub) in disk_rows(circle, (u0, u1, v0, v1)) {
+            let v = v0 as usize + j;
+            let row = &mut m[j * bw..(j + 1) * bw];
+            let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
+            let mut put = |i: usize, rgb: [f32; 3]| {
+                let u = ua as usize + i;
+                let n = if shading {
+                    lift.direction(DVec2::new(u as f64, v as f64))
+                } else {
+                    DVec3::Z
+                };
+                if let Some(c) = model.classify(rgb, n) {
+                    span[i] = c.saturating_add(1);
+                }
+            };
+            match planes.row_rgb(v, ua as usize, ub as usize + 1) {
+                Raw::Eight(d) => {
+                    for (i, p) in d.chunks_exact(3).enumerate() {
+                        put(i, [p[0] as f32 * k, p[1] as f32 * k, p[2] as f32 * k]);
+                    }
+                }
+                Raw::Sixteen(d) => {
+                    for (i, p) in d.chunks_exact(3).enumerate() {
+                        put(i, [p[0] as f32 * k, p[1] as f32 * k, p[2] as f32 * k]);
+                    }
+                }
+            }
         }
+        return (u0 as usize, v0 as usize, bw, bh, m);
+    }
+    let tests: Vec<Test> = colors(opts)
+        .iter()
+        .map(|t| Test::new(*t, &opts.rule))
+        .collect();
+    let mut hit = vec![false; bw];
+    for (j, ua, ub) in disk_rows(circle, (u0, u1, v0, v1)) {
+        let v = v0 as usize + j;
         let row = &mut m[j * bw..(j + 1) * bw];
         let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
         let px = planes.row_rgb(v, ua as usize, ub as usize + 1);
-        for t in &tests {
+        for (c, t) in tests.iter().enumerate() {
+            let hit = &mut hit[..span.len()];
+            hit.fill(false);
             match px {
-                Raw::Eight(d) => t.mark(d, k, span),
-                Raw::Sixteen(d) => t.mark(d, k, span),
+                Raw::Eight(d) => t.mark(d, k, hit),
+                Raw::Sixteen(d) => t.mark(d, k, hit),
+            }
+            for (s, &h) in span.iter_mut().zip(hit.iter()) {
+                if h && *s == 0 {
+                    *s = c as u8 + 1;
+                }
             }
         }
     }
@@ -356,26 +433,73 @@ pub fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
 }
 
 /// Segments the stickers on one sphere, lifting with `lifter` about its
-/// circle.
+/// circle (the surface model, for the default rule, is learned from this
+/// frame).
 pub fn stickers(
     planes: &Image,
     circle: &Circle,
     lifter: &Lifter,
     opts: &StickerOptions,
 ) -> Vec<Blob> {
-    stickers_lifted(planes, circle, &lifter.for_circle(circle), opts)
+    let lift = lifter.for_circle(circle);
+    let model = learn(planes, circle, &lift, opts);
+    stickers_lifted(planes, circle, &lift, model.as_ref(), opts)
 }
 
-/// [`stickers`] with the lift prepared for this sphere (a pinhole lift from
-/// a cone fitted to the limb, say).
-pub fn stickers_lifted(
+/// The surface model of one sphere for `opts`' markers, learned from this
+/// frame (`None` for the fixed-colour rules, or a disk too small to learn
+/// from).
+pub fn learn(
     planes: &Image,
     circle: &Circle,
     lift: &SphereLift,
     opts: &StickerOptions,
+) -> Option<SurfaceModel> {
+    (opts.rule == ColorRule::Surface)
+        .then(|| markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px))
+        .flatten()
+}
+
+/// [`stickers`] with the lift prepared for this sphere (a pinhole lift from
+/// a cone fitted to the limb, say) and its surface model learned before.
+pub fn stickers_lifted(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    model: Option<&SurfaceModel>,
+    opts: &StickerOptions,
 ) -> Vec<Blob> {
-    let (u0, v0, w, h, m) = mask(planes, circle, opts);
-    let (runs, n) = label_runs(&m, w, h);
+    let (u0, v0, w, h, classes) = mask(planes, circle, lift, model, opts);
+    let nclass = classes
+        .iter()
+        .copied()
+        .filter(|&c| c != markers::BLIND)
+        .max()
+        .unwrap_or(0);
+    let blind: Vec<bool> = classes.iter().map(|&x| x == markers::BLIND).collect();
+    let mut blobs = Vec::new();
+    for c in 1..=nclass {
+        let m: Vec<bool> = classes.iter().map(|&x| x == c).collect();
+        let mut b = class_blobs(planes, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
+        for x in b.iter_mut() {
+            x.class = c - 1;
+        }
+        blobs.extend(b);
+    }
+    blobs
+}
+
+/// The blobs of one class's mask; a blob touching a `blind` pixel (too
+/// dark to judge: the marker may go on there unseen) counts as cut.
+fn class_blobs(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    (u0, v0, w, h): (usize, usize, usize, usize),
+    (m, blind): (&[bool], &[bool]),
+    opts: &StickerOptions,
+) -> Vec<Blob> {
+    let (runs, n) = label_runs(m, w, h);
     let (img_w, img_h) = planes.dims();
     struct Acc {
         n: usize,
@@ -414,7 +538,11 @@ pub fn stickers_lifted(
         let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
         let (fu, fv) = (u0 + run.u0, v0 + run.v);
         let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
-        if frame_edge || far(run.u0).max(far(run.u1 - 1)) > limb_r {
+        // Blind pixels next to the run (8-neighbours, rows above and below).
+        let (c0, c1) = (run.u0.saturating_sub(1), (run.u1 + 1).min(w));
+        let unseen = (run.v.saturating_sub(1)..(run.v + 2).min(h))
+            .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
+        if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
             a.limb = true;
         }
     }
@@ -437,6 +565,7 @@ pub fn stickers_lifted(
                 at_limb: a.limb || too_far,
                 surface_area: a.area / r2,
                 merged: false,
+                class: 0,
             }
         })
         .collect();
@@ -493,6 +622,7 @@ mod tests {
             radius: 30.0,
             support: 1.0,
             rms: 0.0,
+            edge_sigma: 0.0,
         };
         let mut blobs = stickers(
             &Image::new(&f),

@@ -55,9 +55,15 @@ pub struct Links {
     pub ambiguous: usize,
 }
 
-/// Links `current` to `previous` stickers given the predicted rotation
-/// `current ≈ rotation · previous`.
-pub fn link(previous: &[DVec3], current: &[DVec3], rotation: DQuat, opts: &TrackOptions) -> Links {
+/// Links `current` to `previous` stickers (directions and marker classes)
+/// given the predicted rotation `current ≈ rotation · previous`; only
+/// stickers of one class can be one sticker.
+pub fn link(
+    (previous, prev_class): (&[DVec3], &[u8]),
+    (current, cur_class): (&[DVec3], &[u8]),
+    rotation: DQuat,
+    opts: &TrackOptions,
+) -> Links {
     let predicted: Vec<DVec3> = previous.iter().map(|p| rotation * *p).collect();
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     let mut ambiguous_prev = vec![false; previous.len()];
@@ -65,6 +71,7 @@ pub fn link(previous: &[DVec3], current: &[DVec3], rotation: DQuat, opts: &Track
         let mut d: Vec<(f64, usize)> = current
             .iter()
             .enumerate()
+            .filter(|(j, _)| prev_class.get(i) == cur_class.get(*j))
             .map(|(j, c)| (angle_between(*p, *c), j))
             .filter(|(a, _)| *a <= opts.gate_rad)
             .collect();
@@ -101,7 +108,12 @@ mod tests {
         let prev = vec![DVec3::X, DVec3::Y, DVec3::Z];
         let rot = DQuat::from_rotation_z(0.2);
         let cur: Vec<DVec3> = vec![rot * DVec3::Z, rot * DVec3::X];
-        let l = link(&prev, &cur, rot, &TrackOptions::default());
+        let l = link(
+            (&prev, &[0; 3]),
+            (&cur, &[0; 2]),
+            rot,
+            &TrackOptions::default(),
+        );
         assert_eq!(l.from, vec![Some(2), Some(0)]);
         assert_eq!(l.ambiguous, 0);
     }
@@ -113,7 +125,12 @@ mod tests {
             DQuat::from_rotation_x(0.2) * DVec3::Z,
             DQuat::from_rotation_x(-0.22) * DVec3::Z,
         ];
-        let l = link(&prev, &cur, DQuat::IDENTITY, &TrackOptions::default());
+        let l = link(
+            (&prev, &[0]),
+            (&cur, &[0; 2]),
+            DQuat::IDENTITY,
+            &TrackOptions::default(),
+        );
         assert_eq!(l.from, vec![None, None]);
         assert_eq!(l.ambiguous, 1);
     }

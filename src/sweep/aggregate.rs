@@ -5,7 +5,7 @@ use super::run::Outcome;
 use crate::measure::Method;
 
 /// Failure names counted in `cells.csv`, in column order.
-pub const FAILURES: [&str; 7] = [
+pub const FAILURES: [&str; 8] = [
     "sphere_not_found",
     "too_few_sticker_pixels",
     "sticker_at_limb",
@@ -13,6 +13,7 @@ pub const FAILURES: [&str; 7] = [
     "too_few_frames",
     "degenerate_fit",
     "axis_in_image_plane",
+    "no_markers",
 ];
 
 /// Header of `trials.csv` after the cell columns.

@@ -11,6 +11,7 @@
 
 use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, SweepConfig};
+use crate::measure::markers::Marker;
 use crate::measure::{MeasureOptions, Method};
 use crate::render::Renderer;
 use crate::scene::{Scene, sub_seed};
@@ -87,7 +88,7 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
         o.window = cell.window;
         o.method = Method::Auto;
         o.also = methods.clone();
-        o.stickers.targets = vec![[20.0, 158.0, 31.0]];
+        o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
         let compared = verify_frames(&scene, &renderer, &frames, o).unwrap_or_default();
         for &method in &methods {
             // The method's own outcome for each window.
