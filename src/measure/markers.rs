@@ -159,6 +159,13 @@ fn hue_name(c: glam::Vec2) -> &'static str {
 /// The class [`SurfaceModel::classify`] gives a pixel too dark to judge.
 pub const BLIND: u8 = u8::MAX;
 
+/// The class [`SurfaceModel::classify`] gives a pixel nearer white than
+/// the surface and every marker colour, on a coloured sphere: a specular
+/// highlight, which hides the colour of what lies under it, or the blend
+/// at a sticker's edge between complementary colours (yellow and blue
+/// average to grey). The mask keeps only compact regions of them as blind.
+pub const WHITISH: u8 = u8::MAX - 1;
+
 /// What a learned class of marker pixels looks like.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ClassKind {
@@ -280,6 +287,12 @@ impl SurfaceModel {
         let depart2 = 16.0 * (self.chroma_sigma.powi(2) + noise_c.powi(2));
         let ds2 = (c - cs).length_squared();
         let mut ratio: Option<f32> = None;
+        // White (a specular highlight, which hides the colour of whatever
+        // lies under it) competes with the marker colours where it is not
+        // the surface's own colour.
+        let dw2 = c.length_squared();
+        let white_departs = cs.length_squared() > depart2;
+        let mut highlight = false;
         for (k, cl) in self.classes.iter().enumerate() {
             match cl.kind {
                 ClassKind::Color { chroma } => {
@@ -288,13 +301,13 @@ impl SurfaceModel {
                     }
                     let cm = glam::Vec2::from(chroma);
                     let dm2 = (c - cm).length_squared();
-                    // Nearer the marker than the surface, and than white (a
-                    // highlight), when the marker is not itself near white.
-                    let dw2 = c.length_squared();
-                    if dm2 < ds2 && (dm2 < dw2 || cm.length_squared() < ds2.min(depart2)) {
+                    let whitish = white_departs && dw2 < dm2 && cm.length_squared() > depart2;
+                    if dm2 < ds2 && !whitish {
                         if best.is_none_or(|(_, d)| dm2 < d) {
                             best = Some((k as u8, dm2));
                         }
+                    } else if whitish && dw2 < ds2 {
+                        highlight = true;
                     }
                 }
                 ClassKind::Dark { threshold } => {
@@ -319,7 +332,11 @@ impl SurfaceModel {
                 }
             }
         }
-        best.map(|(k, _)| k)
+        match best {
+            Some((k, _)) => Some(k),
+            None if highlight => Some(WHITISH),
+            None => None,
+        }
     }
 }
 

@@ -392,6 +392,9 @@ struct SphereState {
     model: Option<markers::SurfaceModel>,
     /// Fewest and most stickers seen in a frame.
     blob_range: (usize, usize),
+    /// Free-fit radii of the latest frames (at most 2 windows), pixels: the
+    /// sphere's size for frames that see only part of its limb.
+    radii: VecDeque<f64>,
 }
 
 /// Streaming measurement over a sequence.
@@ -624,7 +627,7 @@ impl Measurer {
     /// best support reached when nothing at all was found.
     fn locate(&mut self, planes: &Image, index: u32, time_s: f64) -> Result<(), f64> {
         let o = &self.opts.sphere;
-        let mut tracked: Vec<Option<Circle>> = self
+        let mut tracked: Vec<Option<(Circle, f64)>> = self
             .spheres
             .iter()
             .map(|s| {
@@ -632,7 +635,14 @@ impl Measurer {
                     center: s.last.center + s.velocity,
                     ..s.last
                 };
-                sphere::track(planes, &predicted, o)
+                // (The median: a frame whose free fit a sticker at the limb
+                // pulled does not shift the size of the next ones.)
+                let size = (!s.radii.is_empty()).then(|| {
+                    let mut r: Vec<f64> = s.radii.iter().copied().collect();
+                    let mid = r.len() / 2;
+                    *r.select_nth_unstable_by(mid, f64::total_cmp).1
+                });
+                sphere::track_sized(planes, &predicted, size, o)
             })
             .collect();
         let need_full = self.spheres.is_empty()
@@ -650,7 +660,7 @@ impl Measurer {
                             (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius
                         });
                         match near {
-                            Some(k) if tracked[k].is_none() => tracked[k] = Some(c),
+                            Some(k) if tracked[k].is_none() => tracked[k] = Some((c, c.radius)),
                             Some(_) => {}
                             None => {
                                 self.spheres.push(SphereState {
@@ -663,9 +673,10 @@ impl Measurer {
                                     missing: 0,
                                     model: None,
                                     blob_range: (usize::MAX, 0),
+                                    radii: VecDeque::new(),
                                 });
                                 self.next_id += 1;
-                                tracked.push(Some(c));
+                                tracked.push(Some((c, c.radius)));
                             }
                         }
                     }
@@ -678,7 +689,11 @@ impl Measurer {
         }
         for (s, c) in self.spheres.iter_mut().zip(tracked) {
             let circle = match c {
-                Some(c) => {
+                Some((c, free)) => {
+                    s.radii.push_back(free);
+                    while s.radii.len() > 2 * self.opts.window {
+                        s.radii.pop_front();
+                    }
                     if s.missing == 0 && !s.history.is_empty() {
                         s.velocity = c.center - s.last.center;
                     }

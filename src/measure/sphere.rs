@@ -636,14 +636,20 @@ pub fn refine_from<L: Luma>(
     // moves and scatters (a guess off by more than the band, e.g. one whose
     // dark limb had no Hough edges, converges over two or three).
     c = refine_once(luma, c.center, c.radius, band, Pass::Wide, opts)?;
-    for _ in 0..3 {
-        let next = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts)?;
+    let mut precise = None;
+    for _ in 0..4 {
+        let Some(next) = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts) else {
+            break;
+        };
+        precise = Some(next);
         let moved = (next.center - c.center).length() + (next.radius - c.radius).abs();
         c = next;
-        if c.rms <= opts.rms_limit(c.edge_sigma) || moved < 0.25 {
+        if moved < 0.1 {
             break;
         }
     }
+    // (A wide pass alone is not a result.)
+    precise?;
     Some(c)
 }
 
@@ -833,7 +839,8 @@ fn fit_outline(
     precise: bool,
 ) -> Option<(Circle, Vec<DVec2>)> {
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    let (fit, keep) = trimmed(pts, min_pts, fit_circle, residual)?;
+    let start = consensus_circle(pts);
+    let (fit, keep) = trimmed(pts, start, min_pts, fit_circle, residual)?;
     let predicted = edge_sigma(&keep, contrast, sigma);
     let mut circle = Circle {
         center: fit.0,
@@ -843,7 +850,7 @@ fn fit_outline(
         edge_sigma: predicted,
     };
     if precise && circle.rms > opts.rms_limit(predicted) {
-        if let Some((e, ekeep)) = trimmed(pts, min_pts, fit_ellipse, Ellipse::distance) {
+        if let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance) {
             let erms = rms_of(pts, &ekeep, |p| e.distance(p));
             let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
             // Near round: a sphere 45° off the axis of a pinhole lens
@@ -866,18 +873,74 @@ fn fit_outline(
     Some((circle, inliers.collect()))
 }
 
-/// Robust fit: fit all points, then repeatedly drop those farther than
-/// three robust σ (1.4826 × the median absolute residual, at least 0.5 px)
-/// and refit, until the inlier set stops changing (at most 6 rounds).
-/// Returns the model and which points are inliers.
+/// The points within 1 px of the circle through three of them that most
+/// points agree with (64 triples spread around the ray order, so each spans
+/// the visible arc): a start that strong edges inside the limb (bright
+/// stickers on a dark limb, a neighbour) cannot drag, as they drag a least
+/// squares fit of all points when half the limb has no contrast. `None` if
+/// no triple gathers a third of the points.
+fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
+    let n = pts.len();
+    if n < 9 {
+        return None;
+    }
+    let (mut best, mut best_count) = (None, n / 3);
+    for k in 0..64usize {
+        let a = (k * 7919) % n;
+        let b = (a + n / 3 + k % 5) % n;
+        let c = (a + 2 * n / 3 - k % 7) % n;
+        let Some((center, r)) = circle_through(pts[a], pts[b], pts[c]) else {
+            continue;
+        };
+        let count = pts
+            .iter()
+            .filter(|p| ((**p - center).length() - r).abs() <= 1.0)
+            .count();
+        if count > best_count {
+            best_count = count;
+            best = Some((center, r));
+        }
+    }
+    let (center, r) = best?;
+    Some(
+        pts.iter()
+            .map(|p| ((*p - center).length() - r).abs() <= 1.0)
+            .collect(),
+    )
+}
+
+/// The circle through three points, if they are not collinear.
+fn circle_through(a: DVec2, b: DVec2, c: DVec2) -> Option<(DVec2, f64)> {
+    let (ab, ac) = (b - a, c - a);
+    let d = 2.0 * ab.perp_dot(ac);
+    if d.abs() < 1e-9 {
+        return None;
+    }
+    let (l1, l2) = (ab.length_squared(), ac.length_squared());
+    let o = DVec2::new(ac.y * l1 - ab.y * l2, ab.x * l2 - ac.x * l1) / d;
+    Some((a + o, o.length()))
+}
+
+/// Robust fit: fit the points of `start` (all if `None`), then repeatedly
+/// drop those farther than three robust σ (1.4826 × the median absolute
+/// residual, at least 0.5 px) and refit, until the inlier set stops
+/// changing (at most 6 rounds). Returns the model and which points are
+/// inliers.
 fn trimmed<M>(
     pts: &[DVec2],
+    start: Option<Vec<bool>>,
     min_pts: usize,
     fit: impl Fn(&[DVec2]) -> Option<M>,
     residual: impl Fn(&M, DVec2) -> f64,
 ) -> Option<(M, Vec<bool>)> {
-    let mut keep = vec![true; pts.len()];
-    let mut model = fit(pts)?;
+    let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
+    let first: Vec<DVec2> = pts
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect();
+    let mut model = fit(&first)?;
     for _ in 0..6 {
         let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
         let mut abs: Vec<f64> = res
@@ -1362,6 +1425,95 @@ pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Opt
         && (c.radius - predicted.radius).abs() < 0.15 * predicted.radius + 1.0
         && (c.center - predicted.center).length() < 0.5 * predicted.radius;
     ok.then_some(c)
+}
+
+/// [`track`], then, when only part of the limb is seen (support below
+/// 0.9: a limb too dark against the background on one side, a neighbour,
+/// the frame edge), the centre refitted with the radius held at
+/// `radius_px`, the sphere's radius from earlier frames. On a partial arc
+/// the centre and radius of a free fit trade off (measured on a half-seen
+/// bead: the centre jittered by 0.5 px from frame to frame with the radius
+/// by 0.6 px, in step); the sphere's size does not change between frames.
+/// Returns the refined circle (radius `radius_px`, or the free fit when
+/// the limb is well seen) and the free fit's radius.
+pub fn track_sized<L: Luma>(
+    luma: &L,
+    predicted: &Circle,
+    radius_px: Option<f64>,
+    opts: &SphereOptions,
+) -> Option<(Circle, f64)> {
+    let c = track(luma, predicted, opts)?;
+    let free = c.radius;
+    let Some(r) = radius_px.filter(|r| (r - free).abs() < 0.1 * free + 1.0) else {
+        return Some((c, free));
+    };
+    if c.support >= 0.9 {
+        return Some((c, free));
+    }
+    let Some(pts) = limb_points(luma, &c, opts) else {
+        return Some((c, free));
+    };
+    match fit_center_at_radius(&pts, r, c.center) {
+        Some(center) => Some((
+            Circle {
+                center,
+                radius: r,
+                ..c
+            },
+            free,
+        )),
+        None => Some((c, free)),
+    }
+}
+
+/// The centre of the circle of radius `r` through points, by Gauss–Newton
+/// on Σ(|p − c| − r)² from `start`, points farther than three robust σ
+/// (at least 0.5 px) dropped after the first solve.
+fn fit_center_at_radius(pts: &[DVec2], r: f64, start: DVec2) -> Option<DVec2> {
+    let mut c = start;
+    let mut keep: Vec<bool> = vec![true; pts.len()];
+    for round in 0..3 {
+        for _ in 0..8 {
+            let (mut aa, mut ab, mut bb, mut ra, mut rb) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (p, _) in pts.iter().zip(&keep).filter(|(_, k)| **k) {
+                let d = *p - c;
+                let len = d.length().max(1e-12);
+                let res = len - r;
+                let (ja, jb) = (-d.x / len, -d.y / len);
+                (aa, ab, bb) = (aa + ja * ja, ab + ja * jb, bb + jb * jb);
+                (ra, rb) = (ra + ja * res, rb + jb * res);
+            }
+            let det = aa * bb - ab * ab;
+            if det.abs() < 1e-12 {
+                return None;
+            }
+            let delta = DVec2::new(-(bb * ra - ab * rb) / det, -(aa * rb - ab * ra) / det);
+            c += delta;
+            if delta.length() < 1e-6 {
+                break;
+            }
+        }
+        if round == 2 {
+            break;
+        }
+        let mut abs: Vec<f64> = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| ((*p - c).length() - r).abs())
+            .collect();
+        if abs.len() < 6 {
+            return None;
+        }
+        let mid = abs.len() / 2;
+        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let cut = (3.0 * 1.4826 * mad).max(0.5);
+        keep = pts
+            .iter()
+            .map(|p| ((*p - c).length() - r).abs() <= cut)
+            .collect();
+    }
+    c.is_finite().then_some(c)
 }
 
 #[cfg(test)]

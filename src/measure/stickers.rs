@@ -300,7 +300,7 @@ pub fn mask(
                     DVec3::Z
                 };
                 if let Some(c) = model.classify(rgb, n) {
-                    span[i] = c.saturating_add(1);
+                    span[i] = if c >= markers::WHITISH { c } else { c + 1 };
                 }
             };
             match planes.row_rgb(v, ua as usize, ub as usize + 1) {
@@ -316,6 +316,7 @@ pub fn mask(
                 }
             }
         }
+        settle_whitish(&mut m, bw, bh);
         return (u0 as usize, v0 as usize, bw, bh, m);
     }
     let tests: Vec<Test> = colors(opts)
@@ -343,6 +344,39 @@ pub fn mask(
         }
     }
     (u0 as usize, v0 as usize, bw, bh, m)
+}
+
+/// Whitish pixels (see [`markers::WHITISH`]) whose four neighbours are all
+/// whitish or blind are a highlight's core and become blind; the rest (the
+/// one- or two-pixel blend ring around a sticker) are surface.
+fn settle_whitish(m: &mut [u8], w: usize, h: usize) {
+    use markers::{BLIND, WHITISH};
+    if !m.contains(&WHITISH) {
+        return;
+    }
+    let dark = |x: u8| x == WHITISH || x == BLIND;
+    let core: Vec<usize> = (0..m.len())
+        .filter(|&i| {
+            let (u, v) = (i % w, i / w);
+            m[i] == WHITISH
+                && u > 0
+                && v > 0
+                && u + 1 < w
+                && v + 1 < h
+                && dark(m[i - 1])
+                && dark(m[i + 1])
+                && dark(m[i - w])
+                && dark(m[i + w])
+        })
+        .collect();
+    for x in m.iter_mut() {
+        if *x == WHITISH {
+            *x = 0;
+        }
+    }
+    for i in core {
+        m[i] = BLIND;
+    }
 }
 
 /// A horizontal run of set mask pixels: row `v`, columns `u0..u1` (mask
@@ -473,7 +507,7 @@ pub fn stickers_lifted(
     let nclass = classes
         .iter()
         .copied()
-        .filter(|&c| c != markers::BLIND)
+        .filter(|&c| c < markers::WHITISH)
         .max()
         .unwrap_or(0);
     let blind: Vec<bool> = classes.iter().map(|&x| x == markers::BLIND).collect();
@@ -538,9 +572,10 @@ fn class_blobs(
         let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
         let (fu, fv) = (u0 + run.u0, v0 + run.v);
         let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
-        // Blind pixels next to the run (8-neighbours, rows above and below).
-        let (c0, c1) = (run.u0.saturating_sub(1), (run.u1 + 1).min(w));
-        let unseen = (run.v.saturating_sub(1)..(run.v + 2).min(h))
+        // Blind pixels within 2 px of the run (a highlight's core sits past
+        // the blend ring at the sticker's edge).
+        let (c0, c1) = (run.u0.saturating_sub(2), (run.u1 + 2).min(w));
+        let unseen = (run.v.saturating_sub(2)..(run.v + 3).min(h))
             .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
         if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
             a.limb = true;
