@@ -28,13 +28,16 @@ mod exit {
     pub const OUTPUT: u8 = 5;
     /// `verify`: the scene's tolerance was exceeded.
     pub const TOLERANCE: u8 = 6;
+    /// `measure`: no window of any sphere gave omega (rows written stay written).
+    pub const NO_OMEGA: u8 = 7;
     /// A bug in spinbench (an internal panic), reported in one line.
     pub const INTERNAL: i32 = 70;
 }
 
 const EXIT_HELP: &str = "Exit codes: 0 success; 2 usage error or flag out of range; 3 bad scene file; \
 4 unreadable input frames (missing, truncated, mixed sizes or bit depths, empty folder); 5 output not writable; \
-6 verify tolerance exceeded; 70 internal error (a bug: please report it).";
+6 verify tolerance exceeded; 7 measure gave no omega in any window (its rows are written); \
+70 internal error (a bug: please report it).";
 
 /// The embedded default scene (the paper's calibration rig).
 const DEFAULT_SCENE: &str = include_str!("../scenes/calibration_motor.toml");
@@ -297,6 +300,11 @@ fn run_measure(
         None => Box::new(BufWriter::new(std::io::stdout())),
     };
     let write_err = |e: std::io::Error| {
+        // A closed standard output (`measure ... | head`) is the reader's
+        // choice, not an error.
+        if out.is_none() && e.kind() == std::io::ErrorKind::BrokenPipe {
+            return ExitCode::SUCCESS;
+        }
         let name = out
             .as_ref()
             .map(|p| p.display().to_string())
@@ -311,6 +319,7 @@ fn run_measure(
         pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let mut measurer: Option<Measurer> = None;
+    let mut tally = Tally::default();
     for (i, path) in files.iter().enumerate() {
         let frame = match Frame::load(path, i as u32, i as f64 / fps) {
             Ok(f) => f,
@@ -353,6 +362,7 @@ fn run_measure(
         }
         // Each row is written and flushed as soon as it exists.
         for r in rows {
+            tally.add(&r);
             if let Err(e) = writeln!(sink, "{}", r.csv_row()).and_then(|_| sink.flush()) {
                 return write_err(e);
             }
@@ -361,13 +371,67 @@ fn run_measure(
     }
     if let Some(m) = &measurer {
         for r in m.finish() {
+            tally.add(&r);
             if let Err(e) = writeln!(sink, "{}", r.csv_row()).and_then(|_| sink.flush()) {
                 return write_err(e);
             }
         }
     }
     pb.finish_and_clear();
+    if let Some(m) = &measurer {
+        let learned = m.markers_learned();
+        if !learned.is_empty() {
+            let mut kinds: Vec<&str> = learned.iter().map(|(_, d)| d.as_str()).collect();
+            kinds.dedup();
+            let per = m
+                .stickers_per_frame()
+                .map(|(lo, hi)| format!(", {lo}-{hi} blobs per sphere and frame"))
+                .unwrap_or_default();
+            eprintln!("markers: {}{per}", kinds.join("; "));
+        }
+    }
+    eprintln!("{}", tally.summary(files.len()));
+    if tally.ok == 0 {
+        return ExitCode::from(exit::NO_OMEGA);
+    }
     ExitCode::SUCCESS
+}
+
+/// Rows of a measurement counted by outcome, for the closing stderr line.
+#[derive(Default)]
+struct Tally {
+    spheres: std::collections::BTreeSet<usize>,
+    ok: usize,
+    failed: std::collections::BTreeMap<&'static str, usize>,
+}
+
+impl Tally {
+    fn add(&mut self, r: &spinbench::measure::WindowResult) {
+        if let Some(s) = r.sphere {
+            self.spheres.insert(s);
+        }
+        match &r.outcome {
+            Ok(_) => self.ok += 1,
+            Err(f) => *self.failed.entry(f.name()).or_default() += 1,
+        }
+    }
+
+    fn summary(&self, frames: usize) -> String {
+        let failed: usize = self.failed.values().sum();
+        let mut by: Vec<(&&str, &usize)> = self.failed.iter().collect();
+        by.sort_by(|a, b| b.1.cmp(a.1));
+        let reasons: Vec<String> = by.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        format!(
+            "measured {frames} frames: {} spheres, {} windows ok, {failed} failed{}",
+            self.spheres.len(),
+            self.ok,
+            if reasons.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", reasons.join(", "))
+            }
+        )
+    }
 }
 
 fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCode {

@@ -1,6 +1,7 @@
 //! spinbench's one integration-test binary, built from modules (after ripgrep).
 
 mod cli;
+mod foreign;
 mod formats;
 mod fuzz;
 mod helpers;

@@ -173,6 +173,9 @@ pub enum ClassKind {
     Color {
         /// Chromaticity (see the module docs).
         chroma: [f32; 2],
+        /// The hue asked for (unit direction in the chromaticity plane): a
+        /// pixel's own hue must lie within 45° of it, as in learning.
+        hue: [f32; 2],
     },
     /// Darker than the shading: pixels whose luminance over the shading is
     /// below `threshold` (half-way from 1 to the class's median ratio).
@@ -295,8 +298,12 @@ impl SurfaceModel {
         let mut highlight = false;
         for (k, cl) in self.classes.iter().enumerate() {
             match cl.kind {
-                ClassKind::Color { chroma } => {
-                    if !chroma_ok || ds2 <= depart2 {
+                ClassKind::Color { chroma, hue } => {
+                    if !chroma_ok
+                        || ds2 <= depart2
+                        || c.dot(glam::Vec2::from(hue))
+                            <= std::f32::consts::FRAC_1_SQRT_2 * c.length()
+                    {
                         continue;
                     }
                     let cm = glam::Vec2::from(chroma);
@@ -454,6 +461,11 @@ pub fn learn(
     if samples.len() < 4 * min_class_px.max(8) {
         return None;
     }
+    // A class needs at least the pixels of the smallest blob, and 0.2 % of
+    // the disk: a sticker 1/20 of the sphere's diameter across covers
+    // 0.25 % of it; scattered blend pixels at edges of other colours are
+    // fewer than that.
+    let min_class_px = min_class_px.max(samples.len() / 500);
     // 2. Noise: neighbour differences (σ√2 each); marks' edges are few.
     let noise = (1.4826 * median(&mut diffs) / std::f32::consts::SQRT_2).max(0.25);
     // 3. Shading, robustly: marks, highlights and texture are outliers.
@@ -539,7 +551,10 @@ pub fn learn(
         let mut cy: Vec<f32> = cand.iter().map(|c| c.y).collect();
         let cm = [median(&mut cx), median(&mut cy)];
         Some(MarkerClass {
-            kind: ClassKind::Color { chroma: cm },
+            kind: ClassKind::Color {
+                chroma: cm,
+                hue: hue.into(),
+            },
             label,
             pixels: cand.len() * stride * stride,
         })
@@ -603,7 +618,7 @@ pub fn learn(
                             (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
                         let hue = glam::Vec2::new(t.cos(), t.sin());
                         if found.iter().any(|f| match f.kind {
-                            ClassKind::Color { chroma } => {
+                            ClassKind::Color { chroma, .. } => {
                                 glam::Vec2::from(chroma).normalize_or_zero().dot(hue) > 0.7
                             }
                             _ => false,
@@ -611,8 +626,17 @@ pub fn learn(
                             continue;
                         }
                         if let Some(mut c) = color_class(hue, String::new()) {
-                            if let ClassKind::Color { chroma } = c.kind {
-                                c.label = hue_name(glam::Vec2::from(chroma)).into();
+                            if let ClassKind::Color { chroma, .. } = c.kind {
+                                // The surface's own hue, less saturated, is
+                                // the surface under white light (a specular
+                                // highlight), not a mark.
+                                let cm = glam::Vec2::from(chroma);
+                                let toward_white = cm.length() < cs.length()
+                                    && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;
+                                if toward_white {
+                                    continue;
+                                }
+                                c.label = hue_name(cm).into();
                             }
                             found.push(c);
                         }

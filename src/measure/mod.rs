@@ -390,8 +390,6 @@ struct SphereState {
     missing: u32,
     /// The sphere's surface and marker classes, once learned.
     model: Option<markers::SurfaceModel>,
-    /// Fewest and most stickers seen in a frame.
-    blob_range: (usize, usize),
     /// Free-fit radii of the latest frames (at most 2 windows), pixels: the
     /// sphere's size for frames that see only part of its limb.
     radii: VecDeque<f64>,
@@ -406,6 +404,10 @@ pub struct Measurer {
     frames_seen: usize,
     /// The first frame's size and bit depth.
     size: Option<((u32, u32), u8)>,
+    /// Marker classes learned, per sphere id, in the order learned.
+    learned: Vec<(usize, String)>,
+    /// Fewest and most stickers seen on a sphere in one frame.
+    blob_range: Option<(usize, usize)>,
 }
 
 /// Errors that stop a measurement (as opposed to per-window failures).
@@ -494,12 +496,26 @@ impl Measurer {
             next_id: 0,
             frames_seen: 0,
             size: None,
+            learned: Vec::new(),
+            blob_range: None,
         })
     }
 
     /// The options.
     pub fn options(&self) -> &MeasureOptions {
         &self.opts
+    }
+
+    /// The marker classes learned so far, per sphere id (one entry per
+    /// sphere, made the frame its model was learned), e.g. `(0, "red + dark")`.
+    pub fn markers_learned(&self) -> &[(usize, String)] {
+        &self.learned
+    }
+
+    /// Fewest and most stickers found on one sphere in one frame, over the
+    /// frames where its markers were known.
+    pub fn stickers_per_frame(&self) -> Option<(usize, usize)> {
+        self.blob_range
     }
 
     /// Frames of observations held (summed over spheres): bounded by
@@ -672,7 +688,6 @@ impl Measurer {
                                     next_track: 0,
                                     missing: 0,
                                     model: None,
-                                    blob_range: (usize::MAX, 0),
                                     radii: VecDeque::new(),
                                 });
                                 self.next_id += 1;
@@ -733,6 +748,8 @@ impl Measurer {
     /// previous frame's.
     fn observe(&mut self, s: usize, planes: &Image, index: u32, dt: f64) {
         let opts = &self.opts;
+        let learned = &mut self.learned;
+        let range = &mut self.blob_range;
         let st = &mut self.spheres[s];
         let n = st.history.len();
         let Some(cur) = st.history.back_mut() else {
@@ -755,16 +772,17 @@ impl Measurer {
         if st.model.is_none() && opts.stickers.rule == stickers::ColorRule::Surface {
             st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
                 .filter(|m| !m.classes.is_empty());
+            if let Some(m) = &st.model {
+                learned.push((st.id, m.describe()));
+            }
         }
         let all =
             stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
         cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
         cur.no_markers = opts.stickers.rule == stickers::ColorRule::Surface && st.model.is_none();
         if !cur.no_markers {
-            st.blob_range = (
-                st.blob_range.0.min(all.len()),
-                st.blob_range.1.max(all.len()),
-            );
+            let (lo, hi) = range.unwrap_or((usize::MAX, 0));
+            *range = Some((lo.min(all.len()), hi.max(all.len())));
         }
         // Link to the previous frame (if it is the previous frame index).
         let prev: Option<Vec<(usize, DVec3, u8)>> = if n >= 2 {
