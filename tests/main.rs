@@ -5,6 +5,7 @@ mod foreign;
 mod formats;
 mod fuzz;
 mod helpers;
+mod markers;
 mod measure_roundtrip;
 mod render_roundtrip;
 mod scenes;

@@ -220,6 +220,9 @@ pub struct SurfaceModel {
     pub classes: Vec<MarkerClass>,
     /// Disk pixels of the learning frame.
     pub pixels: usize,
+    /// Luminance below which no class can be told from the surface (see
+    /// `chroma_floor`), 8-bit units; set once the classes are learned.
+    pub floor: f32,
 }
 
 /// Basis of the shading model at normal `n`.
@@ -249,9 +252,29 @@ impl SurfaceModel {
 
     /// Smallest luminance at which a pixel's chromaticity is trusted, 8-bit
     /// units: 8 noise σ (its chromaticity noise σ/(√3 Y) is then below 0.07,
-    /// a fifth of a saturated colour's distance from grey), at least 3.
+    /// a fifth of a saturated colour's distance from grey), at least 3; and
+    /// with colour classes, where that noise is below an eighth of the
+    /// distance between the surface and the nearest class (so that the 4 σ
+    /// departure test can still see a marker pixel half-way there). Below
+    /// it a marker cannot be told from the surface: its pixels are blind,
+    /// not surface, so a sticker fading into a dark limb counts as cut
+    /// rather than as a smaller sticker.
     fn chroma_floor(&self) -> f32 {
-        (8.0 * self.noise).max(3.0)
+        let cs = glam::Vec2::from(self.chroma);
+        let sep = self
+            .classes
+            .iter()
+            .filter_map(|c| match c.kind {
+                ClassKind::Color { chroma, .. } => Some((glam::Vec2::from(chroma) - cs).length()),
+                _ => None,
+            })
+            .fold(f32::INFINITY, f32::min);
+        let by_sep = if sep.is_finite() {
+            8.0 * self.noise / (3f32.sqrt() * sep.max(1e-3))
+        } else {
+            0.0
+        };
+        (8.0 * self.noise).max(3.0).max(by_sep)
     }
 
     /// Whether the model needs the shading per pixel (a dark or bright class).
@@ -278,14 +301,14 @@ impl SurfaceModel {
     #[inline]
     pub fn classify(&self, rgb: [f32; 3], n: DVec3) -> Option<u8> {
         let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
-        let floor = self.chroma_floor();
+        let floor = self.floor;
         if y <= floor && !self.needs_shading() {
             return Some(BLIND);
         }
         let mut best: Option<(u8, f32)> = None;
         let c = chroma_of(rgb);
         let cs = glam::Vec2::from(self.chroma);
-        let chroma_ok = y > self.chroma_floor();
+        let chroma_ok = y > floor;
         let noise_c = self.noise / (3f32.sqrt() * y.max(1.0));
         let depart2 = 16.0 * (self.chroma_sigma.powi(2) + noise_c.powi(2));
         let ds2 = (c - cs).length_squared();
@@ -506,6 +529,7 @@ pub fn learn(
         ratio_sigma: 0.0,
         classes: Vec::new(),
         pixels: samples.len() * stride * stride,
+        floor: 0.0,
     };
     let ratios: Vec<f32> = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
     model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
@@ -610,36 +634,56 @@ pub fn learn(
                         bins[hue_bin(*c)] += 1;
                     }
                 }
+                // Peaks (the largest bin within ±2 bins, 30° of hue), the
+                // largest first; a peak within 45° of a class already found
+                // is the same colour (its edge blend, say).
+                let mut order: Vec<usize> = (0..24)
+                    .filter(|&b| {
+                        bins[b] >= min_class_px
+                            && (1..=2).all(|d| {
+                                bins[b] >= bins[(b + 24 - d) % 24] && bins[b] > bins[(b + d) % 24]
+                            })
+                    })
+                    .collect();
+                order.sort_by(|x, y| bins[*y].cmp(&bins[*x]));
                 let mut found: Vec<MarkerClass> = Vec::new();
-                for b in 0..24 {
-                    let (l, r) = (bins[(b + 23) % 24], bins[(b + 1) % 24]);
-                    if bins[b] >= min_class_px && bins[b] >= l && bins[b] > r {
-                        let t =
-                            (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
-                        let hue = glam::Vec2::new(t.cos(), t.sin());
-                        if found.iter().any(|f| match f.kind {
-                            ClassKind::Color { chroma, .. } => {
-                                glam::Vec2::from(chroma).normalize_or_zero().dot(hue) > 0.7
-                            }
-                            _ => false,
-                        }) {
-                            continue;
-                        }
-                        if let Some(mut c) = color_class(hue, String::new()) {
-                            if let ClassKind::Color { chroma, .. } = c.kind {
-                                // The surface's own hue, less saturated, is
-                                // the surface under white light (a specular
-                                // highlight), not a mark.
-                                let cm = glam::Vec2::from(chroma);
-                                let toward_white = cm.length() < cs.length()
-                                    && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;
-                                if toward_white {
-                                    continue;
+                let mut hues: Vec<glam::Vec2> = Vec::new();
+                for b in order {
+                    let t = (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
+                    let hue = glam::Vec2::new(t.cos(), t.sin());
+                    if hues
+                        .iter()
+                        .any(|h| h.dot(hue) > std::f32::consts::FRAC_1_SQRT_2)
+                    {
+                        continue;
+                    }
+                    hues.push(hue);
+                    if let Some(mut c) = color_class(hue, String::new()) {
+                        if let ClassKind::Color { chroma, .. } = c.kind {
+                            // The surface's own hue, less saturated, is the
+                            // surface under white light (a specular
+                            // highlight), not a mark.
+                            let cm = glam::Vec2::from(chroma);
+                            let toward_white = cm.length() < cs.length()
+                                && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;
+                            // Between the surface and a class found
+                            // before: the blend at that class's edge (red
+                            // on green blends to yellow), not a mark.
+                            let blend = found.iter().any(|f| match f.kind {
+                                ClassKind::Color { chroma: ck, .. } => {
+                                    let d = glam::Vec2::from(ck) - cs;
+                                    let t = ((cm - cs).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+                                    let off = (cm - (cs + t * d)).length();
+                                    off < (4.0 * model.chroma_sigma).max(0.15 * d.length())
                                 }
-                                c.label = hue_name(cm).into();
+                                _ => false,
+                            });
+                            if toward_white || blend {
+                                continue;
                             }
-                            found.push(c);
+                            c.label = hue_name(cm).into();
                         }
+                        found.push(c);
                     }
                 }
                 if found.is_empty() {
@@ -655,6 +699,7 @@ pub fn learn(
             }
         }
     }
+    model.floor = model.chroma_floor();
     Some(model)
 }
 

@@ -1,0 +1,182 @@
+//! Markers of any look, on spheres of any colour, under any light: the
+//! default measurement (markers `auto`, learned from the sphere's own
+//! surface) must find them without being told their colour. Our renderer
+//! is one camera among many: nothing here uses the colours the measurement
+//! once had presets for.
+
+use proptest::prelude::*;
+use spinbench::measure::markers::Marker;
+use spinbench::measure::{Failure, MeasureOptions, Method};
+use spinbench::scene::Scene;
+use spinbench::sweep::compare::{Compared, median, verify};
+
+use crate::helpers::scene;
+
+/// HSV (hue in degrees, saturation and value 0–1) to linear RGB 0–1.
+fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
+    let h = h.rem_euclid(360.0) / 60.0;
+    let c = v * s;
+    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r + m, g + m, b + m]
+}
+
+/// A look: sphere colour, marker colour, light direction and levels.
+#[derive(Debug, Clone)]
+struct Look {
+    sphere: [f64; 3],
+    marker: [f64; 3],
+    light: [f64; 3],
+    ambient: f64,
+    background: f64,
+}
+
+fn look_scene(look: &Look, polar: f64, speed: f64, seed: u64) -> Scene {
+    let f = |c: [f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", c[0], c[1], c[2]);
+    scene(&format!(
+        "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = 240\nheight = 200\nmm_per_px = 0.25\n\
+         fps = 500\nframes = 9\n[light]\nambient = {:.3}\n[[light.directional]]\ndirection = {}\n\
+         intensity = {:.3}\n[background]\ncolor = {:.3}\n\
+         [[spheres]]\ndiameter_mm = 36\nposition_mm = [1.5, -2.0, 0]\norientation = {{ random = true }}\n\
+         spin = {{ polar_deg = {polar}, azimuth_deg = 40, deg_per_frame = {speed} }}\n\
+         [spheres.material]\nalbedo = {}\n\
+         [[spheres.stickers]]\ncount = 20\nlayout = \"fibonacci\"\ndiameter_mm = 4.5\ncolor = {}\n\
+         [sensor]\nsupersampling = 2\nread_noise_dn = 2\nseed = {seed}\n",
+        look.ambient,
+        f(look.light),
+        1.0 - look.ambient,
+        look.background,
+        f(look.sphere),
+        f(look.marker),
+    ))
+}
+
+fn run(s: &Scene, markers: Vec<Marker>) -> Vec<Compared> {
+    let mut o = MeasureOptions::new(s.camera.fps);
+    o.method = Method::Auto;
+    o.stickers.markers = markers;
+    verify(s, o, |_, _| {}).unwrap()
+}
+
+fn medians(c: &[Compared]) -> (f64, f64, usize) {
+    let s: Vec<f64> = c
+        .iter()
+        .filter_map(|x| x.speed_error.map(f64::abs))
+        .collect();
+    let a: Vec<f64> = c.iter().filter_map(|x| x.axis_error).collect();
+    (
+        median(&s).unwrap_or(f64::INFINITY),
+        median(&a).unwrap_or(f64::INFINITY).to_degrees(),
+        s.len(),
+    )
+}
+
+/// Looks: coloured marks at least 60° of hue from a sphere of any hue and
+/// saturation up to 0.6; black marks on a light sphere; white marks on a
+/// dark one. The light comes from anywhere in front.
+fn any_look() -> impl Strategy<Value = Look> {
+    (
+        0usize..3,
+        0.0f64..360.0,
+        0.0f64..0.6,
+        60.0f64..300.0,
+        0.6f64..1.0,
+        (-0.8f64..0.8, -0.8f64..0.8),
+        0.15f64..0.4,
+        0.02f64..0.12,
+    )
+        .prop_map(|(kind, hue, sat, offset, msat, (lx, ly), ambient, bg)| {
+            let light = [lx, ly, 1.0];
+            match kind {
+                // Coloured marks.
+                0 => Look {
+                    sphere: hsv(hue, sat, 0.85),
+                    marker: hsv(hue + offset, msat, 0.8),
+                    light,
+                    ambient,
+                    background: bg,
+                },
+                // Black dots.
+                1 => Look {
+                    sphere: hsv(hue, sat, 0.85),
+                    marker: [0.04, 0.04, 0.04],
+                    light,
+                    ambient,
+                    background: bg,
+                },
+                // White dots on a dark ball.
+                _ => Look {
+                    sphere: hsv(hue, sat * 0.5, 0.3),
+                    marker: [0.95, 0.95, 0.95],
+                    light,
+                    ambient,
+                    background: 0.5 * bg,
+                },
+            }
+        })
+}
+
+proptest! {
+    // 12 seeded cases in CI; PROPTEST_CASES=200 to fuzz longer.
+    #![proptest_config(crate::helpers::proptest_config(12, 20261216))]
+
+    /// The default (auto) finds the markers and measures ω within 3 % and
+    /// 3° (median over the windows), or within 1 % and 2° of what the same
+    /// geometry gives with green stickers on a white ball told by name (a
+    /// few sticker layouts at some axes are hard whatever their colour:
+    /// seed 18 at 10° from the optical axis gives 3.0° for both; the worst
+    /// look of 600 cases, violet marks on a pink ball lit from below, 3.5°
+    /// against 1.8°).
+    #[test]
+    fn auto_markers_measure_any_look(
+        look in any_look(), polar in 0.0f64..80.0, speed in 5.0f64..10.0, seed in 0u64..1000
+    ) {
+        let s = look_scene(&look, polar, speed, seed);
+        let c = run(&s, vec![Marker::Auto]);
+        let (sp, ax, ok) = medians(&c);
+        prop_assert!(ok >= 3, "seed {seed} {look:?}: {ok} ok windows: {:?}",
+            c.iter().map(|x| x.result.outcome.as_ref().err().map(Failure::name)).collect::<Vec<_>>());
+        if !(sp < 0.03 && ax < 3.0) {
+            let preset = Look { sphere: [0.9; 3], marker: [0.08, 0.62, 0.12], ..look.clone() };
+            let named = Marker::parse("green").unwrap();
+            let (psp, pax, _) = medians(&run(&look_scene(&preset, polar, speed, seed), vec![named]));
+            prop_assert!(sp < psp + 0.01 && ax < pax + 2.0,
+                "seed {seed} {look:?}: {:.2} % {ax:.2} deg (preset {:.2} % {pax:.2} deg)", 100.0 * sp, 100.0 * psp);
+        }
+    }
+}
+
+#[test]
+fn a_marker_that_is_not_on_the_sphere_fails_as_no_markers() {
+    // Green marks on a white ball, looked for as red: every window fails,
+    // as no_markers, saying what was looked for.
+    let look = Look {
+        sphere: [0.9, 0.9, 0.9],
+        marker: [0.1, 0.7, 0.15],
+        light: [0.3, 0.4, 1.0],
+        ambient: 0.25,
+        background: 0.05,
+    };
+    let s = look_scene(&look, 30.0, 6.0, 5);
+    let c = run(&s, vec![Marker::parse("red").unwrap()]);
+    assert!(!c.is_empty());
+    for x in &c {
+        match &x.result.outcome {
+            Err(Failure::NoMarkers { looked_for }) => assert_eq!(looked_for, "red"),
+            other => panic!("{other:?}"),
+        }
+    }
+    // Told the right words, or nothing (auto), the same frames measure.
+    for m in [Marker::parse("green").unwrap(), Marker::Auto] {
+        let (sp, ax, ok) = medians(&run(&s, vec![m]));
+        assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{m:?}: {ok} {sp} {ax}");
+    }
+}
