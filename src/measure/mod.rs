@@ -147,6 +147,8 @@ pub enum Failure {
         best_support: f64,
         /// Required support.
         min_support: f64,
+        /// The best candidate refused in that frame and why, if any.
+        best: Option<sphere::Refused>,
     },
     /// Occurs when no frame of the window holds a sticker blob of at least
     /// the minimum area.
@@ -237,8 +239,14 @@ impl fmt::Display for Failure {
         match self {
             Failure::SphereNotFound {
                 frame,
+                best: Some(b),
+                ..
+            } => write!(f, "frame {frame}: sphere not found ({b})"),
+            Failure::SphereNotFound {
+                frame,
                 best_support,
                 min_support,
+                best: None,
             } => write!(
                 f,
                 "frame {frame}: sphere not found (limb support {best_support:.2} < {min_support:.2})"
@@ -321,10 +329,11 @@ pub struct WindowResult {
 }
 
 /// CSV header of `spinbench measure` (column names shared with `truth.csv`).
-pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status";
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status,detail";
 
 impl WindowResult {
-    /// One CSV row (no newline); ω fields empty on failure.
+    /// One CSV row (no newline); ω fields empty on failure, whose `detail`
+    /// says why with its numbers.
     pub fn csv_row(&self) -> String {
         let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
         let head = format!(
@@ -339,7 +348,7 @@ impl WindowResult {
         );
         match &self.outcome {
             Ok(e) => format!(
-                "{head},{:.9},{:.9},{:.9},{:.9},{},{:.6e},ok",
+                "{head},{:.9},{:.9},{:.9},{:.9},{},{:.6e},ok,",
                 e.omega.x,
                 e.omega.y,
                 e.omega.z,
@@ -347,7 +356,12 @@ impl WindowResult {
                 e.stickers,
                 e.residual
             ),
-            Err(f) => format!("{head},,,,,,,{}", f.name()),
+            // The failure's numbers in words (quoted: they hold commas).
+            Err(f) => format!(
+                "{head},,,,,,,{},\"{}\"",
+                f.name(),
+                f.to_string().replace('"', "\"\"")
+            ),
         }
     }
 }
@@ -371,6 +385,8 @@ struct FrameObs {
     index: u32,
     time_s: f64,
     circle: Result<Circle, f64>,
+    /// When the sphere was not found: the best candidate refused, if any.
+    refused: Option<sphere::Refused>,
     /// (track id, blob).
     blobs: Vec<(usize, Blob)>,
     largest_blob: usize,
@@ -570,7 +586,7 @@ impl Measurer {
         let circles = self.locate(&planes, frame.index, time_s);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
-            let best = circles.err().unwrap_or(0.0);
+            let (best_support, best) = circles.err().unwrap_or((0.0, None));
             out.push(WindowResult {
                 sphere: None,
                 frame_start: frame.index,
@@ -581,8 +597,9 @@ impl Measurer {
                 also: Vec::new(),
                 outcome: Err(Failure::SphereNotFound {
                     frame: frame.index,
-                    best_support: best,
+                    best_support,
                     min_support: self.opts.sphere.min_support,
+                    best,
                 }),
             });
         }
@@ -641,7 +658,12 @@ impl Measurer {
     /// Tracks known spheres, runs full detection when needed, and records
     /// each sphere's circle for this frame in its pending state. Returns the
     /// best support reached when nothing at all was found.
-    fn locate(&mut self, planes: &Image, index: u32, time_s: f64) -> Result<(), f64> {
+    fn locate(
+        &mut self,
+        planes: &Image,
+        index: u32,
+        time_s: f64,
+    ) -> Result<(), (f64, Option<sphere::Refused>)> {
         let o = &self.opts.sphere;
         let mut tracked: Vec<Option<(Circle, f64)>> = self
             .spheres
@@ -667,6 +689,7 @@ impl Measurer {
                 .frames_seen
                 .is_multiple_of(self.opts.redetect_every.max(1));
         let mut best_support = 0.0;
+        let mut refused: Option<sphere::Refused> = None;
         if need_full {
             match sphere::detect(planes, o) {
                 Ok(found) => {
@@ -697,8 +720,13 @@ impl Measurer {
                     }
                 }
                 Err(SphereError::NotFound {
-                    best_support: b, ..
-                }) => best_support = b,
+                    best_support: b,
+                    best,
+                    ..
+                }) => {
+                    best_support = b;
+                    refused = best;
+                }
                 Err(_) => {}
             }
         }
@@ -729,6 +757,7 @@ impl Measurer {
                 largest_blob: 0,
                 ambiguous: 0,
                 no_markers: false,
+                refused: if circle.is_err() { refused } else { None },
             });
             while s.history.len() > self.opts.window {
                 s.history.pop_front();
@@ -738,7 +767,7 @@ impl Measurer {
         let window = self.opts.window as u32;
         self.spheres.retain(|s| s.missing <= window);
         if self.spheres.is_empty() {
-            Err(best_support)
+            Err((best_support, refused))
         } else {
             Ok(())
         }
@@ -888,6 +917,7 @@ impl Measurer {
                 frame: miss.index,
                 best_support: miss.circle.err().unwrap_or(0.0),
                 min_support: o.sphere.min_support,
+                best: miss.refused,
             });
         }
         let seen: usize = h.iter().map(|f| f.blobs.len()).sum();

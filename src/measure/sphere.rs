@@ -99,6 +99,48 @@ pub struct Circle {
     pub edge_sigma: f64,
 }
 
+/// A circle refined at full resolution but refused, with the limits it
+/// was held to: what a user needs to see why a sphere was not accepted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Refused {
+    /// The refined circle.
+    pub circle: Circle,
+    /// Largest limb RMS accepted for it, pixels
+    /// ([`SphereOptions::rms_limit`] of its predicted edge scatter).
+    pub rms_limit: f64,
+    /// Smallest support accepted.
+    pub min_support: f64,
+    /// A larger circle it lies inside (then it is a sticker or highlight
+    /// on that sphere, not a sphere), centre and radius in pixels.
+    pub inside: Option<(DVec2, f64)>,
+}
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.circle;
+        write!(
+            f,
+            "best candidate at ({:.1}, {:.1}) r {:.1} px: ",
+            c.center.x, c.center.y, c.radius
+        )?;
+        if let Some((o, r)) = self.inside {
+            write!(
+                f,
+                "inside a larger outline at ({:.1}, {:.1}) r {r:.1} px whose limb scatters too much",
+                o.x, o.y
+            )
+        } else if c.support < self.min_support {
+            write!(f, "limb support {:.2} < {:.2}", c.support, self.min_support)
+        } else {
+            write!(
+                f,
+                "limb rms {:.2} px > limit {:.2} px",
+                c.rms, self.rms_limit
+            )
+        }
+    }
+}
+
 /// Why no sphere was found.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SphereError {
@@ -109,6 +151,9 @@ pub enum SphereError {
         best_support: f64,
         /// Required support.
         min_support: f64,
+        /// The best-supported candidate refined at full resolution, and the
+        /// limits it was held to, if there was one.
+        best: Option<Refused>,
     },
     /// Occurs when the image is too small for the radius range.
     ImageTooSmall {
@@ -122,9 +167,11 @@ pub enum SphereError {
 impl std::fmt::Display for SphereError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            SphereError::NotFound { best: Some(b), .. } => write!(f, "no sphere found ({b})"),
             SphereError::NotFound {
                 best_support,
                 min_support,
+                best: None,
             } => write!(
                 f,
                 "no sphere found (best limb support {best_support:.2}, need {min_support:.2})"
@@ -1286,6 +1333,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
     candidates.sort_by(|x, y| (y.3 * pyramid[y.0].0).total_cmp(&(x.3 * pyramid[x.0].0)));
     let mut found: Vec<Circle> = Vec::new();
     let mut best_support = 0.0f64;
+    let mut refused: Vec<Refused> = Vec::new();
     let mut judged: Vec<(DVec2, f64)> = Vec::new();
     for (k, a, b, r) in candidates {
         let (guess, gr) = (DVec2::new(full(k, a), full(k, b)), r * pyramid[k].0);
@@ -1371,10 +1419,11 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             continue;
         }
         best_support = best_support.max(c.support);
+        let limit = opts.rms_limit(c.edge_sigma);
         // A real limb is a clean circle; texture and sticker edges that
         // happen to fit one scatter by a pixel or more.
         if c.support >= opts.min_support
-            && c.rms <= opts.rms_limit(c.edge_sigma)
+            && c.rms <= limit
             && !found.iter().any(|f| covered(f, c.center, c.radius))
         {
             // A larger sphere explains smaller circles accepted before it.
@@ -1383,12 +1432,54 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             if found.len() >= opts.max_spheres {
                 break;
             }
+        } else if !found.iter().any(|f| covered(f, c.center, c.radius)) {
+            let r = Refused {
+                circle: c,
+                rms_limit: limit,
+                min_support: opts.min_support,
+                inside: None,
+            };
+            if refused
+                .iter()
+                .all(|x: &Refused| (x.circle.center - c.center).length() > 1.0)
+            {
+                refused.push(r);
+            }
         }
     }
+    // Never a sticker for a sphere: a small circle inside a larger outline
+    // that is well supported and nearly clean (within twice its limit: a
+    // limb half lost in the background, say) is a mark on that sphere.
+    let near_miss: Vec<Circle> = refused
+        .iter()
+        .filter(|x| x.circle.support >= opts.min_support && x.circle.rms <= 2.0 * x.rms_limit)
+        .map(|x| x.circle)
+        .collect();
+    let mut dropped: Vec<Refused> = Vec::new();
+    found.retain(|f| {
+        let outer = near_miss
+            .iter()
+            .find(|m| m.radius > 1.5 * f.radius && (m.center - f.center).length() < m.radius);
+        if let Some(m) = outer {
+            dropped.push(Refused {
+                circle: *f,
+                rms_limit: opts.rms_limit(f.edge_sigma),
+                min_support: opts.min_support,
+                inside: Some((m.center, m.radius)),
+            });
+        }
+        outer.is_none()
+    });
     if found.is_empty() {
+        let best = dropped.into_iter().next().or_else(|| {
+            refused
+                .into_iter()
+                .max_by(|a, b| a.circle.support.total_cmp(&b.circle.support))
+        });
         return Err(SphereError::NotFound {
             best_support,
             min_support: opts.min_support,
+            best,
         });
     }
     Ok(found)
@@ -1574,6 +1665,43 @@ mod tests {
                 c[0]
             );
             assert!((c[0].radius - 30.0).abs() < 0.05, "{method:?}: {:?}", c[0]);
+        }
+    }
+
+    #[test]
+    fn a_dot_inside_a_refused_outline_is_not_a_sphere() {
+        // A ball whose outline is bumpy (radius 40 ± 1 px, 7 lobes: limb rms
+        // 0.7 px, over the 0.6 px limit) with a bright dot of 10 px inside.
+        // The dot alone is a clean circle, but it is a mark on the ball.
+        let (w, h) = (130usize, 110usize);
+        let (cx, cy) = (63.0f64, 54.0f64);
+        let data = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f64 - cx, (i / w) as f64 - cy);
+                let r = 40.0 + (7.0 * v.atan2(u)).sin();
+                let (du, dv) = (u - 12.0, v + 6.0);
+                if du * du + dv * dv < 100.0 {
+                    250.0
+                } else if u * u + v * v < r * r {
+                    120.0
+                } else {
+                    30.0
+                }
+            })
+            .collect();
+        let p = Plane {
+            width: w,
+            height: h,
+            data,
+        };
+        match detect(&p, &SphereOptions::default()) {
+            Err(SphereError::NotFound { best: Some(b), .. }) => {
+                let (o, r) = b.inside.unwrap_or_else(|| panic!("{b:?}"));
+                assert!((o - DVec2::new(cx, cy)).length() < 1.0 && (r - 40.0).abs() < 1.0);
+                assert!(b.circle.radius < 25.0, "{b:?}");
+                assert!(b.to_string().contains("inside a larger outline"), "{b}");
+            }
+            other => panic!("{other:?}"),
         }
     }
 
