@@ -447,7 +447,7 @@ fn run_verify(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> Exi
         // The experimentalist knows the colours glued on: take the scene's.
         for s in &scene.spheres {
             for k in &s.stickers {
-                let c = Marker::Color([
+                let c = Marker::from_rgb([
                     (k.color.x * 255.0) as f32,
                     (k.color.y * 255.0) as f32,
                     (k.color.z * 255.0) as f32,

@@ -100,16 +100,21 @@ impl Marker {
         if v.len() != 3 || v.iter().any(|c| !(0.0..=255.0).contains(c)) {
             return Err(usage());
         }
-        let rgb = [v[0], v[1], v[2]];
-        // A colour without chroma is a level: dark or bright.
+        Ok(Marker::from_rgb([v[0], v[1], v[2]]))
+    }
+
+    /// The marker a colour (RGB 0–255) describes: a colour, or, without
+    /// chroma (within 0.05 of grey), dark or bright by its level.
+    pub fn from_rgb(rgb: [f32; 3]) -> Marker {
         if chroma_of(rgb).length() < 0.05 {
-            return Ok(if rgb.iter().sum::<f32>() < 3.0 * 128.0 {
+            if rgb.iter().sum::<f32>() < 3.0 * 128.0 {
                 Marker::Dark
             } else {
                 Marker::Bright
-            });
+            }
+        } else {
+            Marker::Color(rgb)
         }
-        Ok(Marker::Color(rgb))
     }
 
     /// A short name for messages: `dark`, `bright`, `auto`, a colour name
@@ -293,72 +298,143 @@ impl SurfaceModel {
         v.join(" + ")
     }
 
-    /// The class of a pixel (`rgb` 8-bit units, surface normal `n`):
-    /// `Some(k)` for a pixel of class `k`, `Some(BLIND)` for one too dark for
-    /// any class to be told from the surface (a marker there is partly
-    /// unseen, so its centre is not to be trusted), `None` for surface. `n`
-    /// is only read when [`Self::needs_shading`].
-    #[inline]
-    pub fn classify(&self, rgb: [f32; 3], n: DVec3) -> Option<u8> {
-        let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
-        let floor = self.floor;
-        if y <= floor && !self.needs_shading() {
+    /// The per-pixel test of this model, with its constants worked out once.
+    pub fn classifier(&self) -> Classifier {
+        let mut colors = Vec::new();
+        let mut levels = Vec::new();
+        for (k, c) in self.classes.iter().enumerate() {
+            match c.kind {
+                ClassKind::Color { chroma, hue } => {
+                    let cm = glam::Vec2::from(chroma);
+                    colors.push((k as u8, cm, glam::Vec2::from(hue), cm.length_squared()));
+                }
+                ClassKind::Dark { threshold } => levels.push((k as u8, true, threshold)),
+                ClassKind::Bright { threshold } => levels.push((k as u8, false, threshold)),
+            }
+        }
+        Classifier {
+            floor_sum: 3.0 * self.floor,
+            cs: glam::Vec2::from(self.chroma),
+            sigma2: self.chroma_sigma.powi(2),
+            noise2x3: 3.0 * self.noise.powi(2),
+            colors,
+            levels,
+            shading: self.shading.map(|x| x as f32),
+        }
+    }
+}
+
+/// [`SurfaceModel`]'s per-pixel test. Chromaticities are compared after
+/// multiplying through by the pixel's channel sum `s` (they are `q / s` with
+/// `q` linear in RGB), so the colour test has no division.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Classifier {
+    /// The luminance floor as a channel sum.
+    floor_sum: f32,
+    /// Surface chromaticity.
+    cs: glam::Vec2,
+    /// Surface chromaticity variance.
+    sigma2: f32,
+    /// 3 × the luminance noise variance (the chromaticity noise variance
+    /// times `s²`).
+    noise2x3: f32,
+    /// Colour classes: (class, chromaticity, hue, |chromaticity|²).
+    colors: Vec<(u8, glam::Vec2, glam::Vec2, f32)>,
+    /// Level classes: (class, dark, ratio threshold).
+    levels: Vec<(u8, bool, f32)>,
+    /// Shading coefficients.
+    shading: [f32; 9],
+}
+
+impl Classifier {
+    /// Whether the test reads the surface normal (a dark or bright class).
+    pub fn needs_normal(&self) -> bool {
+        !self.levels.is_empty()
+    }
+
+    /// [`Self::classify`] over a run of raw RGB samples (`k` converts them
+    /// to 8-bit units) into `out`: 0 for surface, 1 + the class, or the
+    /// [`BLIND`] and [`WHITISH`] codes. `normal(i)` gives pixel `i`'s
+    /// surface normal.
+    pub fn mark_row<T: Copy + Into<f32>>(
+        &self,
+        raw: &[T],
+        k: f32,
+        out: &mut [u8],
+        normal: impl Fn(usize) -> DVec3,
+    ) {
+        let px = raw.chunks_exact(3);
+        for (i, (o, p)) in out.iter_mut().zip(px).enumerate() {
+            let rgb = [p[0].into() * k, p[1].into() * k, p[2].into() * k];
+            if let Some(c) = self.classify(rgb, || normal(i)) {
+                *o = if c >= WHITISH { c } else { c + 1 };
+            }
+        }
+    }
+
+    /// The class of a pixel (`rgb` 8-bit units; `normal` gives its surface
+    /// normal, called only for dark and bright classes): `Some(k)` for a
+    /// pixel of class `k`, `Some(BLIND)` for one too dark for any class to
+    /// be told from the surface (a marker there is partly unseen, so its
+    /// centre is not to be trusted), `Some(WHITISH)` for a candidate
+    /// highlight, `None` for surface.
+    #[inline(always)]
+    pub fn classify(&self, rgb: [f32; 3], normal: impl FnOnce() -> DVec3) -> Option<u8> {
+        let s = rgb[0] + rgb[1] + rgb[2];
+        let dark = s <= self.floor_sum;
+        if dark && self.levels.is_empty() {
             return Some(BLIND);
         }
         let mut best: Option<(u8, f32)> = None;
-        let c = chroma_of(rgb);
-        let cs = glam::Vec2::from(self.chroma);
-        let chroma_ok = y > floor;
-        let noise_c = self.noise / (3f32.sqrt() * y.max(1.0));
-        let depart2 = 16.0 * (self.chroma_sigma.powi(2) + noise_c.powi(2));
-        let ds2 = (c - cs).length_squared();
-        let mut ratio: Option<f32> = None;
-        // White (a specular highlight, which hides the colour of whatever
-        // lies under it) competes with the marker colours where it is not
-        // the surface's own colour.
-        let dw2 = c.length_squared();
-        let white_departs = cs.length_squared() > depart2;
         let mut highlight = false;
-        for (k, cl) in self.classes.iter().enumerate() {
-            match cl.kind {
-                ClassKind::Color { chroma, hue } => {
-                    if !chroma_ok
-                        || ds2 <= depart2
-                        || c.dot(glam::Vec2::from(hue))
-                            <= std::f32::consts::FRAC_1_SQRT_2 * c.length()
-                    {
+        if !dark && !self.colors.is_empty() {
+            let q = glam::Vec2::new(
+                (rgb[0] - rgb[1]) * std::f32::consts::FRAC_1_SQRT_2,
+                (rgb[0] + rgb[1] - 2.0 * rgb[2]) * (1.0 / 6.0f32.sqrt()),
+            );
+            let s2 = s * s;
+            // 4 σ of the surface's spread and the noise at this brightness.
+            let depart2 = 16.0 * (self.sigma2 * s2 + self.noise2x3);
+            let ds2 = (q - self.cs * s).length_squared();
+            if ds2 > depart2 {
+                // White (a specular highlight, which hides the colour of
+                // whatever lies under it) competes with the marker colours
+                // where it is not the surface's own colour.
+                let dw2 = q.length_squared();
+                let white_departs = self.cs.length_squared() * s2 > depart2;
+                for &(k, cm, hue, cm2) in &self.colors {
+                    let qh = q.dot(hue);
+                    if qh <= 0.0 || qh * qh <= 0.5 * dw2 {
                         continue;
                     }
-                    let cm = glam::Vec2::from(chroma);
-                    let dm2 = (c - cm).length_squared();
-                    let whitish = white_departs && dw2 < dm2 && cm.length_squared() > depart2;
+                    let dm2 = (q - cm * s).length_squared();
+                    let whitish = white_departs && dw2 < dm2 && cm2 * s2 > depart2;
                     if dm2 < ds2 && !whitish {
                         if best.is_none_or(|(_, d)| dm2 < d) {
-                            best = Some((k as u8, dm2));
+                            best = Some((k, dm2));
                         }
                     } else if whitish && dw2 < ds2 {
                         highlight = true;
                     }
                 }
-                ClassKind::Dark { threshold } => {
-                    let shade = self.shade(n);
-                    if shade <= floor {
-                        return Some(BLIND);
-                    }
-                    let r = *ratio.get_or_insert_with(|| y / shade);
-                    if r < threshold && best.is_none() {
-                        best = Some((k as u8, f32::INFINITY));
-                    }
-                }
-                ClassKind::Bright { threshold } => {
-                    let shade = self.shade(n);
-                    if shade <= floor {
-                        return Some(BLIND);
-                    }
-                    let r = *ratio.get_or_insert_with(|| y / shade);
-                    if r > threshold && best.is_none() {
-                        best = Some((k as u8, f32::INFINITY));
-                    }
+            }
+        }
+        if best.is_none() && !self.levels.is_empty() {
+            let b = basis(normal());
+            let shade: f32 = b
+                .iter()
+                .zip(&self.shading)
+                .map(|(x, c)| *x as f32 * c)
+                .sum::<f32>()
+                .max(1.0);
+            if 3.0 * shade <= self.floor_sum {
+                return Some(BLIND);
+            }
+            let r = s / (3.0 * shade);
+            for &(k, is_dark, t) in &self.levels {
+                if (is_dark && r < t) || (!is_dark && r > t) {
+                    best = Some((k, f32::INFINITY));
+                    break;
                 }
             }
         }
@@ -370,8 +446,8 @@ impl SurfaceModel {
     }
 }
 
-/// Visits the pixels of `circle`'s disk shrunk by `margin` px, `stride`
-/// apart, in 8-bit units: `f(u, v, rgb)`.
+/// Visits every pixel of every `stride`-th row of `circle`'s disk shrunk by
+/// `margin` px, in 8-bit units: `f(u, v, rgb)`.
 pub(crate) fn for_disk(
     planes: &Image,
     circle: &Circle,
@@ -433,6 +509,54 @@ fn mad_sigma(x: &[f32], centre: f32) -> f32 {
     1.4826 * median(&mut d)
 }
 
+/// The shading's coefficients: robust least squares (Cauchy weights,
+/// three rounds) of the luminance on [`basis`] of the normal, the normal
+/// equations summed over their upper triangle.
+fn fit_shading(samples: &[Sample]) -> Option<[f64; 9]> {
+    let mut coef = [0.0f64; 9];
+    let mut scale = f64::INFINITY;
+    let predict =
+        |coef: &[f64; 9], b: &[f64; 9]| -> f64 { b.iter().zip(coef).map(|(x, c)| x * c).sum() };
+    for _ in 0..3 {
+        let mut m = [[0.0f64; 9]; 9];
+        let mut rhs = [0.0f64; 9];
+        for s in samples {
+            let b = basis(s.n);
+            let y = s.y as f64;
+            let w = if scale.is_finite() {
+                1.0 / (1.0 + ((y - predict(&coef, &b)) / (2.385 * scale)).powi(2))
+            } else {
+                1.0
+            };
+            for i in 0..9 {
+                let wb = w * b[i];
+                rhs[i] += wb * y;
+                for j in i..9 {
+                    m[i][j] += wb * b[j];
+                }
+            }
+        }
+        let mut full = SMatrix::<f64, 9, 9>::zeros();
+        for i in 0..9 {
+            for j in i..9 {
+                full[(i, j)] = m[i][j];
+                full[(j, i)] = m[i][j];
+            }
+            // A little ridge keeps the quadratic terms tame on small spheres.
+            full[(i, i)] += 1e-6 * samples.len() as f64;
+        }
+        let x = full.lu().solve(&SVector::<f64, 9>::from(rhs))?;
+        coef = x.into();
+        let res: Vec<f32> = samples
+            .iter()
+            .map(|s| (s.y as f64 - predict(&coef, &basis(s.n))) as f32)
+            .collect();
+        let med = median(&mut res.clone());
+        scale = (mad_sigma(&res, med) as f64).max(0.5);
+    }
+    Some(coef)
+}
+
 /// One sampled disk pixel for learning.
 struct Sample {
     rgb: [f32; 3],
@@ -459,10 +583,12 @@ pub fn learn(
     min_class_px: usize,
 ) -> Option<SurfaceModel> {
     // 1. Samples: inside the limb by 1.5 px (or 3 % of the radius), at most
-    // ~40 000 of them (a stride over big spheres).
+    // ~6 000 of them (every `stride`-th pixel of every `stride`-th row over
+    // big spheres: the fits below need no more), and the luminance
+    // difference of every adjacent pair on those rows for the noise.
     let margin = (0.03 * circle.radius).max(1.5);
     let area = std::f64::consts::PI * (circle.radius - margin).max(0.0).powi(2);
-    let stride = ((area / 40_000.0).sqrt().ceil() as usize).max(1);
+    let stride = ((area / 6_000.0).sqrt().ceil() as usize).max(1);
     let mut samples: Vec<Sample> = Vec::new();
     let mut diffs: Vec<f32> = Vec::new();
     let mut last: Option<(usize, usize, f32)> = None;
@@ -470,69 +596,57 @@ pub fn learn(
         let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
         if let Some((lu, lv, ly)) = last
             && lv == v
-            && lu + stride == u
+            && lu + 1 == u
         {
             diffs.push((y - ly).abs());
         }
         last = Some((u, v, y));
-        samples.push(Sample {
-            rgb,
-            y,
-            n: lift.direction(DVec2::new(u as f64, v as f64)),
-        });
+        if u % stride == 0 {
+            samples.push(Sample {
+                rgb,
+                y,
+                n: lift.direction(DVec2::new(u as f64, v as f64)),
+            });
+        }
     });
-    if samples.len() < 4 * min_class_px.max(8) {
-        return None;
-    }
+    let per_sample = stride * stride;
     // A class needs at least the pixels of the smallest blob, and 0.2 % of
     // the disk: a sticker 1/20 of the sphere's diameter across covers
     // 0.25 % of it; scattered blend pixels at edges of other colours are
-    // fewer than that.
-    let min_class_px = min_class_px.max(samples.len() / 500);
-    // 2. Noise: neighbour differences (σ√2 each); marks' edges are few.
-    let noise = (1.4826 * median(&mut diffs) / std::f32::consts::SQRT_2).max(0.25);
-    // 3. Shading, robustly: marks, highlights and texture are outliers.
-    let mut coef = SVector::<f64, 9>::zeros();
-    let mut scale = f64::INFINITY;
-    for _ in 0..5 {
-        let mut m = SMatrix::<f64, 9, 9>::zeros();
-        let mut rhs = SVector::<f64, 9>::zeros();
-        for s in &samples {
-            let b = SVector::<f64, 9>::from(basis(s.n));
-            let res = s.y as f64 - b.dot(&coef);
-            let w = if scale.is_finite() {
-                1.0 / (1.0 + (res / (2.385 * scale)).powi(2))
-            } else {
-                1.0
-            };
-            m += b * b.transpose() * w;
-            rhs += b * (w * s.y as f64);
-        }
-        // A little ridge keeps the quadratic terms tame on small spheres.
-        for i in 0..9 {
-            m[(i, i)] += 1e-6 * samples.len() as f64;
-        }
-        coef = m.lu().solve(&rhs)?;
-        let mut res: Vec<f32> = samples
-            .iter()
-            .map(|s| (s.y as f64 - SVector::<f64, 9>::from(basis(s.n)).dot(&coef)) as f32)
-            .collect();
-        let med = median(&mut res.clone());
-        scale = (mad_sigma(&res, med) as f64).max(0.5);
-        res.clear();
+    // fewer than that. In samples, and at least 3 of them.
+    let disk_px = samples.len() * per_sample;
+    let min_class = (min_class_px.max(disk_px / 500).div_ceil(per_sample)).max(3);
+    if samples.len() < 4 * min_class.max(8) {
+        return None;
     }
+    // 2. Noise: neighbour differences (σ√2 each); marks' edges are few. At
+    // least 0.5 DN: 8-bit quantisation alone is 0.29 DN, and a smooth
+    // noise-free image gives a median difference of 0.
+    let noise = (1.4826 * median(&mut diffs) / std::f32::consts::SQRT_2).max(0.5);
     let mut model = SurfaceModel {
         chroma: [0.0, 0.0],
         chroma_sigma: 0.0,
         noise,
-        shading: coef.into(),
+        shading: [0.0; 9],
         ratio_sigma: 0.0,
         classes: Vec::new(),
-        pixels: samples.len() * stride * stride,
+        pixels: disk_px,
         floor: 0.0,
     };
-    let ratios: Vec<f32> = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
-    model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
+    // 3. Shading (only for dark and bright marks), robustly: marks,
+    // highlights and texture are outliers.
+    let wants_levels = markers
+        .iter()
+        .any(|m| matches!(m, Marker::Dark | Marker::Bright | Marker::Auto));
+    let mut ratios: Vec<f32> = Vec::new();
+    if wants_levels {
+        if let Some(coef) = fit_shading(&samples) {
+            model.shading = coef;
+            ratios = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
+            model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
+        }
+    }
+    let min_class_px = min_class;
     // 4. Surface chromaticity over pixels bright enough to have one.
     let floor = model.chroma_floor();
     let chromas: Vec<(glam::Vec2, f32)> = samples
@@ -686,16 +800,22 @@ pub fn learn(
                         found.push(c);
                     }
                 }
-                if found.is_empty() {
-                    // No colour: the marks are a level. The stronger of
-                    // dark and bright (by pixels) is the marker class.
-                    let (d, b) = (level_class(true), level_class(false));
-                    found.extend(match (d, b) {
-                        (Some(d), Some(b)) => Some(if d.pixels >= b.pixels { d } else { b }),
-                        (d, b) => d.or(b),
-                    });
+                // The marks are colours, or a level: the stronger of dark
+                // and bright (by pixels) when it outweighs the largest
+                // colour class three times (the near-black pixels of black
+                // dots have a noisy hue and can gather a faint colour
+                // class; a highlight is a smaller bright blob than the
+                // colour marks it sits among).
+                let (d, b) = (level_class(true), level_class(false));
+                let level = match (d, b) {
+                    (Some(d), Some(b)) => Some(if d.pixels >= b.pixels { d } else { b }),
+                    (d, b) => d.or(b),
+                };
+                let colour = found.iter().map(|c| c.pixels).max().unwrap_or(0);
+                match level {
+                    Some(l) if l.pixels > 3 * colour => model.classes.push(l),
+                    _ => model.classes.extend(found),
                 }
-                model.classes.extend(found);
             }
         }
     }

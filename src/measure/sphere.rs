@@ -886,8 +886,18 @@ fn fit_outline(
     precise: bool,
 ) -> Option<(Circle, Vec<DVec2>)> {
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    let start = consensus_circle(pts);
-    let (fit, keep) = trimmed(pts, start, min_pts, fit_circle, residual)?;
+    // A clean, well supported plain fit needs no consensus start (the
+    // common case, and the cheap one); otherwise start from the consensus.
+    let plain = trimmed(pts, None, min_pts, fit_circle, residual);
+    let clean = plain.as_ref().is_some_and(|(f, k)| {
+        let n = k.iter().filter(|&&x| x).count();
+        n as f64 >= 0.8 * rays as f64
+            && rms_of(pts, k, |p| residual(f, p)) <= opts.rms_limit(edge_sigma(k, contrast, sigma))
+    });
+    let (fit, keep) = match plain {
+        Some(p) if clean || !precise => p,
+        _ => trimmed(pts, consensus_circle(pts), min_pts, fit_circle, residual)?,
+    };
     let predicted = edge_sigma(&keep, contrast, sigma);
     let mut circle = Circle {
         center: fit.0,
@@ -939,9 +949,11 @@ fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
         let Some((center, r)) = circle_through(pts[a], pts[b], pts[c]) else {
             continue;
         };
+        // Within 1 px of the circle, without a square root.
+        let (lo, hi) = ((r - 1.0).max(0.0).powi(2), (r + 1.0).powi(2));
         let count = pts
             .iter()
-            .filter(|p| ((**p - center).length() - r).abs() <= 1.0)
+            .filter(|p| (lo..=hi).contains(&(**p - center).length_squared()))
             .count();
         if count > best_count {
             best_count = count;

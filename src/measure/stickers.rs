@@ -287,33 +287,15 @@ pub fn mask(
         let Some(model) = model else {
             return (u0 as usize, v0 as usize, bw, bh, m);
         };
-        let shading = model.needs_shading();
+        let test = model.classifier();
         for (j, ua, ub) in disk_rows(circle, (u0, u1, v0, v1)) {
             let v = v0 as usize + j;
             let row = &mut m[j * bw..(j + 1) * bw];
             let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
-            let mut put = |i: usize, rgb: [f32; 3]| {
-                let u = ua as usize + i;
-                let n = if shading {
-                    lift.direction(DVec2::new(u as f64, v as f64))
-                } else {
-                    DVec3::Z
-                };
-                if let Some(c) = model.classify(rgb, n) {
-                    span[i] = if c >= markers::WHITISH { c } else { c + 1 };
-                }
-            };
+            let normal = |i: usize| lift.direction(DVec2::new((ua as usize + i) as f64, v as f64));
             match planes.row_rgb(v, ua as usize, ub as usize + 1) {
-                Raw::Eight(d) => {
-                    for (i, p) in d.chunks_exact(3).enumerate() {
-                        put(i, [p[0] as f32 * k, p[1] as f32 * k, p[2] as f32 * k]);
-                    }
-                }
-                Raw::Sixteen(d) => {
-                    for (i, p) in d.chunks_exact(3).enumerate() {
-                        put(i, [p[0] as f32 * k, p[1] as f32 * k, p[2] as f32 * k]);
-                    }
-                }
+                Raw::Eight(d) => test.mark_row(d, k, span, normal),
+                Raw::Sixteen(d) => test.mark_row(d, k, span, normal),
             }
         }
         settle_whitish(&mut m, bw, bh);
