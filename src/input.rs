@@ -54,8 +54,14 @@ pub fn is_image(path: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Natural order of two strings: runs of digits compare as numbers.
+/// Natural order of two strings, ignoring ASCII case: runs of digits
+/// compare as numbers (`IMG9.JPG` before `img10.jpg`); names equal but for
+/// case are ordered by their bytes.
 pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    natural_cmp_folded(&a.to_ascii_lowercase(), &b.to_ascii_lowercase()).then_with(|| a.cmp(b))
+}
+
+fn natural_cmp_folded(a: &str, b: &str) -> Ordering {
     let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
     loop {
         match (x.first(), y.first()) {
@@ -88,6 +94,35 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
             }
         }
     }
+}
+
+/// The frame number in a file name: its stem's last run of digits
+/// (`img0010.png` is 10, `cam1_000123.tif` is 123), if it has one that fits
+/// 64 bits.
+pub fn frame_number(path: &Path) -> Option<u64> {
+    let stem = path.file_stem()?.to_str()?;
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    stem[start..end].parse().ok()
+}
+
+/// Files of the given folders that are not read as frames (not images by
+/// extension), for telling the user.
+pub fn skipped_files(paths: &[PathBuf]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for p in paths.iter().filter(|p| p.is_dir()) {
+        if let Ok(rd) = std::fs::read_dir(p) {
+            let mut v: Vec<PathBuf> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && !is_image(f))
+                .collect();
+            v.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
+            out.extend(v);
+        }
+    }
+    out
 }
 
 /// The image files of a sequence given as folders and/or files.
@@ -129,6 +164,20 @@ pub fn list_frames(paths: &[PathBuf]) -> Result<Vec<PathBuf>, InputError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn natural_order_ignores_case_and_names_give_frame_numbers() {
+        let mut v = vec!["img10.jpg", "IMG9.JPG", "img0.jpg"];
+        v.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(v, vec!["img0.jpg", "IMG9.JPG", "img10.jpg"]);
+        assert_eq!(frame_number(Path::new("a/img0010.png")), Some(10));
+        assert_eq!(frame_number(Path::new("cam1_000123.tif")), Some(123));
+        assert_eq!(
+            frame_number(Path::new("686338211101.png")),
+            Some(686338211101)
+        );
+        assert_eq!(frame_number(Path::new("still.png")), None);
+    }
 
     #[test]
     fn natural_order_compares_numbers() {

@@ -82,6 +82,195 @@ struct MethodArgs {
     hough: String,
 }
 
+#[derive(clap::Args)]
+struct TimingArgs {
+    /// Exact frame times: a CSV with columns file,time_s (or frame,time_s, frame being the
+    /// number in the file name), for dropped frames and uneven strobes.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "names")]
+    timestamps: Option<PathBuf>,
+    /// What the number in the file names is: frame (default: img0010.png is frame 10, at
+    /// 10 / fps s) or ns (a timestamp in nanoseconds, as some cameras and SpinDOE name files).
+    #[arg(long, default_value = "frame", value_parser = ["frame", "ns"])]
+    names: String,
+    /// Bits the camera records (8-16); default: the file's depth, or for 16-bit files the
+    /// 10, 12 or 14 bits that hold the first frame's largest sample.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(8..=16))]
+    bit_depth: Option<u8>,
+    /// Print the frames that would be read, with their numbers and times, and exit.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+/// One frame to read: its file, number and time.
+struct Planned {
+    path: PathBuf,
+    number: u32,
+    time_s: f64,
+}
+
+/// Numbers and times for the files of a sequence: from the numbers in
+/// their names (frame numbers, or nanosecond timestamps), from a
+/// timestamps file, or, when the names carry no numbers, from their
+/// position. Also returns a note for the user about gaps.
+fn plan_frames(
+    files: &[PathBuf],
+    fps: f64,
+    t: &TimingArgs,
+) -> Result<(Vec<Planned>, Vec<String>), String> {
+    let mut notes = Vec::new();
+    let numbers: Option<Vec<u64>> = files
+        .iter()
+        .map(|f| spinbench::input::frame_number(f))
+        .collect();
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    // Duplicate numbers make the time of a frame ambiguous.
+    if let Some(n) = &numbers {
+        let mut seen = std::collections::HashMap::new();
+        for (f, k) in files.iter().zip(n) {
+            if let Some(prev) = seen.insert(*k, f) {
+                return Err(format!(
+                    "frame number {k} appears twice: {} and {}",
+                    prev.display(),
+                    f.display()
+                ));
+            }
+        }
+    }
+    let mut plan: Vec<Planned> = match (&t.timestamps, t.names.as_str(), &numbers) {
+        (Some(csv_path), _, _) => {
+            let mut rdr = csv::Reader::from_path(csv_path)
+                .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+            let header = rdr
+                .headers()
+                .map_err(|e| format!("{}: {e}", csv_path.display()))?
+                .clone();
+            let col = |n: &str| header.iter().position(|h| h.trim() == n);
+            let (key, by_file) = match (col("file"), col("frame")) {
+                (Some(k), _) => (k, true),
+                (None, Some(k)) => (k, false),
+                _ => {
+                    return Err(format!(
+                        "{}: needs a column file or frame, and time_s",
+                        csv_path.display()
+                    ));
+                }
+            };
+            let tcol =
+                col("time_s").ok_or_else(|| format!("{}: no column time_s", csv_path.display()))?;
+            let mut times = std::collections::HashMap::new();
+            for (line, r) in rdr.records().enumerate() {
+                let r = r.map_err(|e| format!("{}: {e}", csv_path.display()))?;
+                let tv: f64 = r
+                    .get(tcol)
+                    .and_then(|x| x.trim().parse().ok())
+                    .filter(|x: &f64| x.is_finite())
+                    .ok_or_else(|| {
+                        format!(
+                            "{} line {}: time_s is not a number",
+                            csv_path.display(),
+                            line + 2
+                        )
+                    })?;
+                times.insert(r.get(key).unwrap_or("").trim().to_string(), tv);
+            }
+            let mut out = Vec::new();
+            for (i, f) in files.iter().enumerate() {
+                let k = if by_file {
+                    name(f)
+                } else {
+                    spinbench::input::frame_number(f)
+                        .map(|n| n.to_string())
+                        .unwrap_or_default()
+                };
+                let time_s = *times.get(&k).ok_or_else(|| {
+                    format!("{}: no time for {}", csv_path.display(), f.display())
+                })?;
+                let number = numbers.as_ref().map_or(i as u64, |n| n[i]);
+                out.push(Planned {
+                    path: f.clone(),
+                    number: number as u32,
+                    time_s,
+                });
+            }
+            out
+        }
+        (None, "ns", Some(n)) => {
+            // Nanosecond timestamps: times from the first, and numbers of
+            // frame periods, so dropped frames are gaps.
+            let t0 = n[0];
+            files
+                .iter()
+                .zip(n)
+                .map(|(f, &k)| {
+                    let time_s = (k.saturating_sub(t0)) as f64 * 1e-9;
+                    Planned {
+                        path: f.clone(),
+                        number: (time_s * fps).round() as u32,
+                        time_s,
+                    }
+                })
+                .collect()
+        }
+        (None, "ns", None) => return Err("--names ns: some file names carry no number".into()),
+        (None, _, Some(n)) if n.iter().all(|&k| k <= u32::MAX as u64) => files
+            .iter()
+            .zip(n)
+            .map(|(f, &k)| Planned {
+                path: f.clone(),
+                number: k as u32,
+                time_s: k as f64 / fps,
+            })
+            .collect(),
+        _ => {
+            notes.push(
+                "frames: file names carry no frame numbers; frames are numbered by position".into(),
+            );
+            files
+                .iter()
+                .enumerate()
+                .map(|(i, f)| Planned {
+                    path: f.clone(),
+                    number: i as u32,
+                    time_s: i as f64 / fps,
+                })
+                .collect()
+        }
+    };
+    // Read in time order; report gaps and out-of-order times.
+    plan.sort_by(|a, b| a.time_s.total_cmp(&b.time_s).then(a.number.cmp(&b.number)));
+    if plan.windows(2).any(|w| w[1].number <= w[0].number) {
+        return Err(
+            "frame numbers do not increase with time (check the names or the timestamps)".into(),
+        );
+    }
+    let gaps: Vec<String> = plan
+        .windows(2)
+        .filter(|w| w[1].number > w[0].number + 1)
+        .map(|w| {
+            format!(
+                "{} missing after {}",
+                w[1].number - w[0].number - 1,
+                name(&w[0].path)
+            )
+        })
+        .collect();
+    if !gaps.is_empty() {
+        let missing: u32 = plan.windows(2).map(|w| w[1].number - w[0].number - 1).sum();
+        let shown: Vec<&str> = gaps.iter().take(3).map(String::as_str).collect();
+        notes.push(format!(
+            "frames: {missing} missing in {} gaps ({}{}); windows use the true intervals",
+            gaps.len(),
+            shown.join(", "),
+            if gaps.len() > 3 { ", ..." } else { "" }
+        ));
+    }
+    Ok((plan, notes))
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene to frames plus exact ground truth (default: the embedded calibration scene).
@@ -120,6 +309,8 @@ enum Command {
         /// Write each frame annotated with circles, sticker centres and the axis.
         #[arg(long)]
         overlay: Option<PathBuf>,
+        #[command(flatten)]
+        timing: TimingArgs,
     },
     /// Sweep axis angle, speed, sticker count and size, noise, radius, window
     /// and method; write trials.csv and cells.csv (default: the embedded sweep).
@@ -274,6 +465,7 @@ fn run_measure(
     m: &MethodArgs,
     out: &Option<PathBuf>,
     overlay: &Option<PathBuf>,
+    timing: &TimingArgs,
 ) -> ExitCode {
     let targets = match parse_markers(colors) {
         Ok(t) => t,
@@ -287,6 +479,42 @@ fn run_measure(
         Ok(f) => f,
         Err(e) => return fail(exit::INPUT, e),
     };
+    let skipped = spinbench::input::skipped_files(frames);
+    let mut skipped_note = None;
+    if !skipped.is_empty() {
+        let names: Vec<String> = skipped
+            .iter()
+            .take(4)
+            .map(|p| {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect();
+        skipped_note = Some(format!(
+            "frames: skipped {} files that are not images ({}{})",
+            skipped.len(),
+            names.join(", "),
+            if skipped.len() > 4 { ", ..." } else { "" }
+        ));
+    }
+    let (plan, mut notes) = match plan_frames(&files, fps, timing) {
+        Ok(p) => p,
+        Err(e) => return fail(exit::INPUT, e),
+    };
+    notes.splice(0..0, skipped_note);
+    if timing.dry_run {
+        for n in &notes {
+            eprintln!("{n}");
+        }
+        println!("frame,time_s,file");
+        for p in &plan {
+            println!("{},{:.9},{}", p.number, p.time_s, p.path.display());
+        }
+        return ExitCode::SUCCESS;
+    }
+    opts.frame_times = true;
+    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
     if let Some(dir) = overlay
         && let Err(e) = std::fs::create_dir_all(dir)
     {
@@ -314,14 +542,19 @@ fn run_measure(
     if let Err(e) = writeln!(sink, "{CSV_HEADER}").and_then(|_| sink.flush()) {
         return write_err(e);
     }
-    let pb = progress_bar(files.len() as u64, "measure");
-    if out.is_none() || files.len() < 50 {
+    // (What was skipped and the gaps, once the output is known writable.)
+    for n in &notes {
+        eprintln!("{n}");
+    }
+    let pb = progress_bar(plan.len() as u64, "measure");
+    if out.is_none() || plan.len() < 50 {
         pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let mut measurer: Option<Measurer> = None;
     let mut tally = Tally::default();
-    for (i, path) in files.iter().enumerate() {
-        let frame = match Frame::load(path, i as u32, i as f64 / fps) {
+    for (i, planned) in plan.iter().enumerate() {
+        let path = &planned.path;
+        let frame = match Frame::load(path, planned.number, planned.time_s) {
             Ok(f) => f,
             Err(e) => {
                 pb.finish_and_clear();
@@ -379,6 +612,13 @@ fn run_measure(
     }
     pb.finish_and_clear();
     if let Some(m) = &measurer {
+        if let Some((w, true)) = m.white_level() {
+            let bits = 32 - (w as u32).leading_zeros();
+            eprintln!(
+                "frames: 16-bit files holding {bits}-bit data (largest sample of the first frame <= {w}); \
+                 read as {bits}-bit (--bit-depth to say otherwise)"
+            );
+        }
         let learned = m.markers_learned();
         if !learned.is_empty() {
             let mut kinds: Vec<&str> = learned.iter().map(|(_, d)| d.as_str()).collect();
@@ -390,7 +630,7 @@ fn run_measure(
             eprintln!("markers: {}{per}", kinds.join("; "));
         }
     }
-    eprintln!("{}", tally.summary(files.len()));
+    eprintln!("{}", tally.summary(plan.len()));
     if tally.ok == 0 {
         return ExitCode::from(exit::NO_OMEGA);
     }
@@ -773,7 +1013,16 @@ fn main() -> ExitCode {
             method,
             out,
             overlay,
-        } => run_measure(&frames, fps, &sticker_color, &method, &out, &overlay),
+            timing,
+        } => run_measure(
+            &frames,
+            fps,
+            &sticker_color,
+            &method,
+            &out,
+            &overlay,
+            &timing,
+        ),
         Command::Verify {
             scene,
             sticker_color,

@@ -7,6 +7,7 @@ mod fuzz;
 mod helpers;
 mod markers;
 mod measure_roundtrip;
+mod recordings;
 mod render_roundtrip;
 mod scenes;
 mod sweep;

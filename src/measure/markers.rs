@@ -298,6 +298,14 @@ impl SurfaceModel {
         v.join(" + ")
     }
 
+    /// Keeps the classes whose `keep` is true (in order), and the floor
+    /// that goes with them.
+    pub fn retain_classes(&mut self, keep: &[bool]) {
+        let mut k = keep.iter();
+        self.classes.retain(|_| *k.next().unwrap_or(&false));
+        self.floor = self.chroma_floor();
+    }
+
     /// The per-pixel test of this model, with its constants worked out once.
     pub fn classifier(&self) -> Classifier {
         let mut colors = Vec::new();
@@ -471,7 +479,7 @@ pub(crate) fn for_disk(
             let ub = ub as usize;
             match planes.row_rgb(v, ua, ub + 1) {
                 Raw::Eight(d) => {
-                    for (i, p) in d.chunks_exact(3).enumerate().step_by(stride) {
+                    for (i, p) in d.chunks_exact(3).enumerate() {
                         f(
                             ua + i,
                             v,
@@ -480,7 +488,7 @@ pub(crate) fn for_disk(
                     }
                 }
                 Raw::Sixteen(d) => {
-                    for (i, p) in d.chunks_exact(3).enumerate().step_by(stride) {
+                    for (i, p) in d.chunks_exact(3).enumerate() {
                         f(
                             ua + i,
                             v,

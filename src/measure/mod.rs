@@ -114,6 +114,18 @@ pub struct MeasureOptions {
     /// quantisation, shading): sets when a `tls` plane counts as resolved.
     /// Default 0.05.
     pub centroid_floor_px: f64,
+    /// Largest sample value the camera records (its white level). Default
+    /// `None`: the file's bit depth, except that 16-bit files whose first
+    /// frame's largest sample fits 10, 12 or 14 bits are taken as such (high
+    /// speed cameras store their 10–12-bit data in 16-bit TIFFs).
+    pub white_level: Option<u16>,
+    /// Take each frame's time from [`Frame::time_s`] (timestamps, frame
+    /// numbers from file names) instead of `index / fps`. Default false.
+    pub frame_times: bool,
+    /// Frames that may be missing between two observations for their
+    /// stickers still to be linked (the rotation is predicted over the real
+    /// interval). Default 2.
+    pub max_gap_frames: u32,
 }
 
 impl MeasureOptions {
@@ -131,6 +143,9 @@ impl MeasureOptions {
             paper_limit_deg: 85.0,
             redetect_every: 25,
             centroid_floor_px: 0.05,
+            white_level: None,
+            frame_times: false,
+            max_gap_frames: 2,
         }
     }
 }
@@ -424,6 +439,8 @@ pub struct Measurer {
     learned: Vec<(usize, String)>,
     /// Fewest and most stickers seen on a sphere in one frame.
     blob_range: Option<(usize, usize)>,
+    /// The white level in use, and whether it was detected from the data.
+    white: Option<(u16, bool)>,
 }
 
 /// Errors that stop a measurement (as opposed to per-window failures).
@@ -514,6 +531,7 @@ impl Measurer {
             size: None,
             learned: Vec::new(),
             blob_range: None,
+            white: None,
         })
     }
 
@@ -532,6 +550,14 @@ impl Measurer {
     /// frames where its markers were known.
     pub fn stickers_per_frame(&self) -> Option<(usize, usize)> {
         self.blob_range
+    }
+
+    /// The white level in use (the largest sample value, which maps to 255
+    /// in 8-bit units) and whether it was detected from the first frame
+    /// rather than given or implied by the bit depth; `None` before the
+    /// first frame.
+    pub fn white_level(&self) -> Option<(u16, bool)> {
+        self.white
     }
 
     /// Frames of observations held (summed over spheres): bounded by
@@ -581,8 +607,24 @@ impl Measurer {
             }
             _ => {}
         }
-        let time_s = frame.index as f64 / self.opts.fps;
-        let planes = Image::new(frame);
+        let time_s = if self.opts.frame_times {
+            frame.time_s
+        } else {
+            frame.index as f64 / self.opts.fps
+        };
+        if !time_s.is_finite() {
+            return Err(MeasureError::BadFrame {
+                frame: frame.index,
+                message: format!("time {time_s} s is not a number"),
+            });
+        }
+        let (white, _) = *self
+            .white
+            .get_or_insert_with(|| match self.opts.white_level {
+                Some(w) => (w.max(1), false),
+                None => detect_white(frame),
+            });
+        let planes = Image::with_white(frame, white);
         let circles = self.locate(&planes, frame.index, time_s);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
@@ -604,9 +646,8 @@ impl Measurer {
             });
         }
         self.frames_seen += 1;
-        let dt = 1.0 / self.opts.fps;
         for s in 0..self.spheres.len() {
-            self.observe(s, &planes, frame.index, dt);
+            self.observe(s, &planes, frame.index);
             if let Some(w) = self.window(s) {
                 out.push(w);
             }
@@ -775,7 +816,7 @@ impl Measurer {
 
     /// Segments sphere `s`'s stickers in this frame and links them to the
     /// previous frame's.
-    fn observe(&mut self, s: usize, planes: &Image, index: u32, dt: f64) {
+    fn observe(&mut self, s: usize, planes: &Image, index: u32) {
         let opts = &self.opts;
         let learned = &mut self.learned;
         let range = &mut self.blob_range;
@@ -786,6 +827,7 @@ impl Measurer {
         };
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
+        let cur_time = cur.time_s;
         // With pinhole intrinsics the lift comes from a cone fitted to the
         // limb rays (a circle is not a perspective outline, least of all
         // part of one cut by the frame edge); else from the circle.
@@ -813,10 +855,15 @@ impl Measurer {
             let (lo, hi) = range.unwrap_or((usize::MAX, 0));
             *range = Some((lo.min(all.len()), hi.max(all.len())));
         }
-        // Link to the previous frame (if it is the previous frame index).
+        // Link to the previous observation, if it is at most
+        // `max_gap_frames` frames before (a dropped frame), predicting the
+        // rotation over the real interval.
+        let mut dt = 0.0;
         let prev: Option<Vec<(usize, DVec3, u8)>> = if n >= 2 {
             let p = &st.history[n - 2];
-            (p.index + 1 == index && p.circle.is_ok()).then(|| {
+            dt = cur_time - p.time_s;
+            let near = p.index < index && index - p.index <= 1 + opts.max_gap_frames;
+            (near && p.circle.is_ok() && dt > 0.0).then(|| {
                 p.blobs
                     .iter()
                     .map(|(id, b)| (*id, b.surface_dir, b.class))
@@ -1074,6 +1121,28 @@ impl Measurer {
             other => other,
         })
     }
+}
+
+/// The white level of a sequence from its first frame: the bit depth's
+/// largest value, except 16-bit samples whose largest fits 10, 12 or 14
+/// bits (a camera's 10–14-bit data in a 16-bit file). Returns it and
+/// whether it was detected (narrower than the file's depth).
+fn detect_white(frame: &Frame) -> (u16, bool) {
+    let full = frame.max_value();
+    if frame.bit_depth() != 16 {
+        return (full, false);
+    }
+    let top = match &frame.data {
+        crate::frame::Samples::Sixteen(d) => d.iter().copied().max().unwrap_or(0),
+        crate::frame::Samples::Eight(_) => return (full, false),
+    };
+    for bits in [10u32, 12, 14] {
+        let w = ((1u32 << bits) - 1) as u16;
+        if top <= w {
+            return (w, true);
+        }
+    }
+    (full, false)
 }
 
 /// Measures a whole in-memory sequence; a convenience over [`Measurer`].

@@ -253,6 +253,16 @@ impl<'a> Image<'a> {
         }
     }
 
+    /// A view of `frame` whose sample value `white` (its camera's largest)
+    /// maps to 255: a 12-bit camera's data in a 16-bit file is seen at full
+    /// range with `white = 4095`. Brighter samples map above 255.
+    pub fn with_white(frame: &'a Frame, white: u16) -> Image<'a> {
+        Image {
+            k: 255.0 / white.max(1) as f32,
+            ..Image::new(frame)
+        }
+    }
+
     /// The raw samples of row `v`, pixels `u0..u1`, RGB interleaved; multiply
     /// by [`Image::scale`] for 8-bit units.
     #[inline]

@@ -471,9 +471,21 @@ pub fn learn(
     lift: &SphereLift,
     opts: &StickerOptions,
 ) -> Option<SurfaceModel> {
-    (opts.rule == ColorRule::Surface)
-        .then(|| markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px))
-        .flatten()
+    if opts.rule != ColorRule::Surface {
+        return None;
+    }
+    let mut model = markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px)?;
+    // A mark is a compact blob: a class none of whose pixels form a whole
+    // blob of the minimum area in the learning frame is scattered noise
+    // (the noisy hue of near-black pixels, say), not a kind of mark.
+    if !model.classes.is_empty() {
+        let blobs = stickers_lifted(planes, circle, lift, Some(&model), opts);
+        let keep: Vec<bool> = (0..model.classes.len())
+            .map(|k| blobs.iter().any(|b| b.class as usize == k && !b.at_limb))
+            .collect();
+        model.retain_classes(&keep);
+    }
+    Some(model)
 }
 
 /// [`stickers`] with the lift prepared for this sphere (a pinhole lift from

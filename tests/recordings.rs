@@ -1,0 +1,226 @@
+//! Real recordings in: frame numbers from file names, dropped frames,
+//! timestamps files, camera bit depths, and what `measure` says when
+//! nothing works. Each test renders a sequence, turns it into what a camera
+//! would have written, and checks every `ok` row against the truth.
+
+use std::path::Path;
+use std::process::Command;
+
+use spinbench::Renderer;
+use spinbench::frame::{Frame, Samples};
+use spinbench::measure::markers::Marker;
+use spinbench::measure::{MeasureOptions, measure_frames};
+
+use crate::helpers::scene;
+
+const SCENE: &str = r#"
+seed = 11
+[camera]
+kind = "orthographic"
+width = 200
+height = 170
+mm_per_px = 0.25
+fps = 1000
+frames = 16
+[[spheres]]
+diameter_mm = 36
+position_mm = [1.0, -1.5, 0]
+spin = { polar_deg = 35, azimuth_deg = 50, deg_per_frame = 5 }
+[spheres.material]
+albedo = [0.95, 0.55, 0.15]
+[[spheres.stickers]]
+count = 20
+diameter_mm = 4
+color = [0.03, 0.03, 0.03]
+[sensor]
+supersampling = 2
+read_noise_dn = 2
+"#;
+
+/// |ω| of the scene, rad/s (5°/frame at 1000 fps).
+const TRUE_W: f64 = 5.0 * std::f64::consts::PI / 180.0 * 1000.0;
+
+fn render_to(dir: &Path) {
+    let s = scene(SCENE);
+    let r = Renderer::new(&s);
+    for i in 0..s.camera.frames {
+        r.frame(i)
+            .save_png(&dir.join(format!("img{i:04}.png")))
+            .unwrap();
+    }
+}
+
+fn measure(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .arg("measure")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// (frame_start, frame_end, |ω|) of the ok rows; the number of rows.
+fn ok_rows(csv_text: &str) -> (Vec<(u32, u32, f64)>, usize) {
+    let mut rdr = csv::Reader::from_reader(csv_text.as_bytes());
+    let h = rdr.headers().unwrap().clone();
+    let c = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let (mut ok, mut n) = (Vec::new(), 0);
+    for r in rdr.records() {
+        let r = r.unwrap();
+        n += 1;
+        if &r[c("status")] == "ok" {
+            ok.push((
+                r[c("frame_start")].parse().unwrap(),
+                r[c("frame_end")].parse().unwrap(),
+                r[c("omega_rad_s")].parse().unwrap(),
+            ));
+        }
+    }
+    (ok, n)
+}
+
+#[test]
+fn a_dropped_frame_is_a_gap_of_the_right_length() {
+    // img0007.png missing: frame numbers come from the names, so windows
+    // across the gap span 5 frames of 6 periods and still give the true ω
+    // (before, every such window was 20-30 % high, status ok).
+    let d = tempfile::tempdir().unwrap();
+    render_to(d.path());
+    std::fs::remove_file(d.path().join("img0007.png")).unwrap();
+    let dir = d.path().to_str().unwrap();
+    let (code, out, err) = measure(&[dir, "--fps", "1000", "--markers", "dark"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("1 missing"), "{err}");
+    let (ok, n) = ok_rows(&out);
+    assert!(n >= 10 && ok.len() >= 9, "{n} rows, {} ok\n{out}", ok.len());
+    let across = ok.iter().filter(|(a, b, _)| *a < 7 && *b > 7).count();
+    assert!(across >= 3, "{ok:?}");
+    for (a, b, w) in &ok {
+        assert!(
+            (w / TRUE_W - 1.0).abs() < 0.02,
+            "frames {a}-{b}: {w} vs {TRUE_W}"
+        );
+    }
+    // The dry run lists what would be read, with numbers and times.
+    let (code, out, _) = measure(&[dir, "--fps", "1000", "--dry-run"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.lines().any(|l| l.starts_with("8,0.008000000,")),
+        "{out}"
+    );
+    assert!(!out.contains("img0007"));
+}
+
+#[test]
+fn a_timestamps_file_gives_the_times_of_unnumbered_files() {
+    // Names without numbers and two frames dropped: only the timestamps
+    // file knows the times; with it every ok row is within 2 %.
+    let d = tempfile::tempdir().unwrap();
+    render_to(d.path());
+    let dir = d.path().join("seq");
+    std::fs::create_dir(&dir).unwrap();
+    let names = [
+        "a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m", "n",
+    ];
+    let mut csv_text = String::from("file,time_s\n");
+    let kept: Vec<u32> = (0..16).filter(|i| *i != 5 && *i != 9).collect();
+    for (name, i) in names.iter().zip(&kept) {
+        let file = format!("shot_{name}.png");
+        std::fs::copy(d.path().join(format!("img{i:04}.png")), dir.join(&file)).unwrap();
+        csv_text.push_str(&format!("{file},{}\n", *i as f64 / 1000.0));
+    }
+    let ts = d.path().join("times.csv");
+    std::fs::write(&ts, csv_text).unwrap();
+    let (code, out, err) = measure(&[
+        dir.to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--timestamps",
+        ts.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (ok, _) = ok_rows(&out);
+    assert!(ok.len() >= 6, "{out}\n{err}");
+    for (a, b, w) in &ok {
+        assert!(
+            (w / TRUE_W - 1.0).abs() < 0.02,
+            "frames {a}-{b}: {w} vs {TRUE_W}"
+        );
+    }
+    // A file the timestamps do not list is an input error naming it.
+    std::fs::copy(dir.join("shot_a.png"), dir.join("shot_z.png")).unwrap();
+    let (code, _, err) = measure(&[
+        dir.to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--timestamps",
+        ts.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 4, "{err}");
+    assert!(err.contains("shot_z.png"), "{err}");
+}
+
+#[test]
+fn no_window_ok_exits_7_with_its_rows_written() {
+    let d = tempfile::tempdir().unwrap();
+    render_to(d.path());
+    let (code, out, err) = measure(&[
+        d.path().to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--markers",
+        "green",
+    ]);
+    assert_eq!(code, 7, "{err}");
+    let (ok, n) = ok_rows(&out);
+    assert!(ok.is_empty() && n >= 10, "{out}");
+    assert!(out.contains("no_markers"), "{out}");
+    assert!(err.contains("0 windows ok"), "{err}");
+}
+
+#[test]
+fn twelve_bit_data_in_16_bit_files_measures_like_full_range() {
+    // The same frames as 16-bit samples, and as a 12-bit camera stores them
+    // (values up to 4095 in a 16-bit file): the white level is detected
+    // from the first frame and both give the same ω (within 0.2 %).
+    let s = scene(SCENE);
+    let r = Renderer::new(&s);
+    let full: Vec<Frame> = (0..s.camera.frames)
+        .map(|i| {
+            let f = r.frame(i);
+            let d: Vec<u16> = f.data.to_u16().iter().map(|&x| x * 257).collect();
+            Frame {
+                data: Samples::from_u16(16, d),
+                ..f
+            }
+        })
+        .collect();
+    let twelve: Vec<Frame> = full
+        .iter()
+        .map(|f| {
+            let d: Vec<u16> = f.data.to_u16().iter().map(|&x| x >> 4).collect();
+            Frame {
+                data: Samples::from_u16(16, d),
+                ..f.clone()
+            }
+        })
+        .collect();
+    let mut o = MeasureOptions::new(1000.0);
+    o.stickers.markers = vec![Marker::Dark];
+    let mean_w = |frames: &[Frame]| {
+        let rows = measure_frames(frames, o.clone()).unwrap();
+        let w: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| r.outcome.as_ref().ok().map(|e| e.omega.length()))
+            .collect();
+        assert!(w.len() >= 10, "{} ok of {}", w.len(), rows.len());
+        w.iter().sum::<f64>() / w.len() as f64
+    };
+    let (a, b) = (mean_w(&full), mean_w(&twelve));
+    assert!((a / TRUE_W - 1.0).abs() < 0.01, "{a}");
+    assert!((b / a - 1.0).abs() < 0.002, "12-bit {b} vs 16-bit {a}");
+}
