@@ -255,31 +255,30 @@ impl SurfaceModel {
         s.max(1.0) as f32
     }
 
-    /// Smallest luminance at which a pixel's chromaticity is trusted, 8-bit
-    /// units: 8 noise σ (its chromaticity noise σ/(√3 Y) is then below 0.07,
-    /// a fifth of a saturated colour's distance from grey), at least 3; and
-    /// with colour classes, where that noise is below an eighth of the
-    /// distance between the surface and the nearest class (so that the 4 σ
-    /// departure test can still see a marker pixel half-way there). Below
-    /// it a marker cannot be told from the surface: its pixels are blind,
-    /// not surface, so a sticker fading into a dark limb counts as cut
-    /// rather than as a smaller sticker.
+    /// Smallest luminance (8-bit units) at which the classes can be told
+    /// from the surface; below it a pixel is blind, not surface, so a
+    /// sticker fading into a dark limb counts as cut rather than as a
+    /// smaller sticker. For a colour class: where the pixel's chromaticity
+    /// noise σ/(√3 Y) is a quarter of the class's distance from the surface
+    /// (the 4 σ departure test can still see it); for a dark or bright class:
+    /// where the shading's 4 σ is the class's contrast with it. The largest
+    /// over the classes, and at least 3. With no class yet (learning), 8 σ,
+    /// which keeps the surface's chromaticity statistics clean.
     fn chroma_floor(&self) -> f32 {
+        if self.classes.is_empty() {
+            return (8.0 * self.noise).max(3.0);
+        }
         let cs = glam::Vec2::from(self.chroma);
-        let sep = self
-            .classes
-            .iter()
-            .filter_map(|c| match c.kind {
-                ClassKind::Color { chroma, .. } => Some((glam::Vec2::from(chroma) - cs).length()),
-                _ => None,
-            })
-            .fold(f32::INFINITY, f32::min);
-        let by_sep = if sep.is_finite() {
-            8.0 * self.noise / (3f32.sqrt() * sep.max(1e-3))
-        } else {
-            0.0
+        let one = |c: &MarkerClass| match c.kind {
+            ClassKind::Color { chroma, .. } => {
+                let sep = (glam::Vec2::from(chroma) - cs).length().max(1e-3);
+                4.0 * self.noise / (3f32.sqrt() * sep)
+            }
+            ClassKind::Dark { threshold } | ClassKind::Bright { threshold } => {
+                4.0 * self.noise / (1.0 - threshold).abs().max(1e-3)
+            }
         };
-        (8.0 * self.noise).max(3.0).max(by_sep)
+        self.classes.iter().map(one).fold(3.0, f32::max)
     }
 
     /// Whether the model needs the shading per pixel (a dark or bright class).
@@ -672,7 +671,14 @@ pub fn learn(
         // 1.18 σ; its 1.4826 scaling overstates σ by ~25 %, on the safe side.)
         model.chroma_sigma = (1.4826 * median(&mut d)).max(0.004);
     }
-    // 5. Classes.
+    // 5. Classes, from every pixel not black (each candidate's own noise
+    // test below says whether its chromaticity can be trusted: a dark
+    // sticker in the shade is still a sticker).
+    let chromas: Vec<(glam::Vec2, f32)> = samples
+        .iter()
+        .filter(|s| s.y > 3.0)
+        .map(|s| (chroma_of(s.rgb), s.y))
+        .collect();
     let cs = glam::Vec2::from(model.chroma);
     let departing = |c: glam::Vec2, y: f32| {
         let nc = noise / (3f32.sqrt() * y);

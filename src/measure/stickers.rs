@@ -475,13 +475,18 @@ pub fn learn(
         return None;
     }
     let mut model = markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px)?;
-    // A mark is a compact blob: a class none of whose pixels form a whole
-    // blob of the minimum area in the learning frame is scattered noise
-    // (the noisy hue of near-black pixels, say), not a kind of mark.
+    // A mark is a compact blob: a class none of whose pixels form a blob
+    // in the learning frame, whole or of 4 × the minimum area (a sticker
+    // turning out of view at the limb), is scattered noise (the noisy hue
+    // of near-black pixels, say), not a kind of mark.
     if !model.classes.is_empty() {
         let blobs = stickers_lifted(planes, circle, lift, Some(&model), opts);
         let keep: Vec<bool> = (0..model.classes.len())
-            .map(|k| blobs.iter().any(|b| b.class as usize == k && !b.at_limb))
+            .map(|k| {
+                blobs.iter().any(|b| {
+                    b.class as usize == k && (!b.at_limb || b.area_px >= 4 * opts.min_area_px)
+                })
+            })
             .collect();
         model.retain_classes(&keep);
     }
