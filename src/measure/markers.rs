@@ -370,6 +370,34 @@ impl Classifier {
         out: &mut [u8],
         normal: impl Fn(usize) -> DVec3,
     ) {
+        if self.levels.is_empty() {
+            // Colour classes only: a branch-free first pass flags the few
+            // pixels that depart from the surface or are too dark (most of
+            // a sphere is surface), and only those take the full test.
+            let (c1, c2) = (std::f32::consts::FRAC_1_SQRT_2, 1.0 / 6.0f32.sqrt());
+            let (csx, csy) = (self.cs.x, self.cs.y);
+            let (sig16, n16) = (16.0 * self.sigma2, 16.0 * self.noise2x3);
+            for (o, p) in out.iter_mut().zip(raw.chunks_exact(3)) {
+                let (r, g, b) = (p[0].into() * k, p[1].into() * k, p[2].into() * k);
+                let s = r + g + b;
+                let dx = (r - g) * c1 - csx * s;
+                let dy = (r + g - 2.0 * b) * c2 - csy * s;
+                let flag = (dx * dx + dy * dy > sig16 * s * s + n16) | (s <= self.floor_sum);
+                *o = flag as u8;
+            }
+            for (o, p) in out.iter_mut().zip(raw.chunks_exact(3)) {
+                if *o == 0 {
+                    continue;
+                }
+                let rgb = [p[0].into() * k, p[1].into() * k, p[2].into() * k];
+                *o = match self.classify(rgb, || DVec3::Z) {
+                    Some(c) if c >= WHITISH => c,
+                    Some(c) => c + 1,
+                    None => 0,
+                };
+            }
+            return;
+        }
         let px = raw.chunks_exact(3);
         for (i, (o, p)) in out.iter_mut().zip(px).enumerate() {
             let rgb = [p[0].into() * k, p[1].into() * k, p[2].into() * k];
