@@ -1,0 +1,423 @@
+//! Sub-pixel refinement on the limb (our addition: the paper stops at the
+//! Hough peak): radial profiles, the limb on each ray, a robust outline fit
+//! and its acceptance limit from the noise.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// Refines a circle at full resolution from its approximate centre and
+/// radius; `None` if too few limb rays find an edge.
+pub fn refine<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    opts: &SphereOptions,
+) -> Option<Circle> {
+    refine_from(luma, center, radius, (0.25 * radius).clamp(3.0, 8.0), opts)
+}
+
+/// [`refine`] with the first pass searching `±band` px around the guess
+/// (use a wide band when the guess comes from a coarse level).
+pub fn refine_from<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    opts: &SphereOptions,
+) -> Option<Circle> {
+    let mut c = Circle {
+        center,
+        radius,
+        support: 0.0,
+        rms: f64::INFINITY,
+        edge_sigma: 0.0,
+    };
+    // Two passes: a wide search band, then a narrower one around the first
+    // fit; the narrow one is repeated around its own fit while that still
+    // moves and scatters (a guess off by more than the band, e.g. one whose
+    // dark limb had no Hough edges, converges over two or three).
+    c = refine_once(luma, c.center, c.radius, band, Pass::Wide, opts)?;
+    let mut precise = None;
+    for _ in 0..4 {
+        let Some(next) = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts) else {
+            break;
+        };
+        precise = Some(next);
+        let moved = (next.center - c.center).length() + (next.radius - c.radius).abs();
+        c = next;
+        if moved < 0.1 {
+            break;
+        }
+    }
+    // (A wide pass alone is not a result.)
+    precise?;
+    Some(c)
+}
+
+/// How one refinement pass finds the limb on each ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Pass {
+    /// On a pyramid level (texture averaged away): the steepest step near
+    /// where the profile first leaves the background, from outside.
+    Coarse,
+    /// Full resolution, wide band: the outermost step at least half as
+    /// steep as the ray's steepest (background texture is not a limb).
+    Wide,
+    /// Full resolution, narrow band around a good circle: the half-height
+    /// crossing of the outermost step (sub-pixel).
+    Precise,
+}
+
+pub(super) fn refine_once<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    pass: Pass,
+    opts: &SphereOptions,
+) -> Option<Circle> {
+    limb_pass(luma, center, radius, band, pass, opts).map(|(c, _)| c)
+}
+
+/// The limb points (inliers of the fit, pixels) found by a precise pass
+/// around `circle`: for fitting a perspective model to the limb itself.
+pub fn limb_points<L: Luma>(luma: &L, circle: &Circle, opts: &SphereOptions) -> Option<Vec<DVec2>> {
+    limb_pass(luma, circle.center, circle.radius, 4.0, Pass::Precise, opts).map(|(_, p)| p)
+}
+
+/// One refinement pass: the fitted circle and its inlier limb points.
+pub(super) fn limb_pass<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    pass: Pass,
+    opts: &SphereOptions,
+) -> Option<(Circle, Vec<DVec2>)> {
+    let precise = pass == Pass::Precise;
+    // One ray per 1.5 px of limb; coarse passes only need a rough circle.
+    let max_rays = if precise { 1440 } else { 160 };
+    let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
+    let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
+    let ring = radius + 0.8 * band;
+    let thr = opts
+        .min_contrast
+        .max(4.0 * noise_sigma(&patch, center, ring, 1));
+    // What "leaving the background" means: beyond 4 σ of the background's
+    // own variation, which on a textured wall (grain of a few pixels) is
+    // its texture, seen in differences 3 px apart, not the pixel noise.
+    // (Full-resolution passes only: a pyramid level has averaged the
+    // texture away.)
+    let leave = if pass != Pass::Coarse {
+        thr.max(4.0 * noise_sigma(&patch, center, ring, 3))
+    } else {
+        thr
+    };
+    // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
+    let step = (2.0 * band / 254.0).max(0.25);
+    let n = (2.0 * band / step) as usize + 1;
+    let mut pts = Vec::with_capacity(rays);
+    let mut contrast = Vec::with_capacity(rays);
+    let mut prof = vec![0.0f32; n];
+    // Ray directions by repeated rotation (no trigonometry per ray).
+    let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
+    let mut dir = DVec2::X;
+    for k in 0..rays {
+        if k > 0 {
+            dir = turn.rotate(dir);
+        }
+        let start = center + dir * (radius - band);
+        if !patch.profile((start.x, start.y), (dir.x, dir.y), step, &mut prof) {
+            continue;
+        }
+        // Steepness across 1 px (4 samples).
+        let step_at = |i: usize| (prof[i + 2] - prof[i - 2]).abs();
+        let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+        let i = if pass != Pass::Wide {
+            // The limb is the outermost place where the profile leaves the
+            // background level: shading (a terminator, a highlight) can make
+            // a steeper step further inside, never outside. The background
+            // level is the mean of the ray's outer 1.5 px; leaving it means
+            // the 1 px running mean differs from it by more than 4 σ of the
+            // image noise. Then the steepest step within ±1.5 px of there.
+            let Some(cross) = (1..n - 6).rev().find(|&i| {
+                let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
+                (m - bg).abs() > leave
+            }) else {
+                continue;
+            };
+            let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
+            if lo > hi {
+                continue;
+            }
+            (lo..=hi)
+                .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
+                .unwrap_or(lo)
+        } else {
+            // A wide band reaches into the background, whose texture (a
+            // grainy wall) leaves its level by more than the noise: take
+            // the outermost local maximum of the step that is at least half
+            // the ray's steepest (a sticker edge inside, steeper than a dim
+            // limb, becomes an outlier for the trimming below).
+            if n < 8 {
+                continue;
+            }
+            let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
+            let floor = (0.5 * dmax).max(leave);
+            match (4..n - 4).rev().find(|&i| {
+                let d = step_at(i);
+                d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
+            }) {
+                Some(i) => i,
+                None => continue,
+            }
+        };
+        let d = step_at(i);
+        if d < opts.min_contrast {
+            continue;
+        }
+        // Sub-sample position: where the profile crosses half-way between the
+        // background and the level just inside the step (0.75–1.5 px in). This
+        // is less pulled inward than the steepest point by the Lambert
+        // brightening just inside a lit limb.
+        let rho = if !precise {
+            // Parabolic peak of |step| (coarse passes: robust to a poor guess).
+            let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
+            let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
+            let denom = dm - 2.0 * d as f64 + dp;
+            let off = if denom.abs() > 1e-9 {
+                (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            radius - band + (i as f64 + off) * step
+        } else if i >= 6 {
+            let inside = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+            let level = 0.5 * (inside + bg);
+            let sign = if inside > bg { 1.0 } else { -1.0 };
+            // First sample past the crossing, walking outward from inside the step.
+            let j =
+                (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0);
+            match j {
+                Some(j) if j > 0 => {
+                    let (a, b) = (prof[j - 1] - level, prof[j] - level);
+                    let t = if (a - b).abs() > 1e-6 {
+                        (a / (a - b)) as f64
+                    } else {
+                        0.5
+                    };
+                    radius - band + ((j - 1) as f64 + t.clamp(0.0, 1.0)) * step
+                }
+                _ => continue,
+            }
+        } else {
+            continue;
+        };
+        pts.push(center + dir * rho);
+        contrast.push(d);
+    }
+    let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
+    if pts.len() < min_pts {
+        return None;
+    }
+    let sigma = thr / 4.0;
+    fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, precise)
+}
+
+/// The outline through a ray's limb points: a circle, trimmed of outliers
+/// (stickers at the limb, neighbours, highlights, rays where the limb has
+/// no contrast against a textured wall) until the inlier set stops
+/// changing; then, for a precise pass whose circle scatters more than the
+/// noise explains, an ellipse (a sphere off the axis of a wide-angle lens
+/// images as one), kept when it explains the points and is near round.
+pub(super) fn fit_outline(
+    pts: &[DVec2],
+    contrast: &[f32],
+    sigma: f32,
+    rays: usize,
+    min_pts: usize,
+    opts: &SphereOptions,
+    precise: bool,
+) -> Option<(Circle, Vec<DVec2>)> {
+    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
+    // A clean, well supported plain fit needs no consensus start (the
+    // common case, and the cheap one); otherwise start from the consensus.
+    let plain = trimmed(pts, None, min_pts, fit_circle, residual);
+    let clean = plain.as_ref().is_some_and(|(f, k)| {
+        let n = k.iter().filter(|&&x| x).count();
+        n as f64 >= 0.8 * rays as f64
+            && rms_of(pts, k, |p| residual(f, p)) <= opts.rms_limit(edge_sigma(k, contrast, sigma))
+    });
+    let (fit, keep) = match plain {
+        Some(p) if clean || !precise => p,
+        _ => trimmed(pts, consensus_circle(pts), min_pts, fit_circle, residual)?,
+    };
+    let predicted = edge_sigma(&keep, contrast, sigma);
+    let mut circle = Circle {
+        center: fit.0,
+        radius: fit.1,
+        support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
+        rms: rms_of(pts, &keep, |p| residual(&fit, p)),
+        edge_sigma: predicted,
+    };
+    if precise && circle.rms > opts.rms_limit(predicted) {
+        if let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance) {
+            let erms = rms_of(pts, &ekeep, |p| e.distance(p));
+            let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+            // Near round: a sphere 45° off the axis of a pinhole lens
+            // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
+            // "ellipse" is something else (two touching beads, a shadow).
+            if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
+                circle = Circle {
+                    center: e.center,
+                    radius: (e.a * e.b).sqrt(),
+                    support,
+                    rms: erms,
+                    edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+                };
+                let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
+                return Some((circle, inliers.collect()));
+            }
+        }
+    }
+    let inliers = pts.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p);
+    Some((circle, inliers.collect()))
+}
+
+/// The points within 1 px of the circle through three of them that most
+/// points agree with (64 triples spread around the ray order, so each spans
+/// the visible arc): a start that strong edges inside the limb (bright
+/// stickers on a dark limb, a neighbour) cannot drag, as they drag a least
+/// squares fit of all points when half the limb has no contrast. `None` if
+/// no triple gathers a third of the points.
+pub(super) fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
+    let n = pts.len();
+    if n < 9 {
+        return None;
+    }
+    let (mut best, mut best_count) = (None, n / 3);
+    for k in 0..64usize {
+        let a = (k * 7919) % n;
+        let b = (a + n / 3 + k % 5) % n;
+        let c = (a + 2 * n / 3 - k % 7) % n;
+        let Some((center, r)) = circle_through(pts[a], pts[b], pts[c]) else {
+            continue;
+        };
+        // Within 1 px of the circle, without a square root.
+        let (lo, hi) = ((r - 1.0).max(0.0).powi(2), (r + 1.0).powi(2));
+        let count = pts
+            .iter()
+            .filter(|p| (lo..=hi).contains(&(**p - center).length_squared()))
+            .count();
+        if count > best_count {
+            best_count = count;
+            best = Some((center, r));
+        }
+    }
+    let (center, r) = best?;
+    Some(
+        pts.iter()
+            .map(|p| ((*p - center).length() - r).abs() <= 1.0)
+            .collect(),
+    )
+}
+
+/// Robust fit: fit the points of `start` (all if `None`), then repeatedly
+/// drop those farther than three robust σ (1.4826 × the median absolute
+/// residual, at least 0.5 px) and refit, until the inlier set stops
+/// changing (at most 6 rounds). Returns the model and which points are
+/// inliers.
+pub(super) fn trimmed<M>(
+    pts: &[DVec2],
+    start: Option<Vec<bool>>,
+    min_pts: usize,
+    fit: impl Fn(&[DVec2]) -> Option<M>,
+    residual: impl Fn(&M, DVec2) -> f64,
+) -> Option<(M, Vec<bool>)> {
+    let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
+    let first: Vec<DVec2> = pts
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect();
+    let mut model = fit(&first)?;
+    for _ in 0..6 {
+        let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
+        let mut abs: Vec<f64> = res
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(r, _)| r.abs())
+            .collect();
+        let mid = abs.len() / 2;
+        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let cut = (3.0 * 1.4826 * mad).max(0.5);
+        let next: Vec<bool> = res.iter().map(|r| r.abs() <= cut).collect();
+        let n = next.iter().filter(|&&k| k).count();
+        if n < min_pts {
+            return None;
+        }
+        if next == keep {
+            break;
+        }
+        keep = next;
+        let inliers: Vec<DVec2> = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        model = fit(&inliers)?;
+    }
+    Some((model, keep))
+}
+
+/// RMS of `residual` over the inliers.
+pub(super) fn rms_of(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for (p, _) in pts.iter().zip(keep).filter(|(_, k)| **k) {
+        s += residual(*p).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// The limb points' scatter that the image noise alone predicts, pixels:
+/// a crossing of a step of height `d` (per pixel) under noise σ lands
+/// within about σ / d of the edge, and the two levels it is taken between
+/// are each means of 4 noisy samples, which adds half as much again; RMS
+/// over the inlier rays.
+pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], sigma: f32) -> f64 {
+    let (mut s, mut n) = (0.0f64, 0usize);
+    for (_, &d) in keep.iter().zip(contrast).filter(|(k, _)| **k) {
+        s += (1.5 * sigma as f64 / d.max(1e-3) as f64).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// Robust σ of the image noise on a ring of radius `r` around `center`:
+/// 1.4826 · median |I(u+`lag`, v) − I(u, v)| / √2 over up to 256 pixels
+/// (lag 1: the pixel noise; a larger lag also sees texture of that scale).
+pub(super) fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64, lag: usize) -> f32 {
+    let turn = DVec2::from_angle(std::f64::consts::TAU / 256.0);
+    let mut dir = DVec2::X;
+    let mut d: Vec<f32> = Vec::with_capacity(256);
+    for _ in 0..256 {
+        let q = center + r * dir;
+        dir = turn.rotate(dir);
+        if q.x >= 0.0 && q.y >= 0.0 {
+            let (u, v) = (q.x as usize, q.y as usize);
+            if let (Some(a), Some(b)) = (patch.luma(u, v), patch.luma(u + lag, v)) {
+                d.push((b - a).abs());
+            }
+        }
+    }
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
+    1.4826 * *m / std::f32::consts::SQRT_2
+}
