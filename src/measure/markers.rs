@@ -674,12 +674,10 @@ pub fn learn(
         .iter()
         .any(|m| matches!(m, Marker::Dark | Marker::Bright | Marker::Auto));
     let mut ratios: Vec<f32> = Vec::new();
-    if wants_levels {
-        if let Some(coef) = fit_shading(&samples) {
-            model.shading = coef;
-            ratios = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
-            model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
-        }
+    if wants_levels && let Some(coef) = fit_shading(&samples) {
+        model.shading = coef;
+        ratios = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
+        model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
     }
     let min_class_px = min_class;
     // 4. Surface chromaticity over pixels bright enough to have one.

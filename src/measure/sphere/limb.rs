@@ -260,24 +260,25 @@ pub(super) fn fit_outline(
         rms: rms_of(pts, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
     };
-    if precise && circle.rms > opts.rms_limit(predicted) {
-        if let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance) {
-            let erms = rms_of(pts, &ekeep, |p| e.distance(p));
-            let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
-            // Near round: a sphere 45° off the axis of a pinhole lens
-            // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
-            // "ellipse" is something else (two touching beads, a shadow).
-            if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
-                circle = Circle {
-                    center: e.center,
-                    radius: (e.a * e.b).sqrt(),
-                    support,
-                    rms: erms,
-                    edge_sigma: edge_sigma(&ekeep, contrast, sigma),
-                };
-                let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
-                return Some((circle, inliers.collect()));
-            }
+    if precise
+        && circle.rms > opts.rms_limit(predicted)
+        && let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance)
+    {
+        let erms = rms_of(pts, &ekeep, |p| e.distance(p));
+        let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+        // Near round: a sphere 45° off the axis of a pinhole lens
+        // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
+        // "ellipse" is something else (two touching beads, a shadow).
+        if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
+            circle = Circle {
+                center: e.center,
+                radius: (e.a * e.b).sqrt(),
+                support,
+                rms: erms,
+                edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+            };
+            let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
+            return Some((circle, inliers.collect()));
         }
     }
     let inliers = pts.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p);
