@@ -288,7 +288,10 @@ fn aliased_tracking_fails_as_track_ambiguous_instead_of_a_wrong_omega() {
     // out `ok` with |ω| ~90 % low; now every window is refused, and the
     // refusal carries the misfit (measured 0.18–0.25 sphere radii).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/edge_fast_alias.toml");
-    let c = run(&Scene::load(&path).unwrap(), Method::Auto);
+    let scene = Scene::load(&path).unwrap();
+    let mut o = MeasureOptions::new(scene.camera.fps);
+    o.stickers.markers = vec![Marker::parse("magenta").unwrap()]; // the scene's marks
+    let c = verify(&scene, o, |_, _| {}).unwrap();
     assert_eq!(c.len(), 6);
     for x in &c {
         match &x.result.outcome {
