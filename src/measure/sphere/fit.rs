@@ -17,12 +17,9 @@ pub(super) fn circle_through(a: DVec2, b: DVec2, c: DVec2) -> Option<(DVec2, f64
     Some((a + o, o.length()))
 }
 
-/// Least-squares circle through points: algebraic (Kåsa) fit on centred,
-/// scaled data, then geometric Gauss–Newton on Σ(|p − c| − r)².
-pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
-    if pts.len() < 3 {
-        return None;
-    }
+/// The points' mean and RMS distance from it, by which fits centre and
+/// scale their data; `None` if the points coincide.
+fn centre_and_scale(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     let mean = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
     let scale = (pts
         .iter()
@@ -30,9 +27,16 @@ pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
         .sum::<f64>()
         / pts.len() as f64)
         .sqrt();
-    if scale <= 1e-12 {
+    (scale > 1e-12).then_some((mean, scale))
+}
+
+/// Least-squares circle through points: algebraic (Kåsa) fit on centred,
+/// scaled data, then geometric Gauss–Newton on Σ(|p − c| − r)².
+pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
+    if pts.len() < 3 {
         return None;
     }
+    let (mean, scale) = centre_and_scale(pts)?;
     // Kåsa: x² + y² + D x + E y + F = 0 on centred, scaled coordinates;
     // the normal equations from six sums (a 3 × 3 system).
     let (mut sxx, mut sxy, mut syy, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -120,16 +124,7 @@ pub(super) fn fit_ellipse(pts: &[DVec2]) -> Option<Ellipse> {
     if pts.len() < 6 {
         return None;
     }
-    let mean = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
-    let scale = (pts
-        .iter()
-        .map(|p| (*p - mean).length_squared())
-        .sum::<f64>()
-        / pts.len() as f64)
-        .sqrt();
-    if scale <= 1e-12 {
-        return None;
-    }
+    let (mean, scale) = centre_and_scale(pts)?;
     let qs: Vec<DVec2> = pts.iter().map(|p| (*p - mean) / scale).collect();
     let mut conic = [0.5, 0.0, 0.5, 0.0, 0.0, -0.5];
     for _ in 0..3 {
