@@ -1,6 +1,7 @@
 //! Shared builders for test scenes and image statistics.
 
 use spinbench::scene::Scene;
+use spinbench::sweep::compare::{Compared, median};
 
 /// A scene from TOML text; panics with the error (tests only).
 pub fn scene(text: &str) -> Scene {
@@ -55,4 +56,19 @@ pub fn proptest_config(default_cases: u32, seed: u64) -> proptest::test_runner::
         rng_seed: proptest::test_runner::RngSeed::Fixed(seed),
         ..proptest::test_runner::Config::default()
     }
+}
+
+/// Median |ω| relative error, median axis error (degrees) and the number of
+/// windows that gave ω; infinite medians when none did.
+pub fn medians(c: &[Compared]) -> (f64, f64, usize) {
+    let s: Vec<f64> = c
+        .iter()
+        .filter_map(|x| x.speed_error.map(f64::abs))
+        .collect();
+    let a: Vec<f64> = c.iter().filter_map(|x| x.axis_error).collect();
+    (
+        median(&s).unwrap_or(f64::INFINITY),
+        median(&a).unwrap_or(f64::INFINITY).to_degrees(),
+        s.len(),
+    )
 }

@@ -8,9 +8,9 @@ use proptest::prelude::*;
 use spinbench::measure::markers::Marker;
 use spinbench::measure::{Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
-use spinbench::sweep::compare::{Compared, median, verify};
+use spinbench::sweep::compare::{Compared, verify};
 
-use crate::helpers::scene;
+use crate::helpers::{medians, scene};
 
 /// HSV (hue in degrees, saturation and value 0–1) to linear RGB 0–1.
 fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
@@ -64,19 +64,6 @@ fn run(s: &Scene, markers: Vec<Marker>) -> Vec<Compared> {
     o.method = Method::Auto;
     o.stickers.markers = markers;
     verify(s, o, |_, _| {}).unwrap()
-}
-
-fn medians(c: &[Compared]) -> (f64, f64, usize) {
-    let s: Vec<f64> = c
-        .iter()
-        .filter_map(|x| x.speed_error.map(f64::abs))
-        .collect();
-    let a: Vec<f64> = c.iter().filter_map(|x| x.axis_error).collect();
-    (
-        median(&s).unwrap_or(f64::INFINITY),
-        median(&a).unwrap_or(f64::INFINITY).to_degrees(),
-        s.len(),
-    )
 }
 
 /// Looks: coloured marks at least 60° of hue from a sphere of any hue and

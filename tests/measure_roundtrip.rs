@@ -13,10 +13,10 @@ use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::measure::stickers::{StickerOptions, stickers};
 use spinbench::measure::{Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
-use spinbench::sweep::compare::{Compared, median, verify};
+use spinbench::sweep::compare::{Compared, verify};
 use spinbench::truth::frame_truth;
 
-use crate::helpers::scene;
+use crate::helpers::{medians, scene};
 
 fn calibration() -> Scene {
     Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/calibration_motor.toml"))
@@ -28,19 +28,6 @@ fn run(scene: &Scene, method: Method) -> Vec<Compared> {
     o.method = method;
     o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])]; // the scene's green, 8-bit
     verify(scene, o, |_, _| {}).unwrap()
-}
-
-fn medians(c: &[Compared]) -> (f64, f64, usize) {
-    let s: Vec<f64> = c
-        .iter()
-        .filter_map(|x| x.speed_error.map(f64::abs))
-        .collect();
-    let a: Vec<f64> = c.iter().filter_map(|x| x.axis_error).collect();
-    (
-        median(&s).unwrap_or(f64::INFINITY),
-        median(&a).unwrap_or(f64::INFINITY).to_degrees(),
-        s.len(),
-    )
 }
 
 #[test]

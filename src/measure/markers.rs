@@ -225,9 +225,6 @@ pub struct SurfaceModel {
     pub classes: Vec<MarkerClass>,
     /// Disk pixels of the learning frame.
     pub pixels: usize,
-    /// Luminance below which no class can be told from the surface (see
-    /// `chroma_floor`), 8-bit units; set once the classes are learned.
-    pub floor: f32,
 }
 
 /// Basis of the shading model at normal `n`.
@@ -281,13 +278,6 @@ impl SurfaceModel {
         self.classes.iter().map(one).fold(3.0, f32::max)
     }
 
-    /// Whether the model needs the shading per pixel (a dark or bright class).
-    pub fn needs_shading(&self) -> bool {
-        self.classes
-            .iter()
-            .any(|c| !matches!(c.kind, ClassKind::Color { .. }))
-    }
-
     /// One line for users: `red + dark` or `no marker`.
     pub fn describe(&self) -> String {
         if self.classes.is_empty() {
@@ -297,12 +287,10 @@ impl SurfaceModel {
         v.join(" + ")
     }
 
-    /// Keeps the classes whose `keep` is true (in order), and the floor
-    /// that goes with them.
+    /// Keeps the classes whose `keep` is true (in order).
     pub fn retain_classes(&mut self, keep: &[bool]) {
         let mut k = keep.iter();
         self.classes.retain(|_| *k.next().unwrap_or(&false));
-        self.floor = self.chroma_floor();
     }
 
     /// The per-pixel test of this model, with its constants worked out once.
@@ -320,7 +308,7 @@ impl SurfaceModel {
             }
         }
         Classifier {
-            floor_sum: 3.0 * self.floor,
+            floor_sum: 3.0 * self.chroma_floor(),
             cs: glam::Vec2::from(self.chroma),
             sigma2: self.chroma_sigma.powi(2),
             noise2x3: 3.0 * self.noise.powi(2),
@@ -666,7 +654,6 @@ pub fn learn(
         ratio_sigma: 0.0,
         classes: Vec::new(),
         pixels: disk_px,
-        floor: 0.0,
     };
     // 3. Shading (only for dark and bright marks), robustly: marks,
     // highlights and texture are outliers.
@@ -859,7 +846,6 @@ pub fn learn(
             }
         }
     }
-    model.floor = model.chroma_floor();
     Some(model)
 }
 
