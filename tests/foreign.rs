@@ -7,8 +7,6 @@
 //!
 //! Targets (issue "Measure frames that spinbench did not draw"): every case
 //! ≥ 90 % of windows `ok`, median |ω| error ≤ 1 %, median axis error ≤ 1°.
-//! Where a case does not meet them yet its own bound is written beside it,
-//! with the number measured.
 //!
 //! The folder lives beside the repository, not in it; set
 //! `SPINBENCH_FOREIGN` to point elsewhere. Without it the test says so on
@@ -88,22 +86,16 @@ fn foreign_sequences_measure_with_default_flags() {
         eprintln!("foreign sequences not found (../shared/foreign or SPINBENCH_FOREIGN): skipped");
         return;
     };
-    // (case, axis bound in degrees): the target, or the case's own bound
-    // where it is not met yet, with today's number.
     let cases = [
-        ("orange_black_dots", 1.0),
-        ("yellow_on_blue", 1.0),
-        // 1.02° today: 2-3 small stickers on a 45 px bead whose shadowed
-        // half has no contrast against the wall.
-        ("rolling_on_wall", 1.2),
-        ("wide_angle_corner", 1.0),
-        // 1.13° today: a dark ball whose lower half is as dark as the
-        // background; the visible arc's fit is pulled by dots at the limb.
-        ("mono_white_dots", 1.3),
-        ("green_magenta_fast", 1.0),
+        "orange_black_dots",
+        "yellow_on_blue",
+        "rolling_on_wall",
+        "wide_angle_corner",
+        "mono_white_dots",
+        "green_magenta_fast",
     ];
     let mut report = Vec::new();
-    for (case, axis_bound) in cases {
+    for case in cases {
         let case_dir = dir.join(case);
         let truth: Value =
             serde_json::from_str(&std::fs::read_to_string(case_dir.join("truth.json")).unwrap())
@@ -140,7 +132,7 @@ fn foreign_sequences_measure_with_default_flags() {
         assert!(rows >= 10, "{case}: {rows} rows");
         assert!(ok >= 0.9, "{}", report.join("\n"));
         assert!(speed <= 0.01, "{}", report.join("\n"));
-        assert!(axis <= axis_bound, "{}", report.join("\n"));
+        assert!(axis <= 1.0, "{}", report.join("\n"));
     }
     eprintln!("{}", report.join("\n"));
 }

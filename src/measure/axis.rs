@@ -12,7 +12,8 @@
 //!   positions. Valid for any axis orientation.
 //! - [`rigid_omega`]: the rotation between consecutive frames from two or
 //!   more stickers (Kabsch, via SVD of the cross-covariance), averaged over
-//!   the window; needs only two frames.
+//!   the window; needs only two frames. The `rigid` method then refines it
+//!   to one constant ω through all frames ([`super::constant_rate`]).
 //! - [`speed`]: the angle each sticker sweeps about a given axis between
 //!   consecutive frames (`atan2` of the projected vectors), cumulated, and a
 //!   least-squares slope over the window, giving |ω| and its sign.

@@ -27,6 +27,7 @@
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
 pub mod axis;
+pub mod constant_rate;
 pub mod lift;
 pub mod markers;
 pub mod planes;
@@ -1065,6 +1066,8 @@ impl Measurer {
         };
         let rigid = |tracks: &[Track]| -> Result<Estimate, Failure> {
             let (w, res) = axis::rigid_omega(tracks).map_err(Failure::from_fit)?;
+            // One constant ω through every frame (the average above is its start).
+            let (w, res) = constant_rate::refine(tracks, w).unwrap_or((w, res));
             Ok(Estimate {
                 omega: w,
                 stickers: tracks.len(),

@@ -177,8 +177,8 @@ pub(super) fn limb_pass<L: Luma>(
             continue;
         }
         // Sub-sample position: where the profile crosses half-way between the
-        // background and the level just inside the step (0.75–1.5 px in). This
-        // is less pulled inward than the steepest point by the Lambert
+        // background and the surface's level at the step (below). This is
+        // less pulled inward than the steepest point by the Lambert
         // brightening just inside a lit limb.
         let rho = if !precise {
             // Parabolic peak of |step| (coarse passes: robust to a poor guess).
@@ -192,9 +192,28 @@ pub(super) fn limb_pass<L: Luma>(
             };
             radius - band + (i as f64 + off) * step
         } else if i >= 6 {
-            let inside = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+            let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+            // The surface's level at the step itself: shading falls
+            // steeply toward the limb (Lambert's cos on the side away from
+            // the light), so the level 1.1 px in overstates it and the
+            // half-way crossing would land inside the limb. Extrapolate
+            // linearly from 1.1 and 2.1 px in, kept only while it stays on
+            // the surface's side of the background with at least a quarter
+            // of the step left (past that the inner samples are a sticker
+            // edge, not shading). Measured: the radius of a half-lit ball
+            // was 0.3-0.5 px small, its centre 0.5 px toward the lit side.
+            let inside = if i >= 13 {
+                let nq = (prof[i - 9] + prof[i - 8] + prof[i - 7] + prof[i - 6]) / 4.0;
+                let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0;
+                let e = nq + (nq - far) * 1.875;
+                let kept =
+                    (e - bg) * (near - bg) > 0.0 && (e - bg).abs() > 0.25 * (near - bg).abs();
+                if kept { e } else { near }
+            } else {
+                near
+            };
             let level = 0.5 * (inside + bg);
-            let sign = if inside > bg { 1.0 } else { -1.0 };
+            let sign = if near > bg { 1.0 } else { -1.0 };
             // First sample past the crossing, walking outward from inside the step.
             let j =
                 (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0);
