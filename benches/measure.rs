@@ -37,7 +37,9 @@ color = [0.08, 0.62, 0.12]
 supersampling = 2
 "#;
 
-/// A pool of one thread, so that the numbers are per core.
+/// A pool of one thread, so that the numbers are per core. Each bench runs
+/// its whole timing loop inside the pool (entering the pool per iteration
+/// costs a thread wake-up, about 15 % of a tracked frame).
 fn one_core() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -67,14 +69,14 @@ fn bench(c: &mut Criterion) {
         assert!(!model.classes.is_empty());
         if bits == 8 {
             c.bench_function("learn markers (auto) r=100px (1 core)", |b| {
-                b.iter(|| one.install(|| learn(&Image::new(&f0), &first, &lift, &st).is_some()))
+                one.install(|| b.iter(|| learn(&Image::new(&f0), &first, &lift, &st).is_some()))
             });
         }
         c.bench_function(
             &format!("detect+segment 1024x1024 r=100px{tag} (1 core)"),
             |b| {
-                b.iter(|| {
-                    one.install(|| {
+                one.install(|| {
+                    b.iter(|| {
                         let p = Image::new(&f0);
                         let circles = detect(&p, &sphere).unwrap();
                         let lift = Lifter::Orthographic.for_circle(&circles[0]);
@@ -86,8 +88,8 @@ fn bench(c: &mut Criterion) {
         c.bench_function(
             &format!("tracked frame 1024x1024 r=100px{tag} (1 core)"),
             |b| {
-                b.iter(|| {
-                    one.install(|| {
+                one.install(|| {
+                    b.iter(|| {
                         let p = Image::new(&f1);
                         let c = track(&p, &first, &sphere).unwrap();
                         let lift = Lifter::Orthographic.for_circle(&c);
@@ -157,7 +159,7 @@ fn many(c: &mut Criterion) {
     let f = Renderer::new(&scene).frame(0);
     let opts = SphereOptions::default();
     c.bench_function("detect 7 beads avalanche_wall 640x400 (1 core)", |b| {
-        b.iter(|| one.install(|| detect(&Image::new(&f), &opts).unwrap().len()))
+        one.install(|| b.iter(|| detect(&Image::new(&f), &opts).unwrap().len()))
     });
 }
 
