@@ -167,3 +167,26 @@ fn a_marker_that_is_not_on_the_sphere_fails_as_no_markers() {
         assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{m:?}: {ok} {sp} {ax}");
     }
 }
+
+#[test]
+fn a_shading_misfit_at_the_terminator_is_not_a_dark_mark() {
+    // Black dots on a pink ball lit from the upper left with little
+    // ambient light (a look the property test once drew): the fitted
+    // shading, smooth in the normal, overshoots the dim crescent at the
+    // terminator, whose pixels then read as dark. Before blobs were held
+    // to their contrast with the surface beside them, 4 such blobs per
+    // frame were linked as markers and every window failed as
+    // track_ambiguous (misfit 0.053-0.067 radii). Measured since: 5 of 5
+    // windows ok, 0.60 % / 0.40 deg.
+    let look = Look {
+        sphere: [0.85, 0.5815, 0.5815],
+        marker: [0.04, 0.04, 0.04],
+        light: [-0.5811, 0.6923, 1.0],
+        ambient: 0.162,
+        background: 0.095,
+    };
+    let s = look_scene(&look, 68.69, 6.858, 828);
+    let (sp, ax, ok) = medians(&run(&s, vec![Marker::Auto]));
+    eprintln!("terminator look: {ok} ok, {:.2} % {ax:.2} deg", 100.0 * sp);
+    assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{ok} ok, {sp} {ax}");
+}

@@ -107,9 +107,28 @@ pub struct Blob {
     /// The marker class it belongs to (index into the learned classes, or
     /// into the colours for the index and chroma rules).
     pub class: u8,
+    /// Mean luminance inside over the mean of the surface just beside it
+    /// (`None` when nothing beside it is surface).
+    pub local_ratio: Option<f64>,
 }
 
 impl Blob {
+    /// Whether a dark (bright) blob is darker (brighter) than the surface
+    /// right beside it past the class's own ratio threshold. The pixel test
+    /// compares with the fitted shading, a smooth function of the normal
+    /// that cannot follow every real shading (Lambert's clamp at the
+    /// terminator: measured, a dim crescent there read as 4 dark blobs
+    /// per frame); a mark has an edge, and its contrast with its own
+    /// surroundings is the mark's contrast, while a shading misfit's is
+    /// near 1.
+    fn local_contrast_passes(&self, dark: bool, threshold: f32) -> bool {
+        match self.local_ratio {
+            None => true,
+            Some(r) if dark => r < threshold as f64,
+            Some(r) => r > threshold as f64,
+        }
+    }
+
     /// Whether the blob's centre can be trusted in a fit.
     pub fn usable(&self) -> bool {
         !self.at_limb && !self.merged
@@ -513,7 +532,17 @@ pub fn stickers_lifted(
     let mut blobs = Vec::new();
     for c in 1..=nclass {
         let m: Vec<bool> = classes.iter().map(|&x| x == c).collect();
+        let level = model
+            .and_then(|md| md.classes.get(c as usize - 1))
+            .and_then(|k| match k.kind {
+                markers::ClassKind::Dark { threshold } => Some((true, threshold)),
+                markers::ClassKind::Bright { threshold } => Some((false, threshold)),
+                markers::ClassKind::Color { .. } => None,
+            });
         let mut b = class_blobs(planes, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
+        if let Some((dark, threshold)) = level {
+            b.retain(|x| x.local_contrast_passes(dark, threshold));
+        }
         for x in b.iter_mut() {
             x.class = c - 1;
         }
@@ -541,6 +570,9 @@ fn class_blobs(
         dir: DVec3,
         area: f64,
         limb: bool,
+        lum_in: f64,
+        lum_ring: f64,
+        n_ring: usize,
     }
     let mut acc: Vec<Acc> = (0..n)
         .map(|_| Acc {
@@ -550,6 +582,9 @@ fn class_blobs(
             dir: DVec3::ZERO,
             area: 0.0,
             limb: false,
+            lum_in: 0.0,
+            lum_ring: 0.0,
+            n_ring: 0,
         })
         .collect();
     let limb_r = circle.radius - opts.limb_margin_px;
@@ -566,6 +601,21 @@ fn class_blobs(
             let weight = 1.0 / d.z.max(0.1);
             a.dir += d * weight;
             a.area += weight;
+            a.lum_in += planes.luma(u0 + i, v0 + run.v) as f64;
+        }
+        // The surface just beside the run (2-3 px past each end, outside
+        // the blend ring of the mark's edge), where it is not the mask.
+        let row = run.v * w;
+        for i in [
+            run.u0.wrapping_sub(3),
+            run.u0.wrapping_sub(2),
+            run.u1 + 1,
+            run.u1 + 2,
+        ] {
+            if i < w && !m[row + i] && !blind[row + i] {
+                a.lum_ring += planes.luma(u0 + i, v0 + run.v) as f64;
+                a.n_ring += 1;
+            }
         }
         // A run's farthest pixels from the centre are its ends.
         let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
@@ -600,6 +650,8 @@ fn class_blobs(
                 surface_area: a.area / r2,
                 merged: false,
                 class: 0,
+                local_ratio: (a.n_ring > 0 && a.lum_ring > 0.0)
+                    .then(|| (a.lum_in / a.n as f64) / (a.lum_ring / a.n_ring as f64)),
             }
         })
         .collect();
