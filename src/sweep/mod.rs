@@ -10,6 +10,7 @@ pub mod aggregate;
 pub mod compare;
 pub mod grid;
 pub mod run;
+pub mod verdict;
 
 use std::collections::BTreeSet;
 use std::fs::OpenOptions;

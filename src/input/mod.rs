@@ -10,6 +10,9 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod times;
+pub use times::{Planned, Timing, plan_frames};
+
 /// Image file extensions read as frames (case-insensitive).
 pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];
 

@@ -1,0 +1,281 @@
+//! `spinbench measure`: ω per sphere per window on an image sequence.
+//!
+//! Rows are written and flushed as soon as they exist, so nothing written
+//! is lost when a later frame fails; notes on what was skipped, gaps, bit
+//! depth and the markers learned go to standard error.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use spinbench::frame::Frame;
+use spinbench::input::{Planned, Timing, plan_frames};
+use spinbench::measure::lift::Lifter;
+use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, WindowResult};
+
+use super::{MethodArgs, TimingArgs, exit, fail, options, parse_markers, progress_bar};
+
+/// Runs `measure`.
+pub fn run(
+    frames: &[PathBuf],
+    fps: f64,
+    colors: &[String],
+    m: &MethodArgs,
+    out: &Option<PathBuf>,
+    overlay: &Option<PathBuf>,
+    timing: &TimingArgs,
+) -> ExitCode {
+    let (mut opts, plan, notes) = match prepare(frames, fps, colors, m, timing) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    if timing.dry_run {
+        for n in &notes {
+            eprintln!("{n}");
+        }
+        println!("frame,time_s,file");
+        for p in &plan {
+            println!("{},{:.9},{}", p.number, p.time_s, p.path.display());
+        }
+        return ExitCode::SUCCESS;
+    }
+    opts.frame_times = true;
+    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
+    if let Some(dir) = overlay
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        return fail(exit::OUTPUT, format!("{}: {e}", dir.display()));
+    }
+    let mut sink = match Sink::open(out) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    if let Err(code) = sink.line(CSV_HEADER) {
+        return code;
+    }
+    // (What was skipped and the gaps, once the output is known writable.)
+    for n in &notes {
+        eprintln!("{n}");
+    }
+    let mut tally = Tally::default();
+    let measurer = match measure_all(&plan, opts, m.focal_px, overlay, &mut sink, &mut tally) {
+        Ok(m) => m,
+        Err(code) => return code,
+    };
+    if let Some(m) = &measurer {
+        closing_notes(m);
+    }
+    eprintln!("{}", tally.summary(plan.len()));
+    if tally.ok == 0 {
+        return ExitCode::from(exit::NO_OMEGA);
+    }
+    ExitCode::SUCCESS
+}
+
+/// The options, the frames to read with their numbers and times, and the
+/// notes for the user (skipped files, gaps).
+fn prepare(
+    frames: &[PathBuf],
+    fps: f64,
+    colors: &[String],
+    m: &MethodArgs,
+    timing: &TimingArgs,
+) -> Result<(MeasureOptions, Vec<Planned>, Vec<String>), ExitCode> {
+    let targets = parse_markers(colors).map_err(|e| fail(exit::USAGE, e))?;
+    let opts = options(fps, m, targets).map_err(|e| fail(exit::USAGE, e))?;
+    let files = spinbench::input::list_frames(frames).map_err(|e| fail(exit::INPUT, e))?;
+    let skipped = spinbench::input::skipped_files(frames);
+    let skipped_note = (!skipped.is_empty()).then(|| {
+        let names: Vec<String> = skipped
+            .iter()
+            .take(4)
+            .map(|p| {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect();
+        format!(
+            "frames: skipped {} files that are not images ({}{})",
+            skipped.len(),
+            names.join(", "),
+            if skipped.len() > 4 { ", ..." } else { "" }
+        )
+    });
+    let t = Timing {
+        timestamps: timing.timestamps.clone(),
+        ns_names: timing.names == "ns",
+    };
+    let (plan, mut notes) = plan_frames(&files, fps, &t).map_err(|e| fail(exit::INPUT, e))?;
+    notes.splice(0..0, skipped_note);
+    Ok((opts, plan, notes))
+}
+
+/// Reads, measures and writes every planned frame; returns the measurer
+/// (`None` if there was no frame).
+fn measure_all(
+    plan: &[Planned],
+    mut opts: MeasureOptions,
+    focal_px: Option<f64>,
+    overlay: &Option<PathBuf>,
+    sink: &mut Sink,
+    tally: &mut Tally,
+) -> Result<Option<Measurer>, ExitCode> {
+    let pb = progress_bar(plan.len() as u64, "measure");
+    if sink.to_stdout || plan.len() < 50 {
+        pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let stop = |code: ExitCode| {
+        pb.finish_and_clear();
+        code
+    };
+    let mut measurer: Option<Measurer> = None;
+    for (i, planned) in plan.iter().enumerate() {
+        let path = &planned.path;
+        let frame = Frame::load(path, planned.number, planned.time_s)
+            .map_err(|e| stop(fail(exit::INPUT, e)))?;
+        let m = match &mut measurer {
+            Some(m) => m,
+            None => {
+                // A pinhole about the centre of the frames (their size is
+                // known now).
+                if let Some(focal_px) = focal_px {
+                    let (cx, cy) = spinbench::geom::principal_point(frame.width, frame.height);
+                    opts.lifter = Lifter::Pinhole { focal_px, cx, cy };
+                }
+                let m = Measurer::new(opts.clone()).map_err(|e| stop(fail(exit::USAGE, e)))?;
+                measurer.insert(m)
+            }
+        };
+        let rows = m
+            .push(&frame)
+            .map_err(|e| stop(fail(exit::INPUT, format!("{}: {e}", path.display()))))?;
+        if let Some(dir) = overlay {
+            let name = path
+                .file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| format!("{i:05}"));
+            spinbench::overlay::save(
+                &frame,
+                &m.latest(),
+                &dir.join(format!("{name}_overlay.png")),
+            )
+            .map_err(|e| stop(fail(exit::OUTPUT, e)))?;
+        }
+        for r in rows {
+            tally.add(&r);
+            sink.line(&r.csv_row()).map_err(stop)?;
+        }
+        pb.inc(1);
+    }
+    if let Some(m) = &measurer {
+        for r in m.finish() {
+            tally.add(&r);
+            sink.line(&r.csv_row()).map_err(stop)?;
+        }
+    }
+    pb.finish_and_clear();
+    Ok(measurer)
+}
+
+/// What the measurement found out about the recording, for the user.
+fn closing_notes(m: &Measurer) {
+    if let Some((w, true)) = m.white_level() {
+        let bits = 32 - (w as u32).leading_zeros();
+        eprintln!(
+            "frames: 16-bit files holding {bits}-bit data (largest sample of the first frame <= {w}); \
+             read as {bits}-bit (--bit-depth to say otherwise)"
+        );
+    }
+    let learned = m.markers_learned();
+    if !learned.is_empty() {
+        let mut kinds: Vec<&str> = learned.iter().map(|(_, d)| d.as_str()).collect();
+        kinds.dedup();
+        let per = m
+            .stickers_per_frame()
+            .map(|(lo, hi)| format!(", {lo}-{hi} blobs per sphere and frame"))
+            .unwrap_or_default();
+        eprintln!("markers: {}{per}", kinds.join("; "));
+    }
+}
+
+/// Where the rows go: a file or standard output, each line flushed.
+struct Sink {
+    out: Box<dyn Write>,
+    name: String,
+    to_stdout: bool,
+}
+
+impl Sink {
+    fn open(out: &Option<PathBuf>) -> Result<Sink, ExitCode> {
+        Ok(match out {
+            Some(p) => Sink {
+                out: Box::new(BufWriter::new(
+                    File::create(p)
+                        .map_err(|e| fail(exit::OUTPUT, format!("{}: {e}", p.display())))?,
+                )),
+                name: p.display().to_string(),
+                to_stdout: false,
+            },
+            None => Sink {
+                out: Box::new(BufWriter::new(std::io::stdout())),
+                name: "stdout".into(),
+                to_stdout: true,
+            },
+        })
+    }
+
+    /// Writes and flushes one line. A closed standard output
+    /// (`measure ... | head`) is the reader's choice, not an error: it
+    /// ends the run with success.
+    fn line(&mut self, text: &str) -> Result<(), ExitCode> {
+        writeln!(self.out, "{text}")
+            .and_then(|_| self.out.flush())
+            .map_err(|e| {
+                if self.to_stdout && e.kind() == std::io::ErrorKind::BrokenPipe {
+                    ExitCode::SUCCESS
+                } else {
+                    fail(exit::OUTPUT, format!("{}: {e}", self.name))
+                }
+            })
+    }
+}
+
+/// Rows of a measurement counted by outcome, for the closing stderr line.
+#[derive(Default)]
+struct Tally {
+    spheres: BTreeSet<usize>,
+    ok: usize,
+    failed: BTreeMap<&'static str, usize>,
+}
+
+impl Tally {
+    fn add(&mut self, r: &WindowResult) {
+        if let Some(s) = r.sphere {
+            self.spheres.insert(s);
+        }
+        match &r.outcome {
+            Ok(_) => self.ok += 1,
+            Err(f) => *self.failed.entry(f.name()).or_default() += 1,
+        }
+    }
+
+    fn summary(&self, frames: usize) -> String {
+        let failed: usize = self.failed.values().sum();
+        let mut by: Vec<(&&str, &usize)> = self.failed.iter().collect();
+        by.sort_by(|a, b| b.1.cmp(a.1));
+        let reasons: Vec<String> = by.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        format!(
+            "measured {frames} frames: {} spheres, {} windows ok, {failed} failed{}",
+            self.spheres.len(),
+            self.ok,
+            if reasons.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", reasons.join(", "))
+            }
+        )
+    }
+}

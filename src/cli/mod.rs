@@ -1,0 +1,349 @@
+//! The `spinbench` command line: arguments, one file per command, and the
+//! few helpers they share. The only code that prints or exits; every
+//! judgement (marker words, lift choice, frame times, verdicts) is a
+//! library function.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use spinbench::measure::markers::Marker;
+use spinbench::measure::stickers::ColorRule;
+use spinbench::measure::{MeasureOptions, Method};
+use spinbench::scene::Scene;
+
+mod measure;
+mod render;
+mod sweep;
+mod verify;
+
+/// Exit codes (also listed in `--help` and the README).
+pub mod exit {
+    /// Bad command-line usage (clap's own code), or a flag out of range.
+    pub const USAGE: u8 = 2;
+    /// A scene file is unreadable or invalid.
+    pub const SCENE: u8 = 3;
+    /// Input frames unreadable, truncated, of mixed sizes, or an empty folder.
+    pub const INPUT: u8 = 4;
+    /// Output could not be written.
+    pub const OUTPUT: u8 = 5;
+    /// `verify`: the scene's tolerance was exceeded.
+    pub const TOLERANCE: u8 = 6;
+    /// `measure`: no window of any sphere gave omega (rows written stay written).
+    pub const NO_OMEGA: u8 = 7;
+    /// A bug in spinbench (an internal panic), reported in one line.
+    pub const INTERNAL: i32 = 70;
+}
+
+const EXIT_HELP: &str = "Exit codes: 0 success; 2 usage error or flag out of range; 3 bad scene file; \
+4 unreadable input frames (missing, truncated, mixed sizes or bit depths, empty folder); 5 output not writable; \
+6 verify tolerance exceeded; 7 measure gave no omega in any window (its rows are written); \
+70 internal error (a bug: please report it).";
+
+/// The embedded default scene (the paper's calibration rig).
+const DEFAULT_SCENE: &str = include_str!("../../scenes/calibration_motor.toml");
+
+#[derive(Parser)]
+#[command(
+    name = "spinbench",
+    version,
+    about = "Validate and tune image-based 3D angular velocity measurement of spheres (Lin & Yang)",
+    after_help = EXIT_HELP
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(clap::Args)]
+pub struct MethodArgs {
+    /// Estimator: paper (Lin & Yang eq. 1-2), tls, rigid or auto.
+    #[arg(long, default_value = "auto", value_parser = ["paper", "tls", "rigid", "auto"])]
+    pub method: String,
+    /// Frames per window (the paper uses up to 5).
+    #[arg(long, default_value_t = 5)]
+    pub window: usize,
+    /// Sticker pixel rule: surface (departure from the sphere's own surface, learned from the
+    /// frames), chroma (fixed tolerance about the named colour) or index (the paper's
+    /// R > G + C, R > B + C).
+    #[arg(long, default_value = "surface", value_parser = ["surface", "chroma", "index"])]
+    pub rule: String,
+    /// Threshold C of the paper's index rule, 8-bit units.
+    #[arg(long, default_value_t = 40.0)]
+    pub index_c: f32,
+    /// Sphere radius range in pixels, MIN:MAX (default 8 to half the short side).
+    #[arg(long, value_name = "MIN:MAX")]
+    pub radius_px: Option<String>,
+    /// Pinhole focal length in pixels (focal length / pixel pitch): exact
+    /// back-projection instead of the paper's orthographic lift.
+    #[arg(long)]
+    pub focal_px: Option<f64>,
+    /// Circle detector: gradient (fast, default) or paper (full (a, b, r) votes).
+    #[arg(long, default_value = "gradient", value_parser = ["gradient", "paper"])]
+    pub hough: String,
+}
+
+#[derive(clap::Args)]
+pub struct TimingArgs {
+    /// Exact frame times: a CSV with columns file,time_s (or frame,time_s, frame being the
+    /// number in the file name), for dropped frames and uneven strobes.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "names")]
+    pub timestamps: Option<PathBuf>,
+    /// What the number in the file names is: frame (default: img0010.png is frame 10, at
+    /// 10 / fps s) or ns (a timestamp in nanoseconds, as some cameras and SpinDOE name files).
+    #[arg(long, default_value = "frame", value_parser = ["frame", "ns"])]
+    pub names: String,
+    /// Bits the camera records (8-16); default: the file's depth, or for 16-bit files the
+    /// 10, 12 or 14 bits that hold the first frame's largest sample.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(8..=16))]
+    pub bit_depth: Option<u8>,
+    /// Print the frames that would be read, with their numbers and times, and exit.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Render a scene to frames plus exact ground truth (default: the embedded calibration scene).
+    Render {
+        /// Scene file (TOML); omit for the embedded calibration_motor scene.
+        scene: Option<PathBuf>,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Render only the first N frames.
+        #[arg(long)]
+        frames: Option<u32>,
+    },
+    /// Measure omega per sphere per window on a real (or rendered) image sequence.
+    Measure {
+        /// A folder of frames (natural order, non-images skipped) or image files.
+        #[arg(required = true)]
+        frames: Vec<PathBuf>,
+        /// Frame rate of the recording, frames per second.
+        #[arg(long)]
+        fps: f64,
+        /// What the marks look like: auto (learned from the first frames), dark, bright, a
+        /// colour (red, orange, yellow, green, cyan, blue, magenta) or R,G,B (0-255); repeat
+        /// for several kinds on one ball.
+        #[arg(
+            long = "markers",
+            visible_alias = "sticker-color",
+            default_value = "auto"
+        )]
+        sticker_color: Vec<String>,
+        #[command(flatten)]
+        method: MethodArgs,
+        /// Output CSV (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write each frame annotated with circles, sticker centres and the axis.
+        #[arg(long)]
+        overlay: Option<PathBuf>,
+        #[command(flatten)]
+        timing: TimingArgs,
+    },
+    /// Sweep axis angle, speed, sticker count and size, noise, radius, window
+    /// and method; write trials.csv and cells.csv (default: the embedded sweep).
+    Sweep {
+        /// Sweep config (TOML); omit for the embedded default.
+        config: Option<PathBuf>,
+        /// Output folder (created if missing; an existing run is resumed).
+        #[arg(long, default_value = "sweep_out")]
+        out: PathBuf,
+        /// The small embedded quick sweep instead of the default.
+        #[arg(long, conflicts_with = "config")]
+        quick: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run one slice of the cells, I/N (0-based), e.g. for a Slurm array.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+    },
+    /// Which sticker count and size to glue on for a rig (a focused sweep).
+    Advise {
+        /// Sphere diameter, mm.
+        #[arg(long)]
+        sphere_diameter_mm: f64,
+        /// Image scale, pixels per mm.
+        #[arg(long)]
+        px_per_mm: f64,
+        /// Frame rate, frames per second.
+        #[arg(long)]
+        fps: f64,
+        /// Fastest expected spin, rpm.
+        #[arg(long)]
+        max_rpm: f64,
+        /// Read noise sigma, 8-bit DN.
+        #[arg(long, default_value_t = 2.0)]
+        noise: f64,
+        /// Axis angles from the optical axis: any, or MIN:MAX degrees.
+        #[arg(long, default_value = "any")]
+        axis: String,
+        /// Trials per cell.
+        #[arg(long, default_value_t = 8)]
+        trials: u32,
+    },
+    /// Join the folders of sweep shards into one.
+    Merge {
+        /// Shard folders (each from `sweep --shard I/N`).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render a scene in memory, measure it and compare with the truth.
+    Verify {
+        /// Scene file (TOML); omit for the embedded calibration_motor scene.
+        scene: Option<PathBuf>,
+        /// What the marks look like, as for measure (default: the scene's sticker colours).
+        #[arg(long = "markers", visible_alias = "sticker-color")]
+        sticker_color: Vec<String>,
+        #[command(flatten)]
+        method: MethodArgs,
+    },
+}
+
+pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    if let Ok(style) = ProgressStyle::with_template(&format!(
+        "{what} [{{bar:40}}] {{pos}}/{{len}} ({{eta}} left)"
+    )) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+pub fn fail(code: u8, msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::from(code)
+}
+
+pub fn parse_markers(words: &[String]) -> Result<Vec<Marker>, String> {
+    words.iter().map(|w| Marker::parse(w)).collect()
+}
+
+pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<MeasureOptions, String> {
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(format!("--fps must be > 0, got {fps}"));
+    }
+    if m.window < 2 {
+        return Err(format!("--window must be >= 2, got {}", m.window));
+    }
+    let mut o = MeasureOptions::new(fps);
+    o.window = m.window;
+    o.method = Method::parse(&m.method).ok_or_else(|| format!("unknown --method {}", m.method))?;
+    if m.rule != "surface" && !markers.iter().any(|k| matches!(k, Marker::Color(_))) {
+        return Err(format!(
+            "--rule {} needs a marker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
+            m.rule
+        ));
+    }
+    o.stickers.markers = markers;
+    match m.rule.as_str() {
+        "index" => o.stickers.rule = ColorRule::Index { c: m.index_c },
+        "chroma" => {
+            o.stickers.rule = ColorRule::Chroma {
+                tolerance: 0.12,
+                min_sum: 30.0,
+            }
+        }
+        _ => {}
+    }
+    if let Some(r) = &m.radius_px {
+        let parts: Vec<f64> = r
+            .split(':')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("--radius-px {r}: expected MIN:MAX in pixels"))?;
+        if parts.len() != 2 || !(parts[0] > 0.0 && parts[1] >= parts[0]) {
+            return Err(format!("--radius-px {r}: expected 0 < MIN <= MAX"));
+        }
+        o.sphere.radius_px = Some((parts[0], parts[1]));
+    }
+    if m.hough == "paper" {
+        o.sphere.method = spinbench::measure::sphere::HoughMethod::Paper;
+    }
+    // (A pinhole lift needs the frames' size for its principal point: the
+    // commands set it, from the frames or the scene.)
+    if let Some(f) = m.focal_px
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(format!("--focal-px must be > 0, got {f}"));
+    }
+    Ok(o)
+}
+
+pub fn load_scene(path: &Option<PathBuf>) -> Result<Scene, String> {
+    match path {
+        Some(p) => Scene::load(p).map_err(|e| e.to_string()),
+        None => {
+            Scene::from_toml(DEFAULT_SCENE, Some("calibration_motor")).map_err(|e| e.to_string())
+        }
+    }
+}
+
+/// Parses the command line and runs the command.
+pub fn run() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { exit::USAGE } else { 0 });
+        }
+    };
+    match cli.command {
+        Command::Render { scene, out, frames } => render::run(&scene, &out, frames),
+        Command::Measure {
+            frames,
+            fps,
+            sticker_color,
+            method,
+            out,
+            overlay,
+            timing,
+        } => measure::run(
+            &frames,
+            fps,
+            &sticker_color,
+            &method,
+            &out,
+            &overlay,
+            &timing,
+        ),
+        Command::Verify {
+            scene,
+            sticker_color,
+            method,
+        } => verify::run(&scene, &sticker_color, &method),
+        Command::Sweep {
+            config,
+            out,
+            quick,
+            threads,
+            shard,
+        } => sweep::run(&config, &out, quick, threads, &shard),
+        Command::Advise {
+            sphere_diameter_mm,
+            px_per_mm,
+            fps,
+            max_rpm,
+            noise,
+            axis,
+            trials,
+        } => sweep::advise(
+            sphere_diameter_mm,
+            px_per_mm,
+            fps,
+            max_rpm,
+            noise,
+            &axis,
+            trials,
+        ),
+        Command::Merge { dirs, out } => sweep::merge(&dirs, &out),
+    }
+}

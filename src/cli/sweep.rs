@@ -1,0 +1,183 @@
+//! `spinbench sweep`, `advise` and `merge`: the bench.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::{exit, fail};
+
+pub fn run(
+    config: &Option<PathBuf>,
+    out: &std::path::Path,
+    quick: bool,
+    threads: Option<usize>,
+    shard: &Option<String>,
+) -> ExitCode {
+    use spinbench::sweep::{
+        QUICK_SWEEP, Shard,
+        grid::{DEFAULT_SWEEP, SweepConfig},
+    };
+    let text = match (config, quick) {
+        (Some(p), _) => match std::fs::read_to_string(p) {
+            Ok(t) => t,
+            Err(e) => return fail(exit::SCENE, format!("{}: {e}", p.display())),
+        },
+        (None, true) => QUICK_SWEEP.to_string(),
+        (None, false) => DEFAULT_SWEEP.to_string(),
+    };
+    let name = config
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "<embedded sweep>".into());
+    let cfg = match SweepConfig::from_toml(&text) {
+        Ok(c) => c,
+        Err(e) => return fail(exit::SCENE, format!("{name}: {e}")),
+    };
+    let shard = match shard {
+        None => Shard { index: 0, count: 1 },
+        Some(s) => {
+            let parts: Vec<usize> = s.split('/').filter_map(|x| x.trim().parse().ok()).collect();
+            match parts.as_slice() {
+                [i, n] if *n >= 1 && i < n => Shard {
+                    index: *i,
+                    count: *n,
+                },
+                _ => {
+                    return fail(
+                        exit::USAGE,
+                        format!("--shard {s}: expected I/N with 0 <= I < N"),
+                    );
+                }
+            }
+        }
+    };
+    if let Some(t) = threads {
+        if t == 0 {
+            return fail(exit::USAGE, "--threads must be >= 1");
+        }
+        // The global pool is set once, before any parallel work.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global();
+    }
+    let pb = ProgressBar::new(0);
+    if let Ok(style) =
+        ProgressStyle::with_template("sweep [{bar:40}] {pos}/{len} cells ({eta} left)")
+    {
+        pb.set_style(style);
+    }
+    let start = std::time::Instant::now();
+    let result = spinbench::sweep::run_sweep(&cfg, out, shard, |done, total| {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    });
+    pb.finish_and_clear();
+    match result {
+        Ok(()) => {
+            println!(
+                "sweep of {} cells x {} trials x {} methods written to {} in {:.1} s",
+                cfg.cells().len(),
+                cfg.trials,
+                cfg.methods.len(),
+                out.display(),
+                start.elapsed().as_secs_f64()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(exit::OUTPUT, e),
+    }
+}
+
+pub fn advise(
+    diameter_mm: f64,
+    px_per_mm: f64,
+    fps: f64,
+    max_rpm: f64,
+    noise_dn: f64,
+    axis: &str,
+    trials: u32,
+) -> ExitCode {
+    use spinbench::sweep::advise::{Rig, advise, check};
+    let polar_deg = if axis == "any" {
+        (0.0, 90.0)
+    } else {
+        let v: Vec<f64> = axis
+            .split(':')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect();
+        match v.as_slice() {
+            [a, b] => (*a, *b),
+            _ => {
+                return fail(
+                    exit::USAGE,
+                    format!("--axis {axis}: expected any or MIN:MAX"),
+                );
+            }
+        }
+    };
+    let rig = Rig {
+        diameter_mm,
+        px_per_mm,
+        fps,
+        max_rpm,
+        noise_dn,
+        polar_deg,
+        trials: trials.max(1),
+    };
+    if let Err(e) = check(&rig) {
+        return fail(exit::USAGE, e);
+    }
+    let a = advise(&rig, 0.95, 0.01);
+    println!(
+        "rig: {diameter_mm} mm sphere at {px_per_mm} px/mm (radius {:.1} px), {fps} fps, up to {max_rpm} rpm ({:.2} deg/frame), noise {noise_dn} DN, axis {:.0}-{:.0} deg",
+        diameter_mm * px_per_mm / 2.0,
+        a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
+        polar_deg.0,
+        polar_deg.1
+    );
+    println!("stickers  diameter_mm  success  median_err  p90_err");
+    for s in &a.setups {
+        let pct = |x: Option<f64>| {
+            x.map(|v| format!("{:.2}%", 100.0 * v))
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "{:>8}  {:>11.2}  {:>6.0}%  {:>10}  {:>7}",
+            s.count,
+            s.diameter_mm,
+            100.0 * s.success,
+            pct(s.median_error),
+            pct(s.p90_error)
+        );
+    }
+    match &a.recommendation {
+        Ok(i) => {
+            let s = &a.setups[*i];
+            println!(
+                "recommendation: {} stickers of {:.2} mm ({:.0} % success, median |omega| error {:.2} %)",
+                s.count,
+                s.diameter_mm,
+                100.0 * s.success,
+                100.0 * s.median_error.unwrap_or(0.0)
+            );
+        }
+        Err(why) => println!("recommendation: none. {why}"),
+    }
+    ExitCode::SUCCESS
+}
+
+/// Joins sweep shard folders into `out`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> ExitCode {
+    match spinbench::sweep::merge(dirs, out) {
+        Ok(n) => {
+            println!(
+                "merged {} shards ({n} cells) into {}",
+                dirs.len(),
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(exit::INPUT, e),
+    }
+}

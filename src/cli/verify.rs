@@ -1,0 +1,84 @@
+//! `spinbench verify`: render a scene in memory, measure it, and compare
+//! with the truth, sphere by sphere, against the scene's tolerance.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use spinbench::sweep::compare::verify;
+use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_markers, verdicts};
+
+use super::{MethodArgs, exit, fail, load_scene, options, parse_markers, progress_bar};
+
+/// Runs `verify` on `scene` (default: the embedded calibration scene).
+pub fn run(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCode {
+    let scene = match load_scene(scene) {
+        Ok(s) => s,
+        Err(e) => return fail(exit::SCENE, e),
+    };
+    let targets = match parse_markers(colors) {
+        // The experimentalist knows the colours glued on: the scene's.
+        Ok(t) if t.is_empty() => scene_markers(&scene),
+        Ok(t) => t,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let mut opts = match options(scene.camera.fps, m, targets) {
+        Ok(o) => o,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    opts.lifter = scene_lifter(&scene, m.focal_px);
+    let pb = progress_bar(scene.camera.frames as u64, "verify");
+    let compared = match verify(&scene, opts, |d, _| pb.set_position(d as u64)) {
+        Ok(c) => c,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    pb.finish_and_clear();
+    println!(
+        "scene {} ({} frames, method {}): tolerance |omega| {:.2} %, axis {:.2} deg",
+        scene.name,
+        scene.camera.frames,
+        m.method,
+        100.0 * scene.tolerance.omega_rel,
+        scene.tolerance.axis_rad.to_degrees()
+    );
+    println!(
+        "sphere  windows  ok  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures"
+    );
+    let all = verdicts(&scene, &compared);
+    for v in &all {
+        println!("{}", line(v));
+    }
+    if all.iter().all(|v| v.pass) {
+        println!("PASS");
+        ExitCode::SUCCESS
+    } else {
+        println!("FAIL: tolerance exceeded (or no successful window) for at least one sphere");
+        ExitCode::from(exit::TOLERANCE)
+    }
+}
+
+/// One sphere's line of the verify table.
+fn line(v: &SphereVerdict) -> String {
+    let num = |x: Option<f64>, scale: f64| {
+        x.map(|x| format!("{:.3}", scale * x))
+            .unwrap_or_else(|| "-".into())
+    };
+    let fails = if v.failures.is_empty() {
+        "-".to_string()
+    } else {
+        v.failures
+            .iter()
+            .map(|(n, c)| format!("{n}:{c}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    format!(
+        "{:>6}  {:>7}  {:>2}  {:>13}  {:>12}  {:>15}  {:>14}  {fails}",
+        v.sphere,
+        v.windows,
+        v.ok,
+        num(v.speed_error.map(|s| s.0), 100.0),
+        num(v.speed_error.map(|s| s.1), 100.0),
+        num(v.axis_error_deg.map(|a| a.0), 1.0),
+        num(v.axis_error_deg.map(|a| a.1), 1.0),
+    )
+}

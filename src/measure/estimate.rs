@@ -1,0 +1,240 @@
+//! One window's observations → ω, or the failure that says why not.
+//!
+//! The steps, in order (each a function below, each refusal a named
+//! [`Failure`]):
+//! 1. [`sphere_seen`]: the sphere was found in every frame of the window;
+//! 2. [`markers_seen`]: marks were found at all (`no_markers`,
+//!    `too_few_sticker_pixels`), and some were whole (`sticker_at_limb`);
+//! 3. [`links_unambiguous`]: the frame-to-frame links are not ambiguous in
+//!    numbers (aliasing, `track_ambiguous`);
+//! 4. [`tracks`]: the linked stickers' directions over the window;
+//! 5. the estimator: `paper` (eq. 1–2 on the longest track), `tls`, `rigid`,
+//!    or `auto` (tls, else rigid);
+//! 6. [`misfit_ok`]: links that join different stickers still give an ω,
+//!    a confident wrong one, but they fit one rotation badly: refused as
+//!    `track_ambiguous` with the misfit;
+//! 7. [`blame_aliasing`]: a window whose fit found too few positions or a
+//!    degenerate one while some links were ambiguous fails as
+//!    `track_ambiguous` (the ambiguity is the cause), not as the symptom.
+
+use std::collections::VecDeque;
+
+use super::axis::{self, Track};
+use super::constant_rate;
+use super::measurer::FrameObs;
+use super::{Estimate, Failure, MeasureOptions, Method};
+
+/// The estimate of one window (`h`: the window's observations of one
+/// sphere, oldest first) with `method`.
+pub(super) fn estimate(
+    h: &VecDeque<FrameObs>,
+    o: &MeasureOptions,
+    method: Method,
+) -> Result<Estimate, Failure> {
+    sphere_seen(h, o)?;
+    markers_seen(h, o)?;
+    let links = links_unambiguous(h, o)?;
+    let surface = tracks(h, false);
+    if surface.is_empty() {
+        return Err(if links.ambiguous > 0 {
+            links.failure(None)
+        } else {
+            Failure::TooFewFrames { got: 1, need: 2 }
+        });
+    }
+    let result = match method {
+        Method::Paper => paper(&tracks(h, true), o),
+        Method::Tls => tls(h, &surface, o),
+        Method::Rigid => rigid(&surface),
+        // The paper's fit is tls restricted to one track: where tls finds
+        // the data degenerate, the paper's answer would only look precise.
+        Method::Auto => tls(h, &surface, o).or_else(|e| rigid(&surface).map_err(|_| e)),
+    };
+    result
+        .and_then(|e| misfit_ok(e, &links, o))
+        .map_err(|e| blame_aliasing(e, &links))
+}
+
+/// Step 1: the sphere is in every frame of the window.
+fn sphere_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
+    match h.iter().find(|f| f.circle.is_err()) {
+        Some(miss) => Err(Failure::SphereNotFound {
+            frame: miss.index,
+            best_support: miss.circle.err().unwrap_or(0.0),
+            min_support: o.sphere.min_support,
+            best: miss.refused,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Step 2: marks were found, and some of them whole.
+fn markers_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
+    let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
+    if seen == 0 && h.iter().all(|f| f.no_markers) {
+        return Err(Failure::NoMarkers {
+            looked_for: o
+                .stickers
+                .markers
+                .iter()
+                .map(|m| m.name())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    if seen == 0 {
+        return Err(Failure::TooFewStickerPixels {
+            count: h.iter().map(|f| f.largest_blob).max().unwrap_or(0),
+            minimum: o.stickers.min_area_px,
+        });
+    }
+    let usable: usize = h
+        .iter()
+        .map(|f| f.blobs.iter().filter(|(_, b)| b.usable()).count())
+        .sum();
+    if usable == 0 {
+        return Err(Failure::StickerAtLimb { count: seen });
+    }
+    Ok(())
+}
+
+/// How the window's frame-to-frame links went.
+struct Links {
+    /// Links that had a rival candidate as near.
+    ambiguous: usize,
+    /// Links attempted (blobs in every frame but the last).
+    attempted: usize,
+}
+
+impl Links {
+    fn failure(&self, misfit: Option<f64>) -> Failure {
+        Failure::TrackAmbiguous {
+            count: self.ambiguous,
+            attempted: self.attempted,
+            misfit,
+        }
+    }
+}
+
+/// Step 3: aliasing. When stickers move about as far per frame as they are
+/// apart, nearest-neighbour links turn ambiguous in numbers (measured: none
+/// at 7°/frame, 30 % at 50°/frame with 37° spacing). Past
+/// `track.max_ambiguous_fraction` the surviving links are as likely wrong
+/// as right, and a fit on them gives a confident, wrong ω; the window is
+/// refused instead.
+fn links_unambiguous(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<Links, Failure> {
+    let links = Links {
+        ambiguous: h.iter().map(|f| f.ambiguous).sum(),
+        attempted: h
+            .iter()
+            .take(h.len().saturating_sub(1))
+            .map(|f| f.blobs.len())
+            .sum(),
+    };
+    if links.ambiguous > 0
+        && links.ambiguous as f64 > o.track.max_ambiguous_fraction * links.attempted.max(1) as f64
+    {
+        return Err(links.failure(None));
+    }
+    Ok(links)
+}
+
+/// Step 4: each linked sticker's usable directions over the window (at
+/// least two): sphere-surface centres for our estimators, or the paper's
+/// lifted 2D pixel means (`paper`).
+pub(super) fn tracks(h: &VecDeque<FrameObs>, paper: bool) -> Vec<Track> {
+    let mut ids: Vec<usize> = h
+        .iter()
+        .flat_map(|f| f.blobs.iter().map(|(id, _)| *id))
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.iter()
+        .map(|id| {
+            h.iter()
+                .filter_map(|f| {
+                    f.blobs
+                        .iter()
+                        .find(|(i, b)| i == id && b.usable())
+                        .map(|(_, b)| (f.time_s, if paper { b.mean_dir } else { b.surface_dir }))
+                })
+                .collect::<Track>()
+        })
+        .filter(|t| t.len() >= 2)
+        .collect()
+}
+
+/// `tls`: one axis shared by every track, then the speed about it.
+fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
+    let r = h
+        .iter()
+        .filter_map(|f| f.circle.ok())
+        .map(|c| c.radius)
+        .fold(0.0, f64::max);
+    let floor = o.centroid_floor_px / r.max(1.0);
+    let (axis, kept) = axis::tls_fit(tracks, floor).map_err(Failure::from_fit)?;
+    let kept: Vec<Track> = kept.into_iter().map(|i| tracks[i].clone()).collect();
+    let (w, res) = axis::speed(axis, &kept).map_err(Failure::from_fit)?;
+    Ok(Estimate {
+        omega: axis * w,
+        stickers: kept.len(),
+        residual: res,
+        method: Method::Tls,
+    })
+}
+
+/// `rigid`: rotations between consecutive frames (Kabsch), then one
+/// constant ω through every frame (the average is its start).
+fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
+    let (w, res) = axis::rigid_omega(tracks).map_err(Failure::from_fit)?;
+    let (w, res) = constant_rate::refine(tracks, w).unwrap_or((w, res));
+    Ok(Estimate {
+        omega: w,
+        stickers: tracks.len(),
+        residual: res,
+        method: Method::Rigid,
+    })
+}
+
+/// `paper`: Lin & Yang eq. (1)–(2) on the window's longest track of 2D
+/// pixel means, then the speed about that axis.
+fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
+    let Some(longest) = t.iter().max_by_key(|t| t.len()) else {
+        return Err(Failure::TooFewFrames { got: 1, need: 3 });
+    };
+    if longest.len() < 3 {
+        return Err(Failure::TooFewFrames {
+            got: longest.len(),
+            need: 3,
+        });
+    }
+    let axis = axis::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
+    let (w, res) = axis::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
+    Ok(Estimate {
+        omega: axis * w,
+        stickers: 1,
+        residual: res,
+        method: Method::Paper,
+    })
+}
+
+/// Step 6: an estimate whose stickers disagree with one rotation by more
+/// than `track.max_misfit` (sphere radii) came from wrong links.
+fn misfit_ok(e: Estimate, links: &Links, o: &MeasureOptions) -> Result<Estimate, Failure> {
+    if e.residual > o.track.max_misfit {
+        Err(links.failure(Some(e.residual)))
+    } else {
+        Ok(e)
+    }
+}
+
+/// Step 7: with ambiguous links in the window, too few positions or a
+/// degenerate fit are the ambiguity's symptoms; report the cause.
+fn blame_aliasing(e: Failure, links: &Links) -> Failure {
+    match e {
+        Failure::TooFewFrames { .. } | Failure::DegenerateFit { .. } if links.ambiguous > 0 => {
+            links.failure(None)
+        }
+        other => other,
+    }
+}

@@ -1,0 +1,564 @@
+//! The streaming state: frames in one at a time, one window of
+//! observations per sphere held, windows out.
+
+use std::collections::VecDeque;
+
+use glam::{DQuat, DVec2, DVec3};
+
+use super::lift::{self, Lifter};
+use super::planes::Image;
+use super::sphere::{self, Circle, SphereError};
+use super::stickers::{self, Blob};
+use super::{Failure, MeasureError, MeasureOptions, SphereView, WindowResult};
+use super::{estimate, markers, track};
+use crate::frame::Frame;
+
+/// One frame's observation of one sphere.
+#[derive(Debug, Clone)]
+pub(super) struct FrameObs {
+    pub(super) index: u32,
+    pub(super) time_s: f64,
+    pub(super) circle: Result<Circle, f64>,
+    /// When the sphere was not found: the best candidate refused, if any.
+    pub(super) refused: Option<sphere::Refused>,
+    /// (track id, blob).
+    pub(super) blobs: Vec<(usize, Blob)>,
+    pub(super) largest_blob: usize,
+    pub(super) ambiguous: usize,
+    /// No marker class has been learned for the sphere yet.
+    pub(super) no_markers: bool,
+}
+
+#[derive(Debug, Clone)]
+struct SphereState {
+    id: usize,
+    last: Circle,
+    velocity: DVec2,
+    history: VecDeque<FrameObs>,
+    omega: Option<DVec3>,
+    next_track: usize,
+    missing: u32,
+    /// The sphere's surface and marker classes, once learned.
+    model: Option<markers::SurfaceModel>,
+    /// Free-fit radii of the latest frames (at most 2 windows), pixels: the
+    /// sphere's size for frames that see only part of its limb.
+    radii: VecDeque<f64>,
+}
+
+/// Streaming measurement over a sequence.
+#[derive(Debug, Clone)]
+pub struct Measurer {
+    opts: MeasureOptions,
+    spheres: Vec<SphereState>,
+    next_id: usize,
+    frames_seen: usize,
+    /// The first frame's size and bit depth.
+    size: Option<((u32, u32), u8)>,
+    /// Marker classes learned, per sphere id, in the order learned.
+    learned: Vec<(usize, String)>,
+    /// Fewest and most stickers seen on a sphere in one frame.
+    blob_range: Option<(usize, usize)>,
+    /// The white level in use, and whether it was detected from the data.
+    white: Option<(u16, bool)>,
+}
+
+impl Measurer {
+    /// A measurer with the given options.
+    ///
+    /// # Errors
+    /// [`MeasureError::BadOptions`] for a non-positive fps or a window < 2.
+    pub fn new(opts: MeasureOptions) -> Result<Measurer, MeasureError> {
+        if !(opts.fps.is_finite() && opts.fps > 0.0) {
+            return Err(MeasureError::BadOptions(format!(
+                "fps must be > 0, got {}",
+                opts.fps
+            )));
+        }
+        if opts.window < 2 {
+            return Err(MeasureError::BadOptions(format!(
+                "window must be >= 2, got {}",
+                opts.window
+            )));
+        }
+        Ok(Measurer {
+            opts,
+            spheres: Vec::new(),
+            next_id: 0,
+            frames_seen: 0,
+            size: None,
+            learned: Vec::new(),
+            blob_range: None,
+            white: None,
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &MeasureOptions {
+        &self.opts
+    }
+
+    /// The marker classes learned so far, per sphere id (one entry per
+    /// sphere, made the frame its model was learned), e.g. `(0, "red + dark")`.
+    pub fn markers_learned(&self) -> &[(usize, String)] {
+        &self.learned
+    }
+
+    /// Fewest and most stickers found on one sphere in one frame, over the
+    /// frames where its markers were known.
+    pub fn stickers_per_frame(&self) -> Option<(usize, usize)> {
+        self.blob_range
+    }
+
+    /// The white level in use (the largest sample value, which maps to 255
+    /// in 8-bit units) and whether it was detected from the first frame
+    /// rather than given or implied by the bit depth; `None` before the
+    /// first frame.
+    pub fn white_level(&self) -> Option<(u16, bool)> {
+        self.white
+    }
+
+    /// Frames of observations held (summed over spheres): bounded by
+    /// `window × spheres in view`, whatever the sequence length.
+    pub fn held_frames(&self) -> usize {
+        self.spheres.iter().map(|s| s.history.len()).sum()
+    }
+
+    /// Processes the next frame; returns the windows it completes.
+    /// Frame times are `index / fps` (the frame's own `time_s` is ignored so
+    /// files and renders are treated alike).
+    ///
+    /// # Errors
+    /// [`MeasureError::FrameSizeMismatch`], [`MeasureError::BitDepthMismatch`]
+    /// or [`MeasureError::BadFrame`]; the measurer is unchanged by a refused
+    /// frame.
+    pub fn push(&mut self, frame: &Frame) -> Result<Vec<WindowResult>, MeasureError> {
+        let size = (frame.width, frame.height);
+        let samples = frame.width as u64 * frame.height as u64 * 3;
+        if frame.data.len() as u64 != samples {
+            return Err(MeasureError::BadFrame {
+                frame: frame.index,
+                message: format!(
+                    "{} samples for {}x{} RGB (need {samples})",
+                    frame.data.len(),
+                    frame.width,
+                    frame.height,
+                ),
+            });
+        }
+        let bits = frame.bit_depth();
+        match self.size {
+            None => self.size = Some((size, bits)),
+            Some((s, _)) if s != size => {
+                return Err(MeasureError::FrameSizeMismatch {
+                    frame: frame.index,
+                    expected: s,
+                    found: size,
+                });
+            }
+            Some((_, first)) if first != bits => {
+                return Err(MeasureError::BitDepthMismatch {
+                    frame: frame.index,
+                    expected: first,
+                    found: bits,
+                });
+            }
+            _ => {}
+        }
+        let time_s = if self.opts.frame_times {
+            frame.time_s
+        } else {
+            frame.index as f64 / self.opts.fps
+        };
+        if !time_s.is_finite() {
+            return Err(MeasureError::BadFrame {
+                frame: frame.index,
+                message: format!("time {time_s} s is not a number"),
+            });
+        }
+        let (white, _) = *self
+            .white
+            .get_or_insert_with(|| match self.opts.white_level {
+                Some(w) => (w.max(1), false),
+                None => detect_white(frame),
+            });
+        let planes = Image::with_white(frame, white);
+        let circles = self.locate(&planes, frame.index, time_s);
+        let mut out = Vec::new();
+        if self.spheres.is_empty() {
+            let (best_support, best) = circles.err().unwrap_or((0.0, None));
+            out.push(WindowResult {
+                sphere: None,
+                frame_start: frame.index,
+                frame_end: frame.index,
+                time_s,
+                center: None,
+                radius: None,
+                also: Vec::new(),
+                outcome: Err(Failure::SphereNotFound {
+                    frame: frame.index,
+                    best_support,
+                    min_support: self.opts.sphere.min_support,
+                    best,
+                }),
+            });
+        }
+        self.frames_seen += 1;
+        for s in 0..self.spheres.len() {
+            self.observe(s, &planes, frame.index);
+            if let Some(w) = self.window(s) {
+                out.push(w);
+            }
+        }
+        Ok(out)
+    }
+
+    /// What was found in the latest frame, for drawing an overlay: per
+    /// sphere its id, circle, stickers (track id, blob) and latest ω.
+    pub fn latest(&self) -> Vec<SphereView> {
+        self.spheres
+            .iter()
+            .filter_map(|s| {
+                let h = s.history.back()?;
+                Some(SphereView {
+                    id: s.id,
+                    circle: h.circle.ok()?,
+                    stickers: h.blobs.clone(),
+                    omega: s.omega,
+                })
+            })
+            .collect()
+    }
+
+    /// Call after the last frame: reports spheres whose sequence was shorter
+    /// than one window.
+    pub fn finish(&self) -> Vec<WindowResult> {
+        if self.frames_seen >= self.opts.window {
+            return Vec::new();
+        }
+        self.spheres
+            .iter()
+            .map(|s| WindowResult {
+                sphere: Some(s.id),
+                frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
+                frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
+                time_s: 0.0,
+                center: Some(s.last.center),
+                radius: Some(s.last.radius),
+                also: Vec::new(),
+                outcome: Err(Failure::TooFewFrames {
+                    got: self.frames_seen,
+                    need: self.opts.window,
+                }),
+            })
+            .collect()
+    }
+
+    /// Tracks known spheres, runs full detection when needed, and records
+    /// each sphere's circle for this frame in its pending state. Returns the
+    /// best support reached when nothing at all was found.
+    fn locate(
+        &mut self,
+        planes: &Image,
+        index: u32,
+        time_s: f64,
+    ) -> Result<(), (f64, Option<sphere::Refused>)> {
+        let o = &self.opts.sphere;
+        let mut tracked: Vec<Option<(Circle, f64)>> = self
+            .spheres
+            .iter()
+            .map(|s| {
+                let predicted = Circle {
+                    center: s.last.center + s.velocity,
+                    ..s.last
+                };
+                // (The median: a frame whose free fit a sticker at the limb
+                // pulled does not shift the size of the next ones.)
+                let size = (!s.radii.is_empty()).then(|| {
+                    let mut r: Vec<f64> = s.radii.iter().copied().collect();
+                    let mid = r.len() / 2;
+                    *r.select_nth_unstable_by(mid, f64::total_cmp).1
+                });
+                sphere::track_sized(planes, &predicted, size, o)
+            })
+            .collect();
+        let need_full = self.spheres.is_empty()
+            || tracked.iter().any(Option::is_none)
+            || self
+                .frames_seen
+                .is_multiple_of(self.opts.redetect_every.max(1));
+        let mut best_support = 0.0;
+        let mut refused: Option<sphere::Refused> = None;
+        if need_full {
+            match sphere::detect(planes, o) {
+                Ok(found) => {
+                    for c in found {
+                        // Same sphere as a known one (tracked or lost)?
+                        let near = self.spheres.iter().position(|s| {
+                            (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius
+                        });
+                        match near {
+                            Some(k) if tracked[k].is_none() => tracked[k] = Some((c, c.radius)),
+                            Some(_) => {}
+                            None => {
+                                self.spheres.push(SphereState {
+                                    id: self.next_id,
+                                    last: c,
+                                    velocity: DVec2::ZERO,
+                                    history: VecDeque::new(),
+                                    omega: None,
+                                    next_track: 0,
+                                    missing: 0,
+                                    model: None,
+                                    radii: VecDeque::new(),
+                                });
+                                self.next_id += 1;
+                                tracked.push(Some((c, c.radius)));
+                            }
+                        }
+                    }
+                }
+                Err(SphereError::NotFound {
+                    best_support: b,
+                    best,
+                    ..
+                }) => {
+                    best_support = b;
+                    refused = best;
+                }
+                Err(_) => {}
+            }
+        }
+        for (s, c) in self.spheres.iter_mut().zip(tracked) {
+            let circle = match c {
+                Some((c, free)) => {
+                    s.radii.push_back(free);
+                    while s.radii.len() > 2 * self.opts.window {
+                        s.radii.pop_front();
+                    }
+                    if s.missing == 0 && !s.history.is_empty() {
+                        s.velocity = c.center - s.last.center;
+                    }
+                    s.last = c;
+                    s.missing = 0;
+                    Ok(c)
+                }
+                None => {
+                    s.missing += 1;
+                    Err(best_support)
+                }
+            };
+            s.history.push_back(FrameObs {
+                index,
+                time_s,
+                circle,
+                blobs: Vec::new(),
+                largest_blob: 0,
+                ambiguous: 0,
+                no_markers: false,
+                refused: if circle.is_err() { refused } else { None },
+            });
+            while s.history.len() > self.opts.window {
+                s.history.pop_front();
+            }
+        }
+        // Forget spheres lost for a whole window.
+        let window = self.opts.window as u32;
+        self.spheres.retain(|s| s.missing <= window);
+        if self.spheres.is_empty() {
+            Err((best_support, refused))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Segments sphere `s`'s stickers in this frame and links them to the
+    /// previous frame's.
+    fn observe(&mut self, s: usize, planes: &Image, index: u32) {
+        let opts = &self.opts;
+        let learned = &mut self.learned;
+        let range = &mut self.blob_range;
+        let st = &mut self.spheres[s];
+        let n = st.history.len();
+        let Some(cur) = st.history.back_mut() else {
+            return;
+        };
+        let Ok(circle) = cur.circle else { return };
+        debug_assert_eq!(cur.index, index);
+        let cur_time = cur.time_s;
+        // With pinhole intrinsics the lift comes from a cone fitted to the
+        // limb rays (a circle is not a perspective outline, least of all
+        // part of one cut by the frame edge); else from the circle.
+        let pinhole = matches!(opts.lifter, Lifter::Pinhole { .. });
+        let lift = pinhole
+            .then(|| sphere::limb_points(planes, &circle, &opts.sphere))
+            .flatten()
+            .and_then(|limb| lift::fit_cone_to_limb(&opts.lifter, &circle, &limb))
+            .and_then(|cone| opts.lifter.for_cone(&cone))
+            .unwrap_or_else(|| opts.lifter.for_circle(&circle));
+        // The surface model is learned once per sphere, on the first frame
+        // where a marker class is found (the fixed-colour rules need none).
+        if st.model.is_none() && opts.stickers.rule == stickers::ColorRule::Surface {
+            st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
+                .filter(|m| !m.classes.is_empty());
+            if let Some(m) = &st.model {
+                learned.push((st.id, m.describe()));
+            }
+        }
+        let all =
+            stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
+        cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
+        cur.no_markers = opts.stickers.rule == stickers::ColorRule::Surface && st.model.is_none();
+        if !cur.no_markers {
+            let (lo, hi) = range.unwrap_or((usize::MAX, 0));
+            *range = Some((lo.min(all.len()), hi.max(all.len())));
+        }
+        // Link to the previous observation, if it is at most
+        // `max_gap_frames` frames before (a dropped frame), predicting the
+        // rotation over the real interval.
+        let mut dt = 0.0;
+        let prev: Option<Vec<(usize, DVec3, u8)>> = if n >= 2 {
+            let p = &st.history[n - 2];
+            dt = cur_time - p.time_s;
+            let near = p.index < index && index - p.index <= 1 + opts.max_gap_frames;
+            (near && p.circle.is_ok() && dt > 0.0).then(|| {
+                p.blobs
+                    .iter()
+                    .map(|(id, b)| (*id, b.surface_dir, b.class))
+                    .collect()
+            })
+        } else {
+            None
+        };
+        let dirs: Vec<DVec3> = all.iter().map(|b| b.surface_dir).collect();
+        let classes: Vec<u8> = all.iter().map(|b| b.class).collect();
+        let rotation = st
+            .omega
+            .map(|w| DQuat::from_scaled_axis(w * dt))
+            .unwrap_or(DQuat::IDENTITY);
+        let (ids, ambiguous) = match prev {
+            Some(prev) => {
+                let pdirs: Vec<DVec3> = prev.iter().map(|(_, d, _)| *d).collect();
+                let pclasses: Vec<u8> = prev.iter().map(|(_, _, c)| *c).collect();
+                let links = track::link(
+                    (&pdirs, &pclasses),
+                    (&dirs, &classes),
+                    rotation,
+                    &opts.track,
+                );
+                let ids: Vec<usize> = links
+                    .from
+                    .iter()
+                    .map(|f| match f {
+                        Some(i) => prev[*i].0,
+                        None => {
+                            st.next_track += 1;
+                            st.next_track - 1
+                        }
+                    })
+                    .collect();
+                (ids, links.ambiguous)
+            }
+            None => {
+                let ids = (0..dirs.len())
+                    .map(|_| {
+                        st.next_track += 1;
+                        st.next_track - 1
+                    })
+                    .collect();
+                (ids, 0)
+            }
+        };
+        let Some(cur) = st.history.back_mut() else {
+            return;
+        };
+        cur.blobs = ids.into_iter().zip(all).collect();
+        cur.ambiguous = ambiguous;
+    }
+
+    /// The window ending at sphere `s`'s latest frame, once it is full.
+    fn window(&mut self, s: usize) -> Option<WindowResult> {
+        let k = self.opts.window;
+        let st = &self.spheres[s];
+        if st.history.len() < k {
+            return None;
+        }
+        let h = &st.history;
+        let (first, last) = (h[0].index, h[k - 1].index);
+        let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
+        let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
+        let center = (!circles.is_empty())
+            .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
+        let radius = (!circles.is_empty())
+            .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
+        let outcome = estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.method);
+        let also = self
+            .opts
+            .also
+            .iter()
+            .map(|&m| {
+                (
+                    m,
+                    estimate::estimate(&self.spheres[s].history, &self.opts, m),
+                )
+            })
+            .collect();
+        let predicted = if self.opts.predictor == self.opts.method {
+            outcome.clone()
+        } else {
+            estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.predictor)
+        };
+        let st = &mut self.spheres[s];
+        if let Ok(e) = &predicted {
+            st.omega = Some(e.omega);
+        }
+        Some(WindowResult {
+            sphere: Some(st.id),
+            frame_start: first,
+            frame_end: last,
+            time_s,
+            center,
+            radius,
+            outcome,
+            also,
+        })
+    }
+}
+
+/// The white level of a sequence from its first frame: the bit depth's
+/// largest value, except 16-bit samples whose largest fits 10, 12 or 14
+/// bits (a camera's 10–14-bit data in a 16-bit file). Returns it and
+/// whether it was detected (narrower than the file's depth).
+fn detect_white(frame: &Frame) -> (u16, bool) {
+    let full = frame.max_value();
+    if frame.bit_depth() != 16 {
+        return (full, false);
+    }
+    let top = match &frame.data {
+        crate::frame::Samples::Sixteen(d) => d.iter().copied().max().unwrap_or(0),
+        crate::frame::Samples::Eight(_) => return (full, false),
+    };
+    for bits in [10u32, 12, 14] {
+        let w = ((1u32 << bits) - 1) as u16;
+        if top <= w {
+            return (w, true);
+        }
+    }
+    (full, false)
+}
+
+/// Measures a whole in-memory sequence; a convenience over [`Measurer`].
+///
+/// # Errors
+/// [`MeasureError`] for bad options or mismatched frame sizes.
+pub fn measure_frames(
+    frames: &[Frame],
+    opts: MeasureOptions,
+) -> Result<Vec<WindowResult>, MeasureError> {
+    let mut m = Measurer::new(opts)?;
+    let mut out = Vec::new();
+    for f in frames {
+        out.extend(m.push(f)?);
+    }
+    out.extend(m.finish());
+    Ok(out)
+}

@@ -1,0 +1,116 @@
+//! What a measurement is asked to do: the estimator and every stage's
+//! options.
+
+use super::lift::Lifter;
+use super::sphere::SphereOptions;
+use super::stickers::StickerOptions;
+use super::track::TrackOptions;
+
+/// Which estimator turns tracks into ω.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Lin & Yang: plane fit `z' = A x' + B y' + C` on one sticker, eq. (1)–(2).
+    Paper,
+    /// Total least squares: one plane normal shared by all tracks.
+    Tls,
+    /// Rigid rotation between consecutive frames (Kabsch).
+    Rigid,
+    /// The best estimator the window's data supports.
+    Auto,
+}
+
+impl Method {
+    /// Parses `paper`, `tls`, `rigid` or `auto`.
+    pub fn parse(s: &str) -> Option<Method> {
+        match s {
+            "paper" => Some(Method::Paper),
+            "tls" => Some(Method::Tls),
+            "rigid" => Some(Method::Rigid),
+            "auto" => Some(Method::Auto),
+            _ => None,
+        }
+    }
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::Tls => "tls",
+            Method::Rigid => "rigid",
+            Method::Auto => "auto",
+        }
+    }
+}
+
+/// Options of the whole measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasureOptions {
+    /// Frame rate, frames per second (> 0).
+    pub fps: f64,
+    /// Frames per window, k ≥ 2 (the paper uses 1–5). Default 5.
+    pub window: usize,
+    /// Estimator. Default [`Method::Auto`].
+    pub method: Method,
+    /// Sphere detection.
+    pub sphere: SphereOptions,
+    /// Further estimators run on the same tracks, reported in
+    /// [`WindowResult::also`] (the sweep measures every method at the cost
+    /// of one detection). Default none.
+    pub also: Vec<Method>,
+    /// The estimator whose latest ω predicts where stickers go next when
+    /// they are linked between frames (default `auto`). Separate from
+    /// `method`, so that asking for the paper's estimate does not also
+    /// change which stickers are linked.
+    pub predictor: Method,
+    /// Sticker segmentation.
+    pub stickers: StickerOptions,
+    /// Track linking.
+    pub track: TrackOptions,
+    /// Pixel → sphere lift. Default orthographic (the paper's).
+    pub lifter: Lifter,
+    /// Paper method: largest fitted axis angle from the optical axis, degrees.
+    /// Default 85.
+    pub paper_limit_deg: f64,
+    /// Run a full Hough detection every this many frames even when every
+    /// sphere is tracked, to pick up spheres entering the view. Default 25.
+    pub redetect_every: usize,
+    /// Smallest credible error of a sticker centre, pixels (segmentation
+    /// quantisation, shading): sets when a `tls` plane counts as resolved.
+    /// Default 0.05.
+    pub centroid_floor_px: f64,
+    /// Largest sample value the camera records (its white level). Default
+    /// `None`: the file's bit depth, except that 16-bit files whose first
+    /// frame's largest sample fits 10, 12 or 14 bits are taken as such (high
+    /// speed cameras store their 10–12-bit data in 16-bit TIFFs).
+    pub white_level: Option<u16>,
+    /// Take each frame's time from [`Frame::time_s`] (timestamps, frame
+    /// numbers from file names) instead of `index / fps`. Default false.
+    pub frame_times: bool,
+    /// Frames that may be missing between two observations for their
+    /// stickers still to be linked (the rotation is predicted over the real
+    /// interval). Default 2.
+    pub max_gap_frames: u32,
+}
+
+impl MeasureOptions {
+    /// Defaults at frame rate `fps`.
+    pub fn new(fps: f64) -> MeasureOptions {
+        MeasureOptions {
+            fps,
+            window: 5,
+            method: Method::Auto,
+            also: Vec::new(),
+            predictor: Method::Auto,
+            sphere: SphereOptions::default(),
+            stickers: StickerOptions::default(),
+            track: TrackOptions::default(),
+            lifter: Lifter::Orthographic,
+            paper_limit_deg: 85.0,
+            redetect_every: 25,
+            centroid_floor_px: 0.05,
+            white_level: None,
+            frame_times: false,
+            max_gap_frames: 2,
+        }
+    }
+}

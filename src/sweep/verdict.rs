@@ -1,0 +1,106 @@
+//! What `verify` decides, as library functions (the CLI prints them; tests
+//! and the sweep call them too): the markers an experimentalist would name
+//! for a scene, the lift its camera implies, and the per-sphere verdict
+//! against the scene's tolerance.
+
+use crate::measure::lift::Lifter;
+use crate::measure::markers::Marker;
+use crate::scene::{Projection, Scene};
+
+use super::compare::{Compared, failure_counts, median};
+
+/// The marks glued on the scene's spheres, as a user would name them: each
+/// sticker colour in 8-bit units (grey ones as `dark` / `bright`), once.
+pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
+    let mut out = Vec::new();
+    for s in &scene.spheres {
+        for k in &s.stickers {
+            let c = Marker::from_rgb([
+                (k.color.x * 255.0) as f32,
+                (k.color.y * 255.0) as f32,
+                (k.color.z * 255.0) as f32,
+            ]);
+            if !out.contains(&c) {
+                out.push(c);
+            }
+        }
+    }
+    out
+}
+
+/// The lift for a scene's frames: a given focal length (pixels) is a
+/// pinhole about the frame's centre; else a perspective scene's own
+/// intrinsics (the experimentalist knows their rig), else orthographic.
+pub fn scene_lifter(scene: &Scene, focal_px: Option<f64>) -> Lifter {
+    let (cx, cy) = crate::geom::principal_point(scene.camera.width, scene.camera.height);
+    match (focal_px, scene.camera.projection) {
+        (Some(focal_px), _) => Lifter::Pinhole { focal_px, cx, cy },
+        (
+            None,
+            Projection::Perspective {
+                focal_length_mm,
+                pixel_pitch_mm,
+            },
+        ) => Lifter::Pinhole {
+            focal_px: focal_length_mm / pixel_pitch_mm,
+            cx,
+            cy,
+        },
+        _ => Lifter::Orthographic,
+    }
+}
+
+/// One sphere's windows against the scene's tolerance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SphereVerdict {
+    /// Truth sphere index.
+    pub sphere: usize,
+    /// Windows matched to it.
+    pub windows: usize,
+    /// Windows that gave ω.
+    pub ok: usize,
+    /// Median and largest relative |ω| error of those (fractions).
+    pub speed_error: Option<(f64, f64)>,
+    /// Median and largest axis error, degrees.
+    pub axis_error_deg: Option<(f64, f64)>,
+    /// Failed windows by failure name, in order of first appearance.
+    pub failures: Vec<(&'static str, usize)>,
+    /// Both medians within the tolerance (and at least one window ok).
+    pub pass: bool,
+}
+
+/// The verdict for each of the scene's spheres: its medians within the
+/// scene's tolerance.
+pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
+    (0..scene.spheres.len())
+        .map(|k| {
+            let mine: Vec<Compared> = compared
+                .iter()
+                .filter(|c| c.truth_sphere == Some(k))
+                .cloned()
+                .collect();
+            let speed: Vec<f64> = mine
+                .iter()
+                .filter_map(|c| c.speed_error.map(f64::abs))
+                .collect();
+            let axis: Vec<f64> = mine
+                .iter()
+                .filter_map(|c| c.axis_error.map(f64::to_degrees))
+                .collect();
+            let spread = |v: &[f64]| median(v).map(|m| (m, v.iter().copied().fold(m, f64::max)));
+            let (speed_error, axis_error_deg) = (spread(&speed), spread(&axis));
+            let pass = matches!((speed_error, axis_error_deg),
+                (Some((s, _)), Some((a, _)))
+                    if s <= scene.tolerance.omega_rel && a <= scene.tolerance.axis_rad.to_degrees());
+            SphereVerdict {
+                sphere: k,
+                windows: mine.len(),
+                ok: speed.len(),
+                speed_error,
+                axis_error_deg,
+                failures: failure_counts(&mine),
+                pass,
+            }
+        })
+        .collect()
+}
