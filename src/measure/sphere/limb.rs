@@ -197,11 +197,13 @@ pub(super) fn limb_pass<L: Luma>(
             // steeply toward the limb (Lambert's cos on the side away from
             // the light), so the level 1.1 px in overstates it and the
             // half-way crossing would land inside the limb. Extrapolate
-            // linearly from 1.1 and 2.1 px in, kept only while it stays on
+            // linearly from 1.9 and 2.9 px in (clear of the limb pixel's
+            // own blur: a perfect step stays within 0.02 px), kept only while it stays on
             // the surface's side of the background with at least a quarter
             // of the step left (past that the inner samples are a sticker
             // edge, not shading). Measured: the radius of a half-lit ball
-            // was 0.3-0.5 px small, its centre 0.5 px toward the lit side.
+            // was 0.3-0.5 px small, its centre 0.5 px toward the lit side
+            // (a lit, grainy close-up's axis moved from 0.19° to 0.35°).
             let inside = if i >= 13 {
                 let nq = (prof[i - 9] + prof[i - 8] + prof[i - 7] + prof[i - 6]) / 4.0;
                 let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0;
