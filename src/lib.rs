@@ -1,7 +1,48 @@
 //! # spinbench
 //!
 //! Validates and tunes the image-based method of Lin & Yang for measuring the
-//! 3D angular velocity of a sphere from the coloured stickers glued on it.
+//! 3D angular velocity of a sphere from the coloured stickers glued on it:
+//! C.-C. Lin and F.-L. Yang, "A new image processing algorithm for
+//! three-dimensional angular velocity measurement and its application in a
+//! granular avalanche" (Department of Mechanical Engineering, National
+//! Taiwan University; original research paper; our copy of the text names
+//! neither venue nor year). Our copy stops after its eq. 2; where it is
+//! silent, the choices made are written beside the code that makes them.
+//!
+//! Measuring frames takes a [`Measurer`]: push frames one at a time, get
+//! one [`WindowResult`] per sphere per finished window:
+//!
+//! ```
+//! use spinbench::{MeasureOptions, Measurer, Renderer, Scene};
+//!
+//! let scene = Scene::from_toml(r#"
+//!     [camera]
+//!     kind = "orthographic"
+//!     width = 200
+//!     height = 160
+//!     mm_per_px = 0.25
+//!     fps = 500
+//!     frames = 6
+//!     [[spheres]]
+//!     diameter_mm = 30
+//!     spin = { polar_deg = 30, deg_per_frame = 6 }
+//!     [[spheres.stickers]]
+//!     count = 16
+//!     diameter_mm = 4
+//!     color = [0.8, 0.2, 0.6]
+//! "#, None).unwrap();
+//! let frames = Renderer::new(&scene);
+//! let mut m = Measurer::new(MeasureOptions::new(500.0)).unwrap();
+//! let mut windows = Vec::new();
+//! for k in 0..6 {
+//!     windows.extend(m.push(&frames.frame(k)).unwrap());
+//! }
+//! // Frames 0-4 and 1-5: two windows, each with ω or a typed failure.
+//! assert_eq!(windows.len(), 2);
+//! let truth = scene.omega_camera(0, 0.0);
+//! let w = windows[0].outcome.as_ref().unwrap().omega;
+//! assert!((w.length() - truth.length()).abs() < 0.02 * truth.length());
+//! ```
 //!
 //! The crate follows the data flow:
 //! scene → render → frames → measure → sweep → report.
@@ -34,5 +75,9 @@ pub mod sweep;
 pub mod truth;
 
 pub use frame::Frame;
+pub use measure::markers::Marker;
+pub use measure::{
+    Estimate, Failure, MeasureError, MeasureOptions, Measurer, Method, WindowResult, measure_frames,
+};
 pub use render::Renderer;
 pub use scene::Scene;
