@@ -1,0 +1,125 @@
+//! Blob statistics: the paper's pixel mean, the sphere-surface centre,
+//! whether the outline is cut, the local contrast of level marks.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// The blobs of one class's mask; a blob touching a `blind` pixel (too
+/// dark to judge: the marker may go on there unseen) counts as cut.
+pub(super) fn class_blobs(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    (u0, v0, w, h): (usize, usize, usize, usize),
+    (m, blind): (&[bool], &[bool]),
+    opts: &StickerOptions,
+) -> Vec<Blob> {
+    let (runs, n) = label_runs(m, w, h);
+    let (img_w, img_h) = planes.dims();
+    struct Acc {
+        n: usize,
+        su: f64,
+        sv: f64,
+        dir: DVec3,
+        area: f64,
+        limb: bool,
+        lum_in: f64,
+        lum_ring: f64,
+        n_ring: usize,
+    }
+    let mut acc: Vec<Acc> = (0..n)
+        .map(|_| Acc {
+            n: 0,
+            su: 0.0,
+            sv: 0.0,
+            dir: DVec3::ZERO,
+            area: 0.0,
+            limb: false,
+            lum_in: 0.0,
+            lum_ring: 0.0,
+            n_ring: 0,
+        })
+        .collect();
+    let limb_r = circle.radius - opts.limb_margin_px;
+    for run in &runs {
+        let a = &mut acc[run.label as usize - 1];
+        let v = (v0 + run.v) as f64;
+        for i in run.u0..run.u1 {
+            let u = (u0 + i) as f64;
+            a.n += 1;
+            a.su += u;
+            a.sv += v;
+            let d = lift.direction(DVec2::new(u, v));
+            // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
+            let weight = 1.0 / d.z.max(0.1);
+            a.dir += d * weight;
+            a.area += weight;
+            a.lum_in += planes.luma(u0 + i, v0 + run.v) as f64;
+        }
+        // The surface just beside the run (2-3 px past each end, outside
+        // the blend ring of the mark's edge), where it is not the mask.
+        let row = run.v * w;
+        for i in [
+            run.u0.wrapping_sub(3),
+            run.u0.wrapping_sub(2),
+            run.u1 + 1,
+            run.u1 + 2,
+        ] {
+            if i < w && !m[row + i] && !blind[row + i] {
+                a.lum_ring += planes.luma(u0 + i, v0 + run.v) as f64;
+                a.n_ring += 1;
+            }
+        }
+        // A run's farthest pixels from the centre are its ends.
+        let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
+        let (fu, fv) = (u0 + run.u0, v0 + run.v);
+        let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
+        // Blind pixels within 2 px of the run (a highlight's core sits past
+        // the blend ring at the sticker's edge).
+        let (c0, c1) = (run.u0.saturating_sub(2), (run.u1 + 2).min(w));
+        let unseen = (run.v.saturating_sub(2)..(run.v + 3).min(h))
+            .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
+        if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
+            a.limb = true;
+        }
+    }
+    let r2 = circle.radius * circle.radius;
+    let view = lift.direction(circle.center);
+    let cos_max_view = opts.max_view_angle_deg.to_radians().cos();
+    let mut blobs: Vec<Blob> = acc
+        .into_iter()
+        .filter(|a| a.n >= opts.min_area_px)
+        .map(|a| {
+            let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
+            let surface_dir = a.dir.normalize_or_zero();
+            let mean_dir = lift.direction(mean);
+            let too_far = surface_dir.dot(view) < cos_max_view;
+            Blob {
+                area_px: a.n,
+                mean_px: mean,
+                surface_dir,
+                mean_dir,
+                at_limb: a.limb || too_far,
+                surface_area: a.area / r2,
+                merged: false,
+                class: 0,
+                local_ratio: (a.n_ring > 0 && a.lum_ring > 0.0)
+                    .then(|| (a.lum_in / a.n as f64) / (a.lum_ring / a.n_ring as f64)),
+            }
+        })
+        .collect();
+    // Touching stickers merge into one blob whose centre is neither's.
+    let mut whole: Vec<f64> = blobs
+        .iter()
+        .filter(|b| !b.at_limb)
+        .map(|b| b.surface_area)
+        .collect();
+    if whole.len() >= 3 {
+        whole.sort_by(f64::total_cmp);
+        let median = whole[whole.len() / 2];
+        for b in blobs.iter_mut() {
+            b.merged = b.surface_area > 1.7 * median;
+        }
+    }
+    blobs
+}

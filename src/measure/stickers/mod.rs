@@ -1,0 +1,280 @@
+//! Sticker segmentation (Lin & Yang §2.1): colour mask, then connected
+//! labels, then blob statistics.
+//!
+//! Takes a frame's colour planes and one detected sphere, gives the stickers
+//! on it. The mask scans the sphere's bounding square, as the paper does, and
+//! keeps pixels inside the disk that pass a colour condition:
+//! - [`ColorRule::Index`], the paper's index condition: for a red target,
+//!   `R > G + C and R > B + C`; likewise for green or blue (the target's
+//!   dominant channel must exceed both others by C);
+//! - [`ColorRule::Chroma`], our addition: the pixel's chromaticity
+//!   `(r, g, b)/(r + g + b)` lies within a distance of the target's, and the
+//!   pixel is not too dark. Chromaticity does not change with shading, so it
+//!   keeps sticker pixels in the dark limb the index condition loses, and a
+//!   white highlight (grey chromaticity) is never taken for a sticker.
+//!
+//! Each sticker gets two centres: the paper's 2D pixel mean, and a
+//! sphere-surface centre (every pixel lifted onto the sphere and averaged
+//! there, weighted by `1/z'` for the surface area a pixel covers), which
+//! removes the 2D mean's bias toward the disk centre near the limb.
+
+use glam::{DVec2, DVec3};
+
+use super::lift::{Lifter, SphereLift};
+use super::markers::{self, Marker, SurfaceModel};
+use super::planes::{Image, Luma, Raw};
+use super::sphere::Circle;
+
+mod blobs;
+mod labels;
+mod mask;
+
+use blobs::class_blobs;
+pub use labels::{Run, label_runs};
+pub use mask::{is_sticker, mask};
+
+/// The condition for sticker pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ColorRule {
+    /// Departure from the sphere's own surface, learned from the data (see
+    /// [`markers`]): works for any marker colour, dark and bright marks and
+    /// grey frames. The default.
+    Surface,
+    /// The paper's index condition with threshold C (8-bit units).
+    Index {
+        /// Threshold C.
+        c: f32,
+    },
+    /// Chromaticity within `tolerance` of the target's, and `R + G + B`
+    /// above `min_sum` (8-bit units).
+    Chroma {
+        /// Largest Euclidean chromaticity distance.
+        tolerance: f32,
+        /// Smallest channel sum.
+        min_sum: f32,
+    },
+}
+
+/// Options of sticker segmentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StickerOptions {
+    /// What the marks look like; a pixel of any of them is a sticker pixel.
+    /// Default `[Marker::Auto]`. The paper's index rule and the chroma rule
+    /// use the colours only.
+    pub markers: Vec<Marker>,
+    /// Pixel condition. Default [`ColorRule::Surface`].
+    pub rule: ColorRule,
+    /// Blobs smaller than this many pixels are dropped as specks. Default 6.
+    pub min_area_px: usize,
+    /// A blob with a pixel farther than `radius − limb_margin_px` from the
+    /// centre is flagged as cut by the limb. Default 1.5.
+    pub limb_margin_px: f64,
+    /// A blob whose surface centre is farther than this from the view
+    /// direction is flagged too, degrees. Default 72. Near the limb the
+    /// shading is dark enough that a sticker's last pixels fail the colour
+    /// rule before the limb is reached, so the pixel test alone misses
+    /// stickers that are partly hidden.
+    pub max_view_angle_deg: f64,
+}
+
+impl Default for StickerOptions {
+    fn default() -> Self {
+        StickerOptions {
+            markers: vec![Marker::Auto],
+            rule: ColorRule::Surface,
+            min_area_px: 6,
+            limb_margin_px: 1.5,
+            max_view_angle_deg: 72.0,
+        }
+    }
+}
+
+/// One segmented sticker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Blob {
+    /// Number of pixels.
+    pub area_px: usize,
+    /// The paper's centre: the mean pixel position `(Σx/N, Σy/N)`, pixels.
+    pub mean_px: DVec2,
+    /// Sphere-surface centre: unit vector from the sphere centre, camera frame.
+    pub surface_dir: DVec3,
+    /// The paper's centre lifted onto the sphere: unit vector, camera frame.
+    pub mean_dir: DVec3,
+    /// Whether the blob's outline is cut: it reaches the limb, faces the
+    /// camera too obliquely, or touches the edge of the frame (a sphere
+    /// partly out of view: the visible part of a sticker there moves its
+    /// centroid as the sticker turns into view).
+    pub at_limb: bool,
+    /// Surface area covered on the sphere, in units of the sphere radius²
+    /// (Σ 1/z' over the pixels, divided by R²).
+    pub surface_area: f64,
+    /// Whether the blob looks like two or more touching stickers merged
+    /// (surface area over 1.7 × the median of the frame's whole blobs of
+    /// its class).
+    pub merged: bool,
+    /// The marker class it belongs to (index into the learned classes, or
+    /// into the colours for the index and chroma rules).
+    pub class: u8,
+    /// Mean luminance inside over the mean of the surface just beside it
+    /// (`None` when nothing beside it is surface).
+    pub local_ratio: Option<f64>,
+}
+
+impl Blob {
+    /// Whether a dark (bright) blob is darker (brighter) than the surface
+    /// right beside it past the class's own ratio threshold. The pixel test
+    /// compares with the fitted shading, a smooth function of the normal
+    /// that cannot follow every real shading (Lambert's clamp at the
+    /// terminator: measured, a dim crescent there read as 4 dark blobs
+    /// per frame); a mark has an edge, and its contrast with its own
+    /// surroundings is the mark's contrast, while a shading misfit's is
+    /// near 1.
+    fn local_contrast_passes(&self, dark: bool, threshold: f32) -> bool {
+        match self.local_ratio {
+            None => true,
+            Some(r) if dark => r < threshold as f64,
+            Some(r) => r > threshold as f64,
+        }
+    }
+
+    /// Whether the blob's centre can be trusted in a fit.
+    pub fn usable(&self) -> bool {
+        !self.at_limb && !self.merged
+    }
+}
+
+/// Segments the stickers on one sphere, lifting with `lifter` about its
+/// circle (the surface model, for the default rule, is learned from this
+/// frame).
+pub fn stickers(
+    planes: &Image,
+    circle: &Circle,
+    lifter: &Lifter,
+    opts: &StickerOptions,
+) -> Vec<Blob> {
+    let lift = lifter.for_circle(circle);
+    let model = learn(planes, circle, &lift, opts);
+    stickers_lifted(planes, circle, &lift, model.as_ref(), opts)
+}
+
+/// The surface model of one sphere for `opts`' markers, learned from this
+/// frame (`None` for the fixed-colour rules, or a disk too small to learn
+/// from).
+pub fn learn(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    opts: &StickerOptions,
+) -> Option<SurfaceModel> {
+    if opts.rule != ColorRule::Surface {
+        return None;
+    }
+    let mut model = markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px)?;
+    // A mark is a compact blob: a class none of whose pixels form a blob
+    // in the learning frame, whole or of 4 × the minimum area (a sticker
+    // turning out of view at the limb), is scattered noise (the noisy hue
+    // of near-black pixels, say), not a kind of mark.
+    if !model.classes.is_empty() {
+        let blobs = stickers_lifted(planes, circle, lift, Some(&model), opts);
+        let keep: Vec<bool> = (0..model.classes.len())
+            .map(|k| {
+                blobs.iter().any(|b| {
+                    b.class as usize == k && (!b.at_limb || b.area_px >= 4 * opts.min_area_px)
+                })
+            })
+            .collect();
+        model.retain_classes(&keep);
+    }
+    Some(model)
+}
+
+/// [`stickers`] with the lift prepared for this sphere (a pinhole lift from
+/// a cone fitted to the limb, say) and its surface model learned before.
+pub fn stickers_lifted(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+    model: Option<&SurfaceModel>,
+    opts: &StickerOptions,
+) -> Vec<Blob> {
+    let (u0, v0, w, h, classes) = mask(planes, circle, lift, model, opts);
+    let nclass = classes
+        .iter()
+        .copied()
+        .filter(|&c| c < markers::WHITISH)
+        .max()
+        .unwrap_or(0);
+    let blind: Vec<bool> = classes.iter().map(|&x| x == markers::BLIND).collect();
+    let mut blobs = Vec::new();
+    for c in 1..=nclass {
+        let m: Vec<bool> = classes.iter().map(|&x| x == c).collect();
+        let level = model
+            .and_then(|md| md.classes.get(c as usize - 1))
+            .and_then(|k| match k.kind {
+                markers::ClassKind::Dark { threshold } => Some((true, threshold)),
+                markers::ClassKind::Bright { threshold } => Some((false, threshold)),
+                markers::ClassKind::Color { .. } => None,
+            });
+        let mut b = class_blobs(planes, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
+        if let Some((dark, threshold)) = level {
+            b.retain(|x| x.local_contrast_passes(dark, threshold));
+        }
+        for x in b.iter_mut() {
+            x.class = c - 1;
+        }
+        blobs.extend(b);
+    }
+    blobs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stickers_cut_by_the_frame_edge_are_flagged() {
+        // A grey sphere of radius 30 centred at (10, 25), two thirds out of
+        // a 60 x 50 frame, with green 6 x 6 squares: one touching the left
+        // edge, one wholly in view.
+        let (w, h) = (60u32, 50u32);
+        let mut data = vec![0u8; (w * h * 3) as usize];
+        for v in 0..h {
+            for u in 0..w {
+                let (du, dv) = (u as f64 - 10.0, v as f64 - 25.0);
+                let i = ((v * w + u) * 3) as usize;
+                let green = (10..16).contains(&v) && (u < 6 || (18..24).contains(&u));
+                if du * du + dv * dv < 900.0 {
+                    data[i..i + 3].copy_from_slice(if green {
+                        &[30, 160, 40]
+                    } else {
+                        &[150, 150, 150]
+                    });
+                }
+            }
+        }
+        let f = crate::frame::Frame {
+            index: 0,
+            time_s: 0.0,
+            width: w,
+            height: h,
+            data: crate::frame::Samples::Eight(data),
+        };
+        let c = Circle {
+            center: DVec2::new(10.0, 25.0),
+            radius: 30.0,
+            support: 1.0,
+            rms: 0.0,
+            edge_sigma: 0.0,
+        };
+        let mut blobs = stickers(
+            &Image::new(&f),
+            &c,
+            &Lifter::Orthographic,
+            &StickerOptions::default(),
+        );
+        blobs.sort_by(|a, b| a.mean_px.x.total_cmp(&b.mean_px.x));
+        assert_eq!(blobs.len(), 2, "{blobs:?}");
+        assert!(blobs[0].at_limb && !blobs[0].usable(), "{:?}", blobs[0]);
+        assert!(!blobs[1].at_limb && blobs[1].usable(), "{:?}", blobs[1]);
+    }
+}
