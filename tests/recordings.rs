@@ -224,3 +224,150 @@ fn twelve_bit_data_in_16_bit_files_measures_like_full_range() {
     assert!((a / TRUE_W - 1.0).abs() < 0.01, "{a}");
     assert!((b / a - 1.0).abs() < 0.002, "12-bit {b} vs 16-bit {a}");
 }
+
+#[test]
+fn a_tiff_stack_gives_the_same_rows_as_its_pages_as_files() {
+    // The 16 frames as one multi-page TIFF (how Fiji saves a sequence),
+    // and as 16 PNGs: the same rows, number for number.
+    use tiff::encoder::{TiffEncoder, colortype};
+    let d = tempfile::tempdir().unwrap();
+    render_to(d.path());
+    let s = scene(SCENE);
+    let stack = d.path().join("stack").join("run.tif");
+    std::fs::create_dir_all(stack.parent().unwrap()).unwrap();
+    {
+        let mut enc = TiffEncoder::new(std::fs::File::create(&stack).unwrap()).unwrap();
+        let r = Renderer::new(&s);
+        for i in 0..s.camera.frames {
+            let f = r.frame(i);
+            let Samples::Eight(data) = &f.data else {
+                panic!("8-bit scene")
+            };
+            enc.write_image::<colortype::RGB8>(f.width, f.height, data)
+                .unwrap();
+        }
+    }
+    let dir = d.path().to_str().unwrap();
+    let (code, pngs, err) = measure(&[dir, "--fps", "1000", "--markers", "dark"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, pages, err) = measure(&[
+        stack.to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--markers",
+        "dark",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("a TIFF stack of 16 pages"), "{err}");
+    assert_eq!(pngs, pages);
+    let (ok, n) = ok_rows(&pages);
+    assert!(n == 12 && ok.len() == 12, "{n} rows, {} ok", ok.len());
+    // A stack cut short is an input error after the rows it could give.
+    let bytes = std::fs::read(&stack).unwrap();
+    std::fs::write(&stack, &bytes[..bytes.len() * 3 / 5]).unwrap();
+    let (code, _, err) = measure(&[
+        stack.to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--markers",
+        "dark",
+    ]);
+    assert_eq!(code, 4, "{err}");
+}
+
+#[test]
+fn crops_of_varying_size_measure_like_the_full_frames() {
+    // Per-ball crops, as SpinDOE stores its table-tennis frames: each frame
+    // cut around the ball with a margin that changes from frame to frame
+    // (12-20 px), so the crops differ in size and the ball sits at a
+    // different place in each. With the crop origins in the timestamps
+    // file the centres come out in full-frame pixels; ω matches the full
+    // frames' within 0.2 % per window.
+    let d = tempfile::tempdir().unwrap();
+    let s = scene(SCENE);
+    let r = Renderer::new(&s);
+    let full = d.path().join("full");
+    let crops = d.path().join("crops");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::create_dir_all(&crops).unwrap();
+    let mut stamps = String::from("file,time_s,x0_px,y0_px\n");
+    // The ball: centre (104, 91) px, radius 72 px in this scene.
+    for i in 0..s.camera.frames {
+        let f = r.frame(i);
+        f.save_png(&full.join(format!("img{i:04}.png"))).unwrap();
+        let m = 12 + (i * 5) % 9;
+        let (x0, y0) = (104 - 72 - m as i64, 91 - 72 - (m as i64 + i as i64 % 3));
+        let (x0, y0) = (x0.max(0) as u32, y0.max(0) as u32);
+        let (w, h) = (
+            (104 + 72 + m).min(f.width) - x0,
+            (91 + 72 + m).min(f.height) - y0,
+        );
+        let Samples::Eight(src) = &f.data else {
+            panic!("8-bit scene")
+        };
+        let mut data = Vec::with_capacity((w * h * 3) as usize);
+        for v in y0..y0 + h {
+            let row = ((v * f.width + x0) * 3) as usize;
+            data.extend_from_slice(&src[row..row + (w * 3) as usize]);
+        }
+        let c = Frame {
+            index: i,
+            time_s: 0.0,
+            width: w,
+            height: h,
+            data: Samples::Eight(data),
+        };
+        let name = format!("ball_{i:04}.png");
+        c.save_png(&crops.join(&name)).unwrap();
+        stamps.push_str(&format!("{name},{},{x0},{y0}\n", i as f64 / 1000.0));
+    }
+    let ts = d.path().join("times.csv");
+    std::fs::write(&ts, stamps).unwrap();
+    let (code, out_full, err) =
+        measure(&[full.to_str().unwrap(), "--fps", "1000", "--markers", "dark"]);
+    assert_eq!(code, 0, "{err}");
+    let args = [
+        crops.to_str().unwrap(),
+        "--fps",
+        "1000",
+        "--markers",
+        "dark",
+    ];
+    // Without being told, crops of changing size are an input error that
+    // says what to do.
+    let (code, _, err) = measure(&args);
+    assert_eq!(code, 4, "{err}");
+    assert!(err.contains("--crops"), "{err}");
+    let mut told = args.to_vec();
+    told.extend(["--timestamps", ts.to_str().unwrap()]);
+    let (code, out_crops, err) = measure(&told);
+    assert_eq!(code, 0, "{err}");
+    let (a, _) = ok_rows(&out_full);
+    let (b, _) = ok_rows(&out_crops);
+    assert_eq!(a.len(), 12);
+    assert_eq!(b.len(), 12, "{out_crops}");
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((x.0, x.1), (y.0, y.1));
+        assert!((y.2 / x.2 - 1.0).abs() < 0.002, "{x:?} vs {y:?}");
+        assert!((y.2 / TRUE_W - 1.0).abs() < 0.02, "{y:?}");
+    }
+    // Centres in full-frame pixels.
+    let centre = |text: &str| -> Vec<(f64, f64)> {
+        let mut rdr = csv::Reader::from_reader(text.as_bytes());
+        rdr.deserialize::<std::collections::HashMap<String, String>>()
+            .map(|r| {
+                let r = r.unwrap();
+                (
+                    r["center_x_px"].parse().unwrap(),
+                    r["center_y_px"].parse().unwrap(),
+                )
+            })
+            .collect()
+    };
+    for (p, q) in centre(&out_full).iter().zip(centre(&out_crops).iter()) {
+        assert!(
+            (p.0 - q.0).abs() < 0.05 && (p.1 - q.1).abs() < 0.05,
+            "{p:?} vs {q:?}"
+        );
+    }
+}

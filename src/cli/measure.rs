@@ -10,8 +10,9 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use spinbench::frame::Frame;
-use spinbench::input::{Planned, Timing, plan_frames};
+use glam::DVec2;
+use spinbench::frame::{Frame, FrameError};
+use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, WindowResult};
 
@@ -84,7 +85,7 @@ fn prepare(
     timing: &TimingArgs,
 ) -> Result<(MeasureOptions, Vec<Planned>, Vec<String>), ExitCode> {
     let targets = parse_markers(colors).map_err(|e| fail(exit::USAGE, e))?;
-    let opts = options(fps, m, targets).map_err(|e| fail(exit::USAGE, e))?;
+    let mut opts = options(fps, m, targets).map_err(|e| fail(exit::USAGE, e))?;
     let files = spinbench::input::list_frames(frames).map_err(|e| fail(exit::INPUT, e))?;
     let skipped = spinbench::input::skipped_files(frames);
     let skipped_note = (!skipped.is_empty()).then(|| {
@@ -108,8 +109,18 @@ fn prepare(
         timestamps: timing.timestamps.clone(),
         ns_names: timing.names == "ns",
     };
-    let (plan, mut notes) = plan_frames(&files, fps, &t).map_err(|e| fail(exit::INPUT, e))?;
+    let stack_pages = match files.as_slice() {
+        [one] if is_tiff(one) => TiffStack::count_pages(one).map_err(|e| fail(exit::INPUT, e))?,
+        _ => 1,
+    };
+    let (plan, mut notes) = if stack_pages > 1 {
+        plan_stack(&files[0], stack_pages, fps, &t)
+    } else {
+        plan_frames(&files, fps, &t)
+    }
+    .map_err(|e| fail(exit::INPUT, e))?;
     notes.splice(0..0, skipped_note);
+    opts.crops = timing.crops || plan.iter().any(|p| p.origin.is_some());
     Ok((opts, plan, notes))
 }
 
@@ -132,9 +143,11 @@ fn measure_all(
         code
     };
     let mut measurer: Option<Measurer> = None;
+    let mut reader = Reader::default();
     for (i, planned) in plan.iter().enumerate() {
         let path = &planned.path;
-        let frame = Frame::load(path, planned.number, planned.time_s)
+        let frame = reader
+            .read(planned)
             .map_err(|e| stop(fail(exit::INPUT, e)))?;
         let m = match &mut measurer {
             Some(m) => m,
@@ -149,8 +162,11 @@ fn measure_all(
                 measurer.insert(m)
             }
         };
+        let origin = planned
+            .origin
+            .map_or(DVec2::ZERO, |(x, y)| DVec2::new(x, y));
         let rows = m
-            .push(&frame)
+            .push_at(&frame, origin)
             .map_err(|e| stop(fail(exit::INPUT, format!("{}: {e}", path.display()))))?;
         if let Some(dir) = overlay {
             let name = path
@@ -198,6 +214,47 @@ fn closing_notes(m: &Measurer) {
             .map(|(lo, hi)| format!(", {lo}-{hi} blobs per sphere and frame"))
             .unwrap_or_default();
         eprintln!("markers: {}{per}", kinds.join("; "));
+    }
+}
+
+fn is_tiff(p: &std::path::Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff"))
+}
+
+/// Reads planned frames: image files one by one, or the pages of a TIFF
+/// stack in order (the stack stays open, one page in memory).
+#[derive(Default)]
+struct Reader {
+    stack: Option<TiffStack>,
+}
+
+impl Reader {
+    fn read(&mut self, p: &Planned) -> Result<Frame, FrameError> {
+        let Some(page) = p.page else {
+            return Frame::load(&p.path, p.number, p.time_s);
+        };
+        if self.stack.is_none() {
+            self.stack = Some(TiffStack::open(&p.path)?);
+        }
+        let stack = self.stack.as_mut().expect("opened above");
+        // Pages are planned in page order (times increase with the page).
+        loop {
+            let (next, frame) = (stack.next_page(), stack.next_frame(p.number, p.time_s));
+            match frame {
+                Some(f) if next == Some(page) => return f,
+                Some(_) => continue,
+                None => {
+                    return Err(FrameError {
+                        path: p.path.clone(),
+                        kind: spinbench::frame::FrameErrorKind::Decode(format!(
+                            "page {page} is past the stack's end"
+                        )),
+                    });
+                }
+            }
+        }
     }
 }
 

@@ -88,7 +88,8 @@ pub struct MethodArgs {
 #[derive(clap::Args)]
 pub struct TimingArgs {
     /// Exact frame times: a CSV with columns file,time_s (or frame,time_s, frame being the
-    /// number in the file name), for dropped frames and uneven strobes.
+    /// number in the file name or the page of a TIFF stack), for dropped frames and uneven
+    /// strobes; optional columns x0_px,y0_px give each crop's origin (see --crops).
     #[arg(long, value_name = "FILE.csv", conflicts_with = "names")]
     pub timestamps: Option<PathBuf>,
     /// What the number in the file names is: frame (default: img0010.png is frame 10, at
@@ -99,6 +100,11 @@ pub struct TimingArgs {
     /// 10, 12 or 14 bits that hold the first frame's largest sample.
     #[arg(long, value_parser = clap::value_parser!(u8).range(8..=16))]
     pub bit_depth: Option<u8>,
+    /// The frames are crops of a larger frame (one per ball, say) and may differ in size;
+    /// with columns x0_px,y0_px in --timestamps (where each crop's pixel 0,0 lies), centres
+    /// come out in full-frame pixels.
+    #[arg(long)]
+    pub crops: bool,
     /// Print the frames that would be read, with their numbers and times, and exit.
     #[arg(long)]
     pub dry_run: bool,
@@ -119,7 +125,8 @@ pub enum Command {
     },
     /// Measure omega per sphere per window on a real (or rendered) image sequence.
     Measure {
-        /// A folder of frames (natural order, non-images skipped) or image files.
+        /// A folder of frames (natural order, non-images skipped), image files, or one
+        /// multi-page TIFF stack (read page by page).
         #[arg(required = true)]
         frames: Vec<PathBuf>,
         /// Frame rate of the recording, frames per second.

@@ -10,8 +10,10 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod stack;
 mod times;
-pub use times::{Planned, Timing, plan_frames};
+pub use stack::TiffStack;
+pub use times::{Planned, Timing, plan_frames, plan_stack};
 
 /// Image file extensions read as frames (case-insensitive).
 pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];

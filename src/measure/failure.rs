@@ -207,7 +207,8 @@ impl fmt::Display for MeasureError {
                 found,
             } => write!(
                 f,
-                "frame {frame}: size {}x{} differs from the first frame's {}x{}",
+                "frame {frame}: size {}x{} differs from the first frame's {}x{} \
+                 (for a sequence of crops, say so: --crops)",
                 found.0, found.1, expected.0, expected.1
             ),
             MeasureError::BitDepthMismatch {

@@ -60,6 +60,8 @@ pub struct Measurer {
     blob_range: Option<(usize, usize)>,
     /// The white level in use, and whether it was detected from the data.
     white: Option<(u16, bool)>,
+    /// The latest frame's crop origin in the full frame, pixels.
+    origin: DVec2,
 }
 
 impl Measurer {
@@ -89,6 +91,7 @@ impl Measurer {
             learned: Vec::new(),
             blob_range: None,
             white: None,
+            origin: DVec2::ZERO,
         })
     }
 
@@ -132,6 +135,28 @@ impl Measurer {
     /// or [`MeasureError::BadFrame`]; the measurer is unchanged by a refused
     /// frame.
     pub fn push(&mut self, frame: &Frame) -> Result<Vec<WindowResult>, MeasureError> {
+        self.push_at(frame, DVec2::ZERO)
+    }
+
+    /// [`push`](Self::push) for a frame that is a crop of the full sensor
+    /// frame whose pixel (0, 0) lies at `origin` (full-frame pixels): the
+    /// spheres are tracked, and their centres reported, in full-frame
+    /// pixels, and a pinhole lift keeps its principal point in the full
+    /// frame. With [`MeasureOptions::crops`] the crops may differ in size.
+    ///
+    /// # Errors
+    /// As [`push`](Self::push).
+    pub fn push_at(
+        &mut self,
+        frame: &Frame,
+        origin: DVec2,
+    ) -> Result<Vec<WindowResult>, MeasureError> {
+        if !origin.is_finite() {
+            return Err(MeasureError::BadFrame {
+                frame: frame.index,
+                message: format!("crop origin {origin} is not a number"),
+            });
+        }
         let size = (frame.width, frame.height);
         let samples = frame.width as u64 * frame.height as u64 * 3;
         if frame.data.len() as u64 != samples {
@@ -148,7 +173,7 @@ impl Measurer {
         let bits = frame.bit_depth();
         match self.size {
             None => self.size = Some((size, bits)),
-            Some((s, _)) if s != size => {
+            Some((s, _)) if s != size && !self.opts.crops => {
                 return Err(MeasureError::FrameSizeMismatch {
                     frame: frame.index,
                     expected: s,
@@ -182,6 +207,9 @@ impl Measurer {
                 None => detect_white(frame),
             });
         let planes = Image::with_white(frame, white);
+        // Work in this frame's pixels, keep state in full-frame ones.
+        self.shift(-origin, false);
+        self.origin = origin;
         let circles = self.locate(&planes, frame.index, time_s);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
@@ -203,13 +231,48 @@ impl Measurer {
             });
         }
         self.frames_seen += 1;
+        let lifter = match self.opts.lifter {
+            Lifter::Pinhole { focal_px, cx, cy } => Lifter::Pinhole {
+                focal_px,
+                cx: cx - origin.x,
+                cy: cy - origin.y,
+            },
+            other => other,
+        };
         for s in 0..self.spheres.len() {
-            self.observe(s, &planes, frame.index);
+            self.observe(s, &planes, frame.index, &lifter);
+        }
+        self.shift(origin, true);
+        for s in 0..self.spheres.len() {
             if let Some(w) = self.window(s) {
                 out.push(w);
             }
         }
+        if let Some(WindowResult {
+            outcome: Err(Failure::SphereNotFound { best: Some(b), .. }),
+            ..
+        }) = out.first_mut()
+        {
+            b.circle.center += origin;
+        }
         Ok(out)
+    }
+
+    /// Moves each sphere's last circle (and with `latest`, this frame's
+    /// observation) by `d` pixels: between full-frame pixels and the
+    /// current frame's.
+    fn shift(&mut self, d: DVec2, latest: bool) {
+        for s in &mut self.spheres {
+            s.last.center += d;
+            if let Some(obs) = s.history.back_mut().filter(|_| latest) {
+                if let Ok(c) = &mut obs.circle {
+                    c.center += d;
+                }
+                if let Some(r) = &mut obs.refused {
+                    r.circle.center += d;
+                }
+            }
+        }
     }
 
     /// What was found in the latest frame, for drawing an overlay: per
@@ -219,9 +282,12 @@ impl Measurer {
             .iter()
             .filter_map(|s| {
                 let h = s.history.back()?;
+                let mut circle = h.circle.ok()?;
+                // (In the latest frame's own pixels, for drawing on it.)
+                circle.center -= self.origin;
                 Some(SphereView {
                     id: s.id,
-                    circle: h.circle.ok()?,
+                    circle,
                     stickers: h.blobs.clone(),
                     omega: s.omega,
                 })
@@ -373,7 +439,7 @@ impl Measurer {
 
     /// Segments sphere `s`'s stickers in this frame and links them to the
     /// previous frame's.
-    fn observe(&mut self, s: usize, planes: &Image, index: u32) {
+    fn observe(&mut self, s: usize, planes: &Image, index: u32, lifter: &Lifter) {
         let opts = &self.opts;
         let learned = &mut self.learned;
         let range = &mut self.blob_range;
@@ -388,13 +454,13 @@ impl Measurer {
         // With pinhole intrinsics the lift comes from a cone fitted to the
         // limb rays (a circle is not a perspective outline, least of all
         // part of one cut by the frame edge); else from the circle.
-        let pinhole = matches!(opts.lifter, Lifter::Pinhole { .. });
+        let pinhole = matches!(lifter, Lifter::Pinhole { .. });
         let lift = pinhole
             .then(|| sphere::limb_points(planes, &circle, &opts.sphere))
             .flatten()
-            .and_then(|limb| lift::fit_cone_to_limb(&opts.lifter, &circle, &limb))
-            .and_then(|cone| opts.lifter.for_cone(&cone))
-            .unwrap_or_else(|| opts.lifter.for_circle(&circle));
+            .and_then(|limb| lift::fit_cone_to_limb(lifter, &circle, &limb))
+            .and_then(|cone| lifter.for_cone(&cone))
+            .unwrap_or_else(|| lifter.for_circle(&circle));
         // The surface model is learned once per sphere, on the first frame
         // where a marker class is found (the fixed-colour rules need none).
         if st.model.is_none() && opts.stickers.rule == stickers::ColorRule::Surface {

@@ -62,6 +62,10 @@ pub struct MeasureOptions {
     /// `method`, so that asking for the paper's estimate does not also
     /// change which stickers are linked.
     pub predictor: Method,
+    /// The frames are crops of a larger sensor frame and may differ in
+    /// size from one another (see [`super::Measurer::push_at`]); without
+    /// it a size change is an error. Default false.
+    pub crops: bool,
     /// Sticker segmentation.
     pub stickers: StickerOptions,
     /// Track linking.
@@ -101,6 +105,7 @@ impl MeasureOptions {
             method: Method::Auto,
             also: Vec::new(),
             predictor: Method::Auto,
+            crops: false,
             sphere: SphereOptions::default(),
             stickers: StickerOptions::default(),
             track: TrackOptions::default(),
