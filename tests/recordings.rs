@@ -371,3 +371,71 @@ fn crops_of_varying_size_measure_like_the_full_frames() {
         );
     }
 }
+
+/// The scene's frames rendered once, as PNG bytes (the property test below
+/// copies them into a new folder per case).
+fn rendered_pngs() -> &'static Vec<Vec<u8>> {
+    static PNGS: std::sync::OnceLock<Vec<Vec<u8>>> = std::sync::OnceLock::new();
+    PNGS.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        render_to(d.path());
+        (0..16)
+            .map(|i| std::fs::read(d.path().join(format!("img{i:04}.png"))).unwrap())
+            .collect()
+    })
+}
+
+proptest::proptest! {
+    // 8 seeded cases in CI; PROPTEST_CASES=200 to fuzz longer.
+    #![proptest_config(crate::helpers::proptest_config(8, 20261217))]
+
+    /// What happens to real folders: frames dropped, a frame saved twice
+    /// under another name, names re-cased, stray files of other types.
+    /// Every `ok` row must be within 2 % of the truth, or the run refused
+    /// with an input error naming the problem; never a confident wrong ω.
+    #[test]
+    fn damaged_folders_never_give_a_confident_wrong_omega(
+        dropped in proptest::collection::btree_set(1u32..15, 0..4),
+        duplicate in proptest::option::of(0u32..16),
+        upper in proptest::collection::btree_set(0u32..16, 0..6),
+        stray in proptest::bool::ANY,
+    ) {
+        let d = tempfile::tempdir().unwrap();
+        for (i, png) in rendered_pngs().iter().enumerate() {
+            let i = i as u32;
+            if dropped.contains(&i) {
+                continue;
+            }
+            let name = if upper.contains(&i) { format!("IMG{i:04}.PNG") } else { format!("img{i:04}.png") };
+            std::fs::write(d.path().join(name), png).unwrap();
+        }
+        if let Some(k) = duplicate {
+            // The same frame number again, under another name.
+            std::fs::write(d.path().join(format!("img{k:04}_copy.png")), &rendered_pngs()[k as usize]).unwrap();
+        }
+        if stray {
+            std::fs::write(d.path().join("notes.txt"), "exposure 1/2000").unwrap();
+            std::fs::write(d.path().join("img0003.png.bak"), "old").unwrap();
+        }
+        let dir = d.path().to_str().unwrap();
+        let (code, out, err) = measure(&[dir, "--fps", "1000", "--markers", "dark"]);
+        // (A copy of a dropped frame fills its place: no duplicate then.)
+        if duplicate.is_some_and(|k| !dropped.contains(&k)) {
+            // img0005.png and img0005_copy.png carry the same number.
+            proptest::prop_assert_eq!(code, 4, "{}", err);
+            proptest::prop_assert!(err.contains("appears twice"), "{}", err);
+            return Ok(());
+        }
+        proptest::prop_assert!(code == 0 || code == 7, "exit {}: {}", code, err);
+        if stray {
+            proptest::prop_assert!(err.contains("skipped 2 files"), "{}", err);
+        }
+        let (ok, _) = ok_rows(&out);
+        for (a, b, w) in &ok {
+            proptest::prop_assert!((w / TRUE_W - 1.0).abs() < 0.02,
+                "frames {}-{}: {} vs {} (dropped {:?})", a, b, w, TRUE_W, dropped);
+        }
+        // With at most 3 frames dropped, most windows still measure.
+        proptest::prop_assert!(ok.len() >= 4, "{} ok\n{}", ok.len(), out);
+    }
+}
