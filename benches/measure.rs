@@ -2,7 +2,8 @@
 //! frame with one sphere of radius 100 px (target ≤ 2 ms on one core), and a
 //! tracked frame (target ≤ 0.3 ms); for 8-bit frames (the targets) and for
 //! 16-bit ones of the same scene (read noise σ = 5 in 8-bit units either way);
-//! the streaming pipeline; full detection of a frame of seven beads.
+//! the streaming pipeline; full detection of a frame of seven beads; reading
+//! a PNG against its decode alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use spinbench::measure::lift::Lifter;
@@ -163,9 +164,27 @@ fn many(c: &mut Criterion) {
     });
 }
 
+/// Reading a 640×480 PNG as a frame against decoding it alone (target: no
+/// more than the decode).
+fn read_png(c: &mut Criterion) {
+    let one = one_core();
+    let scene = Scene::from_toml(SMALL, None).unwrap();
+    let dir = std::env::temp_dir().join(format!("spinbench-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("frame.png");
+    Renderer::new(&scene).frame(0).save_png(&path).unwrap();
+    c.bench_function("decode PNG 640x480 (image crate alone, 1 core)", |b| {
+        one.install(|| b.iter(|| image::open(&path).unwrap().width()))
+    });
+    c.bench_function("read PNG 640x480 as a frame (1 core)", |b| {
+        one.install(|| b.iter(|| spinbench::Frame::load(&path, 0, 0.0).unwrap().width))
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench, pipeline, many
+    targets = bench, pipeline, many, read_png
 }
 criterion_main!(benches);

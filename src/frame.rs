@@ -199,7 +199,26 @@ impl Frame {
         if img.width() == 0 || img.height() == 0 {
             return Err(err(FrameErrorKind::Empty));
         }
-        Ok(Frame::from_image(&img, index, time_s))
+        Ok(Frame::from_image_owned(img, index, time_s))
+    }
+
+    /// [`from_image`](Self::from_image) taking the image: an RGB image's
+    /// buffer becomes the frame's without a copy (reading a PNG costs its
+    /// decode, nothing more).
+    pub fn from_image_owned(img: DynamicImage, index: u32, time_s: f64) -> Frame {
+        let (width, height) = (img.width(), img.height());
+        let data = match img {
+            DynamicImage::ImageRgb8(b) => Samples::Eight(b.into_raw()),
+            DynamicImage::ImageRgb16(b) => Samples::Sixteen(b.into_raw()),
+            other => return Frame::from_image(&other, index, time_s),
+        };
+        Frame {
+            index,
+            time_s,
+            width,
+            height,
+            data,
+        }
     }
 
     /// Converts a decoded image (any colour type) into a frame.
