@@ -117,6 +117,10 @@ pub fn config(rig: &Rig) -> SweepConfig {
         radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
         window: vec![5],
         methods: vec!["auto".into()],
+        // The trials look like any rig's: marks, light, background and
+        // motion drawn over the default ranges.
+        look: super::look::LookRanges::default(),
+        correct: super::grid::Tolerance::default(),
     }
 }
 

@@ -17,14 +17,13 @@ pub const FAILURES: [&str; 8] = [
 ];
 
 /// Header of `trials.csv` after the cell columns.
-pub const TRIAL_COLUMNS: &str =
-    "trial,seed,method,windows,ok,speed_error,axis_error_deg,stickers_used,failure";
+pub const TRIAL_COLUMNS: &str = "trial,seed,method,windows,ok,speed_error,axis_error_deg,stickers_used,failure,mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share";
 
 /// `trials.csv` columns of one outcome (after the cell's).
 pub fn trial_csv(o: &Outcome) -> String {
     let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
     format!(
-        "{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{}",
         o.trial,
         o.seed,
         o.method.name(),
@@ -33,14 +32,15 @@ pub fn trial_csv(o: &Outcome) -> String {
         f(o.speed_error),
         f(o.axis_error_deg),
         f(o.stickers_used),
-        o.failure.unwrap_or("")
+        o.failure.unwrap_or(""),
+        o.look.csv()
     )
 }
 
 /// Header of `cells.csv` after the cell columns.
 pub fn cell_metric_columns() -> String {
     let mut s = String::from(
-        "method,trials,success_rate,speed_err_median,speed_err_p90,speed_bias,speed_random,axis_err_median_deg,axis_err_p90_deg,stickers_used,dominant_failure",
+        "method,trials,success_rate,success_lo,success_hi,correct_rate,correct_lo,correct_hi,wrong_rate,wrong_lo,wrong_hi,speed_err_median,speed_err_p90,speed_bias,speed_random,axis_err_median_deg,axis_err_p90_deg,stickers_used,dominant_failure",
     );
     for f in FAILURES {
         s.push_str(&format!(",n_{f}"));
@@ -53,8 +53,36 @@ pub fn trial_ok(o: &Outcome) -> bool {
     o.windows > 0 && 2 * o.ok >= o.windows
 }
 
-/// `cells.csv` metric columns for one method's outcomes in one cell.
-pub fn cell_metrics(method: Method, outcomes: &[&Outcome]) -> String {
+/// The 95 % Wilson score interval of `k` successes in `n` trials.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (n, p, z) = (n as f64, k as f64 / n as f64, 1.959_963_984_540_054);
+    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / (1.0 + z * z / n);
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Whether a trial answered (see [`trial_ok`]) within `tol`.
+pub fn trial_correct(o: &Outcome, tol: &super::grid::Tolerance) -> bool {
+    trial_ok(o)
+        && matches!((o.speed_error, o.axis_error_deg),
+            (Some(s), Some(a)) if s.abs() <= tol.omega_rel && a <= tol.axis_deg)
+}
+
+/// Whether a trial answered `ok` and is off by more than 10 % or 10°: the
+/// answer an experimentalist fears most, a confident wrong one.
+pub fn trial_confidently_wrong(o: &Outcome) -> bool {
+    trial_ok(o)
+        && (o.speed_error.is_some_and(|s| s.abs() > 0.10)
+            || o.axis_error_deg.is_some_and(|a| a > 10.0))
+}
+
+/// `cells.csv` metric columns for one method's outcomes in one cell:
+/// answered (success), correct within `tol` and confidently wrong, each
+/// with its 95 % Wilson interval, then the error statistics.
+pub fn cell_metrics(method: Method, outcomes: &[&Outcome], tol: &super::grid::Tolerance) -> String {
     let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
     let n = outcomes.len();
     let ok: Vec<&&Outcome> = outcomes.iter().filter(|o| trial_ok(o)).collect();
@@ -84,15 +112,22 @@ pub fn cell_metrics(method: Method, outcomes: &[&Outcome]) -> String {
         .max_by_key(|(_, c)| **c)
         .map(|(i, _)| FAILURES[i])
         .unwrap_or("");
+    let rate = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+    let correct = outcomes.iter().filter(|o| trial_correct(o, tol)).count();
+    let wrong = outcomes
+        .iter()
+        .filter(|o| trial_confidently_wrong(o))
+        .count();
+    let (sl, sh) = wilson(ok.len(), n);
+    let (cl, ch) = wilson(correct, n);
+    let (wl, wh) = wilson(wrong, n);
     let mut s = format!(
-        "{},{},{:.4},{},{},{},{},{},{},{},{}",
+        "{},{},{:.4},{sl:.4},{sh:.4},{:.4},{cl:.4},{ch:.4},{:.4},{wl:.4},{wh:.4},{},{},{},{},{},{},{},{}",
         method.name(),
         n,
-        if n == 0 {
-            0.0
-        } else {
-            ok.len() as f64 / n as f64
-        },
+        rate(ok.len()),
+        rate(correct),
+        rate(wrong),
         f(quantile(&abs, 0.5)),
         f(quantile(&abs, 0.9)),
         f(bias),
@@ -106,4 +141,51 @@ pub fn cell_metrics(method: Method, outcomes: &[&Outcome]) -> String {
         s.push_str(&format!(",{c}"));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::grid::Tolerance;
+    use crate::sweep::look::Look;
+
+    #[test]
+    fn wilson_intervals_match_their_closed_form() {
+        // 0 of 20: upper end z²/(n + z²); 10 of 20: 0.2993-0.7007.
+        let (lo, hi) = wilson(0, 20);
+        assert!(lo == 0.0 && (hi - 0.16113).abs() < 1e-4, "{hi}");
+        let (lo, hi) = wilson(10, 20);
+        assert!(
+            (lo - 0.29929).abs() < 1e-4 && (hi - 0.70071).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = wilson(20, 20);
+        assert!((lo - 0.83887).abs() < 1e-4 && hi == 1.0, "{lo}");
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn answers_are_correct_or_confidently_wrong_by_their_errors() {
+        let o = |ok: usize, speed: f64, axis: f64| Outcome {
+            cell: 0,
+            trial: 0,
+            seed: 0,
+            method: Method::Auto,
+            windows: 2,
+            ok,
+            speed_error: (ok > 0).then_some(speed),
+            axis_error_deg: (ok > 0).then_some(axis),
+            stickers_used: None,
+            failure: None,
+            look: Look::fixed(),
+        };
+        let tol = Tolerance::default();
+        assert!(trial_correct(&o(2, -0.019, 1.9), &tol));
+        assert!(!trial_correct(&o(2, 0.021, 0.5), &tol));
+        assert!(!trial_correct(&o(0, 0.0, 0.0), &tol));
+        assert!(trial_confidently_wrong(&o(1, 0.0, 10.5)));
+        assert!(trial_confidently_wrong(&o(2, -0.11, 0.1)));
+        assert!(!trial_confidently_wrong(&o(2, 0.05, 5.0)));
+        assert!(!trial_confidently_wrong(&o(0, 0.5, 50.0)));
+    }
 }

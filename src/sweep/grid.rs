@@ -156,6 +156,33 @@ pub struct SweepConfig {
     pub window: Vec<usize>,
     /// Methods: `paper`, `tls`, `rigid`, `auto`.
     pub methods: Vec<String>,
+    /// What trials look like (domain randomisation; default: drawn over
+    /// realistic ranges, see [`super::look`]).
+    #[serde(default)]
+    pub look: super::look::LookRanges,
+    /// The error within which an answer counts as correct.
+    #[serde(default)]
+    pub correct: Tolerance,
+}
+
+/// An error bound on |ω| (relative) and on the axis (degrees).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    /// Relative |ω| error.
+    pub omega_rel: f64,
+    /// Axis error, degrees.
+    pub axis_deg: f64,
+}
+
+impl Default for Tolerance {
+    /// 2 % and 2°: what a rig is built to measure.
+    fn default() -> Self {
+        Tolerance {
+            omega_rel: 0.02,
+            axis_deg: 2.0,
+        }
+    }
 }
 
 /// One combination of parameters.

@@ -9,6 +9,7 @@ pub mod advise;
 pub mod aggregate;
 pub mod compare;
 pub mod grid;
+pub mod look;
 pub mod run;
 pub mod verdict;
 
@@ -140,7 +141,10 @@ pub fn run_sweep(
             }
             for &m in &methods {
                 let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
-                cells_text.push_str(&format!("{cols},{}\n", aggregate::cell_metrics(m, &mine)));
+                cells_text.push_str(&format!(
+                    "{cols},{}\n",
+                    aggregate::cell_metrics(m, &mine, &cfg.correct)
+                ));
             }
         }
         // Trials first: a cell counts as done only once its trials are on disk.

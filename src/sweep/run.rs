@@ -11,6 +11,7 @@
 
 use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, SweepConfig};
+use super::look::Look;
 use crate::measure::markers::Marker;
 use crate::measure::{MeasureOptions, Method};
 use crate::render::Renderer;
@@ -39,28 +40,79 @@ pub struct Outcome {
     pub stickers_used: Option<f64>,
     /// The most frequent failure among the failed windows, if any.
     pub failure: Option<&'static str>,
+    /// What the trial looked like.
+    pub look: Look,
 }
 
-/// The scene of one trial.
+/// The scene of one trial: the cell's rig in the trial's look (drawn from
+/// the config's `[look]` ranges with the trial's seed).
 pub fn trial_scene(cfg: &SweepConfig, cell: &Cell, seed: u64) -> Result<Scene, String> {
+    trial_scene_with(cfg, cell, seed, &Look::draw(&cfg.look, seed))
+}
+
+/// [`trial_scene`] in a given look.
+pub fn trial_scene_with(
+    cfg: &SweepConfig,
+    cell: &Cell,
+    seed: u64,
+    look: &Look,
+) -> Result<Scene, String> {
     let mm_per_px = 0.1;
     let diameter = 2.0 * cell.radius_px * mm_per_px;
-    let size = (2.0 * cell.radius_px + 24.0).ceil() as i64;
     let frames = cell.window + 1;
+    // A frame just around the sphere's path; it passes the centre mid-way.
+    let (vu, vv) = (look.velocity_px[0], look.velocity_px[1]);
+    let travel = frames as f64 * vu.hypot(vv);
+    let size = (2.0 * cell.radius_px + 24.0 + travel).ceil() as i64;
+    let half = 0.5 * (frames as f64 - 1.0);
+    // (World y is up, image v down.)
+    let start = [-vu * half * mm_per_px, vv * half * mm_per_px];
+    let velocity = [vu * mm_per_px * cfg.fps, -vv * mm_per_px * cfg.fps];
+    let c = |x: [f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", x[0], x[1], x[2]);
+    // Motion blur: enough time samples (at most 3, for the sweep's time)
+    // that the fastest surface point moves about a pixel between them.
+    let blur_px =
+        look.exposure_share * (cell.deg_per_frame.to_radians() * cell.radius_px + vu.hypot(vv));
+    let time_samples = (blur_px.ceil() as i64).clamp(1, 3);
+    let exposure = look.exposure_share / cfg.fps;
+    let wall = if look.wall {
+        format!(
+            "[background.wall]\npoint_mm = [0, 0, {:.3}]\nnormal = [0, 0, 1]\ncolor = {:.3}\n\
+             texture = \"grain\"\nscale_mm = {:.3}\n",
+            -1.5 * diameter,
+            (look.background + 0.3).min(0.9),
+            0.08 * diameter
+        )
+    } else {
+        String::new()
+    };
     let text = format!(
         "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = {size}\nheight = {size}\nmm_per_px = {mm_per_px}\n\
-         fps = {fps}\nframes = {frames}\n\
-         [[spheres]]\ndiameter_mm = {diameter}\norientation = {{ random = true }}\n\
+         fps = {fps}\nframes = {frames}\nexposure_s = {exposure:.9}\n\
+         [light]\nambient = {amb:.3}\n[[light.directional]]\ndirection = {light}\nintensity = {dir:.3}\n\
+         [background]\ncolor = {bg:.3}\n{wall}\
+         [[spheres]]\ndiameter_mm = {diameter}\nposition_mm = [{x:.4}, {y:.4}, 0]\n\
+         velocity_mm_s = [{vx:.4}, {vy:.4}, 0]\norientation = {{ random = true }}\n\
          spin = {{ polar_deg = {p}, azimuth_deg = {a}, deg_per_frame = {d} }}\n\
-         [spheres.material]\nalbedo = 0.9\n\
-         [[spheres.stickers]]\ncount = {n}\nlayout = \"random\"\ndiameter_mm = {sd}\ncolor = [0.08, 0.62, 0.12]\n\
-         [sensor]\nsupersampling = 2\nread_noise_dn = {noise}\nseed = {seed}\n",
+         [spheres.material]\nalbedo = {albedo}\n\
+         [[spheres.stickers]]\ncount = {n}\nlayout = \"random\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
+         [sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
         fps = cfg.fps,
+        amb = look.ambient,
+        light = c(look.light),
+        dir = 1.0 - look.ambient,
+        bg = look.background,
+        x = start[0],
+        y = start[1],
+        vx = velocity[0],
+        vy = velocity[1],
         p = cell.polar_deg,
         a = cell.azimuth_deg,
         d = cell.deg_per_frame,
+        albedo = c(look.sphere_rgb),
         n = cell.sticker_count,
         sd = cell.sticker_size * diameter,
+        mark = c(look.mark_rgb),
         noise = cell.noise_dn,
     );
     Scene::from_toml(&text, Some("trial")).map_err(|e| e.to_string())
@@ -72,7 +124,8 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
     let mut out = Vec::new();
     for trial in 0..cfg.trials {
         let seed = sub_seed(cfg.seed, ((cell.index as u64) << 20) | trial as u64);
-        let scene = match trial_scene(cfg, cell, seed) {
+        let look = Look::draw(&cfg.look, seed);
+        let scene = match trial_scene_with(cfg, cell, seed, &look) {
             Ok(s) => s,
             Err(_) => continue,
         };
@@ -88,7 +141,8 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
         o.window = cell.window;
         o.method = Method::Auto;
         o.also = methods.clone();
-        o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
+        // What a user would say of marks they did not name: nothing (auto).
+        o.stickers.markers = vec![Marker::Auto];
         let compared = verify_frames(&scene, &renderer, &frames, o).unwrap_or_default();
         for &method in &methods {
             // The method's own outcome for each window.
@@ -102,7 +156,9 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
                     super::compare::score(c)
                 })
                 .collect();
-            out.push(summarize(cell, trial, seed, method, &view));
+            let mut o = summarize(cell, trial, seed, method, &view);
+            o.look = look.clone();
+            out.push(o);
         }
     }
     out
@@ -130,5 +186,6 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Method, compared: &[Com
         axis_error_deg: super::compare::median(&axis),
         stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
         failure: fails.iter().max_by_key(|(_, c)| *c).map(|(n, _)| *n),
+        look: Look::fixed(),
     }
 }

@@ -1,0 +1,246 @@
+//! Domain randomisation: what each trial looks like, drawn (seeded) from
+//! the ranges of the sweep config's `[look]` table, so that the bench's
+//! maps hold for cameras that do not paint stickers in the measurement's
+//! favourite colours.
+//!
+//! Drawn per trial: the marks (a colour of any hue at least 60° from the
+//! sphere's, or black dots on a light ball, or white dots on a dark one),
+//! the sphere's colour, the light's direction and the ambient level, the
+//! background (a plain level, or a grainy wall behind the sphere), the
+//! sphere's translation in the image, and the exposure (motion blur). A
+//! config pins any of them by giving a range of one value (`ambient =
+//! [0.3, 0.3]`), or turns the whole draw off with `randomise = false`
+//! (then every trial is green stickers on a white ball, lit from the
+//! camera, on a dark plain background: the old fixed world).
+
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// The ranges trials are drawn from (`[look]` in a sweep config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LookRanges {
+    /// Draw looks at all (false: the fixed world).
+    pub randomise: bool,
+    /// Kinds of mark drawn, equally often: `color`, `dark`, `bright`.
+    pub marks: Vec<String>,
+    /// Saturation of coloured marks (HSV).
+    pub mark_saturation: [f64; 2],
+    /// Saturation of the sphere's colour.
+    pub sphere_saturation: [f64; 2],
+    /// Angle of the light from the viewing direction, degrees.
+    pub light_tilt_deg: [f64; 2],
+    /// Ambient share of the light.
+    pub ambient: [f64; 2],
+    /// Background level (0–1) of a plain background.
+    pub background: [f64; 2],
+    /// Share of trials with a grainy wall behind the sphere.
+    pub wall_share: f64,
+    /// Sphere translation, pixels per frame (direction uniform).
+    pub velocity_px: [f64; 2],
+    /// Exposure as a share of the frame period (motion blur; 0 = none).
+    pub exposure_share: [f64; 2],
+    /// Share of trials exposed that long (the rest freeze the motion with
+    /// a short shutter, as many high-speed recordings do).
+    pub blur_share: f64,
+}
+
+impl Default for LookRanges {
+    /// Realistic ranges for a lit bead on a high-speed camera.
+    fn default() -> Self {
+        LookRanges {
+            randomise: true,
+            marks: vec!["color".into(), "dark".into(), "bright".into()],
+            mark_saturation: [0.6, 1.0],
+            sphere_saturation: [0.0, 0.5],
+            light_tilt_deg: [0.0, 50.0],
+            ambient: [0.15, 0.4],
+            background: [0.02, 0.25],
+            wall_share: 0.3,
+            velocity_px: [0.0, 2.0],
+            exposure_share: [0.0, 0.5],
+            blur_share: 0.5,
+        }
+    }
+}
+
+/// One trial's look.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Look {
+    /// `color`, `dark` or `bright`.
+    pub mark: &'static str,
+    /// Mark colour, linear RGB 0–1.
+    pub mark_rgb: [f64; 3],
+    /// Sphere albedo, linear RGB 0–1.
+    pub sphere_rgb: [f64; 3],
+    /// Light direction toward the light (camera frame, z toward the camera).
+    pub light: [f64; 3],
+    /// Ambient share.
+    pub ambient: f64,
+    /// Background level.
+    pub background: f64,
+    /// A grainy wall behind the sphere.
+    pub wall: bool,
+    /// Translation, pixels per frame (u, v).
+    pub velocity_px: [f64; 2],
+    /// Exposure as a share of the frame period.
+    pub exposure_share: f64,
+}
+
+/// Columns of a look in `trials.csv`.
+pub const LOOK_COLUMNS: &str = "mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share";
+
+impl Look {
+    /// The fixed world: green stickers on a white ball, lit from the
+    /// camera, dark plain background, no motion.
+    pub fn fixed() -> Look {
+        Look {
+            mark: "color",
+            mark_rgb: [0.08, 0.62, 0.12],
+            sphere_rgb: [0.9, 0.9, 0.9],
+            light: [0.0, 0.0, 1.0],
+            ambient: 0.25,
+            background: 0.05,
+            wall: false,
+            velocity_px: [0.0, 0.0],
+            exposure_share: 0.0,
+        }
+    }
+
+    /// The look of the trial with `seed`, drawn from `r`.
+    pub fn draw(r: &LookRanges, seed: u64) -> Look {
+        if !r.randomise {
+            return Look::fixed();
+        }
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x6c6f_6f6b);
+        let mut u = |range: [f64; 2]| {
+            if range[1] > range[0] {
+                rng.gen_range(range[0]..=range[1])
+            } else {
+                range[0]
+            }
+        };
+        let kinds: Vec<&'static str> = ["color", "dark", "bright"]
+            .into_iter()
+            .filter(|k| r.marks.iter().any(|m| m == k))
+            .collect();
+        let kinds = if kinds.is_empty() {
+            vec!["color"]
+        } else {
+            kinds
+        };
+        let pick = u([0.0, kinds.len() as f64 - 1e-9]) as usize;
+        let mark = kinds[pick.min(kinds.len() - 1)];
+        let hue = u([0.0, 360.0]);
+        let sat = u(r.sphere_saturation);
+        let (sphere_rgb, mark_rgb) = match mark {
+            "dark" => (hsv(hue, sat, u([0.6, 0.95])), [0.04, 0.04, 0.04]),
+            "bright" => (hsv(hue, sat, u([0.15, 0.35])), [0.95, 0.95, 0.95]),
+            _ => (
+                hsv(hue, sat, u([0.6, 0.95])),
+                hsv(hue + u([60.0, 300.0]), u(r.mark_saturation), u([0.5, 0.95])),
+            ),
+        };
+        let tilt = u(r.light_tilt_deg).to_radians();
+        let azimuth = u([0.0, 360.0]).to_radians();
+        let light = [
+            tilt.sin() * azimuth.cos(),
+            tilt.sin() * azimuth.sin(),
+            tilt.cos(),
+        ];
+        let ambient = u(r.ambient);
+        // A rig is set up so that the ball stands out: a dark ball (lit
+        // level under 0.5) whose dimmest edge (its ambient-lit albedo) is
+        // not clearly above the background is filmed against a light one
+        // instead (backlit, 0.2 above its lit level), as experimentalists
+        // do; a light ball keeps any dark background (its shadowed limb may
+        // then vanish, as on real rigs).
+        let lit = sphere_rgb.iter().sum::<f64>() / 3.0;
+        let mut background = u(r.background);
+        if lit < 0.5 && background > lit * ambient - 0.04 {
+            background = (lit + 0.2).min(0.95);
+        }
+        let wall = u([0.0, 1.0]) < r.wall_share;
+        let speed = u(r.velocity_px);
+        let heading = u([0.0, 360.0]).to_radians();
+        let blurred = u([0.0, 1.0]) < r.blur_share;
+        let exposure_share = u(r.exposure_share);
+        Look {
+            mark,
+            mark_rgb,
+            sphere_rgb,
+            light,
+            ambient,
+            background,
+            wall,
+            velocity_px: [speed * heading.cos(), speed * heading.sin()],
+            exposure_share: if blurred { exposure_share } else { 0.0 },
+        }
+    }
+
+    /// The look's columns (see [`LOOK_COLUMNS`]).
+    pub fn csv(&self) -> String {
+        let tilt = self.light[2].clamp(-1.0, 1.0).acos().to_degrees();
+        format!(
+            "{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3},{:.3},{},{:.3},{:.3}",
+            self.mark,
+            self.mark_rgb[0],
+            self.mark_rgb[1],
+            self.mark_rgb[2],
+            self.sphere_rgb[0],
+            self.sphere_rgb[1],
+            self.sphere_rgb[2],
+            tilt,
+            self.ambient,
+            self.background,
+            self.wall as u8,
+            (self.velocity_px[0].powi(2) + self.velocity_px[1].powi(2)).sqrt(),
+            self.exposure_share
+        )
+    }
+}
+
+/// HSV (hue in degrees) to RGB.
+fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
+    let h = h.rem_euclid(360.0) / 60.0;
+    let c = v * s;
+    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r + m, g + m, b + m]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_are_seeded_and_stay_in_their_ranges() {
+        let r = LookRanges::default();
+        assert_eq!(Look::draw(&r, 5), Look::draw(&r, 5));
+        let looks: Vec<Look> = (0..300).map(|s| Look::draw(&r, s)).collect();
+        for k in ["color", "dark", "bright"] {
+            let n = looks.iter().filter(|l| l.mark == k).count();
+            assert!((60..=140).contains(&n), "{k}: {n} of 300");
+        }
+        let walls = looks.iter().filter(|l| l.wall).count();
+        assert!((60..=120).contains(&walls), "{walls} walls of 300");
+        for l in &looks {
+            assert!((0.15..=0.4).contains(&l.ambient));
+            assert!(l.light[2] >= 50f64.to_radians().cos() - 1e-9);
+            assert!(l.velocity_px[0].hypot(l.velocity_px[1]) <= 2.0 + 1e-9);
+        }
+        let off = LookRanges {
+            randomise: false,
+            ..r
+        };
+        assert_eq!(Look::draw(&off, 9), Look::fixed());
+    }
+}
