@@ -1,11 +1,13 @@
 //! The sweep's report: a self-contained HTML page (inline SVG, no scripts,
 //! readable offline) built from `cells.csv`.
 //!
-//! For each method and sticker count: heatmaps of success rate and of median
-//! |ω| error over rotation-axis angle × speed (other axes pooled: success
-//! rates averaged, errors by median), with labelled axes and colour bars; a
-//! map of which failure mode dominates where; and the config and version
-//! that produced it.
+//! For each method and sticker count: heatmaps over rotation-axis angle ×
+//! speed (other axes pooled: rates averaged, errors by median) of the
+//! answered (success) rate, the correct rate (answered within the sweep's
+//! tolerance), the confidently-wrong rate (answered `ok`, off by more than
+//! 10 % or 10°), and the median |ω| error, with labelled axes and colour
+//! bars; a map of which failure mode dominates where; and the config and
+//! version that produced it.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -18,6 +20,8 @@ struct Row {
     count: u32,
     method: String,
     success: f64,
+    correct: f64,
+    wrong: f64,
     error: Option<f64>,
     failure: String,
 }
@@ -35,6 +39,7 @@ fn parse(cells_csv: &str) -> Result<Vec<Row>, String> {
             .position(|h| *h == n)
             .ok_or(format!("cells.csv has no column {n}"))
     };
+    let (right, wrong) = (col("correct_rate")?, col("wrong_rate")?);
     let (p, s, c, m, ok, e, f) = (
         col("polar_deg")?,
         col("deg_per_frame")?,
@@ -62,6 +67,8 @@ fn parse(cells_csv: &str) -> Result<Vec<Row>, String> {
                 .map_err(|_| format!("bad sticker_count {:?}", v[c]))?,
             method: v[m].to_string(),
             success: num(ok)?,
+            correct: num(right)?,
+            wrong: num(wrong)?,
             error: v[e].parse().ok(),
             failure: v[f].to_string(),
         });
@@ -226,7 +233,7 @@ pub struct Figure {
     pub count: u32,
     /// Method it shows.
     pub method: String,
-    /// `success`, `error` or `failure`.
+    /// `success`, `correct`, `wrong`, `error` or `failure`.
     pub metric: &'static str,
     /// A standalone SVG document.
     pub svg: String,
@@ -291,6 +298,38 @@ pub fn figures(cells_csv: &str) -> Result<Vec<Figure>, String> {
                         })
                     },
                     "pooled over the other axes",
+                ),
+            );
+            let rate_map = |title: &str, get: fn(&Row) -> f64, good_high: bool| {
+                heatmap(
+                    &format!("{m}, {n} stickers: {title}"),
+                    &polars,
+                    &speeds,
+                    |p, s| {
+                        let v = pick(p, s);
+                        (!v.is_empty()).then(|| {
+                            let rate = v.iter().map(|r| get(r)).sum::<f64>() / v.len() as f64;
+                            let t = if good_high { rate } else { 1.0 - rate };
+                            (ramp(t), format!("{:.0}%", 100.0 * rate))
+                        })
+                    },
+                    "pooled over the other axes",
+                )
+            };
+            fig(
+                "correct",
+                rate_map(
+                    "correct (answered within the tolerance)",
+                    |r| r.correct,
+                    true,
+                ),
+            );
+            fig(
+                "wrong",
+                rate_map(
+                    "confidently wrong (ok, off by > 10 % or 10°)",
+                    |r| r.wrong,
+                    false,
                 ),
             );
             fig(
@@ -473,10 +512,12 @@ mod tests {
 
     #[test]
     fn report_has_a_heatmap_per_method_and_count() {
-        let csv = "cell,polar_deg,deg_per_frame,sticker_count,method,success_rate,speed_err_median,dominant_failure\n\
-                   0,0,1,4,tls,1.0,0.01,\n0,0,1,4,paper,0.5,0.2,degenerate_fit\n1,60,1,4,tls,0.0,,too_few_frames\n1,60,1,4,paper,0.0,,axis_in_image_plane\n";
+        let csv = "cell,polar_deg,deg_per_frame,sticker_count,method,success_rate,correct_rate,wrong_rate,speed_err_median,dominant_failure\n\
+                   0,0,1,4,tls,1.0,0.9,0.0,0.01,\n0,0,1,4,paper,0.5,0.1,0.35,0.2,degenerate_fit\n1,60,1,4,tls,0.0,0.0,0.0,,too_few_frames\n1,60,1,4,paper,0.0,0.0,0.0,,axis_in_image_plane\n";
         let h = html(csv, "seed = 1").unwrap();
-        assert_eq!(h.matches("<svg width=\"").count(), 2 + 3 * 2);
+        assert_eq!(h.matches("<svg width=\"").count(), 2 + 5 * 2);
+        assert!(h.contains("paper, 4 stickers: confidently wrong") && h.contains("35%"));
+        assert!(h.contains("tls, 4 stickers: correct") && h.contains("90%"));
         assert!(
             h.contains("tls, 4 stickers: success rate")
                 && h.contains("paper, 4 stickers: dominant failure")

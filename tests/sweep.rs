@@ -156,13 +156,13 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
         one
     );
-    // PNG copies of the report's heatmaps: count x method x 3 metrics, each
+    // PNG copies of the report's heatmaps: count x method x 5 metrics (answered, correct, confidently wrong, error, failure), each
     // a real image of the SVG's size at 2x (axis labels need >= 600 px).
     let maps: Vec<_> = std::fs::read_dir(_d1.path().join("heatmaps"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    assert_eq!(maps.len(), 2 * cfg.methods().len() * 3, "{maps:?}");
+    assert_eq!(maps.len(), 2 * cfg.methods().len() * 5, "{maps:?}");
     let png = image::open(_d1.path().join("heatmaps/20_stickers_auto_success.png")).unwrap();
     assert!(
         png.width() >= 600 && png.height() >= 300,
