@@ -57,17 +57,19 @@ fn cell(cfg: &SweepConfig, polar: f64, speed: f64, count: u32) -> usize {
 fn quick_sweep_shows_the_physics() {
     let (cfg, m) = metrics();
     let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), meth)];
-    // The paper's plane form degrades as the axis nears the image plane;
-    // tls/auto do not (measured on this quick sweep of 6 trials per cell:
-    // paper 21° at 0°, 26° at 88°, auto under 3°; on the default sweep's 20
-    // trials per cell, 10-20 stickers: paper 21° at 0° and 43° at 85°).
+    // The paper's plane form is poor and worst near the image plane;
+    // tls/auto are not (measured on this quick sweep of 6 randomised
+    // trials per cell: paper 23° at 0° and 24° at 88°, auto 0.6-1.0°; on
+    // the default sweep's 20 trials per cell the paper's error grows
+    // toward the image plane, see the README). Six trials cannot order
+    // the paper's 0° and 88° cells, so only the gap to auto is asserted.
     let (paper0, paper88) = (
         at(0.0, 4.0, 20, Method::Paper).2,
         at(88.0, 4.0, 20, Method::Paper).2,
     );
     let auto88 = at(88.0, 4.0, 20, Method::Auto).2;
     assert!(
-        paper88 > paper0 && paper88 > 10.0 && paper88 > 5.0 * auto88,
+        paper0 > 10.0 && paper88 > 10.0 && paper88 > 5.0 * auto88,
         "paper axis error {paper0:.1} -> {paper88:.1} deg (auto {auto88:.1} at 88)"
     );
     for meth in [Method::Auto, Method::Rigid] {
@@ -75,8 +77,8 @@ fn quick_sweep_shows_the_physics() {
         assert!(a88 < 3.0, "{meth:?} axis error {a88:.2} deg at 88 deg");
     }
     // Too slow a rotation drowns in noise: |omega| error grows as speed falls
-    // (measured, auto: 8 % at 0.5 deg/frame vs 0.8 % at 4 for polar 0;
-    // 4.6 % vs 1.5 % for polar 45).
+    // (measured, auto: 4.9 % at 0.5 deg/frame vs 0.7 % at 4 for polar 0;
+    // 5.6 % vs 1.1 % for polar 45).
     for polar in [0.0, 45.0] {
         let (slow, fine) = (
             at(polar, 0.5, 20, Method::Auto).1,
@@ -89,7 +91,7 @@ fn quick_sweep_shows_the_physics() {
     }
     // Too fast a rotation aliases the tracking: at 50 deg/frame, with stickers
     // about 45 deg apart, auto refuses most trials (track_ambiguous; measured
-    // 0-17 % success) where at 4 deg/frame it succeeds (83-100 %).
+    // 0-17 % success) where at 4 deg/frame it succeeds (100 %).
     for polar in [0.0, 45.0, 88.0] {
         let (fast, fine) = (
             at(polar, 50.0, 20, Method::Auto).0,
