@@ -136,19 +136,28 @@ pub fn advise(
         polar_deg.0,
         polar_deg.1
     );
-    println!("stickers  diameter_mm  success  median_err  p90_err");
+    println!(
+        "stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
+    );
     for s in &a.setups {
         let pct = |x: Option<f64>| {
             x.map(|v| format!("{:.2}%", 100.0 * v))
                 .unwrap_or_else(|| "-".into())
         };
         println!(
-            "{:>8}  {:>11.2}  {:>6.0}%  {:>10}  {:>7}",
+            "{:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
             s.count,
             s.diameter_mm,
             100.0 * s.success,
+            100.0 * s.success_interval.0,
+            100.0 * s.success_interval.1,
+            100.0 * s.correct,
+            100.0 * s.confidently_wrong,
             pct(s.median_error),
-            pct(s.p90_error)
+            pct(s.p90_error),
+            s.median_axis_deg
+                .map(|a| format!("{a:.2} deg"))
+                .unwrap_or_else(|| "-".into())
         );
     }
     match &a.recommendation {

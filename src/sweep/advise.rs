@@ -9,7 +9,7 @@
 
 use rayon::prelude::*;
 
-use super::aggregate::trial_ok;
+use super::aggregate::{trial_confidently_wrong, trial_correct, trial_ok, wilson};
 use super::grid::SweepConfig;
 use super::run::run_cell;
 
@@ -41,6 +41,14 @@ pub struct Setup {
     pub diameter_mm: f64,
     /// Fraction of trials that succeed (most windows give ω).
     pub success: f64,
+    /// 95 % Wilson interval of `success`.
+    pub success_interval: (f64, f64),
+    /// Fraction of trials answered within 2 % and 2°.
+    pub correct: f64,
+    /// Fraction answered `ok` but off by more than 10 % or 10°.
+    pub confidently_wrong: f64,
+    /// Median axis error of the successful trials, degrees.
+    pub median_axis_deg: Option<f64>,
     /// Median |ω| relative error of the successful trials.
     pub median_error: Option<f64>,
     /// 90th percentile of the same.
@@ -144,14 +152,25 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
                 .iter()
                 .filter_map(|o| o.speed_error.map(f64::abs))
                 .collect();
+            let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
+            let rate = |k: usize| {
+                if mine.is_empty() {
+                    0.0
+                } else {
+                    k as f64 / mine.len() as f64
+                }
+            };
+            let tol = super::grid::Tolerance::default();
+            let correct = mine.iter().filter(|o| trial_correct(o, &tol)).count();
+            let wrong = mine.iter().filter(|o| trial_confidently_wrong(o)).count();
             setups.push(Setup {
                 count,
                 diameter_mm: size * rig.diameter_mm,
-                success: if mine.is_empty() {
-                    0.0
-                } else {
-                    ok.len() as f64 / mine.len() as f64
-                },
+                success: rate(ok.len()),
+                success_interval: wilson(ok.len(), mine.len()),
+                correct: rate(correct),
+                confidently_wrong: rate(wrong),
+                median_axis_deg: super::compare::quantile(&axes, 0.5),
                 median_error: super::compare::quantile(&errs, 0.5),
                 p90_error: super::compare::quantile(&errs, 0.9),
             });
