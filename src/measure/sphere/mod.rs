@@ -262,7 +262,30 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             height: h,
         });
     }
-    // The pyramid: (scale, plane); scale 1 only when radii below 8 px are wanted.
+    let pyramid = pyramid(luma, short, rmin, rmax);
+    let candidates = candidates(&pyramid, rmin, rmax, opts);
+    let (found, refused, best_support) =
+        refine_candidates(luma, &pyramid, candidates, (rmin, rmax), opts);
+    let (found, dropped) = drop_marks_inside(found, &refused, opts);
+    if found.is_empty() {
+        let best = dropped.into_iter().next().or_else(|| {
+            refused
+                .into_iter()
+                .max_by(|a, b| a.circle.support.total_cmp(&b.circle.support))
+        });
+        return Err(SphereError::NotFound {
+            best_support,
+            min_support: opts.min_support,
+            best,
+        });
+    }
+    Ok(found)
+}
+
+/// Detection step 1: the pyramid, (scale, plane) from scale 2 up (scale 1
+/// only when radii below 8 px are wanted), as far as the largest radius
+/// needs.
+fn pyramid<L: Luma>(luma: &L, short: usize, rmin: f64, rmax: f64) -> Vec<(f64, Plane)> {
     let mut pyramid: Vec<(f64, Plane)> = Vec::new();
     if rmin < 8.0 {
         pyramid.push((1.0, full_plane(luma)));
@@ -279,7 +302,17 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         }
         scale *= 2.0;
     }
-    // Candidates per level: (level index, u, v, r) in that level's pixels.
+    pyramid
+}
+
+/// Detection step 2: circle candidates per level, (level index, u, v, r)
+/// in that level's pixels, from the level's edges and accumulator.
+fn candidates(
+    pyramid: &[(f64, Plane)],
+    rmin: f64,
+    rmax: f64,
+    opts: &SphereOptions,
+) -> Vec<(usize, f64, f64, f64)> {
     let mut candidates: Vec<(usize, f64, f64, f64)> = Vec::new();
     for (k, (scale, plane)) in pyramid.iter().enumerate() {
         // Each level searches radii of 4–16 of its pixels: octaves overlap.
@@ -327,6 +360,18 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             }
         }
     }
+    candidates
+}
+
+/// Detection step 3: candidates refined, largest first, into accepted
+/// circles; with the refused ones and the best support reached.
+fn refine_candidates<L: Luma>(
+    luma: &L,
+    pyramid: &[(f64, Plane)],
+    mut candidates: Vec<(usize, f64, f64, f64)>,
+    (rmin, rmax): (f64, f64),
+    opts: &SphereOptions,
+) -> (Vec<Circle>, Vec<Refused>, f64) {
     // Largest candidates first; a candidate whose centre lies inside an
     // accepted sphere is a sticker or highlight on it (spheres do not
     // interpenetrate, and one hidden that far is lost anyway), so it is
@@ -451,6 +496,16 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
             }
         }
     }
+    (found, refused, best_support)
+}
+
+/// Detection step 4: accepted circles that are marks on a larger sphere
+/// dropped (returned beside the kept ones, as refusals that say so).
+fn drop_marks_inside(
+    mut found: Vec<Circle>,
+    refused: &[Refused],
+    opts: &SphereOptions,
+) -> (Vec<Circle>, Vec<Refused>) {
     // Never a sticker for a sphere: a small circle inside a larger outline
     // that is well supported and nearly clean (within twice its limit: a
     // limb half lost in the background, say) is a mark on that sphere.
@@ -474,19 +529,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         }
         outer.is_none()
     });
-    if found.is_empty() {
-        let best = dropped.into_iter().next().or_else(|| {
-            refused
-                .into_iter()
-                .max_by(|a, b| a.circle.support.total_cmp(&b.circle.support))
-        });
-        return Err(SphereError::NotFound {
-            best_support,
-            min_support: opts.min_support,
-            best,
-        });
-    }
-    Ok(found)
+    (found, dropped)
 }
 
 #[cfg(test)]
