@@ -247,3 +247,78 @@ fn advise_prefers_enough_small_stickers_and_rejects_bad_rigs() {
     bad.polar_deg = (60.0, 10.0);
     assert!(check(&bad).is_err());
 }
+
+#[test]
+fn randomised_trials_draw_what_their_truth_says() {
+    // Twelve looks of one cell (20 stickers, 4 deg/frame, r = 40 px). In
+    // every one: the sphere moves by the drawn velocity per frame; the same
+    // trial lit flat on black (its geometry, translation and exposure kept)
+    // has its disk's centroid at the truth's centre, blur included (mid-
+    // exposure), within 0.05 px; and the measurement's limb fit, on the
+    // frame as drawn, finds it within 1 px in at least 10 of 12.
+    use crate::helpers::moments;
+    use spinbench::Renderer;
+    use spinbench::measure::planes::Image;
+    use spinbench::measure::sphere::{SphereOptions, detect};
+    use spinbench::sweep::look::{Look, LookRanges};
+    use spinbench::sweep::run::trial_scene_with;
+    use spinbench::truth::frame_truth;
+    let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
+    let cell = cfg
+        .cells()
+        .into_iter()
+        .find(|c| c.sticker_count == 20 && c.deg_per_frame == 4.0 && c.polar_deg == 45.0)
+        .unwrap();
+    let (mut kinds, mut found) = (std::collections::BTreeSet::new(), 0);
+    for seed in 0..12u64 {
+        let look = Look::draw(&LookRanges::default(), seed);
+        kinds.insert((look.mark, look.wall, look.exposure_share > 0.0));
+        let s = trial_scene_with(&cfg, &cell, seed, &look).unwrap();
+        let r = Renderer::new(&s);
+        let (t0, _) = frame_truth(&s, &r.camera, 0);
+        let (t2, _) = frame_truth(&s, &r.camera, 2);
+        let (t5, _) = frame_truth(&s, &r.camera, 5);
+        let c0 = t0[0].projected_center_px.unwrap();
+        let moved = (t5[0].projected_center_px.unwrap() - c0) / 5.0;
+        assert!(
+            (moved.x - look.velocity_px[0]).abs() < 1e-6
+                && (moved.y - look.velocity_px[1]).abs() < 1e-6,
+            "seed {seed}: moved {moved:?} per frame, drawn {:?}",
+            look.velocity_px
+        );
+        let flat = Look {
+            mark_rgb: [0.9; 3],
+            sphere_rgb: [0.9; 3],
+            ambient: 1.0,
+            background: 0.0,
+            wall: false,
+            ..look.clone()
+        };
+        let sf = trial_scene_with(&cfg, &cell, seed, &flat).unwrap();
+        let rf = Renderer::new(&sf);
+        let w = sf.camera.width as usize;
+        let rad: Vec<f32> = rf.radiance(2).iter().map(|p| p[0]).collect();
+        let (_, cu, cv, _) = moments(&rad, w, 0.9);
+        let c2 = t2[0].projected_center_px.unwrap();
+        assert!(
+            (cu - c2.x).abs() < 0.05 && (cv - c2.y).abs() < 0.05,
+            "seed {seed}: flat centroid ({cu:.3}, {cv:.3}) vs truth {c2:?}"
+        );
+        let o = t2[0].outline.unwrap();
+        if let Ok(circles) = detect(&Image::new(&r.frame(2)), &SphereOptions::default()) {
+            let near = circles.iter().any(|c| {
+                (c.center - o.center).length() < 1.0 && (c.radius - o.semi_major).abs() < 1.0
+            });
+            found += near as usize;
+        }
+    }
+    // The twelve cover dark, bright and coloured marks, walls and blur.
+    assert!(kinds.len() >= 5, "{kinds:?}");
+    // Measured: 11 of 12 (a light ball lit from near the camera with a
+    // dim limb against a background of nearly its level is refused, limb
+    // rms 0.60 px at its limit of 0.60); where found, the fit is up to
+    // 0.75 px off on a grainy wall with blur and 0.55 px small on a limb
+    // dimmed all round.
+    eprintln!("{found} of 12 found within 1 px");
+    assert!(found >= 10, "{found} of 12 found within 1 px");
+}
