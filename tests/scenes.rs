@@ -54,3 +54,48 @@ fn every_shipped_scene_loads_and_renders() {
         assert!(names.iter().any(|n| n == must), "missing scene {must}");
     }
 }
+
+#[test]
+fn every_shipped_scene_passes_verify() {
+    // Each scene states what verify must find: ω within its tolerance
+    // (medians, and worst windows where it bounds them), or, for scenes
+    // built to fail, every window failing as designed.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+            .arg("verify")
+            .arg(&p)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && text.trim_end().ends_with("PASS"),
+            "{}:\n{text}{}",
+            p.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        n += 1;
+    }
+    assert!(n >= 7, "{n} scenes");
+}
+
+#[test]
+fn the_paper_fails_the_calibration_rig_s_worst_window_bound() {
+    // The median is within 5 %, the worst window is not (measured 9.8 %):
+    // verify says so instead of passing on the median alone.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .args(["verify", "--method", "paper"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(6),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+}

@@ -32,16 +32,27 @@ pub fn run(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCo
         Err(e) => return fail(exit::USAGE, e),
     };
     pb.finish_and_clear();
+    let t = &scene.tolerance;
+    let worst = match (t.worst_omega_rel, t.worst_axis_rad) {
+        (None, None) => String::new(),
+        (w, a) => format!(
+            "; worst window |omega| {}, axis {}",
+            w.map(|w| format!("{:.2} %", 100.0 * w))
+                .unwrap_or_else(|| "-".into()),
+            a.map(|a| format!("{:.2} deg", a.to_degrees()))
+                .unwrap_or_else(|| "-".into())
+        ),
+    };
     println!(
-        "scene {} ({} frames, method {}): tolerance |omega| {:.2} %, axis {:.2} deg",
+        "scene {} ({} frames, method {}): tolerance on the medians |omega| {:.2} %, axis {:.2} deg{worst}",
         scene.name,
         scene.camera.frames,
         m.method,
-        100.0 * scene.tolerance.omega_rel,
-        scene.tolerance.axis_rad.to_degrees()
+        100.0 * t.omega_rel,
+        t.axis_rad.to_degrees()
     );
     println!(
-        "sphere  windows  ok  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures"
+        "sphere  windows  ok  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures  verdict"
     );
     let all = verdicts(&scene, &compared);
     for v in &all {
@@ -51,7 +62,9 @@ pub fn run(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCo
         println!("PASS");
         ExitCode::SUCCESS
     } else {
-        println!("FAIL: tolerance exceeded (or no successful window) for at least one sphere");
+        println!(
+            "FAIL: at least one sphere outside its tolerance (or without a successful window), or not failing as the scene expects"
+        );
         ExitCode::from(exit::TOLERANCE)
     }
 }
@@ -71,8 +84,14 @@ fn line(v: &SphereVerdict) -> String {
             .collect::<Vec<_>>()
             .join(" ")
     };
+    let verdict = match (v.pass, v.expected.is_empty()) {
+        (true, true) => "pass".to_string(),
+        (false, true) => "FAIL".to_string(),
+        (true, false) => format!("pass (fails as designed: {})", v.expected.join(" or ")),
+        (false, false) => format!("FAIL (expected to fail as {})", v.expected.join(" or ")),
+    };
     format!(
-        "{:>6}  {:>7}  {:>2}  {:>13}  {:>12}  {:>15}  {:>14}  {fails}",
+        "{:>6}  {:>7}  {:>2}  {:>13}  {:>12}  {:>15}  {:>14}  {fails}  {verdict}",
         v.sphere,
         v.windows,
         v.ok,

@@ -213,12 +213,19 @@ impl Sensor {
 }
 
 /// What `spinbench verify` demands of a scene.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Tolerance {
     /// Largest median relative |ω| error, as a fraction.
     pub omega_rel: f64,
     /// Largest median axis error, rad.
     pub axis_rad: f64,
+    /// Largest worst-window relative |ω| error, if checked.
+    pub worst_omega_rel: Option<f64>,
+    /// Largest worst-window axis error, rad, if checked.
+    pub worst_axis_rad: Option<f64>,
+    /// Failure names every window must end with, per sphere index (empty:
+    /// the sphere must be measured).
+    pub expect: Vec<Vec<String>>,
 }
 
 /// A validated scene.

@@ -346,4 +346,20 @@ pub struct RawTolerance {
     /// Largest accepted median axis error, degrees.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axis_deg: Option<f64>,
+    /// Largest accepted worst-window relative |ω| error, percent (default:
+    /// not checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_omega_percent: Option<f64>,
+    /// Largest accepted worst-window axis error, degrees (default: not
+    /// checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_axis_deg: Option<f64>,
+    /// A scene built to fail: the failure names every window must end
+    /// with (e.g. `["track_ambiguous"]`), for every sphere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expect: Option<Vec<String>>,
+    /// The same for single spheres, by index (`expect_sphere = { 6 =
+    /// ["sticker_at_limb"] }`), over `expect`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expect_sphere: Option<std::collections::BTreeMap<String, Vec<String>>>,
 }

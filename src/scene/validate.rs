@@ -97,16 +97,7 @@ pub(super) fn validate(raw: RawScene, default_name: Option<&str>) -> Check<Scene
     for (i, s) in raw.spheres.iter().enumerate() {
         spheres.push(sphere(&format!("spheres[{i}]"), s, i, seed, &camera)?);
     }
-    let tolerance = match &raw.tolerance {
-        None => Tolerance {
-            omega_rel: 0.05,
-            axis_rad: 5f64.to_radians(),
-        },
-        Some(t) => Tolerance {
-            omega_rel: positive("tolerance.omega_percent", t.omega_percent.unwrap_or(5.0))? / 100.0,
-            axis_rad: positive("tolerance.axis_deg", t.axis_deg.unwrap_or(5.0))?.to_radians(),
-        },
-    };
+    let tolerance = tolerance(raw.tolerance.as_ref(), spheres.len())?;
     let name = raw
         .name
         .clone()
@@ -552,4 +543,32 @@ frames = 2
         let q = s.camera.camera_from_world;
         assert!(q.angle_between(glam::DQuat::IDENTITY) < 1e-12);
     }
+}
+
+/// `[tolerance]`, with its defaults (5 % and 5° on the medians, worst
+/// windows unchecked, every sphere measured).
+fn tolerance(t: Option<&RawTolerance>, spheres: usize) -> Result<Tolerance, (String, String)> {
+    let d = RawTolerance::default();
+    let t = t.unwrap_or(&d);
+    let mut expect = vec![t.expect.clone().unwrap_or_default(); spheres];
+    for (k, names) in t.expect_sphere.iter().flatten() {
+        let key = format!("tolerance.expect_sphere.{k}");
+        match k.parse::<usize>() {
+            Ok(i) if i < spheres => expect[i] = names.clone(),
+            _ => return Err((key, format!("no sphere {k} (the scene has {spheres})"))),
+        }
+    }
+    Ok(Tolerance {
+        omega_rel: positive("tolerance.omega_percent", t.omega_percent.unwrap_or(5.0))? / 100.0,
+        axis_rad: positive("tolerance.axis_deg", t.axis_deg.unwrap_or(5.0))?.to_radians(),
+        worst_omega_rel: t
+            .worst_omega_percent
+            .map(|x| positive("tolerance.worst_omega_percent", x).map(|x| x / 100.0))
+            .transpose()?,
+        worst_axis_rad: t
+            .worst_axis_deg
+            .map(|x| positive("tolerance.worst_axis_deg", x).map(f64::to_radians))
+            .transpose()?,
+        expect,
+    })
 }

@@ -65,12 +65,17 @@ pub struct SphereVerdict {
     pub axis_error_deg: Option<(f64, f64)>,
     /// Failed windows by failure name, in order of first appearance.
     pub failures: Vec<(&'static str, usize)>,
-    /// Both medians within the tolerance (and at least one window ok).
+    /// The failures the scene expects of this sphere (empty: it must be
+    /// measured).
+    pub expected: Vec<String>,
+    /// As the scene demands: every window failing as expected, or both
+    /// medians (and the worst windows, where the scene bounds them) within
+    /// the tolerance.
     pub pass: bool,
 }
 
-/// The verdict for each of the scene's spheres: its medians within the
-/// scene's tolerance.
+/// The verdict for each of the scene's spheres against the scene's
+/// `[tolerance]`.
 pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
     (0..scene.spheres.len())
         .map(|k| {
@@ -89,9 +94,27 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
                 .collect();
             let spread = |v: &[f64]| median(v).map(|m| (m, v.iter().copied().fold(m, f64::max)));
             let (speed_error, axis_error_deg) = (spread(&speed), spread(&axis));
-            let pass = matches!((speed_error, axis_error_deg),
-                (Some((s, _)), Some((a, _)))
-                    if s <= scene.tolerance.omega_rel && a <= scene.tolerance.axis_rad.to_degrees());
+            let t = &scene.tolerance;
+            let expected = t.expect.get(k).filter(|e| !e.is_empty());
+            let pass = match expected {
+                // Built to fail: every window fails, each as expected.
+                Some(names) => {
+                    !mine.is_empty()
+                        && mine.iter().all(|c| {
+                            c.result
+                                .outcome
+                                .as_ref()
+                                .err()
+                                .is_some_and(|f| names.iter().any(|n| n == f.name()))
+                        })
+                }
+                None => matches!((speed_error, axis_error_deg),
+                    (Some((s, ws)), Some((a, wa)))
+                        if s <= t.omega_rel
+                            && a <= t.axis_rad.to_degrees()
+                            && t.worst_omega_rel.is_none_or(|w| ws <= w)
+                            && t.worst_axis_rad.is_none_or(|w| wa <= w.to_degrees())),
+            };
             SphereVerdict {
                 sphere: k,
                 windows: mine.len(),
@@ -99,6 +122,7 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
                 speed_error,
                 axis_error_deg,
                 failures: failure_counts(&mine),
+                expected: expected.cloned().unwrap_or_default(),
                 pass,
             }
         })
