@@ -148,12 +148,24 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
     assert_eq!(rows, expect);
     // `merge` joins the shard folders into the unsharded files.
     let merged = tempfile::tempdir().unwrap();
-    let n = spinbench::sweep::merge(
+    let m = spinbench::sweep::merge(
         &[_a.path().to_path_buf(), _b.path().to_path_buf()],
         merged.path(),
+        false,
     )
     .unwrap();
-    assert_eq!(n, cfg.cells().len());
+    assert_eq!(
+        (m.cells, m.config_cells),
+        (cfg.cells().len(), cfg.cells().len())
+    );
+    assert!(m.missing.is_empty());
+    // One shard of two is refused, nothing written, unless asked for.
+    let half = tempfile::tempdir().unwrap();
+    let e = spinbench::sweep::merge(&[_a.path().to_path_buf()], half.path(), false).unwrap_err();
+    assert!(e.to_string().contains("9 of the config's 18 cells"), "{e}");
+    assert!(!half.path().join("cells.csv").exists());
+    let m = spinbench::sweep::merge(&[_a.path().to_path_buf()], half.path(), true).unwrap();
+    assert_eq!((m.cells, m.config_cells, m.missing[0]), (9, 18, 1));
     assert_eq!(
         std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
         one
@@ -184,10 +196,14 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
     let keep = 1 + 8 * cfg.methods().len();
     let truncated: String = one.lines().take(keep).map(|l| format!("{l}\n")).collect();
     std::fs::write(d2.path().join("cells.csv"), &truncated).unwrap();
-    run_sweep(&cfg, d2.path(), whole, |_, total| {
+    let r = run_sweep(&cfg, d2.path(), whole, |_, total| {
         assert_eq!(total, cfg.cells().len() - 8)
     })
     .unwrap();
+    assert_eq!((r.ran, r.already), (cfg.cells().len() - 8, 8));
+    // Run again: nothing left to do, and it says so.
+    let r = run_sweep(&cfg, d2.path(), whole, |_, _| {}).unwrap();
+    assert_eq!((r.ran, r.already, r.shard_cells), (0, 18, 18));
     assert_eq!(
         std::fs::read_to_string(d2.path().join("cells.csv")).unwrap(),
         one

@@ -202,6 +202,10 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Merge even when the shards do not cover every cell of the config (the message
+        /// says what is missing).
+        #[arg(long)]
+        partial: bool,
     },
     /// Render a scene in memory, measure it and compare with the truth.
     Verify {
@@ -351,6 +355,6 @@ pub fn run() -> ExitCode {
             &axis,
             trials,
         ),
-        Command::Merge { dirs, out } => sweep::merge(&dirs, &out),
+        Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
     }
 }

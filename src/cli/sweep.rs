@@ -74,15 +74,39 @@ pub fn run(
     });
     pb.finish_and_clear();
     match result {
-        Ok(()) => {
-            println!(
-                "sweep of {} cells x {} trials x {} methods written to {} in {:.1} s",
-                cfg.cells().len(),
-                cfg.trials,
-                cfg.methods.len(),
-                out.display(),
-                start.elapsed().as_secs_f64()
-            );
+        Ok(run) => {
+            let of = if shard.count > 1 {
+                format!(
+                    " (shard {}/{}: {} of the config's {} cells)",
+                    shard.index,
+                    shard.count,
+                    run.shard_cells,
+                    cfg.cells().len()
+                )
+            } else {
+                String::new()
+            };
+            if run.ran == 0 {
+                println!(
+                    "sweep already complete in {}: {} cells{of}, nothing to run",
+                    out.display(),
+                    run.shard_cells
+                );
+            } else {
+                println!(
+                    "sweep of {} cells x {} trials x {} methods{of} written to {} in {:.1} s{}",
+                    run.ran,
+                    cfg.trials,
+                    cfg.methods.len(),
+                    out.display(),
+                    start.elapsed().as_secs_f64(),
+                    if run.already > 0 {
+                        format!(" ({} cells were already done)", run.already)
+                    } else {
+                        String::new()
+                    }
+                );
+            }
             ExitCode::SUCCESS
         }
         Err(e) => fail(exit::OUTPUT, e),
@@ -176,13 +200,29 @@ pub fn advise(
     ExitCode::SUCCESS
 }
 
-/// Joins sweep shard folders into `out`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> ExitCode {
-    match spinbench::sweep::merge(dirs, out) {
-        Ok(n) => {
+/// Joins sweep shard folders into `out` (with `partial`, even when cells
+/// are missing).
+pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> ExitCode {
+    match spinbench::sweep::merge(dirs, out, partial) {
+        Ok(m) => {
+            let state = if m.cells == m.config_cells {
+                "complete".to_string()
+            } else {
+                format!(
+                    "partial: {} cells missing, first {}",
+                    m.config_cells - m.cells,
+                    m.missing
+                        .iter()
+                        .map(|c| c.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            };
             println!(
-                "merged {} shards ({n} cells) into {}",
+                "merged {} shards: {} of the config's {} cells ({state}) into {}",
                 dirs.len(),
+                m.cells,
+                m.config_cells,
                 out.display()
             );
             ExitCode::SUCCESS

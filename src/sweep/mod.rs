@@ -67,6 +67,18 @@ fn done_cells(path: &Path, header: &str) -> BTreeSet<usize> {
         .collect()
 }
 
+/// What a sweep run did: cells run now, cells found already done (a
+/// resumed run), and the cells of its shard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SweepRun {
+    /// Cells measured by this run.
+    pub ran: usize,
+    /// Cells of this shard already in the folder.
+    pub already: usize,
+    /// Cells of this shard in all.
+    pub shard_cells: usize,
+}
+
 /// Runs the sweep into `dir`: `trials.csv` (one row per trial and method)
 /// and `cells.csv` (one row per cell and method), appended and flushed a
 /// chunk of cells at a time in cell order, so the files are the same on any
@@ -80,7 +92,7 @@ pub fn run_sweep(
     dir: &Path,
     shard: Shard,
     mut progress: impl FnMut(usize, usize),
-) -> Result<(), SweepError> {
+) -> Result<SweepRun, SweepError> {
     let err = |p: &Path, e: std::io::Error| SweepError {
         path: p.to_path_buf(),
         message: e.to_string(),
@@ -113,11 +125,17 @@ pub fn run_sweep(
         std::fs::write(&trials_path, format!("{trials_header}\n"))
             .map_err(|e| err(&trials_path, e))?;
     }
-    let todo: Vec<grid::Cell> = cfg
+    let mine: Vec<grid::Cell> = cfg
         .cells()
         .into_iter()
-        .filter(|c| c.index % shard.count.max(1) == shard.index && !done.contains(&c.index))
+        .filter(|c| c.index % shard.count.max(1) == shard.index)
         .collect();
+    let shard_cells = mine.len();
+    let todo: Vec<grid::Cell> = mine
+        .into_iter()
+        .filter(|c| !done.contains(&c.index))
+        .collect();
+    let already = shard_cells - todo.len();
     let total = todo.len();
     let open = |p: &Path| {
         OpenOptions::new()
@@ -159,7 +177,12 @@ pub fn run_sweep(
         finished += part.len();
         progress(finished, total);
     }
-    write_report(dir)
+    write_report(dir)?;
+    Ok(SweepRun {
+        ran: total,
+        already,
+        shard_cells,
+    })
 }
 
 /// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`, and
@@ -209,21 +232,33 @@ pub fn write_report(dir: &Path) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// What a merge joined.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Merged {
+    /// Cells in the merged files.
+    pub cells: usize,
+    /// Cells the config has.
+    pub config_cells: usize,
+    /// The first few cells missing (at most 10).
+    pub missing: Vec<usize>,
+}
+
 /// Joins the `cells.csv` and `trials.csv` of shard folders into `out`: rows
 /// sorted by cell (stable, so a cell's methods and trials keep their order),
 /// a cell found in several shards kept once. The result equals an unsharded
-/// run's files.
+/// run's files. Shards that do not cover the config are refused, nothing
+/// written, unless `partial`.
 ///
 /// # Errors
-/// [`SweepError`] when a folder is unreadable, or the shards' headers or
-/// configs differ.
-pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, SweepError> {
+/// [`SweepError`] when a folder is unreadable, the shards' headers or
+/// configs differ, or (without `partial`) cells of the config are missing.
+pub fn merge(dirs: &[std::path::PathBuf], out: &Path, partial: bool) -> Result<Merged, SweepError> {
     let err = |p: &Path, m: String| SweepError {
         path: p.to_path_buf(),
         message: m,
     };
     let mut config: Option<String> = None;
-    let mut cells_total = 0;
+    let (mut cells_total, mut config_cells, mut missing) = (0, 0, Vec::new());
     for name in ["cells.csv", "trials.csv"] {
         let mut header: Option<String> = None;
         let mut rows: Vec<(usize, usize, String)> = Vec::new(); // (cell, shard, row)
@@ -271,6 +306,34 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, SweepErro
         rows.sort_by_key(|(cell, _, _)| *cell);
         if name == "cells.csv" {
             cells_total = owner.len();
+            let cfg_text = config.clone().unwrap_or_default();
+            let all = SweepConfig::from_toml(&cfg_text)
+                .map(|c| c.cells().len())
+                .map_err(|e| err(&dirs[0].join("sweep.toml"), e.to_string()))?;
+            config_cells = all;
+            missing = (0..all)
+                .filter(|c| !owner.contains_key(c))
+                .take(10)
+                .collect();
+            if !missing.is_empty() && !partial {
+                return Err(err(
+                    out,
+                    format!(
+                        "the shards hold {cells_total} of the config's {all} cells (missing cells {}{}): \
+                         add the missing shards, or merge with --partial",
+                        missing
+                            .iter()
+                            .map(|c| c.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        if all - cells_total > missing.len() {
+                            ", ..."
+                        } else {
+                            ""
+                        }
+                    ),
+                ));
+            }
         }
         std::fs::create_dir_all(out).map_err(|e| err(out, e.to_string()))?;
         let mut text = header.unwrap_or_default();
@@ -285,5 +348,9 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, SweepErro
     let p = out.join("sweep.toml");
     std::fs::write(&p, config.unwrap_or_default()).map_err(|e| err(&p, e.to_string()))?;
     write_report(out)?;
-    Ok(cells_total)
+    Ok(Merged {
+        cells: cells_total,
+        config_cells,
+        missing,
+    })
 }
