@@ -411,3 +411,33 @@ fn a_50000_frame_folder_runs_in_bounded_memory() {
     );
     assert!(big < 200 * 1024, "peak {big} kB");
 }
+
+#[test]
+fn render_of_the_first_frames_writes_a_scene_that_says_so() {
+    // `render --frames 3` used to write 3 frames beside a scene.toml that
+    // said 30; the copy must rebuild exactly what was written.
+    let d = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args(["render", "--frames", "3", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let copy = spinbench::Scene::load(&d.path().join("scene.toml")).unwrap();
+    assert_eq!(copy.camera.frames, 3);
+    let pngs = std::fs::read_dir(d.path())
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "png")
+        })
+        .count();
+    assert_eq!(pngs, 3);
+}

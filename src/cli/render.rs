@@ -8,13 +8,14 @@ use super::{exit, fail, load_scene, progress_bar};
 /// Renders `scene` (default: the embedded calibration scene) into `out`,
 /// only the first `frames` frames if given.
 pub fn run(scene: &Option<PathBuf>, out: &Path, frames: Option<u32>) -> ExitCode {
-    let mut scene = match load_scene(scene) {
+    let scene = match load_scene(scene) {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
     };
-    if let Some(n) = frames {
-        scene.camera.frames = n.clamp(1, scene.camera.frames);
-    }
+    let scene = match frames {
+        Some(n) => scene.first_frames(n),
+        None => scene,
+    };
     let pb = progress_bar(scene.camera.frames as u64, "render");
     let result =
         spinbench::sequence::write_sequence(&scene, out, |done, _| pb.set_position(done as u64));

@@ -336,6 +336,15 @@ impl Scene {
         })
     }
 
+    /// The scene cut to its first `n` frames (at least 1, at most the
+    /// scene's own count); the copy written beside the frames says the same.
+    pub fn first_frames(mut self, n: u32) -> Scene {
+        let n = n.clamp(1, self.camera.frames);
+        self.camera.frames = n;
+        self.raw.camera.frames = n as i64;
+        self
+    }
+
     /// The scene as TOML (the copy written beside rendered frames).
     pub fn to_toml(&self) -> String {
         toml::to_string(&self.raw).unwrap_or_default()
