@@ -9,25 +9,9 @@ use spinbench::measure::markers::Marker;
 use spinbench::measure::{Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
 use spinbench::sweep::compare::{Compared, verify};
+use spinbench::sweep::look::hsv;
 
 use crate::helpers::{medians, scene};
-
-/// HSV (hue in degrees, saturation and value 0–1) to linear RGB 0–1.
-fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
-    let h = h.rem_euclid(360.0) / 60.0;
-    let c = v * s;
-    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
-    let (r, g, b) = match h as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let m = v - c;
-    [r + m, g + m, b + m]
-}
 
 /// A look: sphere colour, marker colour, light direction and levels.
 #[derive(Debug, Clone)]

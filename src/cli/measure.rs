@@ -235,10 +235,10 @@ impl Reader {
         let Some(page) = p.page else {
             return Frame::load(&p.path, p.number, p.time_s);
         };
-        if self.stack.is_none() {
-            self.stack = Some(TiffStack::open(&p.path)?);
-        }
-        let stack = self.stack.as_mut().expect("opened above");
+        let stack = match &mut self.stack {
+            Some(s) => s,
+            None => self.stack.insert(TiffStack::open(&p.path)?),
+        };
         // Pages are planned in page order (times increase with the page).
         loop {
             let (next, frame) = (stack.next_page(), stack.next_frame(p.number, p.time_s));

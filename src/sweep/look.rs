@@ -200,8 +200,8 @@ impl Look {
     }
 }
 
-/// HSV (hue in degrees) to RGB.
-fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
+/// HSV (hue in degrees, saturation and value 0–1) to linear RGB 0–1.
+pub fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
     let h = h.rem_euclid(360.0) / 60.0;
     let c = v * s;
     let x = c * (1.0 - (h % 2.0 - 1.0).abs());
