@@ -103,6 +103,12 @@ pub fn check(rig: &Rig) -> Result<(), String> {
     Ok(())
 }
 
+/// The largest share of confidently wrong trials (answered, off by more
+/// than 10 % or 10°) a recommended setup may have: one in fifty, the rate
+/// at which a campaign of a few dozen beads would hold about one such bead
+/// unnoticed.
+pub const MAX_CONFIDENTLY_WRONG: f64 = 0.02;
+
 /// The focused sweep for a rig.
 pub fn config(rig: &Rig) -> SweepConfig {
     let top = rig.max_rpm * 360.0 / 60.0 / rig.fps;
@@ -133,7 +139,8 @@ pub fn config(rig: &Rig) -> SweepConfig {
 }
 
 /// Runs the focused sweep and recommends the smallest setup reaching
-/// `min_success` (e.g. 0.95) and `max_error` (e.g. 0.01).
+/// `min_success` (e.g. 0.95) and `max_error` (e.g. 0.01) that is
+/// confidently wrong in at most [`MAX_CONFIDENTLY_WRONG`] of its trials.
 pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
     let cfg = config(rig);
     let cells = cfg.cells();
@@ -176,8 +183,11 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
             });
         }
     }
-    let good =
-        |s: &Setup| s.success >= min_success && s.median_error.is_some_and(|e| e <= max_error);
+    let good = |s: &Setup| {
+        s.success >= min_success
+            && s.median_error.is_some_and(|e| e <= max_error)
+            && s.confidently_wrong <= MAX_CONFIDENTLY_WRONG
+    };
     let recommendation = match setups.iter().position(good) {
         Some(i) => Ok(i),
         None => {
