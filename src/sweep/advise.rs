@@ -204,7 +204,7 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
                 })
                 .unwrap_or_default();
             Err(format!(
-                "no setup reaches {:.0} % success and {:.1} % error: {best}; try a higher frame rate (speeds tried up to {:.1} deg/frame) or a larger image of the sphere",
+                "no setup reaches {:.0} % success and {:.1} % error with at most 2 % confidently wrong: {best}; try a higher frame rate (speeds tried up to {:.1} deg/frame) or a larger image of the sphere",
                 100.0 * min_success,
                 100.0 * max_error,
                 cfg.deg_per_frame.last().copied().unwrap_or(0.0)
