@@ -92,11 +92,7 @@ fn prepare(
         let names: Vec<String> = skipped
             .iter()
             .take(4)
-            .map(|p| {
-                p.file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            })
+            .map(|p| spinbench::input::file_name(p))
             .collect();
         format!(
             "frames: skipped {} files that are not images ({}{})",
@@ -243,8 +239,9 @@ impl Reader {
         loop {
             let (next, frame) = (stack.next_page(), stack.next_frame(p.number, p.time_s));
             match frame {
-                Some(f) if next == Some(page) => return f,
-                Some(_) => continue,
+                Some(Err(e)) => return Err(e),
+                Some(Ok(f)) if next == Some(page) => return Ok(f),
+                Some(Ok(_)) => continue,
                 None => {
                     return Err(FrameError {
                         path: p.path.clone(),

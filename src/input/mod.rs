@@ -15,6 +15,13 @@ mod times;
 pub use stack::TiffStack;
 pub use times::{Planned, Timing, plan_frames, plan_stack};
 
+/// A path's file name as text (empty for a path without one).
+pub fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
 /// Image file extensions read as frames (case-insensitive).
 pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];
 

@@ -17,6 +17,9 @@ pub struct TiffStack {
     /// The page the decoder stands on (its image is not read yet), or
     /// `None` once the last page was read.
     page: Option<u32>,
+    /// A broken directory chain found after the page last read: reported
+    /// by the next read, so that page is not lost.
+    broken: Option<FrameError>,
 }
 
 fn error(path: &Path, e: impl std::fmt::Display) -> FrameError {
@@ -41,6 +44,7 @@ impl TiffStack {
             path: path.to_path_buf(),
             decoder,
             page: Some(0),
+            broken: None,
         })
     }
 
@@ -60,7 +64,7 @@ impl TiffStack {
     }
 
     /// The page the next [`next_frame`](Self::next_frame) reads (`None`
-    /// after the last).
+    /// after the last, or when it will report a broken stack).
     pub fn next_page(&self) -> Option<u32> {
         self.page
     }
@@ -72,20 +76,18 @@ impl TiffStack {
     /// [`FrameError`] for a truncated or undecodable page, or a sample
     /// layout spinbench does not read (not grey or RGB, 8 or 16 bits).
     pub fn next_frame(&mut self, index: u32, time_s: f64) -> Option<Result<Frame, FrameError>> {
+        if let Some(e) = self.broken.take() {
+            return Some(Err(e));
+        }
         let page = self.page?;
         let frame = self.read_page(index, time_s);
-        self.page = if self.decoder.more_images() {
+        self.page = None;
+        if self.decoder.more_images() {
             match self.decoder.next_image() {
-                Ok(()) => Some(page + 1),
-                Err(e) => {
-                    // The next call reports the broken chain.
-                    self.page = None;
-                    return Some(frame.and(Err(error(&self.path, e))));
-                }
+                Ok(()) => self.page = Some(page + 1),
+                Err(e) => self.broken = Some(error(&self.path, e)),
             }
-        } else {
-            None
-        };
+        }
         Some(frame)
     }
 

@@ -92,7 +92,7 @@ impl Stamps {
 
     fn get(&self, file: &Path, number: Option<u64>) -> Result<Stamp, String> {
         let key = if self.by_file {
-            name(file)
+            super::file_name(file)
         } else {
             number.map(|n| n.to_string()).unwrap_or_default()
         };
@@ -105,12 +105,6 @@ impl Stamps {
             format!("{}: no time for {what}", self.path.display())
         })
     }
-}
-
-fn name(p: &Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
 }
 
 /// Numbers and times for the files of a sequence: from the numbers in
@@ -260,7 +254,7 @@ fn finish(
         .map(|w| {
             let at = match w[0].page {
                 Some(p) => format!("page {p}"),
-                None => name(&w[0].path),
+                None => super::file_name(&w[0].path),
             };
             format!("{} missing after {at}", w[1].number - w[0].number - 1)
         })
