@@ -9,7 +9,7 @@
 
 use rayon::prelude::*;
 
-use super::aggregate::{trial_confidently_wrong, trial_correct, trial_ok, wilson};
+use super::aggregate::{Rates, trial_ok, wilson};
 use super::grid::SweepConfig;
 use super::run::run_cell;
 
@@ -160,23 +160,14 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
                 .filter_map(|o| o.speed_error.map(f64::abs))
                 .collect();
             let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
-            let rate = |k: usize| {
-                if mine.is_empty() {
-                    0.0
-                } else {
-                    k as f64 / mine.len() as f64
-                }
-            };
-            let tol = super::grid::Tolerance::default();
-            let correct = mine.iter().filter(|o| trial_correct(o, &tol)).count();
-            let wrong = mine.iter().filter(|o| trial_confidently_wrong(o)).count();
+            let r = Rates::of(&mine, &super::grid::Tolerance::default());
             setups.push(Setup {
                 count,
                 diameter_mm: size * rig.diameter_mm,
-                success: rate(ok.len()),
-                success_interval: wilson(ok.len(), mine.len()),
-                correct: rate(correct),
-                confidently_wrong: rate(wrong),
+                success: r.fraction(r.answered),
+                success_interval: wilson(r.answered, r.n),
+                correct: r.fraction(r.correct),
+                confidently_wrong: r.fraction(r.wrong),
                 median_axis_deg: super::compare::quantile(&axes, 0.5),
                 median_error: super::compare::quantile(&errs, 0.5),
                 p90_error: super::compare::quantile(&errs, 0.9),

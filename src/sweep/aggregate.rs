@@ -79,6 +79,42 @@ pub fn trial_confidently_wrong(o: &Outcome) -> bool {
             || o.axis_error_deg.is_some_and(|a| a > 10.0))
 }
 
+/// How a set of trials went: answered, correct within a tolerance, and
+/// confidently wrong, out of `n`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rates {
+    /// Trials.
+    pub n: usize,
+    /// Trials answered ([`trial_ok`]).
+    pub answered: usize,
+    /// Trials answered within the tolerance ([`trial_correct`]).
+    pub correct: usize,
+    /// Trials answered far off ([`trial_confidently_wrong`]).
+    pub wrong: usize,
+}
+
+impl Rates {
+    /// The rates of `outcomes` against `tol`.
+    pub fn of(outcomes: &[&Outcome], tol: &super::grid::Tolerance) -> Rates {
+        let count = |f: &dyn Fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+        Rates {
+            n: outcomes.len(),
+            answered: count(&trial_ok),
+            correct: count(&|o| trial_correct(o, tol)),
+            wrong: count(&trial_confidently_wrong),
+        }
+    }
+
+    /// `k` of these trials as a fraction (0 for none).
+    pub fn fraction(&self, k: usize) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            k as f64 / self.n as f64
+        }
+    }
+}
+
 /// `cells.csv` metric columns for one method's outcomes in one cell:
 /// answered (success), correct within `tol` and confidently wrong, each
 /// with its 95 % Wilson interval, then the error statistics.
@@ -112,22 +148,17 @@ pub fn cell_metrics(method: Method, outcomes: &[&Outcome], tol: &super::grid::To
         .max_by_key(|(_, c)| **c)
         .map(|(i, _)| FAILURES[i])
         .unwrap_or("");
-    let rate = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
-    let correct = outcomes.iter().filter(|o| trial_correct(o, tol)).count();
-    let wrong = outcomes
-        .iter()
-        .filter(|o| trial_confidently_wrong(o))
-        .count();
-    let (sl, sh) = wilson(ok.len(), n);
-    let (cl, ch) = wilson(correct, n);
-    let (wl, wh) = wilson(wrong, n);
+    let r = Rates::of(outcomes, tol);
+    let (sl, sh) = wilson(r.answered, n);
+    let (cl, ch) = wilson(r.correct, n);
+    let (wl, wh) = wilson(r.wrong, n);
     let mut s = format!(
         "{},{},{:.4},{sl:.4},{sh:.4},{:.4},{cl:.4},{ch:.4},{:.4},{wl:.4},{wh:.4},{},{},{},{},{},{},{},{}",
         method.name(),
         n,
-        rate(ok.len()),
-        rate(correct),
-        rate(wrong),
+        r.fraction(r.answered),
+        r.fraction(r.correct),
+        r.fraction(r.wrong),
         f(quantile(&abs, 0.5)),
         f(quantile(&abs, 0.9)),
         f(bias),
