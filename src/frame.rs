@@ -106,6 +106,25 @@ pub struct FrameError {
     pub kind: FrameErrorKind,
 }
 
+/// Saves an image built from a frame's buffer (`None`: the buffer did not
+/// match the dimensions) as PNG.
+fn write_png(img: Option<DynamicImage>, path: &Path) -> Result<(), FrameError> {
+    let err = |kind| FrameError {
+        path: path.to_path_buf(),
+        kind,
+    };
+    let img = img.ok_or_else(|| {
+        err(FrameErrorKind::Decode(
+            "buffer size does not match dimensions".into(),
+        ))
+    })?;
+    img.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| match e {
+            image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
+            other => err(FrameErrorKind::Decode(other.to_string())),
+        })
+}
+
 impl fmt::Display for FrameError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let p = self.path.display();
@@ -153,10 +172,6 @@ impl Frame {
     /// # Errors
     /// [`FrameError`] if the file cannot be written.
     pub fn save_png(&self, path: &Path) -> Result<(), FrameError> {
-        let err = |kind| FrameError {
-            path: path.to_path_buf(),
-            kind,
-        };
         let img = match &self.data {
             Samples::Sixteen(d) => {
                 ImageBuffer::<Rgb<u16>, _>::from_raw(self.width, self.height, d.clone())
@@ -166,17 +181,31 @@ impl Frame {
                 ImageBuffer::<Rgb<u8>, _>::from_raw(self.width, self.height, d.clone())
                     .map(DynamicImage::ImageRgb8)
             }
-        }
-        .ok_or_else(|| {
-            err(FrameErrorKind::Decode(
-                "buffer size does not match dimensions".into(),
-            ))
-        })?;
-        img.save_with_format(path, image::ImageFormat::Png)
-            .map_err(|e| match e {
-                image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
-                other => err(FrameErrorKind::Decode(other.to_string())),
-            })
+        };
+        write_png(img, path)
+    }
+
+    /// Writes the frame as a grey PNG (8- or 16-bit) from its red channel:
+    /// for frames whose three channels are equal (a monochrome sensor).
+    ///
+    /// # Errors
+    /// [`FrameError`] if the file cannot be written.
+    pub fn save_grey_png(&self, path: &Path) -> Result<(), FrameError> {
+        let img = match &self.data {
+            Samples::Sixteen(d) => ImageBuffer::<image::Luma<u16>, _>::from_raw(
+                self.width,
+                self.height,
+                d.iter().step_by(3).copied().collect(),
+            )
+            .map(DynamicImage::ImageLuma16),
+            Samples::Eight(d) => ImageBuffer::<image::Luma<u8>, _>::from_raw(
+                self.width,
+                self.height,
+                d.iter().step_by(3).copied().collect(),
+            )
+            .map(DynamicImage::ImageLuma8),
+        };
+        write_png(img, path)
     }
 
     /// Reads an image file as frame `index` at time `time_s`.

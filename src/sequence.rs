@@ -2,7 +2,8 @@
 //!
 //! Takes a validated scene and an output folder, writes
 //! `scene.toml` (the scene used), `frame_00000.png` …, `truth.csv` and
-//! `stickers.csv`. The scene copy is written first and each frame's rows are
+//! `stickers.csv` (dropped frames have neither a file nor truth rows;
+//! a monochrome sensor's frames are grey PNGs). The scene copy is written first and each frame's rows are
 //! flushed as soon as the frame is saved, so an interrupted run keeps every
 //! finished frame with its truth.
 
@@ -76,10 +77,18 @@ pub fn write_sequence(
     let renderer = Renderer::new(scene);
     let total = scene.camera.frames;
     for index in 0..total {
+        if !scene.camera.is_written(index) {
+            progress(index + 1, total);
+            continue;
+        }
         let frame = renderer.frame(index);
-        frame
-            .save_png(&dir.join(frame_name(index)))
-            .map_err(WriteError::Frame)?;
+        let path = dir.join(frame_name(index));
+        if scene.sensor.monochrome {
+            frame.save_grey_png(&path)
+        } else {
+            frame.save_png(&path)
+        }
+        .map_err(WriteError::Frame)?;
         let (spheres, st) = frame_truth(scene, &renderer.camera, index);
         for s in &spheres {
             writeln!(truth, "{}", s.csv_row()).map_err(io(&truth_path))?;

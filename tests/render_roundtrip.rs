@@ -257,3 +257,138 @@ fn adaptive_sampling_stays_close_to_full_sampling() {
     assert!(mean_abs < 0.05, "mean |diff| {mean_abs} DN");
     assert!(max <= 3, "max |diff| {max} DN");
 }
+
+/// What a frame of the sphere shows: area and centroid of the pixels above
+/// `threshold` (brightest channel), the largest sample, and whether all
+/// three channels agree everywhere.
+fn frame_moments(f: &spinbench::Frame, threshold: f64) -> (f64, f64, f64, u16, bool) {
+    let d = f.data.to_u16();
+    let (mut n, mut su, mut sv) = (0.0, 0.0, 0.0);
+    let mut grey = true;
+    for (i, px) in d.chunks_exact(3).enumerate() {
+        grey &= px[0] == px[1] && px[1] == px[2];
+        if *px.iter().max().unwrap_or(&0) as f64 > threshold {
+            let (u, v) = ((i % f.width as usize) as f64, (i / f.width as usize) as f64);
+            n += 1.0;
+            su += u;
+            sv += v;
+        }
+    }
+    (
+        n,
+        su / n,
+        sv / n,
+        d.iter().copied().max().unwrap_or(0),
+        grey,
+    )
+}
+
+proptest::proptest! {
+    #![proptest_config(crate::helpers::proptest_config(6, 0x5eed_0b0e))]
+    /// Every new surface, sensor and lens option draws what the truth says:
+    /// a bumpy surface, a monochrome sensor, 8–16-bit data and a wide-angle
+    /// pinhole with the ball anywhere in the frame. The outline is checked
+    /// independently of the renderer's own sampling: the area and centroid
+    /// of the thresholded frame against the truth's analytic ellipse.
+    #[test]
+    fn new_surface_sensor_and_lens_options_agree_with_truth(
+        bump_deg in 0.0f64..8.0,
+        bump_scale_deg in 5.0f64..40.0,
+        mono in proptest::bool::ANY,
+        bits_i in 0usize..4,
+        // Ball position as a fraction of the frame's half-extent that keeps
+        // its image inside the frame.
+        fx in -0.62f64..0.62,
+        fy in -0.55f64..0.55,
+        seed in 0u64..1000,
+    ) {
+        let bits = [8u32, 10, 12, 16][bits_i];
+        // A 90-degree pinhole (focal 160 px on a 320 px frame); a 60 mm ball
+        // at 200 mm.
+        let (w, h, f) = (320.0, 240.0, 160.0);
+        let (x, y) = (fx * 200.0 * (w / 2.0) / f, fy * 200.0 * (h / 2.0) / f);
+        let text = format!(
+            "seed = {seed}\n[camera]\nkind = \"perspective\"\nwidth = 320\nheight = 240\nfocal_length_mm = 1.6\npixel_pitch_mm = 0.01\nposition_mm = [0, 0, 200]\nfps = 100\nframes = 1\n\
+             [light]\nambient = 0.5\n[[light.point]]\nposition_mm = [0, 0, 200]\nintensity = 2.0\n[background]\ncolor = 0.0\n\
+             [[spheres]]\ndiameter_mm = 60\nposition_mm = [{x}, {y}, 0]\norientation = {{ axis = [1, 1, 0], angle_deg = {} }}\n[spheres.material]\nalbedo = 0.8\nbump_deg = {bump_deg}\nbump_scale_deg = {bump_scale_deg}\n\
+             [[spheres.stickers]]\ncount = 10\ndiameter_mm = 8\ncolor = [0.9, 0.7, 0.3]\n\
+             [sensor]\nsupersampling = 4\nmonochrome = {mono}\nbit_depth = {bits}\n",
+            seed % 360
+        );
+        let s = scene(&text);
+        let r = Renderer::new(&s);
+        let frame = r.frame(0);
+        let max_dn = ((1u32 << bits) - 1) as f64;
+        // The light sits at the pinhole, so the limb (where rays graze the
+        // ball) gets ambient light only, all round: half that level
+        // (0.5 × albedo) is the outline at half coverage, whatever the
+        // bumps do to the lit shading inside.
+        let (area, cu, cv, top, grey) = frame_moments(&frame, 0.25 * 0.8 * max_dn);
+        let (truth, _) = frame_truth(&s, &r.camera, 0);
+        let o = truth[0].outline.expect("ball in view");
+        proptest::prop_assert!(top as f64 <= max_dn, "sample {top} above the {bits}-bit white level");
+        // The brightest lit surface reaches at least 60 % of the white level.
+        proptest::prop_assert!(top as f64 >= 0.6 * max_dn, "top {top} of {max_dn}");
+        proptest::prop_assert_eq!(frame.data.bit_depth(), if bits == 8 { 8 } else { 16 });
+        proptest::prop_assert!(!mono || grey, "a monochrome frame has equal channels");
+        proptest::prop_assert!(mono || !grey, "a colour frame of coloured stickers is not grey");
+        // A pixel-quantised outline of perimeter P: area within P/2 px², and
+        // its centroid within 0.15 px (the binary mask quantises: 0.07 px
+        // seen in 100 cases).
+        let perimeter = std::f64::consts::PI * (o.semi_major + o.semi_minor);
+        proptest::prop_assert!((area - o.area()).abs() < 0.5 * perimeter, "area {area} vs {}", o.area());
+        proptest::prop_assert!(
+            (cu - o.center.x).abs() < 0.15 && (cv - o.center.y).abs() < 0.15,
+            "centroid ({cu:.2}, {cv:.2}) vs ({:.2}, {:.2})", o.center.x, o.center.y
+        );
+        // Bumps change the lit shading, nothing else: the same ball drawn
+        // smooth differs inside, has the same outline.
+        if bump_deg > 1.0 {
+            let smooth = scene(&text.replace(&format!("bump_deg = {bump_deg}\n"), ""));
+            let sf = Renderer::new(&smooth).frame(0);
+            let (sa, ..) = frame_moments(&sf, 0.25 * 0.8 * max_dn);
+            proptest::prop_assert!((sa - area).abs() < 0.1 * perimeter, "bumps moved the outline: {sa} vs {area}");
+            let diff: f64 = frame.data.to_u16().iter().zip(sf.data.to_u16())
+                .map(|(a, b)| (*a as f64 - b as f64).abs()).sum::<f64>() / area;
+            proptest::prop_assert!(diff > 0.002 * max_dn, "bumps left the shading unchanged ({diff} DN per pixel)");
+        }
+    }
+}
+
+#[test]
+fn dropped_frames_leave_gaps_in_files_and_truth() {
+    let s = scene(&format!(
+        "{}dropped_frames = [1, 4, 5]\n[[spheres]]\ndiameter_mm = 10\n[[spheres.stickers]]\ncount = 4\ndiameter_mm = 2\ncolor = [1, 0, 0]\n[sensor]\nsupersampling = 1\nmonochrome = true\nbit_depth = 12\n",
+        ortho(60, 50, 0.25, 100.0, 8)
+    ));
+    let dir = tempfile::tempdir().unwrap();
+    spinbench::sequence::write_sequence(&s, dir.path(), |_, _| {}).unwrap();
+    let written: Vec<bool> = (0..8)
+        .map(|i| dir.path().join(spinbench::sequence::frame_name(i)).exists())
+        .collect();
+    assert_eq!(written, [true, false, true, true, false, false, true, true]);
+    let truth = std::fs::read_to_string(dir.path().join("truth.csv")).unwrap();
+    let frames: Vec<&str> = truth
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(frames, ["0", "2", "3", "6", "7"]);
+    // A monochrome 12-bit frame is written as a 16-bit grey PNG.
+    let img = image::open(dir.path().join("frame_00000.png")).unwrap();
+    assert!(
+        matches!(img, image::DynamicImage::ImageLuma16(_)),
+        "{:?}",
+        img.color()
+    );
+    assert!(img.to_luma16().iter().all(|&x| x <= 4095));
+    // A scene that drops frames outside the sequence is refused.
+    let bad = format!(
+        "{}dropped_frames = [9]\n[[spheres]]\ndiameter_mm = 10\n",
+        ortho(60, 50, 0.25, 100.0, 8)
+    );
+    let e = spinbench::Scene::from_toml(&bad, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dropped_frames"), "{e}");
+}

@@ -221,6 +221,7 @@ mod tests {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            elongation: 0.0,
         }
     }
 
@@ -262,6 +263,7 @@ mod tests {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            elongation: 0.0,
         };
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(

@@ -218,6 +218,7 @@ mod tests {
             fps: 100.0,
             exposure_s: 0.0,
             frames: 1,
+            dropped: Vec::new(),
         }
     }
 

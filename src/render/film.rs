@@ -62,7 +62,15 @@ pub fn expose_row(sensor: &Sensor, frame: u32, v: usize, radiance: &[[f32; 3]], 
             if sensor.bayer && bayer_channel(u, v) != c {
                 continue;
             }
-            let x = r[c].max(0.0) as f64;
+            if sensor.monochrome && c > 0 {
+                px[c] = px[0];
+                continue;
+            }
+            let x = if sensor.monochrome {
+                luminance(*r)
+            } else {
+                r[c].max(0.0) as f64
+            };
             // Gaussian part of the noise, as a variance in DN².
             let mut var = sigma * sigma;
             let mut dn = if e_scale > 0.0 {
@@ -93,6 +101,13 @@ pub fn expose_row(sensor: &Sensor, frame: u32, v: usize, radiance: &[[f32; 3]], 
             px[c] = (dn.clamp(0.0, max_dn) + 0.5) as u16;
         }
     }
+}
+
+/// The response of a monochrome sensor to linear RGB radiance: Rec. 709
+/// luminance weights (a silicon sensor behind a near-photopic filter; the
+/// exact weights matter little, only that colours become grey levels).
+fn luminance(r: [f32; 3]) -> f64 {
+    (0.2126 * r[0].max(0.0) + 0.7152 * r[1].max(0.0) + 0.0722 * r[2].max(0.0)) as f64
 }
 
 /// Channel (0 R, 1 G, 2 B) kept by photosite `(u, v)` of an RGGB mosaic.
@@ -180,6 +195,7 @@ mod tests {
             full_well_e: 0.0,
             gain: 1.0,
             bit_depth: 8,
+            monochrome: false,
             bayer: false,
             defocus_sigma_px: 0.0,
             seed: 3,

@@ -2,8 +2,9 @@
 //!
 //! [`Renderer::frame`] traces one frame ([`trace`]) and passes it through the
 //! sensor ([`film`]). [`camera`] holds the projection models, [`shading`]
-//! the materials. Knows nothing about measurement.
+//! the materials, [`bumps`] the normal field of a bumpy surface. Knows nothing about measurement.
 
+pub mod bumps;
 pub mod camera;
 pub mod film;
 pub mod shading;

@@ -22,6 +22,7 @@
 use glam::{Mat3A, Vec3A};
 use rayon::prelude::*;
 
+use super::bumps::BumpField;
 use super::camera::Camera;
 use super::shading::{CamLight, Surface, shade, texture_factor};
 use crate::scene::{Projection, Scene, Texture};
@@ -42,6 +43,8 @@ struct SphereKit {
     texture: Texture,
     specular: f32,
     shininess: f32,
+    /// Normal field of a bumpy surface.
+    bumps: Option<BumpField>,
     /// (direction body frame, cos of angular radius, colour).
     stickers: Vec<(Vec3A, f32, Vec3A)>,
     /// (cos, sin) of each sticker's angular radius, for edge tests.
@@ -137,6 +140,7 @@ pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
                 texture: s.material.texture,
                 specular: s.material.specular as f32,
                 shininess: s.material.shininess as f32,
+                bumps: s.material.bumps.as_ref().map(BumpField::new),
                 stickers: s
                     .stickers
                     .iter()
@@ -279,6 +283,12 @@ impl FrameKit {
         {
             return None;
         }
+        // Bumps finer than three footprints vary within the pixel: sample it.
+        if let Some(b) = &s.bumps
+            && b.scale_rad * s.radius * facing < 3.0 * fp
+        {
+            return None;
+        }
         // Angular size of the footprint on the surface, seen from the centre.
         let delta = fp / (s.radius * facing);
         if delta > 0.3 {
@@ -377,7 +387,13 @@ impl FrameKit {
             specular: s.specular,
             shininess: s.shininess,
         };
-        let p = s.poses[j].center + n * s.radius;
+        let pose = &s.poses[j];
+        let p = pose.center + n * s.radius;
+        let n = match &s.bumps {
+            // The tilt is found in the body frame and rotated back.
+            Some(b) => (n - pose.body_from_camera.transpose() * b.tilt(nb)).normalize(),
+            None => n,
+        };
         shade(&surf, p, n, -d, self.ambient, &self.lights)
     }
 

@@ -56,12 +56,19 @@ pub struct CameraSpec {
     pub exposure_s: f64,
     /// Number of frames.
     pub frames: u32,
+    /// Frames the camera dropped (sorted): not written, no truth rows.
+    pub dropped: Vec<u32>,
 }
 
 impl CameraSpec {
     /// Start time of frame `index`'s exposure, s.
     pub fn frame_start_s(&self, index: u32) -> f64 {
         index as f64 / self.fps
+    }
+
+    /// Whether frame `index` is written (not one of the dropped frames).
+    pub fn is_written(&self, index: u32) -> bool {
+        self.dropped.binary_search(&index).is_err()
     }
 
     /// The time a frame's ground truth refers to: the middle of its exposure, s.
@@ -150,6 +157,21 @@ pub struct Material {
     pub specular: f64,
     /// Blinn–Phong exponent.
     pub shininess: f64,
+    /// Normal perturbation of a bumpy surface (none: smooth).
+    pub bumps: Option<Bumps>,
+}
+
+/// A bumpy surface: the normal tilted by a smooth random field fixed to the
+/// body (see [`crate::render::bumps`]). Shading and the shaded outline are
+/// imperfect; the geometric outline stays a circle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bumps {
+    /// Rms tilt of the normal, rad.
+    pub tilt_rad: f64,
+    /// Angular size of one bump seen from the centre, rad.
+    pub scale_rad: f64,
+    /// Seed of the field.
+    pub seed: u64,
 }
 
 /// One sticker: a spherical cap glued on the surface.
@@ -195,8 +217,10 @@ pub struct Sensor {
     pub full_well_e: f64,
     /// Analog gain.
     pub gain: f64,
-    /// 8 or 16.
+    /// 8, 10, 12, 14 or 16.
     pub bit_depth: u8,
+    /// One luminance sample per pixel (written as grey images).
+    pub monochrome: bool,
     /// Bayer RGGB mosaic with bilinear demosaicing.
     pub bayer: bool,
     /// Gaussian defocus σ, pixels.

@@ -95,6 +95,10 @@ pub struct RawCamera {
     pub exposure_s: Option<f64>,
     /// Number of frames in the sequence.
     pub frames: i64,
+    /// Frames the camera dropped: not written, so the written numbering
+    /// has gaps (their truth rows are missing too). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dropped_frames: Option<Vec<i64>>,
 }
 
 /// `[light]`.
@@ -269,6 +273,14 @@ pub struct RawMaterial {
     /// Blinn–Phong exponent; larger is a tighter highlight. Default 60.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shininess: Option<f64>,
+    /// A bumpy surface: rms tilt of the surface normal, degrees (0–30).
+    /// Default 0 (smooth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bump_deg: Option<f64>,
+    /// Size of one bump seen from the sphere centre, degrees (1–90).
+    /// Default 15.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bump_scale_deg: Option<f64>,
 }
 
 /// `[[spheres.stickers]]`: a group of stickers of one size and colour.
@@ -322,9 +334,14 @@ pub struct RawSensor {
     /// Analog gain applied to the signal before quantisation. Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
-    /// 8 or 16. Default 8.
+    /// 8, 10, 12, 14 or 16. Default 8. 10–14 bits are written in 16-bit
+    /// files with their own white level (as high-speed cameras store them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bit_depth: Option<i64>,
+    /// A monochrome sensor: one luminance sample per pixel, written as grey
+    /// images. Default false.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monochrome: Option<bool>,
     /// Bayer RGGB mosaic then bilinear demosaicing. Default false.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bayer: Option<bool>,

@@ -201,7 +201,27 @@ fn camera(c: &RawCamera) -> Check<CameraSpec> {
         fps,
         exposure_s,
         frames,
+        dropped: dropped(c, frames)?,
     })
+}
+
+/// `camera.dropped_frames`: sorted, unique, inside the sequence, and not
+/// every frame.
+fn dropped(c: &RawCamera, frames: u32) -> Check<Vec<u32>> {
+    let key = "camera.dropped_frames";
+    let mut out = Vec::new();
+    for &d in c.dropped_frames.as_deref().unwrap_or(&[]) {
+        if d < 0 || d >= frames as i64 {
+            return bad(key, format!("frame {d} is outside 0..{frames}"));
+        }
+        out.push(d as u32);
+    }
+    out.sort_unstable();
+    out.dedup();
+    if out.len() >= frames as usize {
+        return bad(key, "drops every frame");
+    }
+    Ok(out)
 }
 
 fn lighting(l: &RawLight) -> Check<Lighting> {
@@ -248,10 +268,17 @@ fn background(b: &RawBackground) -> Check<Background> {
 
 fn sensor(s: &RawSensor, seed: u64) -> Check<Sensor> {
     let bit_depth = match s.bit_depth.unwrap_or(8) {
-        8 => 8,
-        16 => 16,
-        other => return bad("sensor.bit_depth", format!("must be 8 or 16, got {other}")),
+        b @ (8 | 10 | 12 | 14 | 16) => b as u8,
+        other => {
+            return bad(
+                "sensor.bit_depth",
+                format!("must be 8, 10, 12, 14 or 16, got {other}"),
+            );
+        }
     };
+    if s.monochrome == Some(true) && s.bayer == Some(true) {
+        return bad("sensor.bayer", "a monochrome sensor has no colour mosaic");
+    }
     let defocus = non_negative("sensor.defocus_sigma_px", s.defocus_sigma_px.unwrap_or(0.0))?;
     if defocus > 50.0 {
         return bad(
@@ -266,11 +293,35 @@ fn sensor(s: &RawSensor, seed: u64) -> Check<Sensor> {
         full_well_e: non_negative("sensor.full_well_e", s.full_well_e.unwrap_or(0.0))?,
         gain: positive("sensor.gain", s.gain.unwrap_or(1.0))?,
         bit_depth,
+        monochrome: s.monochrome.unwrap_or(false),
         adaptive_sampling: s.adaptive_sampling.unwrap_or(true),
         bayer: s.bayer.unwrap_or(false),
         defocus_sigma_px: defocus,
         seed: s.seed.unwrap_or(seed),
     })
+}
+
+/// `bump_deg` and `bump_scale_deg`: none when the tilt is 0.
+fn bumps(k: &impl Fn(&str) -> String, m: &RawMaterial, seed: u64) -> Check<Option<Bumps>> {
+    let tilt = non_negative(&k("material.bump_deg"), m.bump_deg.unwrap_or(0.0))?;
+    let scale = positive(
+        &k("material.bump_scale_deg"),
+        m.bump_scale_deg.unwrap_or(15.0),
+    )?;
+    if tilt > 30.0 {
+        return bad(k("material.bump_deg"), format!("must be <= 30, got {tilt}"));
+    }
+    if !(1.0..=90.0).contains(&scale) {
+        return bad(
+            k("material.bump_scale_deg"),
+            format!("must be in 1..=90, got {scale}"),
+        );
+    }
+    Ok((tilt > 0.0).then(|| Bumps {
+        tilt_rad: tilt.to_radians(),
+        scale_rad: scale.to_radians(),
+        seed,
+    }))
 }
 
 /// Mixes a seed with a salt (SplitMix64 finaliser) so independent random
@@ -336,6 +387,7 @@ fn sphere(key: &str, s: &RawSphere, index: usize, seed: u64, cam: &CameraSpec) -
         )?,
         specular,
         shininess: positive(&k("material.shininess"), m.shininess.unwrap_or(60.0))?,
+        bumps: bumps(&k, m, sub_seed(seed, 5000 + index as u64))?,
     };
     let mut stickers = Vec::new();
     for (g, group) in s.stickers.iter().enumerate() {
@@ -469,6 +521,34 @@ fn sticker_group(
         .collect())
 }
 
+/// `[tolerance]`, with its defaults (5 % and 5° on the medians, worst
+/// windows unchecked, every sphere measured).
+fn tolerance(t: Option<&RawTolerance>, spheres: usize) -> Result<Tolerance, (String, String)> {
+    let d = RawTolerance::default();
+    let t = t.unwrap_or(&d);
+    let mut expect = vec![t.expect.clone().unwrap_or_default(); spheres];
+    for (k, names) in t.expect_sphere.iter().flatten() {
+        let key = format!("tolerance.expect_sphere.{k}");
+        match k.parse::<usize>() {
+            Ok(i) if i < spheres => expect[i] = names.clone(),
+            _ => return Err((key, format!("no sphere {k} (the scene has {spheres})"))),
+        }
+    }
+    Ok(Tolerance {
+        omega_rel: positive("tolerance.omega_percent", t.omega_percent.unwrap_or(5.0))? / 100.0,
+        axis_rad: positive("tolerance.axis_deg", t.axis_deg.unwrap_or(5.0))?.to_radians(),
+        worst_omega_rel: t
+            .worst_omega_percent
+            .map(|x| positive("tolerance.worst_omega_percent", x).map(|x| x / 100.0))
+            .transpose()?,
+        worst_axis_rad: t
+            .worst_axis_deg
+            .map(|x| positive("tolerance.worst_axis_deg", x).map(f64::to_radians))
+            .transpose()?,
+        expect,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::{Scene, SceneErrorKind};
@@ -543,32 +623,4 @@ frames = 2
         let q = s.camera.camera_from_world;
         assert!(q.angle_between(glam::DQuat::IDENTITY) < 1e-12);
     }
-}
-
-/// `[tolerance]`, with its defaults (5 % and 5° on the medians, worst
-/// windows unchecked, every sphere measured).
-fn tolerance(t: Option<&RawTolerance>, spheres: usize) -> Result<Tolerance, (String, String)> {
-    let d = RawTolerance::default();
-    let t = t.unwrap_or(&d);
-    let mut expect = vec![t.expect.clone().unwrap_or_default(); spheres];
-    for (k, names) in t.expect_sphere.iter().flatten() {
-        let key = format!("tolerance.expect_sphere.{k}");
-        match k.parse::<usize>() {
-            Ok(i) if i < spheres => expect[i] = names.clone(),
-            _ => return Err((key, format!("no sphere {k} (the scene has {spheres})"))),
-        }
-    }
-    Ok(Tolerance {
-        omega_rel: positive("tolerance.omega_percent", t.omega_percent.unwrap_or(5.0))? / 100.0,
-        axis_rad: positive("tolerance.axis_deg", t.axis_deg.unwrap_or(5.0))?.to_radians(),
-        worst_omega_rel: t
-            .worst_omega_percent
-            .map(|x| positive("tolerance.worst_omega_percent", x).map(|x| x / 100.0))
-            .transpose()?,
-        worst_axis_rad: t
-            .worst_axis_deg
-            .map(|x| positive("tolerance.worst_axis_deg", x).map(f64::to_radians))
-            .transpose()?,
-        expect,
-    })
 }

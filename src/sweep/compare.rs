@@ -42,7 +42,9 @@ pub fn verify(
     let mut results = Vec::new();
     let n = scene.camera.frames;
     for i in 0..n {
-        results.extend(m.push(&renderer.frame(i))?);
+        if scene.camera.is_written(i) {
+            results.extend(m.push(&renderer.frame(i))?);
+        }
         progress(i + 1, n);
     }
     results.extend(m.finish());

@@ -12,14 +12,25 @@ use super::compare::{Compared, failure_counts, median};
 /// The marks glued on the scene's spheres, as a user would name them: each
 /// sticker colour in 8-bit units (grey ones as `dark` / `bright`), once.
 pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
+    let lum = |c: glam::DVec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
     let mut out = Vec::new();
     for s in &scene.spheres {
         for k in &s.stickers {
-            let c = Marker::from_rgb([
-                (k.color.x * 255.0) as f32,
-                (k.color.y * 255.0) as f32,
-                (k.color.z * 255.0) as f32,
-            ]);
+            let c = if scene.sensor.monochrome {
+                // A grey camera sees only levels: a mark darker or brighter
+                // than the ball it is glued on.
+                if lum(k.color) < lum(s.material.albedo) {
+                    Marker::Dark
+                } else {
+                    Marker::Bright
+                }
+            } else {
+                Marker::from_rgb([
+                    (k.color.x * 255.0) as f32,
+                    (k.color.y * 255.0) as f32,
+                    (k.color.z * 255.0) as f32,
+                ])
+            };
             if !out.contains(&c) {
                 out.push(c);
             }

@@ -31,6 +31,7 @@ pub fn refine_from<L: Luma>(
         support: 0.0,
         rms: f64::INFINITY,
         edge_sigma: 0.0,
+        elongation: 0.0,
     };
     // Two passes: a wide search band, then a narrower one around the first
     // fit; the narrow one is repeated around its own fit while that still
@@ -39,7 +40,8 @@ pub fn refine_from<L: Luma>(
     c = refine_once(luma, c.center, c.radius, band, Pass::Wide, opts)?;
     let mut precise = None;
     for _ in 0..4 {
-        let Some(next) = refine_once(luma, c.center, c.radius, 4.0, Pass::Precise, opts) else {
+        let Some(next) = refine_once(luma, c.center, c.radius, c.band(), Pass::Precise, opts)
+        else {
             break;
         };
         precise = Some(next);
@@ -82,7 +84,15 @@ pub(super) fn refine_once<L: Luma>(
 /// The limb points (inliers of the fit, pixels) found by a precise pass
 /// around `circle`: for fitting a perspective model to the limb itself.
 pub fn limb_points<L: Luma>(luma: &L, circle: &Circle, opts: &SphereOptions) -> Option<Vec<DVec2>> {
-    limb_pass(luma, circle.center, circle.radius, 4.0, Pass::Precise, opts).map(|(_, p)| p)
+    limb_pass(
+        luma,
+        circle.center,
+        circle.radius,
+        circle.band(),
+        Pass::Precise,
+        opts,
+    )
+    .map(|(_, p)| p)
 }
 
 /// One refinement pass: the fitted circle and its inlier limb points.
@@ -242,15 +252,18 @@ pub(super) fn limb_pass<L: Luma>(
         return None;
     }
     let sigma = thr / 4.0;
-    fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, precise)
+    fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, pass)
 }
 
 /// The outline through a ray's limb points: a circle, trimmed of outliers
 /// (stickers at the limb, neighbours, highlights, rays where the limb has
 /// no contrast against a textured wall) until the inlier set stops
-/// changing; then, for a precise pass whose circle scatters more than the
-/// noise explains, an ellipse (a sphere off the axis of a wide-angle lens
-/// images as one), kept when it explains the points and is near round.
+/// changing; then, for a full-resolution pass whose circle scatters more
+/// than the noise explains, an ellipse (a sphere off the axis of a
+/// wide-angle lens images as one), kept when it explains the points and is
+/// near round. The ellipse's elongation widens the next pass's band, so
+/// that its ends (up to 5 px off the mean circle for a ball 40° off the
+/// axis of a 94° lens) stay inside the search.
 pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
@@ -258,8 +271,9 @@ pub(super) fn fit_outline(
     rays: usize,
     min_pts: usize,
     opts: &SphereOptions,
-    precise: bool,
+    pass: Pass,
 ) -> Option<(Circle, Vec<DVec2>)> {
+    let precise = pass == Pass::Precise;
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
     // A clean, well supported plain fit needs no consensus start (the
     // common case, and the cheap one); otherwise start from the consensus.
@@ -280,8 +294,9 @@ pub(super) fn fit_outline(
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
         rms: rms_of(pts, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
+        elongation: 0.0,
     };
-    if precise
+    if pass != Pass::Coarse
         && circle.rms > opts.rms_limit(predicted)
         && let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance)
     {
@@ -297,6 +312,7 @@ pub(super) fn fit_outline(
                 support,
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+                elongation: 0.5 * (e.a - e.b),
             };
             let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
             return Some((circle, inliers.collect()));

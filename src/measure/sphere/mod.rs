@@ -114,6 +114,19 @@ pub struct Circle {
     /// RMS scatter of the limb points that the image noise and the limb's
     /// contrast predict, pixels (0 for a circle not fitted to an image).
     pub edge_sigma: f64,
+    /// Half the difference of the outline's axes when it was fitted as an
+    /// ellipse (a pinhole's image of a sphere off the axis), pixels; 0 for
+    /// a circle. `radius` is then the axes' geometric mean.
+    pub elongation: f64,
+}
+
+impl Circle {
+    /// The half-width of the band a precise limb search needs around this
+    /// outline: 4 px (a sub-pixel fit's reach after a good first guess)
+    /// plus the ellipse's departure from its mean circle.
+    pub fn band(&self) -> f64 {
+        4.0 + self.elongation
+    }
 }
 
 /// A circle refined at full resolution but refused, with the limits it
@@ -652,6 +665,7 @@ mod tests {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            elongation: 0.0,
         };
         let c = track(&p, &prev, &SphereOptions::default()).unwrap();
         assert!((c.center - DVec2::new(52.0, 50.0)).length() < 0.02);

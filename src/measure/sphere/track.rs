@@ -13,7 +13,14 @@ pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Opt
     let mut quick: Option<Circle> = None;
     for _ in 0..4 {
         let from = quick.unwrap_or(*predicted);
-        let Some(c) = refine_once(luma, from.center, from.radius, 4.0, Pass::Precise, opts) else {
+        let Some(c) = refine_once(
+            luma,
+            from.center,
+            from.radius,
+            from.band(),
+            Pass::Precise,
+            opts,
+        ) else {
             quick = None;
             break;
         };

@@ -265,6 +265,7 @@ mod tests {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            elongation: 0.0,
         };
         let mut blobs = stickers(
             &Image::new(&f),
