@@ -61,11 +61,23 @@ impl BumpField {
     pub fn tilt(&self, p: Vec3A) -> Vec3A {
         let mut g = Vec3A::ZERO;
         for &(k, phase) in &self.waves {
-            g -= k * (k.dot(p) + phase).sin();
+            g -= k * fast_sin(k.dot(p) + phase);
         }
         let g = g * self.amplitude;
         g - p * g.dot(p)
     }
+}
+
+/// A smooth sine-like wave (the parabolic approximation, within 0.06 of
+/// `sin`, continuous slope): the field only needs to be smooth and random,
+/// and this costs a fraction of a `sin` in the shading loop (the sweep
+/// shades millions of samples).
+#[inline]
+fn fast_sin(x: f32) -> f32 {
+    use std::f32::consts::{FRAC_1_PI, TAU};
+    let x = x - TAU * (x * (0.5 * FRAC_1_PI) + 0.5).floor();
+    let a = 4.0 * FRAC_1_PI;
+    a * x - a * FRAC_1_PI * x * x.abs()
 }
 
 #[cfg(test)]

@@ -40,20 +40,26 @@ impl<'a> Renderer<'a> {
     /// Frame `index`: traced, exposed, quantised. The same scene and seed give
     /// the same bytes on any thread count.
     pub fn frame(&self, index: u32) -> Frame {
+        self.expose(&self.scene.sensor, index, self.radiance(index))
+    }
+
+    /// Frame `index` from its traced `radiance` through `sensor` (the
+    /// scene's, or another: the sweep exposes one trace at several noise
+    /// levels).
+    pub fn expose(
+        &self,
+        sensor: &crate::scene::Sensor,
+        index: u32,
+        radiance: Vec<[f32; 3]>,
+    ) -> Frame {
         let c = &self.scene.camera;
-        let data = film::expose(
-            &self.scene.sensor,
-            index,
-            c.width as usize,
-            c.height as usize,
-            self.radiance(index),
-        );
+        let data = film::expose(sensor, index, c.width as usize, c.height as usize, radiance);
         Frame {
             index,
             time_s: c.frame_time_s(index),
             width: c.width,
             height: c.height,
-            data: Samples::from_u16(self.scene.sensor.bit_depth, data),
+            data: Samples::from_u16(sensor.bit_depth, data),
         }
     }
 }

@@ -16,8 +16,13 @@ pub const FAILURES: [&str; 8] = [
     "no_markers",
 ];
 
-/// Header of `trials.csv` after the cell columns.
-pub const TRIAL_COLUMNS: &str = "trial,seed,method,windows,ok,speed_error,axis_error_deg,stickers_used,failure,mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share";
+/// Header of `trials.csv` after the cell columns (the look's columns last).
+pub fn trial_columns() -> String {
+    format!(
+        "trial,seed,method,windows,ok,speed_error,axis_error_deg,stickers_used,failure,{}",
+        super::look::LOOK_COLUMNS
+    )
+}
 
 /// `trials.csv` columns of one outcome (after the cell's).
 pub fn trial_csv(o: &Outcome) -> String {

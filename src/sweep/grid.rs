@@ -190,6 +190,12 @@ impl Default for Tolerance {
 pub struct Cell {
     /// Index in the grid (stable for a given config).
     pub index: usize,
+    /// The scene group: cells that differ only in noise and window share
+    /// their trials' scenes (seeds, looks, traced radiance): each trial is
+    /// traced once and exposed at every noise level, and each window
+    /// measures the first frames of it. The comparison across noise and
+    /// window is then paired, and the sweep traces a quarter as much.
+    pub scene: usize,
     /// Axis angle from the optical axis, degrees.
     pub polar_deg: f64,
     /// Axis azimuth, degrees.
@@ -301,19 +307,23 @@ impl SweepConfig {
             .collect()
     }
 
-    /// Every cell, in a fixed order.
+    /// Every cell, in a fixed order: noise and window vary fastest, so the
+    /// cells that share their trials' scenes (see [`Cell::scene`]) are
+    /// consecutive.
     pub fn cells(&self) -> Vec<Cell> {
         let mut out = Vec::new();
+        let mut scene = 0;
         for &polar_deg in &self.polar_deg {
             for &azimuth_deg in &self.azimuth_deg {
                 for &deg_per_frame in &self.deg_per_frame {
                     for &sticker_count in &self.sticker_count {
                         for &sticker_size in &self.sticker_size {
-                            for &noise_dn in &self.noise_dn {
-                                for &radius_px in &self.radius_px {
+                            for &radius_px in &self.radius_px {
+                                for &noise_dn in &self.noise_dn {
                                     for &window in &self.window {
                                         out.push(Cell {
                                             index: out.len(),
+                                            scene,
                                             polar_deg,
                                             azimuth_deg,
                                             deg_per_frame,
@@ -325,6 +335,7 @@ impl SweepConfig {
                                         });
                                     }
                                 }
+                                scene += 1;
                             }
                         }
                     }
@@ -332,6 +343,12 @@ impl SweepConfig {
             }
         }
         out
+    }
+
+    /// The longest window of the config: every trial renders that many
+    /// frames plus one, and shorter windows measure their first frames.
+    pub fn max_window(&self) -> usize {
+        self.window.iter().copied().max().unwrap_or(1)
     }
 }
 

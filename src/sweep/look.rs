@@ -7,7 +7,8 @@
 //! sphere's, or black dots on a light ball, or white dots on a dark one),
 //! the sphere's colour, the light's direction and the ambient level, the
 //! background (a plain level, or a grainy wall behind the sphere), the
-//! sphere's translation in the image, and the exposure (motion blur). A
+//! sphere's translation in the image, the exposure (motion blur) and the
+//! roughness of its surface (bumps tilting the normal). A
 //! config pins any of them by giving a range of one value (`ambient =
 //! [0.3, 0.3]`), or turns the whole draw off with `randomise = false`
 //! (then every trial is green stickers on a white ball, lit from the
@@ -43,6 +44,9 @@ pub struct LookRanges {
     /// Share of trials exposed that long (the rest freeze the motion with
     /// a short shutter, as many high-speed recordings do).
     pub blur_share: f64,
+    /// Rms tilt of the surface normal of a bumpy ball, degrees (bumps of
+    /// 15°: moulding marks, dimples, wear; 0 = a perfect sphere).
+    pub bump_deg: [f64; 2],
 }
 
 impl Default for LookRanges {
@@ -60,6 +64,7 @@ impl Default for LookRanges {
             velocity_px: [0.0, 2.0],
             exposure_share: [0.0, 0.5],
             blur_share: 0.5,
+            bump_deg: [0.0, 3.0],
         }
     }
 }
@@ -85,10 +90,12 @@ pub struct Look {
     pub velocity_px: [f64; 2],
     /// Exposure as a share of the frame period.
     pub exposure_share: f64,
+    /// Rms normal tilt of the ball's bumps, degrees.
+    pub bump_deg: f64,
 }
 
 /// Columns of a look in `trials.csv`.
-pub const LOOK_COLUMNS: &str = "mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share";
+pub const LOOK_COLUMNS: &str = "mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share,bump_deg";
 
 impl Look {
     /// The fixed world: green stickers on a white ball, lit from the
@@ -104,6 +111,7 @@ impl Look {
             wall: false,
             velocity_px: [0.0, 0.0],
             exposure_share: 0.0,
+            bump_deg: 0.0,
         }
     }
 
@@ -165,6 +173,7 @@ impl Look {
         let heading = u([0.0, 360.0]).to_radians();
         let blurred = u([0.0, 1.0]) < r.blur_share;
         let exposure_share = u(r.exposure_share);
+        let bump_deg = u(r.bump_deg);
         Look {
             mark,
             mark_rgb,
@@ -175,6 +184,7 @@ impl Look {
             wall,
             velocity_px: [speed * heading.cos(), speed * heading.sin()],
             exposure_share: if blurred { exposure_share } else { 0.0 },
+            bump_deg,
         }
     }
 
@@ -182,7 +192,7 @@ impl Look {
     pub fn csv(&self) -> String {
         let tilt = self.light[2].clamp(-1.0, 1.0).acos().to_degrees();
         format!(
-            "{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3},{:.3},{},{:.3},{:.3}",
+            "{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3},{:.3},{},{:.3},{:.3},{:.2}",
             self.mark,
             self.mark_rgb[0],
             self.mark_rgb[1],
@@ -195,7 +205,8 @@ impl Look {
             self.background,
             self.wall as u8,
             (self.velocity_px[0].powi(2) + self.velocity_px[1].powi(2)).sqrt(),
-            self.exposure_share
+            self.exposure_share,
+            self.bump_deg
         )
     }
 }

@@ -103,7 +103,7 @@ pub fn run_sweep(
     let cells_path = dir.join("cells.csv");
     let trials_path = dir.join("trials.csv");
     let cells_header = format!("{CELL_COLUMNS},{}", aggregate::cell_metric_columns());
-    let trials_header = format!("{CELL_COLUMNS},{}", aggregate::TRIAL_COLUMNS);
+    let trials_header = format!("{CELL_COLUMNS},{}", aggregate::trial_columns());
     let done = done_cells(&cells_path, &cells_header);
     // Resume only the same sweep: cells of another config (other radii,
     // say) would be mixed into this one's files under the same indices.
@@ -128,7 +128,8 @@ pub fn run_sweep(
     let mine: Vec<grid::Cell> = cfg
         .cells()
         .into_iter()
-        .filter(|c| c.index % shard.count.max(1) == shard.index)
+        // By scene group, so that a shard keeps the shared tracing.
+        .filter(|c| c.scene % shard.count.max(1) == shard.index)
         .collect();
     let shard_cells = mine.len();
     let todo: Vec<grid::Cell> = mine
@@ -147,12 +148,17 @@ pub fn run_sweep(
     let mut trials_file = open(&trials_path)?;
     let methods = cfg.methods();
     let chunk = 4 * rayon::current_num_threads().max(1);
+    // Cells of one scene group are consecutive (see `Cell::scene`) and run
+    // together; a chunk is several groups.
+    let groups: Vec<&[grid::Cell]> = todo.chunk_by(|a, b| a.scene == b.scene).collect();
     let mut finished = 0;
-    for part in todo.chunks(chunk) {
-        let results: Vec<Vec<run::Outcome>> =
-            part.par_iter().map(|c| run::run_cell(cfg, c)).collect();
+    for part in groups.chunks(chunk) {
+        let results: Vec<(grid::Cell, Vec<run::Outcome>)> = part
+            .par_iter()
+            .flat_map_iter(|g| run::run_group(cfg, g))
+            .collect();
         let (mut cells_text, mut trials_text) = (String::new(), String::new());
-        for (cell, outcomes) in part.iter().zip(&results) {
+        for (cell, outcomes) in &results {
             let cols = cell.csv(cfg.fps);
             for o in outcomes {
                 trials_text.push_str(&format!("{cols},{}\n", aggregate::trial_csv(o)));
@@ -174,7 +180,7 @@ pub fn run_sweep(
             .write_all(cells_text.as_bytes())
             .and_then(|_| cells_file.flush())
             .map_err(|e| err(&cells_path, e))?;
-        finished += part.len();
+        finished += results.len();
         progress(finished, total);
     }
     write_report(dir)?;

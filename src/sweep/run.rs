@@ -4,9 +4,10 @@
 //! Takes a config and a cell, gives one [`Outcome`] per trial and method.
 //! Each trial builds its own small scene (a frame just around the sphere, for
 //! speed) with a random initial orientation and random sticker placement
-//! drawn from (config seed, cell, trial), renders `window + 1` frames once
-//! (two windows),
-//! and measures them with every method. Failures are data: the outcome
+//! drawn from (config seed, scene group, trial), traces the config's
+//! longest window plus one frame once, exposes it at each noise level of
+//! the group, and measures each window length's first frames with every
+//! method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
 use super::compare::{Compared, verify_frames};
@@ -59,7 +60,7 @@ pub fn trial_scene_with(
 ) -> Result<Scene, String> {
     let mm_per_px = 0.1;
     let diameter = 2.0 * cell.radius_px * mm_per_px;
-    let frames = cell.window + 1;
+    let frames = cfg.max_window() + 1;
     // A frame just around the sphere's path; it passes the centre mid-way.
     let (vu, vv) = (look.velocity_px[0], look.velocity_px[1]);
     let travel = frames as f64 * vu.hypot(vv);
@@ -94,7 +95,7 @@ pub fn trial_scene_with(
          [[spheres]]\ndiameter_mm = {diameter}\nposition_mm = [{x:.4}, {y:.4}, 0]\n\
          velocity_mm_s = [{vx:.4}, {vy:.4}, 0]\norientation = {{ random = true }}\n\
          spin = {{ polar_deg = {p}, azimuth_deg = {a}, deg_per_frame = {d} }}\n\
-         [spheres.material]\nalbedo = {albedo}\n\
+         [spheres.material]\nalbedo = {albedo}\nbump_deg = {bump:.3}\nbump_scale_deg = 15\n\
          [[spheres.stickers]]\ncount = {n}\nlayout = \"random\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
          [sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
         fps = cfg.fps,
@@ -110,6 +111,7 @@ pub fn trial_scene_with(
         a = cell.azimuth_deg,
         d = cell.deg_per_frame,
         albedo = c(look.sphere_rgb),
+        bump = look.bump_deg,
         n = cell.sticker_count,
         sd = cell.sticker_size * diameter,
         mark = c(look.mark_rgb),
@@ -118,47 +120,82 @@ pub fn trial_scene_with(
     Scene::from_toml(&text, Some("trial")).map_err(|e| e.to_string())
 }
 
-/// Runs every trial of `cell` with every method.
+/// Runs every trial of `cell` with every method (the same outcomes the
+/// sweep gives it: the scene is its group's, see [`run_group`]).
 pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
+    run_group(cfg, std::slice::from_ref(cell))
+        .into_iter()
+        .flat_map(|(_, o)| o)
+        .collect()
+}
+
+/// Runs every trial of `cells`, which share one scene group
+/// ([`Cell::scene`]): each trial's scene is traced once over the config's
+/// longest window, exposed at each cell's noise level, and each cell
+/// measures its window's frames with every method. Returns each cell's
+/// outcomes, in the order given.
+pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)> {
     let methods = cfg.methods();
-    let mut out = Vec::new();
+    let mut out: Vec<(Cell, Vec<Outcome>)> = cells.iter().map(|c| (*c, Vec::new())).collect();
+    let Some(first) = cells.first() else {
+        return out;
+    };
     for trial in 0..cfg.trials {
-        let seed = sub_seed(cfg.seed, ((cell.index as u64) << 20) | trial as u64);
+        let seed = sub_seed(cfg.seed, ((first.scene as u64) << 20) | trial as u64);
         let look = Look::draw(&cfg.look, seed);
-        let scene = match trial_scene_with(cfg, cell, seed, &look) {
+        let scene = match trial_scene_with(cfg, first, seed, &look) {
             Ok(s) => s,
             Err(_) => continue,
         };
         let renderer = Renderer::new(&scene);
-        let frames: Vec<_> = (0..scene.camera.frames)
-            .map(|i| renderer.frame(i))
+        let radiance: Vec<Vec<[f32; 3]>> = (0..scene.camera.frames)
+            .map(|i| renderer.radiance(i))
             .collect();
-        // One measurement, every method on the same tracks. Tracking is
-        // predicted from the auto estimate, so the methods differ only in
-        // the estimator (a bad estimate would otherwise also spoil its
-        // method's sticker linking).
-        let mut o = MeasureOptions::new(cfg.fps);
-        o.window = cell.window;
-        o.method = Method::Auto;
-        o.also = methods.clone();
-        // What a user would say of marks they did not name: nothing (auto).
-        o.stickers.markers = vec![Marker::Auto];
-        let compared = verify_frames(&scene, &renderer, &frames, o).unwrap_or_default();
-        for &method in &methods {
-            // The method's own outcome for each window.
-            let view: Vec<Compared> = compared
+        let mut exposed: Vec<(f64, Vec<crate::frame::Frame>)> = Vec::new();
+        for (cell, outcomes) in out.iter_mut() {
+            if !exposed.iter().any(|(n, _)| *n == cell.noise_dn) {
+                let mut sensor = scene.sensor.clone();
+                sensor.read_noise_dn = cell.noise_dn;
+                let frames = radiance
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| renderer.expose(&sensor, i as u32, r.clone()))
+                    .collect();
+                exposed.push((cell.noise_dn, frames));
+            }
+            let frames = &exposed
                 .iter()
-                .map(|c| {
-                    let mut c = c.clone();
-                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
-                        c.result.outcome = r.clone();
-                    }
-                    super::compare::score(c)
-                })
-                .collect();
-            let mut o = summarize(cell, trial, seed, method, &view);
-            o.look = look.clone();
-            out.push(o);
+                .find(|(n, _)| *n == cell.noise_dn)
+                .map(|(_, f)| f)
+                .expect("exposed above");
+            let frames = &frames[..(cell.window + 1).min(frames.len())];
+            // One measurement, every method on the same tracks. Tracking is
+            // predicted from the auto estimate, so the methods differ only
+            // in the estimator (a bad estimate would otherwise also spoil
+            // its method's sticker linking).
+            let mut o = MeasureOptions::new(cfg.fps);
+            o.window = cell.window;
+            o.method = Method::Auto;
+            o.also = methods.clone();
+            // What a user would say of marks they did not name: nothing (auto).
+            o.stickers.markers = vec![Marker::Auto];
+            let compared = verify_frames(&scene, &renderer, frames, o).unwrap_or_default();
+            for &method in &methods {
+                // The method's own outcome for each window.
+                let view: Vec<Compared> = compared
+                    .iter()
+                    .map(|c| {
+                        let mut c = c.clone();
+                        if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
+                            c.result.outcome = r.clone();
+                        }
+                        super::compare::score(c)
+                    })
+                    .collect();
+                let mut o = summarize(cell, trial, seed, method, &view);
+                o.look = look.clone();
+                outcomes.push(o);
+            }
         }
     }
     out
