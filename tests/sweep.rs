@@ -177,7 +177,7 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         .map(|e| e.unwrap().path())
         .collect();
     assert_eq!(maps.len(), 2 * cfg.methods().len() * 5, "{maps:?}");
-    let png = image::open(_d1.path().join("heatmaps/20_stickers_auto_success.png")).unwrap();
+    let png = image::open(_d1.path().join("heatmaps/20_stickers_auto_answered.png")).unwrap();
     assert!(
         png.width() >= 600 && png.height() >= 300,
         "{:?}",

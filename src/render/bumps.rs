@@ -75,7 +75,10 @@ impl BumpField {
 #[inline]
 fn fast_sin(x: f32) -> f32 {
     use std::f32::consts::{FRAC_1_PI, TAU};
-    let x = x - TAU * (x * (0.5 * FRAC_1_PI) + 0.5).floor();
+    // floor by truncation (no libm call; |x| stays far below i32's range).
+    let y = x * (0.5 * FRAC_1_PI) + 0.5;
+    let t = y as i32 as f32;
+    let x = x - TAU * if t > y { t - 1.0 } else { t };
     let a = 4.0 * FRAC_1_PI;
     a * x - a * FRAC_1_PI * x * x.abs()
 }

@@ -2,6 +2,7 @@
 
 use super::compare::quantile;
 use super::run::Outcome;
+use super::table::{CellRow, round6};
 use crate::measure::Method;
 
 /// Failure names counted in `cells.csv`, in column order.
@@ -40,17 +41,6 @@ pub fn trial_csv(o: &Outcome) -> String {
         o.failure.unwrap_or(""),
         o.look.csv()
     )
-}
-
-/// Header of `cells.csv` after the cell columns.
-pub fn cell_metric_columns() -> String {
-    let mut s = String::from(
-        "method,trials,success_rate,success_lo,success_hi,correct_rate,correct_lo,correct_hi,wrong_rate,wrong_lo,wrong_hi,speed_err_median,speed_err_p90,speed_bias,speed_random,axis_err_median_deg,axis_err_p90_deg,stickers_used,dominant_failure",
-    );
-    for f in FAILURES {
-        s.push_str(&format!(",n_{f}"));
-    }
-    s
 }
 
 /// A trial succeeds when most of its windows gave ω.
@@ -120,11 +110,17 @@ impl Rates {
     }
 }
 
-/// `cells.csv` metric columns for one method's outcomes in one cell:
-/// answered (success), correct within `tol` and confidently wrong, each
-/// with its 95 % Wilson interval, then the error statistics.
-pub fn cell_metrics(method: Method, outcomes: &[&Outcome], tol: &super::grid::Tolerance) -> String {
-    let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
+/// The `cells.csv` row of one method's outcomes in `cell`: answered,
+/// correct within `tol` and confidently wrong, each with its 95 % Wilson
+/// interval, then the error statistics and failure counts.
+pub fn cell_metrics(
+    cell: &super::grid::Cell,
+    fps: f64,
+    method: Method,
+    outcomes: &[&Outcome],
+    tol: &super::grid::Tolerance,
+) -> CellRow {
+    let r6 = |x: Option<f64>| x.map(round6);
     let n = outcomes.len();
     let ok: Vec<&&Outcome> = outcomes.iter().filter(|o| trial_ok(o)).collect();
     let signed: Vec<f64> = ok.iter().filter_map(|o| o.speed_error).collect();
@@ -137,46 +133,37 @@ pub fn cell_metrics(method: Method, outcomes: &[&Outcome], tol: &super::grid::To
             (signed.iter().map(|x| (x - b).powi(2)).sum::<f64>() / (signed.len() - 1) as f64).sqrt()
         })
     });
-    let counts: Vec<usize> = FAILURES
-        .iter()
-        .map(|name| {
-            outcomes
-                .iter()
-                .filter(|o| !trial_ok(o) && o.failure == Some(name))
-                .count()
-        })
-        .collect();
-    let dominant = counts
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| **c > 0)
-        .max_by_key(|(_, c)| **c)
-        .map(|(i, _)| FAILURES[i])
-        .unwrap_or("");
-    let r = Rates::of(outcomes, tol);
-    let (sl, sh) = wilson(r.answered, n);
-    let (cl, ch) = wilson(r.correct, n);
-    let (wl, wh) = wilson(r.wrong, n);
-    let mut s = format!(
-        "{},{},{:.4},{sl:.4},{sh:.4},{:.4},{cl:.4},{ch:.4},{:.4},{wl:.4},{wh:.4},{},{},{},{},{},{},{},{}",
-        method.name(),
-        n,
-        r.fraction(r.answered),
-        r.fraction(r.correct),
-        r.fraction(r.wrong),
-        f(quantile(&abs, 0.5)),
-        f(quantile(&abs, 0.9)),
-        f(bias),
-        f(random),
-        f(quantile(&axis, 0.5)),
-        f(quantile(&axis, 0.9)),
-        f((!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64)),
-        dominant
-    );
-    for c in counts {
-        s.push_str(&format!(",{c}"));
+    let mut row = CellRow::of_cell(cell, fps, method.name());
+    let mut dominant = (0, "");
+    for name in FAILURES {
+        let c = outcomes
+            .iter()
+            .filter(|o| !trial_ok(o) && o.failure == Some(name))
+            .count();
+        row.set_failure_count(name, c);
+        if c > dominant.0 {
+            dominant = (c, name);
+        }
     }
-    s
+    let rates = Rates::of(outcomes, tol);
+    let interval = |k: usize| {
+        let (lo, hi) = wilson(k, n);
+        (round6(rates.fraction(k)), round6(lo), round6(hi))
+    };
+    (row.answered_rate, row.answered_lo, row.answered_hi) = interval(rates.answered);
+    (row.correct_rate, row.correct_lo, row.correct_hi) = interval(rates.correct);
+    (row.wrong_rate, row.wrong_lo, row.wrong_hi) = interval(rates.wrong);
+    row.trials = n;
+    row.omega_err_median = r6(quantile(&abs, 0.5));
+    row.omega_err_p90 = r6(quantile(&abs, 0.9));
+    row.omega_bias = r6(bias);
+    row.omega_random = r6(random);
+    row.axis_err_median_deg = r6(quantile(&axis, 0.5));
+    row.axis_err_p90_deg = r6(quantile(&axis, 0.9));
+    row.stickers_used =
+        r6((!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64));
+    row.dominant_failure = dominant.1.to_string();
+    row
 }
 
 #[cfg(test)]

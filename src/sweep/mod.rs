@@ -11,6 +11,7 @@ pub mod compare;
 pub mod grid;
 pub mod look;
 pub mod run;
+pub mod table;
 pub mod verdict;
 
 use std::collections::BTreeSet;
@@ -102,7 +103,7 @@ pub fn run_sweep(
     let cfg_text = toml::to_string(cfg).unwrap_or_default();
     let cells_path = dir.join("cells.csv");
     let trials_path = dir.join("trials.csv");
-    let cells_header = format!("{CELL_COLUMNS},{}", aggregate::cell_metric_columns());
+    let cells_header = table::header();
     let trials_header = format!("{CELL_COLUMNS},{}", aggregate::trial_columns());
     let done = done_cells(&cells_path, &cells_header);
     // Resume only the same sweep: cells of another config (other radii,
@@ -157,7 +158,8 @@ pub fn run_sweep(
             .par_iter()
             .flat_map_iter(|g| run::run_group(cfg, g))
             .collect();
-        let (mut cells_text, mut trials_text) = (String::new(), String::new());
+        let mut trials_text = String::new();
+        let mut rows = Vec::new();
         for (cell, outcomes) in &results {
             let cols = cell.csv(cfg.fps);
             for o in outcomes {
@@ -165,12 +167,16 @@ pub fn run_sweep(
             }
             for &m in &methods {
                 let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
-                cells_text.push_str(&format!(
-                    "{cols},{}\n",
-                    aggregate::cell_metrics(m, &mine, &cfg.correct)
+                rows.push(aggregate::cell_metrics(
+                    cell,
+                    cfg.fps,
+                    m,
+                    &mine,
+                    &cfg.correct,
                 ));
             }
         }
+        let cells_text = table::rows_text(&rows);
         // Trials first: a cell counts as done only once its trials are on disk.
         trials_file
             .write_all(trials_text.as_bytes())
@@ -216,7 +222,17 @@ pub fn write_report(dir: &Path) -> Result<(), SweepError> {
         path: dir.join("cells.csv"),
         message,
     };
-    let (page, figures) = crate::report::page(&cells, &config).map_err(bad_cells)?;
+    let rows = table::read(&cells).map_err(bad_cells)?;
+    let tolerance = SweepConfig::from_toml(&config)
+        .map(|c| {
+            format!(
+                "{} % of |ω| and {}° of axis",
+                100.0 * c.correct.omega_rel,
+                c.correct.axis_deg
+            )
+        })
+        .unwrap_or_else(|_| "the sweep's tolerance".into());
+    let (page, figures) = crate::report::page(&rows, &tolerance, &config);
     write(dir.join("report.html"), page.as_bytes())?;
     let maps = dir.join("heatmaps");
     std::fs::create_dir_all(&maps).map_err(|e| SweepError {

@@ -1,0 +1,261 @@
+//! `cells.csv` as a typed table: one [`CellRow`] per cell and method,
+//! written and read with the `csv` crate (the struct is the header), so
+//! the sweep, `merge`, `advise` and the report share one definition.
+
+use serde::{Deserialize, Serialize};
+
+use super::grid::Cell;
+
+/// One row of `cells.csv`: a cell of the grid, one method, and how its
+/// trials went. Rates are fractions (0–1) with their 95 % Wilson
+/// intervals; errors are relative (|ω| error / |ω| true) or degrees; empty
+/// where no trial answered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellRow {
+    /// Cell index in the grid.
+    pub cell: usize,
+    /// Rotation axis angle from the optical axis, degrees.
+    pub polar_deg: f64,
+    /// Rotation axis azimuth in the image plane, degrees.
+    pub azimuth_deg: f64,
+    /// Speed, degrees per frame.
+    pub deg_per_frame: f64,
+    /// Speed, rad/s at the config's fps.
+    pub omega_rad_s: f64,
+    /// Speed, revolutions per minute at the config's fps.
+    pub omega_rpm: f64,
+    /// Stickers per sphere.
+    pub sticker_count: u32,
+    /// Sticker diameter / sphere diameter.
+    pub sticker_size: f64,
+    /// Read noise σ, 8-bit DN.
+    pub noise_dn: f64,
+    /// Sphere radius, pixels.
+    pub radius_px: f64,
+    /// Window length, frames.
+    pub window: usize,
+    /// Method.
+    pub method: String,
+    /// Trials run.
+    pub trials: usize,
+    /// Trials answered (most windows gave ω).
+    pub answered_rate: f64,
+    /// Lower end of its 95 % Wilson interval.
+    pub answered_lo: f64,
+    /// Upper end.
+    pub answered_hi: f64,
+    /// Trials answered within the sweep's tolerance.
+    pub correct_rate: f64,
+    /// Lower end of its 95 % Wilson interval.
+    pub correct_lo: f64,
+    /// Upper end.
+    pub correct_hi: f64,
+    /// Trials answered `ok` but off by more than 10 % or 10°.
+    pub wrong_rate: f64,
+    /// Lower end of its 95 % Wilson interval.
+    pub wrong_lo: f64,
+    /// Upper end.
+    pub wrong_hi: f64,
+    /// Median relative |ω| error of the answered trials.
+    pub omega_err_median: Option<f64>,
+    /// 90th percentile of the same.
+    pub omega_err_p90: Option<f64>,
+    /// Mean signed relative |ω| error (systematic part).
+    pub omega_bias: Option<f64>,
+    /// Standard deviation of the signed relative error (random part).
+    pub omega_random: Option<f64>,
+    /// Median axis error, degrees.
+    pub axis_err_median_deg: Option<f64>,
+    /// 90th percentile of the axis error, degrees.
+    pub axis_err_p90_deg: Option<f64>,
+    /// Mean stickers (tracks) used by the answered trials.
+    pub stickers_used: Option<f64>,
+    /// The commonest failure of the unanswered trials (empty: none).
+    pub dominant_failure: String,
+    /// Unanswered trials by failure (see [`crate::measure::Failure`]).
+    pub n_sphere_not_found: usize,
+    /// ″
+    pub n_too_few_sticker_pixels: usize,
+    /// ″
+    pub n_sticker_at_limb: usize,
+    /// ″
+    pub n_track_ambiguous: usize,
+    /// ″
+    pub n_too_few_frames: usize,
+    /// ″
+    pub n_degenerate_fit: usize,
+    /// ″
+    pub n_axis_in_image_plane: usize,
+    /// ″
+    pub n_no_markers: usize,
+}
+
+impl CellRow {
+    /// The cell's columns, metrics empty (zero), for `method`.
+    pub fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
+        CellRow {
+            cell: cell.index,
+            polar_deg: cell.polar_deg,
+            azimuth_deg: cell.azimuth_deg,
+            deg_per_frame: cell.deg_per_frame,
+            omega_rad_s: round6(cell.deg_per_frame.to_radians() * fps),
+            omega_rpm: round6(cell.deg_per_frame / 360.0 * fps * 60.0),
+            sticker_count: cell.sticker_count,
+            sticker_size: cell.sticker_size,
+            noise_dn: cell.noise_dn,
+            radius_px: cell.radius_px,
+            window: cell.window,
+            method: method.to_string(),
+            trials: 0,
+            answered_rate: 0.0,
+            answered_lo: 0.0,
+            answered_hi: 1.0,
+            correct_rate: 0.0,
+            correct_lo: 0.0,
+            correct_hi: 1.0,
+            wrong_rate: 0.0,
+            wrong_lo: 0.0,
+            wrong_hi: 1.0,
+            omega_err_median: None,
+            omega_err_p90: None,
+            omega_bias: None,
+            omega_random: None,
+            axis_err_median_deg: None,
+            axis_err_p90_deg: None,
+            stickers_used: None,
+            dominant_failure: String::new(),
+            n_sphere_not_found: 0,
+            n_too_few_sticker_pixels: 0,
+            n_sticker_at_limb: 0,
+            n_track_ambiguous: 0,
+            n_too_few_frames: 0,
+            n_degenerate_fit: 0,
+            n_axis_in_image_plane: 0,
+            n_no_markers: 0,
+        }
+    }
+
+    /// The failure counts with their names, in [`super::aggregate::FAILURES`] order.
+    pub fn failure_counts(&self) -> [(&'static str, usize); 8] {
+        [
+            ("sphere_not_found", self.n_sphere_not_found),
+            ("too_few_sticker_pixels", self.n_too_few_sticker_pixels),
+            ("sticker_at_limb", self.n_sticker_at_limb),
+            ("track_ambiguous", self.n_track_ambiguous),
+            ("too_few_frames", self.n_too_few_frames),
+            ("degenerate_fit", self.n_degenerate_fit),
+            ("axis_in_image_plane", self.n_axis_in_image_plane),
+            ("no_markers", self.n_no_markers),
+        ]
+    }
+
+    /// Sets the count of failure `name` (unknown names are ignored).
+    pub fn set_failure_count(&mut self, name: &str, n: usize) {
+        let slot = match name {
+            "sphere_not_found" => &mut self.n_sphere_not_found,
+            "too_few_sticker_pixels" => &mut self.n_too_few_sticker_pixels,
+            "sticker_at_limb" => &mut self.n_sticker_at_limb,
+            "track_ambiguous" => &mut self.n_track_ambiguous,
+            "too_few_frames" => &mut self.n_too_few_frames,
+            "degenerate_fit" => &mut self.n_degenerate_fit,
+            "axis_in_image_plane" => &mut self.n_axis_in_image_plane,
+            "no_markers" => &mut self.n_no_markers,
+            _ => return,
+        };
+        *slot = n;
+    }
+}
+
+/// Six decimals, as the table shows them (keeps files stable).
+pub fn round6(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
+
+/// The header line of `cells.csv`.
+pub fn header() -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.serialize(CellRow::of_cell(
+        &Cell {
+            index: 0,
+            scene: 0,
+            polar_deg: 0.0,
+            azimuth_deg: 0.0,
+            deg_per_frame: 0.0,
+            sticker_count: 0,
+            sticker_size: 0.0,
+            noise_dn: 0.0,
+            radius_px: 0.0,
+            window: 0,
+        },
+        1.0,
+        "",
+    ));
+    let bytes = w.into_inner().unwrap_or_default();
+    String::from_utf8_lossy(&bytes)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Rows as CSV lines without the header (for appending).
+pub fn rows_text(rows: &[CellRow]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    for r in rows {
+        let _ = w.serialize(r);
+    }
+    String::from_utf8_lossy(&w.into_inner().unwrap_or_default()).into_owned()
+}
+
+/// Parses `cells.csv`.
+///
+/// # Errors
+/// A message naming the line that does not parse.
+pub fn read(text: &str) -> Result<Vec<CellRow>, String> {
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let mut out = Vec::new();
+    for (i, row) in r.deserialize::<CellRow>().enumerate() {
+        out.push(row.map_err(|e| format!("cells.csv line {}: {e}", i + 2))?);
+    }
+    if out.is_empty() {
+        return Err("cells.csv has no rows".into());
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_through_the_csv_text() {
+        let cell = Cell {
+            index: 7,
+            scene: 1,
+            polar_deg: 45.0,
+            azimuth_deg: 30.0,
+            deg_per_frame: 6.0,
+            sticker_count: 10,
+            sticker_size: 0.1,
+            noise_dn: 2.0,
+            radius_px: 40.0,
+            window: 5,
+        };
+        let mut r = CellRow::of_cell(&cell, 1000.0, "auto");
+        r.trials = 20;
+        r.omega_err_median = Some(0.012);
+        r.set_failure_count("degenerate_fit", 3);
+        let text = format!("{}\n{}", header(), rows_text(&[r.clone()]));
+        let back = read(&text).unwrap();
+        assert_eq!(back, vec![r]);
+        // 6 deg per frame at 1000 fps: 1000 rpm, 104.72 rad/s.
+        assert!((back[0].omega_rpm - 1000.0).abs() < 1e-9);
+        assert!((back[0].omega_rad_s - 104.719755).abs() < 1e-6);
+        assert!(
+            header().starts_with("cell,polar_deg,azimuth_deg,deg_per_frame,omega_rad_s,omega_rpm,")
+        );
+        assert!(read("cell\n").is_err());
+    }
+}
