@@ -9,5 +9,6 @@ mod markers;
 mod measure_roundtrip;
 mod recordings;
 mod render_roundtrip;
+mod report;
 mod scenes;
 mod sweep;

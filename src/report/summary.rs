@@ -161,16 +161,18 @@ pub struct Summary {
     /// [`MAX_WRONG`].
     pub region: Option<Region>,
     /// The region of at least [`MIN_TRIALS`] trials where `method` is
-    /// most often correct (with at most [`MAX_WRONG`] wrong).
+    /// most often correct (whatever its confidently-wrong share, which is
+    /// stated beside it).
     pub best: Option<Region>,
     /// For each radius and speed, the method most often correct.
     pub use_where: Vec<(f64, f64, String, Pool)>,
     /// Sticker count and speed where a method is confidently wrong in at
     /// least 10 % of trials (worst first, at most 6).
     pub dangers: Vec<(String, u32, f64, Pool)>,
-    /// For each radius, the sticker count and size where `method` is most
-    /// often correct (pooled over the other axes), wrong at most [`MAX_WRONG`].
-    pub stickers: Vec<(f64, u32, f64, Pool)>,
+    /// For each radius, the one sticker count and size, and the region of
+    /// speed, noise and window (at least [`MIN_TRIALS`] trials) where
+    /// `method` is most often correct, wrong at most [`MAX_WRONG`].
+    pub stickers: Vec<Region>,
 }
 
 fn uniq<T: PartialOrd + Copy>(rows: &[CellRow], f: impl Fn(&CellRow) -> T) -> Vec<T> {
@@ -275,7 +277,6 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
         .cloned();
     let best = boxes
         .iter()
-        .filter(safe)
         .filter(|r| r.pool.trials >= MIN_TRIALS)
         .max_by(|a, b| {
             a.pool
@@ -317,27 +318,28 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
     }
     dangers.sort_by(|a, b| b.3.rate(b.3.wrong).total_cmp(&a.3.rate(a.3.wrong)));
     dangers.truncate(6);
-    let mut stickers = Vec::new();
+    // For each radius, the one sticker count and size with the region
+    // (over speed, noise and window) where it is most often correct.
+    let mut stickers: Vec<Region> = Vec::new();
     for radius in uniq(rows, |r| r.radius_px) {
-        let mut best: Option<(u32, f64, Pool)> = None;
-        for count in uniq(rows, |r| r.sticker_count) {
-            for size in uniq(rows, |r| r.sticker_size) {
-                let p = Pool::of(rows.iter().filter(|r| {
-                    r.method == method
-                        && r.radius_px == radius
-                        && r.sticker_count == count
-                        && r.sticker_size == size
-                }));
-                if p.trials == 0 || p.rate(p.wrong) > MAX_WRONG {
-                    continue;
-                }
-                if best.is_none_or(|b| p.rate(p.correct) > b.2.rate(b.2.correct)) {
-                    best = Some((count, size, p));
-                }
-            }
-        }
-        if let Some((c, s, p)) = best {
-            stickers.push((radius, c, s, p));
+        let best = boxes
+            .iter()
+            .filter(safe)
+            .filter(|b| {
+                let x = &b.bounds;
+                x.radius == (radius, radius)
+                    && x.count.0 == x.count.1
+                    && x.size.0 == x.size.1
+                    && b.pool.trials >= MIN_TRIALS
+            })
+            .max_by(|a, b| {
+                a.pool
+                    .rate(a.pool.correct)
+                    .total_cmp(&b.pool.rate(b.pool.correct))
+                    .then(a.pool.trials.cmp(&b.pool.trials))
+            });
+        if let Some(b) = best {
+            stickers.push(b.clone());
         }
     }
     Summary {
@@ -418,13 +420,17 @@ impl Summary {
         if !self.stickers.is_empty() {
             let _ = write!(
                 s,
-                "<p><b>Stickers to glue on</b> ({m}, pooled over speed, noise, window and axis):</p><ul>"
+                "<p><b>Stickers to glue on</b> ({m}; for each radius, the sticker count and size with the rigs where they work best):</p><ul>"
             );
-            for (r, c, z, p) in &self.stickers {
+            for r in &self.stickers {
+                let p = &r.pool;
                 let _ = write!(
                     s,
-                    "<li>radius {r} px: {c} stickers of {z} × the diameter — correct {}, confidently wrong {}.</li>",
+                    "<li>radius {} px: {} — correct {} of {} trials, confidently wrong {}.</li>",
+                    r.bounds.radius.0,
+                    esc(&r.bounds.describe(self.rpm_per_deg)),
                     p.show(p.correct),
+                    p.trials,
                     p.show(p.wrong)
                 );
             }

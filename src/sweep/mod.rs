@@ -27,8 +27,8 @@ use grid::{CELL_COLUMNS, SweepConfig};
 /// physics the bench is for.
 pub const QUICK_SWEEP: &str = include_str!("../../scenes/sweeps/quick.toml");
 
-/// Which slice of the cells to run: `index` of `count` (cells with
-/// `cell % count == index`).
+/// Which slice of the cells to run: `index` of `count` (the cells whose
+/// scene group has `scene % count == index`, see [`grid::Cell::scene`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
     /// This shard, 0-based.
