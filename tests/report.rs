@@ -133,7 +133,7 @@ fn summary_numbers_are_the_sweeps_own() {
     // The page says the same numbers.
     let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
     assert!(html.contains(&format!("of {} trials", stated.pool.trials)));
-    assert!(html.contains(&stated.pool.show(stated.pool.correct).replace('–', "–")));
+    assert!(html.contains(&stated.pool.show(stated.pool.correct)));
 }
 
 fn chromium() -> Option<PathBuf> {

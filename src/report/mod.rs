@@ -300,6 +300,7 @@ mod tests {
     use super::*;
     use crate::sweep::grid::Cell;
 
+    #[allow(clippy::too_many_arguments)]
     fn row(
         polar: f64,
         count: u32,
