@@ -236,6 +236,7 @@ fn advise_prefers_enough_small_stickers_and_rejects_bad_rigs() {
         noise_dn: 3.0,
         polar_deg: (0.0, 90.0),
         trials: 3,
+        look: spinbench::sweep::look::LookRanges::default(),
     };
     check(&rig).unwrap();
     let a = advise(&rig, 0.95, 0.01);

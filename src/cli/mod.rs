@@ -188,11 +188,13 @@ pub enum Command {
         #[arg(long, default_value_t = 2.0)]
         noise: f64,
         /// Axis angles from the optical axis: any, or MIN:MAX degrees.
-        #[arg(long, default_value = "any")]
-        axis: String,
+        #[arg(long, default_value = "any", value_parser = parse_axis)]
+        axis: (f64, f64),
         /// Trials per cell.
         #[arg(long, default_value_t = 8)]
         trials: u32,
+        #[command(flatten)]
+        look: LookArgs,
     },
     /// Join the folders of sweep shards into one.
     Merge {
@@ -298,6 +300,81 @@ pub fn load_scene(path: &Option<PathBuf>) -> Result<Scene, String> {
     }
 }
 
+/// What a rig's frames look like, for `advise` (default: the sweep's
+/// randomised looks).
+#[derive(Debug, Clone, clap::Args)]
+pub struct LookArgs {
+    /// Your marks: a colour name or R,G,B (0-255) of your stickers, or dark
+    /// (black dots) or bright (white dots). Default: any of them.
+    #[arg(long, value_parser = parse_marker)]
+    pub marker_color: Option<Marker>,
+    /// Your ball's colour: a colour name or R,G,B (0-255). Default: drawn.
+    #[arg(long, value_parser = parse_rgb)]
+    pub ball_color: Option<[f64; 3]>,
+    /// Behind the ball: plain, wall (a grainy surface) or any.
+    #[arg(long, default_value = "any", value_parser = ["plain", "wall", "any"])]
+    pub background: String,
+    /// Motion blur: none (a short shutter) or any (up to half the frame period).
+    #[arg(long, default_value = "any", value_parser = ["none", "any"])]
+    pub blur: String,
+}
+
+impl LookArgs {
+    /// The sweep's default look ranges narrowed by these flags.
+    pub fn ranges(&self) -> spinbench::sweep::look::LookRanges {
+        let mut r = spinbench::sweep::look::LookRanges::default();
+        match self.marker_color {
+            Some(Marker::Dark) => r.marks = vec!["dark".into()],
+            Some(Marker::Bright) => r.marks = vec!["bright".into()],
+            Some(Marker::Color(c)) => {
+                r.marks = vec!["color".into()];
+                r.mark_rgb = Some(c.map(|x| (x / 255.0) as f64));
+            }
+            Some(Marker::Auto) | None => {}
+        }
+        r.sphere_rgb = self.ball_color;
+        match self.background.as_str() {
+            "plain" => r.wall_share = 0.0,
+            "wall" => r.wall_share = 1.0,
+            _ => {}
+        }
+        if self.blur == "none" {
+            r.blur_share = 0.0;
+        }
+        r
+    }
+}
+
+/// `any` or `MIN:MAX` degrees (0-90).
+fn parse_axis(s: &str) -> Result<(f64, f64), String> {
+    if s == "any" {
+        return Ok((0.0, 90.0));
+    }
+    let v: Vec<f64> = s.split(':').filter_map(|x| x.trim().parse().ok()).collect();
+    match v.as_slice() {
+        [a, b] if (0.0..=90.0).contains(a) && (0.0..=90.0).contains(b) && a <= b => Ok((*a, *b)),
+        _ => Err(format!("{s}: expected any or MIN:MAX with 0 <= MIN <= MAX <= 90")),
+    }
+}
+
+/// A marker word (see `measure --markers`), not `auto`.
+fn parse_marker(s: &str) -> Result<Marker, String> {
+    match Marker::parse(s)? {
+        Marker::Auto => Err("auto is not a colour: name your marks, or leave the flag out".into()),
+        m => Ok(m),
+    }
+}
+
+/// A colour name or R,G,B (0-255) as linear albedo 0-1.
+fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
+    match Marker::parse(s)? {
+        Marker::Color(c) => Ok(c.map(|x| (x / 255.0) as f64)),
+        Marker::Dark => Ok([0.05; 3]),
+        Marker::Bright => Ok([0.9; 3]),
+        Marker::Auto => Err("auto is not a colour".into()),
+    }
+}
+
 /// Parses the command line and runs the command.
 pub fn run() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -346,14 +423,16 @@ pub fn run() -> ExitCode {
             noise,
             axis,
             trials,
+            look,
         } => sweep::advise(
             sphere_diameter_mm,
             px_per_mm,
             fps,
             max_rpm,
             noise,
-            &axis,
+            axis,
             trials,
+            &look,
         ),
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
     }

@@ -113,33 +113,18 @@ pub fn run(
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn advise(
     diameter_mm: f64,
     px_per_mm: f64,
     fps: f64,
     max_rpm: f64,
     noise_dn: f64,
-    axis: &str,
+    polar_deg: (f64, f64),
     trials: u32,
+    look: &super::LookArgs,
 ) -> ExitCode {
     use spinbench::sweep::advise::{Rig, advise, check};
-    let polar_deg = if axis == "any" {
-        (0.0, 90.0)
-    } else {
-        let v: Vec<f64> = axis
-            .split(':')
-            .filter_map(|x| x.trim().parse().ok())
-            .collect();
-        match v.as_slice() {
-            [a, b] => (*a, *b),
-            _ => {
-                return fail(
-                    exit::USAGE,
-                    format!("--axis {axis}: expected any or MIN:MAX"),
-                );
-            }
-        }
-    };
     let rig = Rig {
         diameter_mm,
         px_per_mm,
@@ -148,6 +133,7 @@ pub fn advise(
         noise_dn,
         polar_deg,
         trials: trials.max(1),
+        look: look.ranges(),
     };
     if let Err(e) = check(&rig) {
         return fail(exit::USAGE, e);
@@ -159,6 +145,17 @@ pub fn advise(
         a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
         polar_deg.0,
         polar_deg.1
+    );
+    println!(
+        "looks: marks {}, ball {}, background {}, blur {} (each trial drawn from these; see the sweep's [look])",
+        look.marker_color
+            .map(|m| m.name())
+            .unwrap_or_else(|| "of any kind and colour".into()),
+        look.ball_color
+            .map(|c| format!("{:.0},{:.0},{:.0}", 255.0 * c[0], 255.0 * c[1], 255.0 * c[2]))
+            .unwrap_or_else(|| "of any colour".into()),
+        look.background,
+        look.blur
     );
     println!(
         "stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"

@@ -30,6 +30,9 @@ pub struct Rig {
     pub polar_deg: (f64, f64),
     /// Trials per cell.
     pub trials: u32,
+    /// What the rig's frames look like: the ranges its trials are drawn
+    /// from (the sweep's defaults, narrowed by what the user states).
+    pub look: super::look::LookRanges,
 }
 
 /// One setup's expected performance.
@@ -131,9 +134,9 @@ pub fn config(rig: &Rig) -> SweepConfig {
         radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
         window: vec![5],
         methods: vec!["auto".into()],
-        // The trials look like any rig's: marks, light, background and
-        // motion drawn over the default ranges.
-        look: super::look::LookRanges::default(),
+        // The trials look like the user's rig: the default ranges of
+        // marks, light, background and motion, narrowed by what they said.
+        look: rig.look.clone(),
         correct: super::grid::Tolerance::default(),
     }
 }

@@ -47,6 +47,11 @@ pub struct LookRanges {
     /// Rms tilt of the surface normal of a bumpy ball, degrees (bumps of
     /// 15°: moulding marks, dimples, wear; 0 = a perfect sphere).
     pub bump_deg: [f64; 2],
+    /// Pins the colour of coloured marks (linear RGB 0–1): a user's own
+    /// stickers. `None`: any hue.
+    pub mark_rgb: Option<[f64; 3]>,
+    /// Pins the ball's colour (linear RGB 0–1). `None`: drawn.
+    pub sphere_rgb: Option<[f64; 3]>,
 }
 
 impl Default for LookRanges {
@@ -65,6 +70,8 @@ impl Default for LookRanges {
             exposure_share: [0.0, 0.5],
             blur_share: 0.5,
             bump_deg: [0.0, 3.0],
+            mark_rgb: None,
+            sphere_rgb: None,
         }
     }
 }
@@ -141,13 +148,19 @@ impl Look {
         let mark = kinds[pick.min(kinds.len() - 1)];
         let hue = u([0.0, 360.0]);
         let sat = u(r.sphere_saturation);
-        let (sphere_rgb, mark_rgb) = match mark {
+        let (drawn_sphere, drawn_mark) = match mark {
             "dark" => (hsv(hue, sat, u([0.6, 0.95])), [0.04, 0.04, 0.04]),
             "bright" => (hsv(hue, sat, u([0.15, 0.35])), [0.95, 0.95, 0.95]),
             _ => (
                 hsv(hue, sat, u([0.6, 0.95])),
                 hsv(hue + u([60.0, 300.0]), u(r.mark_saturation), u([0.5, 0.95])),
             ),
+        };
+        // (The pins override after the draw: the other draws stay as they were.)
+        let sphere_rgb = r.sphere_rgb.unwrap_or(drawn_sphere);
+        let mark_rgb = match (mark, r.mark_rgb) {
+            ("color", Some(c)) => c,
+            _ => drawn_mark,
         };
         let tilt = u(r.light_tilt_deg).to_radians();
         let azimuth = u([0.0, 360.0]).to_radians();
