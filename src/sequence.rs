@@ -2,7 +2,7 @@
 //!
 //! Takes a validated scene and an output folder, writes
 //! `scene.toml` (the scene used), `frame_00000.png` …, `truth.csv` and
-//! `stickers.csv` (dropped frames have neither a file nor truth rows;
+//! `stickers.csv`, `layout_0.csv`… (each ball's marker layout; dropped frames have neither a file nor truth rows;
 //! a monochrome sensor's frames are grey PNGs). The scene copy is written first and each frame's rows are
 //! flushed as soon as the frame is saved, so an interrupted run keeps every
 //! finished frame with its truth.
@@ -42,6 +42,30 @@ impl fmt::Display for WriteError {
 
 impl std::error::Error for WriteError {}
 
+/// A ball's stickers as a marker layout (body-frame directions, angular
+/// diameters, colours as `R,G,B` 0-255).
+pub fn layout_of(sphere: &crate::scene::Sphere) -> crate::measure::layout::Layout {
+    let markers = sphere
+        .stickers
+        .iter()
+        .enumerate()
+        .map(|(i, k)| crate::measure::layout::LayoutMarker {
+            marker: i,
+            x: k.direction.x,
+            y: k.direction.y,
+            z: k.direction.z,
+            diameter_deg: Some((2.0 * k.angular_radius).to_degrees()),
+            color: Some(format!(
+                "{:.0},{:.0},{:.0}",
+                255.0 * k.color.x,
+                255.0 * k.color.y,
+                255.0 * k.color.z
+            )),
+        })
+        .collect();
+    crate::measure::layout::Layout::new(markers).expect("three or more unit directions")
+}
+
 /// File name of frame `index`: `frame_00000.png`.
 pub fn frame_name(index: u32) -> String {
     format!("frame_{index:05}.png")
@@ -74,6 +98,14 @@ pub fn write_sequence(
     let mut stickers = BufWriter::new(File::create(&sticker_path).map_err(io(&sticker_path))?);
     writeln!(truth, "{TRUTH_HEADER}").map_err(io(&truth_path))?;
     writeln!(stickers, "{STICKER_HEADER}").map_err(io(&sticker_path))?;
+    // Each ball's marker layout, for `measure --layout`.
+    for (i, sphere) in scene.spheres.iter().enumerate() {
+        if sphere.stickers.len() < 3 {
+            continue;
+        }
+        let p = dir.join(format!("layout_{i}.csv"));
+        std::fs::write(&p, layout_of(sphere).to_csv()).map_err(io(&p))?;
+    }
     let renderer = Renderer::new(scene);
     let total = scene.camera.frames;
     for index in 0..total {

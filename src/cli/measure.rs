@@ -13,10 +13,11 @@ use std::process::ExitCode;
 use glam::DVec2;
 use spinbench::frame::{Frame, FrameError};
 use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
+use spinbench::measure::layout::Layout;
 use spinbench::measure::lift::Lifter;
-use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, WindowResult};
+use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, WindowResult};
 
-use super::{MethodArgs, TimingArgs, exit, fail, options, parse_markers, progress_bar};
+use super::{LayoutArgs, MethodArgs, TimingArgs, exit, fail, options, parse_markers, progress_bar};
 
 /// Runs `measure`.
 pub fn run(
@@ -26,12 +27,28 @@ pub fn run(
     m: &MethodArgs,
     out: &Option<PathBuf>,
     overlay: &Option<PathBuf>,
+    layout: &LayoutArgs,
     timing: &TimingArgs,
 ) -> ExitCode {
     let (mut opts, plan, notes) = match prepare(frames, fps, colors, m, timing) {
         Ok(p) => p,
         Err(code) => return code,
     };
+    if let Some(path) = &layout.layout {
+        let parsed = std::fs::read_to_string(path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| Layout::from_csv(&t));
+        match parsed {
+            Ok(l) => opts.layout = Some(l.shared()),
+            Err(e) => return fail(exit::INPUT, format!("{}: {e}", path.display())),
+        }
+        if let Some(rpm) = layout.max_rpm {
+            if !(rpm.is_finite() && rpm > 0.0) {
+                return fail(exit::USAGE, format!("--max-rpm must be > 0, got {rpm}"));
+            }
+            opts.max_speed_rad_s = Some(rpm * std::f64::consts::TAU / 60.0);
+        }
+    }
     if timing.dry_run {
         for n in &notes {
             eprintln!("{n}");
@@ -60,8 +77,21 @@ pub fn run(
     for n in &notes {
         eprintln!("{n}");
     }
+    let mut orient_sink = match &layout.orientations {
+        Some(p) => match Sink::open(&Some(p.clone())) {
+            Ok(mut s) => {
+                if let Err(code) = s.line(ORIENTATION_HEADER) {
+                    return code;
+                }
+                Some(s)
+            }
+            Err(code) => return code,
+        },
+        None => None,
+    };
     let mut tally = Tally::default();
-    let measurer = match measure_all(&plan, opts, m.focal_px, overlay, &mut sink, &mut tally) {
+    let sinks = (&mut sink, orient_sink.as_mut());
+    let measurer = match measure_all(&plan, opts, m.focal_px, overlay, sinks, &mut tally) {
         Ok(m) => m,
         Err(code) => return code,
     };
@@ -127,7 +157,7 @@ fn measure_all(
     mut opts: MeasureOptions,
     focal_px: Option<f64>,
     overlay: &Option<PathBuf>,
-    sink: &mut Sink,
+    (sink, mut orient_sink): (&mut Sink, Option<&mut Sink>),
     tally: &mut Tally,
 ) -> Result<Option<Measurer>, ExitCode> {
     let pb = progress_bar(plan.len() as u64, "measure");
@@ -180,6 +210,11 @@ fn measure_all(
             tally.add(&r);
             sink.line(&r.csv_row()).map_err(stop)?;
         }
+        for o in m.take_orientations() {
+            if let Some(s) = orient_sink.as_deref_mut() {
+                s.line(&orientation_row(&o)).map_err(stop)?;
+            }
+        }
         pb.inc(1);
     }
     if let Some(m) = &measurer {
@@ -190,6 +225,38 @@ fn measure_all(
     }
     pb.finish_and_clear();
     Ok(measurer)
+}
+
+/// Header of the `--orientations` CSV.
+const ORIENTATION_HEADER: &str =
+    "frame,sphere,time_s,qw,qx,qy,qz,rms_deg,markers,seen,rivals,status";
+
+/// One `--orientations` row: the quaternion is scalar-first
+/// `camera_from_body`; `status` is `ok` or `unmatched`.
+fn orientation_row(o: &OrientationRow) -> String {
+    match &o.orientation {
+        Some(x) => {
+            let q = x.camera_from_body;
+            format!(
+                "{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{:.4},{},{},{},ok",
+                o.frame,
+                o.sphere,
+                o.time_s,
+                q.w,
+                q.x,
+                q.y,
+                q.z,
+                x.rms_rad.to_degrees(),
+                x.matched,
+                o.seen,
+                x.rivals
+            )
+        }
+        None => format!(
+            "{},{},{:.9},,,,,,0,{},,unmatched",
+            o.frame, o.sphere, o.time_s, o.seen
+        ),
+    }
 }
 
 /// What the measurement found out about the recording, for the user.

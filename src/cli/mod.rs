@@ -110,6 +110,23 @@ pub struct TimingArgs {
     pub dry_run: bool,
 }
 
+#[derive(clap::Args)]
+pub struct LayoutArgs {
+    /// The ball's marker layout (CSV marker,x,y,z[,diameter_deg][,color]: body-frame
+    /// directions; `render` writes layout_0.csv): orient every frame against it and take
+    /// omega from the orientations, for spins too fast for frame-to-frame tracking.
+    #[arg(long, value_name = "FILE.csv")]
+    pub layout: Option<PathBuf>,
+    /// With --layout: the fastest spin to consider, rpm (bounds the aliases of a fast
+    /// spin; default: at most half a turn per frame).
+    #[arg(long, requires = "layout")]
+    pub max_rpm: Option<f64>,
+    /// With --layout: write each frame's orientation (frame, sphere, time_s, qw, qx, qy,
+    /// qz as camera_from_body, rms_deg, markers, seen, rivals, status) to this CSV.
+    #[arg(long, value_name = "FILE.csv", requires = "layout")]
+    pub orientations: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 pub enum Command {
     /// Render a scene to frames plus exact ground truth (default: the embedded calibration scene).
@@ -151,6 +168,8 @@ pub enum Command {
         overlay: Option<PathBuf>,
         #[command(flatten)]
         timing: TimingArgs,
+        #[command(flatten)]
+        layout: LayoutArgs,
     },
     /// Sweep axis angle, speed, sticker count and size, noise, radius, window
     /// and method; write trials.csv and cells.csv (default: the embedded sweep).
@@ -353,7 +372,9 @@ fn parse_axis(s: &str) -> Result<(f64, f64), String> {
     let v: Vec<f64> = s.split(':').filter_map(|x| x.trim().parse().ok()).collect();
     match v.as_slice() {
         [a, b] if (0.0..=90.0).contains(a) && (0.0..=90.0).contains(b) && a <= b => Ok((*a, *b)),
-        _ => Err(format!("{s}: expected any or MIN:MAX with 0 <= MIN <= MAX <= 90")),
+        _ => Err(format!(
+            "{s}: expected any or MIN:MAX with 0 <= MIN <= MAX <= 90"
+        )),
     }
 }
 
@@ -394,6 +415,7 @@ pub fn run() -> ExitCode {
             out,
             overlay,
             timing,
+            layout,
         } => measure::run(
             &frames,
             fps,
@@ -401,6 +423,7 @@ pub fn run() -> ExitCode {
             &method,
             &out,
             &overlay,
+            &layout,
             &timing,
         ),
         Command::Verify {

@@ -152,7 +152,12 @@ pub fn advise(
             .map(|m| m.name())
             .unwrap_or_else(|| "of any kind and colour".into()),
         look.ball_color
-            .map(|c| format!("{:.0},{:.0},{:.0}", 255.0 * c[0], 255.0 * c[1], 255.0 * c[2]))
+            .map(|c| format!(
+                "{:.0},{:.0},{:.0}",
+                255.0 * c[0],
+                255.0 * c[1],
+                255.0 * c[2]
+            ))
             .unwrap_or_else(|| "of any colour".into()),
         look.background,
         look.blur

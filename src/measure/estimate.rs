@@ -21,6 +21,7 @@ use std::collections::VecDeque;
 
 use super::axis::{self, Track};
 use super::constant_rate;
+use super::layout::{self, Layout, Orientation};
 use super::measurer::FrameObs;
 use super::{Estimate, Failure, MeasureOptions, Method};
 
@@ -33,6 +34,9 @@ pub(super) fn estimate(
 ) -> Result<Estimate, Failure> {
     sphere_seen(h, o)?;
     markers_seen(h, o)?;
+    if let Some(layout) = &o.layout {
+        return from_layout(h, layout, o, method);
+    }
     let links = links_unambiguous(h, o)?;
     let surface = tracks(h, false);
     if surface.is_empty() {
@@ -53,6 +57,53 @@ pub(super) fn estimate(
     result
         .and_then(|e| misfit_ok(e, &links, o))
         .map_err(|e| blame_aliasing(e, &links))
+}
+
+/// With a marker layout (instead of steps 3-7): each frame's orientation
+/// against the layout, then one ω through the orientations, aliases
+/// chosen under `o.max_speed_rad_s`.
+fn from_layout(
+    h: &VecDeque<FrameObs>,
+    layout: &Layout,
+    o: &MeasureOptions,
+    method: Method,
+) -> Result<Estimate, Failure> {
+    let oriented: Vec<(f64, Orientation)> = h
+        .iter()
+        .filter_map(|f| Some((f.time_s, frame_orientation(f, layout)?)))
+        .collect();
+    let frames: Vec<(f64, glam::DQuat)> = oriented
+        .iter()
+        .map(|(t, x)| (*t, x.camera_from_body))
+        .collect();
+    match layout::spin(&frames, o.max_speed_rad_s) {
+        Ok((omega, residual)) => Ok(Estimate {
+            omega,
+            stickers: oriented.iter().map(|(_, x)| x.matched).sum::<usize>()
+                / oriented.len().max(1),
+            residual,
+            method,
+        }),
+        Err(layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
+            oriented: n,
+            frames: h.len(),
+        }),
+        Err(layout::SpinError::Ambiguous(c)) => Err(Failure::SpinAliased {
+            candidates_rpm: c.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect(),
+        }),
+    }
+}
+
+/// One frame's orientation against `layout` from its whole markers.
+pub(super) fn frame_orientation(f: &FrameObs, layout: &Layout) -> Option<Orientation> {
+    f.circle.ok()?;
+    let seen: Vec<glam::DVec3> = f
+        .blobs
+        .iter()
+        .filter(|(_, b)| b.usable())
+        .map(|(_, b)| b.surface_dir)
+        .collect();
+    layout::orient(&seen, layout)
 }
 
 /// Step 1: the sphere is in every frame of the window.

@@ -65,6 +65,22 @@ pub enum Failure {
         /// Numerical rank of the fit.
         rank: usize,
     },
+    /// Occurs, with a marker layout, when fewer than two frames of the
+    /// window could be oriented against it (too few whole markers seen, or
+    /// none matching the layout).
+    LayoutUnmatched {
+        /// Frames of the window oriented.
+        oriented: usize,
+        /// Frames in the window.
+        frames: usize,
+    },
+    /// Occurs, with a marker layout, when several spins under the top speed
+    /// explain the window's orientations equally well (equal frame steps
+    /// cannot tell aliases apart). Named `track_ambiguous` in the output.
+    SpinAliased {
+        /// The candidate speeds, rpm, best first.
+        candidates_rpm: Vec<f64>,
+    },
     /// Occurs when the paper's method meets an axis near the image plane,
     /// which its plane form `z' = Ax' + By' + C` cannot represent.
     AxisInImagePlane {
@@ -87,6 +103,8 @@ impl Failure {
             Failure::TooFewFrames { .. } => "too_few_frames",
             Failure::DegenerateFit { .. } => "degenerate_fit",
             Failure::AxisInImagePlane { .. } => "axis_in_image_plane",
+            Failure::LayoutUnmatched { .. } => "layout_unmatched",
+            Failure::SpinAliased { .. } => "track_ambiguous",
         }
     }
 
@@ -151,6 +169,20 @@ impl fmt::Display for Failure {
             ),
             Failure::TooFewFrames { got, need } => write!(f, "too few frames ({got}, need {need})"),
             Failure::DegenerateFit { rank } => write!(f, "degenerate fit (rank {rank})"),
+            Failure::LayoutUnmatched { oriented, frames } => write!(
+                f,
+                "{oriented} of {frames} frames matched the marker layout (need 2)"
+            ),
+            Failure::SpinAliased { candidates_rpm } => write!(
+                f,
+                "spin aliased: {} speeds under the top speed fit as well ({} rpm); give a lower --max-rpm or uneven frame times",
+                candidates_rpm.len(),
+                candidates_rpm
+                    .iter()
+                    .map(|c| format!("{c:.0}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             Failure::AxisInImagePlane {
                 polar_deg,
                 limit_deg,

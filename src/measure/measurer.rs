@@ -62,6 +62,24 @@ pub struct Measurer {
     white: Option<(u16, bool)>,
     /// The latest frame's crop origin in the full frame, pixels.
     origin: DVec2,
+    /// Per-frame orientations against the layout, not yet taken.
+    orientations: Vec<OrientationRow>,
+}
+
+/// One frame's orientation of one sphere against the marker layout (see
+/// [`Measurer::take_orientations`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrientationRow {
+    /// Frame number.
+    pub frame: u32,
+    /// Sphere id.
+    pub sphere: usize,
+    /// Frame time, s.
+    pub time_s: f64,
+    /// `camera_from_body`, when the frame was oriented.
+    pub orientation: Option<super::layout::Orientation>,
+    /// Whole markers seen.
+    pub seen: usize,
 }
 
 impl Measurer {
@@ -90,6 +108,7 @@ impl Measurer {
             size: None,
             learned: Vec::new(),
             blob_range: None,
+            orientations: Vec::new(),
             white: None,
             origin: DVec2::ZERO,
         })
@@ -539,6 +558,23 @@ impl Measurer {
         };
         cur.blobs = ids.into_iter().zip(all).collect();
         cur.ambiguous = ambiguous;
+        if let Some(layout) = &opts.layout {
+            let orientation = super::estimate::frame_orientation(cur, layout);
+            let row = OrientationRow {
+                frame: index,
+                sphere: st.id,
+                time_s: cur.time_s,
+                orientation,
+                seen: cur.blobs.iter().filter(|(_, b)| b.usable()).count(),
+            };
+            self.orientations.push(row);
+        }
+    }
+
+    /// The per-frame orientations found since the last call (with a marker
+    /// layout; empty without one), in frame order.
+    pub fn take_orientations(&mut self) -> Vec<OrientationRow> {
+        std::mem::take(&mut self.orientations)
     }
 
     /// The window ending at sphere `s`'s latest frame, once it is full.

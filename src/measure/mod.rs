@@ -30,6 +30,7 @@ pub mod axis;
 pub mod constant_rate;
 mod estimate;
 mod failure;
+pub mod layout;
 pub mod lift;
 pub mod markers;
 mod measurer;
@@ -41,6 +42,6 @@ pub mod track;
 mod window;
 
 pub use failure::{Failure, MeasureError};
-pub use measurer::{Measurer, measure_frames};
+pub use measurer::{Measurer, OrientationRow, measure_frames};
 pub use options::{MeasureOptions, Method};
 pub use window::{CSV_HEADER, Estimate, SphereView, WindowResult};

@@ -94,6 +94,13 @@ pub struct MeasureOptions {
     /// stickers still to be linked (the rotation is predicted over the real
     /// interval). Default 2.
     pub max_gap_frames: u32,
+    /// The ball's marker layout: each frame is oriented against it and ω
+    /// comes from the orientations (fast spin; no frame-to-frame links).
+    /// Default none.
+    pub layout: Option<std::sync::Arc<super::layout::Layout>>,
+    /// Fastest spin to consider with a layout, rad/s: bounds the aliases
+    /// of a fast spin. Default none (at most half a turn per frame).
+    pub max_speed_rad_s: Option<f64>,
 }
 
 impl MeasureOptions {
@@ -116,6 +123,8 @@ impl MeasureOptions {
             white_level: None,
             frame_times: false,
             max_gap_frames: 2,
+            layout: None,
+            max_speed_rad_s: None,
         }
     }
 }

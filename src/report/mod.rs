@@ -218,7 +218,7 @@ pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
                 if rs.is_empty() {
                     return None;
                 }
-                let mut tally = [0usize; 8];
+                let mut tally = [0usize; 9];
                 for r in &rs {
                     for (k, (_, c)) in r.failure_counts().iter().enumerate() {
                         tally[k] += c;

@@ -27,7 +27,7 @@ pub fn ramp(t: f64) -> String {
 }
 
 /// A colour per failure name (`""`: the trials answered).
-pub const FAILURE_COLOURS: [(&str, &str); 9] = [
+pub const FAILURE_COLOURS: [(&str, &str); 10] = [
     ("", "#2e7d32"),
     ("sphere_not_found", "#6d4c41"),
     ("too_few_sticker_pixels", "#ef6c00"),
@@ -37,6 +37,7 @@ pub const FAILURE_COLOURS: [(&str, &str); 9] = [
     ("degenerate_fit", "#5e35b1"),
     ("axis_in_image_plane", "#1565c0"),
     ("no_markers", "#424242"),
+    ("layout_unmatched", "#00838f"),
 ];
 
 /// The colour of failure `name`.

@@ -6,7 +6,7 @@ use super::table::{CellRow, round6};
 use crate::measure::Method;
 
 /// Failure names counted in `cells.csv`, in column order.
-pub const FAILURES: [&str; 8] = [
+pub const FAILURES: [&str; 9] = [
     "sphere_not_found",
     "too_few_sticker_pixels",
     "sticker_at_limb",
@@ -15,6 +15,7 @@ pub const FAILURES: [&str; 8] = [
     "degenerate_fit",
     "axis_in_image_plane",
     "no_markers",
+    "layout_unmatched",
 ];
 
 /// Header of `trials.csv` after the cell columns (the look's columns last).

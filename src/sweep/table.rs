@@ -88,6 +88,8 @@ pub struct CellRow {
     pub n_axis_in_image_plane: usize,
     /// ″
     pub n_no_markers: usize,
+    /// ″
+    pub n_layout_unmatched: usize,
 }
 
 impl CellRow {
@@ -132,11 +134,12 @@ impl CellRow {
             n_degenerate_fit: 0,
             n_axis_in_image_plane: 0,
             n_no_markers: 0,
+            n_layout_unmatched: 0,
         }
     }
 
     /// The failure counts with their names, in [`super::aggregate::FAILURES`] order.
-    pub fn failure_counts(&self) -> [(&'static str, usize); 8] {
+    pub fn failure_counts(&self) -> [(&'static str, usize); 9] {
         [
             ("sphere_not_found", self.n_sphere_not_found),
             ("too_few_sticker_pixels", self.n_too_few_sticker_pixels),
@@ -146,6 +149,7 @@ impl CellRow {
             ("degenerate_fit", self.n_degenerate_fit),
             ("axis_in_image_plane", self.n_axis_in_image_plane),
             ("no_markers", self.n_no_markers),
+            ("layout_unmatched", self.n_layout_unmatched),
         ]
     }
 
@@ -160,6 +164,7 @@ impl CellRow {
             "degenerate_fit" => &mut self.n_degenerate_fit,
             "axis_in_image_plane" => &mut self.n_axis_in_image_plane,
             "no_markers" => &mut self.n_no_markers,
+            "layout_unmatched" => &mut self.n_layout_unmatched,
             _ => return,
         };
         *slot = n;
@@ -257,5 +262,8 @@ mod tests {
             header().starts_with("cell,polar_deg,azimuth_deg,deg_per_frame,omega_rad_s,omega_rpm,")
         );
         assert!(read("cell\n").is_err());
+        // One list of failure names: the table's columns are the sweep's.
+        let names: Vec<&str> = back[0].failure_counts().iter().map(|x| x.0).collect();
+        assert_eq!(names, crate::sweep::aggregate::FAILURES);
     }
 }

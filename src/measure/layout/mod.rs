@@ -1,0 +1,145 @@
+//! Fast spin from a known marker layout (our addition; beyond Lin & Yang,
+//! whose frame-to-frame method stops where stickers move about as far per
+//! frame as they are apart).
+//!
+//! Takes a layout file (the body-frame directions of a ball's markers,
+//! `marker,x,y,z[,diameter_deg][,color]`) and, per frame, the directions
+//! of the whole markers seen on the sphere; gives each frame's absolute
+//! orientation ([`orient`]: matched without known correspondences, refined
+//! by Kabsch), and a window's ω from its orientations through aliasing
+//! ([`spin`]: the relative rotations unwrapped, aliases chosen by a stated
+//! top speed and by uneven frame times).
+
+pub mod orient;
+pub mod spin;
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+pub use orient::{Orientation, orient};
+pub use spin::{SpinError, spin};
+
+/// One row of a layout file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayoutMarker {
+    /// Marker number.
+    pub marker: usize,
+    /// Body-frame direction of its centre (normalised on reading).
+    pub x: f64,
+    /// ″
+    pub y: f64,
+    /// ″
+    pub z: f64,
+    /// Angular diameter seen from the ball's centre, degrees (optional).
+    #[serde(default)]
+    pub diameter_deg: Option<f64>,
+    /// Its colour, as a marker word (optional).
+    #[serde(default)]
+    pub color: Option<String>,
+}
+
+/// A ball's marker layout with its pair angles, ready for matching.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// The rows as read.
+    pub markers: Vec<LayoutMarker>,
+    /// Unit directions, body frame.
+    pub dirs: Vec<DVec3>,
+    /// Every pair's angle (rad) with its two markers, sorted by angle.
+    pub pairs: Vec<(f64, usize, usize)>,
+}
+
+impl Layout {
+    /// A layout from body-frame directions (normalised).
+    ///
+    /// # Errors
+    /// A message for fewer than 3 markers or a zero or non-finite direction.
+    pub fn new(markers: Vec<LayoutMarker>) -> Result<Layout, String> {
+        if markers.len() < 3 {
+            return Err(format!(
+                "a layout needs at least 3 markers, got {}",
+                markers.len()
+            ));
+        }
+        let mut dirs = Vec::with_capacity(markers.len());
+        for m in &markers {
+            let d = DVec3::new(m.x, m.y, m.z);
+            if !d.is_finite() || d.length() < 1e-9 {
+                return Err(format!(
+                    "marker {}: direction ({}, {}, {}) is not a direction",
+                    m.marker, m.x, m.y, m.z
+                ));
+            }
+            dirs.push(d.normalize());
+        }
+        let mut pairs = Vec::new();
+        for i in 0..dirs.len() {
+            for k in i + 1..dirs.len() {
+                pairs.push((dirs[i].dot(dirs[k]).clamp(-1.0, 1.0).acos(), i, k));
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(Layout {
+            markers,
+            dirs,
+            pairs,
+        })
+    }
+
+    /// Reads a layout CSV.
+    ///
+    /// # Errors
+    /// A message naming the line that does not parse, or see [`Layout::new`].
+    pub fn from_csv(text: &str) -> Result<Layout, String> {
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut rows = Vec::new();
+        for (i, row) in r.deserialize::<LayoutMarker>().enumerate() {
+            rows.push(row.map_err(|e| format!("layout line {}: {e}", i + 2))?);
+        }
+        Layout::new(rows)
+    }
+
+    /// The layout as CSV text.
+    pub fn to_csv(&self) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for m in &self.markers {
+            let _ = w.serialize(m);
+        }
+        String::from_utf8_lossy(&w.into_inner().unwrap_or_default()).into_owned()
+    }
+
+    /// The smallest angle between two markers, rad.
+    pub fn min_separation(&self) -> f64 {
+        self.pairs
+            .first()
+            .map(|p| p.0)
+            .unwrap_or(std::f64::consts::PI)
+    }
+
+    /// Shared, for [`crate::measure::MeasureOptions::layout`].
+    pub fn shared(self) -> Arc<Layout> {
+        Arc::new(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_files_round_trip_and_bad_ones_are_refused() {
+        let text = "marker,x,y,z,diameter_deg,color\n0,1,0,0,10,red\n1,0,2,0,,\n2,0,0,1,,\n";
+        let l = Layout::from_csv(text).unwrap();
+        assert_eq!(l.dirs[1], DVec3::Y);
+        assert_eq!(l.pairs.len(), 3);
+        assert!((l.min_separation() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(Layout::from_csv(&l.to_csv()).unwrap().markers, l.markers);
+        assert!(Layout::from_csv("marker,x,y,z\n0,1,0,0\n1,0,1,0\n").is_err());
+        assert!(Layout::from_csv("marker,x,y,z\n0,1,0,0\n1,0,1,0\n2,0,0,0\n").is_err());
+        assert!(Layout::from_csv("marker,x,y,z\n0,1,0,zero\n").is_err());
+    }
+}

@@ -1,0 +1,263 @@
+//! One frame's orientation from the markers seen and the layout, without
+//! known correspondences: hypotheses from a pair of seen markers whose
+//! angle matches a pair of the layout (the two-vector construction),
+//! scored by how many seen markers land on a layout marker, the best
+//! refined by Kabsch (the least-squares rotation) on its matches.
+
+use glam::{DMat3, DQuat, DVec3};
+
+use super::Layout;
+
+/// A frame's orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orientation {
+    /// Rotation taking body-frame vectors to camera-frame ones.
+    pub camera_from_body: DQuat,
+    /// RMS angle between the matched seen markers and their layout
+    /// markers, rad.
+    pub rms_rad: f64,
+    /// Seen markers matched to the layout.
+    pub matched: usize,
+    /// Seen markers.
+    pub seen: usize,
+    /// Other hypotheses as good (same number matched) at least 5° away: a
+    /// symmetry of the layout seen from here.
+    pub rivals: usize,
+}
+
+/// The matching tolerance for `layout`: 4° (a marker's seen centre is off
+/// its true direction by up to about 1.5° near the 70° view limit, where
+/// foreshortening biases the centroid), at most a quarter of the closest
+/// pair's angle (so that one seen marker cannot match two).
+pub fn tolerance(layout: &Layout) -> f64 {
+    (4f64.to_radians()).min(0.25 * layout.min_separation())
+}
+
+/// The rotation taking `(a, b)` (body) onto the directions of `(p, q)`
+/// (camera): `a` exactly onto `p`, the plane of `a, b` onto that of `p, q`.
+fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3> {
+    let basis = |u: DVec3, v: DVec3| -> Option<DMat3> {
+        let n = u.cross(v);
+        (n.length() > 1e-6).then(|| {
+            let n = n.normalize();
+            DMat3::from_cols(u, n, u.cross(n))
+        })
+    };
+    Some(basis(p, q)? * basis(a, b)?.transpose())
+}
+
+/// Matches each seen marker to its nearest layout marker under `rot`
+/// within `tol` (one-to-one, nearest first): (seen, layout, angle).
+fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<(usize, usize, f64)> {
+    let cos_tol = tol.cos();
+    let moved: Vec<DVec3> = layout.iter().map(|l| *rot * *l).collect();
+    let mut cands: Vec<(usize, usize, f64)> = Vec::new();
+    for (j, s) in seen.iter().enumerate() {
+        let best = moved
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (i, m.dot(*s)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, c)) = best
+            && c >= cos_tol
+        {
+            cands.push((j, i, c.clamp(-1.0, 1.0).acos()));
+        }
+    }
+    cands.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut used = vec![false; layout.len()];
+    cands.retain(|&(_, i, _)| !std::mem::replace(&mut used[i], true));
+    cands
+}
+
+/// Kabsch: the rotation minimising Σ |R l_i − s_i|² over matched pairs.
+fn kabsch(pairs: &[(DVec3, DVec3)]) -> Option<DMat3> {
+    let mut h = nalgebra::Matrix3::<f64>::zeros();
+    for (l, s) in pairs {
+        h += nalgebra::Vector3::new(s.x, s.y, s.z)
+            * nalgebra::Vector3::new(l.x, l.y, l.z).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let d = (u * vt).determinant().signum();
+    let r = u * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * vt;
+    Some(DMat3::from_cols_array(&[
+        r[(0, 0)],
+        r[(1, 0)],
+        r[(2, 0)],
+        r[(0, 1)],
+        r[(1, 1)],
+        r[(2, 1)],
+        r[(0, 2)],
+        r[(1, 2)],
+        r[(2, 2)],
+    ]))
+}
+
+/// The orientation of a ball whose whole markers are seen along `seen`
+/// (camera frame, unit, from the sphere's centre), or `None` when fewer
+/// than 3 are seen or no hypothesis matches at least 3 and half of them.
+pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
+    let m = seen.len();
+    if m < 3 {
+        return None;
+    }
+    let tol = tolerance(layout);
+    // Anchor pairs from the markers nearest the view centre (the camera's
+    // +z), whose seen centres are the most accurate.
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| seen[b].z.total_cmp(&seen[a].z));
+    let front = &order[..m.min(4)];
+    let mut anchors = Vec::new();
+    for (x, &a) in front.iter().enumerate() {
+        for &b in &front[x + 1..] {
+            let ang = seen[a].dot(seen[b]).clamp(-1.0, 1.0).acos();
+            if ang > 2.0 * tol {
+                anchors.push((a, b, ang));
+            }
+        }
+    }
+    let mut best: Option<(usize, f64, DMat3)> = None;
+    let mut tops: Vec<(usize, DMat3)> = Vec::new();
+    for &(a, b, ang) in &anchors {
+        let lo = layout.pairs.partition_point(|p| p.0 < ang - 2.0 * tol);
+        for &(pa, i, k) in layout.pairs[lo..]
+            .iter()
+            .take_while(|p| p.0 <= ang + 2.0 * tol)
+        {
+            let _ = pa;
+            for (li, lk) in [(i, k), (k, i)] {
+                let Some(rot) = two_vector(layout.dirs[li], layout.dirs[lk], seen[a], seen[b])
+                else {
+                    continue;
+                };
+                let ms = matches(&rot, seen, &layout.dirs, tol);
+                let score = ms.len();
+                let err: f64 = ms.iter().map(|x| x.2 * x.2).sum();
+                let better = match &best {
+                    None => true,
+                    Some((s, e, _)) => score > *s || (score == *s && err < *e),
+                };
+                if better {
+                    best = Some((score, err, rot));
+                }
+                tops.push((score, rot));
+            }
+        }
+    }
+    let (score, _, rot) = best?;
+    if score < 3 || 2 * score < m {
+        return None;
+    }
+    // Refine: Kabsch on the matches, re-match, Kabsch again.
+    let mut rot = rot;
+    let mut ms = matches(&rot, seen, &layout.dirs, tol);
+    for _ in 0..2 {
+        let pairs: Vec<(DVec3, DVec3)> = ms
+            .iter()
+            .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
+            .collect();
+        rot = kabsch(&pairs)?;
+        ms = matches(&rot, seen, &layout.dirs, tol);
+    }
+    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
+    let q = DQuat::from_mat3(&rot).normalize();
+    let rivals = {
+        let mut distinct: Vec<DQuat> = Vec::new();
+        for (s, r) in &tops {
+            if *s < score {
+                continue;
+            }
+            let qr = DQuat::from_mat3(r).normalize();
+            if qr.angle_between(q) > 5f64.to_radians()
+                && distinct
+                    .iter()
+                    .all(|d| d.angle_between(qr) > 5f64.to_radians())
+            {
+                distinct.push(qr);
+            }
+        }
+        distinct.len()
+    };
+    Some(Orientation {
+        camera_from_body: q,
+        rms_rad: rms,
+        matched: ms.len(),
+        seen: m,
+        rivals,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::layout::LayoutMarker;
+    use rand::{Rng, SeedableRng};
+
+    pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let mut dirs: Vec<DVec3> = Vec::new();
+        while dirs.len() < n {
+            let z: f64 = rng.gen_range(-1.0..1.0);
+            let phi: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            let r = (1.0 - z * z).sqrt();
+            let d = DVec3::new(r * phi.cos(), r * phi.sin(), z);
+            // Hand-glued stickers do not overlap: at least 25° apart.
+            if dirs.iter().all(|e| e.dot(d) < 25f64.to_radians().cos()) {
+                dirs.push(d);
+            }
+        }
+        Layout::new(
+            dirs.iter()
+                .enumerate()
+                .map(|(i, d)| LayoutMarker {
+                    marker: i,
+                    x: d.x,
+                    y: d.y,
+                    z: d.z,
+                    diameter_deg: None,
+                    color: None,
+                })
+                .collect(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn random_views_of_a_hand_glued_layout_are_recovered() {
+        let layout = random_layout(16, 3);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let mut worst = 0.0f64;
+        for _ in 0..50 {
+            let q = DQuat::from_scaled_axis(
+                DVec3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * 3.0,
+            )
+            .normalize();
+            // Seen: markers facing the camera within 65°, each off by a
+            // random 0.3° (a centroid's scatter at r = 40 px).
+            let seen: Vec<DVec3> = layout
+                .dirs
+                .iter()
+                .map(|l| q * *l)
+                .filter(|d| d.z > 65f64.to_radians().cos())
+                .map(|d| {
+                    let e = DVec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.0)
+                        * 0.3f64.to_radians();
+                    (d + e).normalize()
+                })
+                .collect();
+            if seen.len() < 3 {
+                continue;
+            }
+            let o = orient(&seen, &layout).expect("oriented");
+            worst = worst.max(o.camera_from_body.angle_between(q).to_degrees());
+            assert_eq!(o.matched, seen.len());
+        }
+        // 0.3° of scatter on 3-8 markers: orientation within 0.5°.
+        assert!(worst < 0.5, "worst orientation error {worst} deg");
+    }
+}
