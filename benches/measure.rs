@@ -182,9 +182,46 @@ fn read_png(c: &mut Criterion) {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Orientation of one frame against a marker layout with 20 markers in
+/// view (a 40-marker layout; target <= 0.5 ms).
+fn orient(c: &mut Criterion) {
+    use glam::{DQuat, DVec3};
+    use spinbench::measure::layout::{Layout, LayoutMarker, orient};
+    // A golden-angle spiral of 40 directions, jittered: no symmetry.
+    let dirs: Vec<DVec3> = (0..40)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / 40.0;
+            let phi = i as f64 * 2.399_963 + 0.3 * ((i * 7) % 5) as f64;
+            let r = (1.0 - z * z).sqrt();
+            DVec3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect();
+    let layout = Layout::new(
+        dirs.iter()
+            .enumerate()
+            .map(|(i, d)| LayoutMarker {
+                marker: i,
+                x: d.x,
+                y: d.y,
+                z: d.z,
+                diameter_deg: None,
+                color: None,
+            })
+            .collect(),
+    )
+    .unwrap();
+    let q = DQuat::from_scaled_axis(DVec3::new(0.4, -1.1, 0.7));
+    let mut seen: Vec<DVec3> = layout.dirs.iter().map(|l| q * *l).collect();
+    seen.sort_by(|a, b| b.z.total_cmp(&a.z));
+    seen.truncate(20);
+    c.bench_function("orient one frame, 20 markers seen of 40 (1 core)", |b| {
+        b.iter(|| orient(&seen, &layout).map(|o| o.matched))
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench, pipeline, many, read_png
+    targets = bench, pipeline, many, read_png, orient
 }
 criterion_main!(benches);

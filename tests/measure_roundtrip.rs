@@ -373,3 +373,127 @@ fn memory_does_not_grow_with_the_sequence() {
     }
     assert_eq!(rows, 596, "one row per window of the single sphere");
 }
+
+/// Fast spin with a known layout: rendered balls of 10-20 hand-glued
+/// (random) markers at r >= 40 px, 60 and 120 deg per frame, measured with
+/// the layout the renderer wrote and a top speed that bounds the truth.
+#[test]
+fn known_layout_measures_fast_spin_and_orientation() {
+    use spinbench::measure::layout::Layout;
+    use spinbench::sequence::layout_of;
+    let mut speed_err = Vec::new();
+    let mut axis_err = Vec::new();
+    let mut orient_err = Vec::new();
+    let mut windows = 0;
+    for (k, (count, deg)) in [(10, 60.0), (14, 120.0), (20, 60.0), (16, 120.0)]
+        .iter()
+        .enumerate()
+    {
+        let s = scene(&format!(
+            "seed = {}\n{}[light]\nambient = 0.3\n[[light.directional]]\ndirection = [-0.3, 0.4, 1]\nintensity = 0.7\n\
+             [background]\ncolor = 0.08\n[[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\n\
+             spin = {{ polar_deg = {}, azimuth_deg = 20, deg_per_frame = {deg} }}\n[spheres.material]\nalbedo = [0.95, 0.55, 0.15]\n\
+             [[spheres.stickers]]\ncount = {count}\nlayout = \"random\"\ndiameter_mm = 5\ncolor = 0.04\n[sensor]\nread_noise_dn = 2\n",
+            40 + k,
+            crate::helpers::ortho(130, 120, 0.5, 400.0, 12),
+            20 + 15 * k
+        ));
+        let layout: Layout = layout_of(&s.spheres[0]);
+        let mut o = MeasureOptions::new(400.0);
+        o.stickers.markers = vec![spinbench::Marker::Dark];
+        o.layout = Some(layout.shared());
+        // A top speed 1.3 x the truth: the next alias (360 - deg per frame)
+        // lies above it for both speeds.
+        o.max_speed_rad_s = Some(1.3 * (*deg as f64).to_radians() * 400.0);
+        let renderer = spinbench::Renderer::new(&s);
+        let mut m = spinbench::Measurer::new(o).unwrap();
+        let mut results = Vec::new();
+        for i in 0..s.camera.frames {
+            results.extend(m.push(&renderer.frame(i)).unwrap());
+            for row in m.take_orientations() {
+                let Some(x) = row.orientation else { continue };
+                let (t, _) = spinbench::truth::frame_truth(&s, &renderer.camera, i);
+                let q = t[0].camera_from_body;
+                orient_err.push(x.camera_from_body.angle_between(q).to_degrees());
+            }
+        }
+        results.extend(m.finish());
+        let truth = s.omega_camera(0, 0.0);
+        for r in &results {
+            windows += 1;
+            match &r.outcome {
+                Ok(e) => {
+                    speed_err.push((e.omega.length() / truth.length() - 1.0).abs());
+                    axis_err.push(e.omega.angle_between(truth).to_degrees());
+                }
+                // With 10 markers a frame may show fewer than 3 whole ones:
+                // an honest refusal, never an alias (the top speed bounds it).
+                Err(f) => assert_eq!(f.name(), "layout_unmatched", "{f}"),
+            }
+        }
+    }
+    // (Measured: 24 of 32; the 10-marker ball often shows fewer than 3
+    // whole markers.)
+    assert!(
+        speed_err.len() * 10 >= windows * 7,
+        "{} of {windows} windows answered",
+        speed_err.len()
+    );
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (s, a, q) = (
+        med(&mut speed_err),
+        med(&mut axis_err),
+        med(&mut orient_err),
+    );
+    // Targets of the fast-spin issue: |omega| <= 1 %, axis <= 1 deg,
+    // orientation <= 1 deg (medians).
+    assert!(
+        s <= 0.01 && a <= 1.0 && q <= 1.0,
+        "median |w| {s:.4}, axis {a:.2} deg, orientation {q:.2} deg"
+    );
+    assert!(
+        speed_err.iter().all(|e| *e < 0.10),
+        "a window off by more than 10 %: {speed_err:?}"
+    );
+}
+
+proptest::proptest! {
+    #![proptest_config(crate::helpers::proptest_config(8, 0xfa57_5b1e))]
+    /// No confidently wrong window with a known layout at 20-170 deg per
+    /// frame, whatever the axis, layout and orientation, when the top speed
+    /// bounds the truth (by 5-50 %): windows either answer within 10 % or
+    /// refuse (aliases under the bound, too few markers).
+    #[test]
+    fn known_layout_is_never_confidently_wrong(
+        deg in 20.0f64..170.0,
+        polar in 0.0f64..90.0,
+        count in 12u32..21,
+        margin in 1.05f64..1.5,
+        seed in 0u64..10_000,
+    ) {
+        use spinbench::sequence::layout_of;
+        let s = scene(&format!(
+            "seed = {seed}\n{}[light]\nambient = 0.3\n[[light.directional]]\ndirection = [0.3, 0.2, 1]\nintensity = 0.7\n\
+             [background]\ncolor = 0.08\n[[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\n\
+             spin = {{ polar_deg = {polar}, azimuth_deg = 70, deg_per_frame = {deg} }}\n[spheres.material]\nalbedo = 0.85\n\
+             [[spheres.stickers]]\ncount = {count}\nlayout = \"random\"\ndiameter_mm = 5\ncolor = [0.1, 0.2, 0.8]\n[sensor]\nread_noise_dn = 2\n",
+            crate::helpers::ortho(120, 120, 0.5, 500.0, 7)
+        ));
+        let mut o = MeasureOptions::new(500.0);
+        o.layout = Some(layout_of(&s.spheres[0]).shared());
+        o.max_speed_rad_s = Some(margin * deg.to_radians() * 500.0);
+        let renderer = spinbench::Renderer::new(&s);
+        let frames: Vec<_> = (0..7).map(|i| renderer.frame(i)).collect();
+        let truth = s.omega_camera(0, 0.0);
+        for r in spinbench::measure_frames(&frames, o).unwrap() {
+            if let Ok(e) = &r.outcome {
+                let err = (e.omega.length() / truth.length() - 1.0).abs();
+                let axis = e.omega.angle_between(truth).to_degrees();
+                proptest::prop_assert!(err < 0.10 && axis < 10.0, "window {}: |w| off {err:.3}, axis {axis:.1} deg", r.frame_start);
+            }
+        }
+    }
+}

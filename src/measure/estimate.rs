@@ -72,11 +72,39 @@ fn from_layout(
         .iter()
         .filter_map(|f| Some((f.time_s, frame_orientation(f, layout)?)))
         .collect();
-    let frames: Vec<(f64, glam::DQuat)> = oriented
-        .iter()
-        .map(|(t, x)| (*t, x.camera_from_body))
-        .collect();
-    match layout::spin(&frames, o.max_speed_rad_s) {
+    // What one step's misfit may be: a frame's orientation scatters by
+    // about its markers' RMS misfit, a step between two frames by √2 of
+    // that; 4 × the window's median frame misfit, at least 1°. A wrong
+    // match in one frame (3 markers fitting the wrong layout markers)
+    // misfits by far more: that frame is dropped and the fit repeated.
+    let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
+    misfits.sort_by(f64::total_cmp);
+    let limit = misfits
+        .get(misfits.len() / 2)
+        .map_or(1f64.to_radians(), |m| {
+            (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
+        });
+    let fit = |skip: Option<usize>| {
+        let frames: Vec<(f64, glam::DQuat)> = oriented
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != skip)
+            .map(|(_, (t, x))| (*t, x.camera_from_body))
+            .collect();
+        layout::spin(&frames, o.max_speed_rad_s)
+    };
+    let mut result = fit(None);
+    if matches!(result, Ok((_, r)) if r > limit) && oriented.len() >= 4 {
+        result = (0..oriented.len())
+            .filter_map(|k| fit(Some(k)).ok())
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .ok_or(layout::SpinError::TooFewFrames(oriented.len() - 1));
+    }
+    match result {
+        Ok((_, residual)) if residual > limit => Err(Failure::LayoutUnmatched {
+            oriented: oriented.len(),
+            frames: h.len(),
+        }),
         Ok((omega, residual)) => Ok(Estimate {
             omega,
             stickers: oriented.iter().map(|(_, x)| x.matched).sum::<usize>()

@@ -119,18 +119,34 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
     }
     let mut best: Option<(usize, f64, DMat3)> = None;
     let mut tops: Vec<(usize, DMat3)> = Vec::new();
-    for &(a, b, ang) in &anchors {
+    let cos_tol = tol.cos();
+    'search: for &(a, b, ang) in &anchors {
+        // The anchors' own angle is off by at most twice a marker's error.
         let lo = layout.pairs.partition_point(|p| p.0 < ang - 2.0 * tol);
-        for &(pa, i, k) in layout.pairs[lo..]
+        for &(_, i, k) in layout.pairs[lo..]
             .iter()
             .take_while(|p| p.0 <= ang + 2.0 * tol)
         {
-            let _ = pa;
             for (li, lk) in [(i, k), (k, i)] {
                 let Some(rot) = two_vector(layout.dirs[li], layout.dirs[lk], seen[a], seen[b])
                 else {
                     continue;
                 };
+                // Quick score: seen markers with a layout marker within the
+                // tolerance, abandoned once it cannot reach the best.
+                let floor = best.as_ref().map_or(0, |b| b.0);
+                let mut score = 0;
+                for (j, sj) in seen.iter().enumerate() {
+                    let local = rot.transpose() * *sj;
+                    if layout.dirs.iter().any(|l| l.dot(local) >= cos_tol) {
+                        score += 1;
+                    } else if score + (m - j - 1) < floor {
+                        break;
+                    }
+                }
+                if score < floor {
+                    continue;
+                }
                 let ms = matches(&rot, seen, &layout.dirs, tol);
                 let score = ms.len();
                 let err: f64 = ms.iter().map(|x| x.2 * x.2).sum();
@@ -142,6 +158,11 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
                     best = Some((score, err, rot));
                 }
                 tops.push((score, rot));
+                // Every marker matched well: no other hypothesis can do
+                // better than a rival (a symmetry) of this one.
+                if score == m && (err / m as f64).sqrt() < 0.5 * tol && tops.len() > 64 {
+                    break 'search;
+                }
             }
         }
     }
