@@ -28,8 +28,11 @@ pub struct SphereTruth {
     pub frame: u32,
     /// Sphere index in the scene.
     pub sphere: usize,
-    /// Time, s (middle of the exposure).
+    /// Time the truth holds at, s: the middle of the exposure.
     pub time_s: f64,
+    /// The frame's time as a camera counts it, s: frame / fps (the start
+    /// of its exposure), the `time_s` of every table.
+    pub frame_time_s: f64,
     /// Image outline; `None` when the sphere is not wholly in front of a
     /// perspective camera.
     pub outline: Option<Outline>,
@@ -66,7 +69,7 @@ pub struct StickerTruth {
 }
 
 /// Header of `truth.csv`.
-pub const TRUTH_HEADER: &str = "frame,sphere,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,qw,qx,qy,qz,center_x_mm,center_y_mm,center_z_mm,proj_center_x_px,proj_center_y_px,ellipse_a_px,ellipse_b_px,ellipse_angle_deg";
+pub const TRUTH_HEADER: &str = "frame,sphere,time_s,mid_exposure_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,qw,qx,qy,qz,center_x_mm,center_y_mm,center_z_mm,proj_center_x_px,proj_center_y_px,ellipse_a_px,ellipse_b_px,ellipse_angle_deg";
 
 /// Header of `stickers.csv`.
 pub const STICKER_HEADER: &str = "frame,sphere,sticker,group,dir_x,dir_y,dir_z,visible_fraction,centroid_x_px,centroid_y_px,center_x_px,center_y_px";
@@ -86,9 +89,10 @@ impl SphereTruth {
         let o = self.outline;
         let q = self.camera_from_body;
         format!(
-            "{},{},{:.9},{},{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{},{},{},{},{}",
+            "{},{},{:.9},{:.9},{},{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{},{},{},{},{}",
             self.frame,
             self.sphere,
+            self.frame_time_s,
             self.time_s,
             opt(o.map(|o| o.center.x)),
             opt(o.map(|o| o.center.y)),
@@ -170,6 +174,7 @@ pub fn sphere_truth(scene: &Scene, cam: &Camera, index: u32) -> Vec<SphereTruth>
                 frame: index,
                 sphere: i,
                 time_s: t,
+                frame_time_s: scene.camera.frame_start_s(index),
                 outline: cam.outline(c, s.radius_mm),
                 center_mm: c,
                 projected_center_px: cam.project(c),

@@ -93,7 +93,7 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
     let header = lines.next().unwrap();
     assert_eq!(
         header,
-        "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status,detail"
+        "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,status,detail"
     );
     let truth = std::fs::read_to_string(frames.join("truth.csv")).unwrap();
     let mut tl = truth.lines();
@@ -107,6 +107,11 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
         assert_eq!(r[col(header, "status")], "ok", "{r:?}");
         let w: f64 = r[col(header, "omega_rad_s")].parse().unwrap();
         let cx: f64 = r[col(header, "center_x_px")].parse().unwrap();
+        let rpm: f64 = r[col(header, "omega_rpm")].parse().unwrap();
+        assert!(
+            (rpm / (w * 60.0 / std::f64::consts::TAU) - 1.0).abs() < 1e-6,
+            "rpm {rpm} for {w} rad/s"
+        );
         assert!((w / true_w - 1.0).abs() < 0.02, "omega {w} vs {true_w}");
         assert!((cx - true_cx).abs() < 0.1, "centre {cx} vs {true_cx}");
     }
@@ -440,4 +445,38 @@ fn render_of_the_first_frames_writes_a_scene_that_says_so() {
         })
         .count();
     assert_eq!(pngs, 3);
+}
+
+#[test]
+fn verify_joins_truth_by_position_on_the_avalanche_wall() {
+    let d = tempfile::tempdir().unwrap();
+    let joined = d.path().join("joined.csv");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/avalanche_wall.toml");
+    let (code, err) = run(&["verify", scene, "--out", joined.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let mut r = csv::Reader::from_path(&joined).unwrap();
+    let rows: Vec<spinbench::sweep::compare::JoinedRow> =
+        r.deserialize().map(|x| x.unwrap()).collect();
+    assert!(rows.len() >= 7 * 8, "{} rows", rows.len());
+    // Each measured sphere lies on one scene sphere, and no two on the same.
+    let mut pairs: Vec<(usize, usize)> = rows
+        .iter()
+        .map(|x| (x.sphere.unwrap(), x.truth_sphere.unwrap()))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut truths: Vec<usize> = pairs.iter().map(|p| p.1).collect();
+    truths.dedup();
+    assert_eq!(pairs.len(), 7, "{pairs:?}");
+    assert_eq!(truths.len(), 7, "{pairs:?}");
+    // The error columns are the measured and true columns' own.
+    for x in rows.iter().filter(|x| x.status == "ok") {
+        let (m, t) = (x.omega_rad_s.unwrap(), x.truth_omega_rad_s.unwrap());
+        assert!((x.omega_err.unwrap() - (m / t - 1.0)).abs() < 1e-6);
+        assert!((x.omega_rpm.unwrap() - m * 60.0 / std::f64::consts::TAU).abs() < 1e-3);
+        assert_eq!(
+            x.frame_mid,
+            x.frame_start + (x.frame_end - x.frame_start) / 2
+        );
+    }
 }

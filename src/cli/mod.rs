@@ -237,6 +237,10 @@ pub enum Command {
         sticker_color: Vec<String>,
         #[command(flatten)]
         method: MethodArgs,
+        /// Also write every window beside its truth (spheres matched by image position)
+        /// to this CSV.
+        #[arg(long, value_name = "joined.csv")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -430,7 +434,8 @@ pub fn run() -> ExitCode {
             scene,
             sticker_color,
             method,
-        } => verify::run(&scene, &sticker_color, &method),
+            out,
+        } => verify::run(&scene, &sticker_color, &method, &out),
         Command::Sweep {
             config,
             out,

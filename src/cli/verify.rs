@@ -10,7 +10,12 @@ use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_markers, verd
 use super::{MethodArgs, exit, fail, load_scene, options, parse_markers, progress_bar};
 
 /// Runs `verify` on `scene` (default: the embedded calibration scene).
-pub fn run(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCode {
+pub fn run(
+    scene: &Option<PathBuf>,
+    colors: &[String],
+    m: &MethodArgs,
+    out: &Option<PathBuf>,
+) -> ExitCode {
     let scene = match load_scene(scene) {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
@@ -32,6 +37,19 @@ pub fn run(scene: &Option<PathBuf>, colors: &[String], m: &MethodArgs) -> ExitCo
         Err(e) => return fail(exit::USAGE, e),
     };
     pb.finish_and_clear();
+    if let Some(path) = out {
+        let written = csv::Writer::from_path(path)
+            .map_err(|e| e.to_string())
+            .and_then(|mut w| {
+                for c in &compared {
+                    w.serialize(c.joined()).map_err(|e| e.to_string())?;
+                }
+                w.flush().map_err(|e| e.to_string())
+            });
+        if let Err(e) = written {
+            return fail(exit::OUTPUT, format!("{}: {e}", path.display()));
+        }
+    }
     let t = &scene.tolerance;
     let worst = match (t.worst_omega_rel, t.worst_axis_rad) {
         (None, None) => String::new(),

@@ -44,4 +44,4 @@ mod window;
 pub use failure::{Failure, MeasureError};
 pub use measurer::{Measurer, OrientationRow, measure_frames};
 pub use options::{MeasureOptions, Method};
-pub use window::{CSV_HEADER, Estimate, SphereView, WindowResult};
+pub use window::{CSV_HEADER, Estimate, MeasureRow, SphereView, WindowResult};

@@ -42,41 +42,100 @@ pub struct WindowResult {
     pub also: Vec<(Method, Result<Estimate, Failure>)>,
 }
 
-/// CSV header of `spinbench measure` (column names shared with `truth.csv`).
-pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,time_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,stickers,residual,status,detail";
+/// CSV header of `spinbench measure` (column names shared with `truth.csv`;
+/// see [`MeasureRow`]).
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,status,detail";
+
+/// One row of `spinbench measure`'s table (one struct, one header: written
+/// with the `csv` crate). Empty fields where a failure leaves no value.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MeasureRow {
+    /// Sphere id (empty when no sphere was found at all).
+    pub sphere: Option<usize>,
+    /// First frame number of the window.
+    pub frame_start: u32,
+    /// Last frame number of the window.
+    pub frame_end: u32,
+    /// The window's middle frame number (rounded down): where ω is reported.
+    pub frame_mid: u32,
+    /// Middle of the window's first and last frame times, s (frame times
+    /// as the camera gives them: frame number / fps, or the timestamps).
+    pub time_mid_s: f64,
+    /// Mean detected centre, pixels (full frame).
+    pub center_x_px: Option<f64>,
+    /// ″
+    pub center_y_px: Option<f64>,
+    /// Mean detected radius, pixels.
+    pub radius_px: Option<f64>,
+    /// ω, rad/s, camera frame (x right, y up, z toward the camera).
+    pub omega_x: Option<f64>,
+    /// ″
+    pub omega_y: Option<f64>,
+    /// ″
+    pub omega_z: Option<f64>,
+    /// |ω|, rad/s.
+    pub omega_rad_s: Option<f64>,
+    /// |ω|, revolutions per minute.
+    pub omega_rpm: Option<f64>,
+    /// Stickers (tracks) or layout markers used.
+    pub stickers: Option<usize>,
+    /// RMS misfit about the fitted rotation, rad (sphere radii).
+    pub residual: Option<f64>,
+    /// `ok` or the failure's name.
+    pub status: String,
+    /// The failure in words, with its numbers (empty when ok).
+    pub detail: String,
+}
 
 impl WindowResult {
-    /// One CSV row (no newline); ω fields empty on failure, whose `detail`
-    /// says why with its numbers.
-    pub fn csv_row(&self) -> String {
-        let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
-        let head = format!(
-            "{},{},{},{:.9},{},{},{}",
-            self.sphere.map(|s| s.to_string()).unwrap_or_default(),
-            self.frame_start,
-            self.frame_end,
-            self.time_s,
-            opt(self.center.map(|c| c.x)),
-            opt(self.center.map(|c| c.y)),
-            opt(self.radius),
-        );
-        match &self.outcome {
-            Ok(e) => format!(
-                "{head},{:.9},{:.9},{:.9},{:.9},{},{:.6e},ok,",
-                e.omega.x,
-                e.omega.y,
-                e.omega.z,
-                e.omega.length(),
-                e.stickers,
-                e.residual
+    /// The window's middle frame number.
+    pub fn frame_mid(&self) -> u32 {
+        self.frame_start + (self.frame_end - self.frame_start) / 2
+    }
+
+    /// The window as a [`MeasureRow`].
+    pub fn row(&self) -> MeasureRow {
+        let r9 = |x: f64| (x * 1e9).round() / 1e9;
+        let r6 = |x: f64| (x * 1e6).round() / 1e6;
+        let (omega, stickers, residual, status, detail) = match &self.outcome {
+            Ok(e) => (
+                Some(e.omega),
+                Some(e.stickers),
+                Some(e.residual),
+                "ok".to_string(),
+                String::new(),
             ),
-            // The failure's numbers in words (quoted: they hold commas).
-            Err(f) => format!(
-                "{head},,,,,,,{},\"{}\"",
-                f.name(),
-                f.to_string().replace('"', "\"\"")
-            ),
+            Err(f) => (None, None, None, f.name().to_string(), f.to_string()),
+        };
+        MeasureRow {
+            sphere: self.sphere,
+            frame_start: self.frame_start,
+            frame_end: self.frame_end,
+            frame_mid: self.frame_mid(),
+            time_mid_s: r9(self.time_s),
+            center_x_px: self.center.map(|c| r6(c.x)),
+            center_y_px: self.center.map(|c| r6(c.y)),
+            radius_px: self.radius.map(r6),
+            omega_x: omega.map(|w| r9(w.x)),
+            omega_y: omega.map(|w| r9(w.y)),
+            omega_z: omega.map(|w| r9(w.z)),
+            omega_rad_s: omega.map(|w| r9(w.length())),
+            omega_rpm: omega.map(|w| r6(w.length() * 60.0 / std::f64::consts::TAU)),
+            stickers,
+            residual: residual.map(|r| (r * 1e9).round() / 1e9),
+            status,
+            detail,
         }
+    }
+
+    /// One CSV row (no newline) of [`CSV_HEADER`]'s columns.
+    pub fn csv_row(&self) -> String {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        let _ = w.serialize(self.row());
+        let bytes = w.into_inner().unwrap_or_default();
+        String::from_utf8_lossy(&bytes).trim_end().to_string()
     }
 }
 
@@ -91,4 +150,39 @@ pub struct SphereView {
     pub stickers: Vec<(usize, Blob)>,
     /// Latest ω estimate (rad/s, camera frame), if any window succeeded.
     pub omega: Option<DVec3>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_header_is_the_rows_struct() {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let r = WindowResult {
+            sphere: Some(2),
+            frame_start: 4,
+            frame_end: 8,
+            time_s: 0.006,
+            center: Some(DVec2::new(10.0, 20.0)),
+            radius: Some(30.0),
+            outcome: Ok(Estimate {
+                omega: DVec3::new(0.0, 0.0, std::f64::consts::TAU),
+                stickers: 5,
+                residual: 1e-3,
+                method: Method::Tls,
+            }),
+            also: Vec::new(),
+        };
+        w.serialize(r.row()).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(CSV_HEADER));
+        // 2π rad/s is 60 rpm; the middle of frames 4-8 is frame 6.
+        assert_eq!(
+            lines.next(),
+            Some("2,4,8,6,0.006,10.0,20.0,30.0,0.0,0.0,6.283185307,6.283185307,60.0,5,0.001,ok,")
+        );
+        assert_eq!(r.csv_row(), text.lines().nth(1).unwrap());
+    }
 }

@@ -27,6 +27,85 @@ pub struct Compared {
     pub axis_error: Option<f64>,
 }
 
+/// One row of `verify --out joined.csv`: a measured window (the columns of
+/// `spinbench measure`) beside the truth of the scene sphere it was
+/// matched to by image position, and the errors.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JoinedRow {
+    /// The measurement's sphere id (detection order).
+    pub sphere: Option<usize>,
+    /// The scene sphere it lies on (nearest image centre; its `truth.csv`
+    /// `sphere`).
+    pub truth_sphere: Option<usize>,
+    /// First frame of the window.
+    pub frame_start: u32,
+    /// Last frame of the window.
+    pub frame_end: u32,
+    /// Middle frame.
+    pub frame_mid: u32,
+    /// Middle of the window's frame times, s.
+    pub time_mid_s: f64,
+    /// Measured ω, rad/s, camera frame.
+    pub omega_x: Option<f64>,
+    /// ″
+    pub omega_y: Option<f64>,
+    /// ″
+    pub omega_z: Option<f64>,
+    /// Measured |ω|, rad/s.
+    pub omega_rad_s: Option<f64>,
+    /// Measured |ω|, rpm.
+    pub omega_rpm: Option<f64>,
+    /// True ω over the window (at its middle), rad/s, camera frame.
+    pub truth_omega_x: Option<f64>,
+    /// ″
+    pub truth_omega_y: Option<f64>,
+    /// ″
+    pub truth_omega_z: Option<f64>,
+    /// True |ω|, rad/s.
+    pub truth_omega_rad_s: Option<f64>,
+    /// True |ω|, rpm.
+    pub truth_omega_rpm: Option<f64>,
+    /// Signed relative |ω| error: (measured − true) / true.
+    pub omega_err: Option<f64>,
+    /// Angle between measured and true ω, degrees.
+    pub axis_err_deg: Option<f64>,
+    /// `ok` or the failure's name.
+    pub status: String,
+    /// The failure in words.
+    pub detail: String,
+}
+
+impl Compared {
+    /// The window as a [`JoinedRow`].
+    pub fn joined(&self) -> JoinedRow {
+        let m = self.result.row();
+        let t = self.truth_omega;
+        let r9 = |x: f64| (x * 1e9).round() / 1e9;
+        JoinedRow {
+            sphere: m.sphere,
+            truth_sphere: self.truth_sphere,
+            frame_start: m.frame_start,
+            frame_end: m.frame_end,
+            frame_mid: m.frame_mid,
+            time_mid_s: m.time_mid_s,
+            omega_x: m.omega_x,
+            omega_y: m.omega_y,
+            omega_z: m.omega_z,
+            omega_rad_s: m.omega_rad_s,
+            omega_rpm: m.omega_rpm,
+            truth_omega_x: t.map(|w| r9(w.x)),
+            truth_omega_y: t.map(|w| r9(w.y)),
+            truth_omega_z: t.map(|w| r9(w.z)),
+            truth_omega_rad_s: t.map(|w| r9(w.length())),
+            truth_omega_rpm: t.map(|w| r9(w.length() * 60.0 / std::f64::consts::TAU)),
+            omega_err: self.speed_error.map(r9),
+            axis_err_deg: self.axis_error.map(|a| r9(a.to_degrees())),
+            status: m.status,
+            detail: m.detail,
+        }
+    }
+}
+
 /// Renders `scene`, measures it with `opts`, and compares every window.
 /// `progress(done, total)` is called after each frame.
 ///
