@@ -19,7 +19,8 @@ use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, W
 
 use super::{LayoutArgs, MethodArgs, TimingArgs, exit, fail, options, parse_markers, progress_bar};
 
-/// Runs `measure`.
+/// Runs `measure` (the parsed command line, passed on as it came).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     frames: &[PathBuf],
     fps: f64,
