@@ -404,7 +404,7 @@ fn known_layout_measures_fast_spin_and_orientation() {
         o.layout = Some(layout.shared());
         // A top speed 1.3 x the truth: the next alias (360 - deg per frame)
         // lies above it for both speeds.
-        o.max_speed_rad_s = Some(1.3 * deg.to_radians() * 400.0);
+        o.max_speed_rad_s = Some(1.3 * f64::to_radians(*deg) * 400.0);
         let renderer = spinbench::Renderer::new(&s);
         let mut m = spinbench::Measurer::new(o).unwrap();
         let mut results = Vec::new();
