@@ -74,8 +74,100 @@ pub const TRUTH_HEADER: &str = "frame,sphere,time_s,mid_exposure_s,center_x_px,c
 /// Header of `stickers.csv`.
 pub const STICKER_HEADER: &str = "frame,sphere,sticker,group,dir_x,dir_y,dir_z,visible_fraction,centroid_x_px,centroid_y_px,center_x_px,center_y_px";
 
-fn opt(x: Option<f64>) -> String {
-    x.map(|v| format!("{v:.6}")).unwrap_or_default()
+/// One `truth.csv` row (one struct, one header: [`TRUTH_HEADER`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TruthRow {
+    /// Frame number.
+    pub frame: u32,
+    /// Scene sphere.
+    pub sphere: usize,
+    /// The frame's time, frame / fps, s.
+    pub time_s: f64,
+    /// When the values hold: the middle of the exposure, s.
+    pub mid_exposure_s: f64,
+    /// Outline centre, px.
+    pub center_x_px: Option<f64>,
+    /// ″
+    pub center_y_px: Option<f64>,
+    /// Equal-area radius of the outline, px.
+    pub radius_px: Option<f64>,
+    /// ω, rad/s, camera frame.
+    pub omega_x: f64,
+    /// ″
+    pub omega_y: f64,
+    /// ″
+    pub omega_z: f64,
+    /// |ω|, rad/s.
+    pub omega_rad_s: f64,
+    /// `camera_from_body`, scalar first.
+    pub qw: f64,
+    /// ″
+    pub qx: f64,
+    /// ″
+    pub qy: f64,
+    /// ″
+    pub qz: f64,
+    /// Centre, camera frame, mm.
+    pub center_x_mm: f64,
+    /// ″
+    pub center_y_mm: f64,
+    /// ″
+    pub center_z_mm: f64,
+    /// Projection of the centre point, px.
+    pub proj_center_x_px: Option<f64>,
+    /// ″
+    pub proj_center_y_px: Option<f64>,
+    /// Outline semi-axes, px, and the major axis's angle, degrees.
+    pub ellipse_a_px: Option<f64>,
+    /// ″
+    pub ellipse_b_px: Option<f64>,
+    /// ″
+    pub ellipse_angle_deg: Option<f64>,
+}
+
+/// One `stickers.csv` row ([`STICKER_HEADER`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StickerRow {
+    /// Frame number.
+    pub frame: u32,
+    /// Scene sphere.
+    pub sphere: usize,
+    /// Sticker on that sphere.
+    pub sticker: usize,
+    /// Its `[[spheres.stickers]]` group.
+    pub group: usize,
+    /// Direction of its centre, camera frame.
+    pub dir_x: f64,
+    /// ″
+    pub dir_y: f64,
+    /// ″
+    pub dir_z: f64,
+    /// Share of its area visible, 0–1.
+    pub visible_fraction: f64,
+    /// Centroid of its visible image, px.
+    pub centroid_x_px: Option<f64>,
+    /// ″
+    pub centroid_y_px: Option<f64>,
+    /// Projection of its centre when visible, px.
+    pub center_x_px: Option<f64>,
+    /// ″
+    pub center_y_px: Option<f64>,
+}
+
+fn round(x: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    (x * k).round() / k
+}
+
+/// A row of a serde struct as one CSV line (no newline).
+fn line<T: serde::Serialize>(row: &T) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    let _ = w.serialize(row);
+    String::from_utf8_lossy(&w.into_inner().unwrap_or_default())
+        .trim_end()
+        .to_string()
 }
 
 impl SphereTruth {
@@ -84,57 +176,67 @@ impl SphereTruth {
         self.outline.map(|o| o.equivalent_radius())
     }
 
-    /// One `truth.csv` row (no newline).
-    pub fn csv_row(&self) -> String {
+    /// The `truth.csv` row.
+    pub fn row(&self) -> TruthRow {
         let o = self.outline;
         let q = self.camera_from_body;
-        format!(
-            "{},{},{:.9},{:.9},{},{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{},{},{},{},{}",
-            self.frame,
-            self.sphere,
-            self.frame_time_s,
-            self.time_s,
-            opt(o.map(|o| o.center.x)),
-            opt(o.map(|o| o.center.y)),
-            opt(self.radius_px()),
-            self.omega.x,
-            self.omega.y,
-            self.omega.z,
-            self.omega.length(),
-            q.w,
-            q.x,
-            q.y,
-            q.z,
-            self.center_mm.x,
-            self.center_mm.y,
-            self.center_mm.z,
-            opt(self.projected_center_px.map(|p| p.x)),
-            opt(self.projected_center_px.map(|p| p.y)),
-            opt(o.map(|o| o.semi_major)),
-            opt(o.map(|o| o.semi_minor)),
-            opt(o.map(|o| o.angle.to_degrees())),
-        )
+        let (r6, r9) = (|x: f64| round(x, 6), |x: f64| round(x, 9));
+        TruthRow {
+            frame: self.frame,
+            sphere: self.sphere,
+            time_s: r9(self.frame_time_s),
+            mid_exposure_s: r9(self.time_s),
+            center_x_px: o.map(|o| r6(o.center.x)),
+            center_y_px: o.map(|o| r6(o.center.y)),
+            radius_px: self.radius_px().map(r6),
+            omega_x: r9(self.omega.x),
+            omega_y: r9(self.omega.y),
+            omega_z: r9(self.omega.z),
+            omega_rad_s: r9(self.omega.length()),
+            qw: r9(q.w),
+            qx: r9(q.x),
+            qy: r9(q.y),
+            qz: r9(q.z),
+            center_x_mm: r6(self.center_mm.x),
+            center_y_mm: r6(self.center_mm.y),
+            center_z_mm: r6(self.center_mm.z),
+            proj_center_x_px: self.projected_center_px.map(|p| r6(p.x)),
+            proj_center_y_px: self.projected_center_px.map(|p| r6(p.y)),
+            ellipse_a_px: o.map(|o| r6(o.semi_major)),
+            ellipse_b_px: o.map(|o| r6(o.semi_minor)),
+            ellipse_angle_deg: o.map(|o| r6(o.angle.to_degrees())),
+        }
+    }
+
+    /// One `truth.csv` line (no newline).
+    pub fn csv_row(&self) -> String {
+        line(&self.row())
     }
 }
 
 impl StickerTruth {
-    /// One `stickers.csv` row (no newline).
+    /// The `stickers.csv` row.
+    pub fn row(&self) -> StickerRow {
+        let r6 = |x: f64| round(x, 6);
+        StickerRow {
+            frame: self.frame,
+            sphere: self.sphere,
+            sticker: self.sticker,
+            group: self.group,
+            dir_x: round(self.direction.x, 9),
+            dir_y: round(self.direction.y, 9),
+            dir_z: round(self.direction.z, 9),
+            visible_fraction: round(self.visible_fraction, 4),
+            centroid_x_px: self.centroid_px.map(|p| r6(p.x)),
+            centroid_y_px: self.centroid_px.map(|p| r6(p.y)),
+            center_x_px: self.center_px.map(|p| r6(p.x)),
+            center_y_px: self.center_px.map(|p| r6(p.y)),
+        }
+    }
+
+    /// One `stickers.csv` line (no newline).
     pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{},{},{:.9},{:.9},{:.9},{:.4},{},{},{},{}",
-            self.frame,
-            self.sphere,
-            self.sticker,
-            self.group,
-            self.direction.x,
-            self.direction.y,
-            self.direction.z,
-            self.visible_fraction,
-            opt(self.centroid_px.map(|p| p.x)),
-            opt(self.centroid_px.map(|p| p.y)),
-            opt(self.center_px.map(|p| p.x)),
-            opt(self.center_px.map(|p| p.y)),
-        )
+        line(&self.row())
     }
 }
 
@@ -259,4 +361,53 @@ pub fn frame_truth(
         }
     }
     (spheres, stickers)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn headers_are_the_row_structs() {
+        let header = |row: &dyn Fn(&mut csv::Writer<Vec<u8>>)| {
+            let mut w = csv::Writer::from_writer(Vec::new());
+            row(&mut w);
+            String::from_utf8(w.into_inner().unwrap())
+                .unwrap()
+                .lines()
+                .next()
+                .unwrap()
+                .to_string()
+        };
+        let t = SphereTruth {
+            frame: 3,
+            sphere: 0,
+            time_s: 0.0035,
+            frame_time_s: 0.003,
+            outline: None,
+            center_mm: DVec3::ZERO,
+            projected_center_px: None,
+            omega: DVec3::Z,
+            camera_from_body: DQuat::IDENTITY,
+        };
+        assert_eq!(header(&|w| w.serialize(t.row()).unwrap()), TRUTH_HEADER);
+        // Integers stay integers; missing values are empty.
+        assert!(
+            t.csv_row()
+                .starts_with("3,0,0.003,0.0035,,,,0.0,0.0,1.0,1.0,1.0,"),
+            "{}",
+            t.csv_row()
+        );
+        let k = StickerTruth {
+            frame: 3,
+            sphere: 0,
+            sticker: 2,
+            group: 0,
+            direction: DVec3::X,
+            visible_fraction: 0.5,
+            centroid_px: None,
+            center_px: None,
+        };
+        assert_eq!(header(&|w| w.serialize(k.row()).unwrap()), STICKER_HEADER);
+    }
 }

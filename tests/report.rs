@@ -41,8 +41,8 @@ fn correct_in_trials(
         col("method"),
         col("windows"),
         col("ok"),
-        col("speed_error"),
-        col("axis_error_deg"),
+        col("omega_err"),
+        col("axis_err_deg"),
     );
     let (mut n, mut c) = (0, 0);
     for row in r.records() {
@@ -115,16 +115,22 @@ fn summary_numbers_are_the_sweeps_own() {
     assert!(sum.region.is_none() || stated.pool.rate(stated.pool.wrong) <= MAX_WRONG);
     match &sum.region {
         Some(r) => assert!(r.pool.rate(r.pool.correct) >= TARGET),
-        // No region: then no single cell meets the target either.
+        // No region: then no single rig (one value of every choosable
+        // axis, the axis angles pooled, as regions pool them) meets it.
         None => {
-            for r in rows
-                .iter()
-                .filter(|r| r.method == sum.method && r.trials > 0)
-            {
-                let p = Pool::of([r]);
+            let mine: Vec<_> = rows.iter().filter(|r| r.method == sum.method).collect();
+            for r in &mine {
+                let p = Pool::of(mine.iter().copied().filter(|x| {
+                    x.deg_per_frame == r.deg_per_frame
+                        && x.sticker_count == r.sticker_count
+                        && x.sticker_size == r.sticker_size
+                        && x.radius_px == r.radius_px
+                        && x.noise_dn == r.noise_dn
+                        && x.window == r.window
+                }));
                 assert!(
                     p.rate(p.correct) < TARGET || p.rate(p.wrong) > MAX_WRONG,
-                    "cell {} meets the target but no region was named",
+                    "the rig of cell {} meets the target but no region was named",
                     r.cell
                 );
             }

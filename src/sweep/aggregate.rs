@@ -18,32 +18,6 @@ pub const FAILURES: [&str; 9] = [
     "layout_unmatched",
 ];
 
-/// Header of `trials.csv` after the cell columns (the look's columns last).
-pub fn trial_columns() -> String {
-    format!(
-        "trial,seed,method,windows,ok,speed_error,axis_error_deg,stickers_used,failure,{}",
-        super::look::LOOK_COLUMNS
-    )
-}
-
-/// `trials.csv` columns of one outcome (after the cell's).
-pub fn trial_csv(o: &Outcome) -> String {
-    let f = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
-    format!(
-        "{},{},{},{},{},{},{},{},{},{}",
-        o.trial,
-        o.seed,
-        o.method.name(),
-        o.windows,
-        o.ok,
-        f(o.speed_error),
-        f(o.axis_error_deg),
-        f(o.stickers_used),
-        o.failure.unwrap_or(""),
-        o.look.csv()
-    )
-}
-
 /// A trial succeeds when most of its windows gave ω.
 pub fn trial_ok(o: &Outcome) -> bool {
     o.windows > 0 && 2 * o.ok >= o.windows

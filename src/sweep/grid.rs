@@ -214,28 +214,6 @@ pub struct Cell {
     pub window: usize,
 }
 
-/// CSV columns describing a cell.
-pub const CELL_COLUMNS: &str = "cell,polar_deg,azimuth_deg,deg_per_frame,omega_rad_s,sticker_count,sticker_size,noise_dn,radius_px,window";
-
-impl Cell {
-    /// The cell's columns (see [`CELL_COLUMNS`]); `fps` converts speed to rad/s.
-    pub fn csv(&self, fps: f64) -> String {
-        format!(
-            "{},{},{},{},{:.6},{},{},{},{},{}",
-            self.index,
-            self.polar_deg,
-            self.azimuth_deg,
-            self.deg_per_frame,
-            self.deg_per_frame.to_radians() * fps,
-            self.sticker_count,
-            self.sticker_size,
-            self.noise_dn,
-            self.radius_px,
-            self.window
-        )
-    }
-}
-
 impl SweepConfig {
     /// Parses a config.
     ///

@@ -101,9 +101,6 @@ pub struct Look {
     pub bump_deg: f64,
 }
 
-/// Columns of a look in `trials.csv`.
-pub const LOOK_COLUMNS: &str = "mark,mark_r,mark_g,mark_b,sphere_r,sphere_g,sphere_b,light_tilt_deg,ambient,background,wall,velocity_px,exposure_share,bump_deg";
-
 impl Look {
     /// The fixed world: green stickers on a white ball, lit from the
     /// camera, dark plain background, no motion.
@@ -199,28 +196,6 @@ impl Look {
             exposure_share: if blurred { exposure_share } else { 0.0 },
             bump_deg,
         }
-    }
-
-    /// The look's columns (see [`LOOK_COLUMNS`]).
-    pub fn csv(&self) -> String {
-        let tilt = self.light[2].clamp(-1.0, 1.0).acos().to_degrees();
-        format!(
-            "{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3},{:.3},{},{:.3},{:.3},{:.2}",
-            self.mark,
-            self.mark_rgb[0],
-            self.mark_rgb[1],
-            self.mark_rgb[2],
-            self.sphere_rgb[0],
-            self.sphere_rgb[1],
-            self.sphere_rgb[2],
-            tilt,
-            self.ambient,
-            self.background,
-            self.wall as u8,
-            (self.velocity_px[0].powi(2) + self.velocity_px[1].powi(2)).sqrt(),
-            self.exposure_share,
-            self.bump_deg
-        )
     }
 }
 

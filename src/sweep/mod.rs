@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use grid::{CELL_COLUMNS, SweepConfig};
+use grid::SweepConfig;
 
 /// The embedded quick sweep (seconds): a small grid that still shows the
 /// physics the bench is for.
@@ -104,7 +104,7 @@ pub fn run_sweep(
     let cells_path = dir.join("cells.csv");
     let trials_path = dir.join("trials.csv");
     let cells_header = table::header();
-    let trials_header = format!("{CELL_COLUMNS},{}", aggregate::trial_columns());
+    let trials_header = table::trial_header();
     let done = done_cells(&cells_path, &cells_header);
     // Resume only the same sweep: cells of another config (other radii,
     // say) would be mixed into this one's files under the same indices.
@@ -158,13 +158,14 @@ pub fn run_sweep(
             .par_iter()
             .flat_map_iter(|g| run::run_group(cfg, g))
             .collect();
-        let mut trials_text = String::new();
+        let mut trial_rows = Vec::new();
         let mut rows = Vec::new();
         for (cell, outcomes) in &results {
-            let cols = cell.csv(cfg.fps);
-            for o in outcomes {
-                trials_text.push_str(&format!("{cols},{}\n", aggregate::trial_csv(o)));
-            }
+            trial_rows.extend(
+                outcomes
+                    .iter()
+                    .map(|o| table::TrialRow::of(cell, cfg.fps, o)),
+            );
             for &m in &methods {
                 let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
                 rows.push(aggregate::cell_metrics(
@@ -177,6 +178,7 @@ pub fn run_sweep(
             }
         }
         let cells_text = table::rows_text(&rows);
+        let trials_text = table::lines(&trial_rows);
         // Trials first: a cell counts as done only once its trials are on disk.
         trials_file
             .write_all(trials_text.as_bytes())

@@ -141,7 +141,9 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
         return out;
     };
     for trial in 0..cfg.trials {
-        let seed = sub_seed(cfg.seed, ((first.scene as u64) << 20) | trial as u64);
+        // 53 bits: a spreadsheet keeps the seed exact (a double's mantissa).
+        let seed =
+            sub_seed(cfg.seed, ((first.scene as u64) << 20) | trial as u64) & ((1 << 53) - 1);
         let look = Look::draw(&cfg.look, seed);
         let scene = match trial_scene_with(cfg, first, seed, &look) {
             Ok(s) => s,

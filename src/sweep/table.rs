@@ -171,30 +171,129 @@ impl CellRow {
     }
 }
 
-/// Six decimals, as the table shows them (keeps files stable).
-pub fn round6(x: f64) -> f64 {
-    (x * 1e6).round() / 1e6
+/// One row of `trials.csv`: a trial of a cell with one method, and the
+/// look it was drawn in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialRow {
+    /// Cell index.
+    pub cell: usize,
+    /// Rotation axis angle from the optical axis, degrees.
+    pub polar_deg: f64,
+    /// Axis azimuth, degrees.
+    pub azimuth_deg: f64,
+    /// Speed, degrees per frame.
+    pub deg_per_frame: f64,
+    /// Speed, rad/s.
+    pub omega_rad_s: f64,
+    /// Speed, rpm.
+    pub omega_rpm: f64,
+    /// Stickers per sphere.
+    pub sticker_count: u32,
+    /// Sticker diameter / sphere diameter.
+    pub sticker_size: f64,
+    /// Read noise σ, 8-bit DN.
+    pub noise_dn: f64,
+    /// Sphere radius, px.
+    pub radius_px: f64,
+    /// Window, frames.
+    pub window: usize,
+    /// Trial number in the cell.
+    pub trial: u32,
+    /// The trial's seed (below 2^53, so that spreadsheets keep it exact).
+    pub seed: u64,
+    /// Method.
+    pub method: String,
+    /// Windows measured.
+    pub windows: usize,
+    /// Windows that gave ω.
+    pub ok: usize,
+    /// Median signed relative |ω| error of those windows.
+    pub omega_err: Option<f64>,
+    /// Median axis error, degrees.
+    pub axis_err_deg: Option<f64>,
+    /// Mean stickers used.
+    pub stickers_used: Option<f64>,
+    /// The commonest failure of the failed windows (empty: none).
+    pub failure: String,
+    /// `color`, `dark` or `bright`.
+    pub mark: String,
+    /// Mark colour, linear RGB 0–1.
+    pub mark_r: f64,
+    /// ″
+    pub mark_g: f64,
+    /// ″
+    pub mark_b: f64,
+    /// Ball colour, linear RGB 0–1.
+    pub sphere_r: f64,
+    /// ″
+    pub sphere_g: f64,
+    /// ″
+    pub sphere_b: f64,
+    /// Light direction from the view, degrees.
+    pub light_tilt_deg: f64,
+    /// Ambient share of the light.
+    pub ambient: f64,
+    /// Background level.
+    pub background: f64,
+    /// A grainy wall behind the ball (1) or not (0).
+    pub wall: u8,
+    /// Translation, px per frame.
+    pub velocity_px: f64,
+    /// Exposure, share of the frame period.
+    pub exposure_share: f64,
+    /// Rms normal tilt of the ball's bumps, degrees.
+    pub bump_deg: f64,
 }
 
-/// The header line of `cells.csv`.
-pub fn header() -> String {
+impl TrialRow {
+    /// The row of outcome `o` in `cell`.
+    pub fn of(cell: &Cell, fps: f64, o: &super::run::Outcome) -> TrialRow {
+        let c = CellRow::of_cell(cell, fps, o.method.name());
+        let l = &o.look;
+        let r3 = |x: f64| (x * 1e3).round() / 1e3;
+        TrialRow {
+            cell: c.cell,
+            polar_deg: c.polar_deg,
+            azimuth_deg: c.azimuth_deg,
+            deg_per_frame: c.deg_per_frame,
+            omega_rad_s: c.omega_rad_s,
+            omega_rpm: c.omega_rpm,
+            sticker_count: c.sticker_count,
+            sticker_size: c.sticker_size,
+            noise_dn: c.noise_dn,
+            radius_px: c.radius_px,
+            window: c.window,
+            trial: o.trial,
+            seed: o.seed,
+            method: c.method,
+            windows: o.windows,
+            ok: o.ok,
+            omega_err: o.speed_error.map(round6),
+            axis_err_deg: o.axis_error_deg.map(round6),
+            stickers_used: o.stickers_used.map(round6),
+            failure: o.failure.unwrap_or("").to_string(),
+            mark: l.mark.to_string(),
+            mark_r: r3(l.mark_rgb[0]),
+            mark_g: r3(l.mark_rgb[1]),
+            mark_b: r3(l.mark_rgb[2]),
+            sphere_r: r3(l.sphere_rgb[0]),
+            sphere_g: r3(l.sphere_rgb[1]),
+            sphere_b: r3(l.sphere_rgb[2]),
+            light_tilt_deg: (l.light[2].clamp(-1.0, 1.0).acos().to_degrees() * 10.0).round() / 10.0,
+            ambient: r3(l.ambient),
+            background: r3(l.background),
+            wall: l.wall as u8,
+            velocity_px: r3(l.velocity_px[0].hypot(l.velocity_px[1])),
+            exposure_share: r3(l.exposure_share),
+            bump_deg: (l.bump_deg * 100.0).round() / 100.0,
+        }
+    }
+}
+
+/// The header line of a serde struct's CSV (from one serialised row).
+fn header_of<T: Serialize>(row: &T) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.serialize(CellRow::of_cell(
-        &Cell {
-            index: 0,
-            scene: 0,
-            polar_deg: 0.0,
-            azimuth_deg: 0.0,
-            deg_per_frame: 0.0,
-            sticker_count: 0,
-            sticker_size: 0.0,
-            noise_dn: 0.0,
-            radius_px: 0.0,
-            window: 0,
-        },
-        1.0,
-        "",
-    ));
+    let _ = w.serialize(row);
     let bytes = w.into_inner().unwrap_or_default();
     String::from_utf8_lossy(&bytes)
         .lines()
@@ -203,8 +302,8 @@ pub fn header() -> String {
         .to_string()
 }
 
-/// Rows as CSV lines without the header (for appending).
-pub fn rows_text(rows: &[CellRow]) -> String {
+/// Rows of any table as CSV lines without the header (for appending).
+pub fn lines<T: Serialize>(rows: &[T]) -> String {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
@@ -212,6 +311,54 @@ pub fn rows_text(rows: &[CellRow]) -> String {
         let _ = w.serialize(r);
     }
     String::from_utf8_lossy(&w.into_inner().unwrap_or_default()).into_owned()
+}
+
+/// The header line of `trials.csv`.
+pub fn trial_header() -> String {
+    let o = super::run::Outcome {
+        cell: 0,
+        trial: 0,
+        seed: 0,
+        method: crate::measure::Method::Auto,
+        windows: 0,
+        ok: 0,
+        speed_error: None,
+        axis_error_deg: None,
+        stickers_used: None,
+        failure: None,
+        look: super::look::Look::fixed(),
+    };
+    header_of(&TrialRow::of(&blank_cell(), 1.0, &o))
+}
+
+fn blank_cell() -> Cell {
+    Cell {
+        index: 0,
+        scene: 0,
+        polar_deg: 0.0,
+        azimuth_deg: 0.0,
+        deg_per_frame: 0.0,
+        sticker_count: 0,
+        sticker_size: 0.0,
+        noise_dn: 0.0,
+        radius_px: 0.0,
+        window: 0,
+    }
+}
+
+/// Six decimals, as the table shows them (keeps files stable).
+pub fn round6(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
+
+/// The header line of `cells.csv`.
+pub fn header() -> String {
+    header_of(&CellRow::of_cell(&blank_cell(), 1.0, ""))
+}
+
+/// Rows as CSV lines without the header (for appending).
+pub fn rows_text(rows: &[CellRow]) -> String {
+    lines(rows)
 }
 
 /// Parses `cells.csv`.
