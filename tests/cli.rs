@@ -480,3 +480,23 @@ fn verify_joins_truth_by_position_on_the_avalanche_wall() {
         );
     }
 }
+
+#[test]
+fn layout_designs_an_unambiguous_layout_and_checks_it() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("layout.csv");
+    let (code, err) = run(&["layout", "--design", "10", "--out", file.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let layout =
+        spinbench::measure::layout::Layout::from_csv(&std::fs::read_to_string(&file).unwrap())
+            .unwrap();
+    assert_eq!(layout.dirs.len(), 10);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .args(["layout", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("no symmetry"), "{text}");
+    let (code, _) = run(&["layout", "--design", "2"]);
+    assert_eq!(code, Some(2));
+}

@@ -14,6 +14,7 @@ use spinbench::measure::stickers::ColorRule;
 use spinbench::measure::{MeasureOptions, Method};
 use spinbench::scene::Scene;
 
+mod layout;
 mod measure;
 mod render;
 mod sweep;
@@ -214,6 +215,21 @@ pub enum Command {
         trials: u32,
         #[command(flatten)]
         look: LookArgs,
+    },
+    /// Check a marker layout for symmetries (views that fit more than one
+    /// orientation), or design one without them, with a placement guide.
+    Layout {
+        /// A layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
+        file: Option<PathBuf>,
+        /// Design a layout of N markers instead.
+        #[arg(long, value_name = "N", conflicts_with = "file")]
+        design: Option<usize>,
+        /// Seed of the design.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where to write the designed layout (CSV).
+        #[arg(long, requires = "design")]
+        out: Option<PathBuf>,
     },
     /// Join the folders of sweep shards into one.
     Merge {
@@ -463,5 +479,11 @@ pub fn run() -> ExitCode {
             &look,
         ),
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
+        Command::Layout {
+            file,
+            design,
+            seed,
+            out,
+        } => layout::run(&file, design, seed, &out),
     }
 }

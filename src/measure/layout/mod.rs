@@ -12,6 +12,7 @@
 
 pub mod orient;
 pub mod spin;
+pub mod symmetry;
 
 use std::sync::Arc;
 

@@ -210,7 +210,7 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::measure::layout::LayoutMarker;
     use rand::{Rng, SeedableRng};
