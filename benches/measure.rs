@@ -186,7 +186,7 @@ fn read_png(c: &mut Criterion) {
 /// view (a 40-marker layout; target <= 0.5 ms).
 fn orient(c: &mut Criterion) {
     use glam::{DQuat, DVec3};
-    use spinbench::measure::layout::{Layout, LayoutMarker, orient};
+    use spinbench::measure::layout::{Layout, orient};
     // A golden-angle spiral of 40 directions, jittered: no symmetry.
     let dirs: Vec<DVec3> = (0..40)
         .map(|i| {
@@ -196,20 +196,7 @@ fn orient(c: &mut Criterion) {
             DVec3::new(r * phi.cos(), r * phi.sin(), z)
         })
         .collect();
-    let layout = Layout::new(
-        dirs.iter()
-            .enumerate()
-            .map(|(i, d)| LayoutMarker {
-                marker: i,
-                x: d.x,
-                y: d.y,
-                z: d.z,
-                diameter_deg: None,
-                color: None,
-            })
-            .collect(),
-    )
-    .unwrap();
+    let layout = Layout::from_dirs(&dirs).unwrap();
     let q = DQuat::from_scaled_axis(DVec3::new(0.4, -1.1, 0.7));
     let mut seen: Vec<DVec3> = layout.dirs.iter().map(|l| q * *l).collect();
     seen.sort_by(|a, b| b.z.total_cmp(&a.z));

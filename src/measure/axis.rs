@@ -321,6 +321,41 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
 /// the stickers seen at both.
 type Step = (f64, f64, Vec<(DVec3, DVec3)>);
 
+/// Kabsch: the rotation `R` minimising Σ |R a − b|² over the pairs
+/// `(a, b)`, and the singular values of their cross-covariance (largest
+/// first; a small second one means the pairs do not fix a rotation).
+pub fn kabsch(pairs: &[(DVec3, DVec3)]) -> Option<(glam::DMat3, [f64; 3])> {
+    let mut h = Matrix3::zeros();
+    for (a, b) in pairs {
+        h += Vector3::new(a.x, a.y, a.z) * Vector3::new(b.x, b.y, b.z).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let v = vt.transpose();
+    let d = (v * u.transpose()).determinant().signum();
+    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    let mut sv = [
+        svd.singular_values[0],
+        svd.singular_values[1],
+        svd.singular_values[2],
+    ];
+    sv.sort_by(|a, b| b.total_cmp(a));
+    Some((
+        glam::DMat3::from_cols_array(&[
+            r[(0, 0)],
+            r[(1, 0)],
+            r[(2, 0)],
+            r[(0, 1)],
+            r[(1, 1)],
+            r[(2, 1)],
+            r[(0, 2)],
+            r[(1, 2)],
+            r[(2, 2)],
+        ]),
+        sv,
+    ))
+}
+
 /// Angular velocity (rad/s) from rigid rotations between consecutive frames,
 /// and the RMS misfit of the rotated directions (rad).
 ///
@@ -357,33 +392,14 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
             continue;
         }
         // Kabsch: H = Σ a bᵀ; R = V diag(1, 1, det) Uᵀ maps a → b.
-        let mut h = Matrix3::zeros();
-        for (a, b) in pairs {
-            h += Vector3::new(a.x, a.y, a.z) * Vector3::new(b.x, b.y, b.z).transpose();
-        }
-        let svd = h.svd(true, true);
-        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        let Some((m, sv)) = kabsch(pairs) else {
             degenerate = true;
             continue;
         };
-        if svd.singular_values[1] < RANK_TOL * svd.singular_values[0] {
+        if sv[1] < RANK_TOL * sv[0] {
             degenerate = true;
             continue;
         }
-        let v = vt.transpose();
-        let d = (v * u.transpose()).determinant().signum();
-        let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-        let m = glam::DMat3::from_cols_array(&[
-            r[(0, 0)],
-            r[(1, 0)],
-            r[(2, 0)],
-            r[(0, 1)],
-            r[(1, 1)],
-            r[(2, 1)],
-            r[(0, 2)],
-            r[(1, 2)],
-            r[(2, 2)],
-        ]);
         let q = glam::DQuat::from_mat3(&m).normalize();
         let (axis, angle) = q.to_axis_angle();
         sum_rotvec += axis * angle;

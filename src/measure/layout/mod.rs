@@ -89,6 +89,27 @@ impl Layout {
         })
     }
 
+    /// A layout of bare directions (markers numbered in order, no size or
+    /// colour).
+    ///
+    /// # Errors
+    /// See [`Layout::new`].
+    pub fn from_dirs(dirs: &[DVec3]) -> Result<Layout, String> {
+        Layout::new(
+            dirs.iter()
+                .enumerate()
+                .map(|(i, d)| LayoutMarker {
+                    marker: i,
+                    x: d.x,
+                    y: d.y,
+                    z: d.z,
+                    diameter_deg: None,
+                    color: None,
+                })
+                .collect(),
+        )
+    }
+
     /// Reads a layout CSV.
     ///
     /// # Errors

@@ -35,7 +35,7 @@ pub fn tolerance(layout: &Layout) -> f64 {
 
 /// The rotation taking `(a, b)` (body) onto the directions of `(p, q)`
 /// (camera): `a` exactly onto `p`, the plane of `a, b` onto that of `p, q`.
-fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3> {
+pub(super) fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3> {
     let basis = |u: DVec3, v: DVec3| -> Option<DMat3> {
         let n = u.cross(v);
         (n.length() > 1e-6).then(|| {
@@ -68,30 +68,6 @@ fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<(usiz
     let mut used = vec![false; layout.len()];
     cands.retain(|&(_, i, _)| !std::mem::replace(&mut used[i], true));
     cands
-}
-
-/// Kabsch: the rotation minimising Σ |R l_i − s_i|² over matched pairs.
-fn kabsch(pairs: &[(DVec3, DVec3)]) -> Option<DMat3> {
-    let mut h = nalgebra::Matrix3::<f64>::zeros();
-    for (l, s) in pairs {
-        h += nalgebra::Vector3::new(s.x, s.y, s.z)
-            * nalgebra::Vector3::new(l.x, l.y, l.z).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let d = (u * vt).determinant().signum();
-    let r = u * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * vt;
-    Some(DMat3::from_cols_array(&[
-        r[(0, 0)],
-        r[(1, 0)],
-        r[(2, 0)],
-        r[(0, 1)],
-        r[(1, 1)],
-        r[(2, 1)],
-        r[(0, 2)],
-        r[(1, 2)],
-        r[(2, 2)],
-    ]))
 }
 
 /// The orientation of a ball whose whole markers are seen along `seen`
@@ -178,7 +154,7 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
             .iter()
             .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
             .collect();
-        rot = kabsch(&pairs)?;
+        rot = crate::measure::axis::kabsch(&pairs)?.0;
         ms = matches(&rot, seen, &layout.dirs, tol);
     }
     let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
@@ -212,7 +188,6 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::measure::layout::LayoutMarker;
     use rand::{Rng, SeedableRng};
 
     pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
@@ -228,20 +203,7 @@ pub(crate) mod tests {
                 dirs.push(d);
             }
         }
-        Layout::new(
-            dirs.iter()
-                .enumerate()
-                .map(|(i, d)| LayoutMarker {
-                    marker: i,
-                    x: d.x,
-                    y: d.y,
-                    z: d.z,
-                    diameter_deg: None,
-                    color: None,
-                })
-                .collect(),
-        )
-        .unwrap()
+        Layout::from_dirs(&dirs).unwrap()
     }
 
     #[test]

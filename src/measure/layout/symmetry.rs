@@ -6,11 +6,11 @@
 //! markers makes views ambiguous: orientation is then defined only modulo
 //! it, and mixing branches between frames gives a wrong spin.
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DQuat, DVec3};
 use rand::{Rng, SeedableRng};
 
-use super::orient::tolerance;
-use super::{Layout, LayoutMarker};
+use super::Layout;
+use super::orient::{tolerance, two_vector};
 
 /// A rotation that carries many of a layout's markers onto markers.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,17 +21,6 @@ pub struct Symmetry {
     pub matched: usize,
     /// RMS angle of those, rad.
     pub rms_rad: f64,
-}
-
-fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3> {
-    let basis = |u: DVec3, v: DVec3| -> Option<DMat3> {
-        let n = u.cross(v);
-        (n.length() > 1e-6).then(|| {
-            let n = n.normalize();
-            DMat3::from_cols(u, n, u.cross(n))
-        })
-    };
-    Some(basis(p, q)? * basis(a, b)?.transpose())
 }
 
 /// The rotations other than the identity (at least 5° from it and from
@@ -132,19 +121,7 @@ pub fn design(count: usize, seed: u64, tries: usize) -> Result<Layout, String> {
         if dirs.len() < count {
             continue;
         }
-        let layout = Layout::new(
-            dirs.iter()
-                .enumerate()
-                .map(|(i, d)| LayoutMarker {
-                    marker: i,
-                    x: d.x,
-                    y: d.y,
-                    z: d.z,
-                    diameter_deg: None,
-                    color: None,
-                })
-                .collect(),
-        )?;
+        let layout = Layout::from_dirs(&dirs)?;
         let alias = worst_alias(&layout);
         let sep = layout.min_separation();
         let better = match &best {
@@ -178,20 +155,7 @@ mod tests {
     use crate::measure::layout::orient::tests::random_layout;
 
     fn layout_of(dirs: &[DVec3]) -> Layout {
-        Layout::new(
-            dirs.iter()
-                .enumerate()
-                .map(|(i, d)| LayoutMarker {
-                    marker: i,
-                    x: d.x,
-                    y: d.y,
-                    z: d.z,
-                    diameter_deg: None,
-                    color: None,
-                })
-                .collect(),
-        )
-        .unwrap()
+        Layout::from_dirs(dirs).unwrap()
     }
 
     #[test]
