@@ -71,112 +71,109 @@ fn methods(rows: &[CellRow]) -> Vec<String> {
     m
 }
 
-/// The pooled heatmaps: per sticker count and method, the answered,
-/// correct and confidently-wrong shares, the median |ω| error and the
-/// commonest failure over axis angle × speed, every other dimension
-/// pooled.
-pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
-    use svg::{Heatmap, Key, failure_colour, initials, ramp};
-    let polars = uniq(rows, |r| r.polar_deg);
-    let speeds = uniq(rows, |r| r.deg_per_frame);
-    let rpm_per_deg = summary::summarise_rpm(rows);
-    let mut out = Vec::new();
-    for n in uniq(rows, |r| r.sticker_count) {
-        for m in methods(rows) {
-            let slice =
-                format!("{n} stickers; pooled over sticker size, radius, noise, window and looks");
-            let pick = |p: f64, s: f64| -> summary::Pool {
-                summary::Pool::of(rows.iter().filter(|r| {
-                    r.sticker_count == n
-                        && r.method == m
-                        && r.polar_deg == p
-                        && r.deg_per_frame == s
-                }))
-            };
-            let hover = |p: &summary::Pool| {
-                format!(
-                    "{} trials: {} answered, {} correct, {} confidently wrong",
-                    p.trials, p.answered, p.correct, p.wrong
-                )
-            };
-            let rate = |metric: &'static str,
-                        label: &str,
-                        get: fn(&summary::Pool) -> usize,
-                        high_good: bool| {
-                let title = format!("{m}, {n} stickers: {label}");
-                let key = if high_good {
-                    Key::Ramp("0 %", "100 %", "share of trials")
-                } else {
-                    Key::Ramp("100 %", "0 %", "share of trials (yellow: none)")
-                };
-                let svg = Heatmap {
-                    title: &title,
-                    slice: &slice,
-                    polars: &polars,
-                    speeds: &speeds,
-                    rpm_per_deg,
-                    key,
-                }
-                .svg(|p, s| {
-                    let pool = pick(p, s);
-                    (pool.trials > 0).then(|| {
-                        let x = pool.rate(get(&pool));
-                        (
-                            ramp(if high_good { x } else { 1.0 - x }),
-                            format!("{:.0}%", 100.0 * x),
-                            hover(&pool),
-                        )
-                    })
-                });
-                Figure {
-                    count: n,
-                    method: m.clone(),
-                    metric,
-                    svg,
-                }
-            };
-            out.push(rate(
-                "answered",
-                "answered (most windows gave ω)",
-                |p| p.answered,
-                true,
-            ));
-            out.push(rate(
-                "correct",
-                "correct (answered within the tolerance)",
-                |p| p.correct,
-                true,
-            ));
-            out.push(rate(
-                "wrong",
-                "confidently wrong (ok, off by > 10 % or 10°)",
-                |p| p.wrong,
-                false,
-            ));
-            let title = format!("{m}, {n} stickers: median |ω| error of answered trials");
-            let svg = Heatmap {
-                title: &title,
-                slice: &slice,
-                polars: &polars,
-                speeds: &speeds,
-                rpm_per_deg,
-                key: Key::Ramp(
-                    "10 %",
-                    "0.1 %",
-                    "median |ω| error (cells' medians), log scale",
-                ),
-            }
-            .svg(|p, s| {
-                let rs: Vec<&CellRow> = rows
-                    .iter()
-                    .filter(|r| {
-                        r.sticker_count == n
-                            && r.method == m
-                            && r.polar_deg == p
-                            && r.deg_per_frame == s
-                    })
-                    .collect();
-                let e = median(rs.iter().filter_map(|r| r.omega_err_median).collect())?;
+/// The maps of one sticker count and method: axis angle × speed, every
+/// other dimension pooled.
+struct Panel<'a> {
+    rows: &'a [CellRow],
+    count: u32,
+    method: &'a str,
+    polars: &'a [f64],
+    speeds: &'a [f64],
+    rpm_per_deg: f64,
+}
+
+impl Panel<'_> {
+    /// The rows of one map cell.
+    fn cell(&self, polar: f64, speed: f64) -> Vec<&CellRow> {
+        self.rows
+            .iter()
+            .filter(|r| {
+                r.sticker_count == self.count
+                    && r.method == self.method
+                    && r.polar_deg == polar
+                    && r.deg_per_frame == speed
+            })
+            .collect()
+    }
+
+    fn hover(p: &summary::Pool) -> String {
+        format!(
+            "{} trials: {} answered, {} correct, {} confidently wrong",
+            p.trials, p.answered, p.correct, p.wrong
+        )
+    }
+
+    /// A standalone figure: `label` in the title, `key` under the map,
+    /// `value` per map cell.
+    fn figure(
+        &self,
+        metric: &'static str,
+        label: &str,
+        key: svg::Key,
+        value: impl Fn(&[&CellRow]) -> Option<(String, String, String)>,
+    ) -> Figure {
+        let title = format!("{}, {} stickers: {label}", self.method, self.count);
+        let slice = format!(
+            "{} stickers; pooled over sticker size, radius, noise, window and looks",
+            self.count
+        );
+        let svg = svg::Heatmap {
+            title: &title,
+            slice: &slice,
+            polars: self.polars,
+            speeds: self.speeds,
+            rpm_per_deg: self.rpm_per_deg,
+            key,
+        }
+        .svg(|p, s| {
+            let rows = self.cell(p, s);
+            if rows.is_empty() { None } else { value(&rows) }
+        });
+        Figure {
+            count: self.count,
+            method: self.method.to_string(),
+            metric,
+            svg,
+        }
+    }
+
+    /// A share of the pooled trials (`high_good`: yellow is many).
+    fn rate(
+        &self,
+        metric: &'static str,
+        label: &str,
+        get: fn(&summary::Pool) -> usize,
+        high_good: bool,
+    ) -> Figure {
+        let key = if high_good {
+            svg::Key::Ramp("0 %", "100 %", "share of trials")
+        } else {
+            svg::Key::Ramp("100 %", "0 %", "share of trials (yellow: none)")
+        };
+        self.figure(metric, label, key, |rows| {
+            let pool = summary::Pool::of(rows.iter().copied());
+            let x = pool.rate(get(&pool));
+            Some((
+                svg::ramp(if high_good { x } else { 1.0 - x }),
+                format!("{:.0}%", 100.0 * x),
+                Self::hover(&pool),
+            ))
+        })
+    }
+
+    /// The median of the cells' median |ω| errors, on a log scale.
+    fn error(&self) -> Figure {
+        let key = svg::Key::Ramp(
+            "10 %",
+            "0.1 %",
+            "median |ω| error (cells' medians), log scale",
+        );
+        self.figure(
+            "error",
+            "median |ω| error of answered trials",
+            key,
+            |rows| {
+                let e = median(rows.iter().filter_map(|r| r.omega_err_median).collect())?;
                 // Log scale: 10 % → 0, 0.1 % → 1.
                 let t = (-(e.max(1e-6)).log10() - 1.0) / 2.0;
                 let label = if e >= 1.0 {
@@ -185,70 +182,84 @@ pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
                     format!("{:.1}%", 100.0 * e)
                 };
                 Some((
-                    ramp(t),
+                    svg::ramp(t),
                     label,
-                    hover(&summary::Pool::of(rs.iter().copied())),
+                    Self::hover(&summary::Pool::of(rows.iter().copied())),
                 ))
-            });
-            out.push(Figure {
-                count: n,
-                method: m.clone(),
-                metric: "error",
-                svg,
-            });
-            let title = format!("{m}, {n} stickers: commonest failure");
-            let svg = Heatmap {
-                title: &title,
-                slice: &slice,
+            },
+        )
+    }
+
+    /// The commonest failure of the unanswered trials.
+    fn failure(&self) -> Figure {
+        self.figure("failure", "commonest failure", svg::Key::Failures, |rows| {
+            let names = rows[0].failure_counts();
+            let mut tally = vec![0usize; names.len()];
+            for r in rows {
+                for (k, (_, c)) in r.failure_counts().iter().enumerate() {
+                    tally[k] += c;
+                }
+            }
+            let (k, c) = tally
+                .iter()
+                .enumerate()
+                .max_by_key(|(_, c)| **c)
+                .map(|(k, c)| (k, *c))
+                .unwrap_or((0, 0));
+            let name = if c > 0 { names[k].0 } else { "" };
+            let pool = summary::Pool::of(rows.iter().copied());
+            Some((
+                svg::failure_colour(name).to_string(),
+                svg::initials(name),
+                format!(
+                    "{}; {c} unanswered trials failed as {}",
+                    Self::hover(&pool),
+                    if name.is_empty() { "-" } else { name }
+                ),
+            ))
+        })
+    }
+}
+
+/// The pooled heatmaps: per sticker count and method, the answered,
+/// correct and confidently-wrong shares, the median |ω| error and the
+/// commonest failure over axis angle × speed, every other dimension
+/// pooled.
+pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
+    let polars = uniq(rows, |r| r.polar_deg);
+    let speeds = uniq(rows, |r| r.deg_per_frame);
+    let rpm_per_deg = summary::summarise_rpm(rows);
+    let mut out = Vec::new();
+    for count in uniq(rows, |r| r.sticker_count) {
+        for method in methods(rows) {
+            let panel = Panel {
+                rows,
+                count,
+                method: &method,
                 polars: &polars,
                 speeds: &speeds,
                 rpm_per_deg,
-                key: Key::Failures,
-            }
-            .svg(|p, s| {
-                let rs: Vec<&CellRow> = rows
-                    .iter()
-                    .filter(|r| {
-                        r.sticker_count == n
-                            && r.method == m
-                            && r.polar_deg == p
-                            && r.deg_per_frame == s
-                    })
-                    .collect();
-                if rs.is_empty() {
-                    return None;
-                }
-                let mut tally = [0usize; 9];
-                for r in &rs {
-                    for (k, (_, c)) in r.failure_counts().iter().enumerate() {
-                        tally[k] += c;
-                    }
-                }
-                let names = rs[0].failure_counts();
-                let (k, c) = tally
-                    .iter()
-                    .enumerate()
-                    .max_by_key(|(_, c)| **c)
-                    .map(|(k, c)| (k, *c))
-                    .unwrap_or((0, 0));
-                let name = if c > 0 { names[k].0 } else { "" };
-                let pool = summary::Pool::of(rs.iter().copied());
-                Some((
-                    failure_colour(name).to_string(),
-                    initials(name),
-                    format!(
-                        "{}; {c} unanswered trials failed as {}",
-                        hover(&pool),
-                        if name.is_empty() { "-" } else { name }
-                    ),
-                ))
-            });
-            out.push(Figure {
-                count: n,
-                method: m.clone(),
-                metric: "failure",
-                svg,
-            });
+            };
+            out.push(panel.rate(
+                "answered",
+                "answered (most windows gave ω)",
+                |p| p.answered,
+                true,
+            ));
+            out.push(panel.rate(
+                "correct",
+                "correct (answered within the tolerance)",
+                |p| p.correct,
+                true,
+            ));
+            out.push(panel.rate(
+                "wrong",
+                "confidently wrong (ok, off by > 10 % or 10°)",
+                |p| p.wrong,
+                false,
+            ));
+            out.push(panel.error());
+            out.push(panel.failure());
         }
     }
     out
