@@ -285,6 +285,24 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
                 .then(a.pool.trials.cmp(&b.pool.trials))
         })
         .cloned();
+    let use_where = use_where(rows, &methods);
+    let dangers = dangers(rows, &methods);
+    let stickers = stickers(rows, &boxes);
+    Summary {
+        rpm_per_deg,
+        totals,
+        method,
+        region,
+        best,
+        use_where,
+        dangers,
+        stickers,
+    }
+}
+
+/// For each radius and speed, the method most often correct (wrong at
+/// most [`MAX_WRONG`]).
+fn use_where(rows: &[CellRow], methods: &[String]) -> Vec<(f64, f64, String, Pool)> {
     let mut use_where = Vec::new();
     for radius in uniq(rows, |r| r.radius_px) {
         for speed in uniq(rows, |r| r.deg_per_frame) {
@@ -303,8 +321,14 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
             }
         }
     }
+    use_where
+}
+
+/// Sticker counts and speeds where a method is confidently wrong in 10 %
+/// of trials or more, worst first (at most 6).
+fn dangers(rows: &[CellRow], methods: &[String]) -> Vec<(String, u32, f64, Pool)> {
     let mut dangers = Vec::new();
-    for m in &methods {
+    for m in methods {
         for count in uniq(rows, |r| r.sticker_count) {
             for speed in uniq(rows, |r| r.deg_per_frame) {
                 let p = Pool::of(rows.iter().filter(|r| {
@@ -318,6 +342,13 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
     }
     dangers.sort_by(|a, b| b.3.rate(b.3.wrong).total_cmp(&a.3.rate(a.3.wrong)));
     dangers.truncate(6);
+    dangers
+}
+
+/// For each radius, the region of one sticker count and size where the
+/// boxes' method is most often correct.
+fn stickers(rows: &[CellRow], boxes: &[Region]) -> Vec<Region> {
+    let safe = |r: &&Region| r.pool.rate(r.pool.wrong) <= MAX_WRONG;
     // For each radius, the one sticker count and size with the region
     // (over speed, noise and window) where it is most often correct.
     let mut stickers: Vec<Region> = Vec::new();
@@ -342,16 +373,7 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
             stickers.push(b.clone());
         }
     }
-    Summary {
-        rpm_per_deg,
-        totals,
-        method,
-        region,
-        best,
-        use_where,
-        dangers,
-        stickers,
-    }
+    stickers
 }
 
 fn uniq_names(rows: &[CellRow]) -> Vec<String> {
