@@ -44,7 +44,10 @@ impl std::error::Error for WriteError {}
 
 /// A ball's stickers as a marker layout (body-frame directions, angular
 /// diameters, colours as `R,G,B` 0-255).
-pub fn layout_of(sphere: &crate::scene::Sphere) -> crate::measure::layout::Layout {
+///
+/// # Errors
+/// A message for a ball with fewer than 3 stickers.
+pub fn layout_of(sphere: &crate::scene::Sphere) -> Result<crate::measure::layout::Layout, String> {
     let markers = sphere
         .stickers
         .iter()
@@ -63,7 +66,7 @@ pub fn layout_of(sphere: &crate::scene::Sphere) -> crate::measure::layout::Layou
             )),
         })
         .collect();
-    crate::measure::layout::Layout::new(markers).expect("three or more unit directions")
+    crate::measure::layout::Layout::new(markers)
 }
 
 /// File name of frame `index`: `frame_00000.png`.
@@ -99,12 +102,12 @@ pub fn write_sequence(
     writeln!(truth, "{TRUTH_HEADER}").map_err(io(&truth_path))?;
     writeln!(stickers, "{STICKER_HEADER}").map_err(io(&sticker_path))?;
     // Each ball's marker layout, for `measure --layout`.
+    // (A ball with fewer than 3 stickers has no layout to match.)
     for (i, sphere) in scene.spheres.iter().enumerate() {
-        if sphere.stickers.len() < 3 {
-            continue;
+        if let Ok(layout) = layout_of(sphere) {
+            let p = dir.join(format!("layout_{i}.csv"));
+            std::fs::write(&p, layout.to_csv()).map_err(io(&p))?;
         }
-        let p = dir.join(format!("layout_{i}.csv"));
-        std::fs::write(&p, layout_of(sphere).to_csv()).map_err(io(&p))?;
     }
     let renderer = Renderer::new(scene);
     let total = scene.camera.frames;

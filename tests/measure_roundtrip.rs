@@ -398,7 +398,7 @@ fn known_layout_measures_fast_spin_and_orientation() {
             crate::helpers::ortho(130, 120, 0.5, 400.0, 12),
             20 + 15 * k
         ));
-        let layout: Layout = layout_of(&s.spheres[0]);
+        let layout: Layout = layout_of(&s.spheres[0]).unwrap();
         let mut o = MeasureOptions::new(400.0);
         o.stickers.markers = vec![spinbench::Marker::Dark];
         o.layout = Some(layout.shared());
@@ -483,7 +483,7 @@ proptest::proptest! {
             crate::helpers::ortho(120, 120, 0.5, 500.0, 7)
         ));
         let mut o = MeasureOptions::new(500.0);
-        o.layout = Some(layout_of(&s.spheres[0]).shared());
+        o.layout = Some(layout_of(&s.spheres[0]).unwrap().shared());
         o.max_speed_rad_s = Some(margin * deg.to_radians() * 500.0);
         let renderer = spinbench::Renderer::new(&s);
         let frames: Vec<_> = (0..7).map(|i| renderer.frame(i)).collect();
