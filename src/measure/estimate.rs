@@ -34,8 +34,8 @@ pub(super) fn estimate(
 ) -> Result<Estimate, Failure> {
     sphere_seen(h, o)?;
     markers_seen(h, o)?;
-    if let Some(layout) = &o.layout {
-        return from_layout(h, layout, o, method);
+    if o.layout.is_some() {
+        return from_layout(h, o, method);
     }
     let links = links_unambiguous(h, o)?;
     let surface = tracks(h, false);
@@ -60,17 +60,17 @@ pub(super) fn estimate(
 }
 
 /// With a marker layout (instead of steps 3-7): each frame's orientation
-/// against the layout, then one ω through the orientations, aliases
+/// against the layout (found when the frame was observed), then one ω
+/// through the orientations, aliases
 /// chosen under `o.max_speed_rad_s`.
 fn from_layout(
     h: &VecDeque<FrameObs>,
-    layout: &Layout,
     o: &MeasureOptions,
     method: Method,
 ) -> Result<Estimate, Failure> {
     let oriented: Vec<(f64, Orientation)> = h
         .iter()
-        .filter_map(|f| Some((f.time_s, frame_orientation(f, layout)?)))
+        .filter_map(|f| Some((f.time_s, f.orientation?)))
         .collect();
     // What one step's misfit may be: a frame's orientation scatters by
     // about its markers' RMS misfit, a step between two frames by √2 of

@@ -27,6 +27,9 @@ pub(super) struct FrameObs {
     pub(super) ambiguous: usize,
     /// No marker class has been learned for the sphere yet.
     pub(super) no_markers: bool,
+    /// With a marker layout: the frame's orientation, found once when the
+    /// frame is observed (each window it belongs to reuses it).
+    pub(super) orientation: Option<super::layout::Orientation>,
 }
 
 #[derive(Debug, Clone)]
@@ -440,6 +443,7 @@ impl Measurer {
                 largest_blob: 0,
                 ambiguous: 0,
                 no_markers: false,
+                orientation: None,
                 refused: if circle.is_err() { refused } else { None },
             });
             while s.history.len() > self.opts.window {
@@ -560,6 +564,7 @@ impl Measurer {
         cur.ambiguous = ambiguous;
         if let Some(layout) = &opts.layout {
             let orientation = super::estimate::frame_orientation(cur, layout);
+            cur.orientation = orientation;
             let row = OrientationRow {
                 frame: index,
                 sphere: st.id,
