@@ -500,3 +500,99 @@ fn layout_designs_an_unambiguous_layout_and_checks_it() {
     let (code, _) = run(&["layout", "--design", "2"]);
     assert_eq!(code, Some(2));
 }
+
+/// `layout FRAMES --out`: learn a ball's layout from a slow take, then
+/// `measure --layout` its fast take (120 deg/frame, beyond tracking) with
+/// it; a fast take refuses to teach a layout.
+#[test]
+fn layout_learned_from_slow_frames_measures_a_fast_take() {
+    let d = tempfile::tempdir().unwrap();
+    let take = |deg: f64, frames: u32, name: &str| {
+        let scene = format!(
+            "seed = 71\n[camera]\nkind = \"orthographic\"\nwidth = 130\nheight = 120\nmm_per_px = 0.5\nfps = 400\nframes = {frames}\n\
+             [light]\nambient = 0.3\n[[light.directional]]\ndirection = [-0.3, 0.4, 1]\nintensity = 0.7\n[background]\ncolor = 0.08\n\
+             [[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\nspin = {{ polar_deg = 55, azimuth_deg = 20, deg_per_frame = {deg} }}\n\
+             [spheres.material]\nalbedo = [0.95, 0.55, 0.15]\n[[spheres.stickers]]\ncount = 16\nlayout = \"random\"\ndiameter_mm = 5\ncolor = 0.04\n\
+             [sensor]\nread_noise_dn = 2\n"
+        );
+        let file = d.path().join(format!("{name}.toml"));
+        std::fs::write(&file, scene).unwrap();
+        let dir = d.path().join(name);
+        let (code, err) = run(&[
+            "render",
+            file.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        dir.to_str().unwrap().to_string()
+    };
+    let (slow, fast) = (take(15.0, 30, "slow"), take(120.0, 16, "fast"));
+    let learned = d.path().join("learned.csv");
+    let out = bin()
+        .args([
+            "layout",
+            &slow,
+            "--fps",
+            "400",
+            "--markers",
+            "dark",
+            "--out",
+        ])
+        .arg(&learned)
+        .args(["--truth", &format!("{slow}/layout_0.csv")])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // (Measured: 10 of 16 markers, the rest never whole in view; 0.12 deg.)
+    let rms: f64 = text
+        .split("on known ones, rms ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(rms <= 1.0, "{text}");
+    let out = bin()
+        .args([
+            "measure",
+            &fast,
+            "--fps",
+            "400",
+            "--markers",
+            "dark",
+            "--max-rpm",
+            "10000",
+            "--layout",
+        ])
+        .arg(&learned)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = String::from_utf8_lossy(&out.stdout);
+    let rpm: Vec<f64> = rows
+        .lines()
+        .skip(1)
+        .filter(|l| l.contains(",ok,"))
+        .map(|l| l.split(',').nth(12).unwrap().parse().unwrap())
+        .collect();
+    // Truth: 120 deg/frame at 400 fps = 8000 rpm.
+    assert!(rpm.len() >= 10, "{rows}");
+    assert!(
+        rpm.iter().all(|r| (r / 8000.0 - 1.0).abs() < 0.01),
+        "{rpm:?}"
+    );
+    let (code, err) = run(&["layout", &fast, "--fps", "400", "--markers", "dark"]);
+    assert_eq!(code, Some(4), "{err}");
+    assert!(err.contains("slower frames"), "{err}");
+}

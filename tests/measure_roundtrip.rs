@@ -497,3 +497,143 @@ proptest::proptest! {
         }
     }
 }
+
+/// A ball of `count` hand-glued dark markers spinning at `deg` per frame
+/// (r = 44 px, 400 fps, read noise 2 DN); the markers depend on `seed`
+/// alone, so a slow and a fast take of one ball share them.
+fn marked_ball(seed: u64, count: usize, deg: f64, polar: f64, frames: u32) -> Scene {
+    scene(&format!(
+        "seed = {seed}\n{}[light]\nambient = 0.3\n[[light.directional]]\ndirection = [-0.3, 0.4, 1]\nintensity = 0.7\n\
+         [background]\ncolor = 0.08\n[[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\n\
+         spin = {{ polar_deg = {polar}, azimuth_deg = 20, deg_per_frame = {deg} }}\n[spheres.material]\nalbedo = [0.95, 0.55, 0.15]\n\
+         [[spheres.stickers]]\ncount = {count}\nlayout = \"random\"\ndiameter_mm = 5\ncolor = 0.04\n[sensor]\nread_noise_dn = 2\n",
+        crate::helpers::ortho(130, 120, 0.5, 400.0, frames),
+    ))
+}
+
+/// `layout` with markers closer than `touch` (rad) joined, transitively,
+/// into one at their mean direction.
+fn seen_as_one(
+    layout: &spinbench::measure::layout::Layout,
+    touch: f64,
+) -> spinbench::measure::layout::Layout {
+    let d = &layout.dirs;
+    let mut group: Vec<usize> = (0..d.len()).collect();
+    for i in 0..d.len() {
+        for j in 0..i {
+            if d[i].angle_between(d[j]) < touch {
+                let (gi, gj) = (group[i], group[j]);
+                group.iter_mut().filter(|g| **g == gi).for_each(|g| *g = gj);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for g in 0..d.len() {
+        let sum: DVec3 = (0..d.len()).filter(|&i| group[i] == g).map(|i| d[i]).sum();
+        if sum.length() > 0.0 {
+            out.push(sum.normalize());
+        }
+    }
+    spinbench::measure::layout::Layout::from_dirs(&out).unwrap()
+}
+
+/// Learned layout (fast-spin issue, item 4): 30 frames at <= 15 deg/frame
+/// give the layout within 1 deg rms of the truth; the fast takes of the
+/// same balls (60 and 120 deg/frame) measured with it meet the known-layout
+/// targets (1 %, 1 deg).
+#[test]
+fn layout_learned_from_slow_frames_measures_the_fast_ones() {
+    use spinbench::measure::layout::{learn, orient};
+    use spinbench::sequence::layout_of;
+    let mut speed_err = Vec::new();
+    let mut axis_err = Vec::new();
+    let mut windows = 0;
+    for (k, (count, slow, fast)) in [(14, 12.0, 60.0), (16, 15.0, 120.0), (20, 10.0, 60.0)]
+        .iter()
+        .enumerate()
+    {
+        let seed = 70 + k as u64;
+        let polar = 35.0 + 20.0 * k as f64;
+        let s = marked_ball(seed, *count, *slow, polar, 30);
+        let mut o = MeasureOptions::new(400.0);
+        o.stickers.markers = vec![Marker::Dark];
+        o.sightings = true;
+        let renderer = Renderer::new(&s);
+        let mut m = spinbench::Measurer::new(o.clone()).unwrap();
+        for i in 0..s.camera.frames {
+            m.push(&renderer.frame(i)).unwrap();
+        }
+        let learned = learn::learn(&m.take_sightings()).unwrap();
+        // Against the truth: the rotation that carries the true layout onto
+        // the learned one (the learned body frame is arbitrary), then the
+        // rms over the markers it matched.
+        let truth = layout_of(&s.spheres[0]).unwrap();
+        // (Random gluing lets stickers overlap: two that touch are one blob
+        // to any camera, so the truth to recover has them as one marker at
+        // their mean direction.)
+        // (Angular diameter of a 5 mm sticker on a 22 mm radius: 5 / 22 rad.)
+        let seen = seen_as_one(&truth, 5.0 / 22.0);
+        let fit = orient::orient(&learned.layout.dirs, &seen).unwrap();
+        eprintln!(
+            "ball {k}: {} markers learned (of {} glued), rms {:.2} deg from the truth",
+            learned.layout.dirs.len(),
+            truth.dirs.len(),
+            fit.rms_rad.to_degrees(),
+        );
+        assert!(
+            fit.matched == learned.layout.dirs.len() && fit.rms_rad.to_degrees() <= 1.0,
+            "ball {k}: {} of {} learned markers on true ones, rms {:.2} deg (truth has {})",
+            fit.matched,
+            learned.layout.dirs.len(),
+            fit.rms_rad.to_degrees(),
+            truth.dirs.len()
+        );
+        // (Markers never seen whole are absent; most are seen.)
+        assert!(
+            learned.layout.dirs.len() * 2 >= truth.dirs.len(),
+            "ball {k}: {} of {} markers learned",
+            learned.layout.dirs.len(),
+            truth.dirs.len()
+        );
+        let fast_ball = marked_ball(seed, *count, *fast, polar, 12);
+        assert_eq!(
+            layout_of(&fast_ball.spheres[0]).unwrap(),
+            truth,
+            "same ball"
+        );
+        o.sightings = false;
+        o.layout = Some(learned.layout.shared());
+        o.max_speed_rad_s = Some(1.3 * f64::to_radians(*fast) * 400.0);
+        let results = spinbench::measure::measure_frames(
+            &(0..12)
+                .map(|i| Renderer::new(&fast_ball).frame(i))
+                .collect::<Vec<_>>(),
+            o,
+        )
+        .unwrap();
+        let w = fast_ball.omega_camera(0, 0.0);
+        for r in &results {
+            windows += 1;
+            match &r.outcome {
+                Ok(e) => {
+                    speed_err.push((e.omega.length() / w.length() - 1.0).abs());
+                    axis_err.push(e.omega.angle_between(w).to_degrees());
+                }
+                Err(f) => assert_eq!(f.name(), "layout_unmatched", "{f}"),
+            }
+        }
+    }
+    assert!(
+        speed_err.len() * 10 >= windows * 7,
+        "{} of {windows} windows answered",
+        speed_err.len()
+    );
+    let med = |v: &[f64]| spinbench::sweep::compare::median(v).unwrap();
+    let (s, a) = (med(&speed_err), med(&axis_err));
+    eprintln!(
+        "learned layouts: median |w| {s:.4}, axis {a:.2} deg, {} of {windows} answered",
+        speed_err.len()
+    );
+    assert!(s <= 0.01 && a <= 1.0, "median |w| {s:.4}, axis {a:.2} deg");
+    assert!(speed_err.iter().all(|e| *e < 0.10), "{speed_err:?}");
+}

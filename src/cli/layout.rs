@@ -1,13 +1,14 @@
-//! `spinbench layout`: check a marker layout for symmetries, or design one
-//! without them (with a placement guide in latitude and longitude).
+//! `spinbench layout`: learn a ball's marker layout from slow frames, check
+//! a layout for symmetries, or design one without them (with a placement
+//! guide in latitude and longitude).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use spinbench::measure::layout::Layout;
-use spinbench::measure::layout::symmetry::{design, lat_lon, symmetries};
+use spinbench::measure::layout::symmetry::{self, lat_lon, symmetries};
+use spinbench::measure::layout::{Layout, Sighting, learn};
 
-use super::{exit, fail};
+use super::{MethodArgs, TimingArgs, exit, fail};
 
 /// Prints `layout`'s symmetries and near-symmetries (rotations that carry
 /// at least half its markers onto markers).
@@ -44,54 +45,117 @@ fn report(layout: &Layout) {
     }
 }
 
-/// Runs `layout`.
-pub fn run(
-    file: &Option<PathBuf>,
-    design_count: Option<usize>,
-    seed: u64,
-    out: &Option<PathBuf>,
-) -> ExitCode {
-    match (file, design_count) {
-        (Some(path), None) => {
-            let layout = match std::fs::read_to_string(path)
-                .map_err(|e| e.to_string())
-                .and_then(|t| Layout::from_csv(&t))
-            {
-                Ok(l) => l,
-                Err(e) => return fail(exit::INPUT, format!("{}: {e}", path.display())),
-            };
-            report(&layout);
+/// `layout --check FILE`.
+pub fn check(path: &Path) -> ExitCode {
+    match read(path) {
+        Ok(l) => {
+            report(&l);
             ExitCode::SUCCESS
         }
-        (None, Some(count)) => {
-            let layout = match design(count, seed, 200) {
-                Ok(l) => l,
-                Err(e) => return fail(exit::USAGE, e),
-            };
-            if let Some(p) = out
-                && let Err(e) = std::fs::write(p, layout.to_csv())
-            {
-                return fail(exit::OUTPUT, format!("{}: {e}", p.display()));
-            }
-            report(&layout);
-            println!(
-                "placement guide (latitude from the ball's equator, longitude from its x axis):"
-            );
-            println!("marker  latitude_deg  longitude_deg");
-            for (i, d) in layout.dirs.iter().enumerate() {
-                let (lat, lon) = lat_lon(*d);
-                println!("{i:>6}  {lat:>12.1}  {lon:>13.1}");
-            }
-            if let Some(p) = out {
-                println!("layout written to {}", display(p));
-            }
-            ExitCode::SUCCESS
-        }
-        _ => fail(
-            exit::USAGE,
-            "give a layout FILE to check, or --design N (not both)",
-        ),
+        Err(code) => code,
     }
+}
+
+fn read(path: &Path) -> Result<Layout, ExitCode> {
+    std::fs::read_to_string(path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| Layout::from_csv(&t))
+        .map_err(|e| fail(exit::INPUT, format!("{}: {e}", path.display())))
+}
+
+/// `layout --design N`.
+pub fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
+    let layout = match symmetry::design(count, seed, 200) {
+        Ok(l) => l,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    if let Some(p) = out
+        && let Err(e) = std::fs::write(p, layout.to_csv())
+    {
+        return fail(exit::OUTPUT, format!("{}: {e}", p.display()));
+    }
+    report(&layout);
+    println!("placement guide (latitude from the ball's equator, longitude from its x axis):");
+    println!("marker  latitude_deg  longitude_deg");
+    for (i, d) in layout.dirs.iter().enumerate() {
+        let (lat, lon) = lat_lon(*d);
+        println!("{i:>6}  {lat:>12.1}  {lon:>13.1}");
+    }
+    if let Some(p) = out {
+        println!("layout written to {}", display(p));
+    }
+    ExitCode::SUCCESS
+}
+
+/// `layout FRAMES... --fps F --out FILE`: the layout of the ball seen in
+/// the most frames, learned from its tracked markers.
+pub fn learn(
+    frames: &[PathBuf],
+    fps: Option<f64>,
+    colors: &[String],
+    m: &MethodArgs,
+    timing: &TimingArgs,
+    (out, truth): (&Option<PathBuf>, &Option<PathBuf>),
+) -> ExitCode {
+    let Some(fps) = fps else {
+        return fail(exit::USAGE, "learning a layout from frames needs --fps");
+    };
+    let truth = match truth.as_deref().map(read).transpose() {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
+    let sightings = match super::measure::sightings(frames, fps, colors, m, timing) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
+    for s in sightings {
+        per_sphere.entry(s.sphere).or_default().push(s);
+    }
+    let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
+    let Some((&sphere, rows)) = per_sphere.iter().max_by_key(|(_, v)| seen(v)) else {
+        return fail(exit::INPUT, "no sphere was found in the frames");
+    };
+    if per_sphere.len() > 1 {
+        eprintln!(
+            "{} spheres were found; learning sphere {sphere}, the one with the most markers seen",
+            per_sphere.len()
+        );
+    }
+    let learned = match learn::learn(rows) {
+        Ok(l) => l,
+        Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
+    };
+    let n = learned.layout.dirs.len();
+    println!(
+        "sphere {sphere}: {n} markers learned from {} of {} frames ({} tracks rejoined when their marker came back into view); sightings per marker {}..{}; rms {:.2} deg of a sighting from its marker",
+        learned.frames_used,
+        learned.frames,
+        learned.merged,
+        learned.sightings_per_marker.iter().min().unwrap_or(&0),
+        learned.sightings_per_marker.iter().max().unwrap_or(&0),
+        learned.rms_rad.to_degrees()
+    );
+    if let Some(t) = &truth {
+        match learn::against(&learned.layout, t) {
+            Some((k, rms)) => println!(
+                "against the known layout ({} markers): {k} of {n} learned markers on known ones, rms {:.2} deg",
+                t.dirs.len(),
+                rms.to_degrees()
+            ),
+            None => println!(
+                "against the known layout: no rotation puts half the learned markers on known ones"
+            ),
+        }
+    }
+    report(&learned.layout);
+    if let Some(p) = out {
+        if let Err(e) = std::fs::write(p, learned.layout.to_csv()) {
+            return fail(exit::OUTPUT, format!("{}: {e}", p.display()));
+        }
+        println!("layout written to {}", display(p));
+    }
+    ExitCode::SUCCESS
 }
 
 fn display(p: &Path) -> String {

@@ -151,6 +151,39 @@ fn prepare(
     Ok((opts, plan, notes))
 }
 
+/// Reads and measures the frames, keeping each frame's whole markers with
+/// their track ids (for `layout`: learning a layout); no rows are written.
+pub(super) fn sightings(
+    frames: &[PathBuf],
+    fps: f64,
+    colors: &[String],
+    m: &MethodArgs,
+    timing: &TimingArgs,
+) -> Result<Vec<spinbench::measure::layout::Sighting>, ExitCode> {
+    let (mut opts, plan, notes) = prepare(frames, fps, colors, m, timing)?;
+    for n in &notes {
+        eprintln!("{n}");
+    }
+    opts.frame_times = true;
+    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
+    opts.sightings = true;
+    let mut none = Sink {
+        out: Box::new(std::io::sink()),
+        name: "-".into(),
+        to_stdout: false,
+    };
+    let mut tally = Tally::default();
+    let m = measure_all(
+        &plan,
+        opts,
+        m.focal_px,
+        &None,
+        (&mut none, None),
+        &mut tally,
+    )?;
+    Ok(m.map(|mut m| m.take_sightings()).unwrap_or_default())
+}
+
 /// Reads, measures and writes every planned frame; returns the measurer
 /// (`None` if there was no frame).
 fn measure_all(

@@ -216,20 +216,39 @@ pub enum Command {
         #[command(flatten)]
         look: LookArgs,
     },
-    /// Check a marker layout for symmetries (views that fit more than one
-    /// orientation), or design one without them, with a placement guide.
+    /// Learn a ball's marker layout from frames of it spinning slowly enough to track
+    /// (30 frames at up to 15 deg/frame do), check a layout for symmetries (views that
+    /// fit more than one orientation), or design one without them, with a placement guide.
     Layout {
-        /// A layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
-        file: Option<PathBuf>,
+        /// Frames to learn from (a folder, image files or a TIFF stack, as for measure);
+        /// or one layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
+        inputs: Vec<PathBuf>,
+        /// A layout CSV to check for symmetries.
+        #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["inputs", "design"])]
+        check: Option<PathBuf>,
         /// Design a layout of N markers instead.
-        #[arg(long, value_name = "N", conflicts_with = "file")]
+        #[arg(long, value_name = "N", conflicts_with = "inputs")]
         design: Option<usize>,
         /// Seed of the design.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Where to write the designed layout (CSV).
-        #[arg(long, requires = "design")]
+        /// Where to write the learned or designed layout (CSV).
+        #[arg(long)]
         out: Option<PathBuf>,
+        /// Frame rate of the frames to learn from, frames per second.
+        #[arg(long)]
+        fps: Option<f64>,
+        /// What the marks look like, as for measure.
+        #[arg(long = "markers", default_value = "auto")]
+        sticker_color: Vec<String>,
+        /// A known layout of the ball (e.g. a rendered ball's layout_0.csv): say how well
+        /// the learned one recovers it.
+        #[arg(long, value_name = "FILE.csv")]
+        truth: Option<PathBuf>,
+        #[command(flatten)]
+        method: MethodArgs,
+        #[command(flatten)]
+        timing: TimingArgs,
     },
     /// Join the folders of sweep shards into one.
     Merge {
@@ -480,10 +499,45 @@ pub fn run() -> ExitCode {
         ),
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
         Command::Layout {
-            file,
+            inputs,
+            check,
             design,
             seed,
             out,
-        } => layout::run(&file, design, seed, &out),
+            fps,
+            sticker_color,
+            truth,
+            method,
+            timing,
+        } => {
+            // (One CSV given as the input is a layout to check.)
+            let check = match (check, inputs.as_slice()) {
+                (Some(c), _) => Some(c),
+                (None, [one])
+                    if one
+                        .extension()
+                        .is_some_and(|e| e.eq_ignore_ascii_case("csv")) =>
+                {
+                    Some(one.clone())
+                }
+                _ => None,
+            };
+            match (check, design) {
+                (Some(file), None) => layout::check(&file),
+                (None, Some(n)) => layout::design(n, seed, &out),
+                (None, None) if !inputs.is_empty() => layout::learn(
+                    &inputs,
+                    fps,
+                    &sticker_color,
+                    &method,
+                    &timing,
+                    (&out, &truth),
+                ),
+                _ => fail(
+                    exit::USAGE,
+                    "give frames to learn a layout from, a layout FILE.csv to check, or --design N",
+                ),
+            }
+        }
     }
 }

@@ -67,6 +67,8 @@ pub struct Measurer {
     origin: DVec2,
     /// Per-frame orientations against the layout, not yet taken.
     orientations: Vec<OrientationRow>,
+    /// Per-frame whole markers (with `opts.sightings`), not yet taken.
+    sightings: Vec<super::layout::Sighting>,
 }
 
 /// One frame's orientation of one sphere against the marker layout (see
@@ -112,6 +114,7 @@ impl Measurer {
             learned: Vec::new(),
             blob_range: None,
             orientations: Vec::new(),
+            sightings: Vec::new(),
             white: None,
             origin: DVec2::ZERO,
         })
@@ -562,6 +565,17 @@ impl Measurer {
         };
         cur.blobs = ids.into_iter().zip(all).collect();
         cur.ambiguous = ambiguous;
+        if opts.sightings {
+            self.sightings.push(super::layout::Sighting {
+                frame: index,
+                sphere: st.id,
+                time_s: cur.time_s,
+                markers: (cur.blobs.iter())
+                    .filter(|(_, b)| b.usable())
+                    .map(|(id, b)| (*id, b.surface_dir))
+                    .collect(),
+            });
+        }
         if let Some(layout) = &opts.layout {
             let orientation = super::estimate::frame_orientation(cur, layout);
             cur.orientation = orientation;
@@ -580,6 +594,14 @@ impl Measurer {
     /// layout; empty without one), in frame order.
     pub fn take_orientations(&mut self) -> Vec<OrientationRow> {
         std::mem::take(&mut self.orientations)
+    }
+
+    /// The whole markers seen per frame and sphere since the last call,
+    /// with their track ids (with [`MeasureOptions::sightings`]; empty
+    /// without), in frame order: the input of
+    /// [`learn`](super::layout::learn::learn).
+    pub fn take_sightings(&mut self) -> Vec<super::layout::Sighting> {
+        std::mem::take(&mut self.sightings)
     }
 
     /// The window ending at sphere `s`'s latest frame, once it is full.

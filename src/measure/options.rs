@@ -101,6 +101,12 @@ pub struct MeasureOptions {
     /// Fastest spin to consider with a layout, rad/s: bounds the aliases
     /// of a fast spin. Default none (at most half a turn per frame).
     pub max_speed_rad_s: Option<f64>,
+    /// Keep every frame's whole markers with their track ids (for learning
+    /// a layout from the recording: [`Measurer::take_sightings`]). Default
+    /// false.
+    ///
+    /// [`Measurer::take_sightings`]: super::Measurer::take_sightings
+    pub sightings: bool,
 }
 
 impl MeasureOptions {
@@ -125,6 +131,7 @@ impl MeasureOptions {
             max_gap_frames: 2,
             layout: None,
             max_speed_rad_s: None,
+            sightings: false,
         }
     }
 }

@@ -10,6 +10,7 @@
 //! ([`spin`]: the relative rotations unwrapped, aliases chosen by a stated
 //! top speed and by uneven frame times).
 
+pub mod learn;
 pub mod orient;
 pub mod spin;
 pub mod symmetry;
@@ -21,6 +22,21 @@ use serde::{Deserialize, Serialize};
 
 pub use orient::{Orientation, orient};
 pub use spin::{SpinError, spin};
+
+/// The whole markers seen on one sphere in one frame, with the ids of the
+/// tracks that link them between frames (see
+/// [`MeasureOptions::sightings`](crate::measure::MeasureOptions::sightings)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sighting {
+    /// Frame number.
+    pub frame: u32,
+    /// Sphere id.
+    pub sphere: usize,
+    /// Frame time, s.
+    pub time_s: f64,
+    /// (track id, camera-frame unit direction from the sphere's centre).
+    pub markers: Vec<(usize, DVec3)>,
+}
 
 /// One row of a layout file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
