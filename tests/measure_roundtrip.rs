@@ -637,3 +637,74 @@ fn layout_learned_from_slow_frames_measures_the_fast_ones() {
     assert!(s <= 0.01 && a <= 1.0, "median |w| {s:.4}, axis {a:.2} deg");
     assert!(speed_err.iter().all(|e| *e < 0.10), "{speed_err:?}");
 }
+
+/// A symmetric layout (the Fibonacci 16 has an exact half-turn symmetry:
+/// many views fit two orientations 180 deg apart) at fast spin: every frame's
+/// candidates are carried and the window keeps the chain one spin explains,
+/// so no window mixes branches into a wrong speed.
+#[test]
+fn symmetric_layout_keeps_one_branch_per_window() {
+    use spinbench::sequence::layout_of;
+    let mut errs = Vec::new();
+    let mut windows = 0;
+    let mut with_rivals = 0;
+    for (k, deg) in [60.0, 120.0, 90.0].iter().enumerate() {
+        let s = scene(&format!(
+            "seed = {}\n{}[light]\nambient = 0.3\n[[light.directional]]\ndirection = [-0.3, 0.4, 1]\nintensity = 0.7\n\
+             [background]\ncolor = 0.08\n[[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\n\
+             spin = {{ polar_deg = {}, azimuth_deg = 20, deg_per_frame = {deg} }}\n[spheres.material]\nalbedo = [0.95, 0.55, 0.15]\n\
+             [[spheres.stickers]]\ncount = 16\nlayout = \"fibonacci\"\ndiameter_mm = 5\ncolor = 0.04\n[sensor]\nread_noise_dn = 2\n",
+            90 + k,
+            crate::helpers::ortho(130, 120, 0.5, 400.0, 16),
+            30 + 25 * k
+        ));
+        let mut o = MeasureOptions::new(400.0);
+        o.stickers.markers = vec![Marker::Dark];
+        o.layout = Some(layout_of(&s.spheres[0]).unwrap().shared());
+        o.max_speed_rad_s = Some(1.3 * f64::to_radians(*deg) * 400.0);
+        let renderer = Renderer::new(&s);
+        let mut m = spinbench::Measurer::new(o).unwrap();
+        let mut results = Vec::new();
+        for i in 0..s.camera.frames {
+            results.extend(m.push(&renderer.frame(i)).unwrap());
+            with_rivals += m
+                .take_orientations()
+                .iter()
+                .filter(|r| {
+                    r.orientation
+                        .as_ref()
+                        .is_some_and(|x| !x.alternatives.is_empty())
+                })
+                .count();
+        }
+        let w = s.omega_camera(0, 0.0);
+        for r in &results {
+            windows += 1;
+            if let Ok(e) = &r.outcome {
+                errs.push(
+                    (e.omega.length() / w.length() - 1.0)
+                        .abs()
+                        .max(e.omega.angle_between(w).to_degrees() / 100.0),
+                );
+            }
+        }
+    }
+    eprintln!(
+        "symmetric layout: {} of {windows} answered, {with_rivals} frames with rivals, worst {:.4}",
+        errs.len(),
+        errs.iter().cloned().fold(0.0, f64::max)
+    );
+    // The premise: the symmetry shows (measured: 48 frames with a rival;
+    // 36 of 36 windows answered, 14 of 36 when each frame kept its best).
+    assert!(
+        with_rivals >= 10,
+        "{with_rivals} frames with rival orientations"
+    );
+    assert!(
+        errs.len() * 10 >= windows * 7,
+        "{} of {windows} answered",
+        errs.len()
+    );
+    // Every answer within 1 % (and 1 deg, scaled as 1 deg = 1 %).
+    assert!(errs.iter().all(|e| *e < 0.01), "{errs:?}");
+}

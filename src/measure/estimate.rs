@@ -68,10 +68,11 @@ fn from_layout(
     o: &MeasureOptions,
     method: Method,
 ) -> Result<Estimate, Failure> {
-    let oriented: Vec<(f64, Orientation)> = h
+    let oriented: Vec<(f64, &Orientation)> = h
         .iter()
-        .filter_map(|f| Some((f.time_s, f.orientation?)))
+        .filter_map(|f| Some((f.time_s, f.orientation.as_ref()?)))
         .collect();
+    let chain = consistent_chain(&oriented, o.max_speed_rad_s);
     // What one step's misfit may be: a frame's orientation scatters by
     // about its markers' RMS misfit, a step between two frames by √2 of
     // that; 4 × the window's median frame misfit, at least 1°. A wrong
@@ -85,11 +86,11 @@ fn from_layout(
             (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
         });
     let fit = |skip: Option<usize>| {
-        let frames: Vec<(f64, glam::DQuat)> = oriented
+        let frames: Vec<(f64, glam::DQuat)> = chain
             .iter()
             .enumerate()
             .filter(|(i, _)| Some(*i) != skip)
-            .map(|(_, (t, x))| (*t, x.camera_from_body))
+            .map(|(_, f)| *f)
             .collect();
         layout::spin(&frames, o.max_speed_rad_s)
     };
@@ -120,6 +121,55 @@ fn from_layout(
             candidates_rpm: c.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect(),
         }),
     }
+}
+
+/// One orientation per frame from each frame's candidates (the best and
+/// the alternatives a symmetric layout leaves): the chain one constant ω
+/// explains best. Each start (every candidate pair of the first two frames)
+/// is grown frame by frame with the candidate that keeps the misfit
+/// lowest. On either branch of a symmetry the relative rotations, and so ω,
+/// are the same; a chain that mixes branches misfits by the symmetry's
+/// angle.
+fn consistent_chain(
+    frames: &[(f64, &Orientation)],
+    max_speed: Option<f64>,
+) -> Vec<(f64, glam::DQuat)> {
+    let best: Vec<(f64, glam::DQuat)> = frames
+        .iter()
+        .map(|(t, x)| (*t, x.camera_from_body))
+        .collect();
+    if frames.len() < 3 || frames.iter().all(|(_, x)| x.alternatives.is_empty()) {
+        return best;
+    }
+    let cands = |x: &Orientation| -> Vec<glam::DQuat> {
+        std::iter::once(x.camera_from_body)
+            .chain(x.alternatives.iter().copied())
+            .collect()
+    };
+    let mut found: Option<(f64, Vec<(f64, glam::DQuat)>)> = None;
+    for c0 in cands(frames[0].1) {
+        for c1 in cands(frames[1].1) {
+            let mut chain = vec![(frames[0].0, c0), (frames[1].0, c1)];
+            for (t, x) in &frames[2..] {
+                let pick = cands(x)
+                    .into_iter()
+                    .map(|c| {
+                        chain.push((*t, c));
+                        let r = layout::spin::misfit(&chain, max_speed);
+                        chain.pop();
+                        (r, c)
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map_or(x.camera_from_body, |(_, c)| c);
+                chain.push((*t, pick));
+            }
+            let r = layout::spin::misfit(&chain, max_speed);
+            if found.as_ref().is_none_or(|(b, _)| r < *b) {
+                found = Some((r, chain));
+            }
+        }
+    }
+    found.map_or(best, |(_, c)| c)
 }
 
 /// One frame's orientation against `layout` from its whole markers.

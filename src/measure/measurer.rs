@@ -578,7 +578,7 @@ impl Measurer {
         }
         if let Some(layout) = &opts.layout {
             let orientation = super::estimate::frame_orientation(cur, layout);
-            cur.orientation = orientation;
+            cur.orientation = orientation.clone();
             let row = OrientationRow {
                 frame: index,
                 sphere: st.id,

@@ -9,7 +9,7 @@ use glam::{DMat3, DQuat, DVec3};
 use super::Layout;
 
 /// A frame's orientation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Orientation {
     /// Rotation taking body-frame vectors to camera-frame ones.
     pub camera_from_body: DQuat,
@@ -23,7 +23,15 @@ pub struct Orientation {
     /// Other hypotheses as good (same number matched) at least 5° away: a
     /// symmetry of the layout seen from here.
     pub rivals: usize,
+    /// The rivals refined as the best was (at most [`MAX_ALTERNATIVES`]):
+    /// `camera_from_body` of each other orientation that matches as many
+    /// markers. A window's spin fit keeps the candidates that chain.
+    pub alternatives: Vec<DQuat>,
 }
+
+/// The most rival orientations kept per frame (a layout with a 3-fold
+/// symmetry seen along its axis shows 2; more is a view too sparse to use).
+pub const MAX_ALTERNATIVES: usize = 3;
 
 /// The matching tolerance for `layout`: 4° (a marker's seen centre is off
 /// its true direction by up to about 1.5° near the 70° view limit, where
@@ -46,12 +54,15 @@ pub(super) fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3
     Some(basis(p, q)? * basis(a, b)?.transpose())
 }
 
+/// (seen marker, layout marker, angle between them, rad).
+type Match = (usize, usize, f64);
+
 /// Matches each seen marker to its nearest layout marker under `rot`
 /// within `tol` (one-to-one, nearest first): (seen, layout, angle).
-fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<(usize, usize, f64)> {
+fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<Match> {
     let cos_tol = tol.cos();
     let moved: Vec<DVec3> = layout.iter().map(|l| *rot * *l).collect();
-    let mut cands: Vec<(usize, usize, f64)> = Vec::new();
+    let mut cands: Vec<Match> = Vec::new();
     for (j, s) in seen.iter().enumerate() {
         let best = moved
             .iter()
@@ -146,7 +157,32 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
     if score < 3 || 2 * score < m {
         return None;
     }
-    // Refine: Kabsch on the matches, re-match, Kabsch again.
+    let (rot, ms) = refine(rot, seen, layout, tol)?;
+    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
+    let q = DQuat::from_mat3(&rot).normalize();
+    let distinct = rivals_of(q, score, &tops);
+    let alternatives = distinct
+        .iter()
+        .take(MAX_ALTERNATIVES)
+        .filter_map(|r| {
+            let (r, rms) = refine(DMat3::from_quat(*r), seen, layout, tol)?;
+            (rms.len() >= ms.len()).then(|| DQuat::from_mat3(&r).normalize())
+        })
+        .filter(|r| r.angle_between(q) > 5f64.to_radians())
+        .collect();
+    Some(Orientation {
+        camera_from_body: q,
+        rms_rad: rms,
+        matched: ms.len(),
+        seen: m,
+        rivals: distinct.len(),
+        alternatives,
+    })
+}
+
+/// Kabsch on the matches of `rot`, re-match, Kabsch again: the refined
+/// rotation and its matches.
+fn refine(rot: DMat3, seen: &[DVec3], layout: &Layout, tol: f64) -> Option<(DMat3, Vec<Match>)> {
     let mut rot = rot;
     let mut ms = matches(&rot, seen, &layout.dirs, tol);
     for _ in 0..2 {
@@ -157,32 +193,24 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
         rot = crate::measure::axis::kabsch(&pairs)?.0;
         ms = matches(&rot, seen, &layout.dirs, tol);
     }
-    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
-    let q = DQuat::from_mat3(&rot).normalize();
-    let rivals = {
-        let mut distinct: Vec<DQuat> = Vec::new();
-        for (s, r) in &tops {
-            if *s < score {
-                continue;
-            }
-            let qr = DQuat::from_mat3(r).normalize();
-            if qr.angle_between(q) > 5f64.to_radians()
-                && distinct
-                    .iter()
-                    .all(|d| d.angle_between(qr) > 5f64.to_radians())
-            {
-                distinct.push(qr);
-            }
+    Some((rot, ms))
+}
+
+/// The hypotheses in `tops` that score as well as the best (`q`, `score`)
+/// and lie at least 5° from it and from each other.
+fn rivals_of(q: DQuat, score: usize, tops: &[(usize, DMat3)]) -> Vec<DQuat> {
+    let far = 5f64.to_radians();
+    let mut distinct: Vec<DQuat> = Vec::new();
+    for (s, r) in tops {
+        if *s < score {
+            continue;
         }
-        distinct.len()
-    };
-    Some(Orientation {
-        camera_from_body: q,
-        rms_rad: rms,
-        matched: ms.len(),
-        seen: m,
-        rivals,
-    })
+        let qr = DQuat::from_mat3(r).normalize();
+        if qr.angle_between(q) > far && distinct.iter().all(|d| d.angle_between(qr) > far) {
+            distinct.push(qr);
+        }
+    }
+    distinct
 }
 
 #[cfg(test)]

@@ -62,6 +62,40 @@ fn unwrap_near(v: DVec3, target: DVec3) -> DVec3 {
 /// [`SpinError`] with fewer than two frames, or aliases that cannot be told
 /// apart under `max_speed`.
 pub fn spin(frames: &[(f64, DQuat)], max_speed: Option<f64>) -> Result<(DVec3, f64), SpinError> {
+    let (fits, top) = fitted(frames, max_speed)?;
+    let (best, res) = fits[0];
+    if best.length() > top * (1.0 + 1e-6) && max_speed.is_some() {
+        return Err(SpinError::Ambiguous(Vec::new()));
+    }
+    // Rivals: aliases under the top speed that fit as well, within the
+    // noise (three times the best misfit, at least 0.5°: a frame's
+    // orientation scatters by a few tenths of a degree).
+    let floor = (3.0 * res).max(0.5f64.to_radians());
+    let rivals: Vec<f64> = fits
+        .iter()
+        .filter(|(w, r)| *r <= floor && w.length() <= top * (1.0 + 1e-6))
+        .map(|(w, _)| w.length())
+        .collect();
+    if rivals.len() > 1 {
+        return Err(SpinError::Ambiguous(rivals));
+    }
+    Ok((best, res))
+}
+
+/// How well one constant ω (any alias under `max_speed`) explains the
+/// orientations: the best RMS misfit per step, rad (infinite for fewer than
+/// two frames). Tells a consistent chain of orientations from one that
+/// mixes the branches of a symmetric layout, aliases or not.
+pub fn misfit(frames: &[(f64, DQuat)], max_speed: Option<f64>) -> f64 {
+    fitted(frames, max_speed).map_or(f64::INFINITY, |(f, _)| f[0].1)
+}
+
+/// Every alias under the top speed refined over all steps, best first, and
+/// the top speed used.
+fn fitted(
+    frames: &[(f64, DQuat)],
+    max_speed: Option<f64>,
+) -> Result<(Vec<(DVec3, f64)>, f64), SpinError> {
     if frames.len() < 2 {
         return Err(SpinError::TooFewFrames(frames.len()));
     }
@@ -122,23 +156,7 @@ pub fn spin(frames: &[(f64, DQuat)], max_speed: Option<f64>) -> Result<(DVec3, f
     };
     let mut fits: Vec<(DVec3, f64)> = cands.iter().map(|c| fit(*c)).collect();
     fits.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let (best, res) = fits[0];
-    if best.length() > top * (1.0 + 1e-6) && max_speed.is_some() {
-        return Err(SpinError::Ambiguous(Vec::new()));
-    }
-    // Rivals: aliases under the top speed that fit as well, within the
-    // noise (three times the best misfit, at least 0.5°: a frame's
-    // orientation scatters by a few tenths of a degree).
-    let floor = (3.0 * res).max(0.5f64.to_radians());
-    let rivals: Vec<f64> = fits
-        .iter()
-        .filter(|(w, r)| *r <= floor && w.length() <= top * (1.0 + 1e-6))
-        .map(|(w, _)| w.length())
-        .collect();
-    if rivals.len() > 1 {
-        return Err(SpinError::Ambiguous(rivals));
-    }
-    Ok((best, res))
+    Ok((fits, top))
 }
 
 #[cfg(test)]
