@@ -240,10 +240,12 @@ fn advise_prefers_enough_small_stickers_and_rejects_bad_rigs() {
     };
     check(&rig).unwrap();
     let a = advise(&rig, 0.95, 0.01);
-    assert_eq!(a.setups.len(), 24);
+    // Every count x size, tracked and against a known layout.
+    assert_eq!(a.setups.len(), 48);
     let success = |n: u32, frac: f64| {
         a.setups
             .iter()
+            .filter(|s| s.method == Method::Auto)
             .find(|s| s.count == n && (s.diameter_mm - frac * 5.0).abs() < 1e-9)
             .map(|s| s.success)
             .unwrap()
@@ -338,4 +340,50 @@ fn randomised_trials_draw_what_their_truth_says() {
     // dimmed all round.
     eprintln!("{found} of 12 found within 1 px");
     assert!(found >= 10, "{found} of 12 found within 1 px");
+}
+
+/// The fast-spin sweep's layout mode: where frame-to-frame tracking stops
+/// (tens of degrees per frame) a known layout carries on, and it is not
+/// confidently wrong; at 170 deg/frame under a top speed of 1.25 x the
+/// truth the next alias (190 deg the other way) fits as well, and the
+/// windows refuse.
+#[test]
+fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
+    use spinbench::sweep::FAST_SPIN_SWEEP;
+    use spinbench::sweep::aggregate::Rates;
+    let mut cfg = SweepConfig::from_toml(FAST_SPIN_SWEEP).unwrap();
+    cfg.trials = 12;
+    cfg.polar_deg = vec![45.0];
+    cfg.deg_per_frame = vec![12.0, 60.0, 120.0, 170.0];
+    cfg.sticker_count = vec![20];
+    cfg.sticker_size = vec![0.1];
+    let cells = cfg.cells();
+    let outcomes: Vec<Vec<Outcome>> = cells.par_iter().map(|c| run_cell(&cfg, c)).collect();
+    let rate = |deg: f64, m: Method| {
+        let (_, out) = cells
+            .iter()
+            .zip(&outcomes)
+            .find(|(c, _)| c.deg_per_frame == deg)
+            .unwrap();
+        let mine: Vec<&Outcome> = out.iter().filter(|o| o.method == m).collect();
+        let r = Rates::of(&mine, &cfg.correct);
+        (r.fraction(r.correct), r.fraction(r.wrong), mine.len())
+    };
+    let table: Vec<_> = [12.0, 60.0, 120.0, 170.0]
+        .iter()
+        .map(|&d| (d, rate(d, Method::Auto), rate(d, Method::Layout)))
+        .collect();
+    // (Measured with 12 trials at 12 / 60 / 120 / 170 deg/frame: auto
+    // correct 0.75 / 0 / 0 / 0, layout 1.0 / 1.0 / 0.83 / 0; nothing
+    // confidently wrong.)
+    let [(_, a12, l12), (_, a60, l60), (_, a120, l120), (_, _, l170)] = table[..] else {
+        unreachable!()
+    };
+    assert!(a12.0 >= 0.6 && l12.0 >= 0.6, "{table:?}");
+    assert!(a60.0 <= 0.25 && l60.0 >= 0.7, "{table:?}");
+    assert!(a120.0 <= 0.25 && l120.0 >= 0.5, "{table:?}");
+    assert!(l170.0 <= 0.1, "{table:?}");
+    for (_, _, l) in &table {
+        assert!(l.1 <= 0.1, "layout confidently wrong: {table:?}");
+    }
 }

@@ -31,6 +31,12 @@ pub fn run(
     layout: &LayoutArgs,
     timing: &TimingArgs,
 ) -> ExitCode {
+    if m.method == "layout" && layout.layout.is_none() {
+        return fail(
+            exit::USAGE,
+            "--method layout needs --layout FILE.csv, the ball's marker layout",
+        );
+    }
     let (mut opts, plan, notes) = match prepare(frames, fps, colors, m, timing) {
         Ok(p) => p,
         Err(code) => return code,

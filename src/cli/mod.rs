@@ -60,8 +60,10 @@ pub struct Cli {
 
 #[derive(clap::Args)]
 pub struct MethodArgs {
-    /// Estimator: paper (Lin & Yang eq. 1-2), tls, rigid or auto.
-    #[arg(long, default_value = "auto", value_parser = ["paper", "tls", "rigid", "auto"])]
+    /// Estimator: paper (Lin & Yang eq. 1-2), tls, rigid, auto, or layout (absolute
+    /// orientation per frame against --layout; given a layout, measure uses it whatever
+    /// the method).
+    #[arg(long, default_value = "auto", value_parser = ["paper", "tls", "rigid", "auto", "layout"])]
     pub method: String,
     /// Frames per window (the paper uses up to 5).
     #[arg(long, default_value_t = 5)]
@@ -183,6 +185,10 @@ pub enum Command {
         /// The small embedded quick sweep instead of the default.
         #[arg(long, conflicts_with = "config")]
         quick: bool,
+        /// The embedded fast-spin sweep instead: frame-to-frame tracking against a known
+        /// marker layout, 3 to 170 deg/frame.
+        #[arg(long, conflicts_with_all = ["config", "quick"])]
+        fast_spin: bool,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -475,9 +481,10 @@ pub fn run() -> ExitCode {
             config,
             out,
             quick,
+            fast_spin,
             threads,
             shard,
-        } => sweep::run(&config, &out, quick, threads, &shard),
+        } => sweep::run(&config, &out, (quick, fast_spin), threads, &shard),
         Command::Advise {
             sphere_diameter_mm,
             px_per_mm,

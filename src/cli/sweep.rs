@@ -10,21 +10,22 @@ use super::{exit, fail};
 pub fn run(
     config: &Option<PathBuf>,
     out: &std::path::Path,
-    quick: bool,
+    (quick, fast_spin): (bool, bool),
     threads: Option<usize>,
     shard: &Option<String>,
 ) -> ExitCode {
     use spinbench::sweep::{
-        QUICK_SWEEP, Shard,
+        FAST_SPIN_SWEEP, QUICK_SWEEP, Shard,
         grid::{DEFAULT_SWEEP, SweepConfig},
     };
-    let text = match (config, quick) {
-        (Some(p), _) => match std::fs::read_to_string(p) {
+    let text = match (config, quick, fast_spin) {
+        (Some(p), _, _) => match std::fs::read_to_string(p) {
             Ok(t) => t,
             Err(e) => return fail(exit::SCENE, format!("{}: {e}", p.display())),
         },
-        (None, true) => QUICK_SWEEP.to_string(),
-        (None, false) => DEFAULT_SWEEP.to_string(),
+        (None, true, _) => QUICK_SWEEP.to_string(),
+        (None, false, true) => FAST_SPIN_SWEEP.to_string(),
+        (None, false, false) => DEFAULT_SWEEP.to_string(),
     };
     let name = config
         .as_ref()
@@ -163,7 +164,7 @@ pub fn advise(
         look.blur
     );
     println!(
-        "stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
+        "method  stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
     );
     for s in &a.setups {
         let pct = |x: Option<f64>| {
@@ -171,7 +172,8 @@ pub fn advise(
                 .unwrap_or_else(|| "-".into())
         };
         println!(
-            "{:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
+            "{:<6}  {:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
+            s.method.name(),
             s.count,
             s.diameter_mm,
             100.0 * s.success,
@@ -196,6 +198,13 @@ pub fn advise(
                 100.0 * s.success,
                 100.0 * s.median_error.unwrap_or(0.0)
             );
+            if s.method == spinbench::measure::Method::Layout {
+                println!(
+                    "this rig needs a known layout: at up to {:.1} deg/frame no setup tracks stickers from frame to frame well enough. Glue the markers where `spinbench layout --design {} --out layout.csv` says (or learn the layout from a slow take: `spinbench layout FRAMES --fps F --out layout.csv`) and measure with `--layout layout.csv --max-rpm {max_rpm}`",
+                    a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
+                    s.count
+                );
+            }
         }
         Err(why) => println!("recommendation: none. {why}"),
     }

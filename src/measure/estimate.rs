@@ -53,6 +53,11 @@ pub(super) fn estimate(
         // The paper's fit is tls restricted to one track: where tls finds
         // the data degenerate, the paper's answer would only look precise.
         Method::Auto => tls(h, &surface, o).or_else(|e| rigid(&surface).map_err(|_| e)),
+        // (Refused when the options are made: `layout` needs a layout.)
+        Method::Layout => Err(Failure::LayoutUnmatched {
+            oriented: 0,
+            frames: h.len(),
+        }),
     };
     result
         .and_then(|e| misfit_ok(e, &links, o))

@@ -9,7 +9,7 @@ use super::lift::{self, Lifter};
 use super::planes::Image;
 use super::sphere::{self, Circle, SphereError};
 use super::stickers::{self, Blob};
-use super::{Failure, MeasureError, MeasureOptions, SphereView, WindowResult};
+use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
 use super::{estimate, markers, track};
 use crate::frame::Frame;
 
@@ -91,7 +91,8 @@ impl Measurer {
     /// A measurer with the given options.
     ///
     /// # Errors
-    /// [`MeasureError::BadOptions`] for a non-positive fps or a window < 2.
+    /// [`MeasureError::BadOptions`] for a non-positive fps, a window < 2, or
+    /// method `layout` without a layout.
     pub fn new(opts: MeasureOptions) -> Result<Measurer, MeasureError> {
         if !(opts.fps.is_finite() && opts.fps > 0.0) {
             return Err(MeasureError::BadOptions(format!(
@@ -104,6 +105,14 @@ impl Measurer {
                 "window must be >= 2, got {}",
                 opts.window
             )));
+        }
+        let layout_named = opts.method == Method::Layout
+            || opts.also.contains(&Method::Layout)
+            || opts.predictor == Method::Layout;
+        if layout_named && opts.layout.is_none() {
+            return Err(MeasureError::BadOptions(
+                "method layout needs the ball's marker layout (MeasureOptions::layout)".into(),
+            ));
         }
         Ok(Measurer {
             opts,

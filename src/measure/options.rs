@@ -17,16 +17,22 @@ pub enum Method {
     Rigid,
     /// The best estimator the window's data supports.
     Auto,
+    /// Each frame's absolute orientation against the ball's known marker
+    /// layout ([`MeasureOptions::layout`]), ω through the orientations: for
+    /// spins too fast to track (our addition). Any method given with a
+    /// layout measures this way.
+    Layout,
 }
 
 impl Method {
-    /// Parses `paper`, `tls`, `rigid` or `auto`.
+    /// Parses `paper`, `tls`, `rigid`, `auto` or `layout`.
     pub fn parse(s: &str) -> Option<Method> {
         match s {
             "paper" => Some(Method::Paper),
             "tls" => Some(Method::Tls),
             "rigid" => Some(Method::Rigid),
             "auto" => Some(Method::Auto),
+            "layout" => Some(Method::Layout),
             _ => None,
         }
     }
@@ -38,6 +44,7 @@ impl Method {
             Method::Tls => "tls",
             Method::Rigid => "rigid",
             Method::Auto => "auto",
+            Method::Layout => "layout",
         }
     }
 }

@@ -21,6 +21,33 @@ pub fn fibonacci(count: usize) -> Vec<DVec3> {
         .collect()
 }
 
+/// Random directions no two closer than 0.6 × the even spacing
+/// `sqrt(4π / count)` (rad): stickers glued by hand with care, spread over
+/// the ball and never touching (the spacing a designed layout keeps too).
+/// Each direction is drawn uniformly and kept when far enough from those
+/// kept; after 200 refusals in a row the separation is relaxed by 5 %, so
+/// any count is reached.
+pub fn spread(count: usize, seed: u64) -> Vec<DVec3> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut sep = 0.6 * (4.0 * std::f64::consts::PI / count.max(1) as f64).sqrt();
+    let mut out: Vec<DVec3> = Vec::with_capacity(count);
+    let mut refused = 0;
+    while out.len() < count {
+        let d = uniform_direction(&mut rng);
+        if out.iter().all(|e| e.dot(d) < sep.cos()) {
+            out.push(d);
+            refused = 0;
+        } else {
+            refused += 1;
+            if refused >= 200 {
+                sep *= 0.95;
+                refused = 0;
+            }
+        }
+    }
+    out
+}
+
 /// Independent uniform random directions drawn from `seed`.
 pub fn random(count: usize, seed: u64) -> Vec<DVec3> {
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
@@ -52,6 +79,22 @@ pub fn uniform_rotation<R: Rng>(rng: &mut R) -> glam::DQuat {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spread_stickers_keep_their_distance() {
+        for n in [4, 10, 30, 200] {
+            let d = spread(n, 5);
+            assert_eq!(d.len(), n);
+            let even = (4.0 * std::f64::consts::PI / n as f64).sqrt();
+            let closest = (0..n)
+                .flat_map(|i| (0..i).map(move |j| (i, j)))
+                .map(|(i, j)| d[i].angle_between(d[j]))
+                .fold(f64::INFINITY, f64::min);
+            // (Relaxed at most a few times: measured 0.6 down to 0.49 at 200.)
+            assert!(closest > 0.45 * even, "{n}: {closest} of {even}");
+            assert_eq!(d, spread(n, 5), "seeded");
+        }
+    }
 
     #[test]
     fn fibonacci_is_unit_and_balanced() {

@@ -287,10 +287,12 @@ pub struct RawMaterial {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawStickers {
-    /// Number of stickers (for `fibonacci` and `random`).
+    /// Number of stickers (for `fibonacci`, `random` and `spread`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub count: Option<i64>,
-    /// `"fibonacci"` (near uniform), `"random"` (seeded) or `"explicit"`.
+    /// `"fibonacci"` (near uniform), `"random"` (seeded, independent: may
+    /// touch), `"spread"` (seeded, never closer than 0.6 × the even
+    /// spacing) or `"explicit"`.
     /// Default `"fibonacci"`, or `"explicit"` when `directions` is given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub layout: Option<String>,

@@ -490,6 +490,7 @@ fn sticker_group(
     let directions = match layout.as_str() {
         "fibonacci" => layout::fibonacci(count(g)?),
         "random" => layout::random(count(g)?, g.seed.unwrap_or(seed)),
+        "spread" => layout::spread(count(g)?, g.seed.unwrap_or(seed)),
         "explicit" => {
             let list = g.directions.as_ref().ok_or_else(|| {
                 (
@@ -506,7 +507,9 @@ fn sticker_group(
         other => {
             return bad(
                 format!("{key}.layout"),
-                format!("must be \"fibonacci\", \"random\" or \"explicit\", got \"{other}\""),
+                format!(
+                    "must be \"fibonacci\", \"random\", \"spread\" or \"explicit\", got \"{other}\""
+                ),
             );
         }
     };

@@ -3,9 +3,11 @@
 //! Takes a rig (sphere diameter, image scale, frame rate, fastest spin,
 //! noise, the range of axis angles expected), runs a focused sweep of sticker
 //! count × sticker diameter over speeds up to the fastest spin and axes over
-//! the range, with the `auto` estimator, and gives a table of success rate
-//! and error per setup plus a recommendation: the setup with the fewest
-//! stickers, then the smallest, that reaches the success and error targets.
+//! the range, measured by frame-to-frame tracking (`auto`) and against the
+//! ball's known layout (`layout`), and gives a table of success rate and
+//! error per setup plus a recommendation: the tracking setup with the fewest
+//! stickers, then the smallest, that reaches the success and error targets;
+//! else the layout setup that does (the rig needs a known layout).
 
 use rayon::prelude::*;
 
@@ -38,6 +40,9 @@ pub struct Rig {
 /// One setup's expected performance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setup {
+    /// How it is measured: `auto` (frame-to-frame tracking) or `layout`
+    /// (each frame oriented against the ball's known layout).
+    pub method: crate::measure::Method,
     /// Stickers per sphere.
     pub count: u32,
     /// Sticker diameter, mm.
@@ -63,7 +68,9 @@ pub struct Setup {
 pub struct Advice {
     /// Every setup tried.
     pub setups: Vec<Setup>,
-    /// The recommended setup (index into `setups`), or why none qualifies.
+    /// The recommended setup (index into `setups`), or why none qualifies:
+    /// a tracking (`auto`) setup when one qualifies, else a layout one (the
+    /// rig needs a known layout).
     pub recommendation: Result<usize, String>,
     /// Speeds tried, degrees per frame.
     pub speeds_deg_per_frame: Vec<f64>,
@@ -133,7 +140,12 @@ pub fn config(rig: &Rig) -> SweepConfig {
         noise_dn: vec![rig.noise_dn],
         radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
         window: vec![5],
-        methods: vec!["auto".into()],
+        // Frame-to-frame tracking, and each frame against the ball's known
+        // layout with the rig's top speed stated as 1.25 x the truth.
+        methods: vec!["auto".into(), "layout".into()],
+        layout_top_speed: 1.25,
+        // (Stickers glued with care: spread, never touching.)
+        sticker_layout: "spread".into(),
         // The trials look like the user's rig: the default ranges of
         // marks, light, background and motion, narrowed by what they said.
         look: rig.look.clone(),
@@ -149,32 +161,36 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
     let cells = cfg.cells();
     let outcomes: Vec<_> = cells.par_iter().map(|c| run_cell(&cfg, c)).collect();
     let mut setups = Vec::new();
-    for &count in &COUNTS {
-        for &size in &SIZES {
-            let mine: Vec<_> = cells
-                .iter()
-                .zip(&outcomes)
-                .filter(|(c, _)| c.sticker_count == count && c.sticker_size == size)
-                .flat_map(|(_, o)| o.iter())
-                .collect();
-            let ok: Vec<_> = mine.iter().filter(|o| trial_ok(o)).collect();
-            let errs: Vec<f64> = ok
-                .iter()
-                .filter_map(|o| o.speed_error.map(f64::abs))
-                .collect();
-            let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
-            let r = Rates::of(&mine, &super::grid::Tolerance::default());
-            setups.push(Setup {
-                count,
-                diameter_mm: size * rig.diameter_mm,
-                success: r.fraction(r.answered),
-                success_interval: wilson(r.answered, r.n),
-                correct: r.fraction(r.correct),
-                confidently_wrong: r.fraction(r.wrong),
-                median_axis_deg: super::compare::quantile(&axes, 0.5),
-                median_error: super::compare::quantile(&errs, 0.5),
-                p90_error: super::compare::quantile(&errs, 0.9),
-            });
+    for method in cfg.methods() {
+        for &count in &COUNTS {
+            for &size in &SIZES {
+                let mine: Vec<_> = cells
+                    .iter()
+                    .zip(&outcomes)
+                    .filter(|(c, _)| c.sticker_count == count && c.sticker_size == size)
+                    .flat_map(|(_, o)| o.iter())
+                    .filter(|o| o.method == method)
+                    .collect();
+                let ok: Vec<_> = mine.iter().filter(|o| trial_ok(o)).collect();
+                let errs: Vec<f64> = ok
+                    .iter()
+                    .filter_map(|o| o.speed_error.map(f64::abs))
+                    .collect();
+                let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
+                let r = Rates::of(&mine, &super::grid::Tolerance::default());
+                setups.push(Setup {
+                    method,
+                    count,
+                    diameter_mm: size * rig.diameter_mm,
+                    success: r.fraction(r.answered),
+                    success_interval: wilson(r.answered, r.n),
+                    correct: r.fraction(r.correct),
+                    confidently_wrong: r.fraction(r.wrong),
+                    median_axis_deg: super::compare::quantile(&axes, 0.5),
+                    median_error: super::compare::quantile(&errs, 0.5),
+                    p90_error: super::compare::quantile(&errs, 0.9),
+                });
+            }
         }
     }
     let good = |s: &Setup| {
@@ -182,6 +198,7 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
             && s.median_error.is_some_and(|e| e <= max_error)
             && s.confidently_wrong <= MAX_CONFIDENTLY_WRONG
     };
+    // (Tracking setups come first: a rig that tracks needs no layout.)
     let recommendation = match setups.iter().position(good) {
         Some(i) => Ok(i),
         None => {

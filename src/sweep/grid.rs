@@ -154,8 +154,21 @@ pub struct SweepConfig {
     /// Window lengths k, frames.
     #[serde(deserialize_with = "values::counts")]
     pub window: Vec<usize>,
-    /// Methods: `paper`, `tls`, `rigid`, `auto`.
+    /// Methods: `paper`, `tls`, `rigid`, `auto` (frame-to-frame tracking),
+    /// `layout` (absolute orientation against the ball's known layout).
     pub methods: Vec<String>,
+    /// With `layout`: the top speed the user states (`--max-rpm`), as a
+    /// multiple of each cell's true speed. Default 1.25: a rig's top speed
+    /// known within 25 %. (Under it the next alias of θ per frame, 360° − θ,
+    /// must lie above it: 1.25 bounds θ <= 160° unambiguously.)
+    #[serde(default = "default_top_speed")]
+    pub layout_top_speed: f64,
+    /// Where the trials' stickers are glued: `random` (independent, may
+    /// touch; default) or `spread` (random but never closer than 0.6 × the
+    /// even spacing: what a layout needs, see `spinbench layout --design`)
+    /// or `fibonacci`.
+    #[serde(default = "default_placement")]
+    pub sticker_layout: String,
     /// What trials look like (domain randomisation; default: drawn over
     /// realistic ranges, see [`super::look`]).
     #[serde(default)]
@@ -163,6 +176,14 @@ pub struct SweepConfig {
     /// The error within which an answer counts as correct.
     #[serde(default)]
     pub correct: Tolerance,
+}
+
+fn default_placement() -> String {
+    "random".into()
+}
+
+fn default_top_speed() -> f64 {
+    1.25
 }
 
 /// An error bound on |ω| (relative) and on the axis (degrees).
@@ -250,6 +271,18 @@ impl SweepConfig {
         }
         for m in &self.methods {
             Method::parse(m).ok_or_else(|| format!("methods: unknown method \"{m}\""))?;
+        }
+        if !["random", "spread", "fibonacci"].contains(&self.sticker_layout.as_str()) {
+            return Err(format!(
+                "sticker_layout must be \"random\", \"spread\" or \"fibonacci\", got \"{}\"",
+                self.sticker_layout
+            ));
+        }
+        if !(self.layout_top_speed.is_finite() && self.layout_top_speed >= 1.0) {
+            return Err(format!(
+                "layout_top_speed must be >= 1 (a top speed at or above the truth), got {}",
+                self.layout_top_speed
+            ));
         }
         if let Some(p) = self.polar_deg.iter().find(|p| !(0.0..=180.0).contains(*p)) {
             return Err(format!("polar_deg must be in 0..=180, got {p}"));

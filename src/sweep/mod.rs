@@ -27,6 +27,10 @@ use grid::SweepConfig;
 /// physics the bench is for.
 pub const QUICK_SWEEP: &str = include_str!("../../scenes/sweeps/quick.toml");
 
+/// The embedded fast-spin sweep: frame-to-frame tracking against a known
+/// layout from 3 to 170 degrees per frame.
+pub const FAST_SPIN_SWEEP: &str = include_str!("../../scenes/sweeps/fast_spin.toml");
+
 /// Which slice of the cells to run: `index` of `count` (the cells whose
 /// scene group has `scene % count == index`, see [`grid::Cell::scene`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -96,7 +96,7 @@ pub fn trial_scene_with(
          velocity_mm_s = [{vx:.4}, {vy:.4}, 0]\norientation = {{ random = true }}\n\
          spin = {{ polar_deg = {p}, azimuth_deg = {a}, deg_per_frame = {d} }}\n\
          [spheres.material]\nalbedo = {albedo}\nbump_deg = {bump:.3}\nbump_scale_deg = 15\n\
-         [[spheres.stickers]]\ncount = {n}\nlayout = \"random\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
+         [[spheres.stickers]]\ncount = {n}\nlayout = \"{placement}\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
          [sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
         fps = cfg.fps,
         amb = look.ambient,
@@ -116,6 +116,7 @@ pub fn trial_scene_with(
         sd = cell.sticker_size * diameter,
         mark = c(look.mark_rgb),
         noise = cell.noise_dn,
+        placement = cfg.sticker_layout,
     );
     Scene::from_toml(&text, Some("trial")).map_err(|e| e.to_string())
 }
@@ -171,20 +172,45 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
                 .map(|(_, f)| f)
                 .expect("exposed above");
             let frames = &frames[..(cell.window + 1).min(frames.len())];
-            // One measurement, every method on the same tracks. Tracking is
-            // predicted from the auto estimate, so the methods differ only
-            // in the estimator (a bad estimate would otherwise also spoil
-            // its method's sticker linking).
+            // One measurement, every tracking method on the same tracks.
+            // Tracking is predicted from the auto estimate, so the methods
+            // differ only in the estimator (a bad estimate would otherwise
+            // also spoil its method's sticker linking).
             let mut o = MeasureOptions::new(cfg.fps);
             o.window = cell.window;
             o.method = Method::Auto;
-            o.also = methods.clone();
+            o.also = methods
+                .iter()
+                .copied()
+                .filter(|m| *m != Method::Layout)
+                .collect();
             // What a user would say of marks they did not name: nothing (auto).
             o.stickers.markers = vec![Marker::Auto];
-            let compared = verify_frames(&scene, &renderer, frames, o).unwrap_or_default();
+            let compared = verify_frames(&scene, &renderer, frames, o.clone()).unwrap_or_default();
+            // The layout mode: the ball's layout as the renderer wrote it,
+            // and a top speed stated as `layout_top_speed` x the truth.
+            let with_layout = methods
+                .contains(&Method::Layout)
+                .then(|| {
+                    let layout = crate::sequence::layout_of(scene.spheres.first()?).ok()?;
+                    let mut o = o.clone();
+                    o.also.clear();
+                    o.method = Method::Layout;
+                    o.layout = Some(layout.shared());
+                    o.max_speed_rad_s =
+                        Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
+                    verify_frames(&scene, &renderer, frames, o).ok()
+                })
+                .flatten()
+                .unwrap_or_default();
             for &method in &methods {
                 // The method's own outcome for each window.
-                let view: Vec<Compared> = compared
+                let source = if method == Method::Layout {
+                    &with_layout
+                } else {
+                    &compared
+                };
+                let view: Vec<Compared> = source
                     .iter()
                     .map(|c| {
                         let mut c = c.clone();
