@@ -387,3 +387,32 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
         assert!(l.1 <= 0.1, "layout confidently wrong: {table:?}");
     }
 }
+
+/// A table-tennis rig at 90 deg/frame: no sticker setup tracks, and advise
+/// recommends a known layout.
+#[test]
+fn advise_says_when_a_rig_needs_a_layout() {
+    use spinbench::sweep::advise::{Rig, advise};
+    let rig = Rig {
+        diameter_mm: 40.0,
+        px_per_mm: 2.0,
+        fps: 1000.0,
+        max_rpm: 15000.0,
+        noise_dn: 2.0,
+        polar_deg: (45.0, 45.0),
+        trials: 3,
+        look: spinbench::sweep::look::LookRanges::default(),
+    };
+    let a = advise(&rig, 0.95, 0.01);
+    let i = a.recommendation.clone().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(a.setups[i].method, Method::Layout, "{:?}", a.setups[i]);
+    // (No tracking setup gets near: measured at most 56 % success, at the
+    // slowest of the speeds tried, 22 deg/frame.)
+    let best_tracking = a
+        .setups
+        .iter()
+        .filter(|s| s.method == Method::Auto)
+        .map(|s| s.success)
+        .fold(0.0, f64::max);
+    assert!(best_tracking < 0.8, "{best_tracking}");
+}
