@@ -3,15 +3,18 @@
 
 use std::collections::VecDeque;
 
-use glam::{DQuat, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 
-use super::lift::{self, Lifter};
+use super::lift::Lifter;
 use super::planes::Image;
-use super::sphere::{self, Circle, SphereError};
-use super::stickers::{self, Blob};
+use super::sphere::{self, Circle};
+use super::stickers::Blob;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
-use super::{estimate, markers, track};
+use super::{estimate, markers};
 use crate::frame::Frame;
+
+mod locate;
+mod observe;
 
 /// One frame's observation of one sphere.
 #[derive(Debug, Clone)]
@@ -33,7 +36,7 @@ pub(super) struct FrameObs {
 }
 
 #[derive(Debug, Clone)]
-struct SphereState {
+pub(super) struct SphereState {
     id: usize,
     last: Circle,
     velocity: DVec2,
@@ -185,61 +188,7 @@ impl Measurer {
         frame: &Frame,
         origin: DVec2,
     ) -> Result<Vec<WindowResult>, MeasureError> {
-        if !origin.is_finite() {
-            return Err(MeasureError::BadFrame {
-                frame: frame.index,
-                message: format!("crop origin {origin} is not a number"),
-            });
-        }
-        let size = (frame.width, frame.height);
-        let samples = frame.width as u64 * frame.height as u64 * 3;
-        if frame.data.len() as u64 != samples {
-            return Err(MeasureError::BadFrame {
-                frame: frame.index,
-                message: format!(
-                    "{} samples for {}x{} RGB (need {samples})",
-                    frame.data.len(),
-                    frame.width,
-                    frame.height,
-                ),
-            });
-        }
-        let bits = frame.bit_depth();
-        match self.size {
-            None => self.size = Some((size, bits)),
-            Some((s, _)) if s != size && !self.opts.crops => {
-                return Err(MeasureError::FrameSizeMismatch {
-                    frame: frame.index,
-                    expected: s,
-                    found: size,
-                });
-            }
-            Some((_, first)) if first != bits => {
-                return Err(MeasureError::BitDepthMismatch {
-                    frame: frame.index,
-                    expected: first,
-                    found: bits,
-                });
-            }
-            _ => {}
-        }
-        let time_s = if self.opts.frame_times {
-            frame.time_s
-        } else {
-            frame.index as f64 / self.opts.fps
-        };
-        if !time_s.is_finite() {
-            return Err(MeasureError::BadFrame {
-                frame: frame.index,
-                message: format!("time {time_s} s is not a number"),
-            });
-        }
-        let (white, _) = *self
-            .white
-            .get_or_insert_with(|| match self.opts.white_level {
-                Some(w) => (w.max(1), false),
-                None => detect_white(frame),
-            });
+        let (time_s, white) = self.admit(frame, origin)?;
         let planes = Image::with_white(frame, white);
         // Work in this frame's pixels, keep state in full-frame ones.
         self.shift(-origin, false);
@@ -290,6 +239,64 @@ impl Measurer {
             b.circle.center += origin;
         }
         Ok(out)
+    }
+
+    /// Checks a frame before it changes anything: a finite crop origin,
+    /// samples for its size, the first frame's size (unless crops) and bit
+    /// depth, a finite time. Returns its time and the white level in use
+    /// (detected from the first frame unless given).
+    fn admit(&mut self, frame: &Frame, origin: DVec2) -> Result<(f64, u16), MeasureError> {
+        let bad = |message: String| MeasureError::BadFrame {
+            frame: frame.index,
+            message,
+        };
+        if !origin.is_finite() {
+            return Err(bad(format!("crop origin {origin} is not a number")));
+        }
+        let size = (frame.width, frame.height);
+        let samples = frame.width as u64 * frame.height as u64 * 3;
+        if frame.data.len() as u64 != samples {
+            return Err(bad(format!(
+                "{} samples for {}x{} RGB (need {samples})",
+                frame.data.len(),
+                frame.width,
+                frame.height,
+            )));
+        }
+        let bits = frame.bit_depth();
+        match self.size {
+            Some((s, _)) if s != size && !self.opts.crops => {
+                return Err(MeasureError::FrameSizeMismatch {
+                    frame: frame.index,
+                    expected: s,
+                    found: size,
+                });
+            }
+            Some((_, first)) if first != bits => {
+                return Err(MeasureError::BitDepthMismatch {
+                    frame: frame.index,
+                    expected: first,
+                    found: bits,
+                });
+            }
+            _ => {}
+        }
+        let time_s = if self.opts.frame_times {
+            frame.time_s
+        } else {
+            frame.index as f64 / self.opts.fps
+        };
+        if !time_s.is_finite() {
+            return Err(bad(format!("time {time_s} s is not a number")));
+        }
+        self.size.get_or_insert((size, bits));
+        let (white, _) = *self
+            .white
+            .get_or_insert_with(|| match self.opts.white_level {
+                Some(w) => (w.max(1), false),
+                None => detect_white(frame),
+            });
+        Ok((time_s, white))
     }
 
     /// Moves each sphere's last circle (and with `latest`, this frame's
@@ -351,252 +358,6 @@ impl Measurer {
                 }),
             })
             .collect()
-    }
-
-    /// Tracks known spheres, runs full detection when needed, and records
-    /// each sphere's circle for this frame in its pending state. Returns the
-    /// best support reached when nothing at all was found.
-    fn locate(
-        &mut self,
-        planes: &Image,
-        index: u32,
-        time_s: f64,
-    ) -> Result<(), (f64, Option<sphere::Refused>)> {
-        let o = &self.opts.sphere;
-        let mut tracked: Vec<Option<(Circle, f64)>> = self
-            .spheres
-            .iter()
-            .map(|s| {
-                let predicted = Circle {
-                    center: s.last.center + s.velocity,
-                    ..s.last
-                };
-                // (The median: a frame whose free fit a sticker at the limb
-                // pulled does not shift the size of the next ones.)
-                let size = (!s.radii.is_empty()).then(|| {
-                    let mut r: Vec<f64> = s.radii.iter().copied().collect();
-                    let mid = r.len() / 2;
-                    *r.select_nth_unstable_by(mid, f64::total_cmp).1
-                });
-                sphere::track_sized(planes, &predicted, size, o)
-            })
-            .collect();
-        let need_full = self.spheres.is_empty()
-            || tracked.iter().any(Option::is_none)
-            || self
-                .frames_seen
-                .is_multiple_of(self.opts.redetect_every.max(1));
-        let mut best_support = 0.0;
-        let mut refused: Option<sphere::Refused> = None;
-        if need_full {
-            match sphere::detect(planes, o) {
-                Ok(found) => {
-                    for c in found {
-                        // Same sphere as a known one (tracked or lost)?
-                        let near = self.spheres.iter().position(|s| {
-                            (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius
-                        });
-                        match near {
-                            Some(k) if tracked[k].is_none() => tracked[k] = Some((c, c.radius)),
-                            Some(_) => {}
-                            None => {
-                                self.spheres.push(SphereState {
-                                    id: self.next_id,
-                                    last: c,
-                                    velocity: DVec2::ZERO,
-                                    history: VecDeque::new(),
-                                    omega: None,
-                                    next_track: 0,
-                                    missing: 0,
-                                    model: None,
-                                    radii: VecDeque::new(),
-                                });
-                                self.next_id += 1;
-                                tracked.push(Some((c, c.radius)));
-                            }
-                        }
-                    }
-                }
-                Err(SphereError::NotFound {
-                    best_support: b,
-                    best,
-                    ..
-                }) => {
-                    best_support = b;
-                    refused = best;
-                }
-                Err(_) => {}
-            }
-        }
-        for (s, c) in self.spheres.iter_mut().zip(tracked) {
-            let circle = match c {
-                Some((c, free)) => {
-                    s.radii.push_back(free);
-                    while s.radii.len() > 2 * self.opts.window {
-                        s.radii.pop_front();
-                    }
-                    if s.missing == 0 && !s.history.is_empty() {
-                        s.velocity = c.center - s.last.center;
-                    }
-                    s.last = c;
-                    s.missing = 0;
-                    Ok(c)
-                }
-                None => {
-                    s.missing += 1;
-                    Err(best_support)
-                }
-            };
-            s.history.push_back(FrameObs {
-                index,
-                time_s,
-                circle,
-                blobs: Vec::new(),
-                largest_blob: 0,
-                ambiguous: 0,
-                no_markers: false,
-                orientation: None,
-                refused: if circle.is_err() { refused } else { None },
-            });
-            while s.history.len() > self.opts.window {
-                s.history.pop_front();
-            }
-        }
-        // Forget spheres lost for a whole window.
-        let window = self.opts.window as u32;
-        self.spheres.retain(|s| s.missing <= window);
-        if self.spheres.is_empty() {
-            Err((best_support, refused))
-        } else {
-            Ok(())
-        }
-    }
-
-    /// Segments sphere `s`'s stickers in this frame and links them to the
-    /// previous frame's.
-    fn observe(&mut self, s: usize, planes: &Image, index: u32, lifter: &Lifter) {
-        let opts = &self.opts;
-        let learned = &mut self.learned;
-        let range = &mut self.blob_range;
-        let st = &mut self.spheres[s];
-        let n = st.history.len();
-        let Some(cur) = st.history.back_mut() else {
-            return;
-        };
-        let Ok(circle) = cur.circle else { return };
-        debug_assert_eq!(cur.index, index);
-        let cur_time = cur.time_s;
-        // With pinhole intrinsics the lift comes from a cone fitted to the
-        // limb rays (a circle is not a perspective outline, least of all
-        // part of one cut by the frame edge); else from the circle.
-        let pinhole = matches!(lifter, Lifter::Pinhole { .. });
-        let lift = pinhole
-            .then(|| sphere::limb_points(planes, &circle, &opts.sphere))
-            .flatten()
-            .and_then(|limb| lift::fit_cone_to_limb(lifter, &circle, &limb))
-            .and_then(|cone| lifter.for_cone(&cone))
-            .unwrap_or_else(|| lifter.for_circle(&circle));
-        // The surface model is learned once per sphere, on the first frame
-        // where a marker class is found (the fixed-colour rules need none).
-        if st.model.is_none() && opts.stickers.rule == stickers::ColorRule::Surface {
-            st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
-                .filter(|m| !m.classes.is_empty());
-            if let Some(m) = &st.model {
-                learned.push((st.id, m.describe()));
-            }
-        }
-        let all =
-            stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
-        cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
-        cur.no_markers = opts.stickers.rule == stickers::ColorRule::Surface && st.model.is_none();
-        if !cur.no_markers {
-            let (lo, hi) = range.unwrap_or((usize::MAX, 0));
-            *range = Some((lo.min(all.len()), hi.max(all.len())));
-        }
-        // Link to the previous observation, if it is at most
-        // `max_gap_frames` frames before (a dropped frame), predicting the
-        // rotation over the real interval.
-        let mut dt = 0.0;
-        let prev: Option<Vec<(usize, DVec3, u8)>> = if n >= 2 {
-            let p = &st.history[n - 2];
-            dt = cur_time - p.time_s;
-            let near = p.index < index && index - p.index <= 1 + opts.max_gap_frames;
-            (near && p.circle.is_ok() && dt > 0.0).then(|| {
-                p.blobs
-                    .iter()
-                    .map(|(id, b)| (*id, b.surface_dir, b.class))
-                    .collect()
-            })
-        } else {
-            None
-        };
-        let dirs: Vec<DVec3> = all.iter().map(|b| b.surface_dir).collect();
-        let classes: Vec<u8> = all.iter().map(|b| b.class).collect();
-        let rotation = st
-            .omega
-            .map(|w| DQuat::from_scaled_axis(w * dt))
-            .unwrap_or(DQuat::IDENTITY);
-        let (ids, ambiguous) = match prev {
-            Some(prev) => {
-                let pdirs: Vec<DVec3> = prev.iter().map(|(_, d, _)| *d).collect();
-                let pclasses: Vec<u8> = prev.iter().map(|(_, _, c)| *c).collect();
-                let links = track::link(
-                    (&pdirs, &pclasses),
-                    (&dirs, &classes),
-                    rotation,
-                    &opts.track,
-                );
-                let ids: Vec<usize> = links
-                    .from
-                    .iter()
-                    .map(|f| match f {
-                        Some(i) => prev[*i].0,
-                        None => {
-                            st.next_track += 1;
-                            st.next_track - 1
-                        }
-                    })
-                    .collect();
-                (ids, links.ambiguous)
-            }
-            None => {
-                let ids = (0..dirs.len())
-                    .map(|_| {
-                        st.next_track += 1;
-                        st.next_track - 1
-                    })
-                    .collect();
-                (ids, 0)
-            }
-        };
-        let Some(cur) = st.history.back_mut() else {
-            return;
-        };
-        cur.blobs = ids.into_iter().zip(all).collect();
-        cur.ambiguous = ambiguous;
-        if opts.sightings {
-            self.sightings.push(super::layout::Sighting {
-                frame: index,
-                sphere: st.id,
-                time_s: cur.time_s,
-                markers: (cur.blobs.iter())
-                    .filter(|(_, b)| b.usable())
-                    .map(|(id, b)| (*id, b.surface_dir))
-                    .collect(),
-            });
-        }
-        if let Some(layout) = &opts.layout {
-            let orientation = super::estimate::frame_orientation(cur, layout);
-            cur.orientation = orientation.clone();
-            let row = OrientationRow {
-                frame: index,
-                sphere: st.id,
-                time_s: cur.time_s,
-                orientation,
-                seen: cur.blobs.iter().filter(|(_, b)| b.usable()).count(),
-            };
-            self.orientations.push(row);
-        }
     }
 
     /// The per-frame orientations found since the last call (with a marker

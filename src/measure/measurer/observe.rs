@@ -1,0 +1,143 @@
+//! One sphere in one frame: its marks segmented, lifted onto the sphere and
+//! linked to the previous frame's (or oriented against the layout).
+
+use glam::{DQuat, DVec3};
+
+use super::{Measurer, OrientationRow, SphereState};
+use crate::measure::lift::{self, Lifter, SphereLift};
+use crate::measure::planes::Image;
+use crate::measure::sphere::Circle;
+use crate::measure::stickers::{self, Blob};
+use crate::measure::{MeasureOptions, sphere, track};
+
+/// The previous observation's stickers: (track id, direction, class).
+type Previous = Vec<(usize, DVec3, u8)>;
+
+impl Measurer {
+    /// Segments sphere `s`'s stickers in this frame and links them to the
+    /// previous frame's.
+    pub(super) fn observe(&mut self, s: usize, planes: &Image, index: u32, lifter: &Lifter) {
+        let opts = &self.opts;
+        let st = &mut self.spheres[s];
+        let Some(cur) = st.history.back() else {
+            return;
+        };
+        let Ok(circle) = cur.circle else { return };
+        debug_assert_eq!(cur.index, index);
+        let lift = lift_for(planes, &circle, lifter, opts);
+        // The surface model is learned once per sphere, on the first frame
+        // where a marker class is found (the fixed-colour rules need none).
+        let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
+        if st.model.is_none() && surface_rule {
+            st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
+                .filter(|m| !m.classes.is_empty());
+            if let Some(m) = &st.model {
+                self.learned.push((st.id, m.describe()));
+            }
+        }
+        let all =
+            stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
+        let no_markers = surface_rule && st.model.is_none();
+        if !no_markers {
+            let (lo, hi) = self.blob_range.unwrap_or((usize::MAX, 0));
+            self.blob_range = Some((lo.min(all.len()), hi.max(all.len())));
+        }
+        let (ids, ambiguous) = link(st, &all, opts);
+        let Some(cur) = st.history.back_mut() else {
+            return;
+        };
+        cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
+        cur.no_markers = no_markers;
+        cur.blobs = ids.into_iter().zip(all).collect();
+        cur.ambiguous = ambiguous;
+        if opts.sightings {
+            self.sightings.push(crate::measure::layout::Sighting {
+                frame: index,
+                sphere: st.id,
+                time_s: cur.time_s,
+                markers: (cur.blobs.iter())
+                    .filter(|(_, b)| b.usable())
+                    .map(|(id, b)| (*id, b.surface_dir))
+                    .collect(),
+            });
+        }
+        if let Some(layout) = &opts.layout {
+            let orientation = crate::measure::estimate::frame_orientation(cur, layout);
+            cur.orientation = orientation.clone();
+            self.orientations.push(OrientationRow {
+                frame: index,
+                sphere: st.id,
+                time_s: cur.time_s,
+                orientation,
+                seen: cur.blobs.iter().filter(|(_, b)| b.usable()).count(),
+            });
+        }
+    }
+}
+
+/// The lift for this frame: with pinhole intrinsics from a cone fitted to
+/// the limb rays (a circle is not a perspective outline, least of all part
+/// of one cut by the frame edge); else from the circle.
+fn lift_for(planes: &Image, circle: &Circle, lifter: &Lifter, opts: &MeasureOptions) -> SphereLift {
+    let pinhole = matches!(lifter, Lifter::Pinhole { .. });
+    pinhole
+        .then(|| sphere::limb_points(planes, circle, &opts.sphere))
+        .flatten()
+        .and_then(|limb| lift::fit_cone_to_limb(lifter, circle, &limb))
+        .and_then(|cone| lifter.for_cone(&cone))
+        .unwrap_or_else(|| lifter.for_circle(circle))
+}
+
+/// Track ids for this frame's stickers `all` (sphere `st`'s latest
+/// observation): linked to the previous observation's when it is at most
+/// `max_gap_frames` frames before (a dropped frame), the rotation predicted
+/// over the real interval; new ids otherwise. Also the ambiguous links.
+fn link(st: &mut SphereState, all: &[Blob], opts: &MeasureOptions) -> (Vec<usize>, usize) {
+    let n = st.history.len();
+    let cur = &st.history[n - 1];
+    let (index, cur_time) = (cur.index, cur.time_s);
+    let mut dt = 0.0;
+    let prev: Option<Previous> = if n >= 2 {
+        let p = &st.history[n - 2];
+        dt = cur_time - p.time_s;
+        let near = p.index < index && index - p.index <= 1 + opts.max_gap_frames;
+        (near && p.circle.is_ok() && dt > 0.0).then(|| {
+            p.blobs
+                .iter()
+                .map(|(id, b)| (*id, b.surface_dir, b.class))
+                .collect()
+        })
+    } else {
+        None
+    };
+    let mut fresh = || {
+        st.next_track += 1;
+        st.next_track - 1
+    };
+    let Some(prev) = prev else {
+        return ((0..all.len()).map(|_| fresh()).collect(), 0);
+    };
+    let dirs: Vec<DVec3> = all.iter().map(|b| b.surface_dir).collect();
+    let classes: Vec<u8> = all.iter().map(|b| b.class).collect();
+    let rotation = st
+        .omega
+        .map(|w| DQuat::from_scaled_axis(w * dt))
+        .unwrap_or(DQuat::IDENTITY);
+    let pdirs: Vec<DVec3> = prev.iter().map(|(_, d, _)| *d).collect();
+    let pclasses: Vec<u8> = prev.iter().map(|(_, _, c)| *c).collect();
+    let links = track::link(
+        (&pdirs, &pclasses),
+        (&dirs, &classes),
+        rotation,
+        &opts.track,
+    );
+    let ids = links
+        .from
+        .iter()
+        .map(|f| match f {
+            Some(i) => prev[*i].0,
+            None => fresh(),
+        })
+        .collect();
+    (ids, links.ambiguous)
+}
