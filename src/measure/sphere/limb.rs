@@ -140,110 +140,17 @@ pub(super) fn limb_pass<L: Luma>(
         if !patch.profile((start.x, start.y), (dir.x, dir.y), step, &mut prof) {
             continue;
         }
-        // Steepness across 1 px (4 samples).
-        let step_at = |i: usize| (prof[i + 2] - prof[i - 2]).abs();
-        let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
-        let i = if pass != Pass::Wide {
-            // The limb is the outermost place where the profile leaves the
-            // background level: shading (a terminator, a highlight) can make
-            // a steeper step further inside, never outside. The background
-            // level is the mean of the ray's outer 1.5 px; leaving it means
-            // the 1 px running mean differs from it by more than 4 σ of the
-            // image noise. Then the steepest step within ±1.5 px of there.
-            let Some(cross) = (1..n - 6).rev().find(|&i| {
-                let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
-                (m - bg).abs() > leave
-            }) else {
-                continue;
-            };
-            let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
-            if lo > hi {
-                continue;
-            }
-            (lo..=hi)
-                .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
-                .unwrap_or(lo)
-        } else {
-            // A wide band reaches into the background, whose texture (a
-            // grainy wall) leaves its level by more than the noise: take
-            // the outermost local maximum of the step that is at least half
-            // the ray's steepest (a sticker edge inside, steeper than a dim
-            // limb, becomes an outlier for the trimming below).
-            if n < 8 {
-                continue;
-            }
-            let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
-            let floor = (0.5 * dmax).max(leave);
-            match (4..n - 4).rev().find(|&i| {
-                let d = step_at(i);
-                d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
-            }) {
-                Some(i) => i,
-                None => continue,
-            }
+        let Some(i) = step_index(&prof, pass, leave) else {
+            continue;
         };
-        let d = step_at(i);
+        let d = steepness(&prof, i);
         if d < opts.min_contrast {
             continue;
         }
-        // Sub-sample position: where the profile crosses half-way between the
-        // background and the surface's level at the step (below). This is
-        // less pulled inward than the steepest point by the Lambert
-        // brightening just inside a lit limb.
-        let rho = if !precise {
-            // Parabolic peak of |step| (coarse passes: robust to a poor guess).
-            let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
-            let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
-            let denom = dm - 2.0 * d as f64 + dp;
-            let off = if denom.abs() > 1e-9 {
-                (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            };
-            radius - band + (i as f64 + off) * step
-        } else if i >= 6 {
-            let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
-            // The surface's level at the step itself: shading falls
-            // steeply toward the limb (Lambert's cos on the side away from
-            // the light), so the level 1.1 px in overstates it and the
-            // half-way crossing would land inside the limb. Extrapolate
-            // linearly from 1.9 and 2.9 px in (clear of the limb pixel's
-            // own blur: a perfect step stays within 0.02 px), kept only while it stays on
-            // the surface's side of the background with at least a quarter
-            // of the step left (past that the inner samples are a sticker
-            // edge, not shading). Measured: the radius of a half-lit ball
-            // was 0.3-0.5 px small, its centre 0.5 px toward the lit side
-            // (a lit, grainy close-up's axis moved from 0.19° to 0.35°).
-            let inside = if i >= 13 {
-                let nq = (prof[i - 9] + prof[i - 8] + prof[i - 7] + prof[i - 6]) / 4.0;
-                let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0;
-                let e = nq + (nq - far) * 1.875;
-                let kept =
-                    (e - bg) * (near - bg) > 0.0 && (e - bg).abs() > 0.25 * (near - bg).abs();
-                if kept { e } else { near }
-            } else {
-                near
-            };
-            let level = 0.5 * (inside + bg);
-            let sign = if near > bg { 1.0 } else { -1.0 };
-            // First sample past the crossing, walking outward from inside the step.
-            let j =
-                (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0);
-            match j {
-                Some(j) if j > 0 => {
-                    let (a, b) = (prof[j - 1] - level, prof[j] - level);
-                    let t = if (a - b).abs() > 1e-6 {
-                        (a / (a - b)) as f64
-                    } else {
-                        0.5
-                    };
-                    radius - band + ((j - 1) as f64 + t.clamp(0.0, 1.0)) * step
-                }
-                _ => continue,
-            }
-        } else {
+        let Some(at) = crossing(&prof, i, precise) else {
             continue;
         };
+        let rho = radius - band + at * step;
         pts.push(center + dir * rho);
         contrast.push(d);
     }
@@ -253,6 +160,117 @@ pub(super) fn limb_pass<L: Luma>(
     }
     let sigma = thr / 4.0;
     fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, pass)
+}
+
+/// Steepness of a ray's profile across 1 px (4 quarter-pixel samples) at
+/// sample `i`.
+fn steepness(prof: &[f32], i: usize) -> f32 {
+    (prof[i + 2] - prof[i - 2]).abs()
+}
+
+/// The sample of a ray's profile (quarter-pixel samples from inside the
+/// sphere outward) where the limb is, or `None` when it has none.
+fn step_index(prof: &[f32], pass: Pass, leave: f32) -> Option<usize> {
+    let n = prof.len();
+    let step_at = |i: usize| steepness(prof, i);
+    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+    if pass != Pass::Wide {
+        // The limb is the outermost place where the profile leaves the
+        // background level: shading (a terminator, a highlight) can make
+        // a steeper step further inside, never outside. The background
+        // level is the mean of the ray's outer 1.5 px; leaving it means
+        // the 1 px running mean differs from it by more than 4 σ of the
+        // image noise. Then the steepest step within ±1.5 px of there.
+        let cross = (1..n - 6).rev().find(|&i| {
+            let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
+            (m - bg).abs() > leave
+        })?;
+        let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
+        if lo > hi {
+            return None;
+        }
+        Some(
+            (lo..=hi)
+                .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
+                .unwrap_or(lo),
+        )
+    } else {
+        // A wide band reaches into the background, whose texture (a
+        // grainy wall) leaves its level by more than the noise: take
+        // the outermost local maximum of the step that is at least half
+        // the ray's steepest (a sticker edge inside, steeper than a dim
+        // limb, becomes an outlier for the trimming below).
+        if n < 8 {
+            return None;
+        }
+        let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
+        let floor = (0.5 * dmax).max(leave);
+        (4..n - 4).rev().find(|&i| {
+            let d = step_at(i);
+            d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
+        })
+    }
+}
+
+/// The limb's sub-sample position on a ray's profile about the step at
+/// sample `i`, in samples: where the profile crosses half-way between the
+/// background and the surface's level at the step (below). This is less
+/// pulled inward than the steepest point by the Lambert brightening just
+/// inside a lit limb. Coarse passes take the parabolic peak of the step
+/// (robust to a poor guess).
+fn crossing(prof: &[f32], i: usize, precise: bool) -> Option<f64> {
+    let n = prof.len();
+    let d = steepness(prof, i);
+    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+    if !precise {
+        let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
+        let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
+        let denom = dm - 2.0 * d as f64 + dp;
+        let off = if denom.abs() > 1e-9 {
+            (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        return Some(i as f64 + off);
+    }
+    if i < 6 {
+        return None;
+    }
+    let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+    // The surface's level at the step itself: shading falls
+    // steeply toward the limb (Lambert's cos on the side away from
+    // the light), so the level 1.1 px in overstates it and the
+    // half-way crossing would land inside the limb. Extrapolate
+    // linearly from 1.9 and 2.9 px in (clear of the limb pixel's
+    // own blur: a perfect step stays within 0.02 px), kept only while it stays on
+    // the surface's side of the background with at least a quarter
+    // of the step left (past that the inner samples are a sticker
+    // edge, not shading). Measured: the radius of a half-lit ball
+    // was 0.3-0.5 px small, its centre 0.5 px toward the lit side
+    // (a lit, grainy close-up's axis moved from 0.19° to 0.35°).
+    let inside = if i >= 13 {
+        let nq = (prof[i - 9] + prof[i - 8] + prof[i - 7] + prof[i - 6]) / 4.0;
+        let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0;
+        let e = nq + (nq - far) * 1.875;
+        let kept = (e - bg) * (near - bg) > 0.0 && (e - bg).abs() > 0.25 * (near - bg).abs();
+        if kept { e } else { near }
+    } else {
+        near
+    };
+    let level = 0.5 * (inside + bg);
+    let sign = if near > bg { 1.0 } else { -1.0 };
+    // First sample past the crossing, walking outward from inside the step.
+    let j = (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0)?;
+    if j == 0 {
+        return None;
+    }
+    let (a, b) = (prof[j - 1] - level, prof[j] - level);
+    let t = if (a - b).abs() > 1e-6 {
+        (a / (a - b)) as f64
+    } else {
+        0.5
+    };
+    Some((j - 1) as f64 + t.clamp(0.0, 1.0))
 }
 
 /// The outline through a ray's limb points: a circle, trimmed of outliers
