@@ -91,33 +91,7 @@ pub fn learn(
     markers: &[Marker],
     min_class_px: usize,
 ) -> Option<SurfaceModel> {
-    // 1. Samples: inside the limb by 1.5 px (or 3 % of the radius), at most
-    // ~6 000 of them (every `stride`-th pixel of every `stride`-th row over
-    // big spheres: the fits below need no more), and the luminance
-    // difference of every adjacent pair on those rows for the noise.
-    let margin = (0.03 * circle.radius).max(1.5);
-    let area = std::f64::consts::PI * (circle.radius - margin).max(0.0).powi(2);
-    let stride = ((area / 6_000.0).sqrt().ceil() as usize).max(1);
-    let mut samples: Vec<Sample> = Vec::new();
-    let mut diffs: Vec<f32> = Vec::new();
-    let mut last: Option<(usize, usize, f32)> = None;
-    for_disk(planes, circle, margin, stride, |u, v, rgb| {
-        let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
-        if let Some((lu, lv, ly)) = last
-            && lv == v
-            && lu + 1 == u
-        {
-            diffs.push((y - ly).abs());
-        }
-        last = Some((u, v, y));
-        if u % stride == 0 {
-            samples.push(Sample {
-                rgb,
-                y,
-                n: lift.direction(DVec2::new(u as f64, v as f64)),
-            });
-        }
-    });
+    let (samples, mut diffs, stride) = sample_disk(planes, circle, lift);
     let per_sample = stride * stride;
     // A class needs at least the pixels of the smallest blob, and 0.2 % of
     // the disk: a sticker 1/20 of the sphere's diameter across covers
@@ -152,50 +126,141 @@ pub fn learn(
         ratios = samples.iter().map(|s| s.y / model.shade(s.n)).collect();
         model.ratio_sigma = mad_sigma(&ratios, 1.0).max(0.005);
     }
-    let min_class_px = min_class;
     // 4. Surface chromaticity over pixels bright enough to have one.
     let floor = model.chroma_floor();
+    if let Some((chroma, sigma)) = surface_chroma(&samples, floor) {
+        model.chroma = chroma;
+        model.chroma_sigma = sigma;
+    }
+    // 5. Classes, from every pixel not black (each candidate's own noise
+    // test below says whether its chromaticity can be trusted: a dark
+    // sticker in the shade is still a sticker).
+    let classes = Classes {
+        chromas: samples
+            .iter()
+            .filter(|s| s.y > 3.0)
+            .map(|s| (chroma_of(s.rgb), s.y))
+            .collect(),
+        ratios,
+        cs: glam::Vec2::from(model.chroma),
+        model: &model,
+        min_class,
+        stride,
+    };
+    let mut found = Vec::new();
+    for m in markers {
+        match *m {
+            Marker::Color(rgb) => {
+                let hue = chroma_of(rgb).normalize_or_zero();
+                found.extend(classes.color(hue, Marker::Color(rgb).name()));
+            }
+            Marker::Dark => found.extend(classes.level(true)),
+            Marker::Bright => found.extend(classes.level(false)),
+            Marker::Auto => found.extend(classes.auto()),
+        }
+    }
+    model.classes = found;
+    Some(model)
+}
+
+/// Step 1: samples inside the limb by 1.5 px (or 3 % of the radius), at
+/// most ~6 000 of them (every `stride`-th pixel of every `stride`-th row
+/// over big spheres: the fits need no more), and the luminance difference
+/// of every adjacent pair on those rows for the noise. Returns the samples,
+/// the differences and the stride.
+fn sample_disk(
+    planes: &Image,
+    circle: &Circle,
+    lift: &SphereLift,
+) -> (Vec<Sample>, Vec<f32>, usize) {
+    let margin = (0.03 * circle.radius).max(1.5);
+    let area = std::f64::consts::PI * (circle.radius - margin).max(0.0).powi(2);
+    let stride = ((area / 6_000.0).sqrt().ceil() as usize).max(1);
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut diffs: Vec<f32> = Vec::new();
+    let mut last: Option<(usize, usize, f32)> = None;
+    for_disk(planes, circle, margin, stride, |u, v, rgb| {
+        let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
+        if let Some((lu, lv, ly)) = last
+            && lv == v
+            && lu + 1 == u
+        {
+            diffs.push((y - ly).abs());
+        }
+        last = Some((u, v, y));
+        if u % stride == 0 {
+            samples.push(Sample {
+                rgb,
+                y,
+                n: lift.direction(DVec2::new(u as f64, v as f64)),
+            });
+        }
+    });
+    (samples, diffs, stride)
+}
+
+/// Step 4: the surface's chromaticity (the median over samples brighter
+/// than `floor`: marks are the minority of a sphere's surface) and its
+/// robust scatter.
+fn surface_chroma(samples: &[Sample], floor: f32) -> Option<([f32; 2], f32)> {
     let chromas: Vec<(glam::Vec2, f32)> = samples
         .iter()
         .filter(|s| s.y > floor)
         .map(|s| (chroma_of(s.rgb), s.y))
         .collect();
-    if !chromas.is_empty() {
-        let mut cx: Vec<f32> = chromas.iter().map(|c| c.0.x).collect();
-        let mut cy: Vec<f32> = chromas.iter().map(|c| c.0.y).collect();
-        let cs = glam::Vec2::new(median(&mut cx), median(&mut cy));
-        let mut d: Vec<f32> = chromas.iter().map(|c| (c.0 - cs).length()).collect();
-        model.chroma = cs.into();
-        // (A distance's median is 0.6745 σ·√2-ish for 2D Gaussian scatter:
-        // 1.18 σ; its 1.4826 scaling overstates σ by ~25 %, on the safe side.)
-        model.chroma_sigma = (1.4826 * median(&mut d)).max(0.004);
+    if chromas.is_empty() {
+        return None;
     }
-    // 5. Classes, from every pixel not black (each candidate's own noise
-    // test below says whether its chromaticity can be trusted: a dark
-    // sticker in the shade is still a sticker).
-    let chromas: Vec<(glam::Vec2, f32)> = samples
-        .iter()
-        .filter(|s| s.y > 3.0)
-        .map(|s| (chroma_of(s.rgb), s.y))
-        .collect();
-    let cs = glam::Vec2::from(model.chroma);
-    let departing = |c: glam::Vec2, y: f32| {
-        let nc = noise / (3f32.sqrt() * y);
-        (c - cs).length_squared() > 16.0 * (model.chroma_sigma.powi(2) + nc * nc)
-    };
-    let color_class = |hue: glam::Vec2, label: String| -> Option<MarkerClass> {
-        // Chromatic pixels departing from the surface whose own hue lies
-        // within 45° of the target's.
-        let cand: Vec<glam::Vec2> = chromas
+    let mut cx: Vec<f32> = chromas.iter().map(|c| c.0.x).collect();
+    let mut cy: Vec<f32> = chromas.iter().map(|c| c.0.y).collect();
+    let cs = glam::Vec2::new(median(&mut cx), median(&mut cy));
+    let mut d: Vec<f32> = chromas.iter().map(|c| (c.0 - cs).length()).collect();
+    // (A distance's median is 0.6745 σ·√2-ish for 2D Gaussian scatter:
+    // 1.18 σ; its 1.4826 scaling overstates σ by ~25 %, on the safe side.)
+    Some((cs.into(), (1.4826 * median(&mut d)).max(0.004)))
+}
+
+/// Step 5: the marker classes from the samples that depart from the
+/// surface.
+struct Classes<'a> {
+    /// (chromaticity, luminance) of every sample not black.
+    chromas: Vec<(glam::Vec2, f32)>,
+    /// Luminance over the shading, per sample (empty without shading).
+    ratios: Vec<f32>,
+    /// The surface's chromaticity.
+    cs: glam::Vec2,
+    model: &'a SurfaceModel,
+    /// Fewest samples of a class.
+    min_class: usize,
+    stride: usize,
+}
+
+impl Classes<'_> {
+    /// Whether a sample's chromaticity departs from the surface's by more
+    /// than 4 σ (its scatter and the sample's own noise).
+    fn departing(&self, c: glam::Vec2, y: f32) -> bool {
+        let nc = self.model.noise / (3f32.sqrt() * y);
+        (c - self.cs).length_squared() > 16.0 * (self.model.chroma_sigma.powi(2) + nc * nc)
+    }
+
+    /// Whether a departing sample's chromaticity is clear of its noise.
+    fn chromatic(&self, c: glam::Vec2, y: f32) -> bool {
+        self.departing(c, y) && c.length() > 4.0 * self.model.noise / (3f32.sqrt() * y)
+    }
+
+    /// A colour class: chromatic pixels departing from the surface whose
+    /// own hue lies within 45° of `hue`.
+    fn color(&self, hue: glam::Vec2, label: String) -> Option<MarkerClass> {
+        let cand: Vec<glam::Vec2> = self
+            .chromas
             .iter()
             .filter(|(c, y)| {
-                departing(*c, *y)
-                    && c.length() > 4.0 * noise / (3f32.sqrt() * y)
+                self.chromatic(*c, *y)
                     && c.normalize_or_zero().dot(hue) > std::f32::consts::FRAC_1_SQRT_2
             })
             .map(|(c, _)| *c)
             .collect();
-        if cand.len() < min_class_px {
+        if cand.len() < self.min_class {
             return None;
         }
         let mut cx: Vec<f32> = cand.iter().map(|c| c.x).collect();
@@ -207,26 +272,31 @@ pub fn learn(
                 hue: hue.into(),
             },
             label,
-            pixels: cand.len() * stride * stride,
+            pixels: cand.len() * self.stride * self.stride,
         })
-    };
-    let level_class = |dark: bool| -> Option<MarkerClass> {
-        let lim = 4.0 * model.ratio_sigma;
-        let mut cand: Vec<f32> = ratios
+    }
+
+    /// A dark (or bright) class: samples darker (brighter) than the shading
+    /// predicts by more than 4 σ of the ratio.
+    fn level(&self, dark: bool) -> Option<MarkerClass> {
+        let sigma = self.model.ratio_sigma;
+        let lim = 4.0 * sigma;
+        let mut cand: Vec<f32> = self
+            .ratios
             .iter()
             .copied()
             .filter(|&r| if dark { r < 1.0 - lim } else { r > 1.0 + lim })
             .collect();
-        if cand.len() < min_class_px {
+        if cand.len() < self.min_class {
             return None;
         }
         let level = median(&mut cand);
         let half = 0.5 * (1.0 + level);
         // Never closer to the surface than 3 σ.
         let threshold = if dark {
-            half.min(1.0 - 3.0 * model.ratio_sigma)
+            half.min(1.0 - 3.0 * sigma)
         } else {
-            half.max(1.0 + 3.0 * model.ratio_sigma)
+            half.max(1.0 + 3.0 * sigma)
         };
         Some(MarkerClass {
             kind: if dark {
@@ -235,104 +305,100 @@ pub fn learn(
                 ClassKind::Bright { threshold }
             },
             label: if dark { "dark" } else { "bright" }.into(),
-            pixels: cand.len() * stride * stride,
+            pixels: cand.len() * self.stride * self.stride,
         })
-    };
-    for m in markers {
-        match *m {
-            Marker::Color(rgb) => {
-                let hue = chroma_of(rgb).normalize_or_zero();
-                if let Some(c) = color_class(hue, Marker::Color(rgb).name()) {
-                    model.classes.push(c);
-                }
-            }
-            Marker::Dark => model.classes.extend(level_class(true)),
-            Marker::Bright => model.classes.extend(level_class(false)),
-            Marker::Auto => {
-                // Hues of the departing chromatic pixels, in 24 bins; every
-                // peak holding enough pixels is a colour class.
-                let mut bins = [0usize; 24];
-                let hue_bin = |c: glam::Vec2| {
-                    let t = c.y.atan2(c.x) / std::f32::consts::TAU + 0.5;
-                    ((t * 24.0) as usize).min(23)
-                };
-                for (c, y) in &chromas {
-                    if departing(*c, *y) && c.length() > 4.0 * noise / (3f32.sqrt() * y) {
-                        bins[hue_bin(*c)] += 1;
-                    }
-                }
-                // Peaks (the largest bin within ±2 bins, 30° of hue), the
-                // largest first; a peak within 45° of a class already found
-                // is the same colour (its edge blend, say).
-                let mut order: Vec<usize> = (0..24)
-                    .filter(|&b| {
-                        bins[b] >= min_class_px
-                            && (1..=2).all(|d| {
-                                bins[b] >= bins[(b + 24 - d) % 24] && bins[b] > bins[(b + d) % 24]
-                            })
-                    })
-                    .collect();
-                order.sort_by(|x, y| bins[*y].cmp(&bins[*x]));
-                let mut found: Vec<MarkerClass> = Vec::new();
-                let mut hues: Vec<glam::Vec2> = Vec::new();
-                for b in order {
-                    let t = (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
-                    let hue = glam::Vec2::new(t.cos(), t.sin());
-                    if hues
-                        .iter()
-                        .any(|h| h.dot(hue) > std::f32::consts::FRAC_1_SQRT_2)
-                    {
-                        continue;
-                    }
-                    hues.push(hue);
-                    if let Some(mut c) = color_class(hue, String::new()) {
-                        if let ClassKind::Color { chroma, .. } = c.kind {
-                            // The surface's own hue, less saturated, is the
-                            // surface under white light (a specular
-                            // highlight), not a mark.
-                            let cm = glam::Vec2::from(chroma);
-                            let toward_white = cm.length() < cs.length()
-                                && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;
-                            // Between the surface and a class found
-                            // before: the blend at that class's edge (red
-                            // on green blends to yellow), not a mark.
-                            let blend = found.iter().any(|f| match f.kind {
-                                ClassKind::Color { chroma: ck, .. } => {
-                                    let d = glam::Vec2::from(ck) - cs;
-                                    let t = ((cm - cs).dot(d) / d.length_squared()).clamp(0.0, 1.0);
-                                    let off = (cm - (cs + t * d)).length();
-                                    off < (4.0 * model.chroma_sigma).max(0.15 * d.length())
-                                }
-                                _ => false,
-                            });
-                            if toward_white || blend {
-                                continue;
-                            }
-                            c.label = hue_name(cm).into();
-                        }
-                        found.push(c);
-                    }
-                }
-                // The marks are colours, or a level: the stronger of dark
-                // and bright (by pixels) when it outweighs the largest
-                // colour class three times (the near-black pixels of black
-                // dots have a noisy hue and can gather a faint colour
-                // class; a highlight is a smaller bright blob than the
-                // colour marks it sits among).
-                let (d, b) = (level_class(true), level_class(false));
-                let level = match (d, b) {
-                    (Some(d), Some(b)) => Some(if d.pixels >= b.pixels { d } else { b }),
-                    (d, b) => d.or(b),
-                };
-                let colour = found.iter().map(|c| c.pixels).max().unwrap_or(0);
-                match level {
-                    Some(l) if l.pixels > 3 * colour => model.classes.push(l),
-                    _ => model.classes.extend(found),
-                }
-            }
+    }
+
+    /// `auto`: the colour classes at the hue peaks of the departing
+    /// chromatic samples, or a level class when it outweighs them.
+    fn auto(&self) -> Vec<MarkerClass> {
+        let found = self.hue_peaks();
+        // The marks are colours, or a level: the stronger of dark and
+        // bright (by pixels) when it outweighs the largest colour class
+        // three times (the near-black pixels of black dots have a noisy hue
+        // and can gather a faint colour class; a highlight is a smaller
+        // bright blob than the colour marks it sits among).
+        let level = match (self.level(true), self.level(false)) {
+            (Some(d), Some(b)) => Some(if d.pixels >= b.pixels { d } else { b }),
+            (d, b) => d.or(b),
+        };
+        let colour = found.iter().map(|c| c.pixels).max().unwrap_or(0);
+        match level {
+            Some(l) if l.pixels > 3 * colour => vec![l],
+            _ => found,
         }
     }
-    Some(model)
+
+    /// Hues of the departing chromatic samples in 24 bins; every peak (the
+    /// largest bin within ±2 bins, 30° of hue) holding enough samples is a
+    /// colour class, the largest first; a peak within 45° of a class
+    /// already found is the same colour (its edge blend, say).
+    fn hue_peaks(&self) -> Vec<MarkerClass> {
+        let mut bins = [0usize; 24];
+        let hue_bin = |c: glam::Vec2| {
+            let t = c.y.atan2(c.x) / std::f32::consts::TAU + 0.5;
+            ((t * 24.0) as usize).min(23)
+        };
+        for (c, y) in &self.chromas {
+            if self.chromatic(*c, *y) {
+                bins[hue_bin(*c)] += 1;
+            }
+        }
+        let mut order: Vec<usize> = (0..24)
+            .filter(|&b| {
+                bins[b] >= self.min_class
+                    && (1..=2)
+                        .all(|d| bins[b] >= bins[(b + 24 - d) % 24] && bins[b] > bins[(b + d) % 24])
+            })
+            .collect();
+        order.sort_by(|x, y| bins[*y].cmp(&bins[*x]));
+        let mut found: Vec<MarkerClass> = Vec::new();
+        let mut hues: Vec<glam::Vec2> = Vec::new();
+        for b in order {
+            let t = (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
+            let hue = glam::Vec2::new(t.cos(), t.sin());
+            if hues
+                .iter()
+                .any(|h| h.dot(hue) > std::f32::consts::FRAC_1_SQRT_2)
+            {
+                continue;
+            }
+            hues.push(hue);
+            let Some(mut c) = self.color(hue, String::new()) else {
+                continue;
+            };
+            if let ClassKind::Color { chroma, .. } = c.kind {
+                let cm = glam::Vec2::from(chroma);
+                if self.not_a_mark(cm, &found) {
+                    continue;
+                }
+                c.label = hue_name(cm).into();
+            }
+            found.push(c);
+        }
+        found
+    }
+
+    /// Whether a colour class of chromaticity `cm` is the surface itself
+    /// or a blend: the surface's own hue, less saturated, is the surface
+    /// under white light (a specular highlight); between the surface and a
+    /// class found before is the blend at that class's edge (red on green
+    /// blends to yellow).
+    fn not_a_mark(&self, cm: glam::Vec2, found: &[MarkerClass]) -> bool {
+        let cs = self.cs;
+        let toward_white =
+            cm.length() < cs.length() && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;
+        let blend = found.iter().any(|f| match f.kind {
+            ClassKind::Color { chroma: ck, .. } => {
+                let d = glam::Vec2::from(ck) - cs;
+                let t = ((cm - cs).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+                let off = (cm - (cs + t * d)).length();
+                off < (4.0 * self.model.chroma_sigma).max(0.15 * d.length())
+            }
+            _ => false,
+        });
+        toward_white || blend
+    }
 }
 
 /// Visits every pixel of every `stride`-th row of `circle`'s disk shrunk by
