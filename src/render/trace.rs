@@ -84,83 +84,11 @@ pub fn sample_time(scene: &Scene, index: u32, j: u32, m: u32) -> f64 {
 /// gathers what tracing its rows needs.
 pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
     let m = scene.sensor.time_samples;
-    let (w, h) = (scene.camera.width, scene.camera.height);
     let rot = scene.camera.camera_from_world;
     let spheres = scene
         .spheres
         .iter()
-        .map(|s| {
-            let mut poses = Vec::with_capacity(m as usize);
-            let mut bbox: Option<(f64, f64, f64, f64)> = None;
-            let mut whole = false;
-            for j in 0..m {
-                let t = sample_time(scene, index, j, m);
-                let c = cam.camera_from_world_point(s.motion.position(t));
-                let camera_from_body = rot * s.motion.orientation(t);
-                poses.push(Pose {
-                    center: Vec3A::from(c.as_vec3()),
-                    body_from_camera: Mat3A::from_quat(camera_from_body.inverse().as_quat()),
-                });
-                match cam.outline(c, s.radius_mm) {
-                    Some(o) => {
-                        let b = (
-                            o.center.x - o.half_width - 1.0,
-                            o.center.x + o.half_width + 1.0,
-                            o.center.y - o.half_height - 1.0,
-                            o.center.y + o.half_height + 1.0,
-                        );
-                        bbox = Some(match bbox {
-                            None => b,
-                            Some(a) => (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)),
-                        });
-                    }
-                    // Too close to (or behind) a perspective camera for an outline:
-                    // trace it everywhere if any of it can be in front.
-                    None => whole |= c.z - s.radius_mm < 0.0,
-                }
-            }
-            let clip = |lo: f64, hi: f64, n: u32| -> Option<(u32, u32)> {
-                let lo = lo.floor().max(0.0);
-                let hi = hi.ceil().min(n as f64 - 1.0);
-                (lo <= hi).then_some((lo as u32, hi as u32))
-            };
-            let bbox = if whole {
-                Some((0, w - 1, 0, h - 1))
-            } else {
-                bbox.and_then(|b| {
-                    let (u0, u1) = clip(b.0, b.1, w)?;
-                    let (v0, v1) = clip(b.2, b.3, h)?;
-                    Some((u0, u1, v0, v1))
-                })
-            };
-            SphereKit {
-                radius: s.radius_mm as f32,
-                r2: (s.radius_mm * s.radius_mm) as f32,
-                albedo: Vec3A::from(s.material.albedo.as_vec3()),
-                texture: s.material.texture,
-                specular: s.material.specular as f32,
-                shininess: s.material.shininess as f32,
-                bumps: s.material.bumps.as_ref().map(BumpField::new),
-                stickers: s
-                    .stickers
-                    .iter()
-                    .map(|k| {
-                        (
-                            Vec3A::from(k.direction.as_vec3()),
-                            k.angular_radius.cos() as f32,
-                            Vec3A::from(k.color.as_vec3()),
-                        )
-                    })
-                    .collect(),
-                sticker_cs: s
-                    .stickers
-                    .iter()
-                    .map(|k| (k.angular_radius.cos() as f32, k.angular_radius.sin() as f32))
-                    .collect(),
-                bbox,
-                poses,
-            }
-        })
+        .map(|s| sphere_kit(scene, cam, s, index))
         .collect();
     let (ortho, persp) = match scene.camera.projection {
         Projection::Orthographic { mm_per_px } => (Some(mm_per_px as f32), None),
@@ -178,7 +106,7 @@ pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
         )
     });
     FrameKit {
-        width: w,
+        width: scene.camera.width,
         ortho,
         persp,
         cx: cam.cx as f32,
@@ -198,6 +126,84 @@ pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
         time_samples: m,
         seed: scene.sensor.seed,
         frame: index,
+    }
+}
+
+/// One sphere's poses at the frame's time samples, the pixel box its
+/// outlines cover, and its material and stickers in tracing form.
+fn sphere_kit(scene: &Scene, cam: &Camera, s: &crate::scene::Sphere, index: u32) -> SphereKit {
+    let m = scene.sensor.time_samples;
+    let rot = scene.camera.camera_from_world;
+    let mut poses = Vec::with_capacity(m as usize);
+    let mut bbox: Option<(f64, f64, f64, f64)> = None;
+    let mut whole = false;
+    for j in 0..m {
+        let t = sample_time(scene, index, j, m);
+        let c = cam.camera_from_world_point(s.motion.position(t));
+        let camera_from_body = rot * s.motion.orientation(t);
+        poses.push(Pose {
+            center: Vec3A::from(c.as_vec3()),
+            body_from_camera: Mat3A::from_quat(camera_from_body.inverse().as_quat()),
+        });
+        match cam.outline(c, s.radius_mm) {
+            Some(o) => {
+                let b = (
+                    o.center.x - o.half_width - 1.0,
+                    o.center.x + o.half_width + 1.0,
+                    o.center.y - o.half_height - 1.0,
+                    o.center.y + o.half_height + 1.0,
+                );
+                bbox = Some(match bbox {
+                    None => b,
+                    Some(a) => (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)),
+                });
+            }
+            // Too close to (or behind) a perspective camera for an outline:
+            // trace it everywhere if any of it can be in front.
+            None => whole |= c.z - s.radius_mm < 0.0,
+        }
+    }
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let clip = |lo: f64, hi: f64, n: u32| -> Option<(u32, u32)> {
+        let lo = lo.floor().max(0.0);
+        let hi = hi.ceil().min(n as f64 - 1.0);
+        (lo <= hi).then_some((lo as u32, hi as u32))
+    };
+    let bbox = if whole {
+        Some((0, w - 1, 0, h - 1))
+    } else {
+        bbox.and_then(|b| {
+            let (u0, u1) = clip(b.0, b.1, w)?;
+            let (v0, v1) = clip(b.2, b.3, h)?;
+            Some((u0, u1, v0, v1))
+        })
+    };
+    SphereKit {
+        radius: s.radius_mm as f32,
+        r2: (s.radius_mm * s.radius_mm) as f32,
+        albedo: Vec3A::from(s.material.albedo.as_vec3()),
+        texture: s.material.texture,
+        specular: s.material.specular as f32,
+        shininess: s.material.shininess as f32,
+        bumps: s.material.bumps.as_ref().map(BumpField::new),
+        stickers: s
+            .stickers
+            .iter()
+            .map(|k| {
+                (
+                    Vec3A::from(k.direction.as_vec3()),
+                    k.angular_radius.cos() as f32,
+                    Vec3A::from(k.color.as_vec3()),
+                )
+            })
+            .collect(),
+        sticker_cs: s
+            .stickers
+            .iter()
+            .map(|k| (k.angular_radius.cos() as f32, k.angular_radius.sin() as f32))
+            .collect(),
+        bbox,
+        poses,
     }
 }
 
