@@ -102,34 +102,8 @@ pub fn run_sweep(
         path: p.to_path_buf(),
         message: e.to_string(),
     };
-    std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
-    let cfg_path = dir.join("sweep.toml");
-    let cfg_text = toml::to_string(cfg).unwrap_or_default();
-    let cells_path = dir.join("cells.csv");
-    let trials_path = dir.join("trials.csv");
-    let cells_header = table::header();
-    let trials_header = table::trial_header();
-    let done = done_cells(&cells_path, &cells_header);
-    // Resume only the same sweep: cells of another config (other radii,
-    // say) would be mixed into this one's files under the same indices.
-    // The folder is left as it is.
-    if !done.is_empty() && std::fs::read_to_string(&cfg_path).ok().as_deref() != Some(&cfg_text) {
-        return Err(SweepError {
-            path: dir.to_path_buf(),
-            message: format!(
-                "holds {} finished cells of a different sweep (its sweep.toml is not this \
-                 config); resume it with the same config, or write to another folder",
-                done.len()
-            ),
-        });
-    }
-    std::fs::write(&cfg_path, &cfg_text).map_err(|e| err(&cfg_path, e))?;
-    if done.is_empty() {
-        std::fs::write(&cells_path, format!("{cells_header}\n"))
-            .map_err(|e| err(&cells_path, e))?;
-        std::fs::write(&trials_path, format!("{trials_header}\n"))
-            .map_err(|e| err(&trials_path, e))?;
-    }
+    let done = prepare_folder(cfg, dir)?;
+    let (cells_path, trials_path) = (dir.join("cells.csv"), dir.join("trials.csv"));
     let mine: Vec<grid::Cell> = cfg
         .cells()
         .into_iter()
@@ -151,7 +125,6 @@ pub fn run_sweep(
     };
     let mut cells_file = open(&cells_path)?;
     let mut trials_file = open(&trials_path)?;
-    let methods = cfg.methods();
     let chunk = 4 * rayon::current_num_threads().max(1);
     // Cells of one scene group are consecutive (see `Cell::scene`) and run
     // together; a chunk is several groups.
@@ -162,25 +135,7 @@ pub fn run_sweep(
             .par_iter()
             .flat_map_iter(|g| run::run_group(cfg, g))
             .collect();
-        let mut trial_rows = Vec::new();
-        let mut rows = Vec::new();
-        for (cell, outcomes) in &results {
-            trial_rows.extend(
-                outcomes
-                    .iter()
-                    .map(|o| table::TrialRow::of(cell, cfg.fps, o)),
-            );
-            for &m in &methods {
-                let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
-                rows.push(aggregate::cell_metrics(
-                    cell,
-                    cfg.fps,
-                    m,
-                    &mine,
-                    &cfg.correct,
-                ));
-            }
-        }
+        let (trial_rows, rows) = rows_of(cfg, &results);
         let cells_text = table::rows_text(&rows);
         let trials_text = table::lines(&trial_rows);
         // Trials first: a cell counts as done only once its trials are on disk.
@@ -201,6 +156,70 @@ pub fn run_sweep(
         already,
         shard_cells,
     })
+}
+
+/// Creates the sweep's folder, or checks that the run it holds is of the
+/// same config (resume only the same sweep: cells of another config, other
+/// radii say, would be mixed into this one's files under the same indices;
+/// the folder is then left as it is); writes `sweep.toml` and, for a new
+/// run, the tables' headers. Returns the cells already done.
+fn prepare_folder(cfg: &SweepConfig, dir: &Path) -> Result<BTreeSet<usize>, SweepError> {
+    let err = |p: &Path, e: std::io::Error| SweepError {
+        path: p.to_path_buf(),
+        message: e.to_string(),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
+    let cfg_path = dir.join("sweep.toml");
+    let cfg_text = toml::to_string(cfg).unwrap_or_default();
+    let cells_path = dir.join("cells.csv");
+    let trials_path = dir.join("trials.csv");
+    let cells_header = table::header();
+    let done = done_cells(&cells_path, &cells_header);
+    if !done.is_empty() && std::fs::read_to_string(&cfg_path).ok().as_deref() != Some(&cfg_text) {
+        return Err(SweepError {
+            path: dir.to_path_buf(),
+            message: format!(
+                "holds {} finished cells of a different sweep (its sweep.toml is not this \
+                 config); resume it with the same config, or write to another folder",
+                done.len()
+            ),
+        });
+    }
+    std::fs::write(&cfg_path, &cfg_text).map_err(|e| err(&cfg_path, e))?;
+    if done.is_empty() {
+        std::fs::write(&cells_path, format!("{cells_header}\n"))
+            .map_err(|e| err(&cells_path, e))?;
+        std::fs::write(&trials_path, format!("{}\n", table::trial_header()))
+            .map_err(|e| err(&trials_path, e))?;
+    }
+    Ok(done)
+}
+
+/// The trial rows and the per-method cell rows of finished cells.
+fn rows_of(
+    cfg: &SweepConfig,
+    results: &[(grid::Cell, Vec<run::Outcome>)],
+) -> (Vec<table::TrialRow>, Vec<table::CellRow>) {
+    let mut trial_rows = Vec::new();
+    let mut rows = Vec::new();
+    for (cell, outcomes) in results {
+        trial_rows.extend(
+            outcomes
+                .iter()
+                .map(|o| table::TrialRow::of(cell, cfg.fps, o)),
+        );
+        for m in cfg.methods() {
+            let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
+            rows.push(aggregate::cell_metrics(
+                cell,
+                cfg.fps,
+                m,
+                &mine,
+                &cfg.correct,
+            ));
+        }
+    }
+    (trial_rows, rows)
 }
 
 /// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`, and
@@ -285,88 +304,39 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path, partial: bool) -> Result<M
         path: p.to_path_buf(),
         message: m,
     };
-    let mut config: Option<String> = None;
-    let (mut cells_total, mut config_cells, mut missing) = (0, 0, Vec::new());
-    for name in ["cells.csv", "trials.csv"] {
-        let mut header: Option<String> = None;
-        let mut rows: Vec<(usize, usize, String)> = Vec::new(); // (cell, shard, row)
-        for (k, d) in dirs.iter().enumerate() {
-            let p = d.join(name);
-            let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e.to_string()))?;
-            let mut lines = text.lines();
-            let h = lines.next().unwrap_or_default().to_string();
-            match &header {
-                None => header = Some(h),
-                Some(h0) if *h0 != h => {
-                    return Err(err(&p, "header differs from the first shard's".into()));
+    let config = shard_config(dirs)?;
+    let (cells_header, cells) = shard_rows(dirs, "cells.csv")?;
+    let cells_total = cells.iter().map(|r| r.0).collect::<BTreeSet<_>>().len();
+    let all = SweepConfig::from_toml(&config)
+        .map(|c| c.cells().len())
+        .map_err(|e| err(&dirs[0].join("sweep.toml"), e.to_string()))?;
+    let have: BTreeSet<usize> = cells.iter().map(|r| r.0).collect();
+    let missing: Vec<usize> = (0..all).filter(|c| !have.contains(c)).take(10).collect();
+    if !missing.is_empty() && !partial {
+        let list: Vec<String> = missing.iter().map(|c| c.to_string()).collect();
+        return Err(err(
+            out,
+            format!(
+                "the shards hold {cells_total} of the config's {all} cells (missing cells {}{}): \
+                 add the missing shards, or merge with --partial",
+                list.join(", "),
+                if all - cells_total > missing.len() {
+                    ", ..."
+                } else {
+                    ""
                 }
-                _ => {}
-            }
-            for l in lines {
-                let cell = l
-                    .split(',')
-                    .next()
-                    .and_then(|c| c.parse().ok())
-                    .ok_or_else(|| err(&p, format!("bad row: {l}")))?;
-                rows.push((cell, k, l.to_string()));
-            }
-            if name == "cells.csv" {
-                let cp = d.join("sweep.toml");
-                let c = std::fs::read_to_string(&cp).map_err(|e| err(&cp, e.to_string()))?;
-                match &config {
-                    None => config = Some(c),
-                    Some(c0) if *c0 != c => {
-                        return Err(err(
-                            &cp,
-                            "sweep config differs from the first shard's".into(),
-                        ));
-                    }
-                    _ => {}
-                }
-            }
-        }
-        // Keep each cell from the first shard that has it.
-        let mut owner: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
-        for (cell, k, _) in &rows {
-            owner.entry(*cell).or_insert(*k);
-        }
-        rows.retain(|(cell, k, _)| owner.get(cell) == Some(k));
-        rows.sort_by_key(|(cell, _, _)| *cell);
-        if name == "cells.csv" {
-            cells_total = owner.len();
-            let cfg_text = config.clone().unwrap_or_default();
-            let all = SweepConfig::from_toml(&cfg_text)
-                .map(|c| c.cells().len())
-                .map_err(|e| err(&dirs[0].join("sweep.toml"), e.to_string()))?;
-            config_cells = all;
-            missing = (0..all)
-                .filter(|c| !owner.contains_key(c))
-                .take(10)
-                .collect();
-            if !missing.is_empty() && !partial {
-                return Err(err(
-                    out,
-                    format!(
-                        "the shards hold {cells_total} of the config's {all} cells (missing cells {}{}): \
-                         add the missing shards, or merge with --partial",
-                        missing
-                            .iter()
-                            .map(|c| c.to_string())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                        if all - cells_total > missing.len() {
-                            ", ..."
-                        } else {
-                            ""
-                        }
-                    ),
-                ));
-            }
-        }
-        std::fs::create_dir_all(out).map_err(|e| err(out, e.to_string()))?;
-        let mut text = header.unwrap_or_default();
+            ),
+        ));
+    }
+    let (trials_header, trials) = shard_rows(dirs, "trials.csv")?;
+    std::fs::create_dir_all(out).map_err(|e| err(out, e.to_string()))?;
+    for (name, header, rows) in [
+        ("cells.csv", cells_header, cells),
+        ("trials.csv", trials_header, trials),
+    ] {
+        let mut text = header;
         text.push('\n');
-        for (_, _, r) in rows {
+        for (_, r) in rows {
             text.push_str(&r);
             text.push('\n');
         }
@@ -374,11 +344,80 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path, partial: bool) -> Result<M
         std::fs::write(&p, text).map_err(|e| err(&p, e.to_string()))?;
     }
     let p = out.join("sweep.toml");
-    std::fs::write(&p, config.unwrap_or_default()).map_err(|e| err(&p, e.to_string()))?;
+    std::fs::write(&p, &config).map_err(|e| err(&p, e.to_string()))?;
     write_report(out)?;
     Ok(Merged {
         cells: cells_total,
-        config_cells,
+        config_cells: all,
         missing,
     })
+}
+
+/// The shards' common `sweep.toml`.
+fn shard_config(dirs: &[std::path::PathBuf]) -> Result<String, SweepError> {
+    let mut config: Option<String> = None;
+    for d in dirs {
+        let p = d.join("sweep.toml");
+        let c = std::fs::read_to_string(&p).map_err(|e| SweepError {
+            message: e.to_string(),
+            path: p.clone(),
+        })?;
+        match &config {
+            None => config = Some(c),
+            Some(c0) if *c0 != c => {
+                return Err(SweepError {
+                    path: p,
+                    message: "sweep config differs from the first shard's".into(),
+                });
+            }
+            _ => {}
+        }
+    }
+    Ok(config.unwrap_or_default())
+}
+
+/// One table of every shard: its common header, and its rows as (cell,
+/// row) sorted by cell (stable, so a cell's methods and trials keep their
+/// order), each cell's rows from the first shard that has it.
+fn shard_rows(
+    dirs: &[std::path::PathBuf],
+    name: &str,
+) -> Result<(String, Vec<(usize, String)>), SweepError> {
+    let err = |p: &Path, m: String| SweepError {
+        path: p.to_path_buf(),
+        message: m,
+    };
+    let mut header: Option<String> = None;
+    let mut rows: Vec<(usize, usize, String)> = Vec::new(); // (cell, shard, row)
+    for (k, d) in dirs.iter().enumerate() {
+        let p = d.join(name);
+        let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e.to_string()))?;
+        let mut lines = text.lines();
+        let h = lines.next().unwrap_or_default().to_string();
+        match &header {
+            None => header = Some(h),
+            Some(h0) if *h0 != h => {
+                return Err(err(&p, "header differs from the first shard's".into()));
+            }
+            _ => {}
+        }
+        for l in lines {
+            let cell = l
+                .split(',')
+                .next()
+                .and_then(|c| c.parse().ok())
+                .ok_or_else(|| err(&p, format!("bad row: {l}")))?;
+            rows.push((cell, k, l.to_string()));
+        }
+    }
+    let mut owner: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+    for (cell, k, _) in &rows {
+        owner.entry(*cell).or_insert(*k);
+    }
+    rows.retain(|(cell, k, _)| owner.get(cell) == Some(k));
+    rows.sort_by_key(|(cell, _, _)| *cell);
+    Ok((
+        header.unwrap_or_default(),
+        rows.into_iter().map(|(c, _, r)| (c, r)).collect(),
+    ))
 }
