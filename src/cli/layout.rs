@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use spinbench::measure::layout::symmetry::{self, lat_lon, symmetries};
 use spinbench::measure::layout::{Layout, Sighting, learn};
 
-use super::{MethodArgs, TimingArgs, exit, fail};
+use super::{LayoutCommand, MethodArgs, TimingArgs, exit, fail};
 
 /// Prints `layout`'s symmetries and near-symmetries (rotations that carry
 /// at least half its markers onto markers).
@@ -45,8 +45,40 @@ fn report(layout: &Layout) {
     }
 }
 
+/// Runs `layout`: check a layout (`--check FILE`, or one CSV given), design
+/// one (`--design N`), or learn one from frames.
+pub fn run(a: &LayoutCommand) -> ExitCode {
+    let check = match (&a.check, a.inputs.as_slice()) {
+        (Some(c), _) => Some(c.clone()),
+        (None, [one])
+            if one
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("csv")) =>
+        {
+            Some(one.clone())
+        }
+        _ => None,
+    };
+    match (check, a.design) {
+        (Some(file), None) => self::check(&file),
+        (None, Some(n)) => design(n, a.seed, &a.out),
+        (None, None) if !a.inputs.is_empty() => learn(
+            &a.inputs,
+            a.fps,
+            &a.sticker_color,
+            &a.method,
+            &a.timing,
+            (&a.out, &a.truth),
+        ),
+        _ => fail(
+            exit::USAGE,
+            "give frames to learn a layout from, a layout FILE.csv to check, or --design N",
+        ),
+    }
+}
+
 /// `layout --check FILE`.
-pub fn check(path: &Path) -> ExitCode {
+fn check(path: &Path) -> ExitCode {
     match read(path) {
         Ok(l) => {
             report(&l);
@@ -64,7 +96,7 @@ fn read(path: &Path) -> Result<Layout, ExitCode> {
 }
 
 /// `layout --design N`.
-pub fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
+fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
     let layout = match symmetry::design(count, seed, 200) {
         Ok(l) => l,
         Err(e) => return fail(exit::USAGE, e),
@@ -89,7 +121,7 @@ pub fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
 
 /// `layout FRAMES... --fps F --out FILE`: the layout of the ball seen in
 /// the most frames, learned from its tracked markers.
-pub fn learn(
+fn learn(
     frames: &[PathBuf],
     fps: Option<f64>,
     colors: &[String],

@@ -41,20 +41,8 @@ pub fn run(
         Ok(p) => p,
         Err(code) => return code,
     };
-    if let Some(path) = &layout.layout {
-        let parsed = std::fs::read_to_string(path)
-            .map_err(|e| e.to_string())
-            .and_then(|t| Layout::from_csv(&t));
-        match parsed {
-            Ok(l) => opts.layout = Some(l.shared()),
-            Err(e) => return fail(exit::INPUT, format!("{}: {e}", path.display())),
-        }
-        if let Some(rpm) = layout.max_rpm {
-            if !(rpm.is_finite() && rpm > 0.0) {
-                return fail(exit::USAGE, format!("--max-rpm must be > 0, got {rpm}"));
-            }
-            opts.max_speed_rad_s = Some(rpm * std::f64::consts::TAU / 60.0);
-        }
+    if let Err(code) = with_layout(&mut opts, layout) {
+        return code;
     }
     if timing.dry_run {
         for n in &notes {
@@ -84,17 +72,9 @@ pub fn run(
     for n in &notes {
         eprintln!("{n}");
     }
-    let mut orient_sink = match &layout.orientations {
-        Some(p) => match Sink::open(&Some(p.clone())) {
-            Ok(mut s) => {
-                if let Err(code) = s.line(ORIENTATION_HEADER) {
-                    return code;
-                }
-                Some(s)
-            }
-            Err(code) => return code,
-        },
-        None => None,
+    let mut orient_sink = match orientation_sink(layout) {
+        Ok(s) => s,
+        Err(code) => return code,
     };
     let mut tally = Tally::default();
     let sinks = (&mut sink, orient_sink.as_mut());
@@ -110,6 +90,38 @@ pub fn run(
         return ExitCode::from(exit::NO_OMEGA);
     }
     ExitCode::SUCCESS
+}
+
+/// `--layout FILE` and `--max-rpm` into the options.
+fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), ExitCode> {
+    let Some(path) = &layout.layout else {
+        return Ok(());
+    };
+    let parsed = std::fs::read_to_string(path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| Layout::from_csv(&t))
+        .map_err(|e| fail(exit::INPUT, format!("{}: {e}", path.display())))?;
+    opts.layout = Some(parsed.shared());
+    if let Some(rpm) = layout.max_rpm {
+        if !(rpm.is_finite() && rpm > 0.0) {
+            return Err(fail(
+                exit::USAGE,
+                format!("--max-rpm must be > 0, got {rpm}"),
+            ));
+        }
+        opts.max_speed_rad_s = Some(rpm * std::f64::consts::TAU / 60.0);
+    }
+    Ok(())
+}
+
+/// The `--orientations` file, opened with its header written.
+fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, ExitCode> {
+    let Some(p) = &layout.orientations else {
+        return Ok(None);
+    };
+    let mut s = Sink::open(&Some(p.clone()))?;
+    s.line(ORIENTATION_HEADER)?;
+    Ok(Some(s))
 }
 
 /// The options, the frames to read with their numbers and times, and the

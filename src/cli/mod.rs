@@ -78,7 +78,8 @@ pub struct MethodArgs {
     pub index_c: f32,
     /// Sphere radius range in pixels, MIN:MAX (default 8 to half the short side).
     #[arg(long, value_name = "MIN:MAX")]
-    pub radius_px: Option<String>,
+    #[arg(value_parser = parse_radius_range)]
+    pub radius_px: Option<(f64, f64)>,
     /// Pinhole focal length in pixels (focal length / pixel pitch): exact
     /// back-projection instead of the paper's orthographic lift.
     #[arg(long)]
@@ -128,6 +129,40 @@ pub struct LayoutArgs {
     /// qz as camera_from_body, rms_deg, markers, seen, rivals, status) to this CSV.
     #[arg(long, value_name = "FILE.csv", requires = "layout")]
     pub orientations: Option<PathBuf>,
+}
+
+/// `spinbench layout`'s arguments.
+#[derive(clap::Args)]
+pub struct LayoutCommand {
+    /// Frames to learn from (a folder, image files or a TIFF stack, as for measure);
+    /// or one layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
+    pub inputs: Vec<PathBuf>,
+    /// A layout CSV to check for symmetries.
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["inputs", "design"])]
+    pub check: Option<PathBuf>,
+    /// Design a layout of N markers instead.
+    #[arg(long, value_name = "N", conflicts_with = "inputs")]
+    pub design: Option<usize>,
+    /// Seed of the design.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where to write the learned or designed layout (CSV).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Frame rate of the frames to learn from, frames per second.
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// What the marks look like, as for measure.
+    #[arg(long = "markers", default_value = "auto")]
+    pub sticker_color: Vec<String>,
+    /// A known layout of the ball (e.g. a rendered ball's layout_0.csv): say how well
+    /// the learned one recovers it.
+    #[arg(long, value_name = "FILE.csv")]
+    pub truth: Option<PathBuf>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub timing: TimingArgs,
 }
 
 #[derive(Subcommand)]
@@ -194,7 +229,8 @@ pub enum Command {
         threads: Option<usize>,
         /// Run one slice of the cells, I/N (0-based), e.g. for a Slurm array.
         #[arg(long, value_name = "I/N")]
-        shard: Option<String>,
+        #[arg(value_parser = parse_shard)]
+        shard: Option<spinbench::sweep::Shard>,
     },
     /// Which sticker count and size to glue on for a rig (a focused sweep).
     Advise {
@@ -225,37 +261,7 @@ pub enum Command {
     /// Learn a ball's marker layout from frames of it spinning slowly enough to track
     /// (30 frames at up to 15 deg/frame do), check a layout for symmetries (views that
     /// fit more than one orientation), or design one without them, with a placement guide.
-    Layout {
-        /// Frames to learn from (a folder, image files or a TIFF stack, as for measure);
-        /// or one layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
-        inputs: Vec<PathBuf>,
-        /// A layout CSV to check for symmetries.
-        #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["inputs", "design"])]
-        check: Option<PathBuf>,
-        /// Design a layout of N markers instead.
-        #[arg(long, value_name = "N", conflicts_with = "inputs")]
-        design: Option<usize>,
-        /// Seed of the design.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Where to write the learned or designed layout (CSV).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Frame rate of the frames to learn from, frames per second.
-        #[arg(long)]
-        fps: Option<f64>,
-        /// What the marks look like, as for measure.
-        #[arg(long = "markers", default_value = "auto")]
-        sticker_color: Vec<String>,
-        /// A known layout of the ball (e.g. a rendered ball's layout_0.csv): say how well
-        /// the learned one recovers it.
-        #[arg(long, value_name = "FILE.csv")]
-        truth: Option<PathBuf>,
-        #[command(flatten)]
-        method: MethodArgs,
-        #[command(flatten)]
-        timing: TimingArgs,
-    },
+    Layout(LayoutCommand),
     /// Join the folders of sweep shards into one.
     Merge {
         /// Shard folders (each from `sweep --shard I/N`).
@@ -331,16 +337,8 @@ pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<Measure
         }
         _ => {}
     }
-    if let Some(r) = &m.radius_px {
-        let parts: Vec<f64> = r
-            .split(':')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| format!("--radius-px {r}: expected MIN:MAX in pixels"))?;
-        if parts.len() != 2 || !(parts[0] > 0.0 && parts[1] >= parts[0]) {
-            return Err(format!("--radius-px {r}: expected 0 < MIN <= MAX"));
-        }
-        o.sphere.radius_px = Some((parts[0], parts[1]));
+    if let Some(r) = m.radius_px {
+        o.sphere.radius_px = Some(r);
     }
     if m.hough == "paper" {
         o.sphere.method = spinbench::measure::sphere::HoughMethod::Paper;
@@ -406,6 +404,28 @@ impl LookArgs {
             r.blur_share = 0.0;
         }
         r
+    }
+}
+
+/// `MIN:MAX` pixels, 0 < MIN <= MAX.
+fn parse_radius_range(s: &str) -> Result<(f64, f64), String> {
+    let v: Result<Vec<f64>, _> = s.split(':').map(|x| x.trim().parse::<f64>()).collect();
+    match v.as_deref() {
+        Ok([a, b]) if *a > 0.0 && b >= a => Ok((*a, *b)),
+        Ok([_, _]) => Err(format!("{s}: expected 0 < MIN <= MAX")),
+        _ => Err(format!("{s}: expected MIN:MAX in pixels")),
+    }
+}
+
+/// `I/N`, 0 <= I < N: one slice of a sweep's cells.
+fn parse_shard(s: &str) -> Result<spinbench::sweep::Shard, String> {
+    let parts: Vec<usize> = s.split('/').filter_map(|x| x.trim().parse().ok()).collect();
+    match parts.as_slice() {
+        [i, n] if *n >= 1 && i < n => Ok(spinbench::sweep::Shard {
+            index: *i,
+            count: *n,
+        }),
+        _ => Err(format!("{s}: expected I/N with 0 <= I < N")),
     }
 }
 
@@ -484,7 +504,7 @@ pub fn run() -> ExitCode {
             fast_spin,
             threads,
             shard,
-        } => sweep::run(&config, &out, (quick, fast_spin), threads, &shard),
+        } => sweep::run(&config, &out, (quick, fast_spin), threads, shard),
         Command::Advise {
             sphere_diameter_mm,
             px_per_mm,
@@ -505,46 +525,6 @@ pub fn run() -> ExitCode {
             &look,
         ),
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
-        Command::Layout {
-            inputs,
-            check,
-            design,
-            seed,
-            out,
-            fps,
-            sticker_color,
-            truth,
-            method,
-            timing,
-        } => {
-            // (One CSV given as the input is a layout to check.)
-            let check = match (check, inputs.as_slice()) {
-                (Some(c), _) => Some(c),
-                (None, [one])
-                    if one
-                        .extension()
-                        .is_some_and(|e| e.eq_ignore_ascii_case("csv")) =>
-                {
-                    Some(one.clone())
-                }
-                _ => None,
-            };
-            match (check, design) {
-                (Some(file), None) => layout::check(&file),
-                (None, Some(n)) => layout::design(n, seed, &out),
-                (None, None) if !inputs.is_empty() => layout::learn(
-                    &inputs,
-                    fps,
-                    &sticker_color,
-                    &method,
-                    &timing,
-                    (&out, &truth),
-                ),
-                _ => fail(
-                    exit::USAGE,
-                    "give frames to learn a layout from, a layout FILE.csv to check, or --design N",
-                ),
-            }
-        }
+        Command::Layout(args) => layout::run(&args),
     }
 }

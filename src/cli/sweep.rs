@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use spinbench::sweep::Shard;
+
 use super::{exit, fail};
 
 pub fn run(
@@ -12,10 +14,10 @@ pub fn run(
     out: &std::path::Path,
     (quick, fast_spin): (bool, bool),
     threads: Option<usize>,
-    shard: &Option<String>,
+    shard: Option<Shard>,
 ) -> ExitCode {
     use spinbench::sweep::{
-        FAST_SPIN_SWEEP, QUICK_SWEEP, Shard,
+        FAST_SPIN_SWEEP, QUICK_SWEEP,
         grid::{DEFAULT_SWEEP, SweepConfig},
     };
     let text = match (config, quick, fast_spin) {
@@ -35,24 +37,7 @@ pub fn run(
         Ok(c) => c,
         Err(e) => return fail(exit::SCENE, format!("{name}: {e}")),
     };
-    let shard = match shard {
-        None => Shard { index: 0, count: 1 },
-        Some(s) => {
-            let parts: Vec<usize> = s.split('/').filter_map(|x| x.trim().parse().ok()).collect();
-            match parts.as_slice() {
-                [i, n] if *n >= 1 && i < n => Shard {
-                    index: *i,
-                    count: *n,
-                },
-                _ => {
-                    return fail(
-                        exit::USAGE,
-                        format!("--shard {s}: expected I/N with 0 <= I < N"),
-                    );
-                }
-            }
-        }
-    };
+    let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
     if let Some(t) = threads {
         if t == 0 {
             return fail(exit::USAGE, "--threads must be >= 1");
@@ -76,42 +61,54 @@ pub fn run(
     pb.finish_and_clear();
     match result {
         Ok(run) => {
-            let of = if shard.count > 1 {
-                format!(
-                    " (shard {}/{}: {} of the config's {} cells)",
-                    shard.index,
-                    shard.count,
-                    run.shard_cells,
-                    cfg.cells().len()
-                )
-            } else {
-                String::new()
-            };
-            if run.ran == 0 {
-                println!(
-                    "sweep already complete in {}: {} cells{of}, nothing to run",
-                    out.display(),
-                    run.shard_cells
-                );
-            } else {
-                println!(
-                    "sweep of {} cells x {} trials x {} methods{of} written to {} in {:.1} s{}",
-                    run.ran,
-                    cfg.trials,
-                    cfg.methods.len(),
-                    out.display(),
-                    start.elapsed().as_secs_f64(),
-                    if run.already > 0 {
-                        format!(" ({} cells were already done)", run.already)
-                    } else {
-                        String::new()
-                    }
-                );
-            }
+            println!(
+                "{}",
+                said(&cfg, out, shard, &run, start.elapsed().as_secs_f64())
+            );
             ExitCode::SUCCESS
         }
         Err(e) => fail(exit::OUTPUT, e),
     }
+}
+
+/// What a finished (or already complete) sweep run says.
+fn said(
+    cfg: &spinbench::sweep::grid::SweepConfig,
+    out: &Path,
+    shard: Shard,
+    run: &spinbench::sweep::SweepRun,
+    seconds: f64,
+) -> String {
+    let of = if shard.count > 1 {
+        format!(
+            " (shard {}/{}: {} of the config's {} cells)",
+            shard.index,
+            shard.count,
+            run.shard_cells,
+            cfg.cells().len()
+        )
+    } else {
+        String::new()
+    };
+    if run.ran == 0 {
+        return format!(
+            "sweep already complete in {}: {} cells{of}, nothing to run",
+            out.display(),
+            run.shard_cells
+        );
+    }
+    format!(
+        "sweep of {} cells x {} trials x {} methods{of} written to {} in {seconds:.1} s{}",
+        run.ran,
+        cfg.trials,
+        cfg.methods.len(),
+        out.display(),
+        if run.already > 0 {
+            format!(" ({} cells were already done)", run.already)
+        } else {
+            String::new()
+        }
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -163,31 +160,7 @@ pub fn advise(
         look.background,
         look.blur
     );
-    println!(
-        "method  stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
-    );
-    for s in &a.setups {
-        let pct = |x: Option<f64>| {
-            x.map(|v| format!("{:.2}%", 100.0 * v))
-                .unwrap_or_else(|| "-".into())
-        };
-        println!(
-            "{:<6}  {:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
-            s.method.name(),
-            s.count,
-            s.diameter_mm,
-            100.0 * s.success,
-            100.0 * s.success_interval.0,
-            100.0 * s.success_interval.1,
-            100.0 * s.correct,
-            100.0 * s.confidently_wrong,
-            pct(s.median_error),
-            pct(s.p90_error),
-            s.median_axis_deg
-                .map(|a| format!("{a:.2} deg"))
-                .unwrap_or_else(|| "-".into())
-        );
-    }
+    print_setups(&a.setups);
     match &a.recommendation {
         Ok(i) => {
             let s = &a.setups[*i];
@@ -209,6 +182,35 @@ pub fn advise(
         Err(why) => println!("recommendation: none. {why}"),
     }
     ExitCode::SUCCESS
+}
+
+/// The advice table, one setup per line.
+fn print_setups(setups: &[spinbench::sweep::advise::Setup]) {
+    println!(
+        "method  stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
+    );
+    for s in setups {
+        let pct = |x: Option<f64>| {
+            x.map(|v| format!("{:.2}%", 100.0 * v))
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "{:<6}  {:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
+            s.method.name(),
+            s.count,
+            s.diameter_mm,
+            100.0 * s.success,
+            100.0 * s.success_interval.0,
+            100.0 * s.success_interval.1,
+            100.0 * s.correct,
+            100.0 * s.confidently_wrong,
+            pct(s.median_error),
+            pct(s.p90_error),
+            s.median_axis_deg
+                .map(|a| format!("{a:.2} deg"))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
 }
 
 /// Joins sweep shard folders into `out` (with `partial`, even when cells
