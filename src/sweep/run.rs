@@ -136,7 +136,6 @@ pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
 /// measures its window's frames with every method. Returns each cell's
 /// outcomes, in the order given.
 pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)> {
-    let methods = cfg.methods();
     let mut out: Vec<(Cell, Vec<Outcome>)> = cells.iter().map(|c| (*c, Vec::new())).collect();
     let Some(first) = cells.first() else {
         return out;
@@ -172,61 +171,91 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
                 .map(|(_, f)| f)
                 .expect("exposed above");
             let frames = &frames[..(cell.window + 1).min(frames.len())];
-            // One measurement, every tracking method on the same tracks.
-            // Tracking is predicted from the auto estimate, so the methods
-            // differ only in the estimator (a bad estimate would otherwise
-            // also spoil its method's sticker linking).
-            let mut o = MeasureOptions::new(cfg.fps);
-            o.window = cell.window;
-            o.method = Method::Auto;
-            o.also = methods
-                .iter()
-                .copied()
-                .filter(|m| *m != Method::Layout)
-                .collect();
-            // What a user would say of marks they did not name: nothing (auto).
-            o.stickers.markers = vec![Marker::Auto];
-            let compared = verify_frames(&scene, &renderer, frames, o.clone()).unwrap_or_default();
-            // The layout mode: the ball's layout as the renderer wrote it,
-            // and a top speed stated as `layout_top_speed` x the truth.
-            let with_layout = methods
-                .contains(&Method::Layout)
-                .then(|| {
-                    let layout = crate::sequence::layout_of(scene.spheres.first()?).ok()?;
-                    let mut o = o.clone();
-                    o.also.clear();
-                    o.method = Method::Layout;
-                    o.layout = Some(layout.shared());
-                    o.max_speed_rad_s =
-                        Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
-                    verify_frames(&scene, &renderer, frames, o).ok()
-                })
-                .flatten()
-                .unwrap_or_default();
-            for &method in &methods {
-                // The method's own outcome for each window.
-                let source = if method == Method::Layout {
-                    &with_layout
-                } else {
-                    &compared
-                };
-                let view: Vec<Compared> = source
-                    .iter()
-                    .map(|c| {
-                        let mut c = c.clone();
-                        if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
-                            c.result.outcome = r.clone();
-                        }
-                        super::compare::score(c)
-                    })
-                    .collect();
-                let mut o = summarize(cell, trial, seed, method, &view);
-                o.look = look.clone();
-                outcomes.push(o);
-            }
+            let trial = Trial {
+                scene: &scene,
+                renderer: &renderer,
+                index: trial,
+                seed,
+                look: &look,
+            };
+            outcomes.extend(measure_trial(cfg, cell, &trial, frames));
         }
     }
     out
+}
+
+/// One trial's rendered scene.
+struct Trial<'a> {
+    scene: &'a Scene,
+    renderer: &'a Renderer<'a>,
+    index: u32,
+    seed: u64,
+    look: &'a Look,
+}
+
+/// Measures one trial's frames for `cell` with every method of the config:
+/// the tracking methods in one measurement (every method on the same
+/// tracks: tracking is predicted from the auto estimate, so the methods
+/// differ only in the estimator, a bad estimate would otherwise also spoil
+/// its method's sticker linking), the layout mode in another.
+fn measure_trial(
+    cfg: &SweepConfig,
+    cell: &Cell,
+    t: &Trial,
+    frames: &[crate::frame::Frame],
+) -> Vec<Outcome> {
+    let methods = cfg.methods();
+    let mut o = MeasureOptions::new(cfg.fps);
+    o.window = cell.window;
+    o.method = Method::Auto;
+    o.also = methods
+        .iter()
+        .copied()
+        .filter(|m| *m != Method::Layout)
+        .collect();
+    // What a user would say of marks they did not name: nothing (auto).
+    o.stickers.markers = vec![Marker::Auto];
+    let compared = verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default();
+    // The layout mode: the ball's layout as the renderer wrote it, and a
+    // top speed stated as `layout_top_speed` x the truth.
+    let with_layout = methods
+        .contains(&Method::Layout)
+        .then(|| {
+            let layout = crate::sequence::layout_of(t.scene.spheres.first()?).ok()?;
+            let mut o = o.clone();
+            o.also.clear();
+            o.method = Method::Layout;
+            o.layout = Some(layout.shared());
+            o.max_speed_rad_s =
+                Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
+            verify_frames(t.scene, t.renderer, frames, o).ok()
+        })
+        .flatten()
+        .unwrap_or_default();
+    methods
+        .iter()
+        .map(|&method| {
+            // The method's own outcome for each window.
+            let source = if method == Method::Layout {
+                &with_layout
+            } else {
+                &compared
+            };
+            let view: Vec<Compared> = source
+                .iter()
+                .map(|c| {
+                    let mut c = c.clone();
+                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
+                        c.result.outcome = r.clone();
+                    }
+                    super::compare::score(c)
+                })
+                .collect();
+            let mut o = summarize(cell, t.index, t.seed, method, &view);
+            o.look = t.look.clone();
+            o
+        })
+        .collect()
 }
 
 fn summarize(cell: &Cell, trial: u32, seed: u64, method: Method, compared: &[Compared]) -> Outcome {

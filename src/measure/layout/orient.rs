@@ -54,6 +54,9 @@ pub(super) fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3
     Some(basis(p, q)? * basis(a, b)?.transpose())
 }
 
+/// A scored hypothesis: (markers matched, sum of squared angles, rotation).
+type Hypothesis = (usize, f64, DMat3);
+
 /// (seen marker, layout marker, angle between them, rad).
 type Match = (usize, usize, f64);
 
@@ -104,10 +107,48 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
             }
         }
     }
-    let mut best: Option<(usize, f64, DMat3)> = None;
+    let (best, tops) = search(seen, layout, &anchors, tol);
+    let (score, _, rot) = best?;
+    if score < 3 || 2 * score < m {
+        return None;
+    }
+    let (rot, ms) = refine(rot, seen, layout, tol)?;
+    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
+    let q = DQuat::from_mat3(&rot).normalize();
+    let distinct = rivals_of(q, score, &tops);
+    let alternatives = distinct
+        .iter()
+        .take(MAX_ALTERNATIVES)
+        .filter_map(|r| {
+            let (r, rms) = refine(DMat3::from_quat(*r), seen, layout, tol)?;
+            (rms.len() >= ms.len()).then(|| DQuat::from_mat3(&r).normalize())
+        })
+        .filter(|r| r.angle_between(q) > 5f64.to_radians())
+        .collect();
+    Some(Orientation {
+        camera_from_body: q,
+        rms_rad: rms,
+        matched: ms.len(),
+        seen: m,
+        rivals: distinct.len(),
+        alternatives,
+    })
+}
+
+/// The hypotheses from every anchor pair against every layout pair of
+/// matching angle: the best (matched, squared error, rotation) and every
+/// hypothesis scored (matched, rotation).
+fn search(
+    seen: &[DVec3],
+    layout: &Layout,
+    anchors: &[(usize, usize, f64)],
+    tol: f64,
+) -> (Option<Hypothesis>, Vec<(usize, DMat3)>) {
+    let m = seen.len();
+    let mut best: Option<Hypothesis> = None;
     let mut tops: Vec<(usize, DMat3)> = Vec::new();
     let cos_tol = tol.cos();
-    'search: for &(a, b, ang) in &anchors {
+    'search: for &(a, b, ang) in anchors {
         // The anchors' own angle is off by at most twice a marker's error.
         let lo = layout.pairs.partition_point(|p| p.0 < ang - 2.0 * tol);
         for &(_, i, k) in layout.pairs[lo..]
@@ -153,31 +194,7 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
             }
         }
     }
-    let (score, _, rot) = best?;
-    if score < 3 || 2 * score < m {
-        return None;
-    }
-    let (rot, ms) = refine(rot, seen, layout, tol)?;
-    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len().max(1) as f64).sqrt();
-    let q = DQuat::from_mat3(&rot).normalize();
-    let distinct = rivals_of(q, score, &tops);
-    let alternatives = distinct
-        .iter()
-        .take(MAX_ALTERNATIVES)
-        .filter_map(|r| {
-            let (r, rms) = refine(DMat3::from_quat(*r), seen, layout, tol)?;
-            (rms.len() >= ms.len()).then(|| DQuat::from_mat3(&r).normalize())
-        })
-        .filter(|r| r.angle_between(q) > 5f64.to_radians())
-        .collect();
-    Some(Orientation {
-        camera_from_body: q,
-        rms_rad: rms,
-        matched: ms.len(),
-        seen: m,
-        rivals: distinct.len(),
-        alternatives,
-    })
+    (best, tops)
 }
 
 /// Kabsch on the matches of `rot`, re-match, Kabsch again: the refined
