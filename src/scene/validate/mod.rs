@@ -8,6 +8,10 @@ use rand_pcg::Pcg64Mcg;
 use super::raw::*;
 use super::*;
 
+mod stickers;
+
+use stickers::sticker_group;
+
 type Check<T> = Result<T, (String, String)>;
 
 fn bad<T>(key: impl Into<String>, message: impl Into<String>) -> Check<T> {
@@ -117,7 +121,48 @@ pub(super) fn validate(raw: RawScene, default_name: Option<&str>) -> Check<Scene
 }
 
 fn camera(c: &RawCamera) -> Check<CameraSpec> {
-    let projection = match c.kind.as_str() {
+    let projection = projection(c)?;
+    let width = int_in("camera.width", c.width, 1, 1 << 15)?;
+    let height = int_in("camera.height", c.height, 1, 1 << 15)?;
+    if width as u64 * height as u64 > 64 << 20 {
+        return bad(
+            "camera.width",
+            format!("times camera.height must be at most 64 Mpx, got {width} x {height}"),
+        );
+    }
+    let fps = positive("camera.fps", c.fps)?;
+    let exposure_s = non_negative("camera.exposure_s", c.exposure_s.unwrap_or(0.0))?;
+    if exposure_s > 1.0 / fps * (1.0 + 1e-9) {
+        return bad(
+            "camera.exposure_s",
+            format!(
+                "must not exceed the frame period 1/fps = {} s, got {exposure_s}",
+                1.0 / fps
+            ),
+        );
+    }
+    let frames = int_in("camera.frames", c.frames, 1, 10_000_000)?;
+    let position_mm = vec3(
+        "camera.position_mm",
+        c.position_mm.unwrap_or([0.0, 0.0, 1000.0]),
+    )?;
+    let world_from_camera = aim(c, position_mm)?;
+    Ok(CameraSpec {
+        projection,
+        width,
+        height,
+        position_mm,
+        camera_from_world: world_from_camera.inverse().normalize(),
+        fps,
+        exposure_s,
+        frames,
+        dropped: dropped(c, frames)?,
+    })
+}
+
+/// `camera.kind` with its lens numbers.
+fn projection(c: &RawCamera) -> Check<Projection> {
+    Ok(match c.kind.as_str() {
         "orthographic" => Projection::Orthographic {
             mm_per_px: positive(
                 "camera.mm_per_px",
@@ -152,31 +197,11 @@ fn camera(c: &RawCamera) -> Check<CameraSpec> {
                 format!("must be \"orthographic\" or \"perspective\", got \"{other}\""),
             );
         }
-    };
-    let width = int_in("camera.width", c.width, 1, 1 << 15)?;
-    let height = int_in("camera.height", c.height, 1, 1 << 15)?;
-    if width as u64 * height as u64 > 64 << 20 {
-        return bad(
-            "camera.width",
-            format!("times camera.height must be at most 64 Mpx, got {width} x {height}"),
-        );
-    }
-    let fps = positive("camera.fps", c.fps)?;
-    let exposure_s = non_negative("camera.exposure_s", c.exposure_s.unwrap_or(0.0))?;
-    if exposure_s > 1.0 / fps * (1.0 + 1e-9) {
-        return bad(
-            "camera.exposure_s",
-            format!(
-                "must not exceed the frame period 1/fps = {} s, got {exposure_s}",
-                1.0 / fps
-            ),
-        );
-    }
-    let frames = int_in("camera.frames", c.frames, 1, 10_000_000)?;
-    let position_mm = vec3(
-        "camera.position_mm",
-        c.position_mm.unwrap_or([0.0, 0.0, 1000.0]),
-    )?;
+    })
+}
+
+/// The camera's axes from `position_mm`, `look_at_mm` and `up`: `world_from_camera`.
+fn aim(c: &RawCamera, position_mm: DVec3) -> Check<DQuat> {
     let look_at = vec3("camera.look_at_mm", c.look_at_mm.unwrap_or([0.0; 3]))?;
     let up = direction("camera.up", c.up.unwrap_or([0.0, 1.0, 0.0]))?;
     let back = position_mm - look_at;
@@ -191,18 +216,7 @@ fn camera(c: &RawCamera) -> Check<CameraSpec> {
     let right = right.normalize();
     let up = back.cross(right);
     // Columns of world_from_camera are the camera axes in world coordinates.
-    let world_from_camera = DQuat::from_mat3(&DMat3::from_cols(right, up, back));
-    Ok(CameraSpec {
-        projection,
-        width,
-        height,
-        position_mm,
-        camera_from_world: world_from_camera.inverse().normalize(),
-        fps,
-        exposure_s,
-        frames,
-        dropped: dropped(c, frames)?,
-    })
+    Ok(DQuat::from_mat3(&DMat3::from_cols(right, up, back)))
 }
 
 /// `camera.dropped_frames`: sorted, unique, inside the sequence, and not
@@ -433,95 +447,6 @@ fn spin(key: &str, sp: &RawSpin, cam: &CameraSpec) -> Check<DVec3> {
     let axis_camera =
         crate::geom::axis_from_polar_azimuth(polar.to_radians(), azimuth.to_radians());
     Ok(cam.camera_from_world.inverse() * axis_camera * speed)
-}
-
-fn sticker_group(
-    key: &str,
-    g: &RawStickers,
-    group: usize,
-    radius_mm: f64,
-    seed: u64,
-) -> Check<Vec<Sticker>> {
-    let angular_radius = match (g.diameter_mm, g.angular_radius_deg) {
-        (Some(d), None) => {
-            let d = positive(&format!("{key}.diameter_mm"), d)?;
-            if d >= 2.0 * radius_mm {
-                return bad(
-                    format!("{key}.diameter_mm"),
-                    format!(
-                        "must be smaller than the sphere's diameter ({} mm), got {d}",
-                        2.0 * radius_mm
-                    ),
-                );
-            }
-            d / (2.0 * radius_mm)
-        }
-        (None, Some(a)) => {
-            let a = positive(&format!("{key}.angular_radius_deg"), a)?;
-            if a.to_radians() >= 1.0 {
-                return bad(
-                    format!("{key}.angular_radius_deg"),
-                    format!(
-                        "must be < 57.29 (a sticker smaller than the sphere's diameter), got {a}"
-                    ),
-                );
-            }
-            a.to_radians()
-        }
-        _ => return bad(key, "needs exactly one of diameter_mm, angular_radius_deg"),
-    };
-    let color = color(&format!("{key}.color"), g.color)?;
-    let layout = g.layout.clone().unwrap_or_else(|| {
-        if g.directions.is_some() {
-            "explicit".into()
-        } else {
-            "fibonacci".into()
-        }
-    });
-    let count = |g: &RawStickers| -> Check<usize> {
-        let n = g.count.ok_or_else(|| {
-            (
-                format!("{key}.count"),
-                format!("is required for layout \"{layout}\""),
-            )
-        })?;
-        Ok(int_in(&format!("{key}.count"), n, 0, 10_000)? as usize)
-    };
-    let directions = match layout.as_str() {
-        "fibonacci" => layout::fibonacci(count(g)?),
-        "random" => layout::random(count(g)?, g.seed.unwrap_or(seed)),
-        "spread" => layout::spread(count(g)?, g.seed.unwrap_or(seed)),
-        "explicit" => {
-            let list = g.directions.as_ref().ok_or_else(|| {
-                (
-                    format!("{key}.directions"),
-                    "is required for layout \"explicit\"".to_string(),
-                )
-            })?;
-            let mut out = Vec::with_capacity(list.len());
-            for (i, d) in list.iter().enumerate() {
-                out.push(direction(&format!("{key}.directions[{i}]"), *d)?);
-            }
-            out
-        }
-        other => {
-            return bad(
-                format!("{key}.layout"),
-                format!(
-                    "must be \"fibonacci\", \"random\", \"spread\" or \"explicit\", got \"{other}\""
-                ),
-            );
-        }
-    };
-    Ok(directions
-        .into_iter()
-        .map(|direction| Sticker {
-            direction,
-            angular_radius,
-            color,
-            group,
-        })
-        .collect())
 }
 
 /// `[tolerance]`, with its defaults (5 % and 5° on the medians, worst
