@@ -16,50 +16,16 @@ pub(super) fn peaks(
     if w < 5 || h < 5 {
         return Vec::new();
     }
-    // Separable 3 × 3 box sum: vertical triples, then horizontal, over the
-    // rows next to a vote only (the rest are zero) plus the two either side
-    // that the 5 × 5 maximum test reads; rows are appended in order so the
-    // plane is written once, never zero-filled.
-    let near = |v: usize| voted[v - 1] || voted[v] || voted[v + 1];
-    let (Some(lo), Some(hi)) = (
-        (1..h - 1).find(|&v| near(v)),
-        (1..h - 1).rfind(|&v| near(v)),
-    ) else {
+    let Some(Smoothed {
+        sm,
+        base,
+        end,
+        row_max,
+    }) = box_sum(acc, voted, w, h)
+    else {
         return Vec::new();
     };
-    let (base, end) = (lo.saturating_sub(2), (hi + 3).min(h));
     let at = |v: usize| (v - base) * w;
-    let mut sm = Vec::with_capacity((end - base) * w);
-    sm.resize((lo - base) * w, 0.0f32);
-    let mut row_max = vec![0.0f32; h];
-    let mut col = vec![0.0f32; w];
-    for v in lo..=hi {
-        if !near(v) {
-            sm.resize(sm.len() + w, 0.0);
-            continue;
-        }
-        let (a, b, c) = (
-            &acc[(v - 1) * w..v * w],
-            &acc[v * w..(v + 1) * w],
-            &acc[(v + 1) * w..(v + 2) * w],
-        );
-        for (((s, &x), &y), &z) in col.iter_mut().zip(a).zip(b).zip(c) {
-            *s = (x as u32 + y as u32 + z as u32) as f32;
-        }
-        let start = sm.len();
-        sm.push(0.0);
-        let n = w - 2;
-        sm.extend(
-            col[..n]
-                .iter()
-                .zip(&col[1..n + 1])
-                .zip(&col[2..])
-                .map(|((a, b), c)| a + b + c),
-        );
-        sm.push(0.0);
-        row_max[v] = max_of(&sm[start..]);
-    }
-    sm.resize((end - base) * w, 0.0);
     let thr = 0.2 * max_of(&row_max);
     let mut out = Vec::new();
     // Maxima over their 5 × 5 neighbourhood, clipped at the border: a
@@ -94,6 +60,67 @@ pub(super) fn peaks(
     out.sort_by(|a, b| b.2.total_cmp(&a.2));
     out.truncate(limit);
     out
+}
+
+/// The accumulator's 3 × 3 box sums over the rows `base..end` (the rest
+/// are zero), with each row's largest.
+struct Smoothed {
+    sm: Vec<f32>,
+    base: usize,
+    end: usize,
+    row_max: Vec<f32>,
+}
+
+/// Separable 3 × 3 box sum: vertical triples, then horizontal, over the
+/// rows next to a vote only (the rest are zero) plus the two either side
+/// that the 5 × 5 maximum test reads; rows are appended in order so the
+/// plane is written once, never zero-filled. `None` without votes.
+fn box_sum(acc: &[u16], voted: &[bool], w: usize, h: usize) -> Option<Smoothed> {
+    let near = |v: usize| voted[v - 1] || voted[v] || voted[v + 1];
+    let (Some(lo), Some(hi)) = (
+        (1..h - 1).find(|&v| near(v)),
+        (1..h - 1).rfind(|&v| near(v)),
+    ) else {
+        return None;
+    };
+    let (base, end) = (lo.saturating_sub(2), (hi + 3).min(h));
+    let mut sm = Vec::with_capacity((end - base) * w);
+    sm.resize((lo - base) * w, 0.0f32);
+    let mut row_max = vec![0.0f32; h];
+    let mut col = vec![0.0f32; w];
+    for v in lo..=hi {
+        if !near(v) {
+            sm.resize(sm.len() + w, 0.0);
+            continue;
+        }
+        let (a, b, c) = (
+            &acc[(v - 1) * w..v * w],
+            &acc[v * w..(v + 1) * w],
+            &acc[(v + 1) * w..(v + 2) * w],
+        );
+        for (((s, &x), &y), &z) in col.iter_mut().zip(a).zip(b).zip(c) {
+            *s = (x as u32 + y as u32 + z as u32) as f32;
+        }
+        let start = sm.len();
+        sm.push(0.0);
+        let n = w - 2;
+        sm.extend(
+            col[..n]
+                .iter()
+                .zip(&col[1..n + 1])
+                .zip(&col[2..])
+                .map(|((a, b), c)| a + b + c),
+        );
+        sm.push(0.0);
+        row_max[v] = max_of(&sm[start..]);
+    }
+    sm.resize((end - base) * w, 0.0);
+    Some(Smoothed {
+        sm,
+        base,
+        end,
+        row_max,
+    })
 }
 
 /// Edges binned into square cells, so that the edges near a point are
