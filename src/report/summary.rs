@@ -396,6 +396,18 @@ impl Summary {
              Shares carry 95 % Wilson intervals. Regions pool the axis direction and the randomised looks, which a user does not choose.</p><ul>",
             esc(tolerance)
         );
+        s.push_str(&self.totals_html());
+        s.push_str(&self.region_html());
+        s.push_str(&self.stickers_html());
+        s.push_str(&self.dangers_html());
+        s.push_str(&self.use_html());
+        s.push_str("</section>");
+        s
+    }
+
+    /// How each method does overall (closes the list the page opened).
+    fn totals_html(&self) -> String {
+        let mut s = String::new();
         for (m, p) in &self.totals {
             let _ = write!(
                 s,
@@ -408,6 +420,12 @@ impl Summary {
             );
         }
         s.push_str("</ul>");
+        s
+    }
+
+    /// The region where the method meets the tolerance, or its best one.
+    fn region_html(&self) -> String {
+        let mut s = String::new();
         let m = esc(&self.method);
         match &self.region {
             Some(r) => {
@@ -439,6 +457,13 @@ impl Summary {
                 s.push_str("</p>");
             }
         }
+        s
+    }
+
+    /// The stickers to glue on, per radius.
+    fn stickers_html(&self) -> String {
+        let mut s = String::new();
+        let m = esc(&self.method);
         if !self.stickers.is_empty() {
             let _ = write!(
                 s,
@@ -458,6 +483,12 @@ impl Summary {
             }
             s.push_str("</ul>");
         }
+        s
+    }
+
+    /// Where answers are confidently wrong.
+    fn dangers_html(&self) -> String {
+        let mut s = String::new();
         if self.dangers.is_empty() {
             s.push_str("<p><b>Confidently wrong:</b> no method is confidently wrong in 10 % or more of the trials at any sticker count and speed.</p>");
         } else {
@@ -475,6 +506,12 @@ impl Summary {
             }
             s.push_str("</ul>");
         }
+        s
+    }
+
+    /// Which method to use per radius and speed.
+    fn use_html(&self) -> String {
+        let mut s = String::new();
         if !self.use_where.is_empty() {
             let mut radii: Vec<f64> = self.use_where.iter().map(|x| x.0).collect();
             radii.dedup();
@@ -494,18 +531,18 @@ impl Summary {
                 let _ = write!(s, "<tr><th>{r} px</th>");
                 for v in &speeds {
                     match self.use_where.iter().find(|x| x.0 == *r && x.1 == *v) {
-                        Some((_, _, m, p)) => {
+                        // (No method correct in any trial there: none to use.)
+                        Some((_, _, m, p)) if p.correct > 0 => {
                             let _ =
                                 write!(s, "<td>{} {:.0} %</td>", esc(m), 100.0 * p.rate(p.correct));
                         }
-                        None => s.push_str("<td>none</td>"),
+                        _ => s.push_str("<td>none</td>"),
                     }
                 }
                 s.push_str("</tr>");
             }
             s.push_str("</table>");
         }
-        s.push_str("</section>");
         s
     }
 }
