@@ -138,7 +138,13 @@ impl Heatmap<'_> {
             top + ch * ny / 2.0,
             top + ch * ny / 2.0
         );
-        let ky = yb + 48.0;
+        self.key_svg(&mut s, yb + 48.0);
+        s.push_str("</svg>");
+        s
+    }
+
+    /// The colour key below the map, from height `ky`.
+    fn key_svg(&self, s: &mut String, ky: f64) {
         match self.key {
             Key::Ramp(lo, hi, what) => {
                 for i in 0..50 {
@@ -174,8 +180,6 @@ impl Heatmap<'_> {
                 }
             }
         }
-        s.push_str("</svg>");
-        s
     }
 }
 
