@@ -15,17 +15,73 @@ pub(super) fn class_blobs(
     opts: &StickerOptions,
 ) -> Vec<Blob> {
     let (runs, n) = label_runs(m, w, h);
-    let mut acc: Vec<Acc> = (0..n).map(|_| Acc::default()).collect();
-    let window = Window {
-        u0,
-        v0,
-        w,
-        h,
-        m,
-        blind,
-    };
+    let (img_w, img_h) = planes.dims();
+    struct Acc {
+        n: usize,
+        su: f64,
+        sv: f64,
+        dir: DVec3,
+        area: f64,
+        limb: bool,
+        lum_in: f64,
+        lum_ring: f64,
+        n_ring: usize,
+    }
+    let mut acc: Vec<Acc> = (0..n)
+        .map(|_| Acc {
+            n: 0,
+            su: 0.0,
+            sv: 0.0,
+            dir: DVec3::ZERO,
+            area: 0.0,
+            limb: false,
+            lum_in: 0.0,
+            lum_ring: 0.0,
+            n_ring: 0,
+        })
+        .collect();
+    let limb_r = circle.radius - opts.limb_margin_px;
     for run in &runs {
-        acc[run.label as usize - 1].add(run, planes, circle, lift, &window, opts);
+        let a = &mut acc[run.label as usize - 1];
+        let v = (v0 + run.v) as f64;
+        for i in run.u0..run.u1 {
+            let u = (u0 + i) as f64;
+            a.n += 1;
+            a.su += u;
+            a.sv += v;
+            let d = lift.direction(DVec2::new(u, v));
+            // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
+            let weight = 1.0 / d.z.max(0.1);
+            a.dir += d * weight;
+            a.area += weight;
+            a.lum_in += planes.luma(u0 + i, v0 + run.v) as f64;
+        }
+        // The surface just beside the run (2-3 px past each end, outside
+        // the blend ring of the mark's edge), where it is not the mask.
+        let row = run.v * w;
+        for i in [
+            run.u0.wrapping_sub(3),
+            run.u0.wrapping_sub(2),
+            run.u1 + 1,
+            run.u1 + 2,
+        ] {
+            if i < w && !m[row + i] && !blind[row + i] {
+                a.lum_ring += planes.luma(u0 + i, v0 + run.v) as f64;
+                a.n_ring += 1;
+            }
+        }
+        // A run's farthest pixels from the centre are its ends.
+        let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
+        let (fu, fv) = (u0 + run.u0, v0 + run.v);
+        let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
+        // Blind pixels within 2 px of the run (a highlight's core sits past
+        // the blend ring at the sticker's edge).
+        let (c0, c1) = (run.u0.saturating_sub(2), (run.u1 + 2).min(w));
+        let unseen = (run.v.saturating_sub(2)..(run.v + 3).min(h))
+            .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
+        if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
+            a.limb = true;
+        }
     }
     let r2 = circle.radius * circle.radius;
     let view = lift.direction(circle.center);
@@ -66,92 +122,4 @@ pub(super) fn class_blobs(
         }
     }
     blobs
-}
-
-/// The mask's window in the frame: its origin and size, the mask and the
-/// blind (saturated) pixels.
-struct Window<'a> {
-    u0: usize,
-    v0: usize,
-    w: usize,
-    h: usize,
-    m: &'a [bool],
-    blind: &'a [bool],
-}
-
-/// One blob's sums over its runs.
-#[derive(Default)]
-struct Acc {
-    n: usize,
-    su: f64,
-    sv: f64,
-    dir: DVec3,
-    area: f64,
-    limb: bool,
-    lum_in: f64,
-    lum_ring: f64,
-    n_ring: usize,
-}
-
-impl Acc {
-    /// Adds one run of the blob's pixels.
-    fn add(
-        &mut self,
-        run: &Run,
-        planes: &Image,
-        circle: &Circle,
-        lift: &SphereLift,
-        win: &Window,
-        opts: &StickerOptions,
-    ) {
-        let Window {
-            u0,
-            v0,
-            w,
-            h,
-            m,
-            blind,
-        } = *win;
-        let (img_w, img_h) = planes.dims();
-        let v = (v0 + run.v) as f64;
-        for i in run.u0..run.u1 {
-            let u = (u0 + i) as f64;
-            self.n += 1;
-            self.su += u;
-            self.sv += v;
-            let d = lift.direction(DVec2::new(u, v));
-            // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
-            let weight = 1.0 / d.z.max(0.1);
-            self.dir += d * weight;
-            self.area += weight;
-            self.lum_in += planes.luma(u0 + i, v0 + run.v) as f64;
-        }
-        // The surface just beside the run (2-3 px past each end, outside
-        // the blend ring of the mark's edge), where it is not the mask.
-        let row = run.v * w;
-        for i in [
-            run.u0.wrapping_sub(3),
-            run.u0.wrapping_sub(2),
-            run.u1 + 1,
-            run.u1 + 2,
-        ] {
-            if i < w && !m[row + i] && !blind[row + i] {
-                self.lum_ring += planes.luma(u0 + i, v0 + run.v) as f64;
-                self.n_ring += 1;
-            }
-        }
-        // A run's farthest pixels from the centre are its ends.
-        let far = |i: usize| (DVec2::new((u0 + i) as f64, v) - circle.center).length();
-        let (fu, fv) = (u0 + run.u0, v0 + run.v);
-        let frame_edge = fu == 0 || u0 + run.u1 >= img_w || fv == 0 || fv + 1 >= img_h;
-        // Blind pixels within 2 px of the run (a highlight's core sits past
-        // the blend ring at the sticker's edge).
-        let (c0, c1) = (run.u0.saturating_sub(2), (run.u1 + 2).min(w));
-        let unseen = (run.v.saturating_sub(2)..(run.v + 3).min(h))
-            .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
-        let limb_r = circle.radius - opts.limb_margin_px;
-        if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
-            self.limb = true;
-        }
-    }
 }
