@@ -416,3 +416,42 @@ fn advise_says_when_a_rig_needs_a_layout() {
         .fold(0.0, f64::max);
     assert!(best_tracking < 0.8, "{best_tracking}");
 }
+
+/// Clutter: a look with neighbours puts one or two twins of the bead
+/// beside it, never overlapping it, cut by the frame; the trial's outcome
+/// counts only the bead's own windows.
+#[test]
+fn cluttered_trials_hold_neighbours_beside_the_bead() {
+    use spinbench::sweep::look::{Look, LookRanges};
+    use spinbench::sweep::run::trial_scene_with;
+    let mut cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
+    cfg.look.clutter_share = 1.0;
+    let cell = cfg
+        .cells()
+        .into_iter()
+        .find(|c| c.sticker_count == 20 && c.deg_per_frame == 4.0 && c.polar_deg == 45.0)
+        .unwrap();
+    for seed in 0..8u64 {
+        let look = Look::draw(&cfg.look, seed);
+        assert!((1..=2).contains(&look.neighbours.len()), "{look:?}");
+        let s = trial_scene_with(&cfg, &cell, seed, &look).unwrap();
+        assert_eq!(s.spheres.len(), 1 + look.neighbours.len());
+        let (p0, r0) = (s.spheres[0].motion.position(0.0), s.spheres[0].radius_mm);
+        for n in &s.spheres[1..] {
+            let gap = (n.motion.position(0.0) - p0).length() - 2.0 * r0;
+            // (Drawn gaps: 0-15 % of the diameter.)
+            assert!(
+                gap >= -1e-9 && gap <= 0.15 * 2.0 * r0 + 1e-9,
+                "gap {gap} mm"
+            );
+        }
+    }
+    cfg.trials = 4;
+    for o in run_cell(&cfg, &cell) {
+        // The quick sweep's windows: 5 frames + 1, one window per bead frame.
+        assert!(o.windows <= 3, "{} windows counted for the bead", o.windows);
+    }
+    // Without clutter the draws are the same as before it existed.
+    let plain = LookRanges::default();
+    assert!(Look::draw(&plain, 3).neighbours.is_empty());
+}

@@ -52,6 +52,10 @@ pub struct LookRanges {
     pub mark_rgb: Option<[f64; 3]>,
     /// Pins the ball's colour (linear RGB 0–1). `None`: drawn.
     pub sphere_rgb: Option<[f64; 3]>,
+    /// Share of trials with other beads beside the measured one (one or
+    /// two, touching it or nearly, marked and spinning as it is, cut by
+    /// the frame): a granular packing.
+    pub clutter_share: f64,
 }
 
 impl Default for LookRanges {
@@ -72,6 +76,7 @@ impl Default for LookRanges {
             bump_deg: [0.0, 3.0],
             mark_rgb: None,
             sphere_rgb: None,
+            clutter_share: 0.0,
         }
     }
 }
@@ -99,6 +104,10 @@ pub struct Look {
     pub exposure_share: f64,
     /// Rms normal tilt of the ball's bumps, degrees.
     pub bump_deg: f64,
+    /// Other beads beside the measured one (0-2), each at a drawn angle
+    /// around it (degrees from the image's +u axis) and gap (a share of
+    /// the diameter).
+    pub neighbours: Vec<(f64, f64)>,
 }
 
 impl Look {
@@ -116,6 +125,7 @@ impl Look {
             velocity_px: [0.0, 0.0],
             exposure_share: 0.0,
             bump_deg: 0.0,
+            neighbours: Vec::new(),
         }
     }
 
@@ -184,6 +194,13 @@ impl Look {
         let blurred = u([0.0, 1.0]) < r.blur_share;
         let exposure_share = u(r.exposure_share);
         let bump_deg = u(r.bump_deg);
+        // (Drawn last: a config without clutter keeps every other draw.)
+        let neighbours = if r.clutter_share > 0.0 && u([0.0, 1.0]) < r.clutter_share {
+            let n = if u([0.0, 1.0]) < 0.5 { 1 } else { 2 };
+            (0..n).map(|_| (u([0.0, 360.0]), u([0.0, 0.15]))).collect()
+        } else {
+            Vec::new()
+        };
         Look {
             mark,
             mark_rgb,
@@ -195,6 +212,7 @@ impl Look {
             velocity_px: [speed * heading.cos(), speed * heading.sin()],
             exposure_share: if blurred { exposure_share } else { 0.0 },
             bump_deg,
+            neighbours,
         }
     }
 }

@@ -10,6 +10,8 @@
 //! method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
+use std::fmt::Write as _;
+
 use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, SweepConfig};
 use super::look::Look;
@@ -97,7 +99,7 @@ pub fn trial_scene_with(
          spin = {{ polar_deg = {p}, azimuth_deg = {a}, deg_per_frame = {d} }}\n\
          [spheres.material]\nalbedo = {albedo}\nbump_deg = {bump:.3}\nbump_scale_deg = 15\n\
          [[spheres.stickers]]\ncount = {n}\nlayout = \"{placement}\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
-         [sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
+         {others}[sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
         fps = cfg.fps,
         amb = look.ambient,
         light = c(look.light),
@@ -117,8 +119,50 @@ pub fn trial_scene_with(
         mark = c(look.mark_rgb),
         noise = cell.noise_dn,
         placement = cfg.sticker_layout,
+        others = neighbours(cell, look, diameter, start, velocity, cfg),
     );
     Scene::from_toml(&text, Some("trial")).map_err(|e| e.to_string())
+}
+
+/// The `[[spheres]]` of the trial's other beads: the measured bead's twins
+/// (size, surface, marks, speed, translation) touching it or a little apart
+/// at the look's angles, each spinning about its own axis.
+fn neighbours(
+    cell: &Cell,
+    look: &Look,
+    diameter: f64,
+    start: [f64; 2],
+    velocity: [f64; 2],
+    cfg: &SweepConfig,
+) -> String {
+    let c = |x: [f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", x[0], x[1], x[2]);
+    let mut out = String::new();
+    for (angle, gap) in &look.neighbours {
+        let (sin, cos) = angle.to_radians().sin_cos();
+        let d = diameter * (1.0 + gap);
+        let _ = write!(
+            out,
+            "[[spheres]]\ndiameter_mm = {diameter}\nposition_mm = [{:.4}, {:.4}, 0]\n\
+             velocity_mm_s = [{:.4}, {:.4}, 0]\norientation = {{ random = true }}\n\
+             spin = {{ polar_deg = {:.1}, azimuth_deg = {:.1}, deg_per_frame = {} }}\n\
+             [spheres.material]\nalbedo = {}\nbump_deg = {:.3}\nbump_scale_deg = 15\n\
+             [[spheres.stickers]]\ncount = {}\nlayout = \"{}\"\ndiameter_mm = {}\ncolor = {}\n",
+            start[0] + d * cos,
+            start[1] + d * sin,
+            velocity[0],
+            velocity[1],
+            (angle * 7.0) % 90.0,
+            (angle * 13.0) % 360.0,
+            cell.deg_per_frame,
+            c(look.sphere_rgb),
+            look.bump_deg,
+            cell.sticker_count,
+            cfg.sticker_layout,
+            cell.sticker_size * diameter,
+            c(look.mark_rgb),
+        );
+    }
+    out
 }
 
 /// Runs every trial of `cell` with every method (the same outcomes the
@@ -215,7 +259,24 @@ fn measure_trial(
         .collect();
     // What a user would say of marks they did not name: nothing (auto).
     o.stickers.markers = vec![Marker::Auto];
-    let compared = verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default();
+    // Only the measured bead's windows count: its neighbours are clutter,
+    // and so is a circle found off the bead (centred farther from its
+    // centre than its radius; the bead moves at most a few pixels over a
+    // window).
+    let bead = if t.look.neighbours.is_empty() {
+        None
+    } else {
+        let (first, _) = crate::truth::frame_truth(t.scene, &t.renderer.camera, 0);
+        first
+            .first()
+            .and_then(|b| Some((b.projected_center_px?, b.radius_px()?)))
+    };
+    let on_bead = |c: &Compared| match (c.result.center, bead) {
+        (Some(m), Some((at, r))) => c.truth_sphere == Some(0) && (m - at).length() < r,
+        _ => c.truth_sphere.is_none_or(|s| s == 0),
+    };
+    let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
+    let compared = mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default());
     // The layout mode: the ball's layout as the renderer wrote it, and a
     // top speed stated as `layout_top_speed` x the truth.
     let with_layout = methods
@@ -228,7 +289,7 @@ fn measure_trial(
             o.layout = Some(layout.shared());
             o.max_speed_rad_s =
                 Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
-            verify_frames(t.scene, t.renderer, frames, o).ok()
+            verify_frames(t.scene, t.renderer, frames, o).ok().map(mine)
         })
         .flatten()
         .unwrap_or_default();

@@ -243,6 +243,8 @@ pub struct TrialRow {
     pub exposure_share: f64,
     /// Rms normal tilt of the ball's bumps, degrees.
     pub bump_deg: f64,
+    /// Other beads beside the measured one (clutter).
+    pub neighbours: usize,
 }
 
 impl TrialRow {
@@ -286,6 +288,7 @@ impl TrialRow {
             velocity_px: r3(l.velocity_px[0].hypot(l.velocity_px[1])),
             exposure_share: r3(l.exposure_share),
             bump_deg: (l.bump_deg * 100.0).round() / 100.0,
+            neighbours: l.neighbours.len(),
         }
     }
 }
