@@ -20,7 +20,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use super::{Layout, LayoutMarker, Sighting};
+use super::{Layout, Sighting};
 use crate::measure::axis::kabsch;
 
 /// A learned layout and how well the recording fixed it.
@@ -384,19 +384,8 @@ fn finish(
             keep.len()
         ));
     }
-    let markers = keep
-        .iter()
-        .enumerate()
-        .map(|(i, (_, d))| LayoutMarker {
-            marker: i,
-            x: d.x,
-            y: d.y,
-            z: d.z,
-            diameter_deg: None,
-            color: None,
-        })
-        .collect();
-    let layout = Layout::new(markers)?;
+    let dirs_kept: Vec<DVec3> = keep.iter().map(|(_, d)| *d).collect();
+    let layout = Layout::from_dirs(&dirs_kept)?;
     let kept: Vec<Option<DVec3>> = dirs
         .iter()
         .enumerate()
