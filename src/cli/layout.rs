@@ -88,7 +88,8 @@ fn check(path: &Path) -> ExitCode {
     }
 }
 
-fn read(path: &Path) -> Result<Layout, ExitCode> {
+/// A layout file, or the exit for an unreadable or invalid one.
+pub(super) fn read(path: &Path) -> Result<Layout, ExitCode> {
     std::fs::read_to_string(path)
         .map_err(|e| e.to_string())
         .and_then(|t| Layout::from_csv(&t))

@@ -13,7 +13,6 @@ use std::process::ExitCode;
 use glam::DVec2;
 use spinbench::frame::{Frame, FrameError};
 use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
-use spinbench::measure::layout::Layout;
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, WindowResult};
 
@@ -54,8 +53,6 @@ pub fn run(
         }
         return ExitCode::SUCCESS;
     }
-    opts.frame_times = true;
-    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
     if let Some(dir) = overlay
         && let Err(e) = std::fs::create_dir_all(dir)
     {
@@ -97,10 +94,7 @@ fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), Exi
     let Some(path) = &layout.layout else {
         return Ok(());
     };
-    let parsed = std::fs::read_to_string(path)
-        .map_err(|e| e.to_string())
-        .and_then(|t| Layout::from_csv(&t))
-        .map_err(|e| fail(exit::INPUT, format!("{}: {e}", path.display())))?;
+    let parsed = super::layout::read(path)?;
     opts.layout = Some(parsed.shared());
     if let Some(rpm) = layout.max_rpm {
         if !(rpm.is_finite() && rpm > 0.0) {
@@ -166,6 +160,10 @@ fn prepare(
     .map_err(|e| fail(exit::INPUT, e))?;
     notes.splice(0..0, skipped_note);
     opts.crops = timing.crops || plan.iter().any(|p| p.origin.is_some());
+    // Frame times come from the plan (file names, --timestamps), the white
+    // level from --bit-depth when given.
+    opts.frame_times = true;
+    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
     Ok((opts, plan, notes))
 }
 
@@ -182,8 +180,6 @@ pub(super) fn sightings(
     for n in &notes {
         eprintln!("{n}");
     }
-    opts.frame_times = true;
-    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
     opts.sightings = true;
     let mut none = Sink {
         out: Box::new(std::io::sink()),
