@@ -388,6 +388,44 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     }
 }
 
+/// A seeded thousand trials at 30-170 deg/frame with a known layout and a
+/// top speed that bounds the truth (1.25 x): not one answered confidently
+/// wrong (answered `ok`, off by more than 10 % or 10 deg), and most
+/// answered right below the alias at 170.
+#[test]
+fn a_known_layout_answers_nothing_confidently_wrong_in_a_thousand_fast_trials() {
+    use spinbench::sweep::FAST_SPIN_SWEEP;
+    use spinbench::sweep::aggregate::Rates;
+    let mut cfg = SweepConfig::from_toml(FAST_SPIN_SWEEP).unwrap();
+    cfg.seed = 11;
+    cfg.trials = 14;
+    cfg.methods = vec!["layout".to_string()];
+    cfg.deg_per_frame = vec![30.0, 60.0, 120.0, 170.0];
+    let cells = cfg.cells();
+    let outcomes: Vec<Outcome> = cells
+        .par_iter()
+        .flat_map_iter(|c| run_cell(&cfg, c))
+        .collect();
+    assert!(outcomes.len() >= 1000, "{} trials", outcomes.len());
+    let wrong: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| {
+            o.ok > 0
+                && (o.speed_error.is_some_and(|e| e.abs() > 0.10)
+                    || o.axis_error_deg.is_some_and(|a| a > 10.0))
+        })
+        .collect();
+    assert!(wrong.is_empty(), "confidently wrong: {wrong:#?}");
+    // (Measured: correct in 323 / 289 / 254 / 0 of 360 trials at 30 / 60 /
+    // 120 / 170 deg/frame on the fast-spin sweep's seed.)
+    let below: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| cells[o.cell].deg_per_frame < 150.0)
+        .collect();
+    let r = Rates::of(&below, &cfg.correct);
+    assert!(r.fraction(r.correct) >= 0.7, "{r:?}");
+}
+
 /// A table-tennis rig at 90 deg/frame: no sticker setup tracks, and advise
 /// recommends a known layout.
 #[test]

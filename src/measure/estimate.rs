@@ -64,6 +64,14 @@ pub(super) fn estimate(
         .map_err(|e| blame_aliasing(e, &links))
 }
 
+/// Fewest oriented frames a window's spin is taken from with a layout:
+/// two orientations give a spin whatever they are (one step has nothing to
+/// agree with), three give two steps that one ω must explain. Measured on
+/// the fast-spin sweep (1440 trials at 30-170°/frame): of the 6 trials
+/// answered confidently wrong, the windows with two oriented frames, each
+/// from 3 matched markers, gave |ω| 30 % low.
+pub const MIN_ORIENTED: usize = 3;
+
 /// With a marker layout (instead of steps 3-7): each frame's orientation
 /// against the layout (found when the frame was observed), then one ω
 /// through the orientations, aliases
@@ -77,6 +85,12 @@ fn from_layout(
         .iter()
         .filter_map(|f| Some((f.time_s, f.orientation.as_ref()?)))
         .collect();
+    if oriented.len() < MIN_ORIENTED {
+        return Err(Failure::LayoutUnmatched {
+            oriented: oriented.len(),
+            frames: h.len(),
+        });
+    }
     let chain = consistent_chain(&oriented, o.max_speed_rad_s);
     // What one step's misfit may be: a frame's orientation scatters by
     // about its markers' RMS misfit, a step between two frames by √2 of
@@ -180,13 +194,11 @@ fn consistent_chain(
 /// One frame's orientation against `layout` from its whole markers.
 pub(super) fn frame_orientation(f: &FrameObs, layout: &Layout) -> Option<Orientation> {
     f.circle.ok()?;
-    let seen: Vec<glam::DVec3> = f
-        .blobs
-        .iter()
-        .filter(|(_, b)| b.usable())
-        .map(|(_, b)| b.surface_dir)
-        .collect();
-    layout::orient(&seen, layout)
+    let (whole, others): (Vec<_>, Vec<_>) = f.blobs.iter().partition(|(_, b)| b.usable());
+    let dirs = |v: Vec<&(usize, crate::measure::stickers::Blob)>| -> Vec<glam::DVec3> {
+        v.iter().map(|(_, b)| b.surface_dir).collect()
+    };
+    layout::orient_among(&dirs(whole), &dirs(others), layout)
 }
 
 /// Step 1: the sphere is in every frame of the window.

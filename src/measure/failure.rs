@@ -171,7 +171,8 @@ impl fmt::Display for Failure {
             Failure::DegenerateFit { rank } => write!(f, "degenerate fit (rank {rank})"),
             Failure::LayoutUnmatched { oriented, frames } => write!(
                 f,
-                "{oriented} of {frames} frames matched the marker layout (need 2)"
+                "{oriented} of {frames} frames matched the marker layout (need {})",
+                super::estimate::MIN_ORIENTED
             ),
             Failure::SpinAliased { candidates_rpm } => write!(
                 f,

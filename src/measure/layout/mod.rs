@@ -20,7 +20,7 @@ use std::sync::Arc;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-pub use orient::{Orientation, orient};
+pub use orient::{Orientation, orient, orient_among};
 pub use spin::{SpinError, spin};
 
 /// The whole markers seen on one sphere in one frame, with the ids of the

@@ -29,6 +29,16 @@ pub struct Orientation {
     pub alternatives: Vec<DQuat>,
 }
 
+/// How far from the view centre a layout marker must be seen, degrees: a
+/// hypothesis that turns a marker this far into the visible face (where
+/// foreshortening is at most 1 / cos 50° ≈ 1.6, well inside the 70°
+/// limit of whole markers) and finds nothing there is contradicted by the
+/// plain surface. Three seen markers fit a wrong triple of a layout of
+/// 10-30 evenly spread markers often: on the fast-spin sweep at 120°/frame
+/// frames matched on 3 were 80-165° off in about one of three windows that
+/// answered wrong.
+pub const MUST_SEE_DEG: f64 = 50.0;
+
 /// The most rival orientations kept per frame (a layout with a 3-fold
 /// symmetry seen along its axis shows 2; more is a view too sparse to use).
 pub const MAX_ALTERNATIVES: usize = 3;
@@ -88,6 +98,14 @@ fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<Match
 /// (camera frame, unit, from the sphere's centre), or `None` when fewer
 /// than 3 are seen or no hypothesis matches at least 3 and half of them.
 pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
+    orient_among(seen, &[], layout)
+}
+
+/// [`orient`] with the directions of the blobs seen that are not whole
+/// markers (`others`: merged, cut by the limb): a hypothesis that puts a
+/// marker in plain view is contradicted unless a whole marker or one of
+/// these lies there ([`MUST_SEE_DEG`]).
+pub fn orient_among(seen: &[DVec3], others: &[DVec3], layout: &Layout) -> Option<Orientation> {
     let m = seen.len();
     if m < 3 {
         return None;
@@ -107,7 +125,8 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
             }
         }
     }
-    let (best, tops) = search(seen, layout, &anchors, tol);
+    let near = nearness(layout, tol);
+    let (best, tops) = search(seen, others, &near, layout, &anchors, tol);
     let (score, _, rot) = best?;
     if score < 3 || 2 * score < m {
         return None;
@@ -140,6 +159,8 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
 /// hypothesis scored (matched, rotation).
 fn search(
     seen: &[DVec3],
+    others: &[DVec3],
+    near: &[f64],
     layout: &Layout,
     anchors: &[(usize, usize, f64)],
     tol: f64,
@@ -176,7 +197,9 @@ fn search(
                     continue;
                 }
                 let ms = matches(&rot, seen, &layout.dirs, tol);
-                let score = ms.len();
+                let score = ms
+                    .len()
+                    .saturating_sub(missing(&rot, &ms, &layout.dirs, others, near));
                 let err: f64 = ms.iter().map(|x| x.2 * x.2).sum();
                 let better = match &best {
                     None => true,
@@ -195,6 +218,37 @@ fn search(
         }
     }
     (best, tops)
+}
+
+/// Layout markers that `rot` turns within [`MUST_SEE_DEG`] of the view
+/// centre (the camera's +z) that no seen marker matched and no other blob
+/// explains (`others`: blobs seen but not whole, such as two touching
+/// markers seen as one, within `near[i]` of marker `i`).
+fn missing(rot: &DMat3, ms: &[Match], layout: &[DVec3], others: &[DVec3], near: &[f64]) -> usize {
+    let cos_must = MUST_SEE_DEG.to_radians().cos();
+    layout
+        .iter()
+        .enumerate()
+        .filter(|(i, l)| {
+            let at = *rot * **l;
+            at.z >= cos_must
+                && !ms.iter().any(|m| m.1 == *i)
+                && !others.iter().any(|o| o.dot(at) >= near[*i].cos())
+        })
+        .count()
+}
+
+/// For each layout marker, how far a blob that is not a whole marker may
+/// lie from it and still be it: half the angle to its nearest neighbour
+/// (where the centroid of the two seen as one blob lies) plus the
+/// matching tolerance.
+fn nearness(layout: &Layout, tol: f64) -> Vec<f64> {
+    let mut near = vec![std::f64::consts::PI; layout.dirs.len()];
+    for &(ang, i, k) in &layout.pairs {
+        near[i] = near[i].min(ang);
+        near[k] = near[k].min(ang);
+    }
+    near.iter().map(|a| 0.5 * a + tol).collect()
 }
 
 /// Kabsch on the matches of `rot`, re-match, Kabsch again: the refined
