@@ -6,12 +6,12 @@ use std::collections::HashMap;
 use rayon::prelude::*;
 use spinbench::measure::Method;
 use spinbench::sweep::aggregate::trial_ok;
-use spinbench::sweep::grid::SweepConfig;
+use spinbench::sweep::grid::{Mode, SweepConfig};
 use spinbench::sweep::run::{Outcome, run_cell};
 use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep};
 
 /// (success rate, median |speed error|, median axis error °) per (cell, method).
-type Metrics = HashMap<(usize, Method), (f64, f64, f64)>;
+type Metrics = HashMap<(usize, Mode), (f64, f64, f64)>;
 
 fn metrics() -> (SweepConfig, Metrics) {
     let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
@@ -56,7 +56,7 @@ fn cell(cfg: &SweepConfig, polar: f64, speed: f64, count: u32) -> usize {
 #[test]
 fn quick_sweep_shows_the_physics() {
     let (cfg, m) = metrics();
-    let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), meth)];
+    let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), Mode::Method(meth))];
     // The paper's plane form is poor and worst near the image plane;
     // tls/auto are not (measured on this quick sweep of 6 randomised
     // trials per cell: paper 23° at 0° and 24° at 88°, auto 0.6-1.0°; on
@@ -342,11 +342,11 @@ fn randomised_trials_draw_what_their_truth_says() {
     assert!(found >= 10, "{found} of 12 found within 1 px");
 }
 
-/// The fast-spin sweep's layout mode: where frame-to-frame tracking stops
-/// (tens of degrees per frame) a known layout carries on, and it is not
-/// confidently wrong; at 170 deg/frame under a top speed of 1.25 x the
-/// truth the next alias (190 deg the other way) fits as well, and the
-/// windows refuse.
+/// The fast-spin sweep's layout modes: where frame-to-frame tracking stops
+/// (tens of degrees per frame) a known layout carries on, and so does one
+/// learned from a slow take of the same ball, neither confidently wrong;
+/// at 170 deg/frame under a top speed of 1.25 x the truth the next alias
+/// (190 deg the other way) fits as well, and the windows refuse.
 #[test]
 fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     use spinbench::sweep::FAST_SPIN_SWEEP;
@@ -359,7 +359,7 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     cfg.sticker_size = vec![0.1];
     let cells = cfg.cells();
     let outcomes: Vec<Vec<Outcome>> = cells.par_iter().map(|c| run_cell(&cfg, c)).collect();
-    let rate = |deg: f64, m: Method| {
+    let rate_of = |deg: f64, m: Mode| {
         let (_, out) = cells
             .iter()
             .zip(&outcomes)
@@ -369,10 +369,26 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
         let r = Rates::of(&mine, &cfg.correct);
         (r.fraction(r.correct), r.fraction(r.wrong), mine.len())
     };
+    let rate = |deg: f64, m: Method| rate_of(deg, Mode::Method(m));
     let table: Vec<_> = [12.0, 60.0, 120.0, 170.0]
         .iter()
         .map(|&d| (d, rate(d, Method::Auto), rate(d, Method::Layout)))
         .collect();
+    let learned: Vec<_> = [12.0, 60.0, 120.0, 170.0]
+        .iter()
+        .map(|&d| (d, rate_of(d, Mode::Learned)))
+        .collect();
+    // (Measured, learned: correct 0.92 / 1.0 / 0.67 / 0 at 12 / 60 / 120 /
+    // 170 deg/frame, nothing confidently wrong.)
+    for (d, (correct, wrong, _)) in &learned {
+        assert!(
+            *wrong == 0.0,
+            "learned confidently wrong at {d}: {learned:?}"
+        );
+        if *d <= 120.0 {
+            assert!(*correct >= 0.5, "learned at {d}: {learned:?}");
+        }
+    }
     // (Measured with 12 trials at 12 / 60 / 120 / 170 deg/frame: auto
     // correct 0.75 / 0 / 0 / 0, layout 1.0 / 1.0 / 0.83 / 0; nothing
     // confidently wrong.)

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use spinbench::measure::layout::symmetry::{self, lat_lon, symmetries};
-use spinbench::measure::layout::{Layout, Sighting, learn};
+use spinbench::measure::layout::{Layout, learn};
 
 use super::{LayoutCommand, MethodArgs, TimingArgs, exit, fail};
 
@@ -141,21 +141,15 @@ fn learn(
         Ok(s) => s,
         Err(code) => return code,
     };
-    let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
-    for s in sightings {
-        per_sphere.entry(s.sphere).or_default().push(s);
-    }
-    let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
-    let Some((&sphere, rows)) = per_sphere.iter().max_by_key(|(_, v)| seen(v)) else {
+    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
         return fail(exit::INPUT, "no sphere was found in the frames");
     };
-    if per_sphere.len() > 1 {
+    if spheres > 1 {
         eprintln!(
-            "{} spheres were found; learning sphere {sphere}, the one with the most markers seen",
-            per_sphere.len()
+            "{spheres} spheres were found; learning sphere {sphere}, the one with the most markers seen"
         );
     }
-    let learned = match learn::learn(rows) {
+    let learned = match learn::learn(&rows) {
         Ok(l) => l,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
     };

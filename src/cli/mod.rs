@@ -221,7 +221,7 @@ pub enum Command {
         #[arg(long, conflicts_with = "config")]
         quick: bool,
         /// The embedded fast-spin sweep instead: frame-to-frame tracking against a known
-        /// marker layout, 3 to 170 deg/frame.
+        /// marker layout and one learned from a slow take, 3 to 170 deg/frame (about 2 min).
         #[arg(long, conflicts_with_all = ["config", "quick"])]
         fast_spin: bool,
         /// Worker threads (default: all cores).

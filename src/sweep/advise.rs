@@ -42,7 +42,7 @@ pub struct Rig {
 pub struct Setup {
     /// How it is measured: `auto` (frame-to-frame tracking) or `layout`
     /// (each frame oriented against the ball's known layout).
-    pub method: crate::measure::Method,
+    pub method: super::grid::Mode,
     /// Stickers per sphere.
     pub count: u32,
     /// Sticker diameter, mm.
@@ -138,6 +138,8 @@ pub fn config(rig: &Rig) -> SweepConfig {
         sticker_count: COUNTS.to_vec(),
         sticker_size: SIZES.to_vec(),
         noise_dn: vec![rig.noise_dn],
+        learn_frames: super::grid::default_learn_frames(),
+        learn_deg_per_frame: super::grid::default_learn_speed(),
         radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
         window: vec![5],
         // Frame-to-frame tracking, and each frame against the ball's known

@@ -3,7 +3,6 @@
 use super::compare::quantile;
 use super::run::Outcome;
 use super::table::{CellRow, round6};
-use crate::measure::Method;
 
 /// Failure names counted in `cells.csv`, in column order.
 pub const FAILURES: [&str; 9] = [
@@ -91,7 +90,7 @@ impl Rates {
 pub fn cell_metrics(
     cell: &super::grid::Cell,
     fps: f64,
-    method: Method,
+    method: super::grid::Mode,
     outcomes: &[&Outcome],
     tol: &super::grid::Tolerance,
 ) -> CellRow {
@@ -168,7 +167,7 @@ mod tests {
             cell: 0,
             trial: 0,
             seed: 0,
-            method: Method::Auto,
+            method: super::super::grid::Mode::Method(crate::measure::Method::Auto),
             windows: 2,
             ok,
             speed_error: (ok > 0).then_some(speed),

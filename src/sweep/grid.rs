@@ -155,8 +155,16 @@ pub struct SweepConfig {
     #[serde(deserialize_with = "values::counts")]
     pub window: Vec<usize>,
     /// Methods: `paper`, `tls`, `rigid`, `auto` (frame-to-frame tracking),
-    /// `layout` (absolute orientation against the ball's known layout).
+    /// `layout` (absolute orientation against the ball's known layout),
+    /// `learned` (the same with a layout learned from a slow take).
     pub methods: Vec<String>,
+    /// With `learned`: frames of the slow take the layout is learned from.
+    #[serde(default = "default_learn_frames")]
+    pub learn_frames: u32,
+    /// With `learned`: the slow take's speed, degrees per frame (about the
+    /// same axis as the cell's: a spin that decays).
+    #[serde(default = "default_learn_speed")]
+    pub learn_deg_per_frame: f64,
     /// With `layout`: the top speed the user states (`--max-rpm`), as a
     /// multiple of each cell's true speed. Default 1.25: a rig's top speed
     /// known within 25 %. (Under it the next alias of θ per frame, 360° − θ,
@@ -178,8 +186,56 @@ pub struct SweepConfig {
     pub correct: Tolerance,
 }
 
+/// How a sweep measures its trials: with one of the measurement's methods,
+/// or (`learned`) with a layout learned first from a slow take of the same
+/// ball ([`SweepConfig::learn_frames`] frames at
+/// [`SweepConfig::learn_deg_per_frame`]), as a user with a recording that
+/// starts slow would (`spinbench layout`, then `measure --layout`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// A measurement method.
+    Method(Method),
+    /// The layout mode with a learned layout.
+    Learned,
+}
+
+impl Mode {
+    /// Its name in configs and tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Method(m) => m.name(),
+            Mode::Learned => "learned",
+        }
+    }
+
+    /// A mode by name.
+    pub fn parse(s: &str) -> Option<Mode> {
+        match s {
+            "learned" => Some(Mode::Learned),
+            _ => Method::parse(s).map(Mode::Method),
+        }
+    }
+}
+
+/// A mode is the method it measures with.
+impl PartialEq<Method> for Mode {
+    fn eq(&self, m: &Method) -> bool {
+        *self == Mode::Method(*m)
+    }
+}
+
 fn default_placement() -> String {
     "random".into()
+}
+
+/// 30 frames at 10°/frame: a slow take that turns the ball 290° (what
+/// `spinbench layout` learns within 0.3° rms from).
+pub(crate) fn default_learn_frames() -> u32 {
+    30
+}
+
+pub(crate) fn default_learn_speed() -> f64 {
+    10.0
 }
 
 fn default_top_speed() -> f64 {
@@ -270,7 +326,7 @@ impl SweepConfig {
             return Err("trials must be >= 1".into());
         }
         for m in &self.methods {
-            Method::parse(m).ok_or_else(|| format!("methods: unknown method \"{m}\""))?;
+            Mode::parse(m).ok_or_else(|| format!("methods: unknown method \"{m}\""))?;
         }
         if !["random", "spread", "fibonacci"].contains(&self.sticker_layout.as_str()) {
             return Err(format!(
@@ -282,6 +338,20 @@ impl SweepConfig {
             return Err(format!(
                 "layout_top_speed must be >= 1 (a top speed at or above the truth), got {}",
                 self.layout_top_speed
+            ));
+        }
+        if !(5..=200).contains(&self.learn_frames) {
+            return Err(format!(
+                "learn_frames must be in 5..=200, got {}",
+                self.learn_frames
+            ));
+        }
+        // (Tracking links markers up to about 20-40°/frame; past that a
+        // slow take is not slow.)
+        if !(self.learn_deg_per_frame > 0.0 && self.learn_deg_per_frame <= 30.0) {
+            return Err(format!(
+                "learn_deg_per_frame must be in (0, 30], got {}",
+                self.learn_deg_per_frame
             ));
         }
         if let Some(p) = self.polar_deg.iter().find(|p| !(0.0..=180.0).contains(*p)) {
@@ -311,11 +381,8 @@ impl SweepConfig {
     }
 
     /// The methods, parsed.
-    pub fn methods(&self) -> Vec<Method> {
-        self.methods
-            .iter()
-            .filter_map(|m| Method::parse(m))
-            .collect()
+    pub fn methods(&self) -> Vec<Mode> {
+        self.methods.iter().filter_map(|m| Mode::parse(m)).collect()
     }
 
     /// Every cell, in a fixed order: noise and window vary fastest, so the

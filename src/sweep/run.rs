@@ -13,7 +13,7 @@
 use std::fmt::Write as _;
 
 use super::compare::{Compared, verify_frames};
-use super::grid::{Cell, SweepConfig};
+use super::grid::{Cell, Mode, SweepConfig};
 use super::look::Look;
 use crate::measure::markers::Marker;
 use crate::measure::{MeasureOptions, Method};
@@ -30,7 +30,7 @@ pub struct Outcome {
     /// The trial's seed.
     pub seed: u64,
     /// Method.
-    pub method: Method,
+    pub method: Mode,
     /// Windows measured.
     pub windows: usize,
     /// Windows that gave ω.
@@ -60,9 +60,30 @@ pub fn trial_scene_with(
     seed: u64,
     look: &Look,
 ) -> Result<Scene, String> {
+    trial_scene_frames(cfg, cell, seed, look, cfg.max_window() as u32 + 1)
+}
+
+/// The slow take of a trial's ball (the same ball, look and axis at
+/// [`SweepConfig::learn_deg_per_frame`], [`SweepConfig::learn_frames`]
+/// frames) that the `learned` mode learns its layout from.
+pub fn slow_take(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look) -> Result<Scene, String> {
+    let slow = Cell {
+        deg_per_frame: cfg.learn_deg_per_frame,
+        ..*cell
+    };
+    trial_scene_frames(cfg, &slow, seed, look, cfg.learn_frames)
+}
+
+/// [`trial_scene_with`] over `frames` frames.
+fn trial_scene_frames(
+    cfg: &SweepConfig,
+    cell: &Cell,
+    seed: u64,
+    look: &Look,
+    frames: u32,
+) -> Result<Scene, String> {
     let mm_per_px = 0.1;
     let diameter = 2.0 * cell.radius_px * mm_per_px;
-    let frames = cfg.max_window() + 1;
     // A frame just around the sphere's path; it passes the centre mid-way.
     let (vu, vv) = (look.velocity_px[0], look.velocity_px[1]);
     let travel = frames as f64 * vu.hypot(vv);
@@ -241,21 +262,24 @@ struct Trial<'a> {
 /// the tracking methods in one measurement (every method on the same
 /// tracks: tracking is predicted from the auto estimate, so the methods
 /// differ only in the estimator, a bad estimate would otherwise also spoil
-/// its method's sticker linking), the layout mode in another.
+/// its method's sticker linking), the layout mode in another, and the
+/// learned mode in a third after learning the layout from a slow take.
 fn measure_trial(
     cfg: &SweepConfig,
     cell: &Cell,
     t: &Trial,
     frames: &[crate::frame::Frame],
 ) -> Vec<Outcome> {
-    let methods = cfg.methods();
+    let modes = cfg.methods();
     let mut o = MeasureOptions::new(cfg.fps);
     o.window = cell.window;
     o.method = Method::Auto;
-    o.also = methods
+    o.also = modes
         .iter()
-        .copied()
-        .filter(|m| *m != Method::Layout)
+        .filter_map(|m| match m {
+            Mode::Method(Method::Layout) | Mode::Learned => None,
+            Mode::Method(m) => Some(*m),
+        })
         .collect();
     // What a user would say of marks they did not name: nothing (auto).
     o.stickers.markers = vec![Marker::Auto];
@@ -277,49 +301,110 @@ fn measure_trial(
     };
     let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
     let compared = mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default());
-    // The layout mode: the ball's layout as the renderer wrote it, and a
-    // top speed stated as `layout_top_speed` x the truth.
-    let with_layout = methods
-        .contains(&Method::Layout)
-        .then(|| {
-            let layout = crate::sequence::layout_of(t.scene.spheres.first()?).ok()?;
-            let mut o = o.clone();
-            o.also.clear();
-            o.method = Method::Layout;
-            o.layout = Some(layout.shared());
-            o.max_speed_rad_s =
-                Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
-            verify_frames(t.scene, t.renderer, frames, o).ok().map(mine)
-        })
+    // The layout modes: with the ball's layout as the renderer wrote it, or
+    // as learned from a slow take; a top speed stated as
+    // `layout_top_speed` x the truth.
+    let with = |layout: crate::measure::layout::Layout| {
+        let mut o = o.clone();
+        o.also.clear();
+        o.method = Method::Layout;
+        o.layout = Some(layout.shared());
+        o.max_speed_rad_s = Some(cfg.layout_top_speed * cell.deg_per_frame.to_radians() * cfg.fps);
+        verify_frames(t.scene, t.renderer, frames, o)
+            .map(mine)
+            .unwrap_or_default()
+    };
+    let known = modes
+        .contains(&Mode::Method(Method::Layout))
+        .then(|| t.scene.spheres.first())
         .flatten()
+        .and_then(|s| crate::sequence::layout_of(s).ok())
+        .map(with)
         .unwrap_or_default();
-    methods
+    let learned = modes
+        .contains(&Mode::Learned)
+        .then(|| learned_layout(cfg, cell, t).map(with));
+    modes
         .iter()
-        .map(|&method| {
-            // The method's own outcome for each window.
-            let source = if method == Method::Layout {
-                &with_layout
-            } else {
-                &compared
+        .map(|&mode| {
+            let source = match mode {
+                Mode::Method(Method::Layout) => &known,
+                Mode::Learned => match &learned {
+                    Some(Ok(c)) => c,
+                    _ => return unlearned(cell, t, mode, frames.len()),
+                },
+                Mode::Method(_) => &compared,
             };
+            // The method's own outcome for each window.
             let view: Vec<Compared> = source
                 .iter()
                 .map(|c| {
                     let mut c = c.clone();
-                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| *m == method) {
+                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| mode == *m) {
                         c.result.outcome = r.clone();
                     }
                     super::compare::score(c)
                 })
                 .collect();
-            let mut o = summarize(cell, t.index, t.seed, method, &view);
+            let mut o = summarize(cell, t.index, t.seed, mode, &view);
             o.look = t.look.clone();
             o
         })
         .collect()
 }
 
-fn summarize(cell: &Cell, trial: u32, seed: u64, method: Method, compared: &[Compared]) -> Outcome {
+/// The layout learned from the trial ball's slow take ([`slow_take`]),
+/// drawn alone (a ball turning slowly before the fast part), measured and
+/// learned as `spinbench layout` does.
+fn learned_layout(
+    cfg: &SweepConfig,
+    cell: &Cell,
+    t: &Trial,
+) -> Result<crate::measure::layout::Layout, String> {
+    let look = Look {
+        neighbours: Vec::new(),
+        ..t.look.clone()
+    };
+    let scene = slow_take(cfg, cell, t.seed, &look)?;
+    let renderer = Renderer::new(&scene);
+    let mut o = MeasureOptions::new(cfg.fps);
+    o.stickers.markers = vec![Marker::Auto];
+    o.sightings = true;
+    let mut m = crate::measure::Measurer::new(o).map_err(|e| e.to_string())?;
+    for i in 0..scene.camera.frames {
+        m.push(&renderer.frame(i)).map_err(|e| e.to_string())?;
+    }
+    let (_, rows, _) = crate::measure::layout::learn::busiest(m.take_sightings())
+        .ok_or("no sphere in the slow take")?;
+    Ok(crate::measure::layout::learn::learn(&rows)?.layout)
+}
+
+/// The outcome of a trial whose layout could not be learned: every window
+/// of its frames refused as `layout_unmatched`.
+fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
+    let windows = (frames + 1).saturating_sub(cell.window);
+    Outcome {
+        cell: cell.index,
+        trial: t.index,
+        seed: t.seed,
+        method: mode,
+        windows,
+        ok: 0,
+        speed_error: None,
+        axis_error_deg: None,
+        stickers_used: None,
+        failure: Some(
+            crate::measure::Failure::LayoutUnmatched {
+                oriented: 0,
+                frames: cell.window,
+            }
+            .name(),
+        ),
+        look: t.look.clone(),
+    }
+}
+
+fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compared]) -> Outcome {
     let speed: Vec<f64> = compared.iter().filter_map(|c| c.speed_error).collect();
     let axis: Vec<f64> = compared
         .iter()

@@ -322,7 +322,7 @@ pub fn trial_header() -> String {
         cell: 0,
         trial: 0,
         seed: 0,
-        method: crate::measure::Method::Auto,
+        method: super::grid::Mode::Method(crate::measure::Method::Auto),
         windows: 0,
         ok: 0,
         speed_error: None,

@@ -101,6 +101,21 @@ pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
     Ok(learned)
 }
 
+/// The sightings of the sphere seen with the most whole markers (the ball a
+/// slow take is of), its id and how many spheres were seen; `None` if no
+/// sphere was.
+pub fn busiest(sightings: Vec<Sighting>) -> Option<(usize, Vec<Sighting>, usize)> {
+    let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
+    for s in sightings {
+        per_sphere.entry(s.sphere).or_default().push(s);
+    }
+    let spheres = per_sphere.len();
+    let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
+    let (&sphere, _) = per_sphere.iter().max_by_key(|(_, v)| seen(v))?;
+    let rows = per_sphere.remove(&sphere)?;
+    Some((sphere, rows, spheres))
+}
+
 /// How well `learned` recovers `truth` (both any body frame): the rotation
 /// carrying `truth` onto `learned` as [`orient`](super::orient) finds it,
 /// then the learned markers matched and their rms angle from the truth,
