@@ -596,3 +596,41 @@ fn layout_learned_from_slow_frames_measures_a_fast_take() {
     assert_eq!(code, Some(4), "{err}");
     assert!(err.contains("slower frames"), "{err}");
 }
+
+/// A rig that needs a known layout: `advise --layout-out` writes a designed
+/// layout of the recommended count, which `layout --check` reads back
+/// without symmetry, and prints where to glue its markers.
+#[test]
+fn advise_writes_the_layout_a_fast_rig_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("layout.csv");
+    let out = bin()
+        .args(["advise", "--sphere-diameter-mm", "40", "--px-per-mm", "2"])
+        .args(["--fps", "1000", "--max-rpm", "15000", "--axis", "45:45"])
+        .args(["--trials", "2", "--layout-out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("this rig needs a known layout"), "{text}");
+    assert!(text.contains("placement guide"), "{text}");
+    // The recommended count, e.g. "recommendation: 12 stickers of 6.00 mm".
+    let count: usize = text
+        .lines()
+        .find_map(|l| l.strip_prefix("recommendation: "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    let rows = std::fs::read_to_string(&file).unwrap().lines().count();
+    assert_eq!(rows, count + 1, "{text}");
+    let check = bin()
+        .arg("layout")
+        .arg("--check")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&check.stdout);
+    assert!(check.status.success(), "{report}");
+    assert!(report.contains("no symmetry"), "{report}");
+}

@@ -97,7 +97,9 @@ pub(super) fn read(path: &Path) -> Result<Layout, ExitCode> {
 }
 
 /// `layout --design N`.
-fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
+/// Designs a layout of `count` markers without symmetry (seeded), writes
+/// it to `out` if given and prints its placement guide.
+pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
     let layout = match symmetry::design(count, seed, 200) {
         Ok(l) => l,
         Err(e) => return fail(exit::USAGE, e),

@@ -131,6 +131,39 @@ pub struct LayoutArgs {
     pub orientations: Option<PathBuf>,
 }
 
+/// `spinbench advise`'s arguments.
+#[derive(clap::Args)]
+pub struct AdviseCommand {
+    /// Sphere diameter, mm.
+    #[arg(long)]
+    pub sphere_diameter_mm: f64,
+    /// Image scale, pixels per mm.
+    #[arg(long)]
+    pub px_per_mm: f64,
+    /// Frame rate, frames per second.
+    #[arg(long)]
+    pub fps: f64,
+    /// Fastest expected spin, rpm.
+    #[arg(long)]
+    pub max_rpm: f64,
+    /// Read noise sigma, 8-bit DN.
+    #[arg(long, default_value_t = 2.0)]
+    pub noise: f64,
+    /// Axis angles from the optical axis: any, or MIN:MAX degrees.
+    #[arg(long, default_value = "any", value_parser = parse_axis)]
+    pub axis: (f64, f64),
+    /// Trials per cell.
+    #[arg(long, default_value_t = 8)]
+    pub trials: u32,
+    #[command(flatten)]
+    pub look: LookArgs,
+    /// When the rig needs a known layout: design one of the recommended count
+    /// (no rotation carries more than a third of its markers onto markers), write it
+    /// to this CSV and print its placement guide.
+    #[arg(long, value_name = "FILE.csv")]
+    pub layout_out: Option<PathBuf>,
+}
+
 /// `spinbench layout`'s arguments.
 #[derive(clap::Args)]
 pub struct LayoutCommand {
@@ -233,31 +266,7 @@ pub enum Command {
         shard: Option<spinbench::sweep::Shard>,
     },
     /// Which sticker count and size to glue on for a rig (a focused sweep).
-    Advise {
-        /// Sphere diameter, mm.
-        #[arg(long)]
-        sphere_diameter_mm: f64,
-        /// Image scale, pixels per mm.
-        #[arg(long)]
-        px_per_mm: f64,
-        /// Frame rate, frames per second.
-        #[arg(long)]
-        fps: f64,
-        /// Fastest expected spin, rpm.
-        #[arg(long)]
-        max_rpm: f64,
-        /// Read noise sigma, 8-bit DN.
-        #[arg(long, default_value_t = 2.0)]
-        noise: f64,
-        /// Axis angles from the optical axis: any, or MIN:MAX degrees.
-        #[arg(long, default_value = "any", value_parser = parse_axis)]
-        axis: (f64, f64),
-        /// Trials per cell.
-        #[arg(long, default_value_t = 8)]
-        trials: u32,
-        #[command(flatten)]
-        look: LookArgs,
-    },
+    Advise(AdviseCommand),
     /// Learn a ball's marker layout from frames of it spinning slowly enough to track
     /// (30 frames at up to 15 deg/frame do), check a layout for symmetries (views that
     /// fit more than one orientation), or design one without them, with a placement guide.
@@ -505,25 +514,7 @@ pub fn run() -> ExitCode {
             threads,
             shard,
         } => sweep::run(&config, &out, (quick, fast_spin), threads, shard),
-        Command::Advise {
-            sphere_diameter_mm,
-            px_per_mm,
-            fps,
-            max_rpm,
-            noise,
-            axis,
-            trials,
-            look,
-        } => sweep::advise(
-            sphere_diameter_mm,
-            px_per_mm,
-            fps,
-            max_rpm,
-            noise,
-            axis,
-            trials,
-            &look,
-        ),
+        Command::Advise(args) => sweep::advise(&args),
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
         Command::Layout(args) => layout::run(&args),
     }

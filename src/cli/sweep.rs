@@ -112,31 +112,32 @@ fn said(
 }
 
 #[allow(clippy::too_many_arguments)]
-pub fn advise(
-    diameter_mm: f64,
-    px_per_mm: f64,
-    fps: f64,
-    max_rpm: f64,
-    noise_dn: f64,
-    polar_deg: (f64, f64),
-    trials: u32,
-    look: &super::LookArgs,
-) -> ExitCode {
+pub fn advise(args: &super::AdviseCommand) -> ExitCode {
     use spinbench::sweep::advise::{Rig, advise, check};
+    let max_rpm = args.max_rpm;
+    let look = &args.look;
     let rig = Rig {
-        diameter_mm,
-        px_per_mm,
-        fps,
+        diameter_mm: args.sphere_diameter_mm,
+        px_per_mm: args.px_per_mm,
+        fps: args.fps,
         max_rpm,
-        noise_dn,
-        polar_deg,
-        trials: trials.max(1),
+        noise_dn: args.noise,
+        polar_deg: args.axis,
+        trials: args.trials.max(1),
         look: look.ranges(),
     };
     if let Err(e) = check(&rig) {
         return fail(exit::USAGE, e);
     }
     let a = advise(&rig, 0.95, 0.01);
+    let Rig {
+        diameter_mm,
+        px_per_mm,
+        fps,
+        noise_dn,
+        polar_deg,
+        ..
+    } = rig;
     println!(
         "rig: {diameter_mm} mm sphere at {px_per_mm} px/mm (radius {:.1} px), {fps} fps, up to {max_rpm} rpm ({:.2} deg/frame), noise {noise_dn} DN, axis {:.0}-{:.0} deg",
         diameter_mm * px_per_mm / 2.0,
@@ -172,10 +173,28 @@ pub fn advise(
                 100.0 * s.median_error.unwrap_or(0.0)
             );
             if s.method == spinbench::measure::Method::Layout {
+                let file = args
+                    .layout_out
+                    .as_ref()
+                    .map_or("layout.csv".into(), |p| p.display().to_string());
+                let glue = if args.layout_out.is_some() {
+                    "Glue the markers where the guide below says".to_string()
+                } else {
+                    format!(
+                        "Glue the markers where `spinbench layout --design {} --out layout.csv` says (or give advise --layout-out)",
+                        s.count
+                    )
+                };
                 println!(
-                    "this rig needs a known layout: at up to {:.1} deg/frame no setup tracks stickers from frame to frame well enough. Glue the markers where `spinbench layout --design {} --out layout.csv` says (or learn the layout from a slow take: `spinbench layout FRAMES --fps F --out layout.csv`) and measure with `--layout layout.csv --max-rpm {max_rpm}`",
+                    "this rig needs a known layout: at up to {:.1} deg/frame no setup tracks stickers from frame to frame well enough. {glue} (or learn the layout from a slow take: `spinbench layout FRAMES --fps F --out {file}`) and measure with `--layout {file} --max-rpm {max_rpm}`",
                     a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
-                    s.count
+                );
+                if args.layout_out.is_some() {
+                    return super::layout::design(s.count as usize, 1, &args.layout_out);
+                }
+            } else if args.layout_out.is_some() {
+                println!(
+                    "no layout written: this rig tracks stickers from frame to frame, and any placement that keeps them apart does"
                 );
             }
         }
