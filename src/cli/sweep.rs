@@ -172,35 +172,50 @@ pub fn advise(args: &super::AdviseCommand) -> ExitCode {
                 100.0 * s.success,
                 100.0 * s.median_error.unwrap_or(0.0)
             );
-            if s.method == spinbench::measure::Method::Layout {
-                let file = args
-                    .layout_out
-                    .as_ref()
-                    .map_or("layout.csv".into(), |p| p.display().to_string());
-                let glue = if args.layout_out.is_some() {
-                    "Glue the markers where the guide below says".to_string()
-                } else {
-                    format!(
-                        "Glue the markers where `spinbench layout --design {} --out layout.csv` says (or give advise --layout-out)",
-                        s.count
-                    )
-                };
-                println!(
-                    "this rig needs a known layout: at up to {:.1} deg/frame no setup tracks stickers from frame to frame well enough. {glue} (or learn the layout from a slow take: `spinbench layout FRAMES --fps F --out {file}`) and measure with `--layout {file} --max-rpm {max_rpm}`",
-                    a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
-                );
-                if args.layout_out.is_some() {
-                    return super::layout::design(s.count as usize, 1, &args.layout_out);
-                }
-            } else if args.layout_out.is_some() {
-                println!(
-                    "no layout written: this rig tracks stickers from frame to frame, and any placement that keeps them apart does"
-                );
+            if let Some(code) = layout_advice(args, &a, s) {
+                return code;
             }
         }
         Err(why) => println!("recommendation: none. {why}"),
     }
     ExitCode::SUCCESS
+}
+
+/// What a recommendation that needs a known layout tells the user (and,
+/// with `--layout-out`, the layout designed, written and guided: its exit
+/// code).
+fn layout_advice(
+    args: &super::AdviseCommand,
+    a: &spinbench::sweep::advise::Advice,
+    s: &spinbench::sweep::advise::Setup,
+) -> Option<ExitCode> {
+    let max_rpm = args.max_rpm;
+    if s.method == spinbench::measure::Method::Layout {
+        let file = args
+            .layout_out
+            .as_ref()
+            .map_or("layout.csv".into(), |p| p.display().to_string());
+        let glue = if args.layout_out.is_some() {
+            "Glue the markers where the guide below says".to_string()
+        } else {
+            format!(
+                "Glue the markers where `spinbench layout --design {} --out layout.csv` says (or give advise --layout-out)",
+                s.count
+            )
+        };
+        println!(
+            "this rig needs a known layout: at up to {:.1} deg/frame no setup tracks stickers from frame to frame well enough. {glue} (or learn the layout from a slow take: `spinbench layout FRAMES --fps F --out {file}`) and measure with `--layout {file} --max-rpm {max_rpm}`",
+            a.speeds_deg_per_frame.last().copied().unwrap_or(0.0),
+        );
+        if args.layout_out.is_some() {
+            return Some(super::layout::design(s.count as usize, 1, &args.layout_out));
+        }
+    } else if args.layout_out.is_some() {
+        println!(
+            "no layout written: this rig tracks stickers from frame to frame, and any placement that keeps them apart does"
+        );
+    }
+    None
 }
 
 /// The advice table, one setup per line.

@@ -142,33 +142,7 @@ impl Look {
                 range[0]
             }
         };
-        let kinds: Vec<&'static str> = ["color", "dark", "bright"]
-            .into_iter()
-            .filter(|k| r.marks.iter().any(|m| m == k))
-            .collect();
-        let kinds = if kinds.is_empty() {
-            vec!["color"]
-        } else {
-            kinds
-        };
-        let pick = u([0.0, kinds.len() as f64 - 1e-9]) as usize;
-        let mark = kinds[pick.min(kinds.len() - 1)];
-        let hue = u([0.0, 360.0]);
-        let sat = u(r.sphere_saturation);
-        let (drawn_sphere, drawn_mark) = match mark {
-            "dark" => (hsv(hue, sat, u([0.6, 0.95])), [0.04, 0.04, 0.04]),
-            "bright" => (hsv(hue, sat, u([0.15, 0.35])), [0.95, 0.95, 0.95]),
-            _ => (
-                hsv(hue, sat, u([0.6, 0.95])),
-                hsv(hue + u([60.0, 300.0]), u(r.mark_saturation), u([0.5, 0.95])),
-            ),
-        };
-        // (The pins override after the draw: the other draws stay as they were.)
-        let sphere_rgb = r.sphere_rgb.unwrap_or(drawn_sphere);
-        let mark_rgb = match (mark, r.mark_rgb) {
-            ("color", Some(c)) => c,
-            _ => drawn_mark,
-        };
+        let (mark, sphere_rgb, mark_rgb) = colours(r, &mut u);
         let tilt = u(r.light_tilt_deg).to_radians();
         let azimuth = u([0.0, 360.0]).to_radians();
         let light = [
@@ -215,6 +189,43 @@ impl Look {
             neighbours,
         }
     }
+}
+
+/// The look's colours, drawn in order with `u` (a uniform draw over a
+/// range): the kind of mark (from those `r` allows), the ball's colour and
+/// the mark's, pins applied after the draw.
+fn colours(
+    r: &LookRanges,
+    u: &mut impl FnMut([f64; 2]) -> f64,
+) -> (&'static str, [f64; 3], [f64; 3]) {
+    let kinds: Vec<&'static str> = ["color", "dark", "bright"]
+        .into_iter()
+        .filter(|k| r.marks.iter().any(|m| m == k))
+        .collect();
+    let kinds = if kinds.is_empty() {
+        vec!["color"]
+    } else {
+        kinds
+    };
+    let pick = u([0.0, kinds.len() as f64 - 1e-9]) as usize;
+    let mark = kinds[pick.min(kinds.len() - 1)];
+    let hue = u([0.0, 360.0]);
+    let sat = u(r.sphere_saturation);
+    let (drawn_sphere, drawn_mark) = match mark {
+        "dark" => (hsv(hue, sat, u([0.6, 0.95])), [0.04, 0.04, 0.04]),
+        "bright" => (hsv(hue, sat, u([0.15, 0.35])), [0.95, 0.95, 0.95]),
+        _ => (
+            hsv(hue, sat, u([0.6, 0.95])),
+            hsv(hue + u([60.0, 300.0]), u(r.mark_saturation), u([0.5, 0.95])),
+        ),
+    };
+    // (The pins override after the draw: the other draws stay as they were.)
+    let sphere_rgb = r.sphere_rgb.unwrap_or(drawn_sphere);
+    let mark_rgb = match (mark, r.mark_rgb) {
+        ("color", Some(c)) => c,
+        _ => drawn_mark,
+    };
+    (mark, sphere_rgb, mark_rgb)
 }
 
 /// HSV (hue in degrees, saturation and value 0–1) to linear RGB 0–1.

@@ -271,30 +271,8 @@ fn measure_trial(
     frames: &[crate::frame::Frame],
 ) -> Vec<Outcome> {
     let modes = cfg.methods();
-    let mut o = MeasureOptions::new(cfg.fps);
-    o.window = cell.window;
-    o.method = Method::Auto;
-    o.also = modes
-        .iter()
-        .filter_map(|m| match m {
-            Mode::Method(Method::Layout) | Mode::Learned => None,
-            Mode::Method(m) => Some(*m),
-        })
-        .collect();
-    // What a user would say of marks they did not name: nothing (auto).
-    o.stickers.markers = vec![Marker::Auto];
-    // Only the measured bead's windows count: its neighbours are clutter,
-    // and so is a circle found off the bead (centred farther from its
-    // centre than its radius; the bead moves at most a few pixels over a
-    // window).
-    let bead = if t.look.neighbours.is_empty() {
-        None
-    } else {
-        let (first, _) = crate::truth::frame_truth(t.scene, &t.renderer.camera, 0);
-        first
-            .first()
-            .and_then(|b| Some((b.projected_center_px?, b.radius_px()?)))
-    };
+    let o = tracking_options(cfg, cell, &modes);
+    let bead = bead_outline(t);
     let on_bead = |c: &Compared| match (c.result.center, bead) {
         (Some(m), Some((at, r))) => c.truth_sphere == Some(0) && (m - at).length() < r,
         _ => c.truth_sphere.is_none_or(|s| s == 0),
@@ -351,6 +329,39 @@ fn measure_trial(
             o
         })
         .collect()
+}
+
+/// The options the tracking methods of `modes` are measured with: `auto`,
+/// every other tracking method on its tracks.
+fn tracking_options(cfg: &SweepConfig, cell: &Cell, modes: &[Mode]) -> MeasureOptions {
+    let mut o = MeasureOptions::new(cfg.fps);
+    o.window = cell.window;
+    o.method = Method::Auto;
+    o.also = modes
+        .iter()
+        .filter_map(|m| match m {
+            Mode::Method(Method::Layout) | Mode::Learned => None,
+            Mode::Method(m) => Some(*m),
+        })
+        .collect();
+    // What a user would say of marks they did not name: nothing (auto).
+    o.stickers.markers = vec![Marker::Auto];
+    o
+}
+
+/// The measured bead's outline in the first frame (centre, radius px)
+/// when it has neighbours, `None` when it is alone. Only its windows count:
+/// its neighbours are clutter, and so is a circle found off the bead
+/// (centred farther from its centre than its radius; the bead moves at
+/// most a few pixels over a window).
+fn bead_outline(t: &Trial) -> Option<(glam::DVec2, f64)> {
+    if t.look.neighbours.is_empty() {
+        return None;
+    }
+    let (first, _) = crate::truth::frame_truth(t.scene, &t.renderer.camera, 0);
+    first
+        .first()
+        .and_then(|b| Some((b.projected_center_px?, b.radius_px()?)))
 }
 
 /// The layout learned from the trial ball's slow take ([`slow_take`]),

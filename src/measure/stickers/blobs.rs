@@ -16,30 +16,7 @@ pub(super) fn class_blobs(
 ) -> Vec<Blob> {
     let (runs, n) = label_runs(m, w, h);
     let (img_w, img_h) = planes.dims();
-    struct Acc {
-        n: usize,
-        su: f64,
-        sv: f64,
-        dir: DVec3,
-        area: f64,
-        limb: bool,
-        lum_in: f64,
-        lum_ring: f64,
-        n_ring: usize,
-    }
-    let mut acc: Vec<Acc> = (0..n)
-        .map(|_| Acc {
-            n: 0,
-            su: 0.0,
-            sv: 0.0,
-            dir: DVec3::ZERO,
-            area: 0.0,
-            limb: false,
-            lum_in: 0.0,
-            lum_ring: 0.0,
-            n_ring: 0,
-        })
-        .collect();
+    let mut acc: Vec<Acc> = (0..n).map(|_| Acc::default()).collect();
     let limb_r = circle.radius - opts.limb_margin_px;
     for run in &runs {
         let a = &mut acc[run.label as usize - 1];
@@ -83,11 +60,31 @@ pub(super) fn class_blobs(
             a.limb = true;
         }
     }
+    let mut blobs = blobs_of(acc, circle, lift, opts);
+    mark_merged(&mut blobs);
+    blobs
+}
+
+/// One blob's sums over its pixels (see [`class_blobs`]).
+#[derive(Default)]
+struct Acc {
+    n: usize,
+    su: f64,
+    sv: f64,
+    dir: DVec3,
+    area: f64,
+    limb: bool,
+    lum_in: f64,
+    lum_ring: f64,
+    n_ring: usize,
+}
+
+/// The blobs of at least `opts.min_area_px` pixels from their sums.
+fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOptions) -> Vec<Blob> {
     let r2 = circle.radius * circle.radius;
     let view = lift.direction(circle.center);
     let cos_max_view = opts.max_view_angle_deg.to_radians().cos();
-    let mut blobs: Vec<Blob> = acc
-        .into_iter()
+    acc.into_iter()
         .filter(|a| a.n >= opts.min_area_px)
         .map(|a| {
             let mean = DVec2::new(a.su / a.n as f64, a.sv / a.n as f64);
@@ -107,8 +104,13 @@ pub(super) fn class_blobs(
                     .then(|| (a.lum_in / a.n as f64) / (a.lum_ring / a.n_ring as f64)),
             }
         })
-        .collect();
-    // Touching stickers merge into one blob whose centre is neither's.
+        .collect()
+}
+
+/// Touching stickers merge into one blob whose centre is neither's: a
+/// blob of more than 1.7 x the median whole blob's surface area is
+/// marked merged (with at least 3 whole blobs to take a median of).
+fn mark_merged(blobs: &mut [Blob]) {
     let mut whole: Vec<f64> = blobs
         .iter()
         .filter(|b| !b.at_limb)
@@ -121,5 +123,4 @@ pub(super) fn class_blobs(
             b.merged = b.surface_area > 1.7 * median;
         }
     }
-    blobs
 }

@@ -379,30 +379,7 @@ fn sphere(key: &str, s: &RawSphere, index: usize, seed: u64, cam: &CameraSpec) -
         &k("angular_acceleration_rad_s2"),
         s.angular_acceleration_rad_s2.unwrap_or([0.0; 3]),
     )?;
-    let m = &s.material;
-    let specular = non_negative(&k("material.specular"), m.specular.unwrap_or(0.0))?;
-    let material = Material {
-        albedo: color(
-            &k("material.albedo"),
-            m.albedo.unwrap_or(RawColor::Grey(0.9)),
-        )?,
-        texture: texture(
-            &k("material.texture"),
-            m.texture.as_deref(),
-            positive(
-                &k("material.grain_scale_mm"),
-                m.grain_scale_mm.unwrap_or(1.0),
-            )?,
-            non_negative(
-                &k("material.grain_amplitude"),
-                m.grain_amplitude.unwrap_or(0.12),
-            )?
-            .min(1.0),
-        )?,
-        specular,
-        shininess: positive(&k("material.shininess"), m.shininess.unwrap_or(60.0))?,
-        bumps: bumps(&k, m, sub_seed(seed, 5000 + index as u64))?,
-    };
+    let material = material(&k, &s.material, sub_seed(seed, 5000 + index as u64))?;
     let mut stickers = Vec::new();
     for (g, group) in s.stickers.iter().enumerate() {
         let gk = format!("{key}.stickers[{g}]");
@@ -426,6 +403,34 @@ fn sphere(key: &str, s: &RawSphere, index: usize, seed: u64, cam: &CameraSpec) -
         },
         material,
         stickers,
+    })
+}
+
+/// A sphere's material (`k` names a field under the sphere's key; the
+/// bumps are drawn from `bump_seed`).
+fn material(k: &impl Fn(&str) -> String, m: &RawMaterial, bump_seed: u64) -> Check<Material> {
+    let specular = non_negative(&k("material.specular"), m.specular.unwrap_or(0.0))?;
+    Ok(Material {
+        albedo: color(
+            &k("material.albedo"),
+            m.albedo.unwrap_or(RawColor::Grey(0.9)),
+        )?,
+        texture: texture(
+            &k("material.texture"),
+            m.texture.as_deref(),
+            positive(
+                &k("material.grain_scale_mm"),
+                m.grain_scale_mm.unwrap_or(1.0),
+            )?,
+            non_negative(
+                &k("material.grain_amplitude"),
+                m.grain_amplitude.unwrap_or(0.12),
+            )?
+            .min(1.0),
+        )?,
+        specular,
+        shininess: positive(&k("material.shininess"), m.shininess.unwrap_or(60.0))?,
+        bumps: bumps(k, m, bump_seed)?,
     })
 }
 
