@@ -145,7 +145,7 @@ impl Frame {
     }
 
     /// Largest sample value, `2^bit_depth − 1`.
-    pub fn max_value(&self) -> u16 {
+    pub(crate) fn max_value(&self) -> u16 {
         if self.bit_depth() == 16 {
             u16::MAX
         } else {
@@ -190,7 +190,7 @@ impl Frame {
     ///
     /// # Errors
     /// [`FrameError`] if the file cannot be written.
-    pub fn save_grey_png(&self, path: &Path) -> Result<(), FrameError> {
+    pub(crate) fn save_grey_png(&self, path: &Path) -> Result<(), FrameError> {
         let img = match &self.data {
             Samples::Sixteen(d) => ImageBuffer::<image::Luma<u16>, _>::from_raw(
                 self.width,
@@ -234,7 +234,7 @@ impl Frame {
     /// [`from_image`](Self::from_image) taking the image: an RGB image's
     /// buffer becomes the frame's without a copy (reading a PNG costs its
     /// decode, nothing more).
-    pub fn from_image_owned(img: DynamicImage, index: u32, time_s: f64) -> Frame {
+    pub(crate) fn from_image_owned(img: DynamicImage, index: u32, time_s: f64) -> Frame {
         let (width, height) = (img.width(), img.height());
         let data = match img {
             DynamicImage::ImageRgb8(b) => Samples::Eight(b.into_raw()),

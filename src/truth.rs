@@ -19,7 +19,7 @@ use crate::render::camera::{Camera, Outline};
 use crate::scene::{Projection, Scene};
 
 /// Points per sticker cap for visibility and centroid integration.
-pub const CAP_SAMPLES: usize = 512;
+pub(crate) const CAP_SAMPLES: usize = 512;
 
 /// Truth for one sphere in one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,7 +263,7 @@ fn blocks(cam: &Camera, p: DVec3, c: DVec3, r: f64) -> bool {
 
 /// Ground truth of the spheres alone in frame `index` (no sticker
 /// integration; what the sweep's comparison needs).
-pub fn sphere_truth(scene: &Scene, cam: &Camera, index: u32) -> Vec<SphereTruth> {
+pub(crate) fn sphere_truth(scene: &Scene, cam: &Camera, index: u32) -> Vec<SphereTruth> {
     let t = scene.camera.frame_time_s(index);
     let rot = scene.camera.camera_from_world;
     scene

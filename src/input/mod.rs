@@ -23,7 +23,7 @@ pub fn file_name(p: &Path) -> String {
 }
 
 /// Image file extensions read as frames (case-insensitive).
-pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];
+pub(crate) const IMAGE_EXTENSIONS: [&str; 6] = ["png", "tif", "tiff", "bmp", "jpg", "jpeg"];
 
 /// Why a sequence could not be listed.
 #[derive(Debug)]
@@ -59,7 +59,7 @@ impl fmt::Display for InputError {
 impl std::error::Error for InputError {}
 
 /// Whether `path` has an image extension.
-pub fn is_image(path: &Path) -> bool {
+pub(crate) fn is_image(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .map(|e| IMAGE_EXTENSIONS.iter().any(|x| x.eq_ignore_ascii_case(e)))
@@ -69,7 +69,7 @@ pub fn is_image(path: &Path) -> bool {
 /// Natural order of two strings, ignoring ASCII case: runs of digits
 /// compare as numbers (`IMG9.JPG` before `img10.jpg`); names equal but for
 /// case are ordered by their bytes.
-pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+pub(crate) fn natural_cmp(a: &str, b: &str) -> Ordering {
     natural_cmp_folded(&a.to_ascii_lowercase(), &b.to_ascii_lowercase()).then_with(|| a.cmp(b))
 }
 
@@ -111,7 +111,7 @@ fn natural_cmp_folded(a: &str, b: &str) -> Ordering {
 /// The frame number in a file name: its stem's last run of digits
 /// (`img0010.png` is 10, `cam1_000123.tif` is 123), if it has one that fits
 /// 64 bits.
-pub fn frame_number(path: &Path) -> Option<u64> {
+pub(crate) fn frame_number(path: &Path) -> Option<u64> {
     let stem = path.file_stem()?.to_str()?;
     let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
     let start = stem[..end]

@@ -25,7 +25,7 @@ use nalgebra::{Matrix3, Vector3};
 
 /// One sticker's positions over a window: `(time s, unit direction)`, in
 /// time order, at least one entry.
-pub type Track = Vec<(f64, DVec3)>;
+pub(crate) type Track = Vec<(f64, DVec3)>;
 
 /// Why an estimator could not produce ω.
 #[derive(Debug, Clone, PartialEq)]
@@ -163,7 +163,7 @@ pub fn tls_axis(tracks: &[Track]) -> Result<DVec3, FitError> {
 ///
 /// # Errors
 /// As [`tls_axis`].
-pub fn tls_fit(tracks: &[Track], noise_floor: f64) -> Result<(DVec3, Vec<usize>), FitError> {
+pub(crate) fn tls_fit(tracks: &[Track], noise_floor: f64) -> Result<(DVec3, Vec<usize>), FitError> {
     let mut ids: Vec<usize> = (0..tracks.len())
         .filter(|&i| tracks[i].len() >= 2)
         .collect();
@@ -324,7 +324,7 @@ type Step = (f64, f64, Vec<(DVec3, DVec3)>);
 /// Kabsch: the rotation `R` minimising Σ |R a − b|² over the pairs
 /// `(a, b)`, and the singular values of their cross-covariance (largest
 /// first; a small second one means the pairs do not fix a rotation).
-pub fn kabsch(pairs: &[(DVec3, DVec3)]) -> Option<(glam::DMat3, [f64; 3])> {
+pub(crate) fn kabsch(pairs: &[(DVec3, DVec3)]) -> Option<(glam::DMat3, [f64; 3])> {
     let mut h = Matrix3::zeros();
     for (a, b) in pairs {
         h += Vector3::new(a.x, a.y, a.z) * Vector3::new(b.x, b.y, b.z).transpose();

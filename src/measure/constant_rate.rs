@@ -24,7 +24,7 @@ use super::axis::Track;
 /// (rad) between the model and the observations. `None` if the tracks
 /// hold fewer than two stickers seen twice or the normal equations are
 /// singular (then keep `start`).
-pub fn refine(tracks: &[Track], start: DVec3) -> Option<(DVec3, f64)> {
+pub(crate) fn refine(tracks: &[Track], start: DVec3) -> Option<(DVec3, f64)> {
     let tracks: Vec<&Track> = tracks.iter().filter(|t| t.len() >= 2).collect();
     if tracks.len() < 2 {
         return None;

@@ -70,7 +70,7 @@ pub(super) fn estimate(
 /// the fast-spin sweep (1440 trials at 30-170°/frame): of the 6 trials
 /// answered confidently wrong, the windows with two oriented frames, each
 /// from 3 matched markers, gave |ω| 30 % low.
-pub const MIN_ORIENTED: usize = 3;
+pub(crate) const MIN_ORIENTED: usize = 3;
 
 /// With a marker layout (instead of steps 3-7): each frame's orientation
 /// against the layout (found when the frame was observed), then one ω

@@ -219,7 +219,7 @@ pub enum MeasureError {
         /// This frame's.
         found: u8,
     },
-    /// Occurs when a frame's samples do not match its size (a [`Frame`]
+    /// Occurs when a frame's samples do not match its size (a [`Frame`](crate::frame::Frame)
     /// built by hand).
     BadFrame {
         /// Frame index.

@@ -79,7 +79,7 @@ impl Lifter {
     /// outline's radial extremes are symmetric about the cone's axis, so
     /// their rays give its direction and half-angle (the outline centre
     /// itself is not the centre's projection under perspective).
-    pub fn cone_of_circle(&self, circle: &Circle) -> Option<Cone> {
+    pub(crate) fn cone_of_circle(&self, circle: &Circle) -> Option<Cone> {
         let Lifter::Pinhole { focal_px, cx, cy } = *self else {
             return None;
         };
@@ -109,7 +109,7 @@ impl Lifter {
     }
 
     /// The lift for a sphere whose tangent cone is known (pinhole only).
-    pub fn for_cone(&self, cone: &Cone) -> Option<SphereLift> {
+    pub(crate) fn for_cone(&self, cone: &Cone) -> Option<SphereLift> {
         let Lifter::Pinhole { focal_px, cx, cy } = *self else {
             return None;
         };
@@ -198,7 +198,7 @@ pub fn fit_cone(rays: &[DVec3], start: &Cone) -> Option<Cone> {
 
 /// [`fit_cone`] on limb points in pixels, through the pinhole `lifter`,
 /// starting from the cone of `circle`.
-pub fn fit_cone_to_limb(lifter: &Lifter, circle: &Circle, limb: &[DVec2]) -> Option<Cone> {
+pub(crate) fn fit_cone_to_limb(lifter: &Lifter, circle: &Circle, limb: &[DVec2]) -> Option<Cone> {
     let Lifter::Pinhole { focal_px, cx, cy } = *lifter else {
         return None;
     };

@@ -61,7 +61,7 @@ pub struct MeasureOptions {
     /// Sphere detection.
     pub sphere: SphereOptions,
     /// Further estimators run on the same tracks, reported in
-    /// [`WindowResult::also`] (the sweep measures every method at the cost
+    /// [`WindowResult::also`](super::WindowResult::also) (the sweep measures every method at the cost
     /// of one detection). Default none.
     pub also: Vec<Method>,
     /// The estimator whose latest ω predicts where stickers go next when
@@ -94,7 +94,7 @@ pub struct MeasureOptions {
     /// frame's largest sample fits 10, 12 or 14 bits are taken as such (high
     /// speed cameras store their 10–12-bit data in 16-bit TIFFs).
     pub white_level: Option<u16>,
-    /// Take each frame's time from [`Frame::time_s`] (timestamps, frame
+    /// Take each frame's time from [`Frame::time_s`](crate::frame::Frame::time_s) (timestamps, frame
     /// numbers from file names) instead of `index / fps`. Default false.
     pub frame_times: bool,
     /// Frames that may be missing between two observations for their

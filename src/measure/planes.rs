@@ -117,7 +117,7 @@ impl Luma for Plane {
 /// outside the annulus are left at 0 and must not be sampled; coordinates
 /// are those of the source image.
 #[derive(Debug, Clone)]
-pub struct RingPatch {
+pub(crate) struct RingPatch {
     u0: usize,
     v0: usize,
     plane: Plane,
@@ -214,7 +214,7 @@ impl RingPatch {
 
     /// Luminance at image pixel `(u, v)`, which must lie in the annulus.
     #[inline]
-    pub fn luma(&self, u: usize, v: usize) -> Option<f32> {
+    pub(crate) fn luma(&self, u: usize, v: usize) -> Option<f32> {
         let (x, y) = (u.checked_sub(self.u0)?, v.checked_sub(self.v0)?);
         (x < self.plane.width && y < self.plane.height).then(|| self.plane.luma(x, y))
     }
@@ -256,7 +256,7 @@ impl<'a> Image<'a> {
     /// A view of `frame` whose sample value `white` (its camera's largest)
     /// maps to 255: a 12-bit camera's data in a 16-bit file is seen at full
     /// range with `white = 4095`. Brighter samples map above 255.
-    pub fn with_white(frame: &'a Frame, white: u16) -> Image<'a> {
+    pub(crate) fn with_white(frame: &'a Frame, white: u16) -> Image<'a> {
         Image {
             k: 255.0 / white.max(1) as f32,
             ..Image::new(frame)
@@ -266,7 +266,7 @@ impl<'a> Image<'a> {
     /// The raw samples of row `v`, pixels `u0..u1`, RGB interleaved; multiply
     /// by [`Image::scale`] for 8-bit units.
     #[inline]
-    pub fn row_rgb(&self, v: usize, u0: usize, u1: usize) -> Raw<'a> {
+    pub(crate) fn row_rgb(&self, v: usize, u0: usize, u1: usize) -> Raw<'a> {
         let (a, b) = ((v * self.width + u0) * 3, (v * self.width + u1) * 3);
         match self.raw {
             Raw::Eight(d) => Raw::Eight(&d[a..b]),

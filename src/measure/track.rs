@@ -58,7 +58,7 @@ pub struct Links {
 /// Links `current` to `previous` stickers (directions and marker classes)
 /// given the predicted rotation `current ≈ rotation · previous`; only
 /// stickers of one class can be one sticker.
-pub fn link(
+pub(crate) fn link(
     (previous, prev_class): (&[DVec3], &[u8]),
     (current, cur_class): (&[DVec3], &[u8]),
     rotation: DQuat,

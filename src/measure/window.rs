@@ -38,7 +38,7 @@ pub struct WindowResult {
     pub radius: Option<f64>,
     /// ω or why not.
     pub outcome: Result<Estimate, Failure>,
-    /// The outcomes of [`MeasureOptions::also`]'s methods on the same tracks.
+    /// The outcomes of [`MeasureOptions::also`](super::MeasureOptions::also)'s methods on the same tracks.
     pub also: Vec<(Method, Result<Estimate, Failure>)>,
 }
 
@@ -139,7 +139,7 @@ impl WindowResult {
     }
 }
 
-/// One sphere as seen in the latest frame (see [`Measurer::latest`]).
+/// One sphere as seen in the latest frame (see [`Measurer::latest`](super::Measurer::latest)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphereView {
     /// Sphere id.

@@ -21,7 +21,7 @@ const WAVES: usize = 8;
 
 /// The field, ready to perturb normals.
 #[derive(Debug, Clone)]
-pub struct BumpField {
+pub(crate) struct BumpField {
     /// Wave vectors (body frame) and phases.
     waves: [(Vec3A, f32); WAVES],
     /// Amplitude `a` of each wave.

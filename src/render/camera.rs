@@ -48,7 +48,7 @@ pub struct Outline {
 
 impl Outline {
     /// Radius of the circle of equal area, `sqrt(a·b)`, pixels.
-    pub fn equivalent_radius(&self) -> f64 {
+    pub(crate) fn equivalent_radius(&self) -> f64 {
         (self.semi_major * self.semi_minor).sqrt()
     }
 
@@ -119,7 +119,7 @@ impl Camera {
     }
 
     /// Unit vector from camera-frame point `p` toward the camera.
-    pub fn toward_camera(&self, p: DVec3) -> DVec3 {
+    pub(crate) fn toward_camera(&self, p: DVec3) -> DVec3 {
         match self.spec.projection {
             Projection::Orthographic { .. } => DVec3::Z,
             Projection::Perspective { .. } => (-p).normalize_or_zero(),

@@ -22,7 +22,7 @@ use crate::scene::sub_seed;
 
 /// Applies the sensor to `radiance` (row-major RGB, `width × height`) and
 /// returns interleaved RGB digital numbers.
-pub fn expose(
+pub(crate) fn expose(
     sensor: &Sensor,
     frame: u32,
     width: usize,
@@ -47,7 +47,13 @@ pub fn expose(
 /// Exposes one row `v` of radiance into interleaved RGB digital numbers
 /// (mosaic, shot and read noise, gain, quantisation; no blur, no
 /// demosaicing). Its noise stream depends only on (seed, frame, row).
-pub fn expose_row(sensor: &Sensor, frame: u32, v: usize, radiance: &[[f32; 3]], row: &mut [u16]) {
+pub(crate) fn expose_row(
+    sensor: &Sensor,
+    frame: u32,
+    v: usize,
+    radiance: &[[f32; 3]],
+    row: &mut [u16],
+) {
     let max_dn = sensor.max_dn();
     let scale = sensor.gain * max_dn;
     let sigma = sensor.read_noise_dn.max(0.0);
@@ -111,7 +117,7 @@ fn luminance(r: [f32; 3]) -> f64 {
 }
 
 /// Channel (0 R, 1 G, 2 B) kept by photosite `(u, v)` of an RGGB mosaic.
-pub fn bayer_channel(u: usize, v: usize) -> usize {
+pub(crate) fn bayer_channel(u: usize, v: usize) -> usize {
     match (v % 2, u % 2) {
         (0, 0) => 0,
         (1, 1) => 2,
@@ -150,7 +156,7 @@ fn demosaic_bilinear(img: &mut [u16], w: usize, h: usize) {
 }
 
 /// Separable Gaussian blur (σ in pixels, kernel ±3σ, edges clamped).
-pub fn gaussian_blur(img: &[[f32; 3]], w: usize, h: usize, sigma: f32) -> Vec<[f32; 3]> {
+pub(crate) fn gaussian_blur(img: &[[f32; 3]], w: usize, h: usize, sigma: f32) -> Vec<[f32; 3]> {
     let r = (3.0 * sigma).ceil().max(1.0) as i64;
     let mut k: Vec<f32> = (-r..=r)
         .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())

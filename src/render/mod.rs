@@ -46,7 +46,7 @@ impl<'a> Renderer<'a> {
     /// Frame `index` from its traced `radiance` through `sensor` (the
     /// scene's, or another: the sweep exposes one trace at several noise
     /// levels).
-    pub fn expose(
+    pub(crate) fn expose(
         &self,
         sensor: &crate::scene::Sensor,
         index: u32,

@@ -122,7 +122,7 @@ fn floor_i32(x: f32) -> i32 {
 
 /// Trilinear value noise with smoothstep weights, in [0, 1); lattice values
 /// come from Perlin's permutation table (period 256 cells).
-pub fn value_noise(p: Vec3A) -> f32 {
+pub(crate) fn value_noise(p: Vec3A) -> f32 {
     let (fx, fy, fz) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
     let t = p - Vec3A::new(fx as f32, fy as f32, fz as f32);
     let w = t * t * (Vec3A::splat(3.0) - 2.0 * t);
@@ -143,7 +143,7 @@ pub fn value_noise(p: Vec3A) -> f32 {
 
 /// Albedo multiplier of a texture at `p` (mm, in the frame the texture is
 /// fixed to).
-pub fn texture_factor(t: &Texture, p: Vec3A) -> f32 {
+pub(crate) fn texture_factor(t: &Texture, p: Vec3A) -> f32 {
     match *t {
         Texture::None => 1.0,
         Texture::Checker { scale_mm } => {

@@ -76,7 +76,7 @@ pub struct FrameKit {
 
 /// Time of sample `j` of `m` within frame `index`'s exposure, s: the centres
 /// of `m` equal strata, so one sample sits at mid-exposure.
-pub fn sample_time(scene: &Scene, index: u32, j: u32, m: u32) -> f64 {
+pub(crate) fn sample_time(scene: &Scene, index: u32, j: u32, m: u32) -> f64 {
     scene.camera.frame_start_s(index) + scene.camera.exposure_s * (j as f64 + 0.5) / m as f64
 }
 

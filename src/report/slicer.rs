@@ -12,7 +12,7 @@ use crate::sweep::table::CellRow;
 use super::svg::{FAILURE_COLOURS, esc, initials};
 
 /// The metrics the map can show: key, label.
-pub const METRICS: [(&str, &str); 6] = [
+pub(crate) const METRICS: [(&str, &str); 6] = [
     ("correct", "correct (answered within the tolerance)"),
     ("answered", "answered (most windows gave ω)"),
     ("wrong", "confidently wrong (ok, off by > 10 % or 10°)"),

@@ -112,7 +112,7 @@ impl Bounds {
 
     /// In words, e.g. "6–12 °/frame, 10–20 stickers of 0.1 D, r 40 px,
     /// noise 2–6 DN, window 5".
-    pub fn describe(&self, rpm_per_deg: f64) -> String {
+    pub(crate) fn describe(&self, rpm_per_deg: f64) -> String {
         fn span<T: PartialEq + std::fmt::Display>((a, b): (T, T)) -> String {
             if a == b {
                 format!("{a}")
@@ -243,7 +243,7 @@ fn regions(rows: &[CellRow], method: &str) -> Vec<Region> {
 }
 
 /// rpm per degree per frame of the rows (their fps × 60 / 360).
-pub fn summarise_rpm(rows: &[CellRow]) -> f64 {
+pub(crate) fn summarise_rpm(rows: &[CellRow]) -> f64 {
     rows.iter()
         .find(|r| r.deg_per_frame > 0.0)
         .map(|r| r.omega_rpm / r.deg_per_frame)

@@ -27,7 +27,7 @@ pub fn ramp(t: f64) -> String {
 }
 
 /// A colour per failure name (`""`: the trials answered).
-pub const FAILURE_COLOURS: [(&str, &str); 10] = [
+pub(crate) const FAILURE_COLOURS: [(&str, &str); 10] = [
     ("", "#2e7d32"),
     ("sphere_not_found", "#6d4c41"),
     ("too_few_sticker_pixels", "#ef6c00"),
@@ -41,7 +41,7 @@ pub const FAILURE_COLOURS: [(&str, &str); 10] = [
 ];
 
 /// The colour of failure `name`.
-pub fn failure_colour(name: &str) -> &'static str {
+pub(crate) fn failure_colour(name: &str) -> &'static str {
     FAILURE_COLOURS
         .iter()
         .find(|(n, _)| *n == name)
@@ -51,7 +51,7 @@ pub fn failure_colour(name: &str) -> &'static str {
 
 /// What a heatmap's colours mean: a ramp between two labelled ends, or the
 /// failure colours.
-pub enum Key<'a> {
+pub(crate) enum Key<'a> {
     /// Low-end label, high-end label, what the ramp measures.
     Ramp(&'a str, &'a str, &'a str),
     /// The failure legend, full names.
@@ -59,7 +59,7 @@ pub enum Key<'a> {
 }
 
 /// One heatmap over axis angle (rows) × speed (columns).
-pub struct Heatmap<'a> {
+pub(crate) struct Heatmap<'a> {
     /// Bold title.
     pub title: &'a str,
     /// The slice shown (what is pooled), under the title.
@@ -77,7 +77,10 @@ pub struct Heatmap<'a> {
 impl Heatmap<'_> {
     /// The standalone SVG; `cell(polar, speed)` gives a fill colour, the
     /// label printed in the cell and a hover text (counts).
-    pub fn svg(&self, cell: impl Fn(f64, f64) -> Option<(String, String, String)>) -> String {
+    pub(crate) fn svg(
+        &self,
+        cell: impl Fn(f64, f64) -> Option<(String, String, String)>,
+    ) -> String {
         let (cw, ch, left, top) = (56.0, 28.0, 70.0, 46.0);
         let nx = self.speeds.len() as f64;
         let ny = self.polars.len() as f64;
@@ -194,7 +197,7 @@ pub fn initials(name: &str) -> String {
 }
 
 /// XML-escapes text.
-pub fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -55,7 +55,7 @@ pub fn random(count: usize, seed: u64) -> Vec<DVec3> {
 }
 
 /// One direction uniform on the unit sphere (Archimedes: z uniform in [−1, 1]).
-pub fn uniform_direction<R: Rng>(rng: &mut R) -> DVec3 {
+pub(crate) fn uniform_direction<R: Rng>(rng: &mut R) -> DVec3 {
     let z: f64 = rng.gen_range(-1.0..=1.0);
     let phi: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
     let r = (1.0 - z * z).max(0.0).sqrt();
@@ -63,7 +63,7 @@ pub fn uniform_direction<R: Rng>(rng: &mut R) -> DVec3 {
 }
 
 /// A uniform random rotation (Shoemake's method) drawn from `rng`.
-pub fn uniform_rotation<R: Rng>(rng: &mut R) -> glam::DQuat {
+pub(crate) fn uniform_rotation<R: Rng>(rng: &mut R) -> glam::DQuat {
     let (u1, u2, u3): (f64, f64, f64) = (rng.r#gen(), rng.r#gen(), rng.r#gen());
     let tau = std::f64::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());

@@ -62,12 +62,12 @@ pub struct CameraSpec {
 
 impl CameraSpec {
     /// Start time of frame `index`'s exposure, s.
-    pub fn frame_start_s(&self, index: u32) -> f64 {
+    pub(crate) fn frame_start_s(&self, index: u32) -> f64 {
         index as f64 / self.fps
     }
 
     /// Whether frame `index` is written (not one of the dropped frames).
-    pub fn is_written(&self, index: u32) -> bool {
+    pub(crate) fn is_written(&self, index: u32) -> bool {
         self.dropped.binary_search(&index).is_err()
     }
 
@@ -353,7 +353,7 @@ impl Scene {
     ///
     /// # Errors
     /// [`SceneError`] with `file = None` and the offending key.
-    pub fn from_raw(raw: RawScene, default_name: Option<&str>) -> Result<Scene, SceneError> {
+    pub(crate) fn from_raw(raw: RawScene, default_name: Option<&str>) -> Result<Scene, SceneError> {
         validate::validate(raw, default_name).map_err(|(key, message)| SceneError {
             file: None,
             kind: SceneErrorKind::Invalid { key, message },

@@ -1,7 +1,7 @@
 //! The scene file as written: TOML parsed into plain structs, not yet checked.
 //!
 //! Every number is kept as `f64`/`i64` so that validation (in
-//! [`super::validate`]) can report a bad value with its key, instead of serde
+//! `validate`) can report a bad value with its key, instead of serde
 //! failing on a type. Unknown keys are rejected so typos are caught.
 //! The same structs serialise back to TOML for the copy of the scene written
 //! beside rendered frames, and the sweep builds scenes through them too, so

@@ -77,9 +77,9 @@ pub struct Advice {
 }
 
 /// Sticker counts tried.
-pub const COUNTS: [u32; 6] = [4, 8, 12, 20, 30, 45];
+pub(crate) const COUNTS: [u32; 6] = [4, 8, 12, 20, 30, 45];
 /// Sticker diameters tried, as fractions of the sphere diameter.
-pub const SIZES: [f64; 4] = [0.06, 0.1, 0.15, 0.22];
+pub(crate) const SIZES: [f64; 4] = [0.06, 0.1, 0.15, 0.22];
 
 /// Checks a rig's numbers.
 ///

@@ -5,7 +5,7 @@ use super::run::Outcome;
 use super::table::{CellRow, round6};
 
 /// Failure names counted in `cells.csv`, in column order.
-pub const FAILURES: [&str; 9] = [
+pub(crate) const FAILURES: [&str; 9] = [
     "sphere_not_found",
     "too_few_sticker_pixels",
     "sticker_at_limb",
@@ -23,7 +23,7 @@ pub fn trial_ok(o: &Outcome) -> bool {
 }
 
 /// The 95 % Wilson score interval of `k` successes in `n` trials.
-pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+pub(crate) fn wilson(k: usize, n: usize) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
@@ -87,7 +87,7 @@ impl Rates {
 /// The `cells.csv` row of one method's outcomes in `cell`: answered,
 /// correct within `tol` and confidently wrong, each with its 95 % Wilson
 /// interval, then the error statistics and failure counts.
-pub fn cell_metrics(
+pub(crate) fn cell_metrics(
     cell: &super::grid::Cell,
     fps: f64,
     method: super::grid::Mode,

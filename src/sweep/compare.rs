@@ -135,7 +135,7 @@ pub fn verify(
 ///
 /// # Errors
 /// [`MeasureError`] from the measurement's options.
-pub fn verify_frames(
+pub(crate) fn verify_frames(
     scene: &Scene,
     renderer: &Renderer,
     frames: &[crate::frame::Frame],
@@ -195,7 +195,7 @@ pub fn score(mut c: Compared) -> Compared {
 
 /// How many windows failed with each failure mode, in order of first
 /// appearance.
-pub fn failure_counts(compared: &[Compared]) -> Vec<(&'static str, usize)> {
+pub(crate) fn failure_counts(compared: &[Compared]) -> Vec<(&'static str, usize)> {
     let mut fails: Vec<(&'static str, usize)> = Vec::new();
     for c in compared {
         if let Err(f) = &c.result.outcome {

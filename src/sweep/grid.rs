@@ -425,7 +425,7 @@ impl SweepConfig {
 
     /// The longest window of the config: every trial renders that many
     /// frames plus one, and shorter windows measure their first frames.
-    pub fn max_window(&self) -> usize {
+    pub(crate) fn max_window(&self) -> usize {
         self.window.iter().copied().max().unwrap_or(1)
     }
 }

@@ -228,7 +228,7 @@ fn rows_of(
 ///
 /// # Errors
 /// [`SweepError`] when the files cannot be read, parsed or written.
-pub fn write_report(dir: &Path) -> Result<(), SweepError> {
+pub(crate) fn write_report(dir: &Path) -> Result<(), SweepError> {
     let read = |n: &str| {
         let p = dir.join(n);
         std::fs::read_to_string(&p).map_err(|e| SweepError {

@@ -94,7 +94,7 @@ pub struct CellRow {
 
 impl CellRow {
     /// The cell's columns, metrics empty (zero), for `method`.
-    pub fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
+    pub(crate) fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
         CellRow {
             cell: cell.index,
             polar_deg: cell.polar_deg,
@@ -139,7 +139,7 @@ impl CellRow {
     }
 
     /// The failure counts with their names, in [`super::aggregate::FAILURES`] order.
-    pub fn failure_counts(&self) -> [(&'static str, usize); 9] {
+    pub(crate) fn failure_counts(&self) -> [(&'static str, usize); 9] {
         [
             ("sphere_not_found", self.n_sphere_not_found),
             ("too_few_sticker_pixels", self.n_too_few_sticker_pixels),
@@ -154,7 +154,7 @@ impl CellRow {
     }
 
     /// Sets the count of failure `name` (unknown names are ignored).
-    pub fn set_failure_count(&mut self, name: &str, n: usize) {
+    pub(crate) fn set_failure_count(&mut self, name: &str, n: usize) {
         let slot = match name {
             "sphere_not_found" => &mut self.n_sphere_not_found,
             "too_few_sticker_pixels" => &mut self.n_too_few_sticker_pixels,
@@ -174,7 +174,7 @@ impl CellRow {
 /// One row of `trials.csv`: a trial of a cell with one method, and the
 /// look it was drawn in.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrialRow {
+pub(crate) struct TrialRow {
     /// Cell index.
     pub cell: usize,
     /// Rotation axis angle from the optical axis, degrees.
@@ -317,7 +317,7 @@ pub fn lines<T: Serialize>(rows: &[T]) -> String {
 }
 
 /// The header line of `trials.csv`.
-pub fn trial_header() -> String {
+pub(crate) fn trial_header() -> String {
     let o = super::run::Outcome {
         cell: 0,
         trial: 0,
@@ -350,7 +350,7 @@ fn blank_cell() -> Cell {
 }
 
 /// Six decimals, as the table shows them (keeps files stable).
-pub fn round6(x: f64) -> f64 {
+pub(crate) fn round6(x: f64) -> f64 {
     (x * 1e6).round() / 1e6
 }
 
@@ -360,7 +360,7 @@ pub fn header() -> String {
 }
 
 /// Rows as CSV lines without the header (for appending).
-pub fn rows_text(rows: &[CellRow]) -> String {
+pub(crate) fn rows_text(rows: &[CellRow]) -> String {
     lines(rows)
 }
 

@@ -117,7 +117,7 @@ pub fn busiest(sightings: Vec<Sighting>) -> Option<(usize, Vec<Sighting>, usize)
 }
 
 /// How well `learned` recovers `truth` (both any body frame): the rotation
-/// carrying `truth` onto `learned` as [`orient`](super::orient) finds it,
+/// carrying `truth` onto `learned` as [`orient`](super::orient()) finds it,
 /// then the learned markers matched and their rms angle from the truth,
 /// rad; `None` when no rotation matches at least half of them.
 pub fn against(learned: &Layout, truth: &Layout) -> Option<(usize, f64)> {

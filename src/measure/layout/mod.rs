@@ -5,9 +5,9 @@
 //! Takes a layout file (the body-frame directions of a ball's markers,
 //! `marker,x,y,z[,diameter_deg][,color]`) and, per frame, the directions
 //! of the whole markers seen on the sphere; gives each frame's absolute
-//! orientation ([`orient`]: matched without known correspondences, refined
+//! orientation ([`orient()`]: matched without known correspondences, refined
 //! by Kabsch), and a window's ω from its orientations through aliasing
-//! ([`spin`]: the relative rotations unwrapped, aliases chosen by a stated
+//! ([`spin()`]: the relative rotations unwrapped, aliases chosen by a stated
 //! top speed and by uneven frame times).
 
 pub mod learn;

@@ -27,16 +27,11 @@ pub struct Classifier {
 }
 
 impl Classifier {
-    /// Whether the test reads the surface normal (a dark or bright class).
-    pub fn needs_normal(&self) -> bool {
-        !self.levels.is_empty()
-    }
-
     /// [`Self::classify`] over a run of raw RGB samples (`k` converts them
     /// to 8-bit units) into `out`: 0 for surface, 1 + the class, or the
     /// [`BLIND`] and [`WHITISH`] codes. `normal(i)` gives pixel `i`'s
     /// surface normal.
-    pub fn mark_row<T: Copy + Into<f32>>(
+    pub(crate) fn mark_row<T: Copy + Into<f32>>(
         &self,
         raw: &[T],
         k: f32,

@@ -75,7 +75,7 @@ struct Sample {
 
 /// Learns a sphere's surface and the marker classes asked for from one
 /// frame. Returns the model even when no class is found (its `classes` is
-/// then empty, and [`SurfaceModel::describe`] says so), or `None` when the
+/// then empty, and `SurfaceModel::describe` says so), or `None` when the
 /// disk holds too few pixels to learn from.
 ///
 /// Steps: sample the disk (inside the limb, where pixels blend with the

@@ -111,7 +111,7 @@ impl Marker {
 
     /// The marker a colour (RGB 0–255) describes: a colour, or, without
     /// chroma (within 0.05 of grey), dark or bright by its level.
-    pub fn from_rgb(rgb: [f32; 3]) -> Marker {
+    pub(crate) fn from_rgb(rgb: [f32; 3]) -> Marker {
         if chroma_of(rgb).length() < 0.05 {
             if rgb.iter().sum::<f32>() < 3.0 * 128.0 {
                 Marker::Dark
@@ -168,14 +168,14 @@ fn hue_name(c: glam::Vec2) -> &'static str {
 }
 
 /// The class [`SurfaceModel::classify`] gives a pixel too dark to judge.
-pub const BLIND: u8 = u8::MAX;
+pub(crate) const BLIND: u8 = u8::MAX;
 
 /// The class [`SurfaceModel::classify`] gives a pixel nearer white than
 /// the surface and every marker colour, on a coloured sphere: a specular
 /// highlight, which hides the colour of what lies under it, or the blend
 /// at a sticker's edge between complementary colours (yellow and blue
 /// average to grey). The mask keeps only compact regions of them as blind.
-pub const WHITISH: u8 = u8::MAX - 1;
+pub(crate) const WHITISH: u8 = u8::MAX - 1;
 
 /// What a learned class of marker pixels looks like.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -285,7 +285,7 @@ impl SurfaceModel {
     }
 
     /// One line for users: `red + dark` or `no marker`.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         if self.classes.is_empty() {
             return "no marker".into();
         }
@@ -294,13 +294,13 @@ impl SurfaceModel {
     }
 
     /// Keeps the classes whose `keep` is true (in order).
-    pub fn retain_classes(&mut self, keep: &[bool]) {
+    pub(crate) fn retain_classes(&mut self, keep: &[bool]) {
         let mut k = keep.iter();
         self.classes.retain(|_| *k.next().unwrap_or(&false));
     }
 
     /// The per-pixel test of this model, with its constants worked out once.
-    pub fn classifier(&self) -> Classifier {
+    pub(crate) fn classifier(&self) -> Classifier {
         let mut colors = Vec::new();
         let mut levels = Vec::new();
         for (k, c) in self.classes.iter().enumerate() {

@@ -32,7 +32,7 @@ fn centre_and_scale(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 
 /// Least-squares circle through points: algebraic (Kåsa) fit on centred,
 /// scaled data, then geometric Gauss–Newton on Σ(|p − c| − r)².
-pub fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
+pub(crate) fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     if pts.len() < 3 {
         return None;
     }

@@ -18,7 +18,7 @@ pub fn refine<L: Luma>(
 
 /// [`refine`] with the first pass searching `±band` px around the guess
 /// (use a wide band when the guess comes from a coarse level).
-pub fn refine_from<L: Luma>(
+pub(crate) fn refine_from<L: Luma>(
     luma: &L,
     center: DVec2,
     radius: f64,
@@ -83,7 +83,11 @@ pub(super) fn refine_once<L: Luma>(
 
 /// The limb points (inliers of the fit, pixels) found by a precise pass
 /// around `circle`: for fitting a perspective model to the limb itself.
-pub fn limb_points<L: Luma>(luma: &L, circle: &Circle, opts: &SphereOptions) -> Option<Vec<DVec2>> {
+pub(crate) fn limb_points<L: Luma>(
+    luma: &L,
+    circle: &Circle,
+    opts: &SphereOptions,
+) -> Option<Vec<DVec2>> {
     limb_pass(
         luma,
         circle.center,

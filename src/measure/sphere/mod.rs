@@ -38,9 +38,11 @@ use edges::*;
 use fit::*;
 use limb::*;
 
-pub use fit::fit_circle;
-pub use limb::{limb_points, refine, refine_from};
-pub use track::{track, track_sized};
+pub(crate) use fit::fit_circle;
+pub(crate) use limb::limb_points;
+pub use limb::refine;
+pub use track::track;
+pub(crate) use track::track_sized;
 
 /// Which Hough accumulator to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -53,7 +53,7 @@ pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Opt
 /// by 0.6 px, in step); the sphere's size does not change between frames.
 /// Returns the refined circle (radius `radius_px`, or the free fit when
 /// the limb is well seen) and the free fit's radius.
-pub fn track_sized<L: Luma>(
+pub(crate) fn track_sized<L: Luma>(
     luma: &L,
     predicted: &Circle,
     radius_px: Option<f64>,

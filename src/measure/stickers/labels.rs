@@ -22,7 +22,7 @@ pub struct Run {
 /// that touch them (diagonals included). Returns the runs, row by row, and
 /// the label count. Work grows with the runs, not the pixels, so the mostly
 /// empty square around a sphere costs one scan.
-pub fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
+pub(crate) fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             p[x as usize] = p[p[x as usize] as usize];

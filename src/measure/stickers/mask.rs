@@ -151,7 +151,7 @@ fn disk_rows(
 
 /// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`
 /// with `mask` holding 0 for no sticker, 1 + the pixel's class for a
-/// sticker pixel, [`markers::BLIND`] for one too dark to judge. The
+/// sticker pixel, `markers::BLIND` for one too dark to judge. The
 /// [`ColorRule::Surface`] rule reads `model` (and `lift` for the shading);
 /// without a model it marks nothing.
 pub fn mask(

@@ -30,7 +30,8 @@ mod labels;
 mod mask;
 
 use blobs::class_blobs;
-pub use labels::{Run, label_runs};
+pub use labels::Run;
+pub(crate) use labels::label_runs;
 pub use mask::{is_sticker, mask};
 
 /// The condition for sticker pixels.
@@ -138,7 +139,7 @@ impl Blob {
     }
 
     /// Whether the blob's centre can be trusted in a fit.
-    pub fn usable(&self) -> bool {
+    pub(crate) fn usable(&self) -> bool {
         !self.at_limb && !self.merged
     }
 }
