@@ -65,6 +65,7 @@
 pub mod frame;
 pub mod geom;
 pub mod input;
+pub mod layout_file;
 pub mod measure;
 pub mod overlay;
 pub mod render;

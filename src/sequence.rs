@@ -7,6 +7,7 @@
 //! flushed as soon as the frame is saved, so an interrupted run keeps every
 //! finished frame with its truth.
 
+use crate::layout_file::LayoutMarker;
 use std::fmt;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -42,17 +43,14 @@ impl fmt::Display for WriteError {
 
 impl std::error::Error for WriteError {}
 
-/// A ball's stickers as a marker layout (body-frame directions, angular
-/// diameters, colours as `R,G,B` 0-255).
-///
-/// # Errors
-/// A message for a ball with fewer than 3 stickers.
-pub fn layout_of(sphere: &crate::scene::Sphere) -> Result<crate::measure::layout::Layout, String> {
-    let markers = sphere
+/// A ball's stickers as the rows of its marker layout file (body-frame
+/// directions, angular diameters, colours as `R,G,B` 0-255).
+pub fn markers_of(sphere: &crate::scene::Sphere) -> Vec<LayoutMarker> {
+    sphere
         .stickers
         .iter()
         .enumerate()
-        .map(|(i, k)| crate::measure::layout::LayoutMarker {
+        .map(|(i, k)| LayoutMarker {
             marker: i,
             x: k.direction.x,
             y: k.direction.y,
@@ -65,8 +63,7 @@ pub fn layout_of(sphere: &crate::scene::Sphere) -> Result<crate::measure::layout
                 255.0 * k.color.z
             )),
         })
-        .collect();
-    crate::measure::layout::Layout::new(markers)
+        .collect()
 }
 
 /// File name of frame `index`: `frame_00000.png`.
@@ -104,9 +101,10 @@ pub fn write_sequence(
     // Each ball's marker layout, for `measure --layout`.
     // (A ball with fewer than 3 stickers has no layout to match.)
     for (i, sphere) in scene.spheres.iter().enumerate() {
-        if let Ok(layout) = layout_of(sphere) {
+        let markers = markers_of(sphere);
+        if markers.len() >= 3 {
             let p = dir.join(format!("layout_{i}.csv"));
-            std::fs::write(&p, layout.to_csv()).map_err(io(&p))?;
+            std::fs::write(&p, crate::layout_file::to_csv(&markers)).map_err(io(&p))?;
         }
     }
     let renderer = Renderer::new(scene);

@@ -12,3 +12,4 @@ mod render_roundtrip;
 mod report;
 mod scenes;
 mod sweep;
+mod walls;

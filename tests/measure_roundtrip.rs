@@ -380,7 +380,7 @@ fn memory_does_not_grow_with_the_sequence() {
 #[test]
 fn known_layout_measures_fast_spin_and_orientation() {
     use spinbench::measure::layout::Layout;
-    use spinbench::sequence::layout_of;
+    use spinbench::sweep::run::layout_of;
     let mut speed_err = Vec::new();
     let mut axis_err = Vec::new();
     let mut orient_err = Vec::new();
@@ -474,7 +474,7 @@ proptest::proptest! {
         margin in 1.05f64..1.5,
         seed in 0u64..10_000,
     ) {
-        use spinbench::sequence::layout_of;
+        use spinbench::sweep::run::layout_of;
         let s = scene(&format!(
             "seed = {seed}\n{}[light]\nambient = 0.3\n[[light.directional]]\ndirection = [0.3, 0.2, 1]\nintensity = 0.7\n\
              [background]\ncolor = 0.08\n[[spheres]]\ndiameter_mm = 44\norientation = {{ random = true }}\n\
@@ -544,7 +544,7 @@ fn seen_as_one(
 #[test]
 fn layout_learned_from_slow_frames_measures_the_fast_ones() {
     use spinbench::measure::layout::{learn, orient};
-    use spinbench::sequence::layout_of;
+    use spinbench::sweep::run::layout_of;
     let mut speed_err = Vec::new();
     let mut axis_err = Vec::new();
     let mut windows = 0;
@@ -644,7 +644,7 @@ fn layout_learned_from_slow_frames_measures_the_fast_ones() {
 /// so no window mixes branches into a wrong speed.
 #[test]
 fn symmetric_layout_keeps_one_branch_per_window() {
-    use spinbench::sequence::layout_of;
+    use spinbench::sweep::run::layout_of;
     let mut errs = Vec::new();
     let mut windows = 0;
     let mut with_rivals = 0;

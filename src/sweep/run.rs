@@ -296,7 +296,7 @@ fn measure_trial(
         .contains(&Mode::Method(Method::Layout))
         .then(|| t.scene.spheres.first())
         .flatten()
-        .and_then(|s| crate::sequence::layout_of(s).ok())
+        .and_then(|s| layout_of(s).ok())
         .map(with)
         .unwrap_or_default();
     let learned = modes
@@ -362,6 +362,15 @@ fn bead_outline(t: &Trial) -> Option<(glam::DVec2, f64)> {
     first
         .first()
         .and_then(|b| Some((b.projected_center_px?, b.radius_px()?)))
+}
+
+/// A ball's known marker layout, as the renderer writes it
+/// ([`crate::sequence::markers_of`]).
+///
+/// # Errors
+/// A message for a ball with fewer than 3 stickers.
+pub fn layout_of(sphere: &crate::scene::Sphere) -> Result<crate::measure::layout::Layout, String> {
+    crate::measure::layout::Layout::new(crate::sequence::markers_of(sphere))
 }
 
 /// The layout learned from the trial ball's slow take ([`slow_take`]),

@@ -18,7 +18,6 @@ pub mod symmetry;
 use std::sync::Arc;
 
 use glam::DVec3;
-use serde::{Deserialize, Serialize};
 
 pub use orient::{Orientation, orient, orient_among};
 pub use spin::{SpinError, spin};
@@ -38,24 +37,7 @@ pub struct Sighting {
     pub markers: Vec<(usize, DVec3)>,
 }
 
-/// One row of a layout file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LayoutMarker {
-    /// Marker number.
-    pub marker: usize,
-    /// Body-frame direction of its centre (normalised on reading).
-    pub x: f64,
-    /// ″
-    pub y: f64,
-    /// ″
-    pub z: f64,
-    /// Angular diameter seen from the ball's centre, degrees (optional).
-    #[serde(default)]
-    pub diameter_deg: Option<f64>,
-    /// Its colour, as a marker word (optional).
-    #[serde(default)]
-    pub color: Option<String>,
-}
+pub use crate::layout_file::LayoutMarker;
 
 /// A ball's marker layout with its pair angles, ready for matching.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,23 +113,12 @@ impl Layout {
     /// # Errors
     /// A message naming the line that does not parse, or see [`Layout::new`].
     pub fn from_csv(text: &str) -> Result<Layout, String> {
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut rows = Vec::new();
-        for (i, row) in r.deserialize::<LayoutMarker>().enumerate() {
-            rows.push(row.map_err(|e| format!("layout line {}: {e}", i + 2))?);
-        }
-        Layout::new(rows)
+        Layout::new(crate::layout_file::from_csv(text)?)
     }
 
     /// The layout as CSV text.
     pub fn to_csv(&self) -> String {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        for m in &self.markers {
-            let _ = w.serialize(m);
-        }
-        String::from_utf8_lossy(&w.into_inner().unwrap_or_default()).into_owned()
+        crate::layout_file::to_csv(&self.markers)
     }
 
     /// The smallest angle between two markers, rad.
