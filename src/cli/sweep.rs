@@ -111,16 +111,14 @@ fn said(
     )
 }
 
-#[allow(clippy::too_many_arguments)]
 pub fn advise(args: &super::AdviseCommand) -> ExitCode {
     use spinbench::sweep::advise::{Rig, advise, check};
-    let max_rpm = args.max_rpm;
     let look = &args.look;
     let rig = Rig {
         diameter_mm: args.sphere_diameter_mm,
         px_per_mm: args.px_per_mm,
         fps: args.fps,
-        max_rpm,
+        max_rpm: args.max_rpm,
         noise_dn: args.noise,
         polar_deg: args.axis,
         trials: args.trials.max(1),
@@ -134,6 +132,7 @@ pub fn advise(args: &super::AdviseCommand) -> ExitCode {
         diameter_mm,
         px_per_mm,
         fps,
+        max_rpm,
         noise_dn,
         polar_deg,
         ..

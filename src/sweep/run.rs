@@ -278,7 +278,16 @@ fn measure_trial(
         _ => c.truth_sphere.is_none_or(|s| s == 0),
     };
     let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
-    let compared = mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default());
+    // (Only when some mode tracks: a layout-only config measures nothing
+    // else.)
+    let tracks = modes
+        .iter()
+        .any(|m| !matches!(m, Mode::Method(Method::Layout) | Mode::Learned));
+    let compared = if tracks {
+        mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default())
+    } else {
+        Vec::new()
+    };
     // The layout modes: with the ball's layout as the renderer wrote it, or
     // as learned from a slow take; a top speed stated as
     // `layout_top_speed` x the truth.
