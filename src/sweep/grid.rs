@@ -171,10 +171,11 @@ pub struct SweepConfig {
     /// must lie above it: 1.25 bounds θ <= 160° unambiguously.)
     #[serde(default = "default_top_speed")]
     pub layout_top_speed: f64,
-    /// Where the trials' stickers are glued: `random` (independent, may
-    /// touch; default) or `spread` (random but never closer than 0.6 × the
-    /// even spacing: what a layout needs, see `spinbench layout --design`)
-    /// or `fibonacci`.
+    /// Where the trials' stickers are glued: `spread` (default: random but
+    /// never closer than 0.6 × the even spacing, as stickers glued with
+    /// care are and a layout needs, see `spinbench layout --design`),
+    /// `random` (independent: free to touch and overlap, as painted or
+    /// sprayed dots may) or `fibonacci`.
     #[serde(default = "default_placement")]
     pub sticker_layout: String,
     /// What trials look like (domain randomisation; default: drawn over
@@ -225,7 +226,7 @@ impl PartialEq<Method> for Mode {
 }
 
 fn default_placement() -> String {
-    "random".into()
+    "spread".into()
 }
 
 /// 30 frames at 10°/frame: a slow take that turns the ball 290° (what
