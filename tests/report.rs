@@ -64,8 +64,34 @@ fn correct_in_trials(
 #[test]
 fn summary_numbers_are_the_sweeps_own() {
     let (dir, cfg) = sweep(RIG_SWEEP);
+    summary_matches_its_trials(dir.path(), &cfg);
+}
+
+/// The target of the bench: the embedded default sweep (24 000 trials per
+/// method, randomised looks) names a region of the rigs a user can choose
+/// where `auto` is correct (2 % and 2°) in at least 95 % of its trials, and
+/// the region's numbers are its trials' own. (About 50 s of the suite.)
+#[test]
+fn the_default_sweep_names_a_region_where_auto_meets_the_tolerance() {
+    let (dir, cfg) = sweep(spinbench::sweep::grid::DEFAULT_SWEEP);
     let rows =
         table::read(&std::fs::read_to_string(dir.path().join("cells.csv")).unwrap()).unwrap();
+    let sum = summarise(&rows);
+    let region = sum
+        .region
+        .as_ref()
+        .unwrap_or_else(|| panic!("no region: best {:?}", sum.best));
+    assert_eq!(region.method, "auto");
+    assert!(
+        region.pool.rate(region.pool.correct) >= TARGET,
+        "{region:?}"
+    );
+    summary_matches_its_trials(dir.path(), &cfg);
+}
+
+/// The summary of the sweep in `dir` against cells.csv and trials.csv.
+fn summary_matches_its_trials(dir: &Path, cfg: &SweepConfig) {
+    let rows = table::read(&std::fs::read_to_string(dir.join("cells.csv")).unwrap()).unwrap();
     let sum = summarise(&rows);
     // Totals: every method's pool is the sum of its rows.
     for (m, p) in &sum.totals {
@@ -88,7 +114,7 @@ fn summary_numbers_are_the_sweeps_own() {
         row[h.iter().position(|x| x == n).unwrap()].parse().unwrap()
     };
     let (c, n) = correct_in_trials(
-        dir.path(),
+        dir,
         &stated.method,
         |h, row| {
             let within = |x: f64, (lo, hi): (f64, f64)| x >= lo && x <= hi;
@@ -137,7 +163,7 @@ fn summary_numbers_are_the_sweeps_own() {
         }
     }
     // The page says the same numbers.
-    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains(&format!("of {} trials", stated.pool.trials)));
     assert!(html.contains(&stated.pool.show(stated.pool.correct)));
 }

@@ -127,11 +127,17 @@ pub(super) fn limb_pass<L: Luma>(
     } else {
         thr
     };
+    // The terminator trim (below) takes the background for a plain level:
+    // not on a textured wall, whose grain (the lag-3 variation beyond 1.5 x
+    // the pixel noise's) makes a real limb look faint.
+    let plain = precise && leave <= 1.5 * thr;
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
     let mut pts = Vec::with_capacity(rays);
     let mut contrast = Vec::with_capacity(rays);
+    // Which points may be a terminator (see `terminator_trim`).
+    let mut faint = Vec::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     // Ray directions by repeated rotation (no trigonometry per ray).
     let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
@@ -157,13 +163,95 @@ pub(super) fn limb_pass<L: Luma>(
         let rho = radius - band + at * step;
         pts.push(center + dir * rho);
         contrast.push(d);
+        faint.push(plain && may_be_terminator(&prof, i, leave));
     }
     let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
     if pts.len() < min_pts {
         return None;
     }
     let sigma = thr / 4.0;
-    fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, pass)
+    let fit = fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, pass)?;
+    // (Circles only: an ellipse's own shape, a sphere off the axis of a
+    // wide-angle lens, puts true limb points inside its mean circle.)
+    if !faint.contains(&true) || fit.0.elongation > 0.0 {
+        return Some(fit);
+    }
+    let outline = |pts: &[DVec2], contrast: &[f32]| {
+        fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
+    };
+    Some(terminator_trim(
+        fit,
+        (pts, contrast, faint),
+        min_pts,
+        outline,
+    ))
+}
+
+/// Whether a precise ray's step may be a terminator rather than the limb:
+/// either the level 0.5-1.5 px inside it is within the background's own
+/// variation (`leave`: no step at the limb, what the ray found is a later
+/// rise), or it is soft: that level is less than 0.8 of the level 2.25-3.25
+/// px in (a blurred step gives 1, a terminator's linear onset about 0.4).
+/// Where the shaded side of a bead meets the background's level before its
+/// limb (ambient × albedo as bright as the floor), the limb there is
+/// invisible and such rays read the terminator, up to a few pixels inside.
+fn may_be_terminator(prof: &[f32], i: usize, leave: f32) -> bool {
+    let n = prof.len();
+    if i < 13 || n < 6 {
+        return false;
+    }
+    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+    let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0 - bg;
+    let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0 - bg;
+    near.abs() <= leave || (far.abs() > leave && near.abs() < 0.8 * far.abs())
+}
+
+/// How far inside the outline a faint or soft point must lie to be taken
+/// for a terminator, at least, px. Terminators read 1-3 px inside the limb;
+/// a floor of 0.3 px also trimmed noise-level points of a soft limb (a grey
+/// ball's shaded edge on a dark floor, from another renderer), whose axis
+/// then moved 0.3° from frame-to-frame jitter of the outline; at 0.75 px
+/// it moved 0.1°, and the sweep's rescues stayed.
+const MIN_TERMINATOR_PX: f64 = 0.75;
+
+/// Drops the points that may be a terminator (`faint`) and lie inside the
+/// outline by more than three times its noise-predicted scatter (at least
+/// [`MIN_TERMINATOR_PX`]), refitting with `outline`, up to 4 rounds (each
+/// pass of a refinement repeats it). One-sided, and for those rays only: a
+/// firm step inside the limb is a sticker, which the outline's symmetric
+/// trim handles.
+fn terminator_trim(
+    mut fit: (Circle, Vec<DVec2>),
+    (mut pts, mut contrast, mut faint): (Vec<DVec2>, Vec<f32>, Vec<bool>),
+    min_pts: usize,
+    outline: impl Fn(&[DVec2], &[f32]) -> Option<(Circle, Vec<DVec2>)>,
+) -> (Circle, Vec<DVec2>) {
+    for _ in 0..4 {
+        let c = fit.0;
+        let cut = (3.0 * c.edge_sigma).max(MIN_TERMINATOR_PX);
+        let n = pts.len();
+        let mut next = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for ((p, d), f) in pts.iter().zip(&contrast).zip(&faint) {
+            if !*f || (*p - c.center).length() - c.radius >= -cut {
+                next.0.push(*p);
+                next.1.push(*d);
+                next.2.push(*f);
+            }
+        }
+        if next.0.len() == n || next.0.len() < min_pts {
+            break;
+        }
+        (pts, contrast, faint) = next;
+        match outline(&pts, &contrast) {
+            Some(f) => fit = f,
+            None => break,
+        }
+    }
+    fit
 }
 
 /// Steepness of a ray's profile across 1 px (4 quarter-pixel samples) at
