@@ -200,9 +200,9 @@ fn may_be_terminator(prof: &[f32], i: usize, leave: f32) -> bool {
     if i < 13 || n < 6 {
         return false;
     }
-    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
-    let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0 - bg;
-    let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0 - bg;
+    let bg = outer_level(prof);
+    let near = mean4(prof, i - 6) - bg;
+    let far = mean4(prof, i - 13) - bg;
     near.abs() <= leave || (far.abs() > leave && near.abs() < 0.8 * far.abs())
 }
 
@@ -254,6 +254,17 @@ fn terminator_trim(
     fit
 }
 
+/// The background's level on a ray's profile: the mean of its outer 1.5 px
+/// (6 quarter-pixel samples).
+fn outer_level(prof: &[f32]) -> f32 {
+    prof[prof.len() - 6..].iter().sum::<f32>() / 6.0
+}
+
+/// The mean of the 4 samples (1 px) from sample `j` outward.
+fn mean4(prof: &[f32], j: usize) -> f32 {
+    (prof[j] + prof[j + 1] + prof[j + 2] + prof[j + 3]) / 4.0
+}
+
 /// Steepness of a ray's profile across 1 px (4 quarter-pixel samples) at
 /// sample `i`.
 fn steepness(prof: &[f32], i: usize) -> f32 {
@@ -265,7 +276,7 @@ fn steepness(prof: &[f32], i: usize) -> f32 {
 fn step_index(prof: &[f32], pass: Pass, leave: f32) -> Option<usize> {
     let n = prof.len();
     let step_at = |i: usize| steepness(prof, i);
-    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+    let bg = outer_level(prof);
     if pass != Pass::Wide {
         // The limb is the outermost place where the profile leaves the
         // background level: shading (a terminator, a highlight) can make
@@ -313,7 +324,7 @@ fn step_index(prof: &[f32], pass: Pass, leave: f32) -> Option<usize> {
 fn crossing(prof: &[f32], i: usize, precise: bool) -> Option<f64> {
     let n = prof.len();
     let d = steepness(prof, i);
-    let bg = prof[n - 6..].iter().sum::<f32>() / 6.0;
+    let bg = outer_level(prof);
     if !precise {
         let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
         let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
@@ -328,7 +339,7 @@ fn crossing(prof: &[f32], i: usize, precise: bool) -> Option<f64> {
     if i < 6 {
         return None;
     }
-    let near = (prof[i - 6] + prof[i - 5] + prof[i - 4] + prof[i - 3]) / 4.0;
+    let near = mean4(prof, i - 6);
     // The surface's level at the step itself: shading falls
     // steeply toward the limb (Lambert's cos on the side away from
     // the light), so the level 1.1 px in overstates it and the
@@ -341,8 +352,8 @@ fn crossing(prof: &[f32], i: usize, precise: bool) -> Option<f64> {
     // was 0.3-0.5 px small, its centre 0.5 px toward the lit side
     // (a lit, grainy close-up's axis moved from 0.19° to 0.35°).
     let inside = if i >= 13 {
-        let nq = (prof[i - 9] + prof[i - 8] + prof[i - 7] + prof[i - 6]) / 4.0;
-        let far = (prof[i - 13] + prof[i - 12] + prof[i - 11] + prof[i - 10]) / 4.0;
+        let nq = mean4(prof, i - 9);
+        let far = mean4(prof, i - 13);
         let e = nq + (nq - far) * 1.875;
         let kept = (e - bg) * (near - bg) > 0.0 && (e - bg).abs() > 0.25 * (near - bg).abs();
         if kept { e } else { near }
