@@ -113,20 +113,7 @@ pub(super) fn limb_pass<L: Luma>(
     let max_rays = if precise { 1440 } else { 160 };
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
     let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
-    let ring = radius + 0.8 * band;
-    let thr = opts
-        .min_contrast
-        .max(4.0 * noise_sigma(&patch, center, ring, 1));
-    // What "leaving the background" means: beyond 4 σ of the background's
-    // own variation, which on a textured wall (grain of a few pixels) is
-    // its texture, seen in differences 3 px apart, not the pixel noise.
-    // (Full-resolution passes only: a pyramid level has averaged the
-    // texture away.)
-    let leave = if pass != Pass::Coarse {
-        thr.max(4.0 * noise_sigma(&patch, center, ring, 3))
-    } else {
-        thr
-    };
+    let (thr, leave) = thresholds(&patch, center, radius + 0.8 * band, pass, opts);
     // The terminator trim (below) takes the background for a plain level:
     // not on a textured wall, whose grain (the lag-3 variation beyond 1.5 x
     // the pixel noise's) makes a real limb look faint.
@@ -170,21 +157,45 @@ pub(super) fn limb_pass<L: Luma>(
         return None;
     }
     let sigma = thr / 4.0;
-    let fit = fit_outline(&pts, &contrast, sigma, rays, min_pts, opts, pass)?;
+    let outline = |pts: &[DVec2], contrast: &[f32]| {
+        fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
+    };
+    let fit = outline(&pts, &contrast)?;
     // (Circles only: an ellipse's own shape, a sphere off the axis of a
     // wide-angle lens, puts true limb points inside its mean circle.)
     if !faint.contains(&true) || fit.0.elongation > 0.0 {
         return Some(fit);
     }
-    let outline = |pts: &[DVec2], contrast: &[f32]| {
-        fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
-    };
     Some(terminator_trim(
         fit,
         (pts, contrast, faint),
         min_pts,
         outline,
     ))
+}
+
+/// A pass's step threshold (4 σ of the pixel noise on a ring of radius
+/// `ring` outside the limb, at least `min_contrast`) and what "leaving the
+/// background" means: beyond 4 σ of the background's own variation, which
+/// on a textured wall (grain of a few pixels) is its texture, seen in
+/// differences 3 px apart, not the pixel noise. (Full-resolution passes
+/// only: a pyramid level has averaged the texture away.)
+fn thresholds(
+    patch: &RingPatch,
+    center: DVec2,
+    ring: f64,
+    pass: Pass,
+    opts: &SphereOptions,
+) -> (f32, f32) {
+    let thr = opts
+        .min_contrast
+        .max(4.0 * noise_sigma(patch, center, ring, 1));
+    let leave = if pass != Pass::Coarse {
+        thr.max(4.0 * noise_sigma(patch, center, ring, 3))
+    } else {
+        thr
+    };
+    (thr, leave)
 }
 
 /// Whether a precise ray's step may be a terminator rather than the limb:
