@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use spinbench::report::summary::{MAX_WRONG, Pool, TARGET, summarise};
+use spinbench::report::summary::{MAX_WRONG, Pool, Summary, TARGET, summarise};
 use spinbench::sweep::grid::SweepConfig;
 use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep, table};
 
@@ -74,9 +74,7 @@ fn summary_numbers_are_the_sweeps_own() {
 #[test]
 fn the_default_sweep_names_a_region_where_auto_meets_the_tolerance() {
     let (dir, cfg) = sweep(spinbench::sweep::grid::DEFAULT_SWEEP);
-    let rows =
-        table::read(&std::fs::read_to_string(dir.path().join("cells.csv")).unwrap()).unwrap();
-    let sum = summarise(&rows);
+    let sum = summary_matches_its_trials(dir.path(), &cfg);
     let region = sum
         .region
         .as_ref()
@@ -86,11 +84,11 @@ fn the_default_sweep_names_a_region_where_auto_meets_the_tolerance() {
         region.pool.rate(region.pool.correct) >= TARGET,
         "{region:?}"
     );
-    summary_matches_its_trials(dir.path(), &cfg);
 }
 
-/// The summary of the sweep in `dir` against cells.csv and trials.csv.
-fn summary_matches_its_trials(dir: &Path, cfg: &SweepConfig) {
+/// The summary of the sweep in `dir`, checked against cells.csv and
+/// trials.csv.
+fn summary_matches_its_trials(dir: &Path, cfg: &SweepConfig) -> Summary {
     let rows = table::read(&std::fs::read_to_string(dir.join("cells.csv")).unwrap()).unwrap();
     let sum = summarise(&rows);
     // Totals: every method's pool is the sum of its rows.
@@ -166,6 +164,7 @@ fn summary_matches_its_trials(dir: &Path, cfg: &SweepConfig) {
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains(&format!("of {} trials", stated.pool.trials)));
     assert!(html.contains(&stated.pool.show(stated.pool.correct)));
+    sum
 }
 
 fn chromium() -> Option<PathBuf> {
