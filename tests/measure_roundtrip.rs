@@ -256,11 +256,10 @@ fn pinhole_lift_from_the_limb_cone_holds_off_axis() {
     let (cx, cy) = spinbench::geom::principal_point(s.camera.width, s.camera.height);
     let mut o = MeasureOptions::new(s.camera.fps);
     o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
-    o.lifter = Lifter::Pinhole {
-        focal_px: 800.0,
-        cx,
-        cy,
-    };
+    o.lifter = Lifter::Pinhole(spinbench::geom::Pinhole::from_focal_px(
+        800.0,
+        glam::DVec2::new(cx, cy),
+    ));
     let c = verify(&s, o, |_, _| {}).unwrap();
     let (speed, axis, ok) = medians(&c);
     assert!(ok >= 6, "{ok} windows ok");

@@ -59,7 +59,7 @@ fn perspective_outline_matches_analytic_ellipse() {
     assert!(((4.0 * l1).sqrt() / o.semi_major - 1.0).abs() < 0.005);
     assert!(((4.0 * l2).sqrt() / o.semi_minor - 1.0).abs() < 0.005);
     // The major axis points away from the principal point (radial elongation).
-    let radial = (o.center.y - r.camera.cy).atan2(o.center.x - r.camera.cx);
+    let radial = (o.center.y - r.camera.principal().y).atan2(o.center.x - r.camera.principal().x);
     let d = (o.angle - radial).rem_euclid(std::f64::consts::PI);
     assert!(
         d.min(std::f64::consts::PI - d) < 1e-6,

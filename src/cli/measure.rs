@@ -12,6 +12,7 @@ use std::process::ExitCode;
 
 use glam::DVec2;
 use spinbench::frame::{Frame, FrameError};
+use spinbench::geom::Pinhole;
 use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, WindowResult};
@@ -230,7 +231,8 @@ fn measure_all(
                 // known now).
                 if let Some(focal_px) = focal_px {
                     let (cx, cy) = spinbench::geom::principal_point(frame.width, frame.height);
-                    opts.lifter = Lifter::Pinhole { focal_px, cx, cy };
+                    let principal = DVec2::new(cx, cy);
+                    opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(focal_px, principal));
                 }
                 let m = Measurer::new(opts.clone()).map_err(|e| stop(fail(exit::USAGE, e)))?;
                 measurer.insert(m)

@@ -20,6 +20,7 @@
 use glam::{DVec2, DVec3};
 
 use super::sphere::Circle;
+use crate::geom::Pinhole;
 
 /// How pixels are lifted onto the sphere.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,14 +28,7 @@ pub enum Lifter {
     /// The paper's orthographic lift (exact for a telecentric lens).
     Orthographic,
     /// Exact back-projection through a pinhole camera.
-    Pinhole {
-        /// Focal length in pixels (focal length / pixel pitch).
-        focal_px: f64,
-        /// Principal point u, pixels.
-        cx: f64,
-        /// Principal point v, pixels.
-        cy: f64,
-    },
+    Pinhole(Pinhole),
 }
 
 /// A sphere's tangent cone seen from a pinhole camera's centre.
@@ -60,34 +54,27 @@ pub enum SphereLift {
     /// Back-projection onto the unit sphere centred at `center` (the
     /// cone's axis over the sine of its half-angle, in sphere radii).
     Pinhole {
-        /// Focal length, pixels.
-        focal_px: f64,
-        /// Principal point, pixels.
-        principal: DVec2,
+        /// The camera.
+        camera: Pinhole,
         /// Sphere centre from the camera centre, sphere radii.
         center: DVec3,
     },
 }
 
 impl Lifter {
-    /// The unit ray through pixel `p` (pinhole only).
-    fn ray(focal_px: f64, cx: f64, cy: f64, p: DVec2) -> DVec3 {
-        DVec3::new(p.x - cx, -(p.y - cy), -focal_px).normalize()
-    }
-
     /// The tangent cone implied by a fitted circle (pinhole only): the
     /// outline's radial extremes are symmetric about the cone's axis, so
     /// their rays give its direction and half-angle (the outline centre
     /// itself is not the centre's projection under perspective).
     pub(crate) fn cone_of_circle(&self, circle: &Circle) -> Option<Cone> {
-        let Lifter::Pinhole { focal_px, cx, cy } = *self else {
+        let Lifter::Pinhole(camera) = *self else {
             return None;
         };
-        let radial = (circle.center - DVec2::new(cx, cy))
+        let radial = (circle.center - camera.principal)
             .try_normalize()
             .unwrap_or(DVec2::X);
-        let near = Self::ray(focal_px, cx, cy, circle.center - radial * circle.radius);
-        let far = Self::ray(focal_px, cx, cy, circle.center + radial * circle.radius);
+        let near = camera.ray(circle.center - radial * circle.radius);
+        let far = camera.ray(circle.center + radial * circle.radius);
         Some(Cone {
             axis: (near + far).normalize(),
             half_angle: 0.5 * crate::geom::angle_between(near, far),
@@ -110,13 +97,12 @@ impl Lifter {
 
     /// The lift for a sphere whose tangent cone is known (pinhole only).
     pub(crate) fn for_cone(&self, cone: &Cone) -> Option<SphereLift> {
-        let Lifter::Pinhole { focal_px, cx, cy } = *self else {
+        let Lifter::Pinhole(camera) = *self else {
             return None;
         };
         let s = cone.half_angle.sin();
         (s > 1e-9 && cone.axis.is_finite()).then(|| SphereLift::Pinhole {
-            focal_px,
-            principal: DVec2::new(cx, cy),
+            camera,
             center: cone.axis / s,
         })
     }
@@ -139,12 +125,8 @@ impl SphereLift {
                 let z = (radius * radius - x * x - y * y).max(0.0).sqrt();
                 DVec3::new(x, y, z).normalize_or_zero()
             }
-            SphereLift::Pinhole {
-                focal_px,
-                principal,
-                center,
-            } => {
-                let d = Lifter::ray(focal_px, principal.x, principal.y, uv);
+            SphereLift::Pinhole { camera, center } => {
+                let d = camera.ray(uv);
                 let b = d.dot(center);
                 let disc = b * b - (center.length_squared() - 1.0);
                 // Beyond the limb (fit error), take the tangent point.
@@ -199,14 +181,11 @@ pub fn fit_cone(rays: &[DVec3], start: &Cone) -> Option<Cone> {
 /// [`fit_cone`] on limb points in pixels, through the pinhole `lifter`,
 /// starting from the cone of `circle`.
 pub(crate) fn fit_cone_to_limb(lifter: &Lifter, circle: &Circle, limb: &[DVec2]) -> Option<Cone> {
-    let Lifter::Pinhole { focal_px, cx, cy } = *lifter else {
+    let Lifter::Pinhole(camera) = *lifter else {
         return None;
     };
     let start = lifter.cone_of_circle(circle)?;
-    let rays: Vec<DVec3> = limb
-        .iter()
-        .map(|p| Lifter::ray(focal_px, cx, cy, *p))
-        .collect();
+    let rays: Vec<DVec3> = limb.iter().map(|p| camera.ray(*p)).collect();
     fit_cone(&rays, &start)
 }
 
@@ -251,11 +230,7 @@ mod tests {
                 DVec2::new(cx + f * r.x / -r.z, cy - f * r.y / -r.z)
             })
             .collect();
-        let l = Lifter::Pinhole {
-            focal_px: f,
-            cx,
-            cy,
-        };
+        let l = Lifter::Pinhole(Pinhole::from_focal_px(f, DVec2::new(cx, cy)));
         // Start from a poor circle: 3 px off and 150 px for 160.
         let guess = Circle {
             center: DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
@@ -281,11 +256,7 @@ mod tests {
 
     #[test]
     fn pinhole_lift_of_the_centre_faces_the_camera() {
-        let l = Lifter::Pinhole {
-            focal_px: 1000.0,
-            cx: 100.0,
-            cy: 80.0,
-        };
+        let l = Lifter::Pinhole(Pinhole::from_focal_px(1000.0, DVec2::new(100.0, 80.0)));
         let d = l.direction(&circle(), DVec2::new(100.0, 80.0));
         assert!((d - DVec3::Z).length() < 1e-9, "{d:?}");
     }

@@ -15,18 +15,18 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::geom::principal_point;
-use crate::scene::{CameraSpec, Projection};
+use crate::geom::{Intrinsics, Pinhole};
+use crate::scene::CameraSpec;
 
-/// A camera ready to project; built from a [`CameraSpec`].
+/// A camera ready to project; built from a [`CameraSpec`]. Its projection
+/// is the spec's [`Intrinsics`] (shared with the measurement's lift); this
+/// type adds the pose and the exact outline of a sphere.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
     /// The specification.
     pub spec: CameraSpec,
-    /// Principal point u, pixels.
-    pub cx: f64,
-    /// Principal point v, pixels.
-    pub cy: f64,
+    /// The intrinsics, from the spec.
+    pub intrinsics: Intrinsics,
 }
 
 /// A sphere's outline in the image: an ellipse (a circle for orthographic).
@@ -61,12 +61,15 @@ impl Outline {
 impl Camera {
     /// Builds a camera from its specification.
     pub fn new(spec: &CameraSpec) -> Camera {
-        let (cx, cy) = principal_point(spec.width, spec.height);
         Camera {
             spec: spec.clone(),
-            cx,
-            cy,
+            intrinsics: spec.intrinsics(),
         }
+    }
+
+    /// Principal point, pixels.
+    pub fn principal(&self) -> DVec2 {
+        self.intrinsics.principal()
     }
 
     /// World point (mm) → camera frame (mm).
@@ -77,61 +80,26 @@ impl Camera {
     /// Camera-frame point (mm) → pixel coordinates; `None` if it is not in
     /// front of a perspective camera.
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
-        match self.spec.projection {
-            Projection::Orthographic { mm_per_px } => Some(DVec2::new(
-                self.cx + p.x / mm_per_px,
-                self.cy - p.y / mm_per_px,
-            )),
-            Projection::Perspective {
-                focal_length_mm,
-                pixel_pitch_mm,
-            } => {
-                if p.z >= -1e-9 {
-                    return None;
-                }
-                let k = focal_length_mm / (-p.z * pixel_pitch_mm);
-                Some(DVec2::new(self.cx + p.x * k, self.cy - p.y * k))
-            }
-        }
+        self.intrinsics.project(p)
     }
 
     /// Ray through pixel position `(u, v)`: origin (mm) and unit direction,
     /// camera frame. Orthographic rays start on the plane z = 0.
     pub fn ray(&self, u: f64, v: f64) -> (DVec3, DVec3) {
-        match self.spec.projection {
-            Projection::Orthographic { mm_per_px } => (
-                DVec3::new((u - self.cx) * mm_per_px, (self.cy - v) * mm_per_px, 0.0),
-                DVec3::NEG_Z,
-            ),
-            Projection::Perspective {
-                focal_length_mm,
-                pixel_pitch_mm,
-            } => (
-                DVec3::ZERO,
-                DVec3::new(
-                    (u - self.cx) * pixel_pitch_mm,
-                    (self.cy - v) * pixel_pitch_mm,
-                    -focal_length_mm,
-                )
-                .normalize(),
-            ),
-        }
+        self.intrinsics.ray(DVec2::new(u, v))
     }
 
     /// Unit vector from camera-frame point `p` toward the camera.
     pub(crate) fn toward_camera(&self, p: DVec3) -> DVec3 {
-        match self.spec.projection {
-            Projection::Orthographic { .. } => DVec3::Z,
-            Projection::Perspective { .. } => (-p).normalize_or_zero(),
-        }
+        self.intrinsics.toward_camera(p)
     }
 
     /// Exact image outline of a sphere of `radius_mm` centred at camera-frame
     /// point `center`; `None` if the sphere is not wholly in front of a
     /// perspective camera.
     pub fn outline(&self, center: DVec3, radius_mm: f64) -> Option<Outline> {
-        match self.spec.projection {
-            Projection::Orthographic { mm_per_px } => {
+        match self.intrinsics {
+            Intrinsics::Orthographic { mm_per_px, .. } => {
                 let r = radius_mm / mm_per_px;
                 Some(Outline {
                     center: self.project(center)?,
@@ -142,10 +110,11 @@ impl Camera {
                     half_height: r,
                 })
             }
-            Projection::Perspective {
-                focal_length_mm: f,
-                pixel_pitch_mm: p,
-            } => {
+            Intrinsics::Pinhole(Pinhole {
+                focal: f,
+                pitch: p,
+                principal,
+            }) => {
                 if -center.z <= radius_mm * (1.0 + 1e-9) {
                     return None;
                 }
@@ -157,7 +126,7 @@ impl Camera {
                 let m = DMat3::from_cols(
                     DVec3::new(p, 0.0, 0.0),
                     DVec3::new(0.0, -p, 0.0),
-                    DVec3::new(-self.cx * p, self.cy * p, -f),
+                    DVec3::new(-principal.x * p, principal.y * p, -f),
                 );
                 let c = m.transpose() * q * m;
                 let (a, b, d) = (c.x_axis.x, c.y_axis.x, c.y_axis.y);
@@ -206,6 +175,7 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::Projection;
     use glam::DQuat;
 
     fn spec(projection: Projection) -> CameraSpec {
@@ -219,23 +189,6 @@ mod tests {
             exposure_s: 0.0,
             frames: 1,
             dropped: Vec::new(),
-        }
-    }
-
-    #[test]
-    fn ray_and_project_are_inverse() {
-        for proj in [
-            Projection::Orthographic { mm_per_px: 0.1 },
-            Projection::Perspective {
-                focal_length_mm: 25.0,
-                pixel_pitch_mm: 0.01,
-            },
-        ] {
-            let cam = Camera::new(&spec(proj));
-            let (o, d) = cam.ray(37.25, 150.5);
-            let p = o + d * 300.0;
-            let uv = cam.project(p).unwrap();
-            assert!((uv - DVec2::new(37.25, 150.5)).length() < 1e-9, "{uv:?}");
         }
     }
 

@@ -25,7 +25,8 @@ use rayon::prelude::*;
 use super::bumps::BumpField;
 use super::camera::Camera;
 use super::shading::{CamLight, Surface, shade, texture_factor};
-use crate::scene::{Projection, Scene, Texture};
+use crate::geom::Intrinsics;
+use crate::scene::{Scene, Texture};
 
 /// One sphere at one time sample, camera frame.
 #[derive(Debug, Clone, Copy)]
@@ -54,11 +55,20 @@ struct SphereKit {
     poses: Vec<Pose>,
 }
 
+/// The camera's [`Intrinsics`] in f32 for the per-pixel loop: the same
+/// formulas as [`Intrinsics::ray`] (kept apart because the tracer works in
+/// f32 and a round trip through f64 per sample would cost time and change
+/// every rendered byte). A test holds the two to 1e-5 of a pixel.
+#[derive(Debug, Clone, Copy)]
+enum Lens {
+    Orthographic { mm_per_px: f32 },
+    Pinhole { focal: f32, pitch: f32 },
+}
+
 /// Everything the per-pixel loop needs for one frame (see [`prepare`]).
 pub struct FrameKit {
     width: u32,
-    ortho: Option<f32>,
-    persp: Option<(f32, f32)>,
+    lens: Lens,
     cx: f32,
     cy: f32,
     spheres: Vec<SphereKit>,
@@ -90,13 +100,16 @@ pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
         .iter()
         .map(|s| sphere_kit(scene, cam, s, index))
         .collect();
-    let (ortho, persp) = match scene.camera.projection {
-        Projection::Orthographic { mm_per_px } => (Some(mm_per_px as f32), None),
-        Projection::Perspective {
-            focal_length_mm,
-            pixel_pitch_mm,
-        } => (None, Some((focal_length_mm as f32, pixel_pitch_mm as f32))),
+    let lens = match cam.intrinsics {
+        Intrinsics::Orthographic { mm_per_px, .. } => Lens::Orthographic {
+            mm_per_px: mm_per_px as f32,
+        },
+        Intrinsics::Pinhole(p) => Lens::Pinhole {
+            focal: p.focal as f32,
+            pitch: p.pitch as f32,
+        },
     };
+    let principal = cam.principal();
     let wall = scene.background.wall.as_ref().map(|wl| {
         (
             Vec3A::from(cam.camera_from_world_point(wl.point_mm).as_vec3()),
@@ -107,10 +120,9 @@ pub fn prepare(scene: &Scene, cam: &Camera, index: u32) -> FrameKit {
     });
     FrameKit {
         width: scene.camera.width,
-        ortho,
-        persp,
-        cx: cam.cx as f32,
-        cy: cam.cy as f32,
+        lens,
+        cx: principal.x as f32,
+        cy: principal.y as f32,
         spheres,
         lights: scene
             .lighting
@@ -218,27 +230,24 @@ fn mix(mut z: u64) -> u64 {
 impl FrameKit {
     #[inline]
     fn ray(&self, u: f32, v: f32) -> (Vec3A, Vec3A) {
-        if let Some(s) = self.ortho {
-            (
+        match self.lens {
+            Lens::Orthographic { mm_per_px: s } => (
                 Vec3A::new((u - self.cx) * s, (self.cy - v) * s, 0.0),
                 Vec3A::NEG_Z,
-            )
-        } else {
-            let (f, p) = self.persp.unwrap_or((1.0, 1.0));
-            (
+            ),
+            Lens::Pinhole { focal, pitch } => (
                 Vec3A::ZERO,
-                Vec3A::new((u - self.cx) * p, (self.cy - v) * p, -f).normalize(),
-            )
+                Vec3A::new((u - self.cx) * pitch, (self.cy - v) * pitch, -focal).normalize(),
+            ),
         }
     }
 
     /// Half-diagonal of a pixel's footprint, mm, at distance `dist` mm.
     #[inline]
     fn footprint(&self, dist: f32) -> f32 {
-        match (self.ortho, self.persp) {
-            (Some(s), _) => 0.7072 * s,
-            (None, Some((f, p))) => 0.7072 * p / f * dist,
-            _ => f32::INFINITY,
+        match self.lens {
+            Lens::Orthographic { mm_per_px } => 0.7072 * mm_per_px,
+            Lens::Pinhole { focal, pitch } => 0.7072 * pitch / focal * dist,
         }
     }
 
@@ -462,4 +471,48 @@ pub fn radiance(scene: &Scene, cam: &Camera, index: u32) -> Vec<[f32; 3]> {
         .enumerate()
         .for_each(|(v, row)| k.row(v as u32, row));
     buf
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn scene(camera: &str) -> Scene {
+        let text = format!(
+            "[camera]\n{camera}\nwidth = 640\nheight = 480\nfps = 100\nframes = 1\n\
+             [[spheres]]\ndiameter_mm = 5\nposition_mm = [0, 0, 0]\n"
+        );
+        Scene::from_toml(&text, None).unwrap()
+    }
+
+    /// The f32 lens casts the rays of the shared f64 intrinsics, to well
+    /// under a pixel (f32 rounding of pixel coordinates near 640 is about
+    /// 3e-5 px, so 1e-4 px is the bound).
+    #[test]
+    fn the_f32_lens_casts_the_rays_of_the_intrinsics() {
+        for camera in [
+            "kind = \"orthographic\"\nmm_per_px = 0.05",
+            "kind = \"perspective\"\nfocal_length_mm = 50\npixel_pitch_mm = 0.02",
+        ] {
+            let s = scene(camera);
+            let cam = Camera::new(&s.camera);
+            let kit = prepare(&s, &cam, 0);
+            for (u, v) in [(0.0, 0.0), (320.25, 100.5), (639.0, 479.0)] {
+                let (o32, d32) = kit.ray(u as f32, v as f32);
+                let (o, d) = cam.ray(u, v);
+                let (o32, d32) = (
+                    DVec3::from(o32.to_array().map(f64::from)),
+                    DVec3::from(d32.to_array().map(f64::from)),
+                );
+                // A point 1000 mm down each ray, back in pixels.
+                let a = cam.project(o32 + d32 * 1000.0).unwrap();
+                let b = cam.project(o + d * 1000.0).unwrap();
+                assert!(
+                    (a - b).length() < 1e-4,
+                    "{camera} at ({u}, {v}): {a} vs {b}"
+                );
+            }
+        }
+    }
 }

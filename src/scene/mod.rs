@@ -15,7 +15,9 @@ pub use validate::sub_seed;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec2, DVec3};
+
+use crate::geom::{Intrinsics, Pinhole, principal_point};
 
 pub use motion::Motion;
 pub use raw::RawScene;
@@ -74,6 +76,27 @@ impl CameraSpec {
     /// The time a frame's ground truth refers to: the middle of its exposure, s.
     pub fn frame_time_s(&self, index: u32) -> f64 {
         self.frame_start_s(index) + 0.5 * self.exposure_s
+    }
+
+    /// The camera's intrinsics (principal point at the image centre, see
+    /// [`crate::geom`]); a perspective camera's in mm.
+    pub fn intrinsics(&self) -> Intrinsics {
+        let (cx, cy) = principal_point(self.width, self.height);
+        let principal = DVec2::new(cx, cy);
+        match self.projection {
+            Projection::Orthographic { mm_per_px } => Intrinsics::Orthographic {
+                mm_per_px,
+                principal,
+            },
+            Projection::Perspective {
+                focal_length_mm,
+                pixel_pitch_mm,
+            } => Intrinsics::Pinhole(Pinhole {
+                focal: focal_length_mm,
+                pitch: pixel_pitch_mm,
+                principal,
+            }),
+        }
     }
 }
 

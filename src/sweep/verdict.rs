@@ -5,7 +5,10 @@
 
 use crate::measure::lift::Lifter;
 use crate::measure::markers::Marker;
-use crate::scene::{Projection, Scene};
+use glam::DVec2;
+
+use crate::geom::{Intrinsics, Pinhole};
+use crate::scene::Scene;
 
 use super::compare::{Compared, failure_counts, median};
 
@@ -44,20 +47,13 @@ pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
 /// intrinsics (the experimentalist knows their rig), else orthographic.
 pub fn scene_lifter(scene: &Scene, focal_px: Option<f64>) -> Lifter {
     let (cx, cy) = crate::geom::principal_point(scene.camera.width, scene.camera.height);
-    match (focal_px, scene.camera.projection) {
-        (Some(focal_px), _) => Lifter::Pinhole { focal_px, cx, cy },
-        (
-            None,
-            Projection::Perspective {
-                focal_length_mm,
-                pixel_pitch_mm,
-            },
-        ) => Lifter::Pinhole {
-            focal_px: focal_length_mm / pixel_pitch_mm,
-            cx,
-            cy,
-        },
-        _ => Lifter::Orthographic,
+    match (focal_px, scene.camera.intrinsics()) {
+        (Some(focal_px), _) => {
+            Lifter::Pinhole(Pinhole::from_focal_px(focal_px, DVec2::new(cx, cy)))
+        }
+        // In pixels, as a calibration states it.
+        (None, Intrinsics::Pinhole(camera)) => Lifter::Pinhole(camera.in_pixels()),
+        (None, Intrinsics::Orthographic { .. }) => Lifter::Orthographic,
     }
 }
 

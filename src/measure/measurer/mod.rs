@@ -215,11 +215,7 @@ impl Measurer {
         }
         self.frames_seen += 1;
         let lifter = match self.opts.lifter {
-            Lifter::Pinhole { focal_px, cx, cy } => Lifter::Pinhole {
-                focal_px,
-                cx: cx - origin.x,
-                cy: cy - origin.y,
-            },
+            Lifter::Pinhole(camera) => Lifter::Pinhole(camera.cropped(origin)),
             other => other,
         };
         for s in 0..self.spheres.len() {

@@ -79,7 +79,7 @@ impl Measurer {
 /// the limb rays (a circle is not a perspective outline, least of all part
 /// of one cut by the frame edge); else from the circle.
 fn lift_for(planes: &Image, circle: &Circle, lifter: &Lifter, opts: &MeasureOptions) -> SphereLift {
-    let pinhole = matches!(lifter, Lifter::Pinhole { .. });
+    let pinhole = matches!(lifter, Lifter::Pinhole(_));
     pinhole
         .then(|| sphere::limb_points(planes, circle, &opts.sphere))
         .flatten()
