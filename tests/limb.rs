@@ -11,7 +11,7 @@ use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::sweep::grid::SweepConfig;
 use spinbench::sweep::look::Look;
-use spinbench::sweep::run::trial_scene_with;
+use spinbench::sweep::trial_scene::trial_scene_with;
 use spinbench::truth::frame_truth;
 
 /// The default sweep's best rig (20 stickers of 0.1 × the diameter, radius

@@ -280,7 +280,7 @@ fn randomised_trials_draw_what_their_truth_says() {
     use spinbench::measure::planes::Image;
     use spinbench::measure::sphere::{SphereOptions, detect};
     use spinbench::sweep::look::{Look, LookRanges};
-    use spinbench::sweep::run::trial_scene_with;
+    use spinbench::sweep::trial_scene::trial_scene_with;
     use spinbench::truth::frame_truth;
     let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
     let cell = cfg
@@ -477,7 +477,7 @@ fn advise_says_when_a_rig_needs_a_layout() {
 #[test]
 fn cluttered_trials_hold_neighbours_beside_the_bead() {
     use spinbench::sweep::look::{Look, LookRanges};
-    use spinbench::sweep::run::trial_scene_with;
+    use spinbench::sweep::trial_scene::trial_scene_with;
     let mut cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
     cfg.look.clutter_share = 1.0;
     let cell = cfg

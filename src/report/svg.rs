@@ -27,7 +27,7 @@ pub fn ramp(t: f64) -> String {
 }
 
 /// A colour per failure name (`""`: the trials answered).
-pub(crate) const FAILURE_COLOURS: [(&str, &str); 10] = [
+pub(crate) const FAILURE_COLOURS: [(&str, &str); 11] = [
     ("", "#2e7d32"),
     ("sphere_not_found", "#6d4c41"),
     ("too_few_sticker_pixels", "#ef6c00"),
@@ -38,6 +38,7 @@ pub(crate) const FAILURE_COLOURS: [(&str, &str); 10] = [
     ("axis_in_image_plane", "#1565c0"),
     ("no_markers", "#424242"),
     ("layout_unmatched", "#00838f"),
+    ("scene_invalid", "#000000"),
 ];
 
 /// The colour of failure `name`.

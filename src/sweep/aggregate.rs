@@ -5,7 +5,7 @@ use super::run::Outcome;
 use super::table::{CellRow, round6};
 
 /// Failure names counted in `cells.csv`, in column order.
-pub(crate) const FAILURES: [&str; 9] = [
+pub(crate) const FAILURES: [&str; 10] = [
     "sphere_not_found",
     "too_few_sticker_pixels",
     "sticker_at_limb",
@@ -15,6 +15,7 @@ pub(crate) const FAILURES: [&str; 9] = [
     "axis_in_image_plane",
     "no_markers",
     "layout_unmatched",
+    super::trial_scene::SCENE_INVALID,
 ];
 
 /// A trial succeeds when most of its windows gave ω.

@@ -12,6 +12,7 @@ pub mod grid;
 pub mod look;
 pub mod run;
 pub mod table;
+pub mod trial_scene;
 pub mod verdict;
 
 use std::collections::BTreeSet;

@@ -10,11 +10,10 @@
 //! method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
-use std::fmt::Write as _;
-
 use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, Mode, SweepConfig};
 use super::look::Look;
+use super::trial_scene::{SCENE_INVALID, slow_take, trial_scene_with};
 use crate::measure::markers::Marker;
 use crate::measure::{MeasureOptions, Method};
 use crate::render::Renderer;
@@ -47,145 +46,6 @@ pub struct Outcome {
     pub look: Look,
 }
 
-/// The scene of one trial: the cell's rig in the trial's look (drawn from
-/// the config's `[look]` ranges with the trial's seed).
-pub fn trial_scene(cfg: &SweepConfig, cell: &Cell, seed: u64) -> Result<Scene, String> {
-    trial_scene_with(cfg, cell, seed, &Look::draw(&cfg.look, seed))
-}
-
-/// [`trial_scene`] in a given look.
-pub fn trial_scene_with(
-    cfg: &SweepConfig,
-    cell: &Cell,
-    seed: u64,
-    look: &Look,
-) -> Result<Scene, String> {
-    trial_scene_frames(cfg, cell, seed, look, cfg.max_window() as u32 + 1)
-}
-
-/// The slow take of a trial's ball (the same ball, look and axis at
-/// [`SweepConfig::learn_deg_per_frame`], [`SweepConfig::learn_frames`]
-/// frames) that the `learned` mode learns its layout from.
-pub fn slow_take(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look) -> Result<Scene, String> {
-    let slow = Cell {
-        deg_per_frame: cfg.learn_deg_per_frame,
-        ..*cell
-    };
-    trial_scene_frames(cfg, &slow, seed, look, cfg.learn_frames)
-}
-
-/// [`trial_scene_with`] over `frames` frames.
-fn trial_scene_frames(
-    cfg: &SweepConfig,
-    cell: &Cell,
-    seed: u64,
-    look: &Look,
-    frames: u32,
-) -> Result<Scene, String> {
-    let mm_per_px = 0.1;
-    let diameter = 2.0 * cell.radius_px * mm_per_px;
-    // A frame just around the sphere's path; it passes the centre mid-way.
-    let (vu, vv) = (look.velocity_px[0], look.velocity_px[1]);
-    let travel = frames as f64 * vu.hypot(vv);
-    let size = (2.0 * cell.radius_px + 24.0 + travel).ceil() as i64;
-    let half = 0.5 * (frames as f64 - 1.0);
-    // (World y is up, image v down.)
-    let start = [-vu * half * mm_per_px, vv * half * mm_per_px];
-    let velocity = [vu * mm_per_px * cfg.fps, -vv * mm_per_px * cfg.fps];
-    let c = |x: [f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", x[0], x[1], x[2]);
-    // Motion blur: enough time samples (at most 3, for the sweep's time)
-    // that the fastest surface point moves about a pixel between them.
-    let blur_px =
-        look.exposure_share * (cell.deg_per_frame.to_radians() * cell.radius_px + vu.hypot(vv));
-    let time_samples = (blur_px.ceil() as i64).clamp(1, 3);
-    let exposure = look.exposure_share / cfg.fps;
-    let wall = if look.wall {
-        format!(
-            "[background.wall]\npoint_mm = [0, 0, {:.3}]\nnormal = [0, 0, 1]\ncolor = {:.3}\n\
-             texture = \"grain\"\nscale_mm = {:.3}\n",
-            -1.5 * diameter,
-            (look.background + 0.3).min(0.9),
-            0.08 * diameter
-        )
-    } else {
-        String::new()
-    };
-    let text = format!(
-        "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = {size}\nheight = {size}\nmm_per_px = {mm_per_px}\n\
-         fps = {fps}\nframes = {frames}\nexposure_s = {exposure:.9}\n\
-         [light]\nambient = {amb:.3}\n[[light.directional]]\ndirection = {light}\nintensity = {dir:.3}\n\
-         [background]\ncolor = {bg:.3}\n{wall}\
-         [[spheres]]\ndiameter_mm = {diameter}\nposition_mm = [{x:.4}, {y:.4}, 0]\n\
-         velocity_mm_s = [{vx:.4}, {vy:.4}, 0]\norientation = {{ random = true }}\n\
-         spin = {{ polar_deg = {p}, azimuth_deg = {a}, deg_per_frame = {d} }}\n\
-         [spheres.material]\nalbedo = {albedo}\nbump_deg = {bump:.3}\nbump_scale_deg = 15\n\
-         [[spheres.stickers]]\ncount = {n}\nlayout = \"{placement}\"\ndiameter_mm = {sd}\ncolor = {mark}\n\
-         {others}[sensor]\nsupersampling = 2\ntime_samples = {time_samples}\nread_noise_dn = {noise}\nseed = {seed}\n",
-        fps = cfg.fps,
-        amb = look.ambient,
-        light = c(look.light),
-        dir = 1.0 - look.ambient,
-        bg = look.background,
-        x = start[0],
-        y = start[1],
-        vx = velocity[0],
-        vy = velocity[1],
-        p = cell.polar_deg,
-        a = cell.azimuth_deg,
-        d = cell.deg_per_frame,
-        albedo = c(look.sphere_rgb),
-        bump = look.bump_deg,
-        n = cell.sticker_count,
-        sd = cell.sticker_size * diameter,
-        mark = c(look.mark_rgb),
-        noise = cell.noise_dn,
-        placement = cfg.sticker_layout,
-        others = neighbours(cell, look, diameter, start, velocity, cfg),
-    );
-    Scene::from_toml(&text, Some("trial")).map_err(|e| e.to_string())
-}
-
-/// The `[[spheres]]` of the trial's other beads: the measured bead's twins
-/// (size, surface, marks, speed, translation) touching it or a little apart
-/// at the look's angles, each spinning about its own axis.
-fn neighbours(
-    cell: &Cell,
-    look: &Look,
-    diameter: f64,
-    start: [f64; 2],
-    velocity: [f64; 2],
-    cfg: &SweepConfig,
-) -> String {
-    let c = |x: [f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", x[0], x[1], x[2]);
-    let mut out = String::new();
-    for (angle, gap) in &look.neighbours {
-        let (sin, cos) = angle.to_radians().sin_cos();
-        let d = diameter * (1.0 + gap);
-        let _ = write!(
-            out,
-            "[[spheres]]\ndiameter_mm = {diameter}\nposition_mm = [{:.4}, {:.4}, 0]\n\
-             velocity_mm_s = [{:.4}, {:.4}, 0]\norientation = {{ random = true }}\n\
-             spin = {{ polar_deg = {:.1}, azimuth_deg = {:.1}, deg_per_frame = {} }}\n\
-             [spheres.material]\nalbedo = {}\nbump_deg = {:.3}\nbump_scale_deg = 15\n\
-             [[spheres.stickers]]\ncount = {}\nlayout = \"{}\"\ndiameter_mm = {}\ncolor = {}\n",
-            start[0] + d * cos,
-            start[1] + d * sin,
-            velocity[0],
-            velocity[1],
-            (angle * 7.0) % 90.0,
-            (angle * 13.0) % 360.0,
-            cell.deg_per_frame,
-            c(look.sphere_rgb),
-            look.bump_deg,
-            cell.sticker_count,
-            cfg.sticker_layout,
-            cell.sticker_size * diameter,
-            c(look.mark_rgb),
-        );
-    }
-    out
-}
-
 /// Runs every trial of `cell` with every method (the same outcomes the
 /// sweep gives it: the scene is its group's, see [`run_group`]).
 pub fn run_cell(cfg: &SweepConfig, cell: &Cell) -> Vec<Outcome> {
@@ -210,9 +70,14 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
         let seed =
             sub_seed(cfg.seed, ((first.scene as u64) << 20) | trial as u64) & ((1 << 53) - 1);
         let look = Look::draw(&cfg.look, seed);
-        let scene = match trial_scene_with(cfg, first, seed, &look) {
-            Ok(s) => s,
-            Err(_) => continue,
+        let Ok(scene) = trial_scene_with(cfg, first, seed, &look) else {
+            for (cell, outcomes) in out.iter_mut() {
+                outcomes.extend(cfg.methods().into_iter().map(|method| Outcome {
+                    failure: Some(SCENE_INVALID),
+                    ..unanswered(cell, trial, seed, method, &look)
+                }));
+            }
+            continue;
         };
         let renderer = Renderer::new(&scene);
         let radiance: Vec<Vec<[f32; 3]>> = (0..scene.camera.frames)
@@ -408,28 +273,34 @@ fn learned_layout(
     Ok(crate::measure::layout::learn::learn(&rows)?.layout)
 }
 
-/// The outcome of a trial whose layout could not be learned: every window
-/// of its frames refused as `layout_unmatched`.
-fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
-    let windows = (frames + 1).saturating_sub(cell.window);
+/// A trial's outcome with no window measured and no failure named yet.
+fn unanswered(cell: &Cell, trial: u32, seed: u64, method: Mode, look: &Look) -> Outcome {
     Outcome {
         cell: cell.index,
-        trial: t.index,
-        seed: t.seed,
-        method: mode,
-        windows,
+        trial,
+        seed,
+        method,
+        windows: 0,
         ok: 0,
         speed_error: None,
         axis_error_deg: None,
         stickers_used: None,
-        failure: Some(
-            crate::measure::Failure::LayoutUnmatched {
-                oriented: 0,
-                frames: cell.window,
-            }
-            .name(),
-        ),
-        look: t.look.clone(),
+        failure: None,
+        look: look.clone(),
+    }
+}
+
+/// The outcome of a trial whose layout could not be learned: every window
+/// of its frames refused as `layout_unmatched`.
+fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
+    let failure = crate::measure::Failure::LayoutUnmatched {
+        oriented: 0,
+        frames: cell.window,
+    };
+    Outcome {
+        windows: (frames + 1).saturating_sub(cell.window),
+        failure: Some(failure.name()),
+        ..unanswered(cell, t.index, t.seed, mode, t.look)
     }
 }
 
@@ -456,5 +327,37 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
         stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
         failure: fails.iter().max_by_key(|(_, c)| *c).map(|(n, _)| *n),
         look: Look::fixed(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::grid::DEFAULT_SWEEP;
+
+    /// A trial whose scene the validator refuses is an outcome of every
+    /// method, named `scene_invalid`, not a row that goes missing.
+    #[test]
+    fn a_trial_whose_scene_fails_is_an_outcome() {
+        let mut cfg = SweepConfig::from_toml(DEFAULT_SWEEP).unwrap();
+        cfg.trials = 3;
+        let cell = Cell {
+            radius_px: -5.0,
+            ..cfg.cells()[0]
+        };
+        let outcomes = run_cell(&cfg, &cell);
+        assert_eq!(outcomes.len(), 3 * cfg.methods().len());
+        for o in &outcomes {
+            assert_eq!(o.failure, Some(SCENE_INVALID));
+            assert!(!crate::sweep::aggregate::trial_ok(o));
+        }
+        // The cell's table counts them with the measurement's failures.
+        for method in cfg.methods() {
+            let mine: Vec<&Outcome> = outcomes.iter().filter(|o| o.method == method).collect();
+            let row =
+                crate::sweep::aggregate::cell_metrics(&cell, cfg.fps, method, &mine, &cfg.correct);
+            assert_eq!((row.trials, row.n_scene_invalid), (3, 3), "{row:?}");
+            assert_eq!(row.dominant_failure, SCENE_INVALID);
+        }
     }
 }

@@ -90,6 +90,10 @@ pub struct CellRow {
     pub n_no_markers: usize,
     /// ″
     pub n_layout_unmatched: usize,
+    /// Trials whose scene the validator refused (see
+    /// [`super::trial_scene::SCENE_INVALID`]); absent in older tables.
+    #[serde(default)]
+    pub n_scene_invalid: usize,
 }
 
 impl CellRow {
@@ -135,11 +139,12 @@ impl CellRow {
             n_axis_in_image_plane: 0,
             n_no_markers: 0,
             n_layout_unmatched: 0,
+            n_scene_invalid: 0,
         }
     }
 
     /// The failure counts with their names, in [`super::aggregate::FAILURES`] order.
-    pub(crate) fn failure_counts(&self) -> [(&'static str, usize); 9] {
+    pub(crate) fn failure_counts(&self) -> [(&'static str, usize); 10] {
         [
             ("sphere_not_found", self.n_sphere_not_found),
             ("too_few_sticker_pixels", self.n_too_few_sticker_pixels),
@@ -150,6 +155,7 @@ impl CellRow {
             ("axis_in_image_plane", self.n_axis_in_image_plane),
             ("no_markers", self.n_no_markers),
             ("layout_unmatched", self.n_layout_unmatched),
+            ("scene_invalid", self.n_scene_invalid),
         ]
     }
 
@@ -165,6 +171,7 @@ impl CellRow {
             "axis_in_image_plane" => &mut self.n_axis_in_image_plane,
             "no_markers" => &mut self.n_no_markers,
             "layout_unmatched" => &mut self.n_layout_unmatched,
+            "scene_invalid" => &mut self.n_scene_invalid,
             _ => return,
         };
         *slot = n;
