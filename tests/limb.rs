@@ -1,10 +1,11 @@
-//! The limb where it is invisible: a bright bead whose shaded side meets
-//! the background's level before its limb (ambient × albedo as bright as
-//! the floor), so that on that side the rays read the terminator, up to a
-//! few pixels inside the limb, and the outline scatters past its limit.
-//! The measurement drops those points (a one-sided trim of rays whose step
-//! is faint or soft, on a plain background) and fits the outline to the
-//! rest.
+//! The limb where the floor hides it. A bright bead whose shaded side
+//! meets the background's level before its limb (ambient × albedo as
+//! bright as the floor): on that side the rays read the terminator, up to
+//! a few pixels inside the limb, and the outline scatters past its limit;
+//! the measurement drops those points (a one-sided trim of rays whose step
+//! is faint or soft, on a plain background) and fits the rest. A bead
+//! whose unlit edge is darker than the floor: its limb is a dark ring, and
+//! the limb is the ring's outer edge, not the lit interior's rise.
 
 use spinbench::Renderer;
 use spinbench::measure::planes::Image;
@@ -61,4 +62,73 @@ fn regression_a_bead_whose_shaded_limb_meets_the_floor_is_found() {
             "frame {i}: centre off {dc:.3} px, radius off {dr:.3} px: {got:?}"
         );
     }
+}
+
+/// Per frame of the best rig's first cell drawn in `look` with `seed`:
+/// (centre off, radius off), px, or `None` where no sphere was found.
+fn outlines_in(look: &Look, seed: u64) -> Vec<Option<(f64, f64)>> {
+    let cfg = SweepConfig::from_toml(RIG).unwrap();
+    let cell = cfg.cells()[0];
+    let scene = trial_scene_with(&cfg, &cell, seed, look).unwrap();
+    let r = Renderer::new(&scene);
+    (0..scene.camera.frames)
+        .map(|i| {
+            let c = detect(&Image::new(&r.frame(i)), &SphereOptions::default()).ok()?;
+            let (t, _) = frame_truth(&scene, &r.camera, i);
+            let o = t[0].outline.unwrap();
+            let c = c.iter().min_by(|a, b| {
+                (a.center - o.center)
+                    .length()
+                    .total_cmp(&(b.center - o.center).length())
+            })?;
+            Some(((c.center - o.center).length(), c.radius - o.semi_major))
+        })
+        .collect()
+}
+
+/// The unlit ring: a bright bead lit from near the camera on a floor
+/// brighter than its unlit surface (ambient × albedo), so that its limb is
+/// a dark ring 1-2 px wide inside which the lit interior rises steeply
+/// past the floor's level. The limb is the ring's outer edge, not that
+/// rise. Eight beads of random albedo (0.6-0.9), floor (0.2-0.3), ambient
+/// (0.12-0.2) and light (within 10° of the view), plain marks, at r 40 px:
+/// every frame found; on average the radius 0.55 px short and the centre
+/// 0.24 px off (reading the rise: 0.72 px and 0.46 px), each frame within
+/// 1.1 px and 0.7 px. Where the ring is deep (unlit surface below half the
+/// floor) the radius is now within 0.15 px (was 0.4-0.6 px short); where
+/// it is shallow it dips under the floor by less than the noise and is
+/// still read at the rise, about 0.9 px short: left for a limb model.
+#[test]
+fn the_limb_of_a_bead_darker_than_the_floor_at_its_edge_is_its_outer_edge() {
+    let (mut dr_sum, mut dc_sum, mut n) = (0.0, 0.0, 0);
+    for k in 0..8u64 {
+        let u = |i: u64| ((k * 7 + i * 13) % 17) as f64 / 16.0;
+        let tilt = (10.0 * u(1)).to_radians();
+        let az = std::f64::consts::TAU * u(2);
+        let albedo = 0.6 + 0.3 * u(3);
+        let look = Look {
+            mark: "bright",
+            mark_rgb: [0.2, 0.2, 0.9],
+            sphere_rgb: [albedo, albedo * 0.95, albedo * 0.9],
+            light: [tilt.sin() * az.cos(), tilt.sin() * az.sin(), tilt.cos()],
+            ambient: 0.12 + 0.08 * u(4),
+            background: 0.2 + 0.1 * u(5),
+            ..Look::fixed()
+        };
+        for (i, g) in outlines_in(&look, 100 + k).iter().enumerate() {
+            let (dc, dr) = g.unwrap_or_else(|| panic!("bead {k} frame {i}: no sphere found"));
+            assert!(
+                dc < 0.7 && dr.abs() < 1.1,
+                "bead {k} frame {i}: centre off {dc:.3} px, radius off {dr:.3} px"
+            );
+            dr_sum += dr.abs();
+            dc_sum += dc;
+            n += 1;
+        }
+    }
+    let (dr, dc) = (dr_sum / n as f64, dc_sum / n as f64);
+    assert!(
+        dr < 0.62 && dc < 0.3,
+        "mean radius off {dr:.3} px, centre off {dc:.3} px"
+    );
 }

@@ -277,7 +277,7 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
             let a = w[0].1 - axis * w[0].1.dot(axis);
             let b = w[1].1 - axis * w[1].1.dot(axis);
             phi += a.cross(b).dot(axis).atan2(a.dot(b));
-            arm += a.length_squared();
+            arm += a.length_squared() * foreshortening_weight(w[0].1);
             s.push((w[1].0, phi));
         }
         series.push((s, arm / (t.len() - 1) as f64));
@@ -315,6 +315,17 @@ pub fn speed(axis: DVec3, tracks: &[Track]) -> Result<(f64, f64), FitError> {
         }
     }
     Ok((w, (ss / n as f64).sqrt()))
+}
+
+/// The precision of a lifted direction relative to one facing the camera:
+/// a centroid's pixel error moves the direction by error / R along the
+/// limb but error / (R cos θ) across it (θ the view angle, `d.z` its
+/// cosine), and an error in the radius moves it by (δR / R) tan θ, so a
+/// sticker near the limb is both noisier and biased. Inverse variance of
+/// the isotropic part: 2 cos²θ / (1 + cos²θ) (1 facing, 0.4 at 60°).
+fn foreshortening_weight(d: DVec3) -> f64 {
+    let c2 = d.z.clamp(0.0, 1.0).powi(2);
+    2.0 * c2 / (1.0 + c2)
 }
 
 /// One time step of [`rigid_omega`]: times t0 and t1 and the directions of
@@ -427,6 +438,30 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
 mod tests {
     use super::*;
     use glam::DQuat;
+
+    /// A sticker seen near the limb weighs less in the speed than one
+    /// facing the camera with the same lever arm: two tracks about the
+    /// y axis, one at view angle 10° turning at the true rate, one at 75°
+    /// turning 10 % fast (what a radius read 2 % short does to it): the
+    /// pooled speed sits within 2.5 % of the true rate (unweighted: 5 %).
+    #[test]
+    fn speed_weighs_stickers_near_the_limb_less() {
+        let axis = DVec3::Y;
+        let turn = |view_deg: f64, rate: f64| -> Track {
+            let v = view_deg.to_radians();
+            let start = DVec3::new(v.sin(), 0.0, v.cos());
+            (0..5)
+                .map(|k| {
+                    let t = k as f64 * 0.001;
+                    // Turning away from the limb, toward +z then past it.
+                    (t, DQuat::from_axis_angle(axis, -rate * t) * start)
+                })
+                .collect()
+        };
+        let (w, _) = speed(axis, &[turn(10.0, 100.0), turn(75.0, 110.0)]).unwrap();
+        assert!((w.abs() / 100.0 - 1.0).abs() < 0.025, "{w}");
+        assert!(w.abs() > 100.0, "{w}");
+    }
 
     fn tracks(omega: DVec3, starts: &[DVec3], frames: usize, dt: f64) -> Vec<Track> {
         starts

@@ -121,10 +121,10 @@ pub(super) fn limb_pass<L: Luma>(
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
-    let mut pts = Vec::with_capacity(rays);
-    let mut contrast = Vec::with_capacity(rays);
-    // Which points may be a terminator (see `terminator_trim`).
-    let mut faint = Vec::with_capacity(rays);
+    // Two readings per ray (see `step_index`): the steepest step, and the
+    // one that goes the way the profile left the background.
+    let mut steepest = Readings::with_capacity(rays);
+    let mut toward = Readings::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     // Ray directions by repeated rotation (no trigonometry per ray).
     let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
@@ -137,41 +137,110 @@ pub(super) fn limb_pass<L: Luma>(
         if !patch.profile((start.x, start.y), (dir.x, dir.y), step, &mut prof) {
             continue;
         }
-        let Some(i) = step_index(&prof, pass, leave) else {
+        let Some(steps) = step_index(&prof, pass, leave) else {
             continue;
         };
-        let d = steepness(&prof, i);
-        if d < opts.min_contrast {
-            continue;
-        }
-        let Some(at) = crossing(&prof, i, precise) else {
-            continue;
+        let point = |at: f64| center + dir * (radius - band + at * step);
+        let read = |i: usize, ring: Option<f32>| {
+            let d = steepness(&prof, i);
+            (d >= opts.min_contrast)
+                .then(|| crossing(&prof, i, ring, leave, precise))
+                .flatten()
+                .map(|at| (point(at), d, plain && may_be_terminator(&prof, i, leave)))
         };
-        let rho = radius - band + at * step;
-        pts.push(center + dir * rho);
-        contrast.push(d);
-        faint.push(plain && may_be_terminator(&prof, i, leave));
+        let first = read(steps.steepest, None);
+        let other = if precise {
+            read(steps.toward, Some(steps.side))
+        } else {
+            first
+        };
+        steepest.push(first);
+        toward.push(other);
     }
     let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
-    if pts.len() < min_pts {
-        return None;
-    }
     let sigma = thr / 4.0;
-    let outline = |pts: &[DVec2], contrast: &[f32]| {
-        fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
-    };
-    let fit = outline(&pts, &contrast)?;
-    // (Circles only: an ellipse's own shape, a sphere off the axis of a
-    // wide-angle lens, puts true limb points inside its mean circle.)
-    if !faint.contains(&true) || fit.0.elongation > 0.0 {
-        return Some(fit);
+    let outline = |r: Readings| r.outline(sigma, rays, min_pts, opts, pass);
+    if toward.pts == steepest.pts {
+        return outline(steepest);
     }
-    Some(terminator_trim(
-        fit,
-        (pts, contrast, faint),
-        min_pts,
-        outline,
-    ))
+    less_biased(outline(steepest), outline(toward), opts)
+}
+
+/// Of the outlines through the steepest steps and through the steps toward
+/// the side each profile left the background: the latter are never
+/// further inside on rays where both read the limb (an unlit ring read at
+/// its outer edge, not at the lit interior's rise 1-2 px in), so their
+/// outline is taken when the noise explains its scatter; else the one that
+/// scatters less (a faint limb with dark marks just inside: their inner
+/// edges, the steepest steps, are clear outliers the trim drops, their
+/// outer edges subtle ones it keeps).
+fn less_biased(
+    steepest: Option<(Circle, Vec<DVec2>)>,
+    toward: Option<(Circle, Vec<DVec2>)>,
+    opts: &SphereOptions,
+) -> Option<(Circle, Vec<DVec2>)> {
+    match (steepest, toward) {
+        (Some(a), Some(b)) => {
+            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma);
+            Some(if accepted || b.0.rms < a.0.rms { b } else { a })
+        }
+        (a, b) => a.or(b),
+    }
+}
+
+/// The limb points a pass read on its rays, with each point's step and
+/// whether it may be a terminator (see `terminator_trim`).
+struct Readings {
+    pts: Vec<DVec2>,
+    contrast: Vec<f32>,
+    faint: Vec<bool>,
+}
+
+impl Readings {
+    fn with_capacity(n: usize) -> Readings {
+        Readings {
+            pts: Vec::with_capacity(n),
+            contrast: Vec::with_capacity(n),
+            faint: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, r: Option<(DVec2, f32, bool)>) {
+        if let Some((p, d, f)) = r {
+            self.pts.push(p);
+            self.contrast.push(d);
+            self.faint.push(f);
+        }
+    }
+
+    /// The fitted outline of these points, and its inliers.
+    fn outline(
+        self,
+        sigma: f32,
+        rays: usize,
+        min_pts: usize,
+        opts: &SphereOptions,
+        pass: Pass,
+    ) -> Option<(Circle, Vec<DVec2>)> {
+        if self.pts.len() < min_pts {
+            return None;
+        }
+        let outline = |pts: &[DVec2], contrast: &[f32]| {
+            fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
+        };
+        let fit = outline(&self.pts, &self.contrast)?;
+        // (Circles only: an ellipse's own shape, a sphere off the axis of a
+        // wide-angle lens, puts true limb points inside its mean circle.)
+        if !self.faint.contains(&true) || fit.0.elongation > 0.0 {
+            return Some(fit);
+        }
+        Some(terminator_trim(
+            fit,
+            (self.pts, self.contrast, self.faint),
+            min_pts,
+            outline,
+        ))
+    }
 }
 
 /// A pass's step threshold (4 σ of the pixel noise on a ring of radius
@@ -196,25 +265,6 @@ fn thresholds(
         thr
     };
     (thr, leave)
-}
-
-/// Whether a precise ray's step may be a terminator rather than the limb:
-/// either the level 0.5-1.5 px inside it is within the background's own
-/// variation (`leave`: no step at the limb, what the ray found is a later
-/// rise), or it is soft: that level is less than 0.8 of the level 2.25-3.25
-/// px in (a blurred step gives 1, a terminator's linear onset about 0.4).
-/// Where the shaded side of a bead meets the background's level before its
-/// limb (ambient × albedo as bright as the floor), the limb there is
-/// invisible and such rays read the terminator, up to a few pixels inside.
-fn may_be_terminator(prof: &[f32], i: usize, leave: f32) -> bool {
-    let n = prof.len();
-    if i < 13 || n < 6 {
-        return false;
-    }
-    let bg = outer_level(prof);
-    let near = mean4(prof, i - 6) - bg;
-    let far = mean4(prof, i - 13) - bg;
-    near.abs() <= leave || (far.abs() > leave && near.abs() < 0.8 * far.abs())
 }
 
 /// How far inside the outline a faint or soft point must lie to be taken
@@ -263,128 +313,6 @@ fn terminator_trim(
         }
     }
     fit
-}
-
-/// The background's level on a ray's profile: the mean of its outer 1.5 px
-/// (6 quarter-pixel samples).
-fn outer_level(prof: &[f32]) -> f32 {
-    prof[prof.len() - 6..].iter().sum::<f32>() / 6.0
-}
-
-/// The mean of the 4 samples (1 px) from sample `j` outward.
-fn mean4(prof: &[f32], j: usize) -> f32 {
-    (prof[j] + prof[j + 1] + prof[j + 2] + prof[j + 3]) / 4.0
-}
-
-/// Steepness of a ray's profile across 1 px (4 quarter-pixel samples) at
-/// sample `i`.
-fn steepness(prof: &[f32], i: usize) -> f32 {
-    (prof[i + 2] - prof[i - 2]).abs()
-}
-
-/// The sample of a ray's profile (quarter-pixel samples from inside the
-/// sphere outward) where the limb is, or `None` when it has none.
-fn step_index(prof: &[f32], pass: Pass, leave: f32) -> Option<usize> {
-    let n = prof.len();
-    let step_at = |i: usize| steepness(prof, i);
-    let bg = outer_level(prof);
-    if pass != Pass::Wide {
-        // The limb is the outermost place where the profile leaves the
-        // background level: shading (a terminator, a highlight) can make
-        // a steeper step further inside, never outside. The background
-        // level is the mean of the ray's outer 1.5 px; leaving it means
-        // the 1 px running mean differs from it by more than 4 σ of the
-        // image noise. Then the steepest step within ±1.5 px of there.
-        let cross = (1..n - 6).rev().find(|&i| {
-            let m = (prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) * 0.25;
-            (m - bg).abs() > leave
-        })?;
-        let (lo, hi) = (cross.saturating_sub(6).max(3), (cross + 6).min(n - 4));
-        if lo > hi {
-            return None;
-        }
-        Some(
-            (lo..=hi)
-                .max_by(|&x, &y| step_at(x).total_cmp(&step_at(y)))
-                .unwrap_or(lo),
-        )
-    } else {
-        // A wide band reaches into the background, whose texture (a
-        // grainy wall) leaves its level by more than the noise: take
-        // the outermost local maximum of the step that is at least half
-        // the ray's steepest (a sticker edge inside, steeper than a dim
-        // limb, becomes an outlier for the trimming below).
-        if n < 8 {
-            return None;
-        }
-        let dmax = (3..n - 3).map(step_at).fold(0.0f32, f32::max);
-        let floor = (0.5 * dmax).max(leave);
-        (4..n - 4).rev().find(|&i| {
-            let d = step_at(i);
-            d >= floor && d >= step_at(i - 1) && d >= step_at(i + 1)
-        })
-    }
-}
-
-/// The limb's sub-sample position on a ray's profile about the step at
-/// sample `i`, in samples: where the profile crosses half-way between the
-/// background and the surface's level at the step (below). This is less
-/// pulled inward than the steepest point by the Lambert brightening just
-/// inside a lit limb. Coarse passes take the parabolic peak of the step
-/// (robust to a poor guess).
-fn crossing(prof: &[f32], i: usize, precise: bool) -> Option<f64> {
-    let n = prof.len();
-    let d = steepness(prof, i);
-    let bg = outer_level(prof);
-    if !precise {
-        let dm = (prof[i + 1] - prof[i - 3]).abs() as f64;
-        let dp = (prof[i + 3] - prof[i - 1]).abs() as f64;
-        let denom = dm - 2.0 * d as f64 + dp;
-        let off = if denom.abs() > 1e-9 {
-            (0.5 * (dm - dp) / denom).clamp(-0.5, 0.5)
-        } else {
-            0.0
-        };
-        return Some(i as f64 + off);
-    }
-    if i < 6 {
-        return None;
-    }
-    let near = mean4(prof, i - 6);
-    // The surface's level at the step itself: shading falls
-    // steeply toward the limb (Lambert's cos on the side away from
-    // the light), so the level 1.1 px in overstates it and the
-    // half-way crossing would land inside the limb. Extrapolate
-    // linearly from 1.9 and 2.9 px in (clear of the limb pixel's
-    // own blur: a perfect step stays within 0.02 px), kept only while it stays on
-    // the surface's side of the background with at least a quarter
-    // of the step left (past that the inner samples are a sticker
-    // edge, not shading). Measured: the radius of a half-lit ball
-    // was 0.3-0.5 px small, its centre 0.5 px toward the lit side
-    // (a lit, grainy close-up's axis moved from 0.19° to 0.35°).
-    let inside = if i >= 13 {
-        let nq = mean4(prof, i - 9);
-        let far = mean4(prof, i - 13);
-        let e = nq + (nq - far) * 1.875;
-        let kept = (e - bg) * (near - bg) > 0.0 && (e - bg).abs() > 0.25 * (near - bg).abs();
-        if kept { e } else { near }
-    } else {
-        near
-    };
-    let level = 0.5 * (inside + bg);
-    let sign = if near > bg { 1.0 } else { -1.0 };
-    // First sample past the crossing, walking outward from inside the step.
-    let j = (i.saturating_sub(4)..(i + 5).min(n)).find(|&j| sign * (prof[j] - level) <= 0.0)?;
-    if j == 0 {
-        return None;
-    }
-    let (a, b) = (prof[j - 1] - level, prof[j] - level);
-    let t = if (a - b).abs() > 1e-6 {
-        (a / (a - b)) as f64
-    } else {
-        0.5
-    };
-    Some((j - 1) as f64 + t.clamp(0.0, 1.0))
 }
 
 /// The outline through a ray's limb points: a circle, trimmed of outliers

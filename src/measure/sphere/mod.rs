@@ -30,6 +30,7 @@ mod fit;
 mod hough;
 mod limb;
 mod peaks;
+mod profile;
 mod track;
 
 pub use detect::detect;
@@ -37,6 +38,7 @@ pub use detect::detect;
 use edges::*;
 use fit::*;
 use limb::*;
+use profile::*;
 
 pub(crate) use fit::fit_circle;
 pub(crate) use limb::limb_points;
