@@ -315,6 +315,12 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
         .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
         .collect();
     let fails = super::compare::failure_counts(compared);
+    let not_found = crate::measure::Failure::SphereNotFound {
+        frame: 0,
+        best_support: 0.0,
+        min_support: 0.0,
+        best: None,
+    };
     Outcome {
         cell: cell.index,
         trial,
@@ -325,7 +331,13 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
         speed_error: super::compare::median(&speed),
         axis_error_deg: super::compare::median(&axis),
         stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
-        failure: fails.iter().max_by_key(|(_, c)| *c).map(|(n, _)| *n),
+        // No window at all of the measured bead: it was never found where
+        // it is (the circles found were its neighbours, or clutter).
+        failure: fails
+            .iter()
+            .max_by_key(|(_, c)| *c)
+            .map(|(n, _)| *n)
+            .or_else(|| compared.is_empty().then_some(not_found.name())),
         look: Look::fixed(),
     }
 }
@@ -334,6 +346,17 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
 mod tests {
     use super::*;
     use crate::sweep::grid::DEFAULT_SWEEP;
+
+    /// A trial none of whose windows is of the measured bead (only its
+    /// neighbours, or clutter, were found) is unanswered as
+    /// `sphere_not_found`, not with no name.
+    #[test]
+    fn a_bead_never_found_is_named() {
+        let cfg = SweepConfig::from_toml(DEFAULT_SWEEP).unwrap();
+        let o = summarize(&cfg.cells()[0], 0, 1, cfg.methods()[0], &[]);
+        assert_eq!((o.windows, o.failure), (0, Some("sphere_not_found")));
+        assert!(!crate::sweep::aggregate::trial_ok(&o));
+    }
 
     /// A trial whose scene the validator refuses is an outcome of every
     /// method, named `scene_invalid`, not a row that goes missing.
