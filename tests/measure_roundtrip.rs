@@ -98,7 +98,7 @@ fn sphere_centre_and_radius_are_sub_pixel_at_noise_sigma_5() {
     let o = t[0].outline.unwrap();
     let d = c[0].center - o.center;
     eprintln!("centre off {d:?}, radius off {:.3} px", c[0].radius - 100.0);
-    // Measured 0.003 and 0.034 px, radius 0.035 px small.
+    // Measured 0.023 and 0.037 px, radius within 0.001 px.
     assert!(d.x.abs() < 0.05 && d.y.abs() < 0.05, "centre off by {d:?}");
     assert!((c[0].radius - 100.0).abs() < 0.1, "radius {}", c[0].radius);
 }
