@@ -315,6 +315,27 @@ fn spin_scene(
     ))
 }
 
+/// Regression (found by fuzzing 600 cases): with this layout a circle of
+/// r 20 px in the background beside the bead (r 72 px), supported only by
+/// the bead's limb and the stickers there (30 % of its outline inside the
+/// bead, support at the 0.3 minimum), was taken for a second sphere in
+/// frame 0, and gave two extra windows refused as `sphere_not_found`.
+/// Now the bead explains it: one sphere, one result per window.
+#[test]
+fn regression_a_circle_beside_a_bead_made_of_its_limb_is_not_a_sphere() {
+    let c = run(&spin_scene(0.0, 0.0, 3.0, 552, "random", 16), Method::Auto);
+    assert_eq!(
+        c.len(),
+        5,
+        "{:?}",
+        c.iter().map(|x| x.result.sphere).collect::<Vec<_>>()
+    );
+    assert!(
+        c.iter()
+            .all(|x| x.result.sphere == Some(0) && x.result.outcome.is_ok())
+    );
+}
+
 proptest! {
     // 12 seeded cases in CI; PROPTEST_CASES=500 to fuzz longer.
     #![proptest_config(crate::helpers::proptest_config(12, 20261214))]

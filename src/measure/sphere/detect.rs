@@ -21,6 +21,32 @@ fn covered(f: &Circle, center: DVec2, radius: f64) -> bool {
     d < f.radius || (radius < 0.5 * f.radius && d < f.radius + 0.25 * radius)
 }
 
+/// Whether sphere `f` explains circle `c`: `c` is covered by it (above), or
+/// `c` is no larger and its limb support is no more than the share of its
+/// outline lying on or inside `f` (within 2 px of its limb), plus 0.1: an
+/// outline in the background beside a sphere that only its limb and the
+/// stickers there support (found by a fuzzed layout: a circle of r 20 px
+/// tangent to a bead of r 72 px, 30 % of it inside, support at the 0.3
+/// minimum). A touching neighbour has almost none of its outline inside
+/// the other, and more than its support share outside.
+fn explains(f: &Circle, c: &Circle) -> bool {
+    if covered(f, c.center, c.radius) {
+        return true;
+    }
+    if c.radius > f.radius || (f.center - c.center).length() > f.radius + c.radius + 2.0 {
+        return false;
+    }
+    const SAMPLES: usize = 72;
+    let inside = (0..SAMPLES)
+        .filter(|&k| {
+            let p = c.center
+                + DVec2::from_angle(std::f64::consts::TAU * k as f64 / SAMPLES as f64) * c.radius;
+            (p - f.center).length() < f.radius + 2.0
+        })
+        .count();
+    c.support <= inside as f64 / SAMPLES as f64 + 0.1
+}
+
 /// The full-resolution luminance as a plane (for the finest octave).
 fn full_plane<L: Luma>(luma: &L) -> Plane {
     let (w, h) = luma.dims();
@@ -301,12 +327,12 @@ fn judge(
     opts: &SphereOptions,
 ) -> bool {
     let limit = opts.rms_limit(c.edge_sigma);
-    if found.iter().any(|f| covered(f, c.center, c.radius)) {
+    if found.iter().any(|f| explains(f, &c)) {
         return false;
     }
     if c.support >= opts.min_support && c.rms <= limit {
         // A larger sphere explains smaller circles accepted before it.
-        found.retain(|f| !covered(&c, f.center, f.radius));
+        found.retain(|f| !explains(&c, f));
         found.push(c);
         return true;
     }
