@@ -21,13 +21,12 @@ const RIG: &str = "seed = 7\ntrials = 60\nfps = 1000\npolar_deg = [0, 30, 45, 60
     azimuth_deg = [30]\ndeg_per_frame = [6]\nsticker_count = [20]\nsticker_size = [0.1]\n\
     noise_dn = [2]\nradius_px = [40]\nwindow = [5]\nmethods = [\"auto\"]\n[look]\nclutter_share = 0.3\n";
 
-/// Per frame of trial `seed` of cell `cell`: (centre off, radius off), px,
-/// or `None` where no sphere was found.
-fn outlines(cell: usize, seed: u64) -> Vec<Option<(f64, f64)>> {
+/// Per frame of trial `seed` of cell `cell` drawn in `look`: (centre off,
+/// radius off), px, or `None` where no sphere was found.
+fn outlines_in(cell: usize, seed: u64, look: &Look) -> Vec<Option<(f64, f64)>> {
     let cfg = SweepConfig::from_toml(RIG).unwrap();
     let cell = cfg.cells().into_iter().find(|c| c.index == cell).unwrap();
-    let look = Look::draw(&cfg.look, seed);
-    let scene = trial_scene_with(&cfg, &cell, seed, &look).unwrap();
+    let scene = trial_scene_with(&cfg, &cell, seed, look).unwrap();
     let r = Renderer::new(&scene);
     (0..scene.camera.frames)
         .map(|i| {
@@ -42,6 +41,12 @@ fn outlines(cell: usize, seed: u64) -> Vec<Option<(f64, f64)>> {
             Some(((c.center - o.center).length(), c.radius - o.semi_major))
         })
         .collect()
+}
+
+/// [`outlines_in`] the trial's own look.
+fn outlines(cell: usize, seed: u64) -> Vec<Option<(f64, f64)>> {
+    let cfg = SweepConfig::from_toml(RIG).unwrap();
+    outlines_in(cell, seed, &Look::draw(&cfg.look, seed))
 }
 
 /// Regression: a dark-marked grey bead (albedo 0.7, ambient 0.24, light
@@ -62,28 +67,6 @@ fn regression_a_bead_whose_shaded_limb_meets_the_floor_is_found() {
             "frame {i}: centre off {dc:.3} px, radius off {dr:.3} px: {got:?}"
         );
     }
-}
-
-/// Per frame of the best rig's first cell drawn in `look` with `seed`:
-/// (centre off, radius off), px, or `None` where no sphere was found.
-fn outlines_in(look: &Look, seed: u64) -> Vec<Option<(f64, f64)>> {
-    let cfg = SweepConfig::from_toml(RIG).unwrap();
-    let cell = cfg.cells()[0];
-    let scene = trial_scene_with(&cfg, &cell, seed, look).unwrap();
-    let r = Renderer::new(&scene);
-    (0..scene.camera.frames)
-        .map(|i| {
-            let c = detect(&Image::new(&r.frame(i)), &SphereOptions::default()).ok()?;
-            let (t, _) = frame_truth(&scene, &r.camera, i);
-            let o = t[0].outline.unwrap();
-            let c = c.iter().min_by(|a, b| {
-                (a.center - o.center)
-                    .length()
-                    .total_cmp(&(b.center - o.center).length())
-            })?;
-            Some(((c.center - o.center).length(), c.radius - o.semi_major))
-        })
-        .collect()
 }
 
 /// The unlit ring: a bright bead lit from near the camera on a floor
@@ -115,7 +98,7 @@ fn the_limb_of_a_bead_darker_than_the_floor_at_its_edge_is_its_outer_edge() {
             background: 0.2 + 0.1 * u(5),
             ..Look::fixed()
         };
-        for (i, g) in outlines_in(&look, 100 + k).iter().enumerate() {
+        for (i, g) in outlines_in(0, 100 + k, &look).iter().enumerate() {
             let (dc, dr) = g.unwrap_or_else(|| panic!("bead {k} frame {i}: no sphere found"));
             assert!(
                 dc < 0.7 && dr.abs() < 1.1,

@@ -157,9 +157,14 @@ pub(super) fn limb_pass<L: Luma>(
         steepest.push(first);
         toward.push(other);
     }
-    let min_pts = (opts.min_support * rays as f64).max(6.0) as usize;
-    let sigma = thr / 4.0;
-    let outline = |r: Readings| r.outline(sigma, rays, min_pts, opts, pass);
+    let held = Held {
+        sigma: thr / 4.0,
+        rays,
+        min_pts: (opts.min_support * rays as f64).max(6.0) as usize,
+        opts,
+        pass,
+    };
+    let outline = |r: Readings| r.outline(&held);
     if toward.pts == steepest.pts {
         return outline(steepest);
     }
@@ -188,6 +193,17 @@ fn less_biased(
     }
 }
 
+/// What a pass's outline fit is held to: the edge noise σ its scatter is
+/// judged by, the rays cast, the fewest inliers, the options and the pass.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Held<'a> {
+    sigma: f32,
+    rays: usize,
+    min_pts: usize,
+    opts: &'a SphereOptions,
+    pass: Pass,
+}
+
 /// The limb points a pass read on its rays, with each point's step and
 /// whether it may be a terminator (see `terminator_trim`).
 struct Readings {
@@ -214,20 +230,11 @@ impl Readings {
     }
 
     /// The fitted outline of these points, and its inliers.
-    fn outline(
-        self,
-        sigma: f32,
-        rays: usize,
-        min_pts: usize,
-        opts: &SphereOptions,
-        pass: Pass,
-    ) -> Option<(Circle, Vec<DVec2>)> {
-        if self.pts.len() < min_pts {
+    fn outline(self, held: &Held) -> Option<(Circle, Vec<DVec2>)> {
+        if self.pts.len() < held.min_pts {
             return None;
         }
-        let outline = |pts: &[DVec2], contrast: &[f32]| {
-            fit_outline(pts, contrast, sigma, rays, min_pts, opts, pass)
-        };
+        let outline = |pts: &[DVec2], contrast: &[f32]| fit_outline(pts, contrast, held);
         let fit = outline(&self.pts, &self.contrast)?;
         // (Circles only: an ellipse's own shape, a sphere off the axis of a
         // wide-angle lens, puts true limb points inside its mean circle.)
@@ -237,7 +244,7 @@ impl Readings {
         Some(terminator_trim(
             fit,
             (self.pts, self.contrast, self.faint),
-            min_pts,
+            held.min_pts,
             outline,
         ))
     }
@@ -327,12 +334,15 @@ fn terminator_trim(
 pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
-    sigma: f32,
-    rays: usize,
-    min_pts: usize,
-    opts: &SphereOptions,
-    pass: Pass,
+    held: &Held,
 ) -> Option<(Circle, Vec<DVec2>)> {
+    let Held {
+        sigma,
+        rays,
+        min_pts,
+        opts,
+        pass,
+    } = *held;
     let precise = pass == Pass::Precise;
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
     // A clean, well supported plain fit needs no consensus start (the
