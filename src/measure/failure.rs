@@ -131,6 +131,17 @@ impl fmt::Display for Failure {
                 best: Some(b),
                 ..
             } => write!(f, "frame {frame}: sphere not found ({b})"),
+            // (Nothing to refine: no circle in the radius range at all, as
+            // when a crop cuts the ball's limb off on every side.)
+            Failure::SphereNotFound {
+                frame,
+                best_support,
+                best: None,
+                ..
+            } if *best_support <= 0.0 => write!(
+                f,
+                "frame {frame}: sphere not found (no circle candidate in the radius range)"
+            ),
             Failure::SphereNotFound {
                 frame,
                 best_support,
@@ -259,3 +270,33 @@ impl fmt::Display for MeasureError {
 }
 
 impl std::error::Error for MeasureError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A frame with no circle at all says so, rather than "support 0.00".
+    #[test]
+    fn a_frame_without_any_circle_says_so() {
+        let none = Failure::SphereNotFound {
+            frame: 3,
+            best_support: 0.0,
+            min_support: 0.3,
+            best: None,
+        };
+        assert_eq!(
+            none.to_string(),
+            "frame 3: sphere not found (no circle candidate in the radius range)"
+        );
+        let weak = Failure::SphereNotFound {
+            frame: 3,
+            best_support: 0.12,
+            min_support: 0.3,
+            best: None,
+        };
+        assert_eq!(
+            weak.to_string(),
+            "frame 3: sphere not found (limb support 0.12 < 0.30)"
+        );
+    }
+}
