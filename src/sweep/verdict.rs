@@ -3,11 +3,9 @@
 //! for a scene, the lift its camera implies, and the per-sphere verdict
 //! against the scene's tolerance.
 
+use crate::geom::{Intrinsics, Pinhole};
 use crate::measure::lift::Lifter;
 use crate::measure::markers::Marker;
-use glam::DVec2;
-
-use crate::geom::{Intrinsics, Pinhole};
 use crate::scene::Scene;
 
 use super::compare::{Compared, failure_counts, median};
@@ -46,11 +44,8 @@ pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
 /// pinhole about the frame's centre; else a perspective scene's own
 /// intrinsics (the experimentalist knows their rig), else orthographic.
 pub fn scene_lifter(scene: &Scene, focal_px: Option<f64>) -> Lifter {
-    let (cx, cy) = crate::geom::principal_point(scene.camera.width, scene.camera.height);
     match (focal_px, scene.camera.intrinsics()) {
-        (Some(focal_px), _) => {
-            Lifter::Pinhole(Pinhole::from_focal_px(focal_px, DVec2::new(cx, cy)))
-        }
+        (Some(focal_px), k) => Lifter::Pinhole(Pinhole::from_focal_px(focal_px, k.principal())),
         // In pixels, as a calibration states it.
         (None, Intrinsics::Pinhole(camera)) => Lifter::Pinhole(camera.in_pixels()),
         (None, Intrinsics::Orthographic { .. }) => Lifter::Orthographic,

@@ -148,14 +148,11 @@ pub(super) fn limb_pass<L: Luma>(
                 .flatten()
                 .map(|at| (point(at), d, plain && may_be_terminator(&prof, i, leave)))
         };
-        let first = read(steps.steepest, None);
-        let other = if precise {
-            read(steps.toward, Some(steps.side))
-        } else {
-            first
-        };
-        steepest.push(first);
-        toward.push(other);
+        steepest.push(read(steps.steepest, None));
+        // (Coarse and wide passes read the steepest step only.)
+        if precise {
+            toward.push(read(steps.toward, Some(steps.side)));
+        }
     }
     let held = Held {
         sigma: thr / 4.0,
@@ -165,7 +162,7 @@ pub(super) fn limb_pass<L: Luma>(
         pass,
     };
     let outline = |r: Readings| r.outline(&held);
-    if toward.pts == steepest.pts {
+    if !precise || toward.pts == steepest.pts {
         return outline(steepest);
     }
     less_biased(outline(steepest), outline(toward), opts)

@@ -167,11 +167,14 @@ pub(super) fn crossing(
     // crossing is looked for outward from there: the shading inside is the
     // lit interior, not a fall toward the limb to extrapolate.
     let side = ring.unwrap_or(if near > bg { 1.0 } else { -1.0 });
-    let k = (i - 6..=i)
-        .max_by(|&a, &b| (side * prof[a]).total_cmp(&(side * prof[b])))
-        .unwrap_or(i);
-    let turns = side * (near - bg) <= 0.0 || side * (prof[k] - prof[i - 6]) > leave;
-    let (inside, from) = if ring.is_some() && turns {
+    // (The ring's extreme, when the surface turns back there.)
+    let turned = ring.and_then(|side| {
+        let k = (i - 6..=i)
+            .max_by(|&a, &b| (side * prof[a]).total_cmp(&(side * prof[b])))
+            .unwrap_or(i);
+        (side * (near - bg) <= 0.0 || side * (prof[k] - prof[i - 6]) > leave).then_some(k)
+    });
+    let (inside, from) = if let Some(k) = turned {
         (prof[k], k)
     } else if i >= 13 {
         let nq = mean4(prof, i - 9);
