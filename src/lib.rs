@@ -58,6 +58,8 @@
 //! - [`sweep`]: the only code that compares measurements with the truth;
 //!   [`report`] turns its `cells.csv` into a self-contained HTML page.
 //!
+//! - [`stats`]: medians, quantiles and rate intervals, shared by every stage.
+//!
 //! Conventions (pixels, frames, units) are in [`geom`].
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -72,6 +74,7 @@ pub mod render;
 pub mod report;
 pub mod scene;
 pub mod sequence;
+pub mod stats;
 pub mod sweep;
 pub mod truth;
 

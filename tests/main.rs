@@ -5,6 +5,7 @@ mod foreign;
 mod formats;
 mod fuzz;
 mod helpers;
+mod lens;
 mod limb;
 mod markers;
 mod measure_roundtrip;

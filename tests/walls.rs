@@ -56,6 +56,7 @@ fn each_stage_imports_only_the_stages_before_it() {
     let got = imports(&src);
     let allowed: &[(&str, &[&str])] = &[
         ("geom", &[]),
+        ("stats", &[]),
         ("layout_file", &[]),
         ("frame", &["geom"]),
         ("input", &["frame", "geom"]),
@@ -66,7 +67,7 @@ fn each_stage_imports_only_the_stages_before_it() {
             "sequence",
             &["scene", "render", "frame", "truth", "geom", "layout_file"],
         ),
-        ("measure", &["frame", "geom", "layout_file"]),
+        ("measure", &["frame", "geom", "layout_file", "stats"]),
         ("overlay", &["frame", "measure", "geom"]),
     ];
     for (stage, may) in allowed {

@@ -76,12 +76,18 @@ pub fn run(
     };
     let mut tally = Tally::default();
     let sinks = (&mut sink, orient_sink.as_mut());
-    let measurer = match measure_all(&plan, opts, m.focal_px, overlay, sinks, &mut tally) {
+    let focal = m.focal().map_err(|e| fail(exit::USAGE, e));
+    let focal = match focal {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    let measurer = match measure_all(&plan, opts, focal, overlay, sinks, &mut tally) {
         Ok(m) => m,
         Err(code) => return code,
     };
     if let Some(m) = &measurer {
         closing_notes(m);
+        recurrence_notes(m, &tally);
     }
     eprintln!("{}", tally.summary(plan.len()));
     if tally.ok == 0 {
@@ -188,14 +194,8 @@ pub(super) fn sightings(
         to_stdout: false,
     };
     let mut tally = Tally::default();
-    let m = measure_all(
-        &plan,
-        opts,
-        m.focal_px,
-        &None,
-        (&mut none, None),
-        &mut tally,
-    )?;
+    let focal = m.focal().map_err(|e| fail(exit::USAGE, e))?;
+    let m = measure_all(&plan, opts, focal, &None, (&mut none, None), &mut tally)?;
     Ok(m.map(|mut m| m.take_sightings()).unwrap_or_default())
 }
 
@@ -221,9 +221,17 @@ fn measure_all(
     let mut reader = Reader::default();
     for (i, planned) in plan.iter().enumerate() {
         let path = &planned.path;
-        let frame = reader
-            .read(planned)
-            .map_err(|e| stop(fail(exit::INPUT, e)))?;
+        let frame = match reader.read(planned) {
+            Ok(f) => f,
+            Err(e) => {
+                // What was measured before the bad frame is written first.
+                for r in measurer.as_mut().map(Measurer::release).unwrap_or_default() {
+                    tally.add(&r);
+                    sink.line(&r.csv_row()).map_err(stop)?;
+                }
+                return Err(stop(fail(exit::INPUT, e)));
+            }
+        };
         let m = match &mut measurer {
             Some(m) => m,
             None => {
@@ -241,9 +249,16 @@ fn measure_all(
         let origin = planned
             .origin
             .map_or(DVec2::ZERO, |(x, y)| DVec2::new(x, y));
-        let rows = m
-            .push_at(&frame, origin)
-            .map_err(|e| stop(fail(exit::INPUT, format!("{}: {e}", path.display()))))?;
+        let rows = match m.push_at(&frame, origin) {
+            Ok(rows) => rows,
+            Err(e) => {
+                for r in m.release() {
+                    tally.add(&r);
+                    sink.line(&r.csv_row()).map_err(stop)?;
+                }
+                return Err(stop(fail(exit::INPUT, format!("{}: {e}", path.display()))));
+            }
+        };
         if let Some(dir) = overlay {
             let name = path
                 .file_stem()
@@ -267,10 +282,15 @@ fn measure_all(
         }
         pb.inc(1);
     }
-    if let Some(m) = &measurer {
+    if let Some(m) = &mut measurer {
         for r in m.finish() {
             tally.add(&r);
             sink.line(&r.csv_row()).map_err(stop)?;
+        }
+        for o in m.take_orientations() {
+            if let Some(s) = orient_sink.as_deref_mut() {
+                s.line(&orientation_row(&o)).map_err(stop)?;
+            }
         }
     }
     pb.finish_and_clear();
@@ -311,6 +331,9 @@ fn orientation_row(o: &OrientationRow) -> String {
 
 /// What the measurement found out about the recording, for the user.
 fn closing_notes(m: &Measurer) {
+    if let Some(e) = m.focal_estimate() {
+        eprintln!("{}", lens_note(e));
+    }
     if let Some((w, true)) = m.white_level() {
         let bits = 32 - (w as u32).leading_zeros();
         eprintln!(
@@ -419,6 +442,8 @@ impl Sink {
 struct Tally {
     spheres: BTreeSet<usize>,
     ok: usize,
+    /// Per sphere, the ok windows' (middle time s, |ω| rad/s).
+    speeds: BTreeMap<usize, Vec<(f64, f64)>>,
     failed: BTreeMap<&'static str, usize>,
 }
 
@@ -428,7 +453,13 @@ impl Tally {
             self.spheres.insert(s);
         }
         match &r.outcome {
-            Ok(_) => self.ok += 1,
+            Ok(e) => {
+                self.ok += 1;
+                if let Some(s) = r.sphere {
+                    let speeds = self.speeds.entry(s).or_default();
+                    speeds.push((r.time_s, e.omega.length()));
+                }
+            }
             Err(f) => *self.failed.entry(f.name()).or_default() += 1,
         }
     }
@@ -448,5 +479,73 @@ impl Tally {
                 format!(" ({})", reasons.join(", "))
             }
         )
+    }
+}
+
+/// Each sphere's turns (its image repeating) against its windows.
+fn recurrence_notes(m: &Measurer, tally: &Tally) {
+    use spinbench::measure::recurrence::agreement;
+    for (id, turns) in m.turns() {
+        let Some(speeds) = tally.speeds.get(&id) else {
+            continue;
+        };
+        let Some(a) = agreement(&turns, speeds) else {
+            continue;
+        };
+        let verdict = if a.median.abs() <= 0.01 && a.worst.abs() <= 0.02 {
+            "agree"
+        } else {
+            "DISAGREE: check the lens (--focal-px), the radius range and the markers"
+        };
+        eprintln!(
+            "recurrence: sphere {id}: {} turns timed by the image repeating, |omega| {:.2} -> {:.2} rad/s; \
+             windows {:+.2} % in the median, {:+.2} % at worst: {verdict}",
+            a.turns,
+            a.first_rad_s,
+            a.last_rad_s,
+            100.0 * a.median,
+            100.0 * a.worst
+        );
+    }
+}
+
+/// The lens estimate in words: the focal length with its interval and the
+/// evidence, or what the orthographic lift may cost when nothing pins it.
+fn lens_note(e: &spinbench::measure::lens::FocalEstimate) -> String {
+    use spinbench::measure::lens::LensVerdict;
+    let evidence = match e.evidence {
+        spinbench::measure::lens::LensEvidence::Recurrence => format!(
+            "the windows read the ball's turns; orthographic lift read {:+.1} %",
+            100.0 * e.orthographic_error
+        ),
+        spinbench::measure::lens::LensEvidence::Rigidity => format!(
+            "the marks' rigidity: {} tracks over {} frames, {} sightings; misfit {:.2} px (orthographic {:.2} px)",
+            e.tracks, e.frames, e.sightings, e.rms_px, e.rms_orthographic_px
+        ),
+    };
+    let (lo, hi) = e.interval_px;
+    match e.verdict {
+        LensVerdict::Pinned => format!(
+            "lens: focal length {:.0} px (95 % {:.0}-{}) from {evidence}; \
+             lifted through that pinhole (--focal-px to give your own)",
+            e.focal_px,
+            lo,
+            if hi.is_finite() {
+                format!("{hi:.0}")
+            } else {
+                "inf".into()
+            }
+        ),
+        LensVerdict::Telecentric => format!(
+            "lens: as good as telecentric (focal length over {lo:.0} px, 95 %; {evidence}); \
+             orthographic lift, |omega| within {:.1} % of a pinhole's",
+            100.0 * e.orthographic_error
+        ),
+        LensVerdict::Unpinned => format!(
+            "lens: not pinned by the frames ({evidence}); orthographic lift, which reads |omega| \
+             up to {:.0} % high if the camera is as close as the data allow: give --focal-px \
+             (or --lens-mm with --pixel-um)",
+            100.0 * e.orthographic_error
+        ),
     }
 }

@@ -82,8 +82,22 @@ pub struct MethodArgs {
     pub radius_px: Option<(f64, f64)>,
     /// Pinhole focal length in pixels (focal length / pixel pitch): exact
     /// back-projection instead of the paper's orthographic lift.
-    #[arg(long)]
+    /// Without it (and without --lens-mm), `measure` estimates the focal
+    /// length from the frames (the ball's turns, the marks' rigidity) and
+    /// says so.
+    #[arg(long, conflicts_with_all = ["lens_mm", "telecentric"])]
     pub focal_px: Option<f64>,
+    /// The lens's focal length in mm (with --pixel-um, the sensor's pixel
+    /// pitch): the same as --focal-px LENS_MM / PIXEL_UM * 1000.
+    #[arg(long, requires = "pixel_um", conflicts_with = "telecentric")]
+    pub lens_mm: Option<f64>,
+    /// The sensor's pixel pitch in µm (with --lens-mm).
+    #[arg(long, requires = "lens_mm")]
+    pub pixel_um: Option<f64>,
+    /// A telecentric lens: keep the paper's orthographic lift and do not
+    /// estimate the focal length.
+    #[arg(long)]
+    pub telecentric: bool,
     /// Circle detector: gradient (fast, default) or paper (full (a, b, r) votes).
     #[arg(long, default_value = "gradient", value_parser = ["gradient", "paper"])]
     pub hough: String,
@@ -354,12 +368,32 @@ pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<Measure
     }
     // (A pinhole lift needs the frames' size for its principal point: the
     // commands set it, from the frames or the scene.)
-    if let Some(f) = m.focal_px
-        && !(f.is_finite() && f > 0.0)
-    {
-        return Err(format!("--focal-px must be > 0, got {f}"));
-    }
+    m.focal()?;
+    o.estimate_focal = !m.telecentric;
     Ok(o)
+}
+
+impl MethodArgs {
+    /// The focal length in pixels the user gave (--focal-px, or --lens-mm
+    /// with --pixel-um), checked.
+    pub fn focal(&self) -> Result<Option<f64>, String> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(format!("--{name} must be > 0, got {v}"))
+            }
+        };
+        if let Some(f) = self.focal_px {
+            return positive("focal-px", f).map(Some);
+        }
+        match (self.lens_mm, self.pixel_um) {
+            (Some(l), Some(p)) => Ok(Some(
+                positive("lens-mm", l)? / positive("pixel-um", p)? * 1000.0,
+            )),
+            _ => Ok(None),
+        }
+    }
 }
 
 pub fn load_scene(path: &Option<PathBuf>) -> Result<Scene, String> {

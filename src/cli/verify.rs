@@ -30,7 +30,9 @@ pub fn run(
         Ok(o) => o,
         Err(e) => return fail(exit::USAGE, e),
     };
-    opts.lifter = scene_lifter(&scene, m.focal_px);
+    // (The scene's lens is known: verify lifts through it, or --focal-px.)
+    opts.lifter = scene_lifter(&scene, m.focal().ok().flatten());
+    opts.estimate_focal = false;
     let pb = progress_bar(scene.camera.frames as u64, "verify");
     let compared = match verify(&scene, opts, |d, _| pb.set_position(d as u64)) {
         Ok(c) => c,

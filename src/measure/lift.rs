@@ -137,6 +137,21 @@ impl SphereLift {
     }
 }
 
+impl SphereLift {
+    /// The pixel where the surface point in direction `d` (unit vector from
+    /// the sphere centre, camera frame) is seen: the inverse of
+    /// [`direction`](Self::direction) on the visible side. `None` behind a
+    /// pinhole camera.
+    pub fn project(&self, d: DVec3) -> Option<DVec2> {
+        match *self {
+            SphereLift::Orthographic { center, radius } => {
+                Some(center + DVec2::new(d.x, -d.y) * radius)
+            }
+            SphereLift::Pinhole { camera, center } => camera.project(center + d),
+        }
+    }
+}
+
 /// The tangent cone of the limb rays: axis and half-angle minimising
 /// Σ (angle(ray_i, axis) − half-angle)² (Gauss–Newton from `start`, the
 /// axis moved in the plane perpendicular to it). `None` with fewer than 6

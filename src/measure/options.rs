@@ -114,6 +114,17 @@ pub struct MeasureOptions {
     ///
     /// [`Measurer::take_sightings`]: super::Measurer::take_sightings
     pub sightings: bool,
+    /// With the orthographic lifter: estimate the camera's focal length
+    /// from the first [`LENS_FRAMES`](super::LENS_FRAMES) frames (the
+    /// rigidity of the marks' motion, see [`lens`](super::lens)) and lift
+    /// through that pinhole when the frames pin it, the principal point at
+    /// the image centre. The windows of those frames are held until it is
+    /// decided, so a streaming caller gets them late (from `push` at that
+    /// frame, or from `finish`). Not for crops (their principal point is
+    /// unknown). Default false here (the paper's orthographic lift, and
+    /// windows as soon as they are complete); `spinbench measure` and the
+    /// sweep turn it on unless the lens is given.
+    pub estimate_focal: bool,
 }
 
 impl MeasureOptions {
@@ -139,6 +150,7 @@ impl MeasureOptions {
             layout: None,
             max_speed_rad_s: None,
             sightings: false,
+            estimate_focal: false,
         }
     }
 }

@@ -23,16 +23,7 @@ pub fn trial_ok(o: &Outcome) -> bool {
     o.windows > 0 && 2 * o.ok >= o.windows
 }
 
-/// The 95 % Wilson score interval of `k` successes in `n` trials.
-pub(crate) fn wilson(k: usize, n: usize) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let (n, p, z) = (n as f64, k as f64 / n as f64, 1.959_963_984_540_054);
-    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
-    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / (1.0 + z * z / n);
-    ((centre - half).max(0.0), (centre + half).min(1.0))
-}
+pub(crate) use crate::stats::wilson;
 
 /// Whether a trial answered (see [`trial_ok`]) within `tol`.
 pub fn trial_correct(o: &Outcome, tol: &super::grid::Tolerance) -> bool {

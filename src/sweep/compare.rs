@@ -208,23 +208,4 @@ pub(crate) fn failure_counts(compared: &[Compared]) -> Vec<(&'static str, usize)
     fails
 }
 
-/// Median of a non-empty slice (NaN-free), or `None`.
-pub fn median(xs: &[f64]) -> Option<f64> {
-    quantile(xs, 0.5)
-}
-
-/// The q-quantile (0–1, linear interpolation) of a slice, or `None` if empty.
-pub fn quantile(xs: &[f64], q: f64) -> Option<f64> {
-    if xs.is_empty() {
-        return None;
-    }
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
-    let (i, f) = (pos.floor() as usize, pos - pos.floor());
-    Some(if i + 1 < v.len() {
-        v[i] * (1.0 - f) + v[i + 1] * f
-    } else {
-        v[i]
-    })
-}
+pub use crate::stats::{median, quantile};

@@ -218,8 +218,10 @@ fn tracking_options(cfg: &SweepConfig, cell: &Cell, modes: &[Mode]) -> MeasureOp
             Mode::Method(m) => Some(*m),
         })
         .collect();
-    // What a user would say of marks they did not name: nothing (auto).
+    // What a user would say of marks they did not name: nothing (auto);
+    // of a lens they do not know: nothing (estimated from the frames).
     o.stickers.markers = vec![Marker::Auto];
+    o.estimate_focal = true;
     o
 }
 

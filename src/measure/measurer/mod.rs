@@ -13,8 +13,11 @@ use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowRes
 use super::{estimate, markers};
 use crate::frame::Frame;
 
+mod lens;
 mod locate;
 mod observe;
+
+pub use lens::LENS_FRAMES;
 
 /// One frame's observation of one sphere.
 #[derive(Debug, Clone)]
@@ -72,7 +75,17 @@ pub struct Measurer {
     orientations: Vec<OrientationRow>,
     /// Per-frame whole markers (with `opts.sightings`), not yet taken.
     sightings: Vec<super::layout::Sighting>,
+    /// The lens: known, being estimated from the first frames, or decided.
+    lens: lens::LensState,
+    /// Each sphere's appearance in its first [`RECURRENCE_FRAMES`] frames
+    /// (by id), for the recurrence check.
+    appearances: std::collections::BTreeMap<usize, Vec<super::recurrence::Appearance>>,
 }
+
+/// Frames per sphere kept for the recurrence check: 400 frames of a
+/// 21 × 21 grid (about 0.6 MB per sphere) hold two turns down to
+/// 2°/frame.
+pub const RECURRENCE_FRAMES: usize = 400;
 
 /// One frame's orientation of one sphere against the marker layout (see
 /// [`Measurer::take_orientations`]).
@@ -117,6 +130,7 @@ impl Measurer {
                 "method layout needs the ball's marker layout (MeasureOptions::layout)".into(),
             ));
         }
+        let lens = lens::LensState::new(&opts);
         Ok(Measurer {
             opts,
             spheres: Vec::new(),
@@ -129,6 +143,8 @@ impl Measurer {
             sightings: Vec::new(),
             white: None,
             origin: DVec2::ZERO,
+            lens,
+            appearances: Default::default(),
         })
     }
 
@@ -234,7 +250,7 @@ impl Measurer {
         {
             b.circle.center += origin;
         }
-        Ok(out)
+        Ok(self.hold_while_estimating(frame, out))
     }
 
     /// Checks a frame before it changes anything: a finite crop origin,
@@ -332,27 +348,37 @@ impl Measurer {
             .collect()
     }
 
-    /// Call after the last frame: reports spheres whose sequence was shorter
+    /// Call after the last frame: the windows still held while the lens
+    /// was being estimated, and the spheres whose sequence was shorter
     /// than one window.
-    pub fn finish(&self) -> Vec<WindowResult> {
+    pub fn finish(&mut self) -> Vec<WindowResult> {
+        let mut out = self.decide_lens();
         if self.frames_seen >= self.opts.window {
-            return Vec::new();
+            return out;
         }
-        self.spheres
+        out.extend(self.spheres.iter().map(|s| WindowResult {
+            sphere: Some(s.id),
+            frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
+            frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
+            time_s: 0.0,
+            center: Some(s.last.center),
+            radius: Some(s.last.radius),
+            also: Vec::new(),
+            outcome: Err(Failure::TooFewFrames {
+                got: self.frames_seen,
+                need: self.opts.window,
+            }),
+        }));
+        out
+    }
+
+    /// Each sphere's turns (by id): the lags after which its image repeats,
+    /// from its first [`RECURRENCE_FRAMES`] frames (empty for a sphere seen
+    /// for less than a turn). See [`recurrence`](super::recurrence).
+    pub fn turns(&self) -> Vec<(usize, Vec<super::recurrence::Turn>)> {
+        self.appearances
             .iter()
-            .map(|s| WindowResult {
-                sphere: Some(s.id),
-                frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
-                frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
-                time_s: 0.0,
-                center: Some(s.last.center),
-                radius: Some(s.last.radius),
-                also: Vec::new(),
-                outcome: Err(Failure::TooFewFrames {
-                    got: self.frames_seen,
-                    need: self.opts.window,
-                }),
-            })
+            .map(|(id, a)| (*id, super::recurrence::turns(a)))
             .collect()
     }
 
@@ -377,45 +403,41 @@ impl Measurer {
         if st.history.len() < k {
             return None;
         }
-        let h = &st.history;
-        let (first, last) = (h[0].index, h[k - 1].index);
-        let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
-        let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
-        let center = (!circles.is_empty())
-            .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
-        let radius = (!circles.is_empty())
-            .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
-        let outcome = estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.method);
-        let also = self
-            .opts
-            .also
-            .iter()
-            .map(|&m| {
-                (
-                    m,
-                    estimate::estimate(&self.spheres[s].history, &self.opts, m),
-                )
-            })
-            .collect();
+        let w = window_of(&st.history, st.id, &self.opts);
         let predicted = if self.opts.predictor == self.opts.method {
-            outcome.clone()
+            w.outcome.clone()
         } else {
             estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.predictor)
         };
-        let st = &mut self.spheres[s];
         if let Ok(e) = &predicted {
-            st.omega = Some(e.omega);
+            self.spheres[s].omega = Some(e.omega);
         }
-        Some(WindowResult {
-            sphere: Some(st.id),
-            frame_start: first,
-            frame_end: last,
-            time_s,
-            center,
-            radius,
-            outcome,
-            also,
-        })
+        Some(w)
+    }
+}
+
+/// The window of observations `h` (oldest first, `window` of them) of
+/// sphere `id`: ω by `opts.method` and by each of `opts.also`.
+fn window_of(h: &VecDeque<FrameObs>, id: usize, opts: &MeasureOptions) -> WindowResult {
+    let k = h.len();
+    let (first, last) = (h[0].index, h[k - 1].index);
+    let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
+    let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
+    let center = (!circles.is_empty())
+        .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
+    let radius = (!circles.is_empty())
+        .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
+    WindowResult {
+        sphere: Some(id),
+        frame_start: first,
+        frame_end: last,
+        time_s,
+        center,
+        radius,
+        outcome: estimate::estimate(h, opts, opts.method),
+        also: (opts.also.iter())
+            .map(|&m| (m, estimate::estimate(h, opts, m)))
+            .collect(),
     }
 }
 

@@ -8,7 +8,7 @@ use crate::measure::lift::{self, Lifter, SphereLift};
 use crate::measure::planes::Image;
 use crate::measure::sphere::Circle;
 use crate::measure::stickers::{self, Blob};
-use crate::measure::{MeasureOptions, sphere, track};
+use crate::measure::{MeasureOptions, recurrence, sphere, track};
 
 /// The previous observation's stickers: (track id, direction, class).
 type Previous = Vec<(usize, DVec3, u8)>;
@@ -25,6 +25,7 @@ impl Measurer {
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
         let lift = lift_for(planes, &circle, lifter, opts);
+
         // The surface model is learned once per sphere, on the first frame
         // where a marker class is found (the fixed-colour rules need none).
         let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
@@ -50,6 +51,20 @@ impl Measurer {
         cur.no_markers = no_markers;
         cur.blobs = ids.into_iter().zip(all).collect();
         cur.ambiguous = ambiguous;
+        let seen = self.appearances.entry(st.id).or_default();
+        if seen.len() < super::RECURRENCE_FRAMES
+            && let Some(values) = recurrence::appearance(planes, &circle)
+        {
+            seen.push(recurrence::Appearance {
+                index,
+                time_s: cur.time_s,
+                values,
+                marks: (cur.blobs.iter())
+                    .filter(|(_, b)| b.usable())
+                    .map(|(id, b)| (*id, b.surface_dir))
+                    .collect(),
+            });
+        }
         if opts.sightings {
             self.sightings.push(crate::measure::layout::Sighting {
                 frame: index,

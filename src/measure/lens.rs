@@ -1,0 +1,691 @@
+//! The lens from the recording itself: a pinhole camera's focal length in
+//! pixels, estimated from how rigidly the marks move (our addition; the
+//! paper assumes the orthographic lift of §2.2 throughout).
+//!
+//! Takes, per frame, a sphere's outline and the image positions of its
+//! whole marks (their surface centres, with track ids); gives the focal
+//! length whose lift makes the marks move most like points fixed on one
+//! rigid sphere, with a 95 % interval, or says the frames do not pin it.
+//!
+//! Why it matters: a camera at distance D from a ball of radius R sees less
+//! than a hemisphere and magnifies the disc's middle relative to its limb;
+//! the orthographic lift then reads window speeds about R/D high (a real
+//! table-tennis recording at D ≈ 14 R: 7 %), and off the optical axis it
+//! also tilts the view direction. What pins the lens: under the wrong lift
+//! the angles between marks change as they cross the disc, which no
+//! rotation explains. Over a turn that misfit is pixels, against centroids
+//! good to a tenth of one.
+//!
+//! How, for a candidate `u = 1/f` (`u = 0` is the orthographic lift):
+//! 1. every mark is lifted through the pinhole about the principal point
+//!    (the outline's tangent cone gives the sphere's direction and
+//!    distance);
+//! 2. the frames' orientations and the marks' body directions are fitted
+//!    by alternating Kabsch rotations and averages (a bundle adjustment on
+//!    the sphere; frames with fewer than 2 marks known from earlier frames
+//!    start a new segment);
+//! 3. the misfit is measured where the noise is: each fitted mark projected
+//!    back into the image, in pixels.
+//!
+//! The misfit is searched on a grid of `u` and refined by a parabola. Its
+//! interval comes from a jackknife over blocks of frames, not from the
+//! curvature alone: a mark's centroid errors are correlated along its
+//! track, so counting every sighting as independent would claim too much.
+
+// `!(x > 0.0)` is meant: it is true for NaN too, which is refused with the rest.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use std::collections::HashMap;
+
+use glam::{DMat3, DVec2, DVec3};
+
+use super::axis::kabsch;
+use super::lift::{Lifter, SphereLift};
+use super::sphere::Circle;
+use crate::geom::Pinhole;
+
+/// One frame of one sphere, as the lens estimate sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LensFrame {
+    /// The outline (centre, equal-area radius, elongation), pixels.
+    pub circle: Circle,
+    /// The whole marks: (track id, surface centre's image position in pixels).
+    pub marks: Vec<(usize, DVec2)>,
+}
+
+/// What the frames said about the lens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LensVerdict {
+    /// The frames pin a finite focal length: the lift uses it.
+    Pinned,
+    /// The frames agree with a telecentric lens (or a camera so far away
+    /// that the orthographic lift is within the interval's error).
+    Telecentric,
+    /// The frames cannot tell: too few marks, frames or turn.
+    Unpinned,
+}
+
+impl LensVerdict {
+    /// The word used in tables and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            LensVerdict::Pinned => "pinned",
+            LensVerdict::Telecentric => "telecentric",
+            LensVerdict::Unpinned => "unpinned",
+        }
+    }
+}
+
+/// What pinned the focal length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LensEvidence {
+    /// The marks' rigidity over the frames (this module).
+    Rigidity,
+    /// The ball's turns (its image repeating, [`recurrence`](super::recurrence)):
+    /// the focal length whose windows read the turns' |ω|.
+    Recurrence,
+}
+
+impl LensEvidence {
+    /// The word used in tables and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            LensEvidence::Rigidity => "rigidity",
+            LensEvidence::Recurrence => "recurrence",
+        }
+    }
+}
+
+/// A focal-length estimate with its interval and evidence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FocalEstimate {
+    /// The verdict.
+    pub verdict: LensVerdict,
+    /// What the verdict rests on.
+    pub evidence: LensEvidence,
+    /// The best focal length, pixels (infinite for the orthographic lift).
+    pub focal_px: f64,
+    /// 95 % interval of the focal length, pixels: `(short, long)`; `long`
+    /// is infinite when a telecentric lens is within it.
+    pub interval_px: (f64, f64),
+    /// Frames that gave evidence (2 or more marks linked).
+    pub frames: usize,
+    /// Mark sightings used.
+    pub sightings: usize,
+    /// Tracks used (each seen in 3 or more frames).
+    pub tracks: usize,
+    /// RMS reprojection misfit at the best focal length, pixels.
+    pub rms_px: f64,
+    /// The same for the orthographic lift, pixels.
+    pub rms_orthographic_px: f64,
+    /// How far |ω| from the orthographic lift may be off for a lens at the
+    /// interval's short end (about R/D = r/f for the largest sphere, as a
+    /// fraction): 0 when nothing could be said.
+    pub orthographic_error: f64,
+}
+
+impl FocalEstimate {
+    /// The lifter to measure with: the pinned pinhole, else orthographic.
+    pub fn lifter(&self, principal: DVec2) -> Lifter {
+        match self.verdict {
+            LensVerdict::Pinned => {
+                Lifter::Pinhole(Pinhole::from_focal_px(self.focal_px, principal))
+            }
+            _ => Lifter::Orthographic,
+        }
+    }
+}
+
+/// Options of the lens estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LensOptions {
+    /// The largest `r / f` considered (a sphere of image radius r seen
+    /// through focal length f is about f / r radii away): 0.4, a camera 2.5
+    /// radii from the ball.
+    pub max_radius_over_focal: f64,
+    /// Grid steps between 0 and that bound. Default 24.
+    pub steps: usize,
+    /// Blocks of frames for the jackknife. Default 6.
+    pub blocks: usize,
+}
+
+impl Default for LensOptions {
+    fn default() -> Self {
+        LensOptions {
+            max_radius_over_focal: 0.4,
+            steps: 24,
+            blocks: 6,
+        }
+    }
+}
+
+/// The lift of one frame for a candidate `u = 1/f` about `principal`: the
+/// orthographic lift at `u = 0`, else the pinhole's, the sphere placed on
+/// the tangent cone whose image has the outline's centre and equal-area
+/// radius (see [`cone_of_outline`]).
+pub fn lift_at(circle: &Circle, u: f64, principal: DVec2) -> SphereLift {
+    let ortho = SphereLift::Orthographic {
+        center: circle.center,
+        radius: circle.radius,
+    };
+    if u <= 0.0 {
+        return ortho;
+    }
+    let camera = Pinhole::from_focal_px(1.0 / u, principal);
+    match cone_of_outline(&camera, circle.center, circle.radius) {
+        Some((axis, half)) => SphereLift::Pinhole {
+            camera,
+            center: axis / half.sin(),
+        },
+        None => ortho,
+    }
+}
+
+/// The tangent cone (unit axis from the camera centre, half-angle in
+/// radians) of a sphere whose image through `camera` is an ellipse centred
+/// at `center` with equal-area radius `g` pixels. With the axis at angle α
+/// from the optical axis and half-angle β, the ellipse's radial extremes lie
+/// at `f tan(α ± β)` from the principal point, so its centre is at
+/// `f (tan(α+β) + tan(α−β)) / 2`, its semi-major axis `a = f (tan(α+β) −
+/// tan(α−β)) / 2` and its semi-minor `b = f sin β / sqrt(cos²α − sin²β)`;
+/// Newton's method solves centre and `sqrt(a b) = g` for α and β. A circle
+/// fitted to the outline has the ellipse's centre and, to (a−b)²/8ab, its
+/// equal-area radius, so this needs no ellipse fit.
+pub fn cone_of_outline(camera: &Pinhole, center: DVec2, g: f64) -> Option<(DVec3, f64)> {
+    let f = camera.focal_px();
+    let off = center - camera.principal;
+    let rho = off.length();
+    let dir = off.try_normalize().unwrap_or(DVec2::X);
+    let model = |al: f64, be: f64| -> Option<(f64, f64)> {
+        let (tp, tm) = ((al + be).tan(), (al - be).tan());
+        let q = al.cos().powi(2) - be.sin().powi(2);
+        if !(q > 0.0 && al + be < std::f64::consts::FRAC_PI_2) {
+            return None;
+        }
+        let a = 0.5 * f * (tp - tm);
+        let b = f * be.sin() / q.sqrt();
+        Some((0.5 * f * (tp + tm) - rho, (a * b).sqrt() - g))
+    };
+    let mut al = (rho / f).atan();
+    let mut be = (g / f).atan() * al.cos();
+    for _ in 0..12 {
+        let (r1, r2) = model(al, be)?;
+        let h = 1e-7;
+        let (a1, a2) = model(al + h, be)?;
+        let (b1, b2) = model(al, be + h)?;
+        let j = [
+            [(a1 - r1) / h, (b1 - r1) / h],
+            [(a2 - r2) / h, (b2 - r2) / h],
+        ];
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if !(det.abs() > 1e-12) {
+            return None;
+        }
+        let da = (r1 * j[1][1] - r2 * j[0][1]) / det;
+        let db = (j[0][0] * r2 - j[1][0] * r1) / det;
+        al = (al - da).max(0.0);
+        be -= db;
+        if !(be > 0.0) {
+            return None;
+        }
+        if da.abs() + db.abs() < 1e-13 {
+            break;
+        }
+    }
+    let axis = DVec3::new(dir.x * al.sin(), -dir.y * al.sin(), -al.cos());
+    Some((axis, be))
+}
+
+/// How far a limb may be read in or out, pixels (see [`estimate_focal`]).
+const LIMB_BIAS_PX: f64 = 0.5;
+
+/// The misfit of one candidate: sum of squared pixel residuals, sightings
+/// used, degrees of freedom, frames oriented.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Misfit {
+    sum_sq: f64,
+    sightings: usize,
+    dof: f64,
+    frames: usize,
+    tracks: usize,
+}
+
+/// The bundle adjustment at one candidate `u` over `frames` (each a list of
+/// (sphere-local track key, pixel) with its outline).
+fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
+    let lifts: Vec<SphereLift> = frames
+        .iter()
+        .map(|f| lift_at(&f.circle, u, principal))
+        .collect();
+    let dirs: Vec<Vec<(usize, DVec3)>> = frames
+        .iter()
+        .zip(&lifts)
+        .map(|(f, l)| f.marks.iter().map(|(t, p)| (*t, l.direction(*p))).collect())
+        .collect();
+    // Step 2: chain, then alternate. Keys are (segment, track).
+    let mut segment = 0usize;
+    let mut sum: HashMap<(usize, usize), DVec3> = HashMap::new();
+    let mut rot: Vec<Option<(usize, DMat3)>> = vec![None; frames.len()];
+    for (i, d) in dirs.iter().enumerate() {
+        let pairs: Vec<(DVec3, DVec3)> = d
+            .iter()
+            .filter_map(|(t, x)| Some((sum.get(&(segment, *t))?.normalize(), *x)))
+            .collect();
+        let r = if pairs.len() >= 2 {
+            kabsch(&pairs).map(|(m, _)| m)
+        } else if d.len() >= 2 {
+            segment += 1;
+            Some(DMat3::IDENTITY)
+        } else {
+            None
+        };
+        if let Some(r) = r {
+            for (t, x) in d {
+                *sum.entry((segment, *t)).or_insert(DVec3::ZERO) += r.transpose() * *x;
+            }
+            rot[i] = Some((segment, r));
+        }
+    }
+    let mut body: HashMap<(usize, usize), DVec3> = HashMap::new();
+    for _ in 0..12 {
+        body.clear();
+        for (d, r) in dirs.iter().zip(&rot) {
+            let Some((s, r)) = r else { continue };
+            for (t, x) in d {
+                *body.entry((*s, *t)).or_insert(DVec3::ZERO) += r.transpose() * *x;
+            }
+        }
+        for b in body.values_mut() {
+            *b = b.normalize_or_zero();
+        }
+        let mut moved: f64 = 0.0;
+        for (d, r) in dirs.iter().zip(rot.iter_mut()) {
+            let Some((s, old)) = *r else { continue };
+            let pairs: Vec<(DVec3, DVec3)> = d
+                .iter()
+                .filter_map(|(t, x)| Some((*body.get(&(s, *t))?, *x)))
+                .collect();
+            if pairs.len() < 2 {
+                continue;
+            }
+            if let Some((new, _)) = kabsch(&pairs) {
+                moved = moved.max(
+                    (new - old)
+                        .abs()
+                        .to_cols_array()
+                        .iter()
+                        .fold(0.0, |a, b| a.max(*b)),
+                );
+                *r = Some((s, new));
+            }
+        }
+        if moved < 1e-7 {
+            break;
+        }
+    }
+    // Step 3: the misfit in pixels.
+    let mut out = Misfit {
+        sum_sq: 0.0,
+        sightings: 0,
+        dof: 0.0,
+        frames: 0,
+        tracks: body.len(),
+    };
+    for ((f, lift), r) in frames.iter().zip(&lifts).zip(&rot) {
+        let Some((s, r)) = r else { continue };
+        out.frames += 1;
+        for (t, p) in &f.marks {
+            let Some(m) = body.get(&(*s, *t)) else {
+                continue;
+            };
+            if let Some(q) = lift.project(*r * *m) {
+                out.sum_sq += (q - *p).length_squared();
+                out.sightings += 1;
+            }
+        }
+    }
+    out.dof = 2.0 * out.sightings as f64 - 3.0 * out.frames as f64 - 2.0 * out.tracks as f64;
+    out
+}
+
+/// Keeps the marks of tracks seen in 3 or more frames (a track seen once
+/// or twice fits itself and tells nothing about the lens).
+fn useful(frames: &[LensFrame]) -> Vec<LensFrame> {
+    let mut seen: HashMap<usize, usize> = HashMap::new();
+    for f in frames {
+        for (t, _) in &f.marks {
+            *seen.entry(*t).or_default() += 1;
+        }
+    }
+    frames
+        .iter()
+        .map(|f| LensFrame {
+            circle: f.circle,
+            marks: f
+                .marks
+                .iter()
+                .copied()
+                .filter(|(t, _)| seen[t] >= 3)
+                .collect(),
+        })
+        .collect()
+}
+
+/// The vertex of the parabola through three equally spaced samples
+/// `(x0 - h, y0), (x0, y1), (x0 + h, y2)`, and its curvature (y'').
+fn parabola(x0: f64, h: f64, y: [f64; 3]) -> Option<(f64, f64)> {
+    let curv = (y[0] - 2.0 * y[1] + y[2]) / (h * h);
+    if !(curv > 0.0) {
+        return None;
+    }
+    let slope = (y[2] - y[0]) / (2.0 * h);
+    Some((x0 - slope / curv, curv))
+}
+
+/// The best `u` on the grid `u_i = i h` (i in `range`) and the parabola's
+/// vertex about it: (vertex, curvature of the summed squares, the misfit at
+/// the grid minimum). The vertex may be negative (a telecentric lens
+/// measured with noise).
+fn search(
+    spheres: &[Vec<&LensFrame>],
+    principal: DVec2,
+    h: f64,
+    range: std::ops::RangeInclusive<usize>,
+) -> Option<(f64, f64, Misfit)> {
+    let eval = |i: isize| -> Misfit {
+        // Beyond u = 0 the misfit is mirrored (a smooth minimum at 0).
+        let u = (i as f64 * h).abs();
+        let mut m = Misfit {
+            sum_sq: 0.0,
+            sightings: 0,
+            dof: 0.0,
+            frames: 0,
+            tracks: 0,
+        };
+        for s in spheres {
+            let x = misfit(s, u, principal);
+            m.sum_sq += x.sum_sq;
+            m.sightings += x.sightings;
+            m.dof += x.dof;
+            m.frames += x.frames;
+            m.tracks += x.tracks;
+        }
+        m
+    };
+    let (lo, hi) = (*range.start() as isize, *range.end() as isize);
+    let values: Vec<(isize, Misfit)> = (lo..=hi).map(|i| (i, eval(i))).collect();
+    let (best, at) = values
+        .iter()
+        .min_by(|a, b| a.1.sum_sq.total_cmp(&b.1.sum_sq))
+        .copied()?;
+    let get = |i: isize| {
+        values
+            .iter()
+            .find(|(j, _)| *j == i)
+            .map(|(_, m)| m.sum_sq)
+            .unwrap_or_else(|| eval(i).sum_sq)
+    };
+    let y = [get(best - 1), at.sum_sq, get(best + 1)];
+    let (vertex, curv) = parabola(best as f64 * h, h, y)?;
+    Some((vertex, curv, at))
+}
+
+/// Estimates the focal length in pixels from spheres' frames (one list per
+/// sphere, in frame order), the principal point given (pixels).
+///
+/// Returns `Unpinned` with no evidence when fewer than 8 frames carry 2 or
+/// more linked marks, or the misfit has no minimum.
+pub fn estimate_focal(
+    spheres: &[Vec<LensFrame>],
+    principal: DVec2,
+    opts: &LensOptions,
+) -> FocalEstimate {
+    let kept: Vec<Vec<LensFrame>> = spheres.iter().map(|s| useful(s)).collect();
+    let r_max = kept
+        .iter()
+        .flat_map(|s| s.iter().map(|f| f.circle.radius))
+        .fold(0.0f64, f64::max);
+    let mut unpinned = FocalEstimate {
+        verdict: LensVerdict::Unpinned,
+        evidence: LensEvidence::Rigidity,
+        focal_px: f64::INFINITY,
+        interval_px: (0.0, f64::INFINITY),
+        frames: 0,
+        sightings: 0,
+        tracks: 0,
+        rms_px: f64::NAN,
+        rms_orthographic_px: f64::NAN,
+        orthographic_error: opts.max_radius_over_focal,
+    };
+    if !(r_max > 0.0) || opts.steps < 3 {
+        return unpinned;
+    }
+    let all: Vec<Vec<&LensFrame>> = kept.iter().map(|s| s.iter().collect()).collect();
+    let h = opts.max_radius_over_focal / r_max / opts.steps as f64;
+    let Some((vertex, curv, at)) = search(&all, principal, h, 0..=opts.steps) else {
+        return unpinned;
+    };
+    let ortho: Option<Misfit> = Some(all.iter().map(|f| misfit(f, 0.0, principal)).fold(
+        Misfit {
+            sum_sq: 0.0,
+            sightings: 0,
+            dof: 0.0,
+            frames: 0,
+            tracks: 0,
+        },
+        |a, b| Misfit {
+            sum_sq: a.sum_sq + b.sum_sq,
+            sightings: a.sightings + b.sightings,
+            ..a
+        },
+    ));
+    unpinned.frames = at.frames;
+    unpinned.sightings = at.sightings;
+    unpinned.tracks = at.tracks;
+    unpinned.rms_px = (at.sum_sq / at.sightings.max(1) as f64).sqrt();
+    unpinned.rms_orthographic_px =
+        ortho.map_or(f64::NAN, |m| (m.sum_sq / m.sightings.max(1) as f64).sqrt());
+    if at.frames < 8 || !(at.dof > 0.0) {
+        return unpinned;
+    }
+    // The curvature's interval (each sighting independent), then the
+    // jackknife's over blocks of frames; the wider stands.
+    let sigma2 = at.sum_sq / at.dof;
+    let sigma_curv = (2.0 * sigma2 / curv).sqrt();
+    let best = (vertex / h).round().max(0.0) as usize;
+    let reach = 4usize;
+    let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
+    let k = opts.blocks.max(2);
+    let mut leave: Vec<f64> = Vec::new();
+    for b in 0..k {
+        let part: Vec<Vec<&LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                let n = s.len();
+                s.iter()
+                    .enumerate()
+                    .filter(|(i, _)| i * k / n.max(1) != b)
+                    .map(|(_, f)| f)
+                    .collect()
+            })
+            .collect();
+        if let Some((v, _, _)) = search(&part, principal, h, window.clone()) {
+            leave.push(v);
+        }
+    }
+    let sigma_jack = if leave.len() >= 2 {
+        let n = leave.len() as f64;
+        let mean = leave.iter().sum::<f64>() / n;
+        ((n - 1.0) / n * leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>()).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let sigma = sigma_curv.max(sigma_jack);
+    let (mut lo_u, mut hi_u) = (vertex - 1.96 * sigma, vertex + 1.96 * sigma);
+    // A limb read half a pixel in or out (the bias of the limb on shaded,
+    // blurred outlines in our limb tests: 0.4-0.9 px) trades against the
+    // lens: the interval spans the estimates at both radii.
+    for dr in [-LIMB_BIAS_PX, LIMB_BIAS_PX] {
+        let shifted: Vec<Vec<LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .map(|f| LensFrame {
+                        circle: Circle {
+                            radius: f.circle.radius + dr,
+                            ..f.circle
+                        },
+                        marks: f.marks.clone(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
+        match search(&refs, principal, h, 0..=opts.steps) {
+            Some((v, _, _)) => {
+                lo_u = lo_u.min(v);
+                hi_u = hi_u.max(v);
+            }
+            None => hi_u = f64::INFINITY,
+        }
+    }
+    let u_max = opts.max_radius_over_focal / r_max;
+    let mut e = unpinned;
+    e.orthographic_error = (r_max * hi_u.max(0.0)).min(opts.max_radius_over_focal);
+    if !sigma.is_finite() || hi_u > u_max {
+        return e;
+    }
+    e.interval_px = (
+        1.0 / hi_u,
+        if lo_u > 0.0 {
+            1.0 / lo_u
+        } else {
+            f64::INFINITY
+        },
+    );
+    if lo_u > 0.0 {
+        e.verdict = LensVerdict::Pinned;
+        e.focal_px = 1.0 / vertex;
+    } else {
+        e.verdict = LensVerdict::Telecentric;
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Marks on a unit sphere turning about `axis`, seen through a pinhole
+    /// of focal `f` px from `dist` radii, the sphere `offset` px off the
+    /// principal point; image radius about `r_px`.
+    fn frames(f: f64, dist: f64, offset: DVec2, noise: f64, n: usize) -> Vec<LensFrame> {
+        let principal = DVec2::new(639.5, 511.5);
+        let camera = Pinhole::from_focal_px(f, principal);
+        // Sphere centre in camera frame (sphere radii), its centre's ray
+        // through principal + offset.
+        let ray = camera.ray(principal + offset);
+        let center = ray * dist;
+        let axis = DVec3::new(0.3, 0.9, 0.2).normalize();
+        let marks: Vec<DVec3> = (0..16)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / 16.0;
+                let phi = i as f64 * 2.399963;
+                let s = (1.0 - z * z).sqrt();
+                DVec3::new(s * phi.cos(), s * phi.sin(), z)
+            })
+            .collect();
+        let mut rng = 12345u64;
+        let mut gauss = move || {
+            // Box–Muller from a small LCG (deterministic).
+            let mut uni = || {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((rng >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            let (a, b) = (uni(), uni());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        (0..n)
+            .map(|k| {
+                let q = glam::DQuat::from_axis_angle(axis, 0.15 * k as f64);
+                let mut visible = Vec::new();
+                for (t, m) in marks.iter().enumerate() {
+                    let d = q * *m;
+                    // Whole and within 70 degrees of the view direction.
+                    if d.dot(-ray) > 20f64.to_radians().sin() + 1.0 / dist
+                        && let Some(p) = camera.project(center + d)
+                    {
+                        visible.push((t, p + DVec2::new(gauss(), gauss()) * noise));
+                    }
+                }
+                // The outline: the exact cone's image, as its centre and radius.
+                let half = (1.0 / dist).asin();
+                let e1 = ray.any_orthonormal_vector();
+                let e2 = ray.cross(e1);
+                let limb: Vec<DVec2> = (0..1440)
+                    .filter_map(|i| {
+                        let a = i as f64 / 1440.0 * std::f64::consts::TAU;
+                        let r = ray * half.cos() + (e1 * a.cos() + e2 * a.sin()) * half.sin();
+                        camera.project(r)
+                    })
+                    .collect();
+                // The ellipse: its major axis on the radial line.
+                let radial = offset.try_normalize().unwrap_or(DVec2::X);
+                let along = |p: &DVec2| (*p - principal).dot(radial);
+                let s0 = limb.iter().map(along).fold(f64::INFINITY, f64::min);
+                let s1 = limb.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
+                let c = principal + radial * 0.5 * (s0 + s1);
+                let a = 0.5 * (s1 - s0);
+                let b = limb
+                    .iter()
+                    .map(|p| (*p - c).perp_dot(radial).abs())
+                    .fold(0.0, f64::max);
+                LensFrame {
+                    circle: Circle {
+                        center: c,
+                        radius: (a * b).sqrt(),
+                        support: 1.0,
+                        rms: 0.0,
+                        edge_sigma: 0.0,
+                        elongation: 0.5 * (a - b),
+                    },
+                    marks: visible,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_close_camera_is_pinned_near_its_focal_length() {
+        // D = 14 radii, f = 1200 px (r about 86 px), 270 px off centre,
+        // centroids good to 0.15 px: the recording the issue measured.
+        let f = 1200.0;
+        let fr = frames(f, 14.0, DVec2::new(230.0, 140.0), 0.15, 120);
+        let e = estimate_focal(&[fr], DVec2::new(639.5, 511.5), &LensOptions::default());
+        assert_eq!(e.verdict, LensVerdict::Pinned, "{e:?}");
+        assert!((e.focal_px / f - 1.0).abs() < 0.05, "{e:?}");
+        assert!(e.interval_px.0 < f && f < e.interval_px.1, "{e:?}");
+        assert!(
+            e.rms_px < 0.5 && e.rms_orthographic_px > 3.0 * e.rms_px,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn a_distant_camera_is_not_called_close() {
+        // D = 400 radii: as good as telecentric.
+        let fr = frames(40000.0, 400.0, DVec2::new(100.0, -80.0), 0.15, 120);
+        let e = estimate_focal(&[fr], DVec2::new(639.5, 511.5), &LensOptions::default());
+        assert_ne!(e.verdict, LensVerdict::Pinned, "{e:?}");
+        assert!(e.orthographic_error < 0.02, "{e:?}");
+    }
+
+    #[test]
+    fn a_few_frames_do_not_pin_the_lens() {
+        let fr = frames(1200.0, 14.0, DVec2::new(230.0, 140.0), 0.3, 6);
+        let e = estimate_focal(&[fr], DVec2::new(639.5, 511.5), &LensOptions::default());
+        assert_eq!(e.verdict, LensVerdict::Unpinned, "{e:?}");
+    }
+}

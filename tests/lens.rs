@@ -1,0 +1,184 @@
+//! Through a real lens (issue "Through a real lens"): pinhole close-ups
+//! rendered at 10-30 ball radii, off the optical axis, measured with the
+//! default options and no focal length: the measurement estimates the lens
+//! from the frames and must read ω as if it had been told.
+
+use spinbench::measure::lens::LensVerdict;
+use spinbench::measure::{MeasureOptions, Measurer};
+use spinbench::sweep::compare::median;
+use spinbench::{Marker, Renderer};
+
+use crate::helpers::scene;
+
+/// A ball of 40 mm seen from `radii` radii through a lens of `focal_px`
+/// (pitch 10 µm), its centre `offset_px` right of and above the image
+/// centre, `frames` frames at `deg` per frame, marks `mark` (an RGB albedo).
+fn closeup(
+    radii: f64,
+    focal_px: f64,
+    offset_px: f64,
+    deg: f64,
+    frames: u32,
+    mark: [f64; 3],
+) -> String {
+    let distance = radii * 20.0;
+    let x = offset_px / focal_px * distance;
+    format!(
+        r#"seed = 31
+[camera]
+kind = "perspective"
+width = 800
+height = 600
+focal_length_mm = {f}
+pixel_pitch_mm = 0.01
+position_mm = [0, 0, {distance}]
+look_at_mm = [0, 0, 0]
+fps = 500
+exposure_s = 0.0001
+frames = {frames}
+[light]
+ambient = 0.3
+[[light.directional]]
+direction = [-0.3, 0.4, 1.0]
+intensity = 0.7
+[background]
+color = 0.05
+[[spheres]]
+diameter_mm = 40
+position_mm = [{x}, {y}, 0]
+orientation = {{ axis = [1, 2, 0.5], angle_deg = 40 }}
+spin = {{ polar_deg = 40, azimuth_deg = 30, deg_per_frame = {deg} }}
+[spheres.material]
+albedo = 0.85
+[[spheres.stickers]]
+count = 20
+layout = "spread"
+angular_radius_deg = 6
+color = [{r}, {g}, {b}]
+[sensor]
+supersampling = 2
+time_samples = 1
+read_noise_dn = 1.0
+"#,
+        f = focal_px * 0.01,
+        y = 0.6 * x,
+        r = mark[0],
+        g = mark[1],
+        b = mark[2],
+    )
+}
+
+/// Median |ω| error (fraction), median axis error (degrees), the share of
+/// windows answered, and the focal estimate.
+fn measure(text: &str) -> (f64, f64, f64, Option<(LensVerdict, f64)>) {
+    let sc = scene(text);
+    let r = Renderer::new(&sc);
+    let mut opts = MeasureOptions::new(sc.camera.fps);
+    opts.stickers.markers = vec![Marker::Auto];
+    opts.estimate_focal = true;
+    let mut m = Measurer::new(opts).unwrap();
+    let mut windows = Vec::new();
+    for k in 0..sc.camera.frames {
+        windows.extend(m.push(&r.frame(k)).unwrap());
+    }
+    windows.extend(m.finish());
+    let (mut speed, mut axis, mut ok) = (Vec::new(), Vec::new(), 0usize);
+    for w in &windows {
+        let Ok(e) = &w.outcome else { continue };
+        ok += 1;
+        let truth = sc.omega_camera(0, w.time_s);
+        speed.push((e.omega.length() / truth.length() - 1.0).abs());
+        axis.push(spinbench::geom::angle_between(e.omega, truth).to_degrees());
+    }
+    let focal = m.focal_estimate().map(|e| (e.verdict, e.focal_px));
+    (
+        median(&speed).unwrap_or(f64::NAN),
+        median(&axis).unwrap_or(f64::NAN),
+        ok as f64 / windows.len().max(1) as f64,
+        focal,
+    )
+}
+
+#[test]
+fn closeups_through_an_unknown_lens_measure_as_if_it_were_known() {
+    // (radii, image radius px, offset px, marks): dark dots and coloured
+    // stickers, near and far, off the axis.
+    let cases = [
+        (10.0, 60.0, 180.0, [0.04, 0.04, 0.04]),
+        (14.0, 70.0, 200.0, [0.04, 0.04, 0.04]),
+        (20.0, 60.0, 150.0, [0.08, 0.62, 0.12]),
+        (30.0, 50.0, 120.0, [0.75, 0.1, 0.1]),
+    ];
+    for (radii, r_px, offset, mark) in cases {
+        // f from the image radius at this distance (r = f R / sqrt(D² − R²)).
+        let focal = r_px * (radii * radii - 1.0f64).sqrt();
+        let text = closeup(radii, focal, offset, 8.0, 60, mark);
+        let (speed, axis, ok, est) = measure(&text);
+        eprintln!(
+            "{radii} radii, f {focal:.0}: |w| {speed:.4}, axis {axis:.3} deg, ok {ok:.2}, lens {est:?}"
+        );
+        assert!(ok >= 0.95, "{radii} radii: {ok} of windows answered");
+        assert!(speed <= 0.005, "{radii} radii: median |w| error {speed}");
+        // (At 10 radii the focal length comes out 3 % short and tilts the
+        // view of a ball 180 px off the axis by 0.5°: 0.61° measured.)
+        let axis_tol = if radii < 12.0 { 0.7 } else { 0.5 };
+        assert!(
+            axis <= axis_tol,
+            "{radii} radii: median axis error {axis} deg"
+        );
+        let (verdict, f) = est.expect("a lens estimate");
+        assert_eq!(verdict, LensVerdict::Pinned, "{radii} radii");
+        assert!(
+            (f / focal - 1.0).abs() <= 0.05,
+            "{radii} radii: focal {f} for {focal}"
+        );
+    }
+}
+
+/// SpinDOE's 155 real frames (a table-tennis ball, 20 dark dots, 300 fps,
+/// the ball 270 px off the image centre), from the public repository
+/// Pseudoboertjie/spindoe, folder `data/Img/Uncropped`. Not in this
+/// repository: `SPINBENCH_SPINDOE` names the folder. The reference is the
+/// ball's own recurrence (no lens, radius or marks enter it).
+#[test]
+#[ignore = "needs SpinDOE's real frames: SPINBENCH_SPINDOE=/path/to/data/Img/Uncropped cargo test -- --ignored real_"]
+fn real_spindoe_recording_agrees_with_its_turns_with_default_flags() {
+    let dir = std::env::var_os("SPINBENCH_SPINDOE").expect("SPINBENCH_SPINDOE is not set");
+    let out = std::env::temp_dir().join("spinbench_spindoe.csv");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .arg("measure")
+        .arg(&dir)
+        .args(["--fps", "300", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("recurrence: sphere 0"))
+        .unwrap_or_else(|| panic!("no recurrence line: {err}"));
+    // "... windows +0.00 % in the median, +1.94 % at worst: agree"
+    let nums: Vec<f64> = line
+        .split("windows ")
+        .nth(1)
+        .unwrap()
+        .split(['%', ','])
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    assert!(nums.len() >= 2, "{line}");
+    assert!(nums[0].abs() <= 1.0 && nums[1].abs() <= 2.0, "{line}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("0,"))
+        .collect();
+    let ok = rows.iter().filter(|l| l.contains(",ok,")).count();
+    assert!(
+        ok as f64 >= 0.95 * rows.len() as f64,
+        "{ok} of {}",
+        rows.len()
+    );
+    assert!(err.contains("lens: focal length"), "{err}");
+}
