@@ -236,6 +236,9 @@ pub fn cone_of_outline(camera: &Pinhole, center: DVec2, g: f64) -> Option<(DVec3
     Some((axis, be))
 }
 
+/// Fewest frames with 2 or more marks for an estimate.
+const MIN_FRAMES: usize = 8;
+
 /// How far a limb may be read in or out, pixels (see [`estimate_focal`]).
 const LIMB_BIAS_PX: f64 = 0.5;
 
@@ -457,7 +460,10 @@ pub fn estimate_focal(
         rms_orthographic_px: f64::NAN,
         orthographic_error: opts.max_radius_over_focal,
     };
-    if !(r_max > 0.0) || opts.steps < 3 {
+    // (Fewer than 8 frames with 2 marks cannot pin anything: said before
+    // any search, which keeps short takes, a sweep's trials, cheap.)
+    let evidence = kept.iter().flatten().filter(|f| f.marks.len() >= 2).count();
+    if !(r_max > 0.0) || opts.steps < 3 || evidence < MIN_FRAMES {
         return unpinned;
     }
     let all: Vec<Vec<&LensFrame>> = kept.iter().map(|s| s.iter().collect()).collect();
@@ -485,7 +491,7 @@ pub fn estimate_focal(
     unpinned.rms_px = (at.sum_sq / at.sightings.max(1) as f64).sqrt();
     unpinned.rms_orthographic_px =
         ortho.map_or(f64::NAN, |m| (m.sum_sq / m.sightings.max(1) as f64).sqrt());
-    if at.frames < 8 || !(at.dof > 0.0) {
+    if at.frames < MIN_FRAMES || !(at.dof > 0.0) {
         return unpinned;
     }
     // The curvature's interval (each sighting independent), then the
