@@ -351,6 +351,26 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
     out
 }
 
+/// The misfits of several spheres' frames at one candidate `u`, summed.
+fn total(spheres: &[Vec<&LensFrame>], u: f64, principal: DVec2) -> Misfit {
+    let mut m = Misfit {
+        sum_sq: 0.0,
+        sightings: 0,
+        dof: 0.0,
+        frames: 0,
+        tracks: 0,
+    };
+    for s in spheres {
+        let x = misfit(s, u, principal);
+        m.sum_sq += x.sum_sq;
+        m.sightings += x.sightings;
+        m.dof += x.dof;
+        m.frames += x.frames;
+        m.tracks += x.tracks;
+    }
+    m
+}
+
 /// Keeps the marks of tracks seen in 3 or more frames (a track seen once
 /// or twice fits itself and tells nothing about the lens).
 fn useful(frames: &[LensFrame]) -> Vec<LensFrame> {
@@ -395,26 +415,8 @@ fn search(
     h: f64,
     range: std::ops::RangeInclusive<usize>,
 ) -> Option<(f64, f64, Misfit)> {
-    let eval = |i: isize| -> Misfit {
-        // Beyond u = 0 the misfit is mirrored (a smooth minimum at 0).
-        let u = (i as f64 * h).abs();
-        let mut m = Misfit {
-            sum_sq: 0.0,
-            sightings: 0,
-            dof: 0.0,
-            frames: 0,
-            tracks: 0,
-        };
-        for s in spheres {
-            let x = misfit(s, u, principal);
-            m.sum_sq += x.sum_sq;
-            m.sightings += x.sightings;
-            m.dof += x.dof;
-            m.frames += x.frames;
-            m.tracks += x.tracks;
-        }
-        m
-    };
+    // Beyond u = 0 the misfit is mirrored (a smooth minimum at 0).
+    let eval = |i: isize| total(spheres, (i as f64 * h).abs(), principal);
     let (lo, hi) = (*range.start() as isize, *range.end() as isize);
     let values: Vec<(isize, Misfit)> = (lo..=hi).map(|i| (i, eval(i))).collect();
     let (best, at) = values
@@ -471,20 +473,7 @@ pub fn estimate_focal(
     let Some((vertex, curv, at)) = search(&all, principal, h, 0..=opts.steps) else {
         return unpinned;
     };
-    let ortho: Option<Misfit> = Some(all.iter().map(|f| misfit(f, 0.0, principal)).fold(
-        Misfit {
-            sum_sq: 0.0,
-            sightings: 0,
-            dof: 0.0,
-            frames: 0,
-            tracks: 0,
-        },
-        |a, b| Misfit {
-            sum_sq: a.sum_sq + b.sum_sq,
-            sightings: a.sightings + b.sightings,
-            ..a
-        },
-    ));
+    let ortho = Some(total(&all, 0.0, principal));
     unpinned.frames = at.frames;
     unpinned.sightings = at.sightings;
     unpinned.tracks = at.tracks;
