@@ -164,10 +164,7 @@ impl Default for LensOptions {
 /// the tangent cone whose image has the outline's centre and equal-area
 /// radius (see [`cone_of_outline`]).
 pub fn lift_at(circle: &Circle, u: f64, principal: DVec2) -> SphereLift {
-    let ortho = SphereLift::Orthographic {
-        center: circle.center,
-        radius: circle.radius,
-    };
+    let ortho = Lifter::Orthographic.for_circle(circle);
     if u <= 0.0 {
         return ortho;
     }

@@ -15,7 +15,7 @@ use crate::frame::Frame;
 use crate::measure::lens::{
     self, FocalEstimate, LensEvidence, LensFrame, LensOptions, LensVerdict,
 };
-use crate::measure::lift::{Lifter, SphereLift};
+use crate::measure::lift::Lifter;
 use crate::measure::recurrence::{Turn, agreement};
 use crate::measure::{MeasureOptions, WindowResult, estimate, layout};
 
@@ -179,9 +179,9 @@ impl Measurer {
         turns: &[(usize, Vec<Turn>)],
         (u, principal): (f64, DVec2),
     ) -> Option<(f64, f64)> {
-        let mut lifted = frames.clone();
         let mut again = windows.to_vec();
         if u > 0.0 {
+            let mut lifted = frames.clone();
             for f in lifted.values_mut().flatten() {
                 relift(f, u, principal, &self.opts);
             }
@@ -329,10 +329,7 @@ fn lens_frames(frames: &[FrameObs]) -> Vec<LensFrame> {
         .iter()
         .filter_map(|o| {
             let circle = o.circle.ok()?;
-            let ortho = SphereLift::Orthographic {
-                center: circle.center,
-                radius: circle.radius,
-            };
+            let ortho = Lifter::Orthographic.for_circle(&circle);
             Some(LensFrame {
                 circle,
                 marks: (o.blobs.iter())
@@ -349,10 +346,7 @@ fn lens_frames(frames: &[FrameObs]) -> Vec<LensFrame> {
 /// and with a layout the frame's orientation.
 fn relift(o: &mut FrameObs, u: f64, principal: DVec2, opts: &MeasureOptions) {
     let Ok(circle) = o.circle else { return };
-    let ortho = SphereLift::Orthographic {
-        center: circle.center,
-        radius: circle.radius,
-    };
+    let ortho = Lifter::Orthographic.for_circle(&circle);
     let pinhole = lens::lift_at(&circle, u, principal);
     for (_, b) in &mut o.blobs {
         if let Some(p) = ortho.project(b.surface_dir) {
