@@ -40,11 +40,29 @@ pub struct WindowResult {
     pub outcome: Result<Estimate, Failure>,
     /// The outcomes of [`MeasureOptions::also`](super::MeasureOptions::also)'s methods on the same tracks.
     pub also: Vec<(Method, Result<Estimate, Failure>)>,
+    /// The lens the window's marks were lifted through (set by the
+    /// [`Measurer`](super::Measurer); `None` where no measurer made it).
+    pub lens: Option<LensUsed>,
+}
+
+/// The lens a window's marks were lifted through, and where it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LensUsed {
+    /// Focal length, pixels; infinite for the orthographic lift.
+    pub focal_px: f64,
+    /// Its 95 % interval, pixels (`(f, f)` for a lens given; `(short,
+    /// inf)` when a telecentric lens is within it).
+    pub interval_px: (f64, f64),
+    /// Where it came from: `given` (a focal length given), `orthographic`
+    /// (the orthographic lift asked for, or crops, whose lens is not
+    /// estimated), or the estimate's verdict: `recurrence` or `rigidity`
+    /// (pinned by that evidence), `telecentric`, `unpinned`.
+    pub source: &'static str,
 }
 
 /// CSV header of `spinbench measure` (column names shared with `truth.csv`;
 /// see [`MeasureRow`]).
-pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,status,detail";
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,focal_px,focal_lo_px,focal_hi_px,lens,status,detail";
 
 /// One row of `spinbench measure`'s table (one struct, one header: written
 /// with the `csv` crate). Empty fields where a failure leaves no value.
@@ -81,6 +99,16 @@ pub struct MeasureRow {
     pub stickers: Option<usize>,
     /// RMS misfit about the fitted rotation, rad (sphere radii).
     pub residual: Option<f64>,
+    /// Focal length the marks were lifted through, pixels (empty: the
+    /// orthographic lift).
+    pub focal_px: Option<f64>,
+    /// Its 95 % interval, pixels (the long end empty when a telecentric
+    /// lens is within it).
+    pub focal_lo_px: Option<f64>,
+    /// ″ (long end)
+    pub focal_hi_px: Option<f64>,
+    /// Where the lens came from (see [`LensUsed::source`]).
+    pub lens: String,
     /// `ok` or the failure's name.
     pub status: String,
     /// The failure in words, with its numbers (empty when ok).
@@ -123,6 +151,19 @@ impl WindowResult {
             omega_rpm: omega.map(|w| r6(w.length() * 60.0 / std::f64::consts::TAU)),
             stickers,
             residual: residual.map(|r| (r * 1e9).round() / 1e9),
+            focal_px: (self.lens)
+                .map(|l| l.focal_px)
+                .filter(|f| f.is_finite())
+                .map(r6),
+            focal_lo_px: (self.lens)
+                .map(|l| l.interval_px.0)
+                .filter(|f| f.is_finite() && *f > 0.0)
+                .map(r6),
+            focal_hi_px: (self.lens)
+                .map(|l| l.interval_px.1)
+                .filter(|f| f.is_finite())
+                .map(r6),
+            lens: self.lens.map_or(String::new(), |l| l.source.to_string()),
             status,
             detail,
         }
@@ -173,6 +214,11 @@ mod tests {
                 method: Method::Tls,
             }),
             also: Vec::new(),
+            lens: Some(LensUsed {
+                focal_px: 1200.0,
+                interval_px: (1100.0, f64::INFINITY),
+                source: "rigidity",
+            }),
         };
         w.serialize(r.row()).unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
@@ -181,7 +227,10 @@ mod tests {
         // 2π rad/s is 60 rpm; the middle of frames 4-8 is frame 6.
         assert_eq!(
             lines.next(),
-            Some("2,4,8,6,0.006,10.0,20.0,30.0,0.0,0.0,6.283185307,6.283185307,60.0,5,0.001,ok,")
+            Some(
+                "2,4,8,6,0.006,10.0,20.0,30.0,0.0,0.0,6.283185307,6.283185307,60.0,5,0.001,\
+                 1200.0,1100.0,,rigidity,ok,"
+            )
         );
         assert_eq!(r.csv_row(), text.lines().nth(1).unwrap());
     }

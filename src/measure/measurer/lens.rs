@@ -17,7 +17,7 @@ use crate::measure::lens::{
 };
 use crate::measure::lift::Lifter;
 use crate::measure::recurrence::{Turn, agreement};
-use crate::measure::{MeasureOptions, WindowResult, estimate, layout};
+use crate::measure::{LensUsed, MeasureOptions, WindowResult, estimate, layout};
 
 /// Frames the lens is estimated from (or the whole recording, if shorter):
 /// 240 frames hold a whole turn down to 1.5°/frame, and the held windows
@@ -71,12 +71,56 @@ impl Measurer {
         }
     }
 
+    /// The lens windows are lifted through now (`None` while it is being
+    /// estimated).
+    pub fn lens_used(&self) -> Option<LensUsed> {
+        let given = |source| LensUsed {
+            focal_px: match self.opts.lifter {
+                Lifter::Pinhole(c) => c.focal_px(),
+                Lifter::Orthographic => f64::INFINITY,
+            },
+            interval_px: match self.opts.lifter {
+                Lifter::Pinhole(c) => (c.focal_px(), c.focal_px()),
+                Lifter::Orthographic => (f64::INFINITY, f64::INFINITY),
+            },
+            source,
+        };
+        match &self.lens {
+            LensState::Estimating(_) => None,
+            LensState::Given => Some(match self.opts.lifter {
+                Lifter::Pinhole(_) => given("given"),
+                Lifter::Orthographic => given("orthographic"),
+            }),
+            LensState::Decided(e) => Some(LensUsed {
+                focal_px: match e.verdict {
+                    LensVerdict::Pinned => e.focal_px,
+                    _ => f64::INFINITY,
+                },
+                interval_px: e.interval_px,
+                source: match e.verdict {
+                    LensVerdict::Pinned => e.evidence.name(),
+                    v => v.name(),
+                },
+            }),
+        }
+    }
+
+    /// `windows` with the lens they were lifted through.
+    pub(super) fn stamp(&self, mut windows: Vec<WindowResult>) -> Vec<WindowResult> {
+        let lens = self.lens_used();
+        for w in &mut windows {
+            w.lens = lens;
+        }
+        windows
+    }
+
     /// Decides the lens now, from the frames pushed so far, and returns
     /// the windows held for it (empty unless the lens was being
     /// estimated): for a caller that must stop early (a frame it cannot
     /// read) and keep what was measured.
     pub fn release(&mut self) -> Vec<WindowResult> {
-        self.decide_lens()
+        let held = self.decide_lens();
+        self.stamp(held)
     }
 
     /// Holds this frame's windows (and orientations, sightings) while the

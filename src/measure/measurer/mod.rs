@@ -221,6 +221,7 @@ impl Measurer {
                 center: None,
                 radius: None,
                 also: Vec::new(),
+                lens: None,
                 outcome: Err(Failure::SphereNotFound {
                     frame: frame.index,
                     best_support,
@@ -250,7 +251,8 @@ impl Measurer {
         {
             b.circle.center += origin;
         }
-        Ok(self.hold_while_estimating(frame, out))
+        let out = self.hold_while_estimating(frame, out);
+        Ok(self.stamp(out))
     }
 
     /// Checks a frame before it changes anything: a finite crop origin,
@@ -353,23 +355,31 @@ impl Measurer {
     /// than one window.
     pub fn finish(&mut self) -> Vec<WindowResult> {
         let mut out = self.decide_lens();
-        if self.frames_seen >= self.opts.window {
-            return out;
+        if self.frames_seen < self.opts.window {
+            out.extend(self.too_short());
         }
-        out.extend(self.spheres.iter().map(|s| WindowResult {
-            sphere: Some(s.id),
-            frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
-            frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
-            time_s: 0.0,
-            center: Some(s.last.center),
-            radius: Some(s.last.radius),
-            also: Vec::new(),
-            outcome: Err(Failure::TooFewFrames {
-                got: self.frames_seen,
-                need: self.opts.window,
-            }),
-        }));
-        out
+        self.stamp(out)
+    }
+
+    /// The spheres whose sequence was shorter than one window.
+    fn too_short(&self) -> Vec<WindowResult> {
+        self.spheres
+            .iter()
+            .map(|s| WindowResult {
+                sphere: Some(s.id),
+                frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
+                frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
+                time_s: 0.0,
+                center: Some(s.last.center),
+                radius: Some(s.last.radius),
+                also: Vec::new(),
+                lens: None,
+                outcome: Err(Failure::TooFewFrames {
+                    got: self.frames_seen,
+                    need: self.opts.window,
+                }),
+            })
+            .collect()
     }
 
     /// Each sphere's turns (by id): the lags after which its image repeats,
@@ -438,6 +448,7 @@ fn window_of(h: &VecDeque<FrameObs>, id: usize, opts: &MeasureOptions) -> Window
         also: (opts.also.iter())
             .map(|&m| (m, estimate::estimate(h, opts, m)))
             .collect(),
+        lens: None,
     }
 }
 
