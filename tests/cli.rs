@@ -634,3 +634,46 @@ fn advise_writes_the_layout_a_fast_rig_needs() {
     assert!(check.status.success(), "{report}");
     assert!(report.contains("no symmetry"), "{report}");
 }
+
+/// `advise` with the user's lens says what the orthographic lift would
+/// cost (about R/D: 40 mm ball, 4.35 px/mm, 12 mm lens on 10 µm pixels is
+/// a camera 276 mm away, 13.8 radii) and what to tell `measure`; a working
+/// distance inside the ball is a usage error.
+#[test]
+fn advise_says_what_the_lens_costs_and_what_to_tell_measure() {
+    let rig = [
+        "advise",
+        "--sphere-diameter-mm",
+        "40",
+        "--px-per-mm",
+        "4.35",
+        "--fps",
+        "300",
+        "--max-rpm",
+        "500",
+        "--trials",
+        "1",
+    ];
+    let out = bin()
+        .args(rig)
+        .args(["--lens-mm", "12", "--pixel-um", "10"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("13.8 ball radii away") && text.contains("about 7.2 % high"),
+        "{text}"
+    );
+    assert!(
+        text.contains("Tell measure --lens-mm 12 --pixel-um 10"),
+        "{text}"
+    );
+    assert!(text.contains("36 frames at 500 rpm"), "{text}");
+    let inside = bin()
+        .args(rig)
+        .args(["--working-distance-mm", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(inside.status.code(), Some(2));
+}

@@ -176,6 +176,17 @@ pub struct AdviseCommand {
     /// to this CSV and print its placement guide.
     #[arg(long, value_name = "FILE.csv")]
     pub layout_out: Option<PathBuf>,
+    /// Camera (lens) to ball distance, mm: says what the lens costs the
+    /// orthographic lift and what to tell `measure`.
+    #[arg(long, conflicts_with = "lens_mm")]
+    pub working_distance_mm: Option<f64>,
+    /// Your lens's focal length, mm (with --pixel-um): the working distance
+    /// follows from --px-per-mm.
+    #[arg(long, requires = "pixel_um")]
+    pub lens_mm: Option<f64>,
+    /// Your sensor's pixel pitch, µm (with --lens-mm).
+    #[arg(long, requires = "lens_mm")]
+    pub pixel_um: Option<f64>,
 }
 
 /// `spinbench layout`'s arguments.

@@ -127,6 +127,11 @@ pub fn advise(args: &super::AdviseCommand) -> ExitCode {
     if let Err(e) = check(&rig) {
         return fail(exit::USAGE, e);
     }
+    // (The lens is checked before the sweep: a bad value fails at once.)
+    let lens = match lens_note(args) {
+        Ok(l) => l,
+        Err(e) => return fail(exit::USAGE, e),
+    };
     let a = advise(&rig, 0.95, 0.01);
     let Rig {
         diameter_mm,
@@ -161,6 +166,7 @@ pub fn advise(args: &super::AdviseCommand) -> ExitCode {
         look.blur
     );
     print_setups(&a.setups);
+    println!("{lens}");
     match &a.recommendation {
         Ok(i) => {
             let s = &a.setups[*i];
@@ -215,6 +221,53 @@ fn layout_advice(
         );
     }
     None
+}
+
+/// What the lens costs and what to tell `measure` (from --working-distance-mm
+/// or --lens-mm with --pixel-um; without them, what to give).
+fn lens_note(args: &super::AdviseCommand) -> Result<String, String> {
+    use spinbench::sweep::lens_advice::{TELECENTRIC_RADII, distance_of, lens_advice};
+    let focal = match (args.lens_mm, args.pixel_um) {
+        (Some(l), Some(p)) if l > 0.0 && p > 0.0 => Some(l / p * 1000.0),
+        (Some(_), Some(_)) => return Err("--lens-mm and --pixel-um must be > 0".into()),
+        _ => None,
+    };
+    let distance = match (focal, args.working_distance_mm) {
+        (Some(f), _) => distance_of(f, args.px_per_mm),
+        (None, Some(d)) => d,
+        (None, None) => {
+            return Ok("lens: not given. The sweep above draws a telecentric lens; through a lens at D ball radii the orthographic lift reads |omega| about R/D high (7 % at 14 radii). Give advise --working-distance-mm (or --lens-mm with --pixel-um) to see yours".into());
+        }
+    };
+    let a = lens_advice(
+        args.sphere_diameter_mm,
+        args.px_per_mm,
+        distance,
+        args.fps,
+        args.max_rpm,
+    )
+    .ok_or_else(|| {
+        format!("--working-distance-mm must put the camera outside the ball, got {distance} mm")
+    })?;
+    if a.distance_radii >= TELECENTRIC_RADII {
+        return Ok(format!(
+            "lens: {:.0} ball radii away, as good as telecentric (orthographic lift within {:.2} %)",
+            a.distance_radii,
+            100.0 * a.orthographic_error
+        ));
+    }
+    let tell = match (args.lens_mm, args.pixel_um) {
+        (Some(l), Some(p)) => format!("--lens-mm {l} --pixel-um {p}"),
+        _ => format!("--focal-px {:.0}", a.focal_px),
+    };
+    Ok(format!(
+        "lens: the camera is {:.1} ball radii away (focal length about {:.0} px): the orthographic lift would read |omega| about {:.1} % high. Tell measure {tell}; or record at least one full turn ({:.0} frames at {} rpm) and measure pins the lens from the ball's turns itself",
+        a.distance_radii,
+        a.focal_px,
+        100.0 * a.orthographic_error,
+        a.frames_per_turn.ceil(),
+        args.max_rpm
+    ))
 }
 
 /// The advice table, one setup per line.

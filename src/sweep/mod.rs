@@ -9,6 +9,7 @@ pub mod advise;
 pub mod aggregate;
 pub mod compare;
 pub mod grid;
+pub mod lens_advice;
 pub mod look;
 pub mod run;
 pub mod table;
