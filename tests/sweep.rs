@@ -509,3 +509,61 @@ fn cluttered_trials_hold_neighbours_beside_the_bead() {
     let plain = LookRanges::default();
     assert!(Look::draw(&plain, 3).neighbours.is_empty());
 }
+
+/// Through a real lens (issue "Through a real lens"): trials filmed
+/// through a pinhole 10 ball radii away, on the axis, measured with
+/// nothing said of the lens. A short take (one window) cannot pin the
+/// lens, and the bench shows what that costs: |ω| reads about R/D high
+/// (measured +5 to +9 %, median +6.2 %). A take of two turns lets the measurement pin it
+/// from the frames, and the same trials come out within the bench's
+/// tolerance (measured 1.0 % median |error|).
+#[test]
+fn the_bench_shows_what_an_unknown_lens_costs_and_a_long_take_recovers() {
+    use spinbench::sweep::compare::median;
+    let text = r#"
+seed = 3
+trials = 6
+fps = 1000
+polar_deg = [45]
+azimuth_deg = [30]
+deg_per_frame = [12]
+sticker_count = [20]
+sticker_size = [0.1]
+noise_dn = [2]
+radius_px = [40]
+window = [5]
+methods = ["auto"]
+[look]
+lens_share = 1.0
+distance_radii = [10, 10]
+off_axis_deg = [0, 0]
+"#;
+    let short = SweepConfig::from_toml(text).unwrap();
+    let cell = short.cells()[0];
+    let errors = |cfg: &SweepConfig| -> Vec<f64> {
+        run_cell(cfg, &cell)
+            .iter()
+            .filter_map(|o| o.speed_error)
+            .collect()
+    };
+    let e = errors(&short);
+    assert!(e.len() >= 5, "{e:?}");
+    let short_median = median(&e).unwrap();
+    assert!(
+        short_median > 0.03,
+        "short takes through a lens at 10 radii: median {short_median}"
+    );
+    let long = SweepConfig {
+        take_frames: Some(60),
+        ..short.clone()
+    };
+    let e = errors(&long);
+    assert!(e.len() >= 5, "{e:?}");
+    let m = median(&e.iter().map(|x| x.abs()).collect::<Vec<_>>()).unwrap();
+    // (Within the bench's 2 % tolerance, and a third of the short takes'
+    // bias at most: measured 1.0 % against +6.2 %.)
+    assert!(
+        m <= 0.02 && m <= short_median / 3.0,
+        "two-turn takes: median |error| {m} (short takes {short_median}): {e:?}"
+    );
+}

@@ -514,10 +514,24 @@ fn recurrence_notes(m: &Measurer, tally: &Tally) {
 fn lens_note(e: &spinbench::measure::lens::FocalEstimate) -> String {
     use spinbench::measure::lens::LensVerdict;
     let evidence = match e.evidence {
-        spinbench::measure::lens::LensEvidence::Recurrence => format!(
-            "the windows read the ball's turns; orthographic lift read {:+.1} %",
-            100.0 * e.orthographic_error
-        ),
+        spinbench::measure::lens::LensEvidence::Recurrence => {
+            let (v, f, (lo, hi)) = e.rigidity;
+            let rigidity = match v {
+                LensVerdict::Pinned => format!(
+                    "{f:.0} px ({lo:.0}-{})",
+                    if hi.is_finite() {
+                        format!("{hi:.0}")
+                    } else {
+                        "inf".into()
+                    }
+                ),
+                v => v.name().to_string(),
+            };
+            format!(
+                "the windows read the ball's turns; orthographic lift read {:+.1} %; the marks' rigidity alone: {rigidity}",
+                100.0 * e.orthographic_error
+            )
+        }
         spinbench::measure::lens::LensEvidence::Rigidity => format!(
             "the marks' rigidity: {} tracks over {} frames, {} sightings; misfit {:.2} px (orthographic {:.2} px)",
             e.tracks, e.frames, e.sightings, e.rms_px, e.rms_orthographic_px

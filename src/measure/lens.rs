@@ -122,6 +122,9 @@ pub struct FocalEstimate {
     /// interval's short end (about R/D = r/f for the largest sphere, as a
     /// fraction): 0 when nothing could be said.
     pub orthographic_error: f64,
+    /// What the marks' rigidity alone said: its verdict, focal length and
+    /// interval, pixels (the same as the above when rigidity decided).
+    pub rigidity: (LensVerdict, f64, (f64, f64)),
 }
 
 impl FocalEstimate {
@@ -458,6 +461,7 @@ pub fn estimate_focal(
         rms_px: f64::NAN,
         rms_orthographic_px: f64::NAN,
         orthographic_error: opts.max_radius_over_focal,
+        rigidity: (LensVerdict::Unpinned, f64::INFINITY, (0.0, f64::INFINITY)),
     };
     // (Fewer than 8 frames with 2 marks cannot pin anything: said before
     // any search, which keeps short takes, a sweep's trials, cheap.)
@@ -561,6 +565,7 @@ pub fn estimate_focal(
     } else {
         e.verdict = LensVerdict::Telecentric;
     }
+    e.rigidity = (e.verdict, e.focal_px, e.interval_px);
     e
 }
 

@@ -139,6 +139,7 @@ pub fn config(rig: &Rig) -> SweepConfig {
         sticker_size: SIZES.to_vec(),
         noise_dn: vec![rig.noise_dn],
         learn_frames: super::grid::default_learn_frames(),
+        take_frames: None,
         learn_deg_per_frame: super::grid::default_learn_speed(),
         radius_px: vec![rig.diameter_mm * rig.px_per_mm / 2.0],
         window: vec![5],

@@ -161,6 +161,11 @@ pub struct SweepConfig {
     /// With `learned`: frames of the slow take the layout is learned from.
     #[serde(default = "default_learn_frames")]
     pub learn_frames: u32,
+    /// Frames rendered and measured per trial (default: the longest window
+    /// plus one; never fewer). A take of a full turn or more lets the
+    /// measurement estimate an unknown lens from the trial's own frames.
+    #[serde(default)]
+    pub take_frames: Option<u32>,
     /// With `learned`: the slow take's speed, degrees per frame (about the
     /// same axis as the cell's: a spin that decays).
     #[serde(default = "default_learn_speed")]
@@ -428,6 +433,13 @@ impl SweepConfig {
     /// frames plus one, and shorter windows measure their first frames.
     pub(crate) fn max_window(&self) -> usize {
         self.window.iter().copied().max().unwrap_or(1)
+    }
+
+    /// Frames per trial: [`take_frames`](Self::take_frames), at least the
+    /// longest window plus one.
+    pub(crate) fn trial_frames(&self) -> u32 {
+        let least = self.max_window() as u32 + 1;
+        self.take_frames.map_or(least, |f| f.max(least))
     }
 }
 

@@ -56,6 +56,17 @@ pub struct LookRanges {
     /// two, touching it or nearly, marked and spinning as it is, cut by
     /// the frame): a granular packing.
     pub clutter_share: f64,
+    /// Share of trials filmed through a pinhole lens instead of a
+    /// telecentric one (the measurement is told nothing of it: the lens is
+    /// estimated or the orthographic lift used, as for a user who does not
+    /// know theirs). Default 0.
+    pub lens_share: f64,
+    /// Such a camera's distance from the ball, ball radii.
+    pub distance_radii: [f64; 2],
+    /// The ball's angle off the optical axis through such a lens, degrees
+    /// (the frame widens to hold it: the principal point stays at the
+    /// image centre).
+    pub off_axis_deg: [f64; 2],
 }
 
 impl Default for LookRanges {
@@ -77,6 +88,9 @@ impl Default for LookRanges {
             mark_rgb: None,
             sphere_rgb: None,
             clutter_share: 0.0,
+            lens_share: 0.0,
+            distance_radii: [8.0, 60.0],
+            off_axis_deg: [0.0, 15.0],
         }
     }
 }
@@ -108,6 +122,9 @@ pub struct Look {
     /// around it (degrees from the image's +u axis) and gap (a share of
     /// the diameter).
     pub neighbours: Vec<(f64, f64)>,
+    /// Through a pinhole lens: the camera's distance in ball radii and the
+    /// ball's angle off the optical axis, degrees (`None`: telecentric).
+    pub lens: Option<(f64, f64)>,
 }
 
 impl Look {
@@ -126,6 +143,7 @@ impl Look {
             exposure_share: 0.0,
             bump_deg: 0.0,
             neighbours: Vec::new(),
+            lens: None,
         }
     }
 
@@ -175,6 +193,9 @@ impl Look {
         } else {
             Vec::new()
         };
+        // (Drawn after the clutter, for the same reason.)
+        let lens = (r.lens_share > 0.0 && u([0.0, 1.0]) < r.lens_share)
+            .then(|| (u(r.distance_radii), u(r.off_axis_deg)));
         Look {
             mark,
             mark_rgb,
@@ -187,6 +208,7 @@ impl Look {
             exposure_share: if blurred { exposure_share } else { 0.0 },
             bump_deg,
             neighbours,
+            lens,
         }
     }
 }

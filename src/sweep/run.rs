@@ -100,7 +100,11 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
                 .find(|(n, _)| *n == cell.noise_dn)
                 .map(|(_, f)| f)
                 .expect("exposed above");
-            let frames = &frames[..(cell.window + 1).min(frames.len())];
+            // (The cell's window plus one frame, or the config's take.)
+            let take = cfg
+                .take_frames
+                .map_or(cell.window + 1, |f| (f as usize).max(cell.window + 1));
+            let frames = &frames[..take.min(frames.len())];
             let trial = Trial {
                 scene: &scene,
                 renderer: &renderer,

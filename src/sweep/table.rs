@@ -252,6 +252,14 @@ pub(crate) struct TrialRow {
     pub bump_deg: f64,
     /// Other beads beside the measured one (clutter).
     pub neighbours: usize,
+    /// Through a pinhole lens: the camera's distance, ball radii (empty:
+    /// telecentric).
+    #[serde(default)]
+    pub distance_radii: Option<f64>,
+    /// Through a pinhole lens: the ball's angle off the optical axis,
+    /// degrees.
+    #[serde(default)]
+    pub off_axis_deg: Option<f64>,
 }
 
 impl TrialRow {
@@ -296,6 +304,8 @@ impl TrialRow {
             exposure_share: r3(l.exposure_share),
             bump_deg: (l.bump_deg * 100.0).round() / 100.0,
             neighbours: l.neighbours.len(),
+            distance_radii: l.lens.map(|(d, _)| (d * 100.0).round() / 100.0),
+            off_axis_deg: l.lens.map(|(_, a)| (a * 100.0).round() / 100.0),
         }
     }
 }

@@ -44,15 +44,14 @@ pub fn trial_scene(cfg: &SweepConfig, cell: &Cell, seed: u64) -> Result<Scene, S
     trial_scene_with(cfg, cell, seed, &Look::draw(&cfg.look, seed))
 }
 
-/// [`trial_scene`] in a given look, over the config's longest window plus
-/// one frame.
+/// [`trial_scene`] in a given look, over [`SweepConfig::trial_frames`].
 pub fn trial_scene_with(
     cfg: &SweepConfig,
     cell: &Cell,
     seed: u64,
     look: &Look,
 ) -> Result<Scene, String> {
-    trial_scene_frames(cfg, cell, seed, look, cfg.max_window() as u32 + 1)
+    trial_scene_frames(cfg, cell, seed, look, cfg.trial_frames())
 }
 
 /// The slow take of a trial's ball (the same ball, look and axis at
@@ -138,19 +137,11 @@ fn trial_raw(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look, frames: u32
         name: None,
         seed: Some(seed),
         camera: RawCamera {
-            kind: "orthographic".to_string(),
-            width: size,
-            height: size,
-            mm_per_px: Some(MM_PER_PX),
-            focal_length_mm: None,
-            pixel_pitch_mm: None,
-            position_mm: None,
-            look_at_mm: None,
-            up: None,
             fps: cfg.fps,
             exposure_s: Some(rounded(look.exposure_share / cfg.fps, 9)),
             frames: frames as i64,
             dropped_frames: None,
+            ..trial_camera(look, diameter, size)
         },
         light: RawLight {
             ambient: Some(RawColor::Grey(rounded(look.ambient, 3))),
@@ -173,6 +164,51 @@ fn trial_raw(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look, frames: u32
             ..RawSensor::default()
         },
         tolerance: None,
+    }
+}
+
+/// Pixel pitch of a trial's pinhole camera, mm (any value works: the focal
+/// length follows from it).
+const PITCH_MM: f64 = 0.01;
+
+/// A trial's camera (fps, exposure and frames left for the caller): the
+/// telecentric one, `size` pixels square; or through the look's pinhole,
+/// `distance_radii` ball radii from the ball, with the magnification at the
+/// ball the telecentric camera's, aimed so that the ball lies
+/// `off_axis_deg` right of the optical axis in a frame widened to hold it
+/// (the principal point stays at the image centre).
+fn trial_camera(look: &Look, diameter: f64, size: i64) -> RawCamera {
+    let base = RawCamera {
+        kind: "orthographic".to_string(),
+        width: size,
+        height: size,
+        mm_per_px: Some(MM_PER_PX),
+        focal_length_mm: None,
+        pixel_pitch_mm: None,
+        position_mm: None,
+        look_at_mm: None,
+        up: None,
+        fps: 0.0,
+        exposure_s: None,
+        frames: 0,
+        dropped_frames: None,
+    };
+    let Some((radii, off_deg)) = look.lens else {
+        return base;
+    };
+    let distance = rounded(radii * 0.5 * diameter, 3);
+    let focal_px = distance / MM_PER_PX;
+    let tan = off_deg.to_radians().tan();
+    let offset_px = focal_px * tan;
+    RawCamera {
+        kind: "perspective".to_string(),
+        width: size + 2 * offset_px.ceil() as i64,
+        mm_per_px: None,
+        focal_length_mm: Some(rounded(focal_px * PITCH_MM, 6)),
+        pixel_pitch_mm: Some(PITCH_MM),
+        position_mm: Some([0.0, 0.0, distance]),
+        look_at_mm: Some([rounded(-distance * tan, 4), 0.0, 0.0]),
+        ..base
     }
 }
 
