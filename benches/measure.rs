@@ -206,9 +206,62 @@ fn orient(c: &mut Criterion) {
     });
 }
 
+/// The lens estimate of a recording like SpinDOE's: 155 frames, 7 whole
+/// marks per frame on a ball of r 87 px seen 14 radii away, 270 px off the
+/// principal point (target: at most 10 % of the frames' measurement, i.e.
+/// under 0.55 ms a frame against the real recording's 5.6 ms).
+fn lens(c: &mut Criterion) {
+    use glam::{DQuat, DVec2, DVec3};
+    use spinbench::geom::Pinhole;
+    use spinbench::measure::lens::{LensFrame, LensOptions, estimate_focal};
+    use spinbench::measure::sphere::Circle;
+    let principal = DVec2::new(639.5, 511.5);
+    let camera = Pinhole::from_focal_px(1200.0, principal);
+    let ray = camera.ray(principal + DVec2::new(230.0, 140.0));
+    let center = ray * 14.0;
+    let marks: Vec<DVec3> = (0..20)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / 20.0;
+            let phi = i as f64 * 2.399_963;
+            let r = (1.0 - z * z).sqrt();
+            DVec3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect();
+    let c0 = camera.project(center).unwrap_or(principal);
+    let frames: Vec<LensFrame> = (0..155)
+        .map(|k| {
+            let q = DQuat::from_axis_angle(DVec3::new(0.1, 1.0, 0.1).normalize(), 0.17 * k as f64);
+            LensFrame {
+                circle: Circle {
+                    center: c0,
+                    radius: 87.0,
+                    support: 1.0,
+                    rms: 0.0,
+                    edge_sigma: 0.0,
+                    elongation: 0.0,
+                },
+                marks: marks
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(t, m)| {
+                        let d = q * *m;
+                        (d.dot(-ray) > 0.4).then(|| (t + 20 * (k / 36), camera.project(center + d)))
+                    })
+                    .filter_map(|(t, p)| Some((t, p?)))
+                    .collect(),
+            }
+        })
+        .collect();
+    let spheres = vec![frames];
+    c.bench_function(
+        "lens estimate, 155 frames, about 7 marks each (1 core)",
+        |b| b.iter(|| estimate_focal(&spheres, principal, &LensOptions::default()).focal_px),
+    );
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench, pipeline, many, read_png, orient
+    targets = bench, pipeline, many, read_png, orient, lens
 }
 criterion_main!(benches);

@@ -265,14 +265,17 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
         .zip(&lifts)
         .map(|(f, l)| f.marks.iter().map(|(t, p)| (*t, l.direction(*p))).collect())
         .collect();
-    // Step 2: chain, then alternate. Keys are (segment, track).
+    // Step 2: chain, then alternate. A mark's key is its (segment, track),
+    // numbered densely as the chain meets it.
     let mut segment = 0usize;
-    let mut sum: HashMap<(usize, usize), DVec3> = HashMap::new();
-    let mut rot: Vec<Option<(usize, DMat3)>> = vec![None; frames.len()];
+    let mut key_of: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut sum: Vec<DVec3> = Vec::new();
+    let mut rot: Vec<Option<DMat3>> = vec![None; frames.len()];
+    let mut keyed: Vec<Vec<(usize, DVec3)>> = vec![Vec::new(); frames.len()];
     for (i, d) in dirs.iter().enumerate() {
         let pairs: Vec<(DVec3, DVec3)> = d
             .iter()
-            .filter_map(|(t, x)| Some((sum.get(&(segment, *t))?.normalize(), *x)))
+            .filter_map(|(t, x)| Some((sum[*key_of.get(&(segment, *t))?].normalize(), *x)))
             .collect();
         let r = if pairs.len() >= 2 {
             kabsch(&pairs).map(|(m, _)| m)
@@ -284,33 +287,35 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
         };
         if let Some(r) = r {
             for (t, x) in d {
-                *sum.entry((segment, *t)).or_insert(DVec3::ZERO) += r.transpose() * *x;
+                let k = *key_of.entry((segment, *t)).or_insert_with(|| {
+                    sum.push(DVec3::ZERO);
+                    sum.len() - 1
+                });
+                sum[k] += r.transpose() * *x;
+                keyed[i].push((k, *x));
             }
-            rot[i] = Some((segment, r));
+            rot[i] = Some(r);
         }
     }
-    let mut body: HashMap<(usize, usize), DVec3> = HashMap::new();
+    let mut body = vec![DVec3::ZERO; sum.len()];
     for _ in 0..12 {
-        body.clear();
-        for (d, r) in dirs.iter().zip(&rot) {
-            let Some((s, r)) = r else { continue };
-            for (t, x) in d {
-                *body.entry((*s, *t)).or_insert(DVec3::ZERO) += r.transpose() * *x;
+        body.iter_mut().for_each(|b| *b = DVec3::ZERO);
+        for (d, r) in keyed.iter().zip(&rot) {
+            let Some(r) = r else { continue };
+            for (k, x) in d {
+                body[*k] += r.transpose() * *x;
             }
         }
-        for b in body.values_mut() {
+        for b in body.iter_mut() {
             *b = b.normalize_or_zero();
         }
         let mut moved: f64 = 0.0;
-        for (d, r) in dirs.iter().zip(rot.iter_mut()) {
-            let Some((s, old)) = *r else { continue };
-            let pairs: Vec<(DVec3, DVec3)> = d
-                .iter()
-                .filter_map(|(t, x)| Some((*body.get(&(s, *t))?, *x)))
-                .collect();
-            if pairs.len() < 2 {
+        for (d, r) in keyed.iter().zip(rot.iter_mut()) {
+            let Some(old) = *r else { continue };
+            if d.len() < 2 {
                 continue;
             }
+            let pairs: Vec<(DVec3, DVec3)> = d.iter().map(|(k, x)| (body[*k], *x)).collect();
             if let Some((new, _)) = kabsch(&pairs) {
                 moved = moved.max(
                     (new - old)
@@ -319,7 +324,7 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
                         .iter()
                         .fold(0.0, |a, b| a.max(*b)),
                 );
-                *r = Some((s, new));
+                *r = Some(new);
             }
         }
         if moved < 1e-7 {
@@ -334,14 +339,11 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
         frames: 0,
         tracks: body.len(),
     };
-    for ((f, lift), r) in frames.iter().zip(&lifts).zip(&rot) {
-        let Some((s, r)) = r else { continue };
+    for (((f, lift), r), d) in frames.iter().zip(&lifts).zip(&rot).zip(&keyed) {
+        let Some(r) = r else { continue };
         out.frames += 1;
-        for (t, p) in &f.marks {
-            let Some(m) = body.get(&(*s, *t)) else {
-                continue;
-            };
-            if let Some(q) = lift.project(*r * *m) {
+        for ((k, _), (_, p)) in d.iter().zip(&f.marks) {
+            if let Some(q) = lift.project(*r * body[*k]) {
                 out.sum_sq += (q - *p).length_squared();
                 out.sightings += 1;
             }
@@ -489,7 +491,7 @@ pub fn estimate_focal(
     let sigma2 = at.sum_sq / at.dof;
     let sigma_curv = (2.0 * sigma2 / curv).sqrt();
     let best = (vertex / h).round().max(0.0) as usize;
-    let reach = 4usize;
+    let reach = 2usize;
     let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
     let k = opts.blocks.max(2);
     let mut leave: Vec<f64> = Vec::new();
@@ -521,6 +523,10 @@ pub fn estimate_focal(
     // A limb read half a pixel in or out (the bias of the limb on shaded,
     // blurred outlines in our limb tests: 0.4-0.9 px) trades against the
     // lens: the interval spans the estimates at both radii.
+    // (Searched within 4 steps of the estimate, the jackknife's within 2:
+    // a sample or a radius moves the vertex less; a vertex beyond the
+    // window is found by the parabola about its edge, a step out at most.)
+    let wide = best.saturating_sub(2 * reach)..=(best + 2 * reach).min(opts.steps);
     for dr in [-LIMB_BIAS_PX, LIMB_BIAS_PX] {
         let shifted: Vec<Vec<LensFrame>> = kept
             .iter()
@@ -537,7 +543,7 @@ pub fn estimate_focal(
             })
             .collect();
         let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
-        match search(&refs, principal, h, 0..=opts.steps) {
+        match search(&refs, principal, h, wide.clone()) {
             Some((v, _, _)) => {
                 lo_u = lo_u.min(v);
                 hi_u = hi_u.max(v);

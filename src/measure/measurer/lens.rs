@@ -287,11 +287,18 @@ impl Measurer {
         }
         // The first sign change on a coarse grid (closer still, the
         // misreading turns back up: a lens that close does not fit).
+        // Every point evaluated: (u, misreading, its standard error).
+        let mut seen = vec![(0.0, g0, se0)];
+        let at = |u: f64, seen: &mut Vec<(f64, f64, f64)>| -> Option<f64> {
+            let (gu, se) = g(u)?;
+            seen.push((u, gu, se));
+            Some(gu)
+        };
         let (mut a, mut fa) = (0.0, g0);
         let (mut b, mut fb) = (u_max, f64::NAN);
         for k in 1..=8 {
             let u = u_max * k as f64 / 8.0;
-            let gu = g(u)?.0;
+            let gu = at(u, &mut seen)?;
             if gu < 0.0 {
                 (b, fb) = (u, gu);
                 break;
@@ -301,12 +308,13 @@ impl Measurer {
         if !(fb < 0.0) {
             return None;
         }
+        // Regula falsi (Illinois), to a misreading of 0.02 % (a fortieth of
+        // the scatter of one turn's ratio on SpinDOE's frames, 0.8 %).
         let mut side = 0;
         for _ in 0..10 {
             let c = (a * fb - b * fa) / (fb - fa);
-            let fc = g(c)?.0;
-            if fc.abs() < 1e-5 {
-                (a, fa) = (c, fc);
+            let fc = at(c, &mut seen)?;
+            if fc.abs() < 2e-4 {
                 break;
             }
             if fc > 0.0 {
@@ -323,8 +331,10 @@ impl Measurer {
                 side = -1;
             }
         }
-        let u = if fa.abs() < fb.abs() { a } else { b };
-        let (_, se) = g(u)?;
+        let (u, _, se) = seen
+            .iter()
+            .copied()
+            .min_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))?;
         // The slope of the misreading in u, from the orthographic end.
         let slope = g0 / u.max(1e-12);
         let sigma = se / slope;
