@@ -104,21 +104,39 @@ fn from_layout(
         .map_or(1f64.to_radians(), |m| {
             (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
         });
-    let fit = |skip: Option<usize>| {
+    let fit = |skip: &[usize]| {
         let frames: Vec<(f64, glam::DQuat)> = chain
             .iter()
             .enumerate()
-            .filter(|(i, _)| Some(*i) != skip)
+            .filter(|(i, _)| !skip.contains(i))
             .map(|(_, f)| *f)
             .collect();
         layout::spin(&frames, o.max_speed_rad_s)
     };
-    let mut result = fit(None);
-    if matches!(result, Ok((_, r)) if r > limit) && oriented.len() >= 4 {
-        result = (0..oriented.len())
-            .filter_map(|k| fit(Some(k)).ok())
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .ok_or(layout::SpinError::TooFewFrames(oriented.len() - 1));
+    // Frames dropped one at a time (each time the one whose loss fits
+    // best) while the fit misfits and more than MIN_ORIENTED remain: a
+    // rival orientation, which a symmetric-looking side gives two frames
+    // running on a real ball (SpinDOE's: frames 79-80 and 116-118 of 155,
+    // 83° off their neighbours), is dropped with its twin.
+    let mut skip: Vec<usize> = Vec::new();
+    let mut result = fit(&skip);
+    while matches!(result, Ok((_, r)) if r > limit) && oriented.len() - skip.len() > MIN_ORIENTED {
+        let best = (0..oriented.len())
+            .filter(|k| !skip.contains(k))
+            .filter_map(|k| {
+                let mut s = skip.clone();
+                s.push(k);
+                fit(&s).ok().map(|r| (k, r))
+            })
+            .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
+        let Some((k, r)) = best else {
+            result = Err(layout::SpinError::TooFewFrames(
+                oriented.len() - skip.len() - 1,
+            ));
+            break;
+        };
+        skip.push(k);
+        result = Ok(r);
     }
     match result {
         Ok((_, residual)) if residual > limit => Err(Failure::LayoutUnmatched {
