@@ -166,7 +166,8 @@ fn prepare(
     }
     .map_err(|e| fail(exit::INPUT, e))?;
     notes.splice(0..0, skipped_note);
-    opts.crops = timing.crops || plan.iter().any(|p| p.origin.is_some());
+    opts.crops = timing.crops || timing.ball_fills_crop || plan.iter().any(|p| p.origin.is_some());
+    opts.ball_fills_frame = timing.ball_fills_crop;
     // Frame times come from the plan (file names, --timestamps), the white
     // level from --bit-depth when given.
     opts.frame_times = true;

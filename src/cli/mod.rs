@@ -123,6 +123,12 @@ pub struct TimingArgs {
     /// come out in full-frame pixels.
     #[arg(long)]
     pub crops: bool,
+    /// Each frame is a crop around one ball that the ball fills (its limb
+    /// at or past the crop's edges, as a ball detector writes them): take
+    /// the circle inscribed in each crop as the ball instead of searching
+    /// for its limb. Implies --crops.
+    #[arg(long)]
+    pub ball_fills_crop: bool,
     /// Print the frames that would be read, with their numbers and times, and exit.
     #[arg(long)]
     pub dry_run: bool,

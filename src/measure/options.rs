@@ -125,6 +125,11 @@ pub struct MeasureOptions {
     /// windows as soon as they are complete); `spinbench measure` and the
     /// sweep turn it on unless the lens is given.
     pub estimate_focal: bool,
+    /// Each frame is a crop that a ball detector cut around one ball, the
+    /// ball filling it (its limb at or past the crop's edges, as SpinDOE's
+    /// crops are): the sphere is the circle inscribed in the frame, not
+    /// searched for. Default false.
+    pub ball_fills_frame: bool,
 }
 
 impl MeasureOptions {
@@ -151,6 +156,7 @@ impl MeasureOptions {
             max_speed_rad_s: None,
             sightings: false,
             estimate_focal: false,
+            ball_fills_frame: false,
         }
     }
 }

@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use glam::DVec2;
 
 use super::{FrameObs, Measurer, SphereState};
-use crate::measure::planes::Image;
+use crate::measure::planes::{Image, Luma};
 use crate::measure::sphere::{self, Circle, SphereError};
 
 /// Each sphere's circle this frame, when found: (circle, its free-fit radius).
@@ -27,12 +27,14 @@ impl Measurer {
         index: u32,
         time_s: f64,
     ) -> Result<(), NotFound> {
-        let mut tracked = self.track_known(planes);
-        let need_full = self.spheres.is_empty()
-            || tracked.iter().any(Option::is_none)
-            || self
-                .frames_seen
-                .is_multiple_of(self.opts.redetect_every.max(1));
+        let filled = self.opts.ball_fills_frame.then(|| self.fill_frame(planes));
+        let mut tracked = filled.clone().unwrap_or_else(|| self.track_known(planes));
+        let need_full = filled.is_none()
+            && (self.spheres.is_empty()
+                || tracked.iter().any(Option::is_none)
+                || self
+                    .frames_seen
+                    .is_multiple_of(self.opts.redetect_every.max(1)));
         let (best_support, refused) = if need_full {
             self.detect_all(planes, &mut tracked)
         } else {
@@ -82,6 +84,49 @@ impl Measurer {
         }
     }
 
+    /// A new sphere seen as `c`, with the next id.
+    fn add_sphere(&mut self, c: Circle) {
+        self.spheres.push(SphereState {
+            id: self.next_id,
+            last: c,
+            velocity: DVec2::ZERO,
+            history: VecDeque::new(),
+            omega: None,
+            next_track: 0,
+            missing: 0,
+            model: None,
+            radii: VecDeque::new(),
+        });
+        self.next_id += 1;
+    }
+
+    /// With [`MeasureOptions::ball_fills_frame`](crate::measure::MeasureOptions::ball_fills_frame):
+    /// the one sphere is the circle inscribed in the frame (a ball
+    /// detector's crop), whatever its limb shows.
+    fn fill_frame(&mut self, planes: &Image) -> Found {
+        let (w, h) = planes.dims();
+        let c = Circle {
+            center: DVec2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
+            radius: 0.5 * w.min(h) as f64,
+            support: 1.0,
+            rms: 0.0,
+            edge_sigma: 0.0,
+            elongation: 0.0,
+        };
+        if self.spheres.is_empty() {
+            self.add_sphere(c);
+        }
+        // The limb where the crop shows it (the corners, a side the ball
+        // does not reach): fitted from the inscribed circle, kept when it
+        // stays near it (a ball detector's crop is centred on the ball
+        // within a few pixels).
+        let fitted = sphere::track(planes, &c, &self.opts.sphere)
+            .filter(|f| (f.center - c.center).length() < 0.15 * c.radius)
+            .filter(|f| (f.radius / c.radius - 1.0).abs() < 0.15);
+        let c = fitted.unwrap_or(c);
+        vec![Some((c, c.radius))]
+    }
+
     /// Each known sphere tracked from its last circle moved by its velocity
     /// (sized by the median of its latest free-fit radii: a frame whose fit
     /// a sticker at the limb pulled does not shift the size of the next).
@@ -123,18 +168,7 @@ impl Measurer {
                 Some(k) if tracked[k].is_none() => tracked[k] = Some((c, c.radius)),
                 Some(_) => {}
                 None => {
-                    self.spheres.push(SphereState {
-                        id: self.next_id,
-                        last: c,
-                        velocity: DVec2::ZERO,
-                        history: VecDeque::new(),
-                        omega: None,
-                        next_track: 0,
-                        missing: 0,
-                        model: None,
-                        radii: VecDeque::new(),
-                    });
-                    self.next_id += 1;
+                    self.add_sphere(c);
                     tracked.push(Some((c, c.radius)));
                 }
             }
