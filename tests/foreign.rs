@@ -9,8 +9,9 @@
 //! ≥ 90 % of windows `ok`, median |ω| error ≤ 1 %, median axis error ≤ 1°.
 //!
 //! The folder lives beside the repository, not in it; set
-//! `SPINBENCH_FOREIGN` to point elsewhere. Without it the test says so on
-//! stderr and checks nothing.
+//! `SPINBENCH_FOREIGN` to point elsewhere. The test is ignored by a plain
+//! `cargo test` (it names what it needs) and fails when asked for without
+//! the folder; `.ci/run` runs it whenever the folder is there.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -81,11 +82,10 @@ fn score(truth: &Value, csv_text: &str) -> (f64, f64, f64, usize) {
 }
 
 #[test]
+#[ignore = "needs the foreign sequences beside the repository (../shared/foreign or SPINBENCH_FOREIGN): cargo test -- --ignored foreign_"]
 fn foreign_sequences_measure_with_default_flags() {
-    let Some(dir) = foreign_dir() else {
-        eprintln!("foreign sequences not found (../shared/foreign or SPINBENCH_FOREIGN): skipped");
-        return;
-    };
+    let dir = foreign_dir()
+        .expect("foreign sequences not found (../shared/foreign or SPINBENCH_FOREIGN)");
     let cases = [
         "orange_black_dots",
         "yellow_on_blue",

@@ -212,17 +212,10 @@ fn map_cells(dom: &str) -> Vec<String> {
 }
 
 #[test]
-fn report_renders_in_headless_chromium_and_its_selectors_change_the_map() {
-    let Some(browser) = chromium() else {
-        // .ci/run installs Debian's chromium and sets this: there the test
-        // must run.
-        assert!(
-            std::env::var_os("SPINBENCH_REQUIRE_BROWSER").is_none(),
-            "chromium is required here but not installed"
-        );
-        eprintln!("skipped: no chromium on this machine (apt install chromium)");
-        return;
-    };
+#[ignore = "needs Debian's chromium (apt install chromium): cargo test -- --ignored browser_"]
+fn browser_report_renders_in_headless_chromium_and_its_selectors_change_the_map() {
+    // (.ci/run installs chromium and runs this; asked for, it must run.)
+    let browser = chromium().expect("chromium is not installed (apt install chromium)");
     let (dir, _) = quick_sweep();
     let page = dir.path().join("report.html");
     let profile = tempfile::tempdir().unwrap();
