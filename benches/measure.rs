@@ -239,6 +239,7 @@ fn lens(c: &mut Criterion) {
                     rms: 0.0,
                     edge_sigma: 0.0,
                     elongation: 0.0,
+                    axes: None,
                 },
                 marks: marks
                     .iter()

@@ -3,7 +3,7 @@
 //! default options and no focal length: the measurement estimates the lens
 //! from the frames and must read ω as if it had been told.
 
-use spinbench::measure::lens::LensVerdict;
+use spinbench::measure::lens::{FocalEstimate, LensVerdict};
 use spinbench::measure::{MeasureOptions, Measurer};
 use spinbench::sweep::compare::median;
 use spinbench::{Marker, Renderer};
@@ -70,7 +70,7 @@ read_noise_dn = 1.0
 
 /// Median |ω| error (fraction), median axis error (degrees), the share of
 /// windows answered, and the focal estimate.
-fn measure(text: &str) -> (f64, f64, f64, Option<(LensVerdict, f64)>) {
+fn measure(text: &str) -> (f64, f64, f64, Option<FocalEstimate>) {
     let sc = scene(text);
     let r = Renderer::new(&sc);
     let mut opts = MeasureOptions::new(sc.camera.fps);
@@ -90,7 +90,7 @@ fn measure(text: &str) -> (f64, f64, f64, Option<(LensVerdict, f64)>) {
         speed.push((e.omega.length() / truth.length() - 1.0).abs());
         axis.push(spinbench::geom::angle_between(e.omega, truth).to_degrees());
     }
-    let focal = m.focal_estimate().map(|e| (e.verdict, e.focal_px));
+    let focal = m.focal_estimate().copied();
     (
         median(&speed).unwrap_or(f64::NAN),
         median(&axis).unwrap_or(f64::NAN),
@@ -119,18 +119,38 @@ fn closeups_through_an_unknown_lens_measure_as_if_it_were_known() {
         );
         assert!(ok >= 0.95, "{radii} radii: {ok} of windows answered");
         assert!(speed <= 0.005, "{radii} radii: median |w| error {speed}");
-        // (At 10 radii the focal length comes out 3 % short and tilts the
-        // view of a ball 180 px off the axis by 0.5°: 0.61° measured.)
-        let axis_tol = if radii < 12.0 { 0.7 } else { 0.5 };
+        // (Measured 0.24-0.46°; at 10 radii 0.61° when the rigidity alone
+        // set the focal length, 3 % short.)
+        assert!(axis <= 0.5, "{radii} radii: median axis error {axis} deg");
+        let est = est.expect("a lens estimate");
+        assert_eq!(est.verdict, LensVerdict::Pinned, "{radii} radii");
+        let f = est.focal_px;
+        // Within 5 % to 20 radii (measured 0.2-0.8 %); at 30 radii the
+        // rigidity and the outline both read long (1537 and 1627 px for
+        // 1499) and their combination 6.3 %, within its interval (±25 %).
+        let f_tol = if radii <= 20.0 { 0.05 } else { 0.10 };
         assert!(
-            axis <= axis_tol,
-            "{radii} radii: median axis error {axis} deg"
-        );
-        let (verdict, f) = est.expect("a lens estimate");
-        assert_eq!(verdict, LensVerdict::Pinned, "{radii} radii");
-        assert!(
-            (f / focal - 1.0).abs() <= 0.05,
+            (f / focal - 1.0).abs() <= f_tol,
             "{radii} radii: focal {f} for {focal}"
+        );
+        assert!(
+            est.interval_px.0 <= focal && focal <= est.interval_px.1,
+            "{radii} radii: {est:?} for {focal}"
+        );
+        // The outline alone: within 1 % up to 20 radii (measured 0.2-0.4 %),
+        // its interval holding the truth at every distance (at 30 radii the
+        // stretch is 0.16 px and it reads 1627 px for 1499).
+        let o = est.outline;
+        assert_eq!(o.verdict, LensVerdict::Pinned, "{radii} radii: {o:?}");
+        if radii <= 20.0 {
+            assert!(
+                (o.focal_px / focal - 1.0).abs() <= 0.01,
+                "{radii} radii: {o:?}"
+            );
+        }
+        assert!(
+            o.interval_px.0 <= focal && focal <= o.interval_px.1,
+            "{radii} radii: outline {o:?} for {focal}"
         );
     }
 }

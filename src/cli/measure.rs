@@ -510,33 +510,73 @@ fn recurrence_notes(m: &Measurer, tally: &Tally) {
     }
 }
 
+/// One kind of lens evidence in words: its focal length and interval, or
+/// its verdict.
+fn reading_note(r: &spinbench::measure::lens::Reading) -> String {
+    use spinbench::measure::lens::LensVerdict;
+    let (lo, hi) = r.interval_px;
+    let hi = if hi.is_finite() {
+        format!("{hi:.0}")
+    } else {
+        "inf".into()
+    };
+    match r.verdict {
+        LensVerdict::Pinned => format!("{:.0} px ({lo:.0}-{hi})", r.focal_px),
+        LensVerdict::Telecentric => format!("telecentric (over {lo:.0} px)"),
+        LensVerdict::Unpinned => "unpinned".into(),
+    }
+}
+
 /// The lens estimate in words: the focal length with its interval and the
 /// evidence, or what the orthographic lift may cost when nothing pins it.
 fn lens_note(e: &spinbench::measure::lens::FocalEstimate) -> String {
-    use spinbench::measure::lens::LensVerdict;
+    use spinbench::measure::lens::{LensEvidence, LensVerdict};
+    let alone = format!(
+        "alone, the marks' rigidity: {}, the outline's stretch: {}",
+        reading_note(&e.rigidity),
+        reading_note(&e.outline)
+    );
     let evidence = match e.evidence {
-        spinbench::measure::lens::LensEvidence::Recurrence => {
-            let (v, f, (lo, hi)) = e.rigidity;
-            let rigidity = match v {
-                LensVerdict::Pinned => format!(
-                    "{f:.0} px ({lo:.0}-{})",
-                    if hi.is_finite() {
-                        format!("{hi:.0}")
-                    } else {
-                        "inf".into()
-                    }
-                ),
-                v => v.name().to_string(),
+        LensEvidence::Recurrence => {
+            let t = e.interval_px;
+            let apart = |r: &spinbench::measure::lens::Reading| {
+                r.verdict != LensVerdict::Unpinned
+                    && (r.interval_px.1 < t.0 || t.1 < r.interval_px.0)
+            };
+            let said = [&e.rigidity, &e.outline];
+            let note = if said.iter().any(|r| r.verdict != LensVerdict::Unpinned)
+                && said
+                    .iter()
+                    .all(|r| r.verdict == LensVerdict::Unpinned || apart(r))
+            {
+                " (the lens's geometry DISAGREES with the turns: something besides the lens, \
+                 such as a limb read inside the ball's edge, moves the windows' speeds; the turns \
+                 are trusted for |omega|)"
+            } else {
+                ""
             };
             format!(
-                "the windows read the ball's turns; orthographic lift read {:+.1} %; the marks' rigidity alone: {rigidity}",
+                "the windows read the ball's turns; orthographic lift read {:+.1} %; {alone}{note}",
                 100.0 * e.orthographic_error
             )
         }
-        spinbench::measure::lens::LensEvidence::Rigidity => format!(
+        LensEvidence::Rigidity => format!(
             "the marks' rigidity: {} tracks over {} frames, {} sightings; misfit {:.2} px (orthographic {:.2} px)",
             e.tracks, e.frames, e.sightings, e.rms_px, e.rms_orthographic_px
         ),
+        LensEvidence::Outline => format!(
+            "the outline's stretch toward the image centre over {} frames",
+            e.outline.frames
+        ),
+        LensEvidence::RigidityAndOutline => {
+            let (r, o) = (e.rigidity.interval_px, e.outline.interval_px);
+            let agree = if r.0 <= o.1 && o.0 <= r.1 {
+                "they agree"
+            } else {
+                "they DISAGREE (a light shading the limb unevenly, lens distortion or a limb read off): the interval spans both"
+            };
+            format!("the marks' rigidity and the outline's stretch; {alone}; {agree}")
+        }
     };
     let (lo, hi) = e.interval_px;
     match e.verdict {

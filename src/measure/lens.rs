@@ -81,6 +81,11 @@ impl LensVerdict {
 pub enum LensEvidence {
     /// The marks' rigidity over the frames (this module).
     Rigidity,
+    /// The outlines' stretch along the line to the principal point
+    /// ([`estimate_from_outline`]).
+    Outline,
+    /// The marks' rigidity and the outlines' stretch, combined.
+    RigidityAndOutline,
     /// The ball's turns (its image repeating, [`recurrence`](super::recurrence)):
     /// the focal length whose windows read the turns' |ω|.
     Recurrence,
@@ -91,6 +96,8 @@ impl LensEvidence {
     pub fn name(self) -> &'static str {
         match self {
             LensEvidence::Rigidity => "rigidity",
+            LensEvidence::Outline => "outline",
+            LensEvidence::RigidityAndOutline => "rigidity+outline",
             LensEvidence::Recurrence => "recurrence",
         }
     }
@@ -122,9 +129,35 @@ pub struct FocalEstimate {
     /// interval's short end (about R/D = r/f for the largest sphere, as a
     /// fraction): 0 when nothing could be said.
     pub orthographic_error: f64,
-    /// What the marks' rigidity alone said: its verdict, focal length and
-    /// interval, pixels (the same as the above when rigidity decided).
-    pub rigidity: (LensVerdict, f64, (f64, f64)),
+    /// What the marks' rigidity alone said.
+    pub rigidity: Reading,
+    /// What the outlines alone said ([`estimate_from_outline`]).
+    pub outline: Reading,
+}
+
+/// What one kind of evidence said about the focal length by itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// Its verdict.
+    pub verdict: LensVerdict,
+    /// Its focal length, pixels (infinite when not pinned).
+    pub focal_px: f64,
+    /// Its 95 % interval, pixels: `(short, long)`.
+    pub interval_px: (f64, f64),
+    /// Frames it used.
+    pub frames: usize,
+}
+
+impl Reading {
+    /// Nothing said.
+    pub fn unpinned() -> Reading {
+        Reading {
+            verdict: LensVerdict::Unpinned,
+            focal_px: f64::INFINITY,
+            interval_px: (0.0, f64::INFINITY),
+            frames: 0,
+        }
+    }
 }
 
 impl FocalEstimate {
@@ -463,7 +496,8 @@ pub fn estimate_focal(
         rms_px: f64::NAN,
         rms_orthographic_px: f64::NAN,
         orthographic_error: opts.max_radius_over_focal,
-        rigidity: (LensVerdict::Unpinned, f64::INFINITY, (0.0, f64::INFINITY)),
+        rigidity: Reading::unpinned(),
+        outline: Reading::unpinned(),
     };
     // (Fewer than 8 frames with 2 marks cannot pin anything: said before
     // any search, which keeps short takes, a sweep's trials, cheap.)
@@ -571,8 +605,267 @@ pub fn estimate_focal(
     } else {
         e.verdict = LensVerdict::Telecentric;
     }
-    e.rigidity = (e.verdict, e.focal_px, e.interval_px);
+    e.rigidity = Reading {
+        verdict: e.verdict,
+        focal_px: e.focal_px,
+        interval_px: e.interval_px,
+        frames: e.frames,
+    };
     e
+}
+
+/// The marks' rigidity and the outlines' stretch together, for spheres
+/// whose largest image radius is `r_max` pixels: each alone where the
+/// other said nothing; else their inverse-variance mean in `u = 1/f`, its
+/// interval theirs combined where they overlap, and where they do not
+/// (something stretches the outlines or bends the marks that the pinhole
+/// does not), both their intervals spanned.
+pub fn with_outline(rigidity: FocalEstimate, outline: Reading, r_max: f64) -> FocalEstimate {
+    let mut e = FocalEstimate {
+        outline,
+        ..rigidity
+    };
+    if outline.verdict == LensVerdict::Unpinned {
+        return e;
+    }
+    // (u, u interval) of a reading.
+    let in_u = |r: &Reading| {
+        let (short, long) = r.interval_px;
+        (r.focal_px.recip(), (long.recip(), short.recip()))
+    };
+    let (uo, io) = in_u(&outline);
+    let (u, (lo, hi)) = if rigidity.verdict == LensVerdict::Unpinned {
+        e.evidence = LensEvidence::Outline;
+        (uo, io)
+    } else {
+        e.evidence = LensEvidence::RigidityAndOutline;
+        let (ur, ir) = in_u(&rigidity.rigidity);
+        let var = |i: (f64, f64)| ((i.1 - i.0) / 3.92).powi(2).max(1e-30);
+        let (wr, wo) = (var(ir).recip(), var(io).recip());
+        let u = (wr * ur + wo * uo) / (wr + wo);
+        let sigma = (wr + wo).recip().sqrt();
+        if ir.0 <= io.1 && io.0 <= ir.1 {
+            (u, (u - 1.96 * sigma, u + 1.96 * sigma))
+        } else {
+            (u, (ir.0.min(io.0), ir.1.max(io.1)))
+        }
+    };
+    e.verdict = if lo > 0.0 {
+        LensVerdict::Pinned
+    } else {
+        LensVerdict::Telecentric
+    };
+    e.focal_px = if e.verdict == LensVerdict::Pinned {
+        u.recip()
+    } else {
+        f64::INFINITY
+    };
+    e.interval_px = (
+        hi.recip(),
+        if lo > 0.0 { lo.recip() } else { f64::INFINITY },
+    );
+    e.orthographic_error = r_max * hi.max(0.0);
+    e
+}
+
+/// Fewest frames with a free ellipse for an outline estimate.
+const MIN_OUTLINES: usize = 8;
+
+/// The least error of an outline's axes' difference, pixels (see
+/// `sphere_outline`).
+const STRETCH_FLOOR_PX: f64 = 0.05;
+
+/// The ratio of the radial to the tangential semi-axis of the image of a
+/// sphere whose outline has centre `center` and equal-area radius `g`,
+/// through a pinhole `u = 1/f` about `principal` (1 for the orthographic
+/// lift): `a / b` of [`cone_of_outline`]'s ellipse.
+fn stretch_at(center: DVec2, g: f64, u: f64, principal: DVec2) -> Option<f64> {
+    if u <= 0.0 {
+        return Some(1.0);
+    }
+    let camera = Pinhole::from_focal_px(1.0 / u, principal);
+    let (axis, be) = cone_of_outline(&camera, center, g)?;
+    let al = (-axis.z).clamp(-1.0, 1.0).acos();
+    let q = al.cos().powi(2) - be.sin().powi(2);
+    (q > 0.0).then(|| 0.5 * ((al + be).tan() - (al - be).tan()) * q.sqrt() / be.sin())
+}
+
+/// One frame's outline as the outline estimate sees it.
+#[derive(Debug, Clone, Copy)]
+struct Stretch {
+    /// Position in its sphere's frames, 0–1 (for the jackknife's blocks).
+    at: f64,
+    /// Distance of the centre from the principal point, pixels.
+    rho: f64,
+    /// Radial over tangential semi-axis.
+    k: f64,
+    /// The elongation across the radial line, as a fraction: the free
+    /// ellipse's `(a − b)/b · sin 2d`, with `d` its major axis's angle
+    /// from the radial line (no lens makes it).
+    skew: f64,
+    /// Equal-area radius, pixels.
+    g: f64,
+    /// Centre, pixels.
+    center: DVec2,
+}
+
+/// Estimates the focal length in pixels from the outlines alone (our
+/// addition): a sphere at angle α off the optical axis images as an
+/// ellipse stretched along the line to the principal point by about
+/// `1/cos α = sqrt(1 + ρ²/f²)` at `ρ` pixels off it, so each frame's free
+/// ellipse ([`Circle::axes`]) gives `u² = 1/f² ≈ (k² − 1)/ρ²` from its
+/// radial over tangential semi-axis `k`. Per sphere, frames are weighted
+/// by `ρ⁴` (the inverse variance of `u²` for a stretch read equally well
+/// in each), the exact cone model corrects the small-ball approximation,
+/// and the standard error is the wider of a jackknife over 6 blocks of
+/// frames (one frame's limb errors repeat in the next) and the stretch
+/// across the radial line, which no lens makes: what else elongates
+/// these outlines, taken to elongate them along the line as much. Spheres
+/// combine by inverse variance.
+///
+/// Needs no marks and no turn, and no limb model: a limb read uniformly
+/// in or out leaves the ratio. What it cannot see apart from a lens: a
+/// light that shades the limb more along the radial line than across it
+/// (the half-height crossing then sits further in there), and a lens's
+/// radial distortion (which scales the radial axis); both stretch the
+/// ellipse as a lens does, by tenths of a pixel.
+pub fn estimate_from_outline(
+    spheres: &[Vec<LensFrame>],
+    principal: DVec2,
+    opts: &LensOptions,
+) -> Reading {
+    let (mut sum, mut weight, mut frames) = (0.0, 0.0, 0usize);
+    let mut r_max = 0.0f64;
+    for s in spheres {
+        let n = s.len().max(1) as f64;
+        let obs: Vec<Stretch> = (s.iter().enumerate())
+            .filter_map(|(i, f)| {
+                let ax = f.circle.axes?;
+                let off = f.circle.center - principal;
+                let dir = off.try_normalize()?;
+                let (radial, tangential) = ax.along(dir);
+                let d = ax.major_dir.perp_dot(dir).asin();
+                let o = Stretch {
+                    at: i as f64 / n,
+                    rho: off.length(),
+                    k: radial / tangential,
+                    skew: (ax.major / ax.minor - 1.0) * (2.0 * d).sin(),
+                    g: (ax.major * ax.minor).sqrt(),
+                    center: f.circle.center,
+                };
+                o.k.is_finite().then_some(o)
+            })
+            .collect();
+        if obs.len() < MIN_OUTLINES {
+            continue;
+        }
+        let g = obs.iter().map(|o| o.g).fold(0.0f64, f64::max);
+        let u_max = opts.max_radius_over_focal / g;
+        let Some((q, se)) = sphere_outline(&obs, principal, u_max, opts.blocks) else {
+            continue;
+        };
+        r_max = r_max.max(g);
+        sum += q / (se * se);
+        weight += 1.0 / (se * se);
+        frames += obs.len();
+    }
+    if !(weight > 0.0) {
+        return Reading::unpinned();
+    }
+    let (q, se) = (sum / weight, weight.sqrt().recip());
+    let (lo, hi) = (q - 1.96 * se, q + 1.96 * se);
+    let u_max = opts.max_radius_over_focal / r_max;
+    if hi > u_max * u_max {
+        return Reading {
+            frames,
+            ..Reading::unpinned()
+        };
+    }
+    Reading {
+        verdict: if lo > 0.0 {
+            LensVerdict::Pinned
+        } else {
+            LensVerdict::Telecentric
+        },
+        focal_px: if q > 0.0 {
+            q.sqrt().recip()
+        } else {
+            f64::INFINITY
+        },
+        interval_px: (
+            hi.sqrt().recip(),
+            if lo > 0.0 {
+                lo.sqrt().recip()
+            } else {
+                f64::INFINITY
+            },
+        ),
+        frames,
+    }
+}
+
+/// One sphere's `u²` from its outlines and its standard error (see
+/// [`estimate_from_outline`]); `None` when the jackknife has too few blocks.
+fn sphere_outline(
+    obs: &[Stretch],
+    principal: DVec2,
+    u_max: f64,
+    blocks: usize,
+) -> Option<(f64, f64)> {
+    let weighted = |keep: &dyn Fn(&Stretch) -> bool, value: &dyn Fn(&Stretch) -> Option<f64>| {
+        let (mut sw, mut s) = (0.0, 0.0);
+        for o in obs.iter().filter(|o| keep(o)) {
+            if let Some(v) = value(o) {
+                let w = o.rho.powi(4);
+                sw += w;
+                s += w * v;
+            }
+        }
+        (sw > 0.0).then(|| s / sw)
+    };
+    let observed = |o: &Stretch| Some((o.k * o.k - 1.0) / (o.rho * o.rho));
+    // The small-ball u², then the exact model's correction (a few per cent
+    // of u² at 7 radii) by fixed point.
+    let solve = |keep: &dyn Fn(&Stretch) -> bool| -> Option<f64> {
+        let q = weighted(keep, &observed)?;
+        if !(q > 0.0) {
+            return Some(q);
+        }
+        let mut u = q.sqrt().min(u_max);
+        for _ in 0..6 {
+            let model = |o: &Stretch| {
+                let k = stretch_at(o.center, o.g, u, principal)?;
+                Some((k * k - 1.0) / (o.rho * o.rho))
+            };
+            let m = weighted(keep, &model)?;
+            if !(m > 0.0) {
+                break;
+            }
+            u = (u * (q / m).sqrt()).min(u_max);
+        }
+        Some(u * u)
+    };
+    let q = solve(&|_| true)?;
+    let k = blocks.max(2);
+    let leave: Vec<f64> = (0..k)
+        .filter_map(|b| solve(&|o: &Stretch| (o.at * k as f64) as usize != b))
+        .collect();
+    if leave.len() < 2 {
+        return None;
+    }
+    let n = leave.len() as f64;
+    let mean = leave.iter().sum::<f64>() / n;
+    let jack = ((n - 1.0) / n * leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>()).sqrt();
+    // The skew's weighted mean as a stretch error, in u² (d u² = 2 dk / ρ²).
+    let skew = weighted(&|_| true, &|o: &Stretch| Some(o.skew))?.abs();
+    let rho2 = weighted(&|_| true, &|o: &Stretch| Some(o.rho * o.rho))?;
+    // (And a floor: the axes' difference read to 0.05 px, the stretch
+    // error of our own sub-pixel limb fits on rendered close-ups, 0.02-
+    // 0.03 px at 30 radii, doubled.)
+    let g = weighted(&|_| true, &|o: &Stretch| Some(o.g))?;
+    let dk = skew.max(STRETCH_FLOOR_PX / g);
+    let se = jack.max(2.0 * dk / rho2);
+    (se > 0.0 && se.is_finite()).then_some((q, se))
 }
 
 #[cfg(test)]
@@ -653,6 +946,12 @@ mod tests {
                         rms: 0.0,
                         edge_sigma: 0.0,
                         elongation: 0.5 * (a - b),
+                        // The free ellipse, its axes read to 0.05 px.
+                        axes: Some(crate::measure::sphere::Axes {
+                            major: a + 0.05 * gauss(),
+                            minor: b + 0.05 * gauss(),
+                            major_dir: radial,
+                        }),
                     },
                     marks: visible,
                 }
@@ -683,6 +982,70 @@ mod tests {
         let e = estimate_focal(&[fr], DVec2::new(639.5, 511.5), &LensOptions::default());
         assert_ne!(e.verdict, LensVerdict::Pinned, "{e:?}");
         assert!(e.orthographic_error < 0.02, "{e:?}");
+    }
+
+    #[test]
+    fn the_outlines_stretch_pins_a_close_camera_and_not_a_distant_one() {
+        let principal = DVec2::new(639.5, 511.5);
+        let opts = LensOptions::default();
+        for (f, dist, off) in [
+            (1200.0, 14.0, 270.0),
+            (600.0, 8.0, 150.0),
+            (2000.0, 30.0, 300.0),
+        ] {
+            let fr = frames(f, dist, DVec2::new(0.8, 0.6) * off, 0.15, 120);
+            let r = estimate_from_outline(&[fr], principal, &opts);
+            assert_eq!(r.verdict, LensVerdict::Pinned, "{f}: {r:?}");
+            assert!((r.focal_px / f - 1.0).abs() < 0.03, "{f}: {r:?}");
+            assert!(r.interval_px.0 < f && f < r.interval_px.1, "{f}: {r:?}");
+        }
+        // 400 radii: the stretch is 1e-6, far below what a limb shows.
+        let fr = frames(40000.0, 400.0, DVec2::new(100.0, -80.0), 0.15, 120);
+        let r = estimate_from_outline(&[fr], principal, &opts);
+        assert_ne!(r.verdict, LensVerdict::Pinned, "{r:?}");
+        // A ball on the axis has no stretch to read.
+        let fr = frames(1200.0, 14.0, DVec2::new(0.5, 0.3), 0.15, 120);
+        let r = estimate_from_outline(&[fr], principal, &opts);
+        assert_ne!(r.verdict, LensVerdict::Pinned, "{r:?}");
+    }
+
+    #[test]
+    fn rigidity_and_outline_that_disagree_span_both() {
+        let fr = frames(1200.0, 14.0, DVec2::new(230.0, 140.0), 0.15, 120);
+        let principal = DVec2::new(639.5, 511.5);
+        let rigidity = estimate_focal(&[fr], principal, &LensOptions::default());
+        let near = Reading {
+            verdict: LensVerdict::Pinned,
+            focal_px: 1190.0,
+            interval_px: (1150.0, 1240.0),
+            frames: 100,
+        };
+        let both = with_outline(rigidity, near, 86.0);
+        assert_eq!(both.evidence, LensEvidence::RigidityAndOutline);
+        let (lo, hi) = both.interval_px;
+        assert!(lo > rigidity.interval_px.0.min(1150.0) - 1.0, "{both:?}");
+        assert!(
+            hi - lo < rigidity.interval_px.1 - rigidity.interval_px.0,
+            "{both:?}"
+        );
+        let far = Reading {
+            focal_px: 2000.0,
+            interval_px: (1900.0, 2100.0),
+            ..near
+        };
+        let both = with_outline(rigidity, far, 86.0);
+        assert!(
+            both.interval_px.0 <= rigidity.interval_px.0 && both.interval_px.1 >= 2100.0 - 1e-6,
+            "{both:?}"
+        );
+        // The outline alone where the marks said nothing.
+        let none = FocalEstimate {
+            verdict: LensVerdict::Unpinned,
+            ..rigidity
+        };
+        let alone = with_outline(none, near, 86.0);
+        assert_eq!(alone.evidence, LensEvidence::Outline);
+        assert!((alone.focal_px - 1190.0).abs() < 1e-6, "{alone:?}");
     }
 
     #[test]

@@ -216,6 +216,7 @@ mod tests {
             rms: 0.0,
             edge_sigma: 0.0,
             elongation: 0.0,
+            axes: None,
         }
     }
 
@@ -254,6 +255,7 @@ mod tests {
             rms: 0.0,
             edge_sigma: 0.0,
             elongation: 0.0,
+            axes: None,
         };
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(

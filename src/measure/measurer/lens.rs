@@ -170,13 +170,18 @@ impl Measurer {
         let principal = principal.unwrap_or(DVec2::ZERO);
         let evidence: Vec<Vec<LensFrame>> = frames.values().map(|f| lens_frames(f)).collect();
         let rigidity = lens::estimate_focal(&evidence, principal, &LensOptions::default());
+        let outline = lens::estimate_from_outline(&evidence, principal, &LensOptions::default());
+        let r_max = (evidence.iter().flatten())
+            .map(|f| f.circle.radius)
+            .fold(0.0f64, f64::max);
+        let geometry = lens::with_outline(rigidity, outline, r_max);
         // The turns pin the lens that makes the windows read them; where
         // they see no misreading (a close lens can tilt the axis and leave
-        // the speed), the marks' rigidity decides.
+        // the speed), the marks' rigidity and the outlines decide.
         let est = self
-            .pin_by_turns(&frames, &windows, principal, &rigidity)
+            .pin_by_turns(&frames, &windows, principal, &geometry)
             .filter(|t| t.verdict == LensVerdict::Pinned)
-            .unwrap_or(rigidity);
+            .unwrap_or(geometry);
         self.lens = LensState::Decided(est);
         if est.verdict == LensVerdict::Pinned {
             let u = 1.0 / est.focal_px;

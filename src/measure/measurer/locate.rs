@@ -112,6 +112,7 @@ impl Measurer {
             rms: 0.0,
             edge_sigma: 0.0,
             elongation: 0.0,
+            axes: None,
         };
         if self.spheres.is_empty() {
             self.add_sphere(c);

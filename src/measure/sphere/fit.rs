@@ -102,6 +102,19 @@ pub(super) struct Ellipse {
 }
 
 impl Ellipse {
+    /// The semi-axes and the major axis's direction.
+    pub(super) fn axes(&self) -> super::Axes {
+        let [a, b, c, ..] = self.conic;
+        // The major axis is the eigenvector of [[A, B/2], [B/2, C]] with
+        // the smaller eigenvalue, at angle θ/2 + 90° with tan θ = B/(A−C).
+        let t = 0.5 * b.atan2(a - c) + std::f64::consts::FRAC_PI_2;
+        super::Axes {
+            major: self.a,
+            minor: self.b,
+            major_dir: DVec2::from_angle(t),
+        }
+    }
+
     /// Signed distance of `p` from the outline, pixels, to first order
     /// (Sampson: the conic's value over its gradient's length).
     pub(super) fn distance(&self, p: DVec2) -> f64 {

@@ -32,6 +32,7 @@ pub(crate) fn refine_from<L: Luma>(
         rms: f64::INFINITY,
         edge_sigma: 0.0,
         elongation: 0.0,
+        axes: None,
     };
     // Two passes: a wide search band, then a narrower one around the first
     // fit; the narrow one is repeated around its own fit while that still
@@ -362,7 +363,19 @@ pub(super) fn fit_outline(
         rms: rms_of(pts, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
         elongation: 0.0,
+        axes: None,
     };
+    // The free ellipse through the circle's inliers, as lens evidence
+    // (a fit of a few hundred points: microseconds).
+    if precise && circle.support >= 0.5 {
+        let inliers: Vec<DVec2> = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        circle.axes = fit_ellipse(&inliers).map(|e| e.axes());
+    }
     if pass != Pass::Coarse
         && circle.rms > opts.rms_limit(predicted)
         && let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance)
@@ -380,6 +393,7 @@ pub(super) fn fit_outline(
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, sigma),
                 elongation: 0.5 * (e.a - e.b),
+                axes: (precise && support >= 0.5).then(|| e.axes()),
             };
             let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
             return Some((circle, inliers.collect()));

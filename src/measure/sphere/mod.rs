@@ -123,6 +123,36 @@ pub struct Circle {
     /// ellipse (a pinhole's image of a sphere off the axis), pixels; 0 for
     /// a circle. `radius` is then the axes' geometric mean.
     pub elongation: f64,
+    /// The outline fitted as a free ellipse beside the chosen model, on a
+    /// full-resolution pass that saw at least 80 % of the limb: evidence
+    /// of the lens (a sphere off the axis of a pinhole images elongated
+    /// along the line to the principal point); `None` otherwise.
+    pub axes: Option<Axes>,
+}
+
+/// A free ellipse's semi-axes and the major axis's direction, pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Axes {
+    /// Semi-major axis, pixels.
+    pub major: f64,
+    /// Semi-minor axis, pixels.
+    pub minor: f64,
+    /// Unit direction of the major axis (its sign is arbitrary).
+    pub major_dir: DVec2,
+}
+
+impl Axes {
+    /// The ellipse's semi-diameters along the unit direction `dir` and
+    /// across it, pixels.
+    pub fn along(&self, dir: DVec2) -> (f64, f64) {
+        let c = dir.dot(self.major_dir);
+        let s2 = (1.0 - c * c).max(0.0);
+        let (ia, ib) = (self.major.powi(-2), self.minor.powi(-2));
+        (
+            (c * c * ia + s2 * ib).powf(-0.5),
+            (s2 * ia + c * c * ib).powf(-0.5),
+        )
+    }
 }
 
 impl Circle {
@@ -341,6 +371,7 @@ mod tests {
             rms: 0.0,
             edge_sigma: 0.0,
             elongation: 0.0,
+            axes: None,
         };
         let c = track(&p, &prev, &SphereOptions::default()).unwrap();
         assert!((c.center - DVec2::new(52.0, 50.0)).length() < 0.02);

@@ -267,6 +267,7 @@ mod tests {
             rms: 0.0,
             edge_sigma: 0.0,
             elongation: 0.0,
+            axes: None,
         };
         let mut blobs = stickers(
             &Image::new(&f),
