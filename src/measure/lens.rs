@@ -525,7 +525,7 @@ pub fn estimate_focal(
     let sigma2 = at.sum_sq / at.dof;
     let sigma_curv = (2.0 * sigma2 / curv).sqrt();
     let best = (vertex / h).round().max(0.0) as usize;
-    let reach = 2usize;
+    let reach = 1usize;
     let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
     let k = opts.blocks.max(2);
     let mut leave: Vec<f64> = Vec::new();
@@ -557,7 +557,7 @@ pub fn estimate_focal(
     // A limb read half a pixel in or out (the bias of the limb on shaded,
     // blurred outlines in our limb tests: 0.4-0.9 px) trades against the
     // lens: the interval spans the estimates at both radii.
-    // (Searched within 4 steps of the estimate, the jackknife's within 2:
+    // (Searched within 2 steps of the estimate, the jackknife's within 1:
     // a sample or a radius moves the vertex less; a vertex beyond the
     // window is found by the parabola about its edge, a step out at most.)
     let wide = best.saturating_sub(2 * reach)..=(best + 2 * reach).min(opts.steps);
