@@ -160,6 +160,7 @@ impl Measurer {
             self.lens = state;
             return Vec::new();
         };
+        self.opts.sphere.axes = false;
         let Held {
             mut windows,
             frames,

@@ -131,6 +131,10 @@ impl Measurer {
             ));
         }
         let lens = lens::LensState::new(&opts);
+        let mut opts = opts;
+        // (The outlines' ellipses are lens evidence: fitted while it is
+        // estimated.)
+        opts.sphere.axes = matches!(lens, lens::LensState::Estimating(_));
         Ok(Measurer {
             opts,
             spheres: Vec::new(),

@@ -367,7 +367,7 @@ pub(super) fn fit_outline(
     };
     // The free ellipse through the circle's inliers, as lens evidence
     // (a fit of a few hundred points: microseconds).
-    if precise && circle.support >= 0.5 {
+    if precise && opts.axes && circle.support >= 0.5 {
         let inliers: Vec<DVec2> = pts
             .iter()
             .zip(&keep)
@@ -393,7 +393,7 @@ pub(super) fn fit_outline(
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, sigma),
                 elongation: 0.5 * (e.a - e.b),
-                axes: (precise && support >= 0.5).then(|| e.axes()),
+                axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
             };
             let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
             return Some((circle, inliers.collect()));

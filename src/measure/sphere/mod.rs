@@ -77,6 +77,11 @@ pub struct SphereOptions {
     /// limb may scatter up to 2.5 × its predicted scatter, see
     /// [`SphereOptions::rms_limit`]). Default 0.6.
     pub max_rms_px: f64,
+    /// Also fit each full-resolution outline as a free ellipse
+    /// ([`Circle::axes`]), the lens's evidence: about 10 % of a tracked
+    /// frame's time, so only while a measurer estimates its lens. Default
+    /// false.
+    pub axes: bool,
 }
 
 impl SphereOptions {
@@ -101,6 +106,7 @@ impl Default for SphereOptions {
             edge_fraction: 0.15,
             min_contrast: 6.0,
             max_rms_px: 0.6,
+            axes: false,
         }
     }
 }
