@@ -540,3 +540,4 @@ pub(super) fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64, lag: usize) 
     let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
     1.4826 * *m / std::f32::consts::SQRT_2
 }
+
