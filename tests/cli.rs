@@ -356,7 +356,8 @@ fn peak_rss_kb(mut child: std::process::Child) -> (std::process::ExitStatus, u64
 }
 
 #[test]
-fn a_50000_frame_folder_runs_in_bounded_memory() {
+#[ignore = "slow (50 000 files, about 8 s): runs in .ci/run; cargo test --release -- --ignored slow_"]
+fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
     // 50 000 hard links to one small frame (a sphere with stickers), so the
     // folder costs no disk; memory must not grow with the frame count.
     let d = tempfile::tempdir().unwrap();

@@ -72,7 +72,8 @@ fn summary_numbers_are_the_sweeps_own() {
 /// where `auto` is correct (2 % and 2°) in at least 95 % of its trials, and
 /// the region's numbers are its trials' own. (About 50 s of the suite.)
 #[test]
-fn the_default_sweep_names_a_region_where_auto_meets_the_tolerance() {
+#[ignore = "slow (the default sweep, about a minute): runs in .ci/run; cargo test --release -- --ignored slow_"]
+fn slow_the_default_sweep_names_a_region_where_auto_meets_the_tolerance() {
     let (dir, cfg) = sweep(spinbench::sweep::grid::DEFAULT_SWEEP);
     let sum = summary_matches_its_trials(dir.path(), &cfg);
     let region = sum

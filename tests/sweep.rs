@@ -409,7 +409,8 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
 /// wrong (answered `ok`, off by more than 10 % or 10 deg), and most
 /// answered right below the alias at 170.
 #[test]
-fn a_known_layout_answers_nothing_confidently_wrong_in_a_thousand_fast_trials() {
+#[ignore = "slow (a thousand fast trials, about 10 s): runs in .ci/run; cargo test --release -- --ignored slow_"]
+fn slow_a_known_layout_answers_nothing_confidently_wrong_in_a_thousand_fast_trials() {
     use spinbench::sweep::FAST_SPIN_SWEEP;
     use spinbench::sweep::aggregate::Rates;
     let mut cfg = SweepConfig::from_toml(FAST_SPIN_SWEEP).unwrap();
