@@ -277,7 +277,7 @@ impl Frame {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Frame, Samples};
 
     fn frame(bits: u8) -> Frame {
         let max = if bits == 16 { 65535u32 } else { 255 };

@@ -208,7 +208,12 @@ impl Intrinsics {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DVec2, DVec3};
+
+    use super::{
+        Intrinsics, Pinhole, angle_between, axis_from_polar_azimuth, polar_azimuth_from_axis,
+        principal_point,
+    };
 
     #[test]
     fn polar_azimuth_round_trip() {

@@ -37,7 +37,7 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{median, quantile};
 
     #[test]
     fn quantiles_interpolate_between_order_statistics() {

@@ -365,7 +365,9 @@ pub fn frame_truth(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
+
+    use super::{STICKER_HEADER, SphereTruth, StickerTruth, TRUTH_HEADER};
 
     #[test]
     fn headers_are_the_row_structs() {

@@ -86,3 +86,29 @@ fn each_stage_imports_only_the_stages_before_it() {
         assert!(!got[stage].contains("cli"), "{stage}: {:?}", got[stage]);
     }
 }
+
+/// Every file says what it uses: no glob imports (`use super::*`, `use
+/// x::*`) in `src/`, tests included, but rayon's prelude, which is meant
+/// to be imported whole (its traits' methods are all it holds).
+#[test]
+fn no_file_hides_what_it_imports() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut stack = vec![src];
+    let mut globs = Vec::new();
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+            continue;
+        }
+        if p.extension().is_none_or(|e| e != "rs") {
+            continue;
+        }
+        for (n, line) in std::fs::read_to_string(&p).unwrap().lines().enumerate() {
+            let l = line.trim();
+            if l.starts_with("use ") && l.ends_with("::*;") && l != "use rayon::prelude::*;" {
+                globs.push(format!("{}:{}: {l}", p.display(), n + 1));
+            }
+        }
+    }
+    assert!(globs.is_empty(), "glob imports:\n{}", globs.join("\n"));
+}

@@ -175,7 +175,9 @@ pub fn list_frames(paths: &[PathBuf]) -> Result<Vec<PathBuf>, InputError> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use std::path::Path;
+
+    use super::{InputError, frame_number, list_frames, natural_cmp};
 
     #[test]
     fn natural_order_ignores_case_and_names_give_frame_numbers() {

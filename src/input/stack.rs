@@ -156,8 +156,11 @@ fn to_rgb<T: Copy>(v: &[T], channels: usize, n: usize) -> Option<Vec<T>> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use std::fs::File;
+
     use tiff::encoder::{TiffEncoder, colortype};
+
+    use super::TiffStack;
 
     #[test]
     fn pages_read_in_order_with_their_own_samples() {

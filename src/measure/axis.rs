@@ -436,8 +436,9 @@ pub fn rigid_omega(tracks: &[Track]) -> Result<(DVec3, f64), FitError> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use glam::DQuat;
+    use glam::{DQuat, DVec3};
+
+    use super::{FitError, Track, paper_axis, rigid_omega, speed, tls_axis};
 
     /// A sticker seen near the limb weighs less in the speed than one
     /// facing the camera with the same lever arm: two tracks about the

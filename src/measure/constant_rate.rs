@@ -106,7 +106,11 @@ pub(crate) fn refine(tracks: &[Track], start: DVec3) -> Option<(DVec3, f64)> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
+
+    use crate::measure::axis::Track;
+
+    use super::refine;
 
     fn tracks(w: DVec3, noise: f64, seed: u64) -> Vec<Track> {
         use rand::{Rng, SeedableRng};

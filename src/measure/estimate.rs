@@ -226,7 +226,7 @@ fn sphere_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure
             frame: miss.index,
             best_support: miss.circle.err().unwrap_or(0.0),
             min_support: o.sphere.min_support,
-            best: miss.refused,
+            best: miss.refused.clone(),
         }),
         None => Ok(()),
     }

@@ -19,7 +19,7 @@ pub enum Failure {
         /// Required support.
         min_support: f64,
         /// The best candidate refused in that frame and why, if any.
-        best: Option<sphere::Refused>,
+        best: Option<Box<sphere::Refused>>,
     },
     /// Occurs when no frame of the window holds a sticker blob of at least
     /// the minimum area.
@@ -273,7 +273,7 @@ impl std::error::Error for MeasureError {}
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::Failure;
 
     /// A frame with no circle at all says so, rather than "support 0.00".
     #[test]

@@ -39,10 +39,11 @@ use std::collections::HashMap;
 
 use glam::{DMat3, DVec2, DVec3};
 
+use crate::geom::Pinhole;
+
 use super::axis::kabsch;
 use super::lift::{Lifter, SphereLift};
 use super::sphere::Circle;
-use crate::geom::Pinhole;
 
 /// One frame of one sphere, as the lens estimate sees it.
 #[derive(Debug, Clone, PartialEq)]
@@ -870,7 +871,15 @@ fn sphere_outline(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DVec2, DVec3};
+
+    use crate::geom::Pinhole;
+    use crate::measure::sphere::Circle;
+
+    use super::{
+        FocalEstimate, LensEvidence, LensFrame, LensOptions, LensVerdict, Reading, estimate_focal,
+        estimate_from_outline, with_outline,
+    };
 
     /// Marks on a unit sphere turning about `axis`, seen through a pinhole
     /// of focal `f` px from `dist` radii, the sphere `offset` px off the

@@ -19,8 +19,9 @@
 
 use glam::{DVec2, DVec3};
 
-use super::sphere::Circle;
 use crate::geom::Pinhole;
+
+use super::sphere::Circle;
 
 /// How pixels are lifted onto the sphere.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,7 +207,12 @@ pub(crate) fn fit_cone_to_limb(lifter: &Lifter, circle: &Circle, limb: &[DVec2])
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DVec2, DVec3};
+
+    use crate::geom::Pinhole;
+    use crate::measure::sphere::Circle;
+
+    use super::{Lifter, fit_cone_to_limb};
 
     fn circle() -> Circle {
         Circle {

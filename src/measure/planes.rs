@@ -395,7 +395,9 @@ impl Luma for Image<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::frame::{Frame, Samples};
+
+    use super::{Image, Luma, Plane, RingPatch};
 
     #[test]
     fn bilinear_interpolates_and_rejects_outside() {

@@ -101,7 +101,9 @@ pub(crate) fn link(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
+
+    use super::{TrackOptions, link};
 
     #[test]
     fn links_follow_the_predicted_rotation() {

@@ -195,7 +195,11 @@ pub struct SphereView {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DVec2, DVec3};
+
+    use crate::measure::Method;
+
+    use super::{CSV_HEADER, Estimate, LensUsed, WindowResult};
 
     #[test]
     fn the_header_is_the_rows_struct() {

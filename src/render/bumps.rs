@@ -85,7 +85,13 @@ fn fast_sin(x: f32) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::Vec3A;
+    use rand::{Rng, SeedableRng};
+    use rand_pcg::Pcg64Mcg;
+
+    use crate::scene::Bumps;
+
+    use super::BumpField;
 
     #[test]
     fn rms_tilt_is_the_specified_one() {

@@ -174,9 +174,11 @@ impl Camera {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::scene::Projection;
-    use glam::DQuat;
+    use glam::{DQuat, DVec2, DVec3};
+
+    use crate::scene::{CameraSpec, Projection};
+
+    use super::Camera;
 
     fn spec(projection: Projection) -> CameraSpec {
         CameraSpec {

@@ -17,8 +17,7 @@ use rand_distr::{Distribution, Poisson, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 
-use crate::scene::Sensor;
-use crate::scene::sub_seed;
+use crate::scene::{Sensor, sub_seed};
 
 /// Applies the sensor to `radiance` (row-major RGB, `width × height`) and
 /// returns interleaved RGB digital numbers.
@@ -190,7 +189,9 @@ pub(crate) fn gaussian_blur(img: &[[f32; 3]], w: usize, h: usize, sigma: f32) ->
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::scene::Sensor;
+
+    use super::{expose, gaussian_blur};
 
     fn sensor() -> Sensor {
         Sensor {

@@ -164,7 +164,11 @@ pub(crate) fn texture_factor(t: &Texture, p: Vec3A) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::Vec3A;
+
+    use crate::scene::Texture;
+
+    use super::{CamLight, Surface, shade, texture_factor};
 
     #[test]
     fn lambert_follows_cosine_and_ambient_adds() {

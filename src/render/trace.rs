@@ -22,11 +22,12 @@
 use glam::{Mat3A, Vec3A};
 use rayon::prelude::*;
 
+use crate::geom::Intrinsics;
+use crate::scene::{Scene, Texture};
+
 use super::bumps::BumpField;
 use super::camera::Camera;
 use super::shading::{CamLight, Surface, shade, texture_factor};
-use crate::geom::Intrinsics;
-use crate::scene::{Scene, Texture};
 
 /// One sphere at one time sample, camera frame.
 #[derive(Debug, Clone, Copy)]
@@ -475,8 +476,12 @@ pub fn radiance(scene: &Scene, cam: &Camera, index: u32) -> Vec<[f32; 3]> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use glam::DVec3;
+
+    use crate::render::camera::Camera;
+    use crate::scene::Scene;
+
+    use super::prepare;
 
     fn scene(camera: &str) -> Scene {
         let text = format!(

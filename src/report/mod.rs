@@ -308,8 +308,10 @@ pub fn page(rows: &[CellRow], tolerance: &str, config_toml: &str) -> (String, Ve
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::sweep::grid::Cell;
+    use crate::sweep::table::CellRow;
+
+    use super::page;
 
     #[allow(clippy::too_many_arguments)]
     fn row(

@@ -78,7 +78,9 @@ pub(crate) fn uniform_rotation<R: Rng>(rng: &mut R) -> glam::DQuat {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::DVec3;
+
+    use super::{fibonacci, random, spread};
 
     #[test]
     fn spread_stickers_keep_their_distance() {

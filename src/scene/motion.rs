@@ -77,7 +77,9 @@ impl Motion {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
+
+    use super::Motion;
 
     fn angle(a: DQuat, b: DQuat) -> f64 {
         let d = (a * b.inverse()).normalize();

@@ -134,9 +134,12 @@ pub(crate) fn cell_metrics(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::stats::wilson;
     use crate::sweep::grid::Tolerance;
     use crate::sweep::look::Look;
+    use crate::sweep::run::Outcome;
+
+    use super::{trial_confidently_wrong, trial_correct};
 
     #[test]
     fn wilson_intervals_match_their_closed_form() {

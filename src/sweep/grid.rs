@@ -445,7 +445,7 @@ impl SweepConfig {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{DEFAULT_SWEEP, SweepConfig};
 
     #[test]
     fn default_config_parses_and_is_large_enough() {

@@ -58,7 +58,7 @@ pub fn distance_of(focal_px: f64, px_per_mm: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::lens_advice;
 
     #[test]
     fn a_table_tennis_ball_at_a_hand_span_costs_seven_percent() {

@@ -269,7 +269,7 @@ pub fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Look, LookRanges};
 
     #[test]
     fn draws_are_seeded_and_stay_in_their_ranges() {

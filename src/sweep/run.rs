@@ -10,14 +10,15 @@
 //! method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
-use super::compare::{Compared, verify_frames};
-use super::grid::{Cell, Mode, SweepConfig};
-use super::look::Look;
-use super::trial_scene::{SCENE_INVALID, slow_take, trial_scene_with};
 use crate::measure::markers::Marker;
 use crate::measure::{MeasureOptions, Method};
 use crate::render::Renderer;
 use crate::scene::{Scene, sub_seed};
+
+use super::compare::{Compared, verify_frames};
+use super::grid::{Cell, Mode, SweepConfig};
+use super::look::Look;
+use super::trial_scene::{SCENE_INVALID, slow_take, trial_scene_with};
 
 /// One trial's result for one method.
 #[derive(Debug, Clone, PartialEq)]
@@ -350,8 +351,10 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::sweep::grid::DEFAULT_SWEEP;
+    use crate::sweep::grid::{Cell, DEFAULT_SWEEP, SweepConfig};
+    use crate::sweep::trial_scene::SCENE_INVALID;
+
+    use super::{Outcome, run_cell, summarize};
 
     /// A trial none of whose windows is of the measured bead (only its
     /// neighbours, or clutter, were found) is unanswered as

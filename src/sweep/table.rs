@@ -399,7 +399,9 @@ pub fn read(text: &str) -> Result<Vec<CellRow>, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::sweep::grid::Cell;
+
+    use super::{CellRow, header, read, rows_text};
 
     #[test]
     fn rows_round_trip_through_the_csv_text() {

@@ -20,8 +20,9 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use super::{Layout, Sighting};
 use crate::measure::axis::kabsch;
+
+use super::{Layout, Sighting};
 
 /// A learned layout and how well the recording fixed it.
 #[derive(Debug, Clone)]
@@ -430,8 +431,12 @@ fn finish(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
+
+    use crate::measure::layout::Sighting;
+
+    use super::learn;
 
     /// Sightings of `layout` spinning at `step` rad/frame about `axis`,
     /// markers within 65° of the view direction (+z), centroids scattered by

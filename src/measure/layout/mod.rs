@@ -137,7 +137,9 @@ impl Layout {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::DVec3;
+
+    use super::Layout;
 
     #[test]
     fn layout_files_round_trip_and_bad_ones_are_refused() {

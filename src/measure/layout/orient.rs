@@ -286,8 +286,10 @@ fn rivals_of(q: DQuat, score: usize, tops: &[(usize, DMat3)]) -> Vec<DQuat> {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
+
+    use super::{Layout, orient};
 
     pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);

@@ -161,7 +161,9 @@ fn fitted(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::{DQuat, DVec3};
+
+    use super::{SpinError, spin};
 
     fn frames(w: DVec3, times: &[f64]) -> Vec<(f64, DQuat)> {
         let q0 = DQuat::from_scaled_axis(DVec3::new(0.3, -0.2, 0.9));

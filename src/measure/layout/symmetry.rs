@@ -151,8 +151,12 @@ pub fn lat_lon(d: DVec3) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::DVec3;
+
+    use crate::measure::layout::Layout;
     use crate::measure::layout::orient::tests::random_layout;
+
+    use super::{design, lat_lon, symmetries, worst_alias};
 
     fn layout_of(dirs: &[DVec3]) -> Layout {
         Layout::from_dirs(dirs).unwrap()

@@ -1,8 +1,9 @@
 //! The per-pixel test of a learned [`SurfaceModel`]: which class a pixel
 //! is, without a division per pixel.
 
-#[allow(unused_imports)]
-use super::*;
+use glam::DVec3;
+
+use super::{BLIND, WHITISH, basis};
 
 /// [`SurfaceModel`]'s per-pixel test. Chromaticities are compared after
 /// multiplying through by the pixel's channel sum `s` (they are `q / s` with

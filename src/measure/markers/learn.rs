@@ -1,7 +1,13 @@
 //! Learning a sphere's surface and its marker classes from one frame.
 
-#[allow(unused_imports)]
-use super::*;
+use glam::{DVec2, DVec3};
+use nalgebra::{SMatrix, SVector};
+
+use crate::measure::lift::SphereLift;
+use crate::measure::planes::{Image, Luma, Raw};
+use crate::measure::sphere::Circle;
+
+use super::{ClassKind, Marker, MarkerClass, SurfaceModel, basis, chroma_of, hue_name};
 
 /// Median of `x` (reorders it); 0 if empty.
 fn median(x: &mut [f32]) -> f32 {

@@ -26,12 +26,7 @@
 //! is fixed to the image of the sphere when the lights are fixed, however it
 //! turns.
 
-use glam::{DVec2, DVec3};
-use nalgebra::{SMatrix, SVector};
-
-use super::lift::SphereLift;
-use super::planes::{Image, Luma, Raw};
-use super::sphere::Circle;
+use glam::DVec3;
 
 mod classify;
 mod learn;
@@ -327,7 +322,7 @@ impl SurfaceModel {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Marker, chroma_of, hue_name};
 
     #[test]
     fn names_and_triples_parse() {

@@ -15,7 +15,7 @@ type Found = Vec<Option<(Circle, f64)>>;
 
 /// Why nothing was found: the best support reached and the best candidate
 /// refused.
-type NotFound = (f64, Option<sphere::Refused>);
+type NotFound = (f64, Option<Box<sphere::Refused>>);
 
 impl Measurer {
     /// Tracks known spheres, runs full detection when needed, and records
@@ -68,7 +68,7 @@ impl Measurer {
                 ambiguous: 0,
                 no_markers: false,
                 orientation: None,
-                refused: if circle.is_err() { refused } else { None },
+                refused: if circle.is_err() { refused.clone() } else { None },
             });
             while s.history.len() > self.opts.window {
                 s.history.pop_front();

@@ -26,7 +26,7 @@ pub(super) struct FrameObs {
     pub(super) time_s: f64,
     pub(super) circle: Result<Circle, f64>,
     /// When the sphere was not found: the best candidate refused, if any.
-    pub(super) refused: Option<sphere::Refused>,
+    pub(super) refused: Option<Box<sphere::Refused>>,
     /// (track id, blob).
     pub(super) blobs: Vec<(usize, Blob)>,
     pub(super) largest_blob: usize,

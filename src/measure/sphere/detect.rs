@@ -4,12 +4,13 @@
 
 use glam::DVec2;
 
-use super::edges::*;
-use super::hough::*;
-use super::limb::*;
-use super::peaks::*;
-use super::{Circle, HoughMethod, Refused, SphereError, SphereOptions};
 use crate::measure::planes::{Luma, Plane};
+
+use super::edges::edges;
+use super::hough::{accumulate_gradient, paper_circles};
+use super::limb::{Pass, refine_from, refine_once};
+use super::peaks::{EdgeGrid, peaks, radius_at};
+use super::{Circle, HoughMethod, Refused, SphereError, SphereOptions};
 
 /// Whether a circle (`center`, `radius`) is explained by the accepted sphere
 /// `f`: its centre lies inside `f` (a sticker or highlight on it, or the
@@ -111,7 +112,7 @@ pub fn detect<L: Luma>(luma: &L, opts: &SphereOptions) -> Result<Vec<Circle>, Sp
         return Err(SphereError::NotFound {
             best_support,
             min_support: opts.min_support,
-            best,
+            best: best.map(Box::new),
         });
     }
     Ok(found)

@@ -1,8 +1,7 @@
 //! Sobel edges of a luminance plane above a fraction of its largest
 //! gradient: the input of both accumulators.
 
-#[allow(unused_imports)]
-use super::*;
+use crate::measure::planes::Plane;
 
 /// One edge pixel: position and unit gradient (coarse-image pixels).
 #[derive(Debug, Clone, Copy)]

@@ -2,8 +2,8 @@
 //! geometric Gauss–Newton), circle of known radius, ellipse (conic with
 //! A + C = 1).
 
-#[allow(unused_imports)]
-use super::*;
+use glam::DVec2;
+use nalgebra::{Matrix3, Vector3};
 
 /// The circle through three points, if they are not collinear.
 pub(super) fn circle_through(a: DVec2, b: DVec2, c: DVec2) -> Option<(DVec2, f64)> {

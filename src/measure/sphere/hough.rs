@@ -2,8 +2,7 @@
 //! (a, b, r) votes with ties averaged, and votes along each edge's gradient
 //! into (a, b).
 
-#[allow(unused_imports)]
-use super::*;
+use super::edges::Edge;
 
 /// Gradient-direction accumulator over centres (a, b), coarse pixels: each
 /// edge votes once per pixel of radius in `[rmin, rmax]`, on both sides

@@ -2,8 +2,13 @@
 //! Hough peak): radial profiles, the limb on each ray, a robust outline fit
 //! and its acceptance limit from the noise.
 
-#[allow(unused_imports)]
-use super::*;
+use glam::DVec2;
+
+use crate::measure::planes::{Luma, RingPatch};
+
+use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};
+use super::profile::{crossing, may_be_terminator, steepness, step_index};
+use super::{Circle, SphereOptions};
 
 /// Refines a circle at full resolution from its approximate centre and
 /// radius; `None` if too few limb rays find an edge.
@@ -540,4 +545,3 @@ pub(super) fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64, lag: usize) 
     let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
     1.4826 * *m / std::f32::consts::SQRT_2
 }
-

@@ -20,9 +20,6 @@
 //! from its predicted circle, skipping the Hough transform.
 
 use glam::DVec2;
-use nalgebra::{Matrix3, Vector3};
-
-use super::planes::{Luma, Plane, RingPatch};
 
 mod detect;
 mod edges;
@@ -35,12 +32,6 @@ mod track;
 
 pub use detect::detect;
 
-use edges::*;
-use fit::*;
-use limb::*;
-use profile::*;
-
-pub(crate) use fit::fit_circle;
 pub(crate) use limb::limb_points;
 pub use limb::refine;
 pub use track::track;
@@ -224,7 +215,7 @@ pub enum SphereError {
         min_support: f64,
         /// The best-supported candidate refined at full resolution, and the
         /// limits it was held to, if there was one.
-        best: Option<Refused>,
+        best: Option<Box<Refused>>,
     },
     /// Occurs when the image is too small for the radius range.
     ImageTooSmall {
@@ -258,7 +249,12 @@ impl std::error::Error for SphereError {}
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::DVec2;
+
+    use crate::measure::planes::Plane;
+
+    use super::fit::fit_circle;
+    use super::{Circle, HoughMethod, SphereError, SphereOptions, detect, track};
 
     fn disk(w: usize, h: usize, cu: f64, cv: f64, r: f64) -> Plane {
         // 8 × 8 supersampled coverage of a disk, 30 → 200 contrast.

@@ -1,8 +1,7 @@
 //! Accumulator peaks, and the radius best supported by radial edges around
 //! a peak (with the share of the circle those edges cover).
 
-#[allow(unused_imports)]
-use super::*;
+use super::edges::{Edge, max_of};
 
 /// Local maxima of a 3 × 3-smoothed accumulator, strongest first; rows
 /// not `voted` (nor next to one that is) are known to be zero.

@@ -1,8 +1,11 @@
 //! Re-finding a sphere near its predicted circle without a Hough
 //! transform, and holding its size when only part of the limb is seen.
 
-#[allow(unused_imports)]
-use super::*;
+use crate::measure::planes::Luma;
+
+use super::fit::fit_center_at_radius;
+use super::limb::{Pass, limb_points, refine, refine_once};
+use super::{Circle, SphereOptions};
 
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.

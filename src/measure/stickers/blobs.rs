@@ -1,8 +1,14 @@
 //! Blob statistics: the paper's pixel mean, the sphere-surface centre,
 //! whether the outline is cut, the local contrast of level marks.
 
-#[allow(unused_imports)]
-use super::*;
+use glam::{DVec2, DVec3};
+
+use crate::measure::lift::SphereLift;
+use crate::measure::planes::{Image, Luma};
+use crate::measure::sphere::Circle;
+
+use super::labels::label_runs;
+use super::{Blob, StickerOptions};
 
 /// The blobs of one class's mask; a blob touching a `blind` pixel (too
 /// dark to judge: the marker may go on there unseen) counts as cut.

@@ -1,8 +1,5 @@
 //! Connected labels of a mask, as runs (union-find over row runs, 8-connected).
 
-#[allow(unused_imports)]
-use super::*;
-
 /// A horizontal run of set mask pixels: row `v`, columns `u0..u1` (mask
 /// coordinates), and the blob it belongs to (labels from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,7 +89,7 @@ pub(crate) fn label_runs(mask: &[bool], w: usize, h: usize) -> (Vec<Run>, u32) {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::label_runs;
 
     #[test]
     fn labels_split_blobs_and_join_diagonals() {

@@ -1,8 +1,14 @@
 //! The pixel tests (the paper's index rule, the chroma rule, the learned
 //! surface) and the mask over one sphere's disk.
 
-#[allow(unused_imports)]
-use super::*;
+use glam::DVec2;
+
+use crate::measure::lift::SphereLift;
+use crate::measure::markers::{Marker, SurfaceModel};
+use crate::measure::planes::{Image, Luma, Raw};
+use crate::measure::sphere::Circle;
+
+use super::{ColorRule, StickerOptions};
 
 /// Whether a pixel's colour passes the rule for `target`.
 #[inline]
@@ -220,7 +226,7 @@ pub fn mask(
 /// whitish or blind are a highlight's core and become blind; the rest (the
 /// one- or two-pixel blend ring around a sticker) are surface.
 fn settle_whitish(m: &mut [u8], w: usize, h: usize) {
-    use markers::{BLIND, WHITISH};
+    use crate::measure::markers::{BLIND, WHITISH};
     if !m.contains(&WHITISH) {
         return;
     }
@@ -251,7 +257,9 @@ fn settle_whitish(m: &mut [u8], w: usize, h: usize) {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::measure::stickers::ColorRule;
+
+    use super::{Test, is_sticker};
 
     #[test]
     fn paper_index_condition_for_red_and_green() {

@@ -22,7 +22,7 @@ use glam::{DVec2, DVec3};
 
 use super::lift::{Lifter, SphereLift};
 use super::markers::{self, Marker, SurfaceModel};
-use super::planes::{Image, Luma, Raw};
+use super::planes::Image;
 use super::sphere::Circle;
 
 mod blobs;
@@ -31,7 +31,6 @@ mod mask;
 
 use blobs::class_blobs;
 pub use labels::Run;
-pub(crate) use labels::label_runs;
 pub use mask::{is_sticker, mask};
 
 /// The condition for sticker pixels.
@@ -230,7 +229,13 @@ pub fn stickers_lifted(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use glam::DVec2;
+
+    use crate::measure::lift::Lifter;
+    use crate::measure::planes::Image;
+    use crate::measure::sphere::Circle;
+
+    use super::{StickerOptions, stickers};
 
     #[test]
     fn stickers_cut_by_the_frame_edge_are_flagged() {

@@ -5,8 +5,16 @@ use glam::{DMat3, DQuat, DVec3};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-use super::raw::*;
-use super::*;
+use super::motion::Motion;
+use super::raw::{
+    RawBackground, RawCamera, RawColor, RawLight, RawMaterial, RawScene, RawSensor, RawSphere,
+    RawSpin, RawTolerance,
+};
+
+use super::{
+    Background, Bumps, CameraSpec, Light, Lighting, Material, Projection, Scene, Sensor, Sphere,
+    Texture, Tolerance, Wall, layout,
+};
 
 mod stickers;
 
