@@ -19,7 +19,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
-pub use orient::{Orientation, orient, orient_among};
+pub use orient::{Orientation, orient, orient_among, orient_near};
 pub use spin::{SpinError, spin};
 
 /// The whole markers seen on one sphere in one frame, with the ids of the

@@ -154,6 +154,41 @@ pub fn orient_among(seen: &[DVec3], others: &[DVec3], layout: &Layout) -> Option
     })
 }
 
+/// The orientation near `predicted` (`camera_from_body`, say the previous
+/// frame's carried on by the spin): the layout under it matched to the
+/// seen markers within twice the tolerance, refined by Kabsch on those
+/// matches (then within the tolerance). `None` when fewer than 3 match.
+/// The plain-view check of [`orient_among`] is not applied: continuity is
+/// this hypothesis's evidence, and a marker the segmentation missed (under
+/// a highlight, say) is what drives a frame of 3 seen markers to a wrong
+/// orientation that explains them as well.
+pub fn orient_near(seen: &[DVec3], layout: &Layout, predicted: DQuat) -> Option<Orientation> {
+    let tol = tolerance(layout);
+    let start = DMat3::from_quat(predicted);
+    let first = matches(&start, seen, &layout.dirs, 2.0 * tol);
+    if first.len() < 3 {
+        return None;
+    }
+    let pairs: Vec<(DVec3, DVec3)> = first
+        .iter()
+        .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
+        .collect();
+    let (rot, _) = crate::measure::axis::kabsch(&pairs)?;
+    let (rot, ms) = refine(rot, seen, layout, tol)?;
+    if ms.len() < 3 {
+        return None;
+    }
+    let rms = (ms.iter().map(|x| x.2 * x.2).sum::<f64>() / ms.len() as f64).sqrt();
+    Some(Orientation {
+        camera_from_body: DQuat::from_mat3(&rot).normalize(),
+        rms_rad: rms,
+        matched: ms.len(),
+        seen: seen.len(),
+        rivals: 0,
+        alternatives: Vec::new(),
+    })
+}
+
 /// The hypotheses from every anchor pair against every layout pair of
 /// matching angle: the best (matched, squared error, rotation) and every
 /// hypothesis scored (matched, rotation).
@@ -289,7 +324,7 @@ pub(crate) mod tests {
     use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
 
-    use super::{Layout, orient};
+    use super::{Layout, orient, orient_near};
 
     pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
@@ -343,5 +378,50 @@ pub(crate) mod tests {
         }
         // 0.3° of scatter on 3-8 markers: orientation within 0.5°.
         assert!(worst < 0.5, "worst orientation error {worst} deg");
+    }
+
+    #[test]
+    fn a_prediction_near_the_truth_finds_it_and_a_far_one_nothing() {
+        let layout = random_layout(20, 5);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut tried = 0;
+        for _ in 0..40 {
+            let q = DQuat::from_scaled_axis(
+                DVec3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * 3.0,
+            )
+            .normalize();
+            // Three or more markers seen within 60° of the view centre.
+            let seen: Vec<DVec3> = (layout.dirs.iter())
+                .map(|l| q * *l)
+                .filter(|d| d.z > 60f64.to_radians().cos())
+                .collect();
+            if seen.len() < 3 {
+                continue;
+            }
+            tried += 1;
+            // 6° off (a spin carried on with its rate 10 % wrong at 60°/frame).
+            let off =
+                DQuat::from_axis_angle(DVec3::new(0.3, -0.8, 0.5).normalize(), 6f64.to_radians());
+            let o = orient_near(&seen, &layout, off * q).expect("found near");
+            assert!(
+                o.camera_from_body.angle_between(q).to_degrees() < 0.01,
+                "{o:?}"
+            );
+            assert_eq!(o.matched, seen.len());
+            // 90° off: nothing there (or, by chance, another orientation
+            // that explains the markers, never the truth's neighbourhood).
+            let far = DQuat::from_axis_angle(DVec3::X, 90f64.to_radians());
+            if let Some(o) = orient_near(&seen, &layout, far * q) {
+                assert!(
+                    o.camera_from_body.angle_between(q).to_degrees() > 30.0,
+                    "{o:?}"
+                );
+            }
+        }
+        assert!(tried >= 20, "{tried}");
     }
 }

@@ -187,8 +187,8 @@ impl Measurer {
         if est.verdict == LensVerdict::Pinned {
             let u = 1.0 / est.focal_px;
             let mut lifted = frames;
-            for f in lifted.values_mut().flatten() {
-                relift(f, u, principal, &self.opts);
+            for f in lifted.values_mut() {
+                relift_all(f, u, principal, &self.opts);
             }
             self.measure_again(&lifted, &mut windows);
             for o in &mut orientations {
@@ -232,8 +232,8 @@ impl Measurer {
         let mut again = windows.to_vec();
         if u > 0.0 {
             let mut lifted = frames.clone();
-            for f in lifted.values_mut().flatten() {
-                relift(f, u, principal, &self.opts);
+            for f in lifted.values_mut() {
+                relift_all(f, u, principal, &self.opts);
             }
             self.measure_again(&lifted, &mut again);
         }
@@ -404,7 +404,29 @@ fn lens_frames(frames: &[FrameObs]) -> Vec<LensFrame> {
 /// One observation lifted again through the pinhole `u = 1/f` (it was
 /// lifted orthographically): each mark's surface centre and pixel mean,
 /// and with a layout the frame's orientation.
-fn relift(o: &mut FrameObs, u: f64, principal: DVec2, opts: &MeasureOptions) {
+/// [`relift`] of one sphere's observations in frame order, each frame's
+/// orientation predicted from the ones lifted again before it.
+fn relift_all(frames: &mut [FrameObs], u: f64, principal: DVec2, opts: &MeasureOptions) {
+    let mut done: std::collections::VecDeque<FrameObs> = std::collections::VecDeque::new();
+    for o in frames.iter_mut() {
+        done.push_back(o.clone());
+        let prior = super::observe::prior_orientations(&done, opts.max_gap_frames);
+        relift(o, u, principal, opts, estimate::carried(&prior, o.time_s));
+        done.pop_back();
+        done.push_back(o.clone());
+        if done.len() > 3 {
+            done.pop_front();
+        }
+    }
+}
+
+fn relift(
+    o: &mut FrameObs,
+    u: f64,
+    principal: DVec2,
+    opts: &MeasureOptions,
+    predicted: Option<glam::DQuat>,
+) {
     let Ok(circle) = o.circle else { return };
     let ortho = Lifter::Orthographic.for_circle(&circle);
     let pinhole = lens::lift_at(&circle, u, principal);
@@ -415,6 +437,6 @@ fn relift(o: &mut FrameObs, u: f64, principal: DVec2, opts: &MeasureOptions) {
         b.mean_dir = pinhole.direction(b.mean_px);
     }
     if let Some(l) = &opts.layout {
-        o.orientation = estimate::frame_orientation(o, l);
+        o.orientation = estimate::frame_orientation(o, l, predicted);
     }
 }

@@ -68,7 +68,11 @@ impl Measurer {
                 ambiguous: 0,
                 no_markers: false,
                 orientation: None,
-                refused: if circle.is_err() { refused.clone() } else { None },
+                refused: if circle.is_err() {
+                    refused.clone()
+                } else {
+                    None
+                },
             });
             while s.history.len() > self.opts.window {
                 s.history.pop_front();

@@ -3,12 +3,12 @@
 
 use glam::{DQuat, DVec3};
 
-use super::{Measurer, OrientationRow, SphereState};
+use super::{FrameObs, Measurer, OrientationRow, SphereState};
 use crate::measure::lift::{self, Lifter, SphereLift};
 use crate::measure::planes::Image;
 use crate::measure::sphere::Circle;
 use crate::measure::stickers::{self, Blob};
-use crate::measure::{MeasureOptions, recurrence, sphere, track};
+use crate::measure::{MeasureOptions, estimate, recurrence, sphere, track};
 
 /// The previous observation's stickers: (track id, direction, class).
 type Previous = Vec<(usize, DVec3, u8)>;
@@ -77,7 +77,13 @@ impl Measurer {
             });
         }
         if let Some(layout) = &opts.layout {
-            let orientation = crate::measure::estimate::frame_orientation(cur, layout);
+            let time_s = cur.time_s;
+            let prior = prior_orientations(&st.history, opts.max_gap_frames);
+            let predicted = estimate::carried(&prior, time_s);
+            let Some(cur) = st.history.back_mut() else {
+                return;
+            };
+            let orientation = estimate::frame_orientation(cur, layout, predicted);
             cur.orientation = orientation.clone();
             self.orientations.push(OrientationRow {
                 frame: index,
@@ -88,6 +94,36 @@ impl Measurer {
             });
         }
     }
+}
+
+/// The two latest oriented observations before the last of `history`, as
+/// (time s, camera_from_body), when each is at most `max_gap` frames
+/// (plus one) before the next.
+pub(super) fn prior_orientations(
+    history: &std::collections::VecDeque<FrameObs>,
+    max_gap: u32,
+) -> Vec<(f64, DQuat)> {
+    let n = history.len();
+    let mut out = Vec::new();
+    let mut next = match history.back() {
+        Some(c) => c.index,
+        None => return out,
+    };
+    for o in history.iter().take(n.saturating_sub(1)).rev() {
+        if o.index >= next || next - o.index > 1 + max_gap {
+            break;
+        }
+        let Some(q) = o.orientation.as_ref().map(|x| x.camera_from_body) else {
+            break;
+        };
+        out.push((o.time_s, q));
+        next = o.index;
+        if out.len() == 2 {
+            break;
+        }
+    }
+    out.reverse();
+    out
 }
 
 /// The lift for this frame: with pinhole intrinsics from a cone fitted to
