@@ -203,6 +203,92 @@ fn real_spindoe_recording_agrees_with_its_turns_with_default_flags() {
     assert!(err.contains("lens: focal length"), "{err}");
 }
 
+/// The same frames in the layout mode with SpinDOE's dot layout
+/// (`cad/ref_pattern.csv` of the same repository, headerless x,y,z rows:
+/// `SPINBENCH_SPINDOE_PATTERN` names it): every frame oriented and none
+/// flipped (no step between frames over twice the median: the spin is
+/// 8-11°/frame), and the windows agree with the turns.
+#[test]
+#[ignore = "needs SpinDOE's real frames and dot layout: SPINBENCH_SPINDOE=.../data/Img/Uncropped SPINBENCH_SPINDOE_PATTERN=.../cad/ref_pattern.csv cargo test -- --ignored real_"]
+fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
+    let dir = std::env::var_os("SPINBENCH_SPINDOE").expect("SPINBENCH_SPINDOE is not set");
+    let pattern = std::env::var_os("SPINBENCH_SPINDOE_PATTERN")
+        .expect("SPINBENCH_SPINDOE_PATTERN is not set");
+    let tmp = std::env::temp_dir();
+    let layout = tmp.join("spinbench_spindoe_layout.csv");
+    let mut text = String::from("marker,x,y,z\n");
+    for (i, l) in std::fs::read_to_string(pattern)
+        .unwrap()
+        .lines()
+        .enumerate()
+    {
+        if !l.trim().is_empty() {
+            text += &format!("{i},{}\n", l.trim());
+        }
+    }
+    std::fs::write(&layout, text).unwrap();
+    let (out, orient) = (
+        tmp.join("spinbench_spindoe_layout_w.csv"),
+        tmp.join("spinbench_spindoe_or.csv"),
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .arg("measure")
+        .arg(&dir)
+        .args(["--fps", "300", "--layout"])
+        .arg(&layout)
+        .arg("--orientations")
+        .arg(&orient)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let rows: Vec<Vec<String>> = std::fs::read_to_string(&orient)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .filter(|r: &Vec<String>| r[1] == "0")
+        .collect();
+    let oriented: Vec<[f64; 4]> = (rows.iter())
+        .filter(|r| r[11] == "ok")
+        .map(|r| [3, 4, 5, 6].map(|k| r[k].parse::<f64>().unwrap()))
+        .collect();
+    assert!(
+        oriented.len() as f64 >= 0.95 * rows.len() as f64,
+        "{} of {}",
+        oriented.len(),
+        rows.len()
+    );
+    let steps: Vec<f64> = oriented
+        .windows(2)
+        .map(|w| {
+            let d: f64 = (0..4).map(|k| w[0][k] * w[1][k]).sum();
+            2.0 * d.abs().min(1.0).acos().to_degrees()
+        })
+        .collect();
+    let median = spinbench::stats::median(&steps).unwrap();
+    let worst = steps.iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst <= 2.0 * median,
+        "a step of {worst} deg (median {median})"
+    );
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("recurrence: sphere 0"))
+        .unwrap_or_else(|| panic!("no recurrence line: {err}"));
+    let nums: Vec<f64> = line
+        .split("windows ")
+        .nth(1)
+        .unwrap()
+        .split(['%', ','])
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    // (Measured -0.20 % / -1.76 %.)
+    assert!(nums[0].abs() <= 1.0 && nums[1].abs() <= 2.0, "{line}");
+}
+
 /// Crops that the ball fills (a ball detector's, as SpinDOE's 60 px test
 /// crops): a 44 mm ball at 1.5 px/mm in frames of 64 × 64 px, its limb at
 /// or past every edge, dark dots of a known layout, 120°/frame. The circle
