@@ -678,3 +678,131 @@ fn advise_says_what_the_lens_costs_and_what_to_tell_measure() {
         .unwrap();
     assert_eq!(inside.status.code(), Some(2));
 }
+
+/// `layout --refine`: a slow take of a ball whose layout file is 2-3° off
+/// its dots (as a pattern whose dots were drawn through a stencil): the
+/// refined file is closer to the dots the renderer drew than the pattern.
+#[test]
+fn layout_refine_moves_a_pattern_onto_the_dots() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = "seed = 71\n[camera]\nkind = \"orthographic\"\nwidth = 130\nheight = 120\nmm_per_px = 0.5\nfps = 400\nframes = 40\n\
+         [light]\nambient = 0.3\n[[light.directional]]\ndirection = [-0.3, 0.4, 1]\nintensity = 0.7\n[background]\ncolor = 0.08\n\
+         [[spheres]]\ndiameter_mm = 44\norientation = { random = true }\nspin = { polar_deg = 55, azimuth_deg = 20, deg_per_frame = 10 }\n\
+         [spheres.material]\nalbedo = [0.95, 0.55, 0.15]\n[[spheres.stickers]]\ncount = 16\nlayout = \"random\"\ndiameter_mm = 5\ncolor = 0.04\n\
+         [sensor]\nread_noise_dn = 2\n";
+    let file = d.path().join("slow.toml");
+    std::fs::write(&file, scene).unwrap();
+    let dir = d.path().join("slow");
+    let (code, err) = run(&[
+        "render",
+        file.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    // The drawn dots, and a pattern with each moved 2.5° about an axis of
+    // its own (deterministic: the marker's number picks it).
+    let truth = std::fs::read_to_string(dir.join("layout_0.csv")).unwrap();
+    let drawn: Vec<[f64; 3]> = truth
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .skip(1)
+                .take(3)
+                .map(|t| t.parse().unwrap())
+                .collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let moved = |i: usize, v: [f64; 3]| {
+        let d = glam::DVec3::from_array(v).normalize();
+        let e = d.any_orthonormal_vector();
+        let a = i as f64 * 2.4;
+        let axis = (e * a.cos() + d.cross(e) * a.sin()).normalize();
+        glam::DQuat::from_axis_angle(axis, 2.5f64.to_radians()) * d
+    };
+    let mut pattern = String::from("marker,x,y,z\n");
+    for (i, v) in drawn.iter().enumerate() {
+        let p = moved(i, *v);
+        pattern += &format!("{i},{},{},{}\n", p.x, p.y, p.z);
+    }
+    let pattern_file = d.path().join("pattern.csv");
+    std::fs::write(&pattern_file, pattern).unwrap();
+    let refined = d.path().join("refined.csv");
+    let out = bin()
+        .args([
+            "layout",
+            dir.to_str().unwrap(),
+            "--fps",
+            "400",
+            "--markers",
+            "dark",
+            "--refine",
+        ])
+        .arg(&pattern_file)
+        .arg("--out")
+        .arg(&refined)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("moved, by"), "{text}");
+    // Each marker the frames saw: within 1° of its dot, up to the one
+    // rotation the body frame is free to take (fitted here); the pattern
+    // was 2.5° off every one.
+    let got: Vec<glam::DVec3> = std::fs::read_to_string(&refined)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .skip(1)
+                .take(3)
+                .map(|t| t.parse().unwrap())
+                .collect();
+            glam::DVec3::new(v[0], v[1], v[2]).normalize()
+        })
+        .collect();
+    let drawn: Vec<glam::DVec3> = drawn
+        .iter()
+        .map(|v| glam::DVec3::from_array(*v).normalize())
+        .collect();
+    let patterned: Vec<glam::DVec3> = (0..drawn.len())
+        .map(|i| moved(i, drawn[i].to_array()))
+        .collect();
+    // The markers the frames moved (beyond the small turn of the whole),
+    // by their pair angles, which no choice of body frame changes.
+    let seen: Vec<usize> = (0..got.len())
+        .filter(|&i| {
+            got[i]
+                .dot(patterned[i])
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees()
+                > 1.0
+        })
+        .collect();
+    assert!(seen.len() >= 6, "{} markers moved: {text}", seen.len());
+    let angle = |a: glam::DVec3, b: glam::DVec3| a.dot(b).clamp(-1.0, 1.0).acos().to_degrees();
+    let (mut worst, mut before) = (0.0f64, 0.0f64);
+    for (x, &i) in seen.iter().enumerate() {
+        for &j in &seen[x + 1..] {
+            let truth = angle(drawn[i], drawn[j]);
+            worst = worst.max((angle(got[i], got[j]) - truth).abs());
+            before = before.max((angle(patterned[i], patterned[j]) - truth).abs());
+        }
+    }
+    // (Measured: 0.41°, the pattern's 4.57°.)
+    assert!(
+        worst < 1.0 && worst < 0.5 * before,
+        "pair angles off by {worst} deg at most (the pattern's: {before}): {text}"
+    );
+}

@@ -62,6 +62,14 @@ pub fn run(a: &LayoutCommand) -> ExitCode {
     match (check, a.design) {
         (Some(file), None) => self::check(&file),
         (None, Some(n)) => design(n, a.seed, &a.out),
+        (None, None) if !a.inputs.is_empty() && a.refine.is_some() => refine(
+            &a.inputs,
+            a.fps,
+            &a.sticker_color,
+            &a.method,
+            &a.timing,
+            (a.refine.as_deref().unwrap_or(Path::new("")), &a.out),
+        ),
         (None, None) if !a.inputs.is_empty() => learn(
             &a.inputs,
             a.fps,
@@ -183,6 +191,69 @@ fn learn(
             return fail(exit::OUTPUT, format!("{}: {e}", p.display()));
         }
         println!("layout written to {}", display(p));
+    }
+    ExitCode::SUCCESS
+}
+
+/// `layout FRAMES... --fps F --refine PATTERN.csv [--out FILE]`: the
+/// pattern's markers moved to where the frames see them.
+fn refine(
+    frames: &[PathBuf],
+    fps: Option<f64>,
+    colors: &[String],
+    m: &MethodArgs,
+    timing: &TimingArgs,
+    (pattern, out): (&Path, &Option<PathBuf>),
+) -> ExitCode {
+    let Some(fps) = fps else {
+        return fail(exit::USAGE, "refining a layout from frames needs --fps");
+    };
+    let pattern = match read(pattern) {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
+    let sightings = match super::measure::sightings(frames, fps, colors, m, timing) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
+        return fail(exit::INPUT, "no sphere was found in the frames");
+    };
+    if spheres > 1 {
+        eprintln!(
+            "{spheres} spheres were found; refining on sphere {sphere}, the one with the most markers seen"
+        );
+    }
+    let r = match spinbench::measure::layout::refine::refine(&pattern, &rows) {
+        Ok(r) => r,
+        Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
+    };
+    let moved: Vec<(usize, f64)> = (r.shifts_rad.iter().zip(&r.sightings_per_marker))
+        .enumerate()
+        .filter(|(_, (_, n))| **n >= 3)
+        .map(|(i, (s, _))| (i, s.to_degrees()))
+        .collect();
+    let median = spinbench::stats::median(&moved.iter().map(|m| m.1).collect::<Vec<_>>());
+    let largest = moved.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
+    println!(
+        "sphere {sphere}: {} of {} frames oriented against the pattern; {} of {} markers seen in 3 or more and moved, by {:.2} deg in the median{}; a sighting's rms from its marker {:.2} -> {:.2} deg",
+        r.frames_used,
+        r.frames,
+        moved.len(),
+        r.layout.dirs.len(),
+        median.unwrap_or(0.0),
+        largest.map_or(String::new(), |(i, d)| format!(
+            ", {d:.2} deg at most (marker {})",
+            r.layout.markers[i].marker
+        )),
+        r.rms_rad.0.to_degrees(),
+        r.rms_rad.1.to_degrees()
+    );
+    if let Some(p) = out {
+        if let Err(e) = std::fs::write(p, r.layout.to_csv()) {
+            return fail(exit::OUTPUT, format!("{}: {e}", p.display()));
+        }
+        println!("refined layout written to {}", display(p));
     }
     ExitCode::SUCCESS
 }

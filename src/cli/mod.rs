@@ -223,6 +223,12 @@ pub struct LayoutCommand {
     /// the learned one recovers it.
     #[arg(long, value_name = "FILE.csv")]
     pub truth: Option<PathBuf>,
+    /// A known layout to refine from the frames instead of learning one (a
+    /// printed pattern whose dots were drawn through a stencil or glued by
+    /// hand, a few degrees off): each marker moved to where the frames see
+    /// it; write it with --out and measure with it.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "truth")]
+    pub refine: Option<PathBuf>,
     #[command(flatten)]
     pub method: MethodArgs,
     #[command(flatten)]

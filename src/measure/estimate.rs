@@ -222,54 +222,8 @@ pub(super) fn frame_orientation(
     };
     let whole = dirs(whole);
     let best = layout::orient_among(&whole, &dirs(others), layout);
-    let Some(near) = predicted.and_then(|p| layout::orient_near(&whole, layout, p)) else {
-        return best;
-    };
-    // The orientation that continues the spin, where it explains as many
-    // markers as the search's best (a view of 3-4 markers fits more than
-    // one orientation; SpinDOE's frames with 3 seen flipped by 83° for 2-3
-    // frames); else it is the best's alternative, for the window to chain.
-    let far = 5f64.to_radians();
-    match best {
-        None => Some(near),
-        Some(b) if b.camera_from_body.angle_between(near.camera_from_body) <= far => Some(b),
-        Some(b) if near.matched >= b.matched => {
-            let mut alternatives = vec![b.camera_from_body];
-            alternatives.extend(b.alternatives.iter().copied());
-            alternatives.truncate(layout::orient::MAX_ALTERNATIVES);
-            Some(Orientation {
-                rivals: b.rivals + 1,
-                alternatives,
-                ..near
-            })
-        }
-        Some(mut b) => {
-            if b.alternatives.len() < layout::orient::MAX_ALTERNATIVES
-                && (b.alternatives.iter()).all(|a| a.angle_between(near.camera_from_body) > far)
-            {
-                b.alternatives.push(near.camera_from_body);
-            }
-            Some(b)
-        }
-    }
-}
-
-/// Where the spin carries the orientations of `prior` (up to the two
-/// latest oriented frames before, as (time s, camera_from_body)) at time
-/// `t`: the latest turned on at the rate between the two, or held.
-pub(super) fn carried(prior: &[(f64, glam::DQuat)], t: f64) -> Option<glam::DQuat> {
-    match prior {
-        [.., (t1, q1), (t2, q2)] if t2 > t1 => {
-            let step = (*q2 * q1.inverse()).normalize();
-            // (The shorter way round.)
-            let step = if step.w < 0.0 { -step } else { step };
-            let (axis, angle) = step.to_axis_angle();
-            let rate = angle / (t2 - t1);
-            Some((glam::DQuat::from_axis_angle(axis, rate * (t - t2)) * *q2).normalize())
-        }
-        [.., (_, q)] => Some(*q),
-        [] => None,
-    }
+    let near = predicted.and_then(|p| layout::orient_near(&whole, layout, p));
+    layout::orient::continuing(best, near)
 }
 
 /// Step 1: the sphere is in every frame of the window.
@@ -453,27 +407,5 @@ fn blame_aliasing(e: Failure, links: &Links) -> Failure {
             links.failure(None)
         }
         other => other,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use glam::{DQuat, DVec3};
-
-    use super::carried;
-
-    #[test]
-    fn orientations_are_carried_on_at_their_rate() {
-        let axis = DVec3::new(0.2, 0.9, -0.3).normalize();
-        let q0 = DQuat::from_axis_angle(DVec3::Z, 0.4);
-        let step = DQuat::from_axis_angle(axis, 70f64.to_radians());
-        let q1 = step * q0;
-        // Two frames 1/300 s apart, the next after a dropped one.
-        let p = carried(&[(0.0, q0), (1.0 / 300.0, q1)], 3.0 / 300.0).unwrap();
-        let truth = step * step * step * q0;
-        assert!(p.angle_between(truth) < 1e-6, "{}", p.angle_between(truth));
-        // One frame: held; none: nothing.
-        assert_eq!(carried(&[(0.0, q0)], 1.0), Some(q0));
-        assert_eq!(carried(&[], 1.0), None);
     }
 }

@@ -12,6 +12,7 @@
 
 pub mod learn;
 pub mod orient;
+pub mod refine;
 pub mod spin;
 pub mod symmetry;
 

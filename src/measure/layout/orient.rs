@@ -68,11 +68,11 @@ pub(super) fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3
 type Hypothesis = (usize, f64, DMat3);
 
 /// (seen marker, layout marker, angle between them, rad).
-type Match = (usize, usize, f64);
+pub(super) type Match = (usize, usize, f64);
 
 /// Matches each seen marker to its nearest layout marker under `rot`
 /// within `tol` (one-to-one, nearest first): (seen, layout, angle).
-fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<Match> {
+pub(super) fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<Match> {
     let cos_tol = tol.cos();
     let moved: Vec<DVec3> = layout.iter().map(|l| *rot * *l).collect();
     let mut cands: Vec<Match> = Vec::new();
@@ -187,6 +187,59 @@ pub fn orient_near(seen: &[DVec3], layout: &Layout, predicted: DQuat) -> Option<
         rivals: 0,
         alternatives: Vec::new(),
     })
+}
+
+/// Where the spin carries the orientations of `prior` (up to the two
+/// latest oriented frames before, as (time s, camera_from_body)) at time
+/// `t`: the latest turned on at the rate between the two, or held.
+pub fn carried(prior: &[(f64, DQuat)], t: f64) -> Option<DQuat> {
+    match prior {
+        [.., (t1, q1), (t2, q2)] if t2 > t1 => {
+            let step = (*q2 * q1.inverse()).normalize();
+            // (The shorter way round.)
+            let step = if step.w < 0.0 { -step } else { step };
+            let (axis, angle) = step.to_axis_angle();
+            let rate = angle / (t2 - t1);
+            Some((DQuat::from_axis_angle(axis, rate * (t - t2)) * *q2).normalize())
+        }
+        [.., (_, q)] => Some(*q),
+        [] => None,
+    }
+}
+
+/// Of the search's best and the orientation that continues the spin
+/// ([`orient_near`]): the continuing one where it explains as many markers
+/// (a view of 3-4 markers fits more than one orientation; SpinDOE's real
+/// frames with 3 seen flipped by 83° for 2-3 frames), the best becoming
+/// its rival; else the best, with the continuing one as a rival for a
+/// window to chain.
+pub fn continuing(best: Option<Orientation>, near: Option<Orientation>) -> Option<Orientation> {
+    let Some(near) = near else {
+        return best;
+    };
+    let far = 5f64.to_radians();
+    match best {
+        None => Some(near),
+        Some(b) if b.camera_from_body.angle_between(near.camera_from_body) <= far => Some(b),
+        Some(b) if near.matched >= b.matched => {
+            let mut alternatives = vec![b.camera_from_body];
+            alternatives.extend(b.alternatives.iter().copied());
+            alternatives.truncate(MAX_ALTERNATIVES);
+            Some(Orientation {
+                rivals: b.rivals + 1,
+                alternatives,
+                ..near
+            })
+        }
+        Some(mut b) => {
+            if b.alternatives.len() < MAX_ALTERNATIVES
+                && (b.alternatives.iter()).all(|a| a.angle_between(near.camera_from_body) > far)
+            {
+                b.alternatives.push(near.camera_from_body);
+            }
+            Some(b)
+        }
+    }
 }
 
 /// The hypotheses from every anchor pair against every layout pair of
@@ -324,7 +377,7 @@ pub(crate) mod tests {
     use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
 
-    use super::{Layout, orient, orient_near};
+    use super::{Layout, carried, orient, orient_near};
 
     pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
@@ -423,5 +476,20 @@ pub(crate) mod tests {
             }
         }
         assert!(tried >= 20, "{tried}");
+    }
+
+    #[test]
+    fn orientations_are_carried_on_at_their_rate() {
+        let axis = DVec3::new(0.2, 0.9, -0.3).normalize();
+        let q0 = DQuat::from_axis_angle(DVec3::Z, 0.4);
+        let step = DQuat::from_axis_angle(axis, 70f64.to_radians());
+        let q1 = step * q0;
+        // Two frames 1/300 s apart, the next after a dropped one.
+        let p = carried(&[(0.0, q0), (1.0 / 300.0, q1)], 3.0 / 300.0).unwrap();
+        let truth = step * step * step * q0;
+        assert!(p.angle_between(truth) < 1e-6, "{}", p.angle_between(truth));
+        // One frame: held; none: nothing.
+        assert_eq!(carried(&[(0.0, q0)], 1.0), Some(q0));
+        assert_eq!(carried(&[], 1.0), None);
     }
 }

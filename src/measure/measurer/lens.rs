@@ -411,7 +411,13 @@ fn relift_all(frames: &mut [FrameObs], u: f64, principal: DVec2, opts: &MeasureO
     for o in frames.iter_mut() {
         done.push_back(o.clone());
         let prior = super::observe::prior_orientations(&done, opts.max_gap_frames);
-        relift(o, u, principal, opts, estimate::carried(&prior, o.time_s));
+        relift(
+            o,
+            u,
+            principal,
+            opts,
+            layout::orient::carried(&prior, o.time_s),
+        );
         done.pop_back();
         done.push_back(o.clone());
         if done.len() > 3 {

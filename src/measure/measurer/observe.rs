@@ -4,6 +4,7 @@
 use glam::{DQuat, DVec3};
 
 use super::{FrameObs, Measurer, OrientationRow, SphereState};
+use crate::measure::layout::orient;
 use crate::measure::lift::{self, Lifter, SphereLift};
 use crate::measure::planes::Image;
 use crate::measure::sphere::Circle;
@@ -79,7 +80,7 @@ impl Measurer {
         if let Some(layout) = &opts.layout {
             let time_s = cur.time_s;
             let prior = prior_orientations(&st.history, opts.max_gap_frames);
-            let predicted = estimate::carried(&prior, time_s);
+            let predicted = orient::carried(&prior, time_s);
             let Some(cur) = st.history.back_mut() else {
                 return;
             };
