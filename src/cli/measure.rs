@@ -446,12 +446,30 @@ struct Tally {
     /// Per sphere, the ok windows' (middle time s, |ω| rad/s).
     speeds: BTreeMap<usize, Vec<(f64, f64)>>,
     failed: BTreeMap<&'static str, usize>,
+    /// Per sphere: windows ok, failures by name, the last centre and radius.
+    each: BTreeMap<usize, SphereTally>,
+}
+
+/// One sphere's windows, for the summary.
+#[derive(Default)]
+struct SphereTally {
+    ok: usize,
+    failed: BTreeMap<&'static str, usize>,
+    circle: Option<(DVec2, f64)>,
 }
 
 impl Tally {
     fn add(&mut self, r: &WindowResult) {
         if let Some(s) = r.sphere {
             self.spheres.insert(s);
+            let e = self.each.entry(s).or_default();
+            match &r.outcome {
+                Ok(_) => e.ok += 1,
+                Err(f) => *e.failed.entry(f.name()).or_default() += 1,
+            }
+            if let (Some(c), Some(rad)) = (r.center, r.radius) {
+                e.circle = Some((c, rad));
+            }
         }
         match &r.outcome {
             Ok(e) => {
@@ -470,7 +488,7 @@ impl Tally {
         let mut by: Vec<(&&str, &usize)> = self.failed.iter().collect();
         by.sort_by(|a, b| b.1.cmp(a.1));
         let reasons: Vec<String> = by.iter().map(|(k, v)| format!("{k} {v}")).collect();
-        format!(
+        let mut text = format!(
             "measured {frames} frames: {} spheres, {} windows ok, {failed} failed{}",
             self.spheres.len(),
             self.ok,
@@ -479,7 +497,33 @@ impl Tally {
             } else {
                 format!(" ({})", reasons.join(", "))
             }
-        )
+        );
+        // With several spheres, each one's share (a circle that never shows
+        // a marker, such as a round fitting in the background, says so).
+        if self.each.len() > 1 {
+            for (id, e) in &self.each {
+                let at = e.circle.map_or(String::new(), |(c, r)| {
+                    format!(" (r {r:.1} px at {:.0}, {:.0})", c.x, c.y)
+                });
+                let fails: Vec<String> = e.failed.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                let none = e.ok == 0 && e.failed.len() == 1 && e.failed.contains_key("no_markers");
+                text += &format!(
+                    "\n  sphere {id}{at}: {} ok{}{}",
+                    e.ok,
+                    if fails.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", {}", fails.join(", "))
+                    },
+                    if none {
+                        ": no marker in any window, perhaps not a ball (--radius-px MIN:MAX leaves it out)"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
+        text
     }
 }
 
