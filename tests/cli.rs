@@ -93,7 +93,7 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
     let header = lines.next().unwrap();
     assert_eq!(
         header,
-        "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,focal_px,focal_lo_px,focal_hi_px,lens,status,detail"
+        "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail"
     );
     let truth = std::fs::read_to_string(frames.join("truth.csv")).unwrap();
     let mut tl = truth.lines();

@@ -46,4 +46,4 @@ mod window;
 pub use failure::{Failure, MeasureError};
 pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, measure_frames};
 pub use options::{MeasureOptions, Method};
-pub use window::{CSV_HEADER, Estimate, LensUsed, MeasureRow, SphereView, WindowResult};
+pub use window::{CSV_HEADER, Estimate, LensUsed, MeasureRow, SphereView, Spread, WindowResult};

@@ -19,6 +19,30 @@ pub struct Estimate {
     pub residual: f64,
     /// The estimator that produced it (for `auto`, the one chosen).
     pub method: Method,
+    /// Standard errors from the window's own marks (see
+    /// [`Spread`]); the lens's share is added by
+    /// [`WindowResult::standard_errors`].
+    pub spread: Spread,
+}
+
+/// A window's standard errors from the scatter of its marks about the
+/// fitted rotation (NaN where the data cannot say: no degrees of freedom
+/// left, or the layout mode).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spread {
+    /// Of |ω|, rad/s.
+    pub omega_rad_s: f64,
+    /// Of the axis, rad: the standard error of its direction along each of
+    /// the two directions across it (a 95 % cone has 2.45 × this half-angle).
+    pub axis_rad: f64,
+}
+
+impl Spread {
+    /// Nothing known.
+    pub const UNKNOWN: Spread = Spread {
+        omega_rad_s: f64::NAN,
+        axis_rad: f64::NAN,
+    };
 }
 
 /// One sphere's result for one window.
@@ -62,7 +86,7 @@ pub struct LensUsed {
 
 /// CSV header of `spinbench measure` (column names shared with `truth.csv`;
 /// see [`MeasureRow`]).
-pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,focal_px,focal_lo_px,focal_hi_px,lens,status,detail";
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail";
 
 /// One row of `spinbench measure`'s table (one struct, one header: written
 /// with the `csv` crate). Empty fields where a failure leaves no value.
@@ -99,6 +123,12 @@ pub struct MeasureRow {
     pub stickers: Option<usize>,
     /// RMS misfit about the fitted rotation, rad (sphere radii).
     pub residual: Option<f64>,
+    /// Standard error of |ω|, rad/s (the marks' scatter and the lens's
+    /// interval; empty where the window cannot say).
+    pub omega_se_rad_s: Option<f64>,
+    /// Standard error of the axis along each direction across it, degrees
+    /// (a 95 % cone: 2.45 × this).
+    pub axis_se_deg: Option<f64>,
     /// Focal length the marks were lifted through, pixels (empty: the
     /// orthographic lift).
     pub focal_px: Option<f64>,
@@ -121,6 +151,33 @@ impl WindowResult {
         self.frame_start + (self.frame_end - self.frame_start) / 2
     }
 
+    /// The standard errors of |ω| (rad/s) and of the axis (rad, along each
+    /// direction across it): the marks' own scatter ([`Estimate::spread`])
+    /// and the lens's, `None` for a failed window. The lens's share of
+    /// |ω|: a focal length given or asked orthographic adds none; one
+    /// estimated with an interval adds |ω| r Δ(1/f) / 3.92 (the orthographic
+    /// lift reads |ω| about r/f high, r the image radius); an unpinned or
+    /// telecentric verdict adds the orthographic error bound r/f at the
+    /// interval's short end, as a uniform error (÷ √3).
+    pub fn standard_errors(&self) -> Option<(f64, f64)> {
+        let e = self.outcome.as_ref().ok()?;
+        let w = e.omega.length();
+        let r = self.radius.unwrap_or(0.0);
+        let lens = self.lens.map_or(0.0, |l| {
+            let (short, long) = l.interval_px;
+            match l.source {
+                "given" | "orthographic" => 0.0,
+                _ if l.focal_px.is_finite() && short > 0.0 => {
+                    r * (short.recip() - long.recip()) / 3.92
+                }
+                _ if short > 0.0 => r / short / 3f64.sqrt(),
+                _ => 0.0,
+            }
+        });
+        let omega = (e.spread.omega_rad_s.powi(2) + (w * lens).powi(2)).sqrt();
+        Some((omega, e.spread.axis_rad))
+    }
+
     /// The window as a [`MeasureRow`].
     pub fn row(&self) -> MeasureRow {
         let r9 = |x: f64| (x * 1e9).round() / 1e9;
@@ -135,6 +192,7 @@ impl WindowResult {
             ),
             Err(f) => (None, None, None, f.name().to_string(), f.to_string()),
         };
+        let se = self.standard_errors();
         MeasureRow {
             sphere: self.sphere,
             frame_start: self.frame_start,
@@ -151,6 +209,8 @@ impl WindowResult {
             omega_rpm: omega.map(|w| r6(w.length() * 60.0 / std::f64::consts::TAU)),
             stickers,
             residual: residual.map(|r| (r * 1e9).round() / 1e9),
+            omega_se_rad_s: se.map(|s| r9(s.0)).filter(|s| s.is_finite()),
+            axis_se_deg: se.map(|s| r6(s.1.to_degrees())).filter(|s| s.is_finite()),
             focal_px: (self.lens)
                 .map(|l| l.focal_px)
                 .filter(|f| f.is_finite())
@@ -216,6 +276,10 @@ mod tests {
                 stickers: 5,
                 residual: 1e-3,
                 method: Method::Tls,
+                spread: super::Spread {
+                    omega_rad_s: 0.05,
+                    axis_rad: 0.01,
+                },
             }),
             also: Vec::new(),
             lens: Some(LensUsed {
@@ -228,12 +292,14 @@ mod tests {
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(CSV_HEADER));
-        // 2π rad/s is 60 rpm; the middle of frames 4-8 is frame 6.
+        // 2π rad/s is 60 rpm; the middle of frames 4-8 is frame 6; the
+        // |ω| error: the marks' 0.05 with the lens's 2π × 30 px / 1100 px /
+        // 3.92 = 0.0437, 0.0664 in all; the axis's 0.01 rad is 0.573°.
         assert_eq!(
             lines.next(),
             Some(
                 "2,4,8,6,0.006,10.0,20.0,30.0,0.0,0.0,6.283185307,6.283185307,60.0,5,0.001,\
-                 1200.0,1100.0,,rigidity,ok,"
+                 0.066414831,0.572958,1200.0,1100.0,,rigidity,ok,"
             )
         );
         assert_eq!(r.csv_row(), text.lines().nth(1).unwrap());
