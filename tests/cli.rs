@@ -806,3 +806,62 @@ fn layout_refine_moves_a_pattern_onto_the_dots() {
         "pair angles off by {worst} deg at most (the pattern's: {before}): {text}"
     );
 }
+
+/// `--tolerance`: the same windows, held to a bound their 95 % intervals
+/// reach past, are written `uncertain` with their values and standard
+/// errors; held to none, `ok`; a bad bound is refused naming the flag.
+#[test]
+fn windows_beyond_the_tolerance_are_uncertain_with_their_values() {
+    let d = tempfile::tempdir().unwrap();
+    render(d.path());
+    let frames = d.path().join("frames");
+    let rows = |tol: &str| {
+        let out = bin()
+            .args(["measure"])
+            .arg(&frames)
+            .args(["--fps", "400", "--sticker-color", "red", "--tolerance", tol])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        if text.is_empty() {
+            return (out.status.code(), Vec::new(), err);
+        }
+        let mut rdr = csv::Reader::from_reader(text.as_bytes());
+        let h = rdr.headers().unwrap().clone();
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        let (st, w, se) = (col("status"), col("omega_rad_s"), col("omega_se_rad_s"));
+        let rows: Vec<(String, f64, f64)> = rdr
+            .records()
+            .map(|r| {
+                let r = r.unwrap();
+                (
+                    r[st].to_string(),
+                    r[w].parse().unwrap_or(f64::NAN),
+                    r[se].parse().unwrap_or(f64::NAN),
+                )
+            })
+            .collect();
+        (out.status.code(), rows, err)
+    };
+    let (code, loose, err) = rows("none");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        loose.len() >= 3 && loose.iter().all(|r| r.0 == "ok"),
+        "{loose:?}"
+    );
+    // Every ok window has its standard error, a small fraction of |ω|.
+    assert!(
+        loose.iter().all(|r| r.2 > 0.0 && r.2 < 0.05 * r.1),
+        "{loose:?}"
+    );
+    let (_, tight, err) = rows("0.001%,0.001deg");
+    assert!(
+        tight.iter().all(|r| r.0 == "uncertain" && r.1.is_finite()),
+        "{tight:?}"
+    );
+    assert!(err.contains("uncertain"), "{err}");
+    let (code, _, err) = rows("5");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--tolerance"), "{err}");
+}

@@ -464,6 +464,7 @@ impl Tally {
             self.spheres.insert(s);
             let e = self.each.entry(s).or_default();
             match &r.outcome {
+                Ok(_) if r.uncertain => *e.failed.entry("uncertain").or_default() += 1,
                 Ok(_) => e.ok += 1,
                 Err(f) => *e.failed.entry(f.name()).or_default() += 1,
             }
@@ -472,6 +473,7 @@ impl Tally {
             }
         }
         match &r.outcome {
+            Ok(_) if r.uncertain => *self.failed.entry("uncertain").or_default() += 1,
             Ok(e) => {
                 self.ok += 1;
                 if let Some(s) = r.sphere {

@@ -68,6 +68,11 @@ pub struct MethodArgs {
     /// Frames per window (the paper uses up to 5).
     #[arg(long, default_value_t = 5)]
     pub window: usize,
+    /// The error an answer may have, as |omega| and axis: a window whose 95 % interval
+    /// reaches past it is written with status `uncertain` (its value and standard errors
+    /// still given); `none` writes every answer as ok.
+    #[arg(long, default_value = "10%,10deg", value_name = "P%,Ddeg")]
+    pub tolerance: String,
     /// Sticker pixel rule: surface (departure from the sphere's own surface, learned from the
     /// frames), chroma (fixed tolerance about the named colour) or index (the paper's
     /// R > G + C, R > B + C).
@@ -365,6 +370,7 @@ pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<Measure
     }
     let mut o = MeasureOptions::new(fps);
     o.window = m.window;
+    o.tolerance = parse_tolerance(&m.tolerance)?;
     o.method = Method::parse(&m.method).ok_or_else(|| format!("unknown --method {}", m.method))?;
     if m.rule != "surface" && !markers.iter().any(|k| matches!(k, Marker::Color(_))) {
         return Err(format!(
@@ -575,4 +581,34 @@ pub fn run() -> ExitCode {
         Command::Merge { dirs, out, partial } => sweep::merge(&dirs, &out, partial),
         Command::Layout(args) => layout::run(&args),
     }
+}
+
+/// `--tolerance P%,Ddeg` (or `none`).
+fn parse_tolerance(text: &str) -> Result<Option<spinbench::measure::Tolerance>, String> {
+    if text.trim().eq_ignore_ascii_case("none") {
+        return Ok(None);
+    }
+    let bad = || format!("--tolerance wants P%,Ddeg (e.g. 5%,5deg) or none, got {text:?}");
+    let (w, a) = text.split_once(',').ok_or_else(bad)?;
+    let w: f64 = w
+        .trim()
+        .strip_suffix('%')
+        .ok_or_else(bad)?
+        .trim()
+        .parse()
+        .map_err(|_| bad())?;
+    let a: f64 = a
+        .trim()
+        .strip_suffix("deg")
+        .ok_or_else(bad)?
+        .trim()
+        .parse()
+        .map_err(|_| bad())?;
+    if !(w > 0.0 && w.is_finite() && a > 0.0 && a.is_finite()) {
+        return Err(bad());
+    }
+    Ok(Some(spinbench::measure::Tolerance {
+        omega_rel: w / 100.0,
+        axis_deg: a,
+    }))
 }

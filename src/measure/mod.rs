@@ -45,5 +45,5 @@ mod window;
 
 pub use failure::{Failure, MeasureError};
 pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, measure_frames};
-pub use options::{MeasureOptions, Method};
+pub use options::{MeasureOptions, Method, Tolerance};
 pub use window::{CSV_HEADER, Estimate, LensUsed, MeasureRow, SphereView, Spread, WindowResult};

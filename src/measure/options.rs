@@ -130,6 +130,21 @@ pub struct MeasureOptions {
     /// crops are): the sphere is the circle inscribed in the frame, not
     /// searched for. Default false.
     pub ball_fills_frame: bool,
+    /// The error a window's answer may have: a window whose 95 % interval
+    /// reaches past it (1.96 standard errors of |ω| beyond `omega_rel` of
+    /// |ω|, or the axis's 95 % cone, 2.45 standard errors, beyond
+    /// `axis_deg`) is `uncertain`, its value and errors still written.
+    /// `None`: every answer is `ok`. Default 10 % and 10°: measured on the
+    /// default sweep (`auto`, 24 000 trials, 15 395 answered), it costs the
+    /// region where auto is correct 0.3 points of its correct share and
+    /// takes the trials answered `ok` but off by 10 % or 10° from 12.1 % to
+    /// 1.4 % of those answered. (5 % and 5°: 0.7 %, at 1.4 points; 2 % and
+    /// 2°, the bench's bound of correct: 0.8 % at 8.8 points. The standard
+    /// errors are still conservative where a window has 2-3 marks: on a
+    /// foreign sequence of a bead with 2 stickers they read 2-4 × the
+    /// windows' own scatter, and 5 % called a quarter of its right answers
+    /// uncertain.)
+    pub tolerance: Option<Tolerance>,
 }
 
 impl MeasureOptions {
@@ -157,6 +172,30 @@ impl MeasureOptions {
             sightings: false,
             estimate_focal: false,
             ball_fills_frame: false,
+            tolerance: Some(Tolerance {
+                omega_rel: 0.10,
+                axis_deg: 10.0,
+            }),
+        }
+    }
+}
+
+/// An error bound on |ω| (relative) and on the axis (degrees).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    /// Relative |ω| error.
+    pub omega_rel: f64,
+    /// Axis error, degrees.
+    pub axis_deg: f64,
+}
+
+impl Default for Tolerance {
+    /// 2 % and 2°: what a rig is built to measure.
+    fn default() -> Self {
+        Tolerance {
+            omega_rel: 0.02,
+            axis_deg: 2.0,
         }
     }
 }

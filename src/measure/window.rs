@@ -67,6 +67,10 @@ pub struct WindowResult {
     /// The lens the window's marks were lifted through (set by the
     /// [`Measurer`](super::Measurer); `None` where no measurer made it).
     pub lens: Option<LensUsed>,
+    /// An answer whose 95 % interval reaches past the options' tolerance
+    /// (see [`MeasureOptions::tolerance`](super::MeasureOptions::tolerance)):
+    /// status `uncertain`, the value still given.
+    pub uncertain: bool,
 }
 
 /// The lens a window's marks were lifted through, and where it came from.
@@ -178,6 +182,31 @@ impl WindowResult {
         Some((omega, e.spread.axis_rad))
     }
 
+    /// Whether the answer's 95 % interval reaches past `tol` (see
+    /// [`WindowResult::uncertain`]), the window spanning `span_s` seconds;
+    /// false for a failure, and where the window has no standard errors
+    /// (the layout mode for now). A rotation the window resolves (|ω| over
+    /// 1.96 standard errors) is held to both bounds; one it does not (a
+    /// ball at rest, or nearly) only to the turn it may hide: the 95 %
+    /// interval of the angle turned over the window within the axis bound.
+    pub fn beyond(&self, tol: &super::Tolerance, span_s: f64) -> bool {
+        let (Ok(e), Some((se_w, se_a))) = (&self.outcome, self.standard_errors()) else {
+            return false;
+        };
+        let w = e.omega.length();
+        let axis = tol.axis_deg.to_radians();
+        if w > 1.96 * se_w {
+            1.96 * se_w > tol.omega_rel * w || 2.45 * se_a > axis
+        } else {
+            1.96 * se_w * span_s > axis
+        }
+    }
+
+    /// Whether the window answered within the tolerance (an `ok` row).
+    pub fn is_ok(&self) -> bool {
+        self.outcome.is_ok() && !self.uncertain
+    }
+
     /// The window as a [`MeasureRow`].
     pub fn row(&self) -> MeasureRow {
         let r9 = |x: f64| (x * 1e9).round() / 1e9;
@@ -187,7 +216,7 @@ impl WindowResult {
                 Some(e.omega),
                 Some(e.stickers),
                 Some(e.residual),
-                "ok".to_string(),
+                if self.uncertain { "uncertain" } else { "ok" }.to_string(),
                 String::new(),
             ),
             Err(f) => (None, None, None, f.name().to_string(), f.to_string()),
@@ -287,6 +316,7 @@ mod tests {
                 interval_px: (1100.0, f64::INFINITY),
                 source: "rigidity",
             }),
+            uncertain: false,
         };
         w.serialize(r.row()).unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();

@@ -5,7 +5,7 @@ use super::run::Outcome;
 use super::table::{CellRow, round6};
 
 /// Failure names counted in `cells.csv`, in column order.
-pub(crate) const FAILURES: [&str; 10] = [
+pub(crate) const FAILURES: [&str; 11] = [
     "sphere_not_found",
     "too_few_sticker_pixels",
     "sticker_at_limb",
@@ -16,6 +16,7 @@ pub(crate) const FAILURES: [&str; 10] = [
     "no_markers",
     "layout_unmatched",
     super::trial_scene::SCENE_INVALID,
+    super::compare::UNCERTAIN,
 ];
 
 /// A trial succeeds when most of its windows gave ω.
@@ -93,6 +94,8 @@ pub(crate) fn cell_metrics(
     let abs: Vec<f64> = signed.iter().map(|x| x.abs()).collect();
     let axis: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
     let used: Vec<f64> = ok.iter().filter_map(|o| o.stickers_used).collect();
+    let covered: Vec<(f64, f64)> = ok.iter().filter_map(|o| o.covered).collect();
+    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     let bias = (!signed.is_empty()).then(|| signed.iter().sum::<f64>() / signed.len() as f64);
     let random = bias.and_then(|b| {
         (signed.len() > 1).then(|| {
@@ -128,6 +131,8 @@ pub(crate) fn cell_metrics(
     row.axis_err_p90_deg = r6(quantile(&axis, 0.9));
     row.stickers_used =
         r6((!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64));
+    row.omega_covered = r6(mean(covered.iter().map(|c| c.0).collect()));
+    row.axis_covered = r6(mean(covered.iter().map(|c| c.1).collect()));
     row.dominant_failure = dominant.1.to_string();
     row
 }
@@ -168,6 +173,8 @@ mod tests {
             speed_error: (ok > 0).then_some(speed),
             axis_error_deg: (ok > 0).then_some(axis),
             stickers_used: None,
+            covered: None,
+            spread: None,
             failure: None,
             look: Look::fixed(),
         };

@@ -193,16 +193,24 @@ pub fn score(mut c: Compared) -> Compared {
     c
 }
 
-/// How many windows failed with each failure mode, in order of first
-/// appearance.
+/// The status of an answer whose 95 % interval reaches past the
+/// tolerance (see [`crate::measure::WindowResult::uncertain`]), counted
+/// with the failures.
+pub const UNCERTAIN: &str = "uncertain";
+
+/// How many windows failed with each failure mode (and how many were
+/// `uncertain`), in order of first appearance.
 pub(crate) fn failure_counts(compared: &[Compared]) -> Vec<(&'static str, usize)> {
     let mut fails: Vec<(&'static str, usize)> = Vec::new();
     for c in compared {
-        if let Err(f) = &c.result.outcome {
-            match fails.iter_mut().find(|(n, _)| *n == f.name()) {
-                Some(x) => x.1 += 1,
-                None => fails.push((f.name(), 1)),
-            }
+        let name = match &c.result.outcome {
+            Err(f) => f.name(),
+            Ok(_) if c.result.uncertain => UNCERTAIN,
+            Ok(_) => continue,
+        };
+        match fails.iter_mut().find(|(n, _)| *n == name) {
+            Some(x) => x.1 += 1,
+            None => fails.push((name, 1)),
         }
     }
     fails

@@ -248,25 +248,7 @@ fn default_top_speed() -> f64 {
     1.25
 }
 
-/// An error bound on |ω| (relative) and on the axis (degrees).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Tolerance {
-    /// Relative |ω| error.
-    pub omega_rel: f64,
-    /// Axis error, degrees.
-    pub axis_deg: f64,
-}
-
-impl Default for Tolerance {
-    /// 2 % and 2°: what a rig is built to measure.
-    fn default() -> Self {
-        Tolerance {
-            omega_rel: 0.02,
-            axis_deg: 2.0,
-        }
-    }
-}
+pub use crate::measure::Tolerance;
 
 /// One combination of parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -41,6 +41,13 @@ pub struct Outcome {
     pub axis_error_deg: Option<f64>,
     /// Mean number of stickers (tracks) used by the ok windows.
     pub stickers_used: Option<f64>,
+    /// Of the ok windows with standard errors, the shares whose true |ω|
+    /// lies within ±1.96 of its standard error and whose true axis lies
+    /// within the 95 % cone (2.45 × the axis's): (|ω|, axis).
+    pub covered: Option<(f64, f64)>,
+    /// The ok windows' median standard errors: of |ω| relative to |ω|,
+    /// and of the axis, degrees.
+    pub spread: Option<(f64, f64)>,
     /// The most frequent failure among the failed windows, if any.
     pub failure: Option<&'static str>,
     /// What the trial looked like.
@@ -292,6 +299,8 @@ fn unanswered(cell: &Cell, trial: u32, seed: u64, method: Mode, look: &Look) -> 
         speed_error: None,
         axis_error_deg: None,
         stickers_used: None,
+        covered: None,
+        spread: None,
         failure: None,
         look: look.clone(),
     }
@@ -311,7 +320,9 @@ fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
     }
 }
 
-fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compared]) -> Outcome {
+fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared]) -> Outcome {
+    // (An `uncertain` window gave a value but not an answer.)
+    let compared: Vec<&Compared> = all.iter().filter(|c| !c.result.uncertain).collect();
     let speed: Vec<f64> = compared.iter().filter_map(|c| c.speed_error).collect();
     let axis: Vec<f64> = compared
         .iter()
@@ -321,7 +332,36 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
         .iter()
         .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
         .collect();
-    let fails = super::compare::failure_counts(compared);
+    let fails = super::compare::failure_counts(all);
+    let judged: Vec<(bool, bool)> = compared
+        .iter()
+        .filter_map(|c| {
+            let (se_w, se_a) = c.result.standard_errors()?;
+            let truth = c.truth_omega?.length();
+            let (speed, axis) = (c.speed_error?, c.axis_error?);
+            (se_w.is_finite() && se_a.is_finite())
+                .then(|| ((speed * truth).abs() <= 1.96 * se_w, axis <= 2.45 * se_a))
+        })
+        .collect();
+    let share = |f: fn(&(bool, bool)) -> bool| {
+        judged.iter().filter(|j| f(j)).count() as f64 / judged.len() as f64
+    };
+    let covered = (!judged.is_empty()).then(|| (share(|j| j.0), share(|j| j.1)));
+    let ses: Vec<(f64, f64)> = compared
+        .iter()
+        .filter_map(|c| {
+            let e = c.result.outcome.as_ref().ok()?;
+            let (w, a) = c.result.standard_errors()?;
+            (w.is_finite() && a.is_finite()).then(|| (w / e.omega.length(), a.to_degrees()))
+        })
+        .collect();
+    let spread = (!ses.is_empty()).then(|| {
+        let m = |v: Vec<f64>| super::compare::median(&v).unwrap_or(f64::NAN);
+        (
+            m(ses.iter().map(|s| s.0).collect()),
+            m(ses.iter().map(|s| s.1).collect()),
+        )
+    });
     let not_found = crate::measure::Failure::SphereNotFound {
         frame: 0,
         best_support: 0.0,
@@ -333,18 +373,20 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, compared: &[Compa
         trial,
         seed,
         method,
-        windows: compared.len(),
+        windows: all.len(),
         ok: speed.len(),
         speed_error: super::compare::median(&speed),
         axis_error_deg: super::compare::median(&axis),
         stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
+        covered,
+        spread,
         // No window at all of the measured bead: it was never found where
         // it is (the circles found were its neighbours, or clutter).
         failure: fails
             .iter()
             .max_by_key(|(_, c)| *c)
             .map(|(n, _)| *n)
-            .or_else(|| compared.is_empty().then_some(not_found.name())),
+            .or_else(|| all.is_empty().then_some(not_found.name())),
         look: Look::fixed(),
     }
 }

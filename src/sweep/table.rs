@@ -70,6 +70,12 @@ pub struct CellRow {
     pub axis_err_p90_deg: Option<f64>,
     /// Mean stickers (tracks) used by the answered trials.
     pub stickers_used: Option<f64>,
+    /// Coverage of the nominal 95 % |ω| interval: of the answered trials'
+    /// windows with standard errors, the share (averaged over trials) whose
+    /// true |ω| lies within ±1.96 standard errors.
+    pub omega_covered: Option<f64>,
+    /// The same for the axis's 95 % cone.
+    pub axis_covered: Option<f64>,
     /// The commonest failure of the unanswered trials (empty: none).
     pub dominant_failure: String,
     /// Unanswered trials by failure (see [`crate::measure::Failure`]).
@@ -94,6 +100,10 @@ pub struct CellRow {
     /// [`super::trial_scene::SCENE_INVALID`]); absent in older tables.
     #[serde(default)]
     pub n_scene_invalid: usize,
+    /// Trials whose windows were mostly `uncertain` (answers whose 95 %
+    /// interval reaches past the tolerance); absent in older tables.
+    #[serde(default)]
+    pub n_uncertain: usize,
 }
 
 impl CellRow {
@@ -122,6 +132,8 @@ impl CellRow {
             wrong_rate: 0.0,
             wrong_lo: 0.0,
             wrong_hi: 1.0,
+            omega_covered: None,
+            axis_covered: None,
             omega_err_median: None,
             omega_err_p90: None,
             omega_bias: None,
@@ -140,11 +152,12 @@ impl CellRow {
             n_no_markers: 0,
             n_layout_unmatched: 0,
             n_scene_invalid: 0,
+            n_uncertain: 0,
         }
     }
 
     /// The failure counts with their names, in [`super::aggregate::FAILURES`] order.
-    pub(crate) fn failure_counts(&self) -> [(&'static str, usize); 10] {
+    pub(crate) fn failure_counts(&self) -> [(&'static str, usize); 11] {
         [
             ("sphere_not_found", self.n_sphere_not_found),
             ("too_few_sticker_pixels", self.n_too_few_sticker_pixels),
@@ -156,6 +169,7 @@ impl CellRow {
             ("no_markers", self.n_no_markers),
             ("layout_unmatched", self.n_layout_unmatched),
             ("scene_invalid", self.n_scene_invalid),
+            ("uncertain", self.n_uncertain),
         ]
     }
 
@@ -172,6 +186,7 @@ impl CellRow {
             "no_markers" => &mut self.n_no_markers,
             "layout_unmatched" => &mut self.n_layout_unmatched,
             "scene_invalid" => &mut self.n_scene_invalid,
+            "uncertain" => &mut self.n_uncertain,
             _ => return,
         };
         *slot = n;
@@ -220,6 +235,14 @@ pub(crate) struct TrialRow {
     pub axis_err_deg: Option<f64>,
     /// Mean stickers used.
     pub stickers_used: Option<f64>,
+    /// Share of the ok windows whose true |ω| lies in their 95 % interval.
+    pub omega_covered: Option<f64>,
+    /// The same for the axis's 95 % cone.
+    pub axis_covered: Option<f64>,
+    /// The ok windows' median standard error of |ω|, relative.
+    pub omega_se: Option<f64>,
+    /// The ok windows' median standard error of the axis, degrees.
+    pub axis_se_deg: Option<f64>,
     /// The commonest failure of the failed windows (empty: none).
     pub failure: String,
     /// `color`, `dark` or `bright`.
@@ -288,6 +311,10 @@ impl TrialRow {
             omega_err: o.speed_error.map(round6),
             axis_err_deg: o.axis_error_deg.map(round6),
             stickers_used: o.stickers_used.map(round6),
+            omega_covered: o.covered.map(|c| round6(c.0)),
+            axis_covered: o.covered.map(|c| round6(c.1)),
+            omega_se: o.spread.map(|c| round6(c.0)),
+            axis_se_deg: o.spread.map(|c| round6(c.1)),
             failure: o.failure.unwrap_or("").to_string(),
             mark: l.mark.to_string(),
             mark_r: r3(l.mark_rgb[0]),
@@ -345,6 +372,8 @@ pub(crate) fn trial_header() -> String {
         speed_error: None,
         axis_error_deg: None,
         stickers_used: None,
+        covered: None,
+        spread: None,
         failure: None,
         look: super::look::Look::fixed(),
     };

@@ -110,6 +110,8 @@ impl Measurer {
         let lens = self.lens_used();
         for w in &mut windows {
             w.lens = lens;
+            let span_s = f64::from(w.frame_end - w.frame_start) / self.opts.fps;
+            w.uncertain = self.opts.tolerance.is_some_and(|t| w.beyond(&t, span_s));
         }
         windows
     }

@@ -226,6 +226,7 @@ impl Measurer {
                 radius: None,
                 also: Vec::new(),
                 lens: None,
+                uncertain: false,
                 outcome: Err(Failure::SphereNotFound {
                     frame: frame.index,
                     best_support,
@@ -378,6 +379,7 @@ impl Measurer {
                 radius: Some(s.last.radius),
                 also: Vec::new(),
                 lens: None,
+                uncertain: false,
                 outcome: Err(Failure::TooFewFrames {
                     got: self.frames_seen,
                     need: self.opts.window,
@@ -453,6 +455,7 @@ fn window_of(h: &VecDeque<FrameObs>, id: usize, opts: &MeasureOptions) -> Window
             .map(|&m| (m, estimate::estimate(h, opts, m)))
             .collect(),
         lens: None,
+        uncertain: false,
     }
 }
 
