@@ -352,7 +352,7 @@ fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<E
         stickers: kept.len(),
         residual: res,
         method: Method::Tls,
-        spread: spread(&kept, axis * w, res),
+        spread: spread(&kept, axis * w, res, false),
     })
 }
 
@@ -366,7 +366,7 @@ fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
         stickers: tracks.len(),
         residual: res,
         method: Method::Rigid,
-        spread: spread(tracks, w, res),
+        spread: spread(tracks, w, res, false),
     })
 }
 
@@ -389,7 +389,7 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
         stickers: 1,
         residual: res,
         method: Method::Paper,
-        spread: spread(std::slice::from_ref(longest), axis * w, res),
+        spread: spread(std::slice::from_ref(longest), axis * w, res, true),
     })
 }
 
@@ -404,8 +404,11 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
 /// the misfit's sum of squares over its degrees of freedom: two per
 /// sighting, less three for ω and two per track. |ω|'s error is the
 /// covariance along ω, the axis's the mean across it over |ω|. NaN where
-/// no degrees of freedom are left or the tracks do not pin all of ω.
-fn spread(tracks: &[Track], omega: glam::DVec3, residual: f64) -> Spread {
+/// no degrees of freedom are left or the tracks do not pin all of ω; with
+/// `axis_given` (the paper's one track, its axis from its plane), a turn
+/// about the mark itself is not pinned, and only |ω| about the given axis
+/// has an error (the axis's is NaN).
+fn spread(tracks: &[Track], omega: glam::DVec3, residual: f64, axis_given: bool) -> Spread {
     let sightings: usize = tracks.iter().map(|t| t.len()).sum();
     let dof = 2.0 * sightings as f64 - 3.0 - 2.0 * tracks.len() as f64;
     let w = omega.length();
@@ -426,6 +429,28 @@ fn spread(tracks: &[Track], omega: glam::DVec3, residual: f64) -> Spread {
         let across = nalgebra::Matrix3::identity() - d * d.transpose();
         let tt: f64 = t.iter().map(|(s, _)| (s - mean_t).powi(2)).sum();
         info += across * tt;
+    }
+    let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
+    // One track (the paper's estimator) cannot pin a turn about its own
+    // mark: the axis then comes from elsewhere (the paper's plane), and
+    // only |ω| about it has an error from these data.
+    let eig = info.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if hi <= 0.0 || hi.is_nan() {
+        return Spread::UNKNOWN;
+    }
+    // (Elsewhere a poor information stays below: the axis is poorly
+    // pinned, and its huge error says so.)
+    if axis_given && lo < 1e-9 * hi {
+        let along = (u.transpose() * info * u)[(0, 0)];
+        return Spread {
+            omega_rad_s: if along > 0.0 {
+                (sigma2 / along).sqrt()
+            } else {
+                f64::NAN
+            },
+            axis_rad: f64::NAN,
+        };
     }
     let Some(inv) = info.try_inverse() else {
         return Spread::UNKNOWN;
@@ -474,7 +499,6 @@ fn spread(tracks: &[Track], omega: glam::DVec3, residual: f64) -> Spread {
     } else {
         cov
     };
-    let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
     let quad = |c: &nalgebra::Matrix3<f64>| {
         let along = (u.transpose() * c * u)[(0, 0)];
         (along, (c.trace() - along).max(0.0))
@@ -552,7 +576,7 @@ mod tests {
                 })
                 .collect();
             let Ok(est) = rigid(&tracks) else { continue };
-            let s = spread(&tracks, est.omega, est.residual);
+            let s = spread(&tracks, est.omega, est.residual, false);
             if !s.omega_rad_s.is_finite() {
                 continue;
             }

@@ -187,8 +187,9 @@ impl WindowResult {
     /// false for a failure, and where the window has no standard errors
     /// (the layout mode for now). A rotation the window resolves (|ω| over
     /// 1.96 standard errors) is held to both bounds; one it does not (a
-    /// ball at rest, or nearly) only to the turn it may hide: the 95 %
-    /// interval of the angle turned over the window within the axis bound.
+    /// ball at rest, or nearly) is certain only of being still: the upper
+    /// end of its 95 % interval turns the ball over the window by less than
+    /// the |ω| bound's share of the axis bound (1° at 10 % and 10°).
     pub fn beyond(&self, tol: &super::Tolerance, span_s: f64) -> bool {
         let (Ok(e), Some((se_w, se_a))) = (&self.outcome, self.standard_errors()) else {
             return false;
@@ -198,7 +199,7 @@ impl WindowResult {
         if w > 1.96 * se_w {
             1.96 * se_w > tol.omega_rel * w || 2.45 * se_a > axis
         } else {
-            1.96 * se_w * span_s > axis
+            (w + 1.96 * se_w) * span_s > tol.omega_rel * axis
         }
     }
 
