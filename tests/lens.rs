@@ -155,6 +155,21 @@ fn closeups_through_an_unknown_lens_measure_as_if_it_were_known() {
     }
 }
 
+/// The `recurrence:` line of sphere 0 in `measure`'s stderr and its two
+/// numbers, "... windows +0.00 % in the median, +1.94 % at worst: agree".
+fn recurrence(err: &str) -> (String, Vec<f64>) {
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("recurrence: sphere 0"))
+        .unwrap_or_else(|| panic!("no recurrence line: {err}"));
+    let nums: Vec<f64> = (line.split("windows ").nth(1).unwrap_or(""))
+        .split(['%', ','])
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    assert!(nums.len() >= 2, "{line}");
+    (line.to_string(), nums)
+}
+
 /// SpinDOE's 155 real frames (a table-tennis ball, 20 dark dots, 300 fps,
 /// the ball 270 px off the image centre), from the public repository
 /// Pseudoboertjie/spindoe, folder `data/Img/Uncropped`. Not in this
@@ -174,19 +189,7 @@ fn real_spindoe_recording_agrees_with_its_turns_with_default_flags() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    let line = err
-        .lines()
-        .find(|l| l.starts_with("recurrence: sphere 0"))
-        .unwrap_or_else(|| panic!("no recurrence line: {err}"));
-    // "... windows +0.00 % in the median, +1.94 % at worst: agree"
-    let nums: Vec<f64> = line
-        .split("windows ")
-        .nth(1)
-        .unwrap()
-        .split(['%', ','])
-        .filter_map(|t| t.trim().parse().ok())
-        .collect();
-    assert!(nums.len() >= 2, "{line}");
+    let (line, nums) = recurrence(&err);
     assert!(nums[0].abs() <= 1.0 && nums[1].abs() <= 2.0, "{line}");
     let text = std::fs::read_to_string(&out).unwrap();
     let rows: Vec<&str> = text
@@ -274,17 +277,7 @@ fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
         worst <= 2.0 * median,
         "a step of {worst} deg (median {median})"
     );
-    let line = err
-        .lines()
-        .find(|l| l.starts_with("recurrence: sphere 0"))
-        .unwrap_or_else(|| panic!("no recurrence line: {err}"));
-    let nums: Vec<f64> = line
-        .split("windows ")
-        .nth(1)
-        .unwrap()
-        .split(['%', ','])
-        .filter_map(|t| t.trim().parse().ok())
-        .collect();
+    let (line, nums) = recurrence(&err);
     // (Measured -0.20 % / -1.76 %.)
     assert!(nums[0].abs() <= 1.0 && nums[1].abs() <= 2.0, "{line}");
 }

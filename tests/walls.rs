@@ -7,19 +7,24 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let (mut out, mut stack) = (Vec::new(), vec![dir.to_path_buf()]);
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+        } else if p.extension().is_some_and(|e| e == "rs") {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// The crate modules a top-level module's code (tests and comments aside)
 /// names as `crate::X`.
 fn imports(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let mut stack = vec![src.to_path_buf()];
-    while let Some(p) = stack.pop() {
-        if p.is_dir() {
-            stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
-            continue;
-        }
-        if p.extension().is_none_or(|e| e != "rs") {
-            continue;
-        }
+    for p in rust_files(src) {
         let rel = p.strip_prefix(src).unwrap();
         let top = rel
             .components()
@@ -93,16 +98,8 @@ fn each_stage_imports_only_the_stages_before_it() {
 #[test]
 fn no_file_hides_what_it_imports() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mut stack = vec![src];
     let mut globs = Vec::new();
-    while let Some(p) = stack.pop() {
-        if p.is_dir() {
-            stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
-            continue;
-        }
-        if p.extension().is_none_or(|e| e != "rs") {
-            continue;
-        }
+    for p in rust_files(&src) {
         for (n, line) in std::fs::read_to_string(&p).unwrap().lines().enumerate() {
             let l = line.trim();
             if l.starts_with("use ") && l.ends_with("::*;") && l != "use rayon::prelude::*;" {

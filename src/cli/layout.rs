@@ -147,18 +147,10 @@ fn learn(
         Ok(t) => t,
         Err(code) => return code,
     };
-    let sightings = match super::measure::sightings(frames, fps, colors, m, timing) {
+    let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "learning") {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
-        return fail(exit::INPUT, "no sphere was found in the frames");
-    };
-    if spheres > 1 {
-        eprintln!(
-            "{spheres} spheres were found; learning sphere {sphere}, the one with the most markers seen"
-        );
-    }
     let learned = match learn::learn(&rows) {
         Ok(l) => l,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
@@ -212,18 +204,10 @@ fn refine(
         Ok(t) => t,
         Err(code) => return code,
     };
-    let sightings = match super::measure::sightings(frames, fps, colors, m, timing) {
+    let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "refining on") {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
-        return fail(exit::INPUT, "no sphere was found in the frames");
-    };
-    if spheres > 1 {
-        eprintln!(
-            "{spheres} spheres were found; refining on sphere {sphere}, the one with the most markers seen"
-        );
-    }
     let r = match spinbench::measure::layout::refine::refine(&pattern, &rows) {
         Ok(r) => r,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
@@ -256,6 +240,28 @@ fn refine(
         println!("refined layout written to {}", display(p));
     }
     ExitCode::SUCCESS
+}
+
+/// The sightings of the sphere seen with the most markers in the frames
+/// (saying so when there were several), with its id.
+fn busiest(
+    frames: &[PathBuf],
+    fps: f64,
+    colors: &[String],
+    m: &MethodArgs,
+    timing: &TimingArgs,
+    doing: &str,
+) -> Result<(usize, Vec<spinbench::measure::layout::Sighting>), ExitCode> {
+    let sightings = super::measure::sightings(frames, fps, colors, m, timing)?;
+    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
+        return Err(fail(exit::INPUT, "no sphere was found in the frames"));
+    };
+    if spheres > 1 {
+        eprintln!(
+            "{spheres} spheres were found; {doing} sphere {sphere}, the one with the most markers seen"
+        );
+    }
+    Ok((sphere, rows))
 }
 
 fn display(p: &Path) -> String {

@@ -379,6 +379,16 @@ pub(crate) mod tests {
 
     use super::{Layout, carried, orient, orient_near};
 
+    /// A random orientation (a turn of up to about 5 rad about a random axis).
+    fn random_turn(rng: &mut rand_pcg::Pcg64) -> DQuat {
+        let v = DVec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        DQuat::from_scaled_axis(v * 3.0).normalize()
+    }
+
     pub(crate) fn random_layout(n: usize, seed: u64) -> Layout {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         let mut dirs: Vec<DVec3> = Vec::new();
@@ -401,14 +411,7 @@ pub(crate) mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
         let mut worst = 0.0f64;
         for _ in 0..50 {
-            let q = DQuat::from_scaled_axis(
-                DVec3::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                ) * 3.0,
-            )
-            .normalize();
+            let q = random_turn(&mut rng);
             // Seen: markers facing the camera within 65°, each off by a
             // random 0.3° (a centroid's scatter at r = 40 px).
             let seen: Vec<DVec3> = layout
@@ -439,14 +442,7 @@ pub(crate) mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let mut tried = 0;
         for _ in 0..40 {
-            let q = DQuat::from_scaled_axis(
-                DVec3::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                ) * 3.0,
-            )
-            .normalize();
+            let q = random_turn(&mut rng);
             // Three or more markers seen within 60° of the view centre.
             let seen: Vec<DVec3> = (layout.dirs.iter())
                 .map(|l| q * *l)

@@ -373,13 +373,7 @@ pub(super) fn fit_outline(
     // The free ellipse through the circle's inliers, as lens evidence
     // (a fit of a few hundred points: microseconds).
     if precise && opts.axes && circle.support >= 0.5 {
-        let inliers: Vec<DVec2> = pts
-            .iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(p, _)| *p)
-            .collect();
-        circle.axes = fit_ellipse(&inliers).map(|e| e.axes());
+        circle.axes = fit_ellipse(&kept(pts, &keep)).map(|e| e.axes());
     }
     if pass != Pass::Coarse
         && circle.rms > opts.rms_limit(predicted)
@@ -459,13 +453,7 @@ pub(super) fn trimmed<M>(
     residual: impl Fn(&M, DVec2) -> f64,
 ) -> Option<(M, Vec<bool>)> {
     let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
-    let first: Vec<DVec2> = pts
-        .iter()
-        .zip(&keep)
-        .filter(|(_, k)| **k)
-        .map(|(p, _)| *p)
-        .collect();
-    let mut model = fit(&first)?;
+    let mut model = fit(&kept(pts, &keep))?;
     for _ in 0..6 {
         let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
         let mut abs: Vec<f64> = res
@@ -498,6 +486,15 @@ pub(super) fn trimmed<M>(
 }
 
 /// RMS of `residual` over the inliers.
+/// The points whose `keep` is set.
+fn kept(pts: &[DVec2], keep: &[bool]) -> Vec<DVec2> {
+    pts.iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect()
+}
+
 pub(super) fn rms_of(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for (p, _) in pts.iter().zip(keep).filter(|(_, k)| **k) {
