@@ -98,10 +98,7 @@ fn check(path: &Path) -> ExitCode {
 
 /// A layout file, or the exit for an unreadable or invalid one.
 pub(super) fn read(path: &Path) -> Result<Layout, ExitCode> {
-    std::fs::read_to_string(path)
-        .map_err(|e| e.to_string())
-        .and_then(|t| Layout::from_csv(&t))
-        .map_err(|e| fail(exit::INPUT, format!("{}: {e}", path.display())))
+    Layout::from_file(path).map_err(|e| fail(exit::INPUT, e))
 }
 
 /// `layout --design N`.

@@ -101,7 +101,8 @@ fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), Exi
     let Some(path) = &layout.layout else {
         return Ok(());
     };
-    let parsed = super::layout::read(path)?;
+    let parsed =
+        spinbench::measure::layout::Layout::from_file(path).map_err(|e| fail(exit::INPUT, e))?;
     opts.layout = Some(parsed.shared());
     if let Some(rpm) = layout.max_rpm {
         if !(rpm.is_finite() && rpm > 0.0) {

@@ -22,7 +22,7 @@ use std::collections::VecDeque;
 use super::axis::{self, Track};
 use super::constant_rate;
 use super::layout::{self, Layout, Orientation};
-use super::measurer::FrameObs;
+use super::observation::FrameObs;
 use super::{Estimate, Failure, MeasureOptions, Method, Spread};
 
 /// The estimate of one window (`h`: the window's observations of one

@@ -35,6 +35,7 @@ pub mod lens;
 pub mod lift;
 pub mod markers;
 mod measurer;
+mod observation;
 mod options;
 pub mod planes;
 pub mod recurrence;

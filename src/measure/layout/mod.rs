@@ -117,6 +117,18 @@ impl Layout {
         Layout::new(crate::layout_file::from_csv(text)?)
     }
 
+    /// Reads a layout CSV file.
+    ///
+    /// # Errors
+    /// A message naming the file: it cannot be read, a line does not
+    /// parse, or see [`Layout::new`].
+    pub fn from_file(path: &std::path::Path) -> Result<Layout, String> {
+        std::fs::read_to_string(path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| Layout::from_csv(&t))
+            .map_err(|e| format!("{}: {e}", path.display()))
+    }
+
     /// The layout as CSV text.
     pub fn to_csv(&self) -> String {
         crate::layout_file::to_csv(&self.markers)

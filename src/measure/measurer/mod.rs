@@ -6,9 +6,9 @@ use std::collections::VecDeque;
 use glam::{DVec2, DVec3};
 
 use super::lift::Lifter;
+pub(super) use super::observation::FrameObs;
 use super::planes::Image;
-use super::sphere::{self, Circle};
-use super::stickers::Blob;
+use super::sphere::Circle;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
 use super::{estimate, markers};
 use crate::frame::Frame;
@@ -18,25 +18,6 @@ mod locate;
 mod observe;
 
 pub use lens::LENS_FRAMES;
-
-/// One frame's observation of one sphere.
-#[derive(Debug, Clone)]
-pub(super) struct FrameObs {
-    pub(super) index: u32,
-    pub(super) time_s: f64,
-    pub(super) circle: Result<Circle, f64>,
-    /// When the sphere was not found: the best candidate refused, if any.
-    pub(super) refused: Option<Box<sphere::Refused>>,
-    /// (track id, blob).
-    pub(super) blobs: Vec<(usize, Blob)>,
-    pub(super) largest_blob: usize,
-    pub(super) ambiguous: usize,
-    /// No marker class has been learned for the sphere yet.
-    pub(super) no_markers: bool,
-    /// With a marker layout: the frame's orientation, found once when the
-    /// frame is observed (each window it belongs to reuses it).
-    pub(super) orientation: Option<super::layout::Orientation>,
-}
 
 #[derive(Debug, Clone)]
 pub(super) struct SphereState {

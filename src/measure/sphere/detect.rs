@@ -8,9 +8,9 @@ use crate::measure::planes::{Luma, Plane};
 
 use super::edges::edges;
 use super::hough::{accumulate_gradient, paper_circles};
-use super::limb::{Pass, refine_from, refine_once};
+use super::limb::{refine_from, refine_once};
 use super::peaks::{EdgeGrid, peaks, radius_at};
-use super::{Circle, HoughMethod, Refused, SphereError, SphereOptions};
+use super::{Circle, HoughMethod, Pass, Refused, SphereError, SphereOptions};
 
 /// Whether a circle (`center`, `radius`) is explained by the accepted sphere
 /// `f`: its centre lies inside `f` (a sticker or highlight on it, or the

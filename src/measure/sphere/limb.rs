@@ -8,7 +8,7 @@ use crate::measure::planes::{Luma, RingPatch};
 
 use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};
 use super::profile::{crossing, may_be_terminator, steepness, step_index};
-use super::{Circle, SphereOptions};
+use super::{Circle, Pass, SphereOptions};
 
 /// Refines a circle at full resolution from its approximate centre and
 /// radius; `None` if too few limb rays find an edge.
@@ -60,20 +60,6 @@ pub(crate) fn refine_from<L: Luma>(
     // (A wide pass alone is not a result.)
     precise?;
     Some(c)
-}
-
-/// How one refinement pass finds the limb on each ray.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Pass {
-    /// On a pyramid level (texture averaged away): the steepest step near
-    /// where the profile first leaves the background, from outside.
-    Coarse,
-    /// Full resolution, wide band: the outermost step at least half as
-    /// steep as the ray's steepest (background texture is not a limb).
-    Wide,
-    /// Full resolution, narrow band around a good circle: the half-height
-    /// crossing of the outermost step (sub-pixel).
-    Precise,
 }
 
 pub(super) fn refine_once<L: Luma>(

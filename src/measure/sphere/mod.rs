@@ -46,6 +46,20 @@ pub enum HoughMethod {
     Gradient,
 }
 
+/// How one refinement pass finds the limb on each ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Pass {
+    /// On a pyramid level (texture averaged away): the steepest step near
+    /// where the profile first leaves the background, from outside.
+    Coarse,
+    /// Full resolution, wide band: the outermost step at least half as
+    /// steep as the ray's steepest (background texture is not a limb).
+    Wide,
+    /// Full resolution, narrow band around a good circle: the half-height
+    /// crossing of the outermost step (sub-pixel).
+    Precise,
+}
+
 /// Options of sphere detection.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphereOptions {

@@ -3,7 +3,7 @@
 //! A profile is quarter-pixel samples of the luminance from inside the
 //! sphere outward; the background is its outer end.
 
-use super::limb::Pass;
+use super::Pass;
 
 /// Whether a precise ray's step may be a terminator rather than the limb:
 /// either the level 0.5-1.5 px inside it is within the background's own

@@ -4,8 +4,8 @@
 use crate::measure::planes::Luma;
 
 use super::fit::fit_center_at_radius;
-use super::limb::{Pass, limb_points, refine, refine_once};
-use super::{Circle, SphereOptions};
+use super::limb::{limb_points, refine, refine_once};
+use super::{Circle, Pass, SphereOptions};
 
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.
