@@ -169,12 +169,7 @@ pub fn orient_near(seen: &[DVec3], layout: &Layout, predicted: DQuat) -> Option<
     if first.len() < 3 {
         return None;
     }
-    let pairs: Vec<(DVec3, DVec3)> = first
-        .iter()
-        .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
-        .collect();
-    let (rot, _) = crate::measure::axis::kabsch(&pairs)?;
-    let (rot, ms) = refine(rot, seen, layout, tol)?;
+    let (rot, ms) = refine(fit_matches(&first, seen, layout)?, seen, layout, tol)?;
     if ms.len() < 3 {
         return None;
     }
@@ -341,15 +336,21 @@ fn nearness(layout: &Layout, tol: f64) -> Vec<f64> {
 
 /// Kabsch on the matches of `rot`, re-match, Kabsch again: the refined
 /// rotation and its matches.
+/// The least-squares rotation (Kabsch) taking the matched layout markers
+/// onto their seen markers.
+pub(super) fn fit_matches(ms: &[Match], seen: &[DVec3], layout: &Layout) -> Option<DMat3> {
+    let pairs: Vec<(DVec3, DVec3)> = ms
+        .iter()
+        .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
+        .collect();
+    crate::measure::axis::kabsch(&pairs).map(|(r, _)| r)
+}
+
 fn refine(rot: DMat3, seen: &[DVec3], layout: &Layout, tol: f64) -> Option<(DMat3, Vec<Match>)> {
     let mut rot = rot;
     let mut ms = matches(&rot, seen, &layout.dirs, tol);
     for _ in 0..2 {
-        let pairs: Vec<(DVec3, DVec3)> = ms
-            .iter()
-            .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
-            .collect();
-        rot = crate::measure::axis::kabsch(&pairs)?.0;
+        rot = fit_matches(&ms, seen, layout)?;
         ms = matches(&rot, seen, &layout.dirs, tol);
     }
     Some((rot, ms))

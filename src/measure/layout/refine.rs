@@ -12,7 +12,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use super::orient::{self, Orientation, matches, tolerance};
+use super::orient::{self, Orientation, fit_matches, matches, tolerance};
 use super::{Layout, Sighting};
 use crate::measure::axis::kabsch;
 
@@ -151,11 +151,7 @@ fn refit(rot: DMat3, dirs: &[DVec3], layout: &Layout, tol: f64) -> Option<DQuat>
     if ms.len() < 3 {
         return None;
     }
-    let pairs: Vec<(DVec3, DVec3)> = ms
-        .iter()
-        .map(|&(j, i, _)| (layout.dirs[i], dirs[j]))
-        .collect();
-    kabsch(&pairs).map(|(r, _)| DQuat::from_mat3(&r).normalize())
+    fit_matches(&ms, dirs, layout).map(|r| DQuat::from_mat3(&r).normalize())
 }
 
 /// RMS angle of the matched sightings from their markers, rad.

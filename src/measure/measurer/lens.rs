@@ -409,22 +409,12 @@ fn lens_frames(frames: &[FrameObs]) -> Vec<LensFrame> {
 /// [`relift`] of one sphere's observations in frame order, each frame's
 /// orientation predicted from the ones lifted again before it.
 fn relift_all(frames: &mut [FrameObs], u: f64, principal: DVec2, opts: &MeasureOptions) {
-    let mut done: std::collections::VecDeque<FrameObs> = std::collections::VecDeque::new();
-    for o in frames.iter_mut() {
-        done.push_back(o.clone());
-        let prior = super::observe::prior_orientations(&done, opts.max_gap_frames);
-        relift(
-            o,
-            u,
-            principal,
-            opts,
-            layout::orient::carried(&prior, o.time_s),
-        );
-        done.pop_back();
-        done.push_back(o.clone());
-        if done.len() > 3 {
-            done.pop_front();
-        }
+    for k in 0..frames.len() {
+        let (done, rest) = frames.split_at_mut(k);
+        let o = &mut rest[0];
+        let prior = super::observe::prior_orientations(done.iter(), o.index, opts.max_gap_frames);
+        let predicted = layout::orient::carried(&prior, o.time_s);
+        relift(o, u, principal, opts, predicted);
     }
 }
 

@@ -79,7 +79,8 @@ impl Measurer {
         }
         if let Some(layout) = &opts.layout {
             let time_s = cur.time_s;
-            let prior = prior_orientations(&st.history, opts.max_gap_frames);
+            let before = st.history.iter().take(st.history.len().saturating_sub(1));
+            let prior = prior_orientations(before, index, opts.max_gap_frames);
             let predicted = orient::carried(&prior, time_s);
             let Some(cur) = st.history.back_mut() else {
                 return;
@@ -97,20 +98,17 @@ impl Measurer {
     }
 }
 
-/// The two latest oriented observations before the last of `history`, as
-/// (time s, camera_from_body), when each is at most `max_gap` frames
-/// (plus one) before the next.
-pub(super) fn prior_orientations(
-    history: &std::collections::VecDeque<FrameObs>,
+/// The two latest oriented observations of `before` (in frame order, all
+/// before frame `index`), as (time s, camera_from_body), when each is at
+/// most `max_gap` frames (plus one) before the next.
+pub(super) fn prior_orientations<'a>(
+    before: impl DoubleEndedIterator<Item = &'a FrameObs>,
+    index: u32,
     max_gap: u32,
 ) -> Vec<(f64, DQuat)> {
-    let n = history.len();
     let mut out = Vec::new();
-    let mut next = match history.back() {
-        Some(c) => c.index,
-        None => return out,
-    };
-    for o in history.iter().take(n.saturating_sub(1)).rev() {
+    let mut next = index;
+    for o in before.rev() {
         if o.index >= next || next - o.index > 1 + max_gap {
             break;
         }
