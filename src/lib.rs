@@ -76,6 +76,7 @@ pub mod scene;
 pub mod sequence;
 pub mod stats;
 pub mod sweep;
+pub mod tables;
 pub mod truth;
 
 pub use frame::Frame;

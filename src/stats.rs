@@ -1,6 +1,9 @@
 //! The statistics every stage shares: quantiles (linear interpolation
 //! between order statistics, so the median of an even count is the mean of
-//! the middle two) and the Wilson score interval of a rate.
+//! the middle two), the middle element by selection (the measurement's
+//! robust scales), and the Wilson score interval of a rate.
+
+use std::cmp::Ordering;
 
 /// The median of a slice (linear interpolation), or `None` if empty.
 pub fn median(xs: &[f64]) -> Option<f64> {
@@ -23,6 +26,38 @@ pub fn quantile(xs: &[f64], q: f64) -> Option<f64> {
     })
 }
 
+/// Floats in IEEE total order (`f32::total_cmp`, `f64::total_cmp`).
+pub trait TotalOrder: Copy {
+    /// The total order of `self` and `other`.
+    fn total(&self, other: &Self) -> Ordering;
+}
+
+impl TotalOrder for f32 {
+    fn total(&self, other: &Self) -> Ordering {
+        self.total_cmp(other)
+    }
+}
+
+impl TotalOrder for f64 {
+    fn total(&self, other: &Self) -> Ordering {
+        self.total_cmp(other)
+    }
+}
+
+/// The middle element of `x` (the upper of the middle two of an even
+/// count), found by O(n) selection, which reorders `x`; `None` if empty.
+/// The measurement's robust scales (median absolute deviations in its
+/// inner loops) use it: a sort per call would cost more than the fit it
+/// guards, and half a sample's step is far below such a scale's own noise.
+/// Values written for users use [`median`].
+pub fn middle<T: TotalOrder>(x: &mut [T]) -> Option<T> {
+    if x.is_empty() {
+        return None;
+    }
+    let mid = x.len() / 2;
+    Some(*x.select_nth_unstable_by(mid, T::total).1)
+}
+
 /// The 95 % Wilson score interval of `k` successes in `n` trials,
 /// `(0, 1)` when `n = 0`.
 pub fn wilson(k: usize, n: usize) -> (f64, f64) {
@@ -37,7 +72,7 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{median, quantile};
+    use super::{median, middle, quantile};
 
     #[test]
     fn quantiles_interpolate_between_order_statistics() {
@@ -45,5 +80,8 @@ mod tests {
         assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
         assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
         assert_eq!(quantile(&[0.0, 10.0], 0.9), Some(9.0));
+        assert_eq!(middle(&mut [4.0f32, 1.0, 2.0, 3.0]), Some(3.0));
+        assert_eq!(middle(&mut [3.0f64, 1.0, 2.0]), Some(2.0));
+        assert_eq!(middle::<f64>(&mut []), None);
     }
 }

@@ -6,7 +6,8 @@ use std::process::Command;
 
 use spinbench::report::summary::{MAX_WRONG, Pool, Summary, TARGET, summarise};
 use spinbench::sweep::grid::SweepConfig;
-use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep, table};
+use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep};
+use spinbench::tables as table;
 
 fn quick_sweep() -> (tempfile::TempDir, SweepConfig) {
     sweep(QUICK_SWEEP)
@@ -23,6 +24,7 @@ fn sweep(config: &str) -> (tempfile::TempDir, SweepConfig) {
     let dir = tempfile::tempdir().unwrap();
     let cfg = SweepConfig::from_toml(config).unwrap();
     run_sweep(&cfg, dir.path(), Shard { index: 0, count: 1 }, |_, _| {}).unwrap();
+    spinbench::report::write(dir.path()).unwrap();
     (dir, cfg)
 }
 

@@ -170,8 +170,10 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
         std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
         one
     );
+    // The report, the stage after the sweep, reads the folder it left:
     // PNG copies of the report's heatmaps: count x method x 5 metrics (answered, correct, confidently wrong, error, failure), each
     // a real image of the SVG's size at 2x (axis labels need >= 600 px).
+    spinbench::report::write(_d1.path()).unwrap();
     let maps: Vec<_> = std::fs::read_dir(_d1.path().join("heatmaps"))
         .unwrap()
         .map(|e| e.unwrap().path())

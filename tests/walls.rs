@@ -74,6 +74,24 @@ fn each_stage_imports_only_the_stages_before_it() {
         ),
         ("measure", &["frame", "geom", "layout_file", "stats"]),
         ("overlay", &["frame", "measure", "geom"]),
+        ("tables", &[]),
+        (
+            "sweep",
+            &[
+                "scene",
+                "render",
+                "frame",
+                "truth",
+                "geom",
+                "layout_file",
+                "sequence",
+                "measure",
+                "stats",
+                "tables",
+            ],
+        ),
+        // The report reads the bench's tables, never the sweep's code.
+        ("report", &["measure", "stats", "tables"]),
     ];
     for (stage, may) in allowed {
         let deps = got
@@ -84,11 +102,6 @@ fn each_stage_imports_only_the_stages_before_it() {
             bad.is_empty(),
             "{stage} imports {bad:?} (may import {may:?})"
         );
-    }
-    // The sweep and the report may read everything before them, never the
-    // command line.
-    for stage in ["sweep", "report"] {
-        assert!(!got[stage].contains("cli"), "{stage}: {:?}", got[stage]);
     }
 }
 

@@ -59,6 +59,12 @@ pub fn run(
         pb.set_position(done as u64);
     });
     pb.finish_and_clear();
+    // The report is the stage after the sweep: written from the folder's
+    // files once they are on disk (a report that fails loses no trial).
+    let result = result.map_err(|e| e.to_string()).and_then(|run| {
+        spinbench::report::write(out).map_err(|e| e.to_string())?;
+        Ok(run)
+    });
     match result {
         Ok(run) => {
             println!(
@@ -302,7 +308,13 @@ fn print_setups(setups: &[spinbench::sweep::advise::Setup]) {
 /// Joins sweep shard folders into `out` (with `partial`, even when cells
 /// are missing).
 pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> ExitCode {
-    match spinbench::sweep::merge(dirs, out, partial) {
+    let merged = spinbench::sweep::merge(dirs, out, partial)
+        .map_err(|e| e.to_string())
+        .and_then(|m| {
+            spinbench::report::write(out).map_err(|e| e.to_string())?;
+            Ok(m)
+        });
+    match merged {
         Ok(m) => {
             let state = if m.cells == m.config_cells {
                 "complete".to_string()

@@ -20,6 +20,7 @@
 //!
 //! The axis sign follows the right-hand rule with the direction of travel.
 
+use crate::stats::middle;
 use glam::DVec3;
 use nalgebra::{Matrix3, Vector3};
 
@@ -186,9 +187,7 @@ pub(crate) fn tls_fit(tracks: &[Track], noise_floor: f64) -> Result<(DVec3, Vec<
                     .sqrt()
             })
             .collect();
-        let mut sorted = rms.clone();
-        sorted.sort_by(f64::total_cmp);
-        let med = sorted[sorted.len() / 2];
+        let med = middle(&mut rms.clone()).unwrap_or(0.0);
         let (worst, &wr) = rms
             .iter()
             .enumerate()

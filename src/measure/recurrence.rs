@@ -29,6 +29,7 @@ use glam::{DMat3, DQuat, DVec3};
 use super::axis::kabsch;
 use super::planes::Luma;
 use super::sphere::Circle;
+use crate::stats::middle;
 
 /// Grid points across the sampled square (a disc of 0.7 of the radius, so
 /// the limb's shading and blur stay out).
@@ -134,9 +135,7 @@ pub fn turns(frames: &[Appearance]) -> Vec<Turn> {
             (0..m).map(|t| dist(t, t + l)).sum::<f64>() / m.max(1) as f64
         })
         .collect();
-    let mut level: Vec<f64> = curve[1..].to_vec();
-    level.sort_by(f64::total_cmp);
-    let level = level[level.len() / 2];
+    let level = middle(&mut curve[1..].to_vec()).unwrap_or(0.0);
     let turn_lag = (MIN_LAG..max_lag)
         .find(|&l| curve[l] < 0.8 * level && curve[l] <= curve[l - 1] && curve[l] <= curve[l + 1]);
     let Some(lag) = turn_lag else {

@@ -9,14 +9,17 @@
 //! and metric, which are also written as PNGs with their title, slice and
 //! colour key ([`svg`]); and the config that produced it.
 
+pub mod folder;
 pub mod slicer;
 pub mod summary;
 pub mod svg;
 
 use std::fmt::Write;
 
-use crate::sweep::table::CellRow;
+use crate::stats::median;
+use crate::tables::CellRow;
 
+pub use folder::{ReportError, write};
 pub use svg::png;
 
 /// One pooled heatmap of the report.
@@ -40,14 +43,6 @@ impl Figure {
             self.count, self.method, self.metric
         )
     }
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
 }
 
 fn uniq<T: PartialOrd + Copy>(rows: &[CellRow], f: impl Fn(&CellRow) -> T) -> Vec<T> {
@@ -173,7 +168,12 @@ impl Panel<'_> {
             "median |ω| error of answered trials",
             key,
             |rows| {
-                let e = median(rows.iter().filter_map(|r| r.omega_err_median).collect())?;
+                let e = median(
+                    &rows
+                        .iter()
+                        .filter_map(|r| r.omega_err_median)
+                        .collect::<Vec<_>>(),
+                )?;
                 // Log scale: 10 % → 0, 0.1 % → 1.
                 let t = (-(e.max(1e-6)).log10() - 1.0) / 2.0;
                 let label = if e >= 1.0 {
@@ -308,8 +308,7 @@ pub fn page(rows: &[CellRow], tolerance: &str, config_toml: &str) -> (String, Ve
 
 #[cfg(test)]
 mod tests {
-    use crate::sweep::grid::Cell;
-    use crate::sweep::table::CellRow;
+    use crate::tables::CellRow;
 
     use super::page;
 
@@ -324,20 +323,20 @@ mod tests {
         err: Option<f64>,
         fail: &str,
     ) -> CellRow {
-        let cell = Cell {
-            index: 0,
-            scene: 0,
+        let mut r = CellRow {
             polar_deg: polar,
             azimuth_deg: 30.0,
             deg_per_frame: 6.0,
+            omega_rpm: 1000.0,
             sticker_count: count,
             sticker_size: 0.1,
             noise_dn: 2.0,
             radius_px: 40.0,
             window: 5,
+            method: method.into(),
+            trials: 20,
+            ..CellRow::default()
         };
-        let mut r = CellRow::of_cell(&cell, 1000.0, method);
-        r.trials = 20;
         (r.answered_rate, r.correct_rate, r.wrong_rate) = (answered, correct, wrong);
         r.omega_err_median = err;
         r.set_failure_count(fail, ((1.0 - answered) * 20.0).round() as usize);

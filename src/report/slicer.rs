@@ -7,7 +7,7 @@
 
 use std::fmt::Write;
 
-use crate::sweep::table::CellRow;
+use crate::tables::CellRow;
 
 use super::svg::{FAILURE_COLOURS, esc, initials};
 
@@ -195,9 +195,11 @@ const SCRIPT: &str = r#"
     return 0.299 * v[0] + 0.587 * v[1] + 0.114 * v[2] > 140 ? '#000' : '#fff';
   }
   function median(v) {
+    // As crate::stats::median: the mean of the middle two of an even count.
     if (!v.length) return null;
     v.sort(function (a, b) { return a - b; });
-    return v[Math.floor(v.length / 2)];
+    var h = (v.length - 1) / 2;
+    return (v[Math.floor(h)] + v[Math.ceil(h)]) / 2;
   }
   function pct(x) { return Math.round(100 * x) + '%'; }
   function legend(metric) {

@@ -10,8 +10,8 @@
 
 use std::fmt::Write;
 
-use crate::sweep::aggregate::wilson;
-use crate::sweep::table::CellRow;
+use crate::stats::wilson;
+use crate::tables::CellRow;
 
 use super::svg::esc;
 
@@ -20,7 +20,7 @@ pub const TARGET: f64 = 0.95;
 
 /// The largest confidently-wrong share a recommended region or setup may
 /// have (the bound `advise` holds its recommendations to).
-pub const MAX_WRONG: f64 = crate::sweep::advise::MAX_CONFIDENTLY_WRONG;
+pub const MAX_WRONG: f64 = crate::tables::MAX_CONFIDENTLY_WRONG;
 
 /// Fewest trials a "best region" is reported on (one swept rig pooled
 /// over 5 axis angles at 20 trials).

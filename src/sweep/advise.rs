@@ -11,9 +11,10 @@
 
 use rayon::prelude::*;
 
-use super::aggregate::{Rates, trial_ok, wilson};
+use super::aggregate::{Rates, trial_ok};
 use super::grid::SweepConfig;
 use super::run::run_cell;
+use crate::stats::wilson;
 
 /// The rig a user describes.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,11 +114,7 @@ pub fn check(rig: &Rig) -> Result<(), String> {
     Ok(())
 }
 
-/// The largest share of confidently wrong trials (answered, off by more
-/// than 10 % or 10°) a recommended setup may have: one in fifty, the rate
-/// at which a campaign of a few dozen beads would hold about one such bead
-/// unnoticed.
-pub const MAX_CONFIDENTLY_WRONG: f64 = 0.02;
+pub use crate::tables::MAX_CONFIDENTLY_WRONG;
 
 /// The focused sweep for a rig.
 pub fn config(rig: &Rig) -> SweepConfig {

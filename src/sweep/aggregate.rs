@@ -2,7 +2,7 @@
 
 use super::compare::quantile;
 use super::run::Outcome;
-use super::table::{CellRow, round6};
+use crate::tables::{CellRow, round6};
 
 /// Failure names counted in `cells.csv`, in column order.
 pub(crate) const FAILURES: [&str; 11] = [
@@ -24,7 +24,7 @@ pub fn trial_ok(o: &Outcome) -> bool {
     o.windows > 0 && 2 * o.ok >= o.windows
 }
 
-pub(crate) use crate::stats::wilson;
+use crate::stats::wilson;
 
 /// Whether a trial answered (see [`trial_ok`]) within `tol`.
 pub fn trial_correct(o: &Outcome, tol: &super::grid::Tolerance) -> bool {

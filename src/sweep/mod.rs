@@ -11,18 +11,19 @@ pub mod compare;
 pub mod grid;
 pub mod lens_advice;
 pub mod look;
+pub mod rows;
 pub mod run;
-pub mod table;
 pub mod trial_scene;
 pub mod verdict;
 
 use std::collections::BTreeSet;
 use std::fs::OpenOptions;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rayon::prelude::*;
 
+use crate::tables;
 use grid::SweepConfig;
 
 /// The embedded quick sweep (seconds): a small grid that still shows the
@@ -138,8 +139,8 @@ pub fn run_sweep(
             .flat_map_iter(|g| run::run_group(cfg, g))
             .collect();
         let (trial_rows, rows) = rows_of(cfg, &results);
-        let cells_text = table::rows_text(&rows);
-        let trials_text = table::lines(&trial_rows);
+        let cells_text = tables::rows_text(&rows);
+        let trials_text = tables::lines(&trial_rows);
         // Trials first: a cell counts as done only once its trials are on disk.
         trials_file
             .write_all(trials_text.as_bytes())
@@ -152,7 +153,6 @@ pub fn run_sweep(
         finished += results.len();
         progress(finished, total);
     }
-    write_report(dir)?;
     Ok(SweepRun {
         ran: total,
         already,
@@ -175,7 +175,7 @@ fn prepare_folder(cfg: &SweepConfig, dir: &Path) -> Result<BTreeSet<usize>, Swee
     let cfg_text = toml::to_string(cfg).unwrap_or_default();
     let cells_path = dir.join("cells.csv");
     let trials_path = dir.join("trials.csv");
-    let cells_header = table::header();
+    let cells_header = tables::header();
     let done = done_cells(&cells_path, &cells_header);
     if !done.is_empty() && std::fs::read_to_string(&cfg_path).ok().as_deref() != Some(&cfg_text) {
         return Err(SweepError {
@@ -191,7 +191,7 @@ fn prepare_folder(cfg: &SweepConfig, dir: &Path) -> Result<BTreeSet<usize>, Swee
     if done.is_empty() {
         std::fs::write(&cells_path, format!("{cells_header}\n"))
             .map_err(|e| err(&cells_path, e))?;
-        std::fs::write(&trials_path, format!("{}\n", table::trial_header()))
+        std::fs::write(&trials_path, format!("{}\n", tables::trial_header()))
             .map_err(|e| err(&trials_path, e))?;
     }
     Ok(done)
@@ -201,14 +201,14 @@ fn prepare_folder(cfg: &SweepConfig, dir: &Path) -> Result<BTreeSet<usize>, Swee
 fn rows_of(
     cfg: &SweepConfig,
     results: &[(grid::Cell, Vec<run::Outcome>)],
-) -> (Vec<table::TrialRow>, Vec<table::CellRow>) {
+) -> (Vec<tables::TrialRow>, Vec<tables::CellRow>) {
     let mut trial_rows = Vec::new();
     let mut rows = Vec::new();
     for (cell, outcomes) in results {
         trial_rows.extend(
             outcomes
                 .iter()
-                .map(|o| table::TrialRow::of(cell, cfg.fps, o)),
+                .map(|o| tables::TrialRow::of(cell, cfg.fps, o)),
         );
         for m in cfg.methods() {
             let mine: Vec<&run::Outcome> = outcomes.iter().filter(|o| o.method == m).collect();
@@ -222,63 +222,6 @@ fn rows_of(
         }
     }
     (trial_rows, rows)
-}
-
-/// Writes `report.html` from the folder's `cells.csv` and `sweep.toml`, and
-/// PNG copies of its heatmaps under `heatmaps/` (one file per sticker
-/// count, method and metric; see [`crate::report::Figure::file_name`]).
-///
-/// # Errors
-/// [`SweepError`] when the files cannot be read, parsed or written.
-pub(crate) fn write_report(dir: &Path) -> Result<(), SweepError> {
-    let read = |n: &str| {
-        let p = dir.join(n);
-        std::fs::read_to_string(&p).map_err(|e| SweepError {
-            path: p,
-            message: e.to_string(),
-        })
-    };
-    let write = |p: PathBuf, bytes: &[u8]| {
-        std::fs::write(&p, bytes).map_err(|e| SweepError {
-            path: p,
-            message: e.to_string(),
-        })
-    };
-    let (cells, config) = (read("cells.csv")?, read("sweep.toml")?);
-    let bad_cells = |message| SweepError {
-        path: dir.join("cells.csv"),
-        message,
-    };
-    let rows = table::read(&cells).map_err(bad_cells)?;
-    let tolerance = SweepConfig::from_toml(&config)
-        .map(|c| {
-            format!(
-                "{} % of |ω| and {}° of axis",
-                100.0 * c.correct.omega_rel,
-                c.correct.axis_deg
-            )
-        })
-        .unwrap_or_else(|_| "the sweep's tolerance".into());
-    let (page, figures) = crate::report::page(&rows, &tolerance, &config);
-    write(dir.join("report.html"), page.as_bytes())?;
-    let maps = dir.join("heatmaps");
-    std::fs::create_dir_all(&maps).map_err(|e| SweepError {
-        path: maps.clone(),
-        message: e.to_string(),
-    })?;
-    let pngs: Vec<Result<Vec<u8>, String>> = figures
-        .par_iter()
-        .map(|f| crate::report::png(&f.svg))
-        .collect();
-    for (f, png) in figures.iter().zip(pngs) {
-        let p = maps.join(f.file_name());
-        let bytes = png.map_err(|message| SweepError {
-            path: p.clone(),
-            message,
-        })?;
-        write(p, &bytes)?;
-    }
-    Ok(())
 }
 
 /// What a merge joined.
@@ -347,7 +290,6 @@ pub fn merge(dirs: &[std::path::PathBuf], out: &Path, partial: bool) -> Result<M
     }
     let p = out.join("sweep.toml");
     std::fs::write(&p, &config).map_err(|e| err(&p, e.to_string()))?;
-    write_report(out)?;
     Ok(Merged {
         cells: cells_total,
         config_cells: all,

@@ -6,16 +6,13 @@ use nalgebra::{SMatrix, SVector};
 use crate::measure::lift::SphereLift;
 use crate::measure::planes::{Image, Luma, Raw};
 use crate::measure::sphere::Circle;
+use crate::stats::middle;
 
 use super::{ClassKind, Marker, MarkerClass, SurfaceModel, basis, chroma_of, hue_name};
 
-/// Median of `x` (reorders it); 0 if empty.
+/// The middle of `x` (reorders it, see [`middle`]); 0 if empty.
 fn median(x: &mut [f32]) -> f32 {
-    if x.is_empty() {
-        return 0.0;
-    }
-    let mid = x.len() / 2;
-    *x.select_nth_unstable_by(mid, f32::total_cmp).1
+    middle(x).unwrap_or(0.0)
 }
 
 /// Robust σ of `x` about `centre`: 1.4826 × the median absolute deviation.

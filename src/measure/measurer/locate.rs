@@ -9,6 +9,7 @@ use glam::DVec2;
 use super::{FrameObs, Measurer, SphereState};
 use crate::measure::planes::{Image, Luma};
 use crate::measure::sphere::{self, Circle, SphereError};
+use crate::stats::middle;
 
 /// Each sphere's circle this frame, when found: (circle, its free-fit radius).
 type Found = Vec<Option<(Circle, f64)>>;
@@ -143,11 +144,7 @@ impl Measurer {
                     center: s.last.center + s.velocity,
                     ..s.last
                 };
-                let size = (!s.radii.is_empty()).then(|| {
-                    let mut r: Vec<f64> = s.radii.iter().copied().collect();
-                    let mid = r.len() / 2;
-                    *r.select_nth_unstable_by(mid, f64::total_cmp).1
-                });
+                let size = middle(&mut s.radii.iter().copied().collect::<Vec<f64>>());
                 sphere::track_sized(planes, &predicted, size, &self.opts.sphere)
             })
             .collect()

@@ -5,6 +5,8 @@
 use glam::DVec2;
 use nalgebra::{Matrix3, Vector3};
 
+use crate::stats::middle;
+
 /// The circle through three points, if they are not collinear.
 pub(super) fn circle_through(a: DVec2, b: DVec2, c: DVec2) -> Option<(DVec2, f64)> {
     let (ab, ac) = (b - a, c - a);
@@ -218,8 +220,7 @@ pub(super) fn fit_center_at_radius(pts: &[DVec2], r: f64, start: DVec2) -> Optio
         if abs.len() < 6 {
             return None;
         }
-        let mid = abs.len() / 2;
-        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let mad = middle(&mut abs).unwrap_or(0.0);
         let cut = (3.0 * 1.4826 * mad).max(0.5);
         keep = pts
             .iter()

@@ -5,6 +5,7 @@
 use glam::DVec2;
 
 use crate::measure::planes::{Luma, RingPatch};
+use crate::stats::middle;
 
 use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};
 use super::profile::{crossing, may_be_terminator, steepness, step_index};
@@ -448,8 +449,7 @@ pub(super) fn trimmed<M>(
             .filter(|(_, k)| **k)
             .map(|(r, _)| r.abs())
             .collect();
-        let mid = abs.len() / 2;
-        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let mad = middle(&mut abs).unwrap_or(0.0);
         let cut = (3.0 * 1.4826 * mad).max(0.5);
         let next: Vec<bool> = res.iter().map(|r| r.abs() <= cut).collect();
         let n = next.iter().filter(|&&k| k).count();
@@ -524,7 +524,5 @@ pub(super) fn noise_sigma(patch: &RingPatch, center: DVec2, r: f64, lag: usize) 
     if d.is_empty() {
         return 0.0;
     }
-    let mid = d.len() / 2;
-    let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
-    1.4826 * *m / std::f32::consts::SQRT_2
+    1.4826 * middle(&mut d).unwrap_or(0.0) / std::f32::consts::SQRT_2
 }

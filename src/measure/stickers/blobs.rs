@@ -9,6 +9,7 @@ use crate::measure::sphere::Circle;
 
 use super::labels::label_runs;
 use super::{Blob, StickerOptions};
+use crate::stats::middle;
 
 /// The blobs of one class's mask; a blob touching a `blind` pixel (too
 /// dark to judge: the marker may go on there unseen) counts as cut.
@@ -123,8 +124,7 @@ fn mark_merged(blobs: &mut [Blob]) {
         .map(|b| b.surface_area)
         .collect();
     if whole.len() >= 3 {
-        whole.sort_by(f64::total_cmp);
-        let median = whole[whole.len() / 2];
+        let median = middle(&mut whole).unwrap_or(0.0);
         for b in blobs.iter_mut() {
             b.merged = b.surface_area > 1.7 * median;
         }

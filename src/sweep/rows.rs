@@ -1,0 +1,149 @@
+//! The sweep's rows of the bench's tables ([`crate::tables`]): a cell's
+//! columns, and a trial's outcome and look as a `trials.csv` row.
+
+use crate::tables::{CellRow, TrialRow, round6};
+
+use super::grid::Cell;
+use super::run::Outcome;
+
+impl CellRow {
+    /// The cell's columns, metrics empty (zero), for `method`.
+    pub(crate) fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
+        CellRow {
+            cell: cell.index,
+            polar_deg: cell.polar_deg,
+            azimuth_deg: cell.azimuth_deg,
+            deg_per_frame: cell.deg_per_frame,
+            omega_rad_s: round6(cell.deg_per_frame.to_radians() * fps),
+            omega_rpm: round6(cell.deg_per_frame / 360.0 * fps * 60.0),
+            sticker_count: cell.sticker_count,
+            sticker_size: cell.sticker_size,
+            noise_dn: cell.noise_dn,
+            radius_px: cell.radius_px,
+            window: cell.window,
+            method: method.to_string(),
+            trials: 0,
+            answered_rate: 0.0,
+            answered_lo: 0.0,
+            answered_hi: 1.0,
+            correct_rate: 0.0,
+            correct_lo: 0.0,
+            correct_hi: 1.0,
+            wrong_rate: 0.0,
+            wrong_lo: 0.0,
+            wrong_hi: 1.0,
+            omega_covered: None,
+            axis_covered: None,
+            omega_err_median: None,
+            omega_err_p90: None,
+            omega_bias: None,
+            omega_random: None,
+            axis_err_median_deg: None,
+            axis_err_p90_deg: None,
+            stickers_used: None,
+            dominant_failure: String::new(),
+            n_sphere_not_found: 0,
+            n_too_few_sticker_pixels: 0,
+            n_sticker_at_limb: 0,
+            n_track_ambiguous: 0,
+            n_too_few_frames: 0,
+            n_degenerate_fit: 0,
+            n_axis_in_image_plane: 0,
+            n_no_markers: 0,
+            n_layout_unmatched: 0,
+            n_scene_invalid: 0,
+            n_uncertain: 0,
+        }
+    }
+}
+
+impl TrialRow {
+    /// The row of outcome `o` in `cell`.
+    pub fn of(cell: &Cell, fps: f64, o: &Outcome) -> TrialRow {
+        let c = CellRow::of_cell(cell, fps, o.method.name());
+        let l = &o.look;
+        let r3 = |x: f64| (x * 1e3).round() / 1e3;
+        TrialRow {
+            cell: c.cell,
+            polar_deg: c.polar_deg,
+            azimuth_deg: c.azimuth_deg,
+            deg_per_frame: c.deg_per_frame,
+            omega_rad_s: c.omega_rad_s,
+            omega_rpm: c.omega_rpm,
+            sticker_count: c.sticker_count,
+            sticker_size: c.sticker_size,
+            noise_dn: c.noise_dn,
+            radius_px: c.radius_px,
+            window: c.window,
+            trial: o.trial,
+            seed: o.seed,
+            method: c.method,
+            windows: o.windows,
+            ok: o.ok,
+            omega_err: o.speed_error.map(round6),
+            axis_err_deg: o.axis_error_deg.map(round6),
+            stickers_used: o.stickers_used.map(round6),
+            omega_covered: o.covered.map(|c| round6(c.0)),
+            axis_covered: o.covered.map(|c| round6(c.1)),
+            omega_se: o.spread.map(|c| round6(c.0)),
+            axis_se_deg: o.spread.map(|c| round6(c.1)),
+            failure: o.failure.unwrap_or("").to_string(),
+            mark: l.mark.to_string(),
+            mark_r: r3(l.mark_rgb[0]),
+            mark_g: r3(l.mark_rgb[1]),
+            mark_b: r3(l.mark_rgb[2]),
+            sphere_r: r3(l.sphere_rgb[0]),
+            sphere_g: r3(l.sphere_rgb[1]),
+            sphere_b: r3(l.sphere_rgb[2]),
+            light_tilt_deg: (l.light[2].clamp(-1.0, 1.0).acos().to_degrees() * 10.0).round() / 10.0,
+            ambient: r3(l.ambient),
+            background: r3(l.background),
+            wall: l.wall as u8,
+            velocity_px: r3(l.velocity_px[0].hypot(l.velocity_px[1])),
+            exposure_share: r3(l.exposure_share),
+            bump_deg: (l.bump_deg * 100.0).round() / 100.0,
+            neighbours: l.neighbours.len(),
+            distance_radii: l.lens.map(|(d, _)| (d * 100.0).round() / 100.0),
+            off_axis_deg: l.lens.map(|(_, a)| (a * 100.0).round() / 100.0),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::sweep::grid::Cell;
+    use crate::tables::{CellRow, header, read, rows_text};
+
+    #[test]
+    fn rows_round_trip_through_the_csv_text() {
+        let cell = Cell {
+            index: 7,
+            scene: 1,
+            polar_deg: 45.0,
+            azimuth_deg: 30.0,
+            deg_per_frame: 6.0,
+            sticker_count: 10,
+            sticker_size: 0.1,
+            noise_dn: 2.0,
+            radius_px: 40.0,
+            window: 5,
+        };
+        let mut r = CellRow::of_cell(&cell, 1000.0, "auto");
+        r.trials = 20;
+        r.omega_err_median = Some(0.012);
+        r.set_failure_count("degenerate_fit", 3);
+        let text = format!("{}\n{}", header(), rows_text(&[r.clone()]));
+        let back = read(&text).unwrap();
+        assert_eq!(back, vec![r]);
+        // 6 deg per frame at 1000 fps: 1000 rpm, 104.72 rad/s.
+        assert!((back[0].omega_rpm - 1000.0).abs() < 1e-9);
+        assert!((back[0].omega_rad_s - 104.719755).abs() < 1e-6);
+        assert!(
+            header().starts_with("cell,polar_deg,azimuth_deg,deg_per_frame,omega_rad_s,omega_rpm,")
+        );
+        assert!(read("cell\n").is_err());
+        // One list of failure names: the table's columns are the sweep's.
+        let names: Vec<&str> = back[0].failure_counts().iter().map(|x| x.0).collect();
+        assert_eq!(names, crate::sweep::aggregate::FAILURES);
+    }
+}
