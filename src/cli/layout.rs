@@ -3,12 +3,52 @@
 //! guide in latitude and longitude).
 
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 use spinbench::measure::layout::symmetry::{self, lat_lon, symmetries};
 use spinbench::measure::layout::{Layout, learn};
 
-use super::{LayoutCommand, MethodArgs, TimingArgs, exit, fail};
+use super::args::{MethodArgs, TimingArgs};
+use super::error::{CliError, error, exit, fail};
+
+/// `spinbench layout`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Frames to learn from (a folder, image files or a TIFF stack, as for measure);
+    /// or one layout CSV (marker,x,y,z[,diameter_deg][,color]) to check.
+    pub inputs: Vec<PathBuf>,
+    /// A layout CSV to check for symmetries.
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["inputs", "design"])]
+    pub check: Option<PathBuf>,
+    /// Design a layout of N markers instead.
+    #[arg(long, value_name = "N", conflicts_with = "inputs")]
+    pub design: Option<usize>,
+    /// Seed of the design.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where to write the learned or designed layout (CSV).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Frame rate of the frames to learn from, frames per second.
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// What the marks look like, as for measure.
+    #[arg(long = "markers", default_value = "auto")]
+    pub sticker_color: Vec<String>,
+    /// A known layout of the ball (e.g. a rendered ball's layout_0.csv): say how well
+    /// the learned one recovers it.
+    #[arg(long, value_name = "FILE.csv")]
+    pub truth: Option<PathBuf>,
+    /// A known layout to refine from the frames instead of learning one (a
+    /// printed pattern whose dots were drawn through a stencil or glued by
+    /// hand, a few degrees off): each marker moved to where the frames see
+    /// it; write it with --out and measure with it.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "truth")]
+    pub refine: Option<PathBuf>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub timing: TimingArgs,
+}
 
 /// Prints `layout`'s symmetries and near-symmetries (rotations that carry
 /// at least half its markers onto markers).
@@ -47,7 +87,7 @@ fn report(layout: &Layout) {
 
 /// Runs `layout`: check a layout (`--check FILE`, or one CSV given), design
 /// one (`--design N`), or learn one from frames.
-pub fn run(a: &LayoutCommand) -> ExitCode {
+pub fn run(a: &Args) -> Result<(), CliError> {
     let check = match (&a.check, a.inputs.as_slice()) {
         (Some(c), _) => Some(c.clone()),
         (None, [one])
@@ -86,25 +126,25 @@ pub fn run(a: &LayoutCommand) -> ExitCode {
 }
 
 /// `layout --check FILE`.
-fn check(path: &Path) -> ExitCode {
+fn check(path: &Path) -> Result<(), CliError> {
     match read(path) {
         Ok(l) => {
             report(&l);
-            ExitCode::SUCCESS
+            Ok(())
         }
-        Err(code) => code,
+        Err(e) => Err(e),
     }
 }
 
 /// A layout file, or the exit for an unreadable or invalid one.
-pub(super) fn read(path: &Path) -> Result<Layout, ExitCode> {
-    Layout::from_file(path).map_err(|e| fail(exit::INPUT, e))
+pub(super) fn read(path: &Path) -> Result<Layout, CliError> {
+    Layout::from_file(path).map_err(|e| error(exit::INPUT, e))
 }
 
 /// `layout --design N`.
 /// Designs a layout of `count` markers without symmetry (seeded), writes
 /// it to `out` if given and prints its placement guide.
-pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode {
+pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> Result<(), CliError> {
     let layout = match symmetry::design(count, seed, 200) {
         Ok(l) => l,
         Err(e) => return fail(exit::USAGE, e),
@@ -124,7 +164,7 @@ pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> ExitCode
     if let Some(p) = out {
         println!("layout written to {}", display(p));
     }
-    ExitCode::SUCCESS
+    Ok(())
 }
 
 /// `layout FRAMES... --fps F --out FILE`: the layout of the ball seen in
@@ -136,17 +176,17 @@ fn learn(
     m: &MethodArgs,
     timing: &TimingArgs,
     (out, truth): (&Option<PathBuf>, &Option<PathBuf>),
-) -> ExitCode {
+) -> Result<(), CliError> {
     let Some(fps) = fps else {
         return fail(exit::USAGE, "learning a layout from frames needs --fps");
     };
     let truth = match truth.as_deref().map(read).transpose() {
         Ok(t) => t,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "learning") {
         Ok(s) => s,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let learned = match learn::learn(&rows) {
         Ok(l) => l,
@@ -181,7 +221,7 @@ fn learn(
         }
         println!("layout written to {}", display(p));
     }
-    ExitCode::SUCCESS
+    Ok(())
 }
 
 /// `layout FRAMES... --fps F --refine PATTERN.csv [--out FILE]`: the
@@ -193,17 +233,17 @@ fn refine(
     m: &MethodArgs,
     timing: &TimingArgs,
     (pattern, out): (&Path, &Option<PathBuf>),
-) -> ExitCode {
+) -> Result<(), CliError> {
     let Some(fps) = fps else {
         return fail(exit::USAGE, "refining a layout from frames needs --fps");
     };
     let pattern = match read(pattern) {
         Ok(t) => t,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "refining on") {
         Ok(s) => s,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let r = match spinbench::measure::layout::refine::refine(&pattern, &rows) {
         Ok(r) => r,
@@ -236,7 +276,7 @@ fn refine(
         }
         println!("refined layout written to {}", display(p));
     }
-    ExitCode::SUCCESS
+    Ok(())
 }
 
 /// The sightings of the sphere seen with the most markers in the frames
@@ -248,10 +288,10 @@ fn busiest(
     m: &MethodArgs,
     timing: &TimingArgs,
     doing: &str,
-) -> Result<(usize, Vec<spinbench::measure::layout::Sighting>), ExitCode> {
+) -> Result<(usize, Vec<spinbench::measure::layout::Sighting>), CliError> {
     let sightings = super::measure::sightings(frames, fps, colors, m, timing)?;
     let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
-        return Err(fail(exit::INPUT, "no sphere was found in the frames"));
+        return Err(error(exit::INPUT, "no sphere was found in the frames"));
     };
     if spheres > 1 {
         eprintln!(

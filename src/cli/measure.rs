@@ -8,7 +8,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 use glam::DVec2;
 use spinbench::frame::{Frame, FrameError};
@@ -17,21 +16,75 @@ use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, WindowResult};
 
-use super::{LayoutArgs, MethodArgs, TimingArgs, exit, fail, options, parse_markers, progress_bar};
+use super::args::{
+    MethodArgs, MethodChoice, NamesChoice, TimingArgs, options, parse_markers, progress_bar,
+};
+use super::error::{CliError, error, exit, fail};
 
-/// Runs `measure` (the parsed command line, passed on as it came).
-#[allow(clippy::too_many_arguments)]
-pub fn run(
-    frames: &[PathBuf],
+/// `spinbench measure`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A folder of frames (natural order, non-images skipped), image files, or one
+    /// multi-page TIFF stack (read page by page).
+    #[arg(required = true)]
+    frames: Vec<PathBuf>,
+    /// Frame rate of the recording, frames per second.
+    #[arg(long)]
     fps: f64,
-    colors: &[String],
-    m: &MethodArgs,
-    out: &Option<PathBuf>,
-    overlay: &Option<PathBuf>,
-    layout: &LayoutArgs,
-    timing: &TimingArgs,
-) -> ExitCode {
-    if m.method == "layout" && layout.layout.is_none() {
+    /// What the marks look like: auto (learned from the first frames), dark, bright, a
+    /// colour (red, orange, yellow, green, cyan, blue, magenta) or R,G,B (0-255); repeat
+    /// for several kinds on one ball.
+    #[arg(
+        long = "markers",
+        visible_alias = "sticker-color",
+        default_value = "auto"
+    )]
+    sticker_color: Vec<String>,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Output CSV (default: standard output).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write each frame annotated with circles, sticker centres and the axis.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    #[command(flatten)]
+    timing: TimingArgs,
+    #[command(flatten)]
+    layout: LayoutArgs,
+}
+
+/// A known marker layout: what `measure --layout` reads.
+#[derive(clap::Args)]
+pub struct LayoutArgs {
+    /// The ball's marker layout (CSV marker,x,y,z[,diameter_deg][,color]: body-frame
+    /// directions; `render` writes layout_0.csv): orient every frame against it and take
+    /// omega from the orientations, for spins too fast for frame-to-frame tracking.
+    #[arg(long, value_name = "FILE.csv")]
+    pub layout: Option<PathBuf>,
+    /// With --layout: the fastest spin to consider, rpm (bounds the aliases of a fast
+    /// spin; default: at most half a turn per frame).
+    #[arg(long, requires = "layout")]
+    pub max_rpm: Option<f64>,
+    /// With --layout: write each frame's orientation (frame, sphere, time_s, qw, qx, qy,
+    /// qz as camera_from_body, rms_deg, markers, seen, rivals, status) to this CSV.
+    #[arg(long, value_name = "FILE.csv", requires = "layout")]
+    pub orientations: Option<PathBuf>,
+}
+
+/// Runs `measure`.
+pub fn run(a: &Args) -> Result<(), CliError> {
+    let (frames, fps, colors, m, out, overlay, layout, timing) = (
+        &a.frames,
+        a.fps,
+        &a.sticker_color,
+        &a.method,
+        &a.out,
+        &a.overlay,
+        &a.layout,
+        &a.timing,
+    );
+    if m.method == MethodChoice::Layout && layout.layout.is_none() {
         return fail(
             exit::USAGE,
             "--method layout needs --layout FILE.csv, the ball's marker layout",
@@ -39,11 +92,9 @@ pub fn run(
     }
     let (mut opts, plan, notes) = match prepare(frames, fps, colors, m, timing) {
         Ok(p) => p,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
-    if let Err(code) = with_layout(&mut opts, layout) {
-        return code;
-    }
+    with_layout(&mut opts, layout)?;
     if timing.dry_run {
         for n in &notes {
             eprintln!("{n}");
@@ -52,7 +103,7 @@ pub fn run(
         for p in &plan {
             println!("{},{:.9},{}", p.number, p.time_s, p.path.display());
         }
-        return ExitCode::SUCCESS;
+        return Ok(());
     }
     if let Some(dir) = overlay
         && let Err(e) = std::fs::create_dir_all(dir)
@@ -61,29 +112,27 @@ pub fn run(
     }
     let mut sink = match Sink::open(out) {
         Ok(s) => s,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
-    if let Err(code) = sink.line(CSV_HEADER) {
-        return code;
-    }
+    sink.line(CSV_HEADER)?;
     // (What was skipped and the gaps, once the output is known writable.)
     for n in &notes {
         eprintln!("{n}");
     }
     let mut orient_sink = match orientation_sink(layout) {
         Ok(s) => s,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let mut tally = Tally::default();
     let sinks = (&mut sink, orient_sink.as_mut());
-    let focal = m.focal().map_err(|e| fail(exit::USAGE, e));
+    let focal = m.focal().map_err(|e| error(exit::USAGE, e));
     let focal = match focal {
         Ok(f) => f,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     let measurer = match measure_all(&plan, opts, focal, overlay, sinks, &mut tally) {
         Ok(m) => m,
-        Err(code) => return code,
+        Err(e) => return Err(e),
     };
     if let Some(m) = &measurer {
         closing_notes(m);
@@ -91,22 +140,22 @@ pub fn run(
     }
     eprintln!("{}", tally.summary(plan.len()));
     if tally.ok == 0 {
-        return ExitCode::from(exit::NO_OMEGA);
+        return Err(CliError::quiet(exit::NO_OMEGA));
     }
-    ExitCode::SUCCESS
+    Ok(())
 }
 
 /// `--layout FILE` and `--max-rpm` into the options.
-fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), ExitCode> {
+fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), CliError> {
     let Some(path) = &layout.layout else {
         return Ok(());
     };
     let parsed =
-        spinbench::measure::layout::Layout::from_file(path).map_err(|e| fail(exit::INPUT, e))?;
+        spinbench::measure::layout::Layout::from_file(path).map_err(|e| error(exit::INPUT, e))?;
     opts.layout = Some(parsed.shared());
     if let Some(rpm) = layout.max_rpm {
         if !(rpm.is_finite() && rpm > 0.0) {
-            return Err(fail(
+            return Err(error(
                 exit::USAGE,
                 format!("--max-rpm must be > 0, got {rpm}"),
             ));
@@ -117,7 +166,7 @@ fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), Exi
 }
 
 /// The `--orientations` file, opened with its header written.
-fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, ExitCode> {
+fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, CliError> {
     let Some(p) = &layout.orientations else {
         return Ok(None);
     };
@@ -134,10 +183,10 @@ fn prepare(
     colors: &[String],
     m: &MethodArgs,
     timing: &TimingArgs,
-) -> Result<(MeasureOptions, Vec<Planned>, Vec<String>), ExitCode> {
-    let targets = parse_markers(colors).map_err(|e| fail(exit::USAGE, e))?;
-    let mut opts = options(fps, m, targets).map_err(|e| fail(exit::USAGE, e))?;
-    let files = spinbench::input::list_frames(frames).map_err(|e| fail(exit::INPUT, e))?;
+) -> Result<(MeasureOptions, Vec<Planned>, Vec<String>), CliError> {
+    let targets = parse_markers(colors).map_err(|e| error(exit::USAGE, e))?;
+    let mut opts = options(fps, m, targets).map_err(|e| error(exit::USAGE, e))?;
+    let files = spinbench::input::list_frames(frames).map_err(|e| error(exit::INPUT, e))?;
     let skipped = spinbench::input::skipped_files(frames);
     let skipped_note = (!skipped.is_empty()).then(|| {
         let names: Vec<String> = skipped
@@ -154,10 +203,10 @@ fn prepare(
     });
     let t = Timing {
         timestamps: timing.timestamps.clone(),
-        ns_names: timing.names == "ns",
+        ns_names: timing.names == NamesChoice::Ns,
     };
     let stack_pages = match files.as_slice() {
-        [one] if is_tiff(one) => TiffStack::count_pages(one).map_err(|e| fail(exit::INPUT, e))?,
+        [one] if is_tiff(one) => TiffStack::count_pages(one).map_err(|e| error(exit::INPUT, e))?,
         _ => 1,
     };
     let (plan, mut notes) = if stack_pages > 1 {
@@ -165,7 +214,7 @@ fn prepare(
     } else {
         plan_frames(&files, fps, &t)
     }
-    .map_err(|e| fail(exit::INPUT, e))?;
+    .map_err(|e| error(exit::INPUT, e))?;
     notes.splice(0..0, skipped_note);
     opts.crops = timing.crops || timing.ball_fills_crop || plan.iter().any(|p| p.origin.is_some());
     opts.ball_fills_frame = timing.ball_fills_crop;
@@ -184,7 +233,7 @@ pub(super) fn sightings(
     colors: &[String],
     m: &MethodArgs,
     timing: &TimingArgs,
-) -> Result<Vec<spinbench::measure::layout::Sighting>, ExitCode> {
+) -> Result<Vec<spinbench::measure::layout::Sighting>, CliError> {
     let (mut opts, plan, notes) = prepare(frames, fps, colors, m, timing)?;
     for n in &notes {
         eprintln!("{n}");
@@ -196,7 +245,7 @@ pub(super) fn sightings(
         to_stdout: false,
     };
     let mut tally = Tally::default();
-    let focal = m.focal().map_err(|e| fail(exit::USAGE, e))?;
+    let focal = m.focal().map_err(|e| error(exit::USAGE, e))?;
     let m = measure_all(&plan, opts, focal, &None, (&mut none, None), &mut tally)?;
     Ok(m.map(|mut m| m.take_sightings()).unwrap_or_default())
 }
@@ -210,12 +259,12 @@ fn measure_all(
     overlay: &Option<PathBuf>,
     (sink, mut orient_sink): (&mut Sink, Option<&mut Sink>),
     tally: &mut Tally,
-) -> Result<Option<Measurer>, ExitCode> {
+) -> Result<Option<Measurer>, CliError> {
     let pb = progress_bar(plan.len() as u64, "measure");
     if sink.to_stdout || plan.len() < 50 {
         pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let stop = |code: ExitCode| {
+    let stop = |code: CliError| {
         pb.finish_and_clear();
         code
     };
@@ -231,7 +280,7 @@ fn measure_all(
                     tally.add(&r);
                     sink.line(&r.csv_row()).map_err(stop)?;
                 }
-                return Err(stop(fail(exit::INPUT, e)));
+                return Err(stop(error(exit::INPUT, e)));
             }
         };
         let m = match &mut measurer {
@@ -244,7 +293,7 @@ fn measure_all(
                     let principal = DVec2::new(cx, cy);
                     opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(focal_px, principal));
                 }
-                let m = Measurer::new(opts.clone()).map_err(|e| stop(fail(exit::USAGE, e)))?;
+                let m = Measurer::new(opts.clone()).map_err(|e| stop(error(exit::USAGE, e)))?;
                 measurer.insert(m)
             }
         };
@@ -258,7 +307,7 @@ fn measure_all(
                     tally.add(&r);
                     sink.line(&r.csv_row()).map_err(stop)?;
                 }
-                return Err(stop(fail(exit::INPUT, format!("{}: {e}", path.display()))));
+                return Err(stop(error(exit::INPUT, format!("{}: {e}", path.display()))));
             }
         };
         if let Some(dir) = overlay {
@@ -271,7 +320,7 @@ fn measure_all(
                 &m.latest(),
                 &dir.join(format!("{name}_overlay.png")),
             )
-            .map_err(|e| stop(fail(exit::OUTPUT, e)))?;
+            .map_err(|e| stop(error(exit::OUTPUT, e)))?;
         }
         for r in rows {
             tally.add(&r);
@@ -405,12 +454,12 @@ struct Sink {
 }
 
 impl Sink {
-    fn open(out: &Option<PathBuf>) -> Result<Sink, ExitCode> {
+    fn open(out: &Option<PathBuf>) -> Result<Sink, CliError> {
         Ok(match out {
             Some(p) => Sink {
                 out: Box::new(BufWriter::new(
                     File::create(p)
-                        .map_err(|e| fail(exit::OUTPUT, format!("{}: {e}", p.display())))?,
+                        .map_err(|e| error(exit::OUTPUT, format!("{}: {e}", p.display())))?,
                 )),
                 name: p.display().to_string(),
                 to_stdout: false,
@@ -426,14 +475,14 @@ impl Sink {
     /// Writes and flushes one line. A closed standard output
     /// (`measure ... | head`) is the reader's choice, not an error: it
     /// ends the run with success.
-    fn line(&mut self, text: &str) -> Result<(), ExitCode> {
+    fn line(&mut self, text: &str) -> Result<(), CliError> {
         writeln!(self.out, "{text}")
             .and_then(|_| self.out.flush())
             .map_err(|e| {
                 if self.to_stdout && e.kind() == std::io::ErrorKind::BrokenPipe {
-                    ExitCode::SUCCESS
+                    CliError::closed()
                 } else {
-                    fail(exit::OUTPUT, format!("{}: {e}", self.name))
+                    error(exit::OUTPUT, format!("{}: {e}", self.name))
                 }
             })
     }

@@ -1,13 +1,27 @@
 //! `spinbench render`: a scene to frames plus exact ground truth.
 
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use std::path::PathBuf;
 
-use super::{exit, fail, load_scene, progress_bar};
+use super::args::{load_scene, progress_bar};
+use super::error::{CliError, exit, fail};
 
-/// Renders `scene` (default: the embedded calibration scene) into `out`,
-/// only the first `frames` frames if given.
-pub fn run(scene: &Option<PathBuf>, out: &Path, frames: Option<u32>) -> ExitCode {
+/// `spinbench render`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML); omit for the embedded calibration_motor scene.
+    scene: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Render only the first N frames.
+    #[arg(long)]
+    frames: Option<u32>,
+}
+
+/// Renders the scene (default: the embedded calibration scene) into
+/// `--out`, only the first `--frames` frames if given.
+pub fn run(a: &Args) -> Result<(), CliError> {
+    let (scene, out, frames) = (&a.scene, a.out.as_path(), a.frames);
     let scene = match load_scene(scene) {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
@@ -27,7 +41,7 @@ pub fn run(scene: &Option<PathBuf>, out: &Path, frames: Option<u32>) -> ExitCode
                 scene.camera.frames,
                 out.display()
             );
-            ExitCode::SUCCESS
+            Ok(())
         }
         Err(e) => fail(exit::OUTPUT, e),
     }

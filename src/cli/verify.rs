@@ -2,20 +2,32 @@
 //! with the truth, sphere by sphere, against the scene's tolerance.
 
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 use spinbench::sweep::compare::verify;
 use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_markers, verdicts};
 
-use super::{MethodArgs, exit, fail, load_scene, options, parse_markers, progress_bar};
+use super::args::{MethodArgs, load_scene, options, parse_markers, progress_bar};
+use super::error::{CliError, exit, fail};
 
-/// Runs `verify` on `scene` (default: the embedded calibration scene).
-pub fn run(
-    scene: &Option<PathBuf>,
-    colors: &[String],
-    m: &MethodArgs,
-    out: &Option<PathBuf>,
-) -> ExitCode {
+/// `spinbench verify`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML); omit for the embedded calibration_motor scene.
+    scene: Option<PathBuf>,
+    /// What the marks look like, as for measure (default: the scene's sticker colours).
+    #[arg(long = "markers", visible_alias = "sticker-color")]
+    sticker_color: Vec<String>,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Also write every window beside its truth (spheres matched by image position)
+    /// to this CSV.
+    #[arg(long, value_name = "joined.csv")]
+    out: Option<PathBuf>,
+}
+
+/// Runs `verify` on the scene (default: the embedded calibration scene).
+pub fn run(a: &Args) -> Result<(), CliError> {
+    let (scene, colors, m, out) = (&a.scene, &a.sticker_color, &a.method, &a.out);
     let scene = match load_scene(scene) {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
@@ -67,7 +79,7 @@ pub fn run(
         "scene {} ({} frames, method {}): tolerance on the medians |omega| {:.2} %, axis {:.2} deg{worst}",
         scene.name,
         scene.camera.frames,
-        m.method,
+        m.method.method().name(),
         100.0 * t.omega_rel,
         t.axis_rad.to_degrees()
     );
@@ -80,12 +92,12 @@ pub fn run(
     }
     if all.iter().all(|v| v.pass) {
         println!("PASS");
-        ExitCode::SUCCESS
+        Ok(())
     } else {
         println!(
             "FAIL: at least one sphere outside its tolerance (or without a successful window), or not failing as the scene expects"
         );
-        ExitCode::from(exit::TOLERANCE)
+        Err(CliError::quiet(exit::TOLERANCE))
     }
 }
 

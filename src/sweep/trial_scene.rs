@@ -44,7 +44,7 @@ pub fn trial_scene(cfg: &SweepConfig, cell: &Cell, seed: u64) -> Result<Scene, S
     trial_scene_with(cfg, cell, seed, &Look::draw(&cfg.look, seed))
 }
 
-/// [`trial_scene`] in a given look, over [`SweepConfig::trial_frames`].
+/// [`trial_scene`] in a given look, over `SweepConfig::trial_frames`.
 pub fn trial_scene_with(
     cfg: &SweepConfig,
     cell: &Cell,

@@ -5,7 +5,7 @@ use glam::DVec3;
 
 use super::{BLIND, WHITISH, basis};
 
-/// [`SurfaceModel`]'s per-pixel test. Chromaticities are compared after
+/// [`super::SurfaceModel`]'s per-pixel test. Chromaticities are compared after
 /// multiplying through by the pixel's channel sum `s` (they are `q / s` with
 /// `q` linear in RGB), so the colour test has no division.
 #[derive(Debug, Clone, PartialEq)]

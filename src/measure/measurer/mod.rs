@@ -370,7 +370,7 @@ impl Measurer {
     }
 
     /// Each sphere's turns (by id): the lags after which its image repeats,
-    /// from its first [`RECURRENCE_FRAMES`] frames (empty for a sphere seen
+    /// from its first `RECURRENCE_FRAMES` frames (empty for a sphere seen
     /// for less than a turn). See [`recurrence`](super::recurrence).
     pub fn turns(&self) -> Vec<(usize, Vec<super::recurrence::Turn>)> {
         self.appearances

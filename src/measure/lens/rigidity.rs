@@ -1,0 +1,361 @@
+//! The marks' rigidity as lens evidence: the focal length whose lift makes
+//! the marks move most like points fixed on one rigid sphere (steps 1-3 of
+//! the module's method, the grid search and the jackknife).
+
+// `!(x > 0.0)` is meant: it is true for NaN too, which is refused with the rest.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use std::collections::HashMap;
+
+use glam::{DMat3, DVec2, DVec3};
+
+use crate::measure::axis::kabsch;
+use crate::measure::lift::SphereLift;
+use crate::measure::sphere::Circle;
+
+use super::{FocalEstimate, LensEvidence, LensFrame, LensOptions, LensVerdict, Reading, lift_at};
+
+/// Fewest frames with 2 or more marks for an estimate.
+const MIN_FRAMES: usize = 8;
+
+/// How far a limb may be read in or out, pixels (see [`estimate_focal`]).
+const LIMB_BIAS_PX: f64 = 0.5;
+
+/// The misfit of one candidate: sum of squared pixel residuals, sightings
+/// used, degrees of freedom, frames oriented.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Misfit {
+    sum_sq: f64,
+    sightings: usize,
+    dof: f64,
+    frames: usize,
+    tracks: usize,
+}
+
+/// The bundle adjustment at one candidate `u` over `frames` (each a list of
+/// (sphere-local track key, pixel) with its outline).
+fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
+    let lifts: Vec<SphereLift> = frames
+        .iter()
+        .map(|f| lift_at(&f.circle, u, principal))
+        .collect();
+    let dirs: Vec<Vec<(usize, DVec3)>> = frames
+        .iter()
+        .zip(&lifts)
+        .map(|(f, l)| f.marks.iter().map(|(t, p)| (*t, l.direction(*p))).collect())
+        .collect();
+    // Step 2: chain, then alternate. A mark's key is its (segment, track),
+    // numbered densely as the chain meets it.
+    let mut segment = 0usize;
+    let mut key_of: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut sum: Vec<DVec3> = Vec::new();
+    let mut rot: Vec<Option<DMat3>> = vec![None; frames.len()];
+    let mut keyed: Vec<Vec<(usize, DVec3)>> = vec![Vec::new(); frames.len()];
+    for (i, d) in dirs.iter().enumerate() {
+        let pairs: Vec<(DVec3, DVec3)> = d
+            .iter()
+            .filter_map(|(t, x)| Some((sum[*key_of.get(&(segment, *t))?].normalize(), *x)))
+            .collect();
+        let r = if pairs.len() >= 2 {
+            kabsch(&pairs).map(|(m, _)| m)
+        } else if d.len() >= 2 {
+            segment += 1;
+            Some(DMat3::IDENTITY)
+        } else {
+            None
+        };
+        if let Some(r) = r {
+            for (t, x) in d {
+                let k = *key_of.entry((segment, *t)).or_insert_with(|| {
+                    sum.push(DVec3::ZERO);
+                    sum.len() - 1
+                });
+                sum[k] += r.transpose() * *x;
+                keyed[i].push((k, *x));
+            }
+            rot[i] = Some(r);
+        }
+    }
+    let mut body = vec![DVec3::ZERO; sum.len()];
+    for _ in 0..12 {
+        body.iter_mut().for_each(|b| *b = DVec3::ZERO);
+        for (d, r) in keyed.iter().zip(&rot) {
+            let Some(r) = r else { continue };
+            for (k, x) in d {
+                body[*k] += r.transpose() * *x;
+            }
+        }
+        for b in body.iter_mut() {
+            *b = b.normalize_or_zero();
+        }
+        let mut moved: f64 = 0.0;
+        for (d, r) in keyed.iter().zip(rot.iter_mut()) {
+            let Some(old) = *r else { continue };
+            if d.len() < 2 {
+                continue;
+            }
+            let pairs: Vec<(DVec3, DVec3)> = d.iter().map(|(k, x)| (body[*k], *x)).collect();
+            if let Some((new, _)) = kabsch(&pairs) {
+                moved = moved.max(
+                    (new - old)
+                        .abs()
+                        .to_cols_array()
+                        .iter()
+                        .fold(0.0, |a, b| a.max(*b)),
+                );
+                *r = Some(new);
+            }
+        }
+        if moved < 1e-7 {
+            break;
+        }
+    }
+    // Step 3: the misfit in pixels.
+    let mut out = Misfit {
+        sum_sq: 0.0,
+        sightings: 0,
+        dof: 0.0,
+        frames: 0,
+        tracks: body.len(),
+    };
+    for (((f, lift), r), d) in frames.iter().zip(&lifts).zip(&rot).zip(&keyed) {
+        let Some(r) = r else { continue };
+        out.frames += 1;
+        for ((k, _), (_, p)) in d.iter().zip(&f.marks) {
+            if let Some(q) = lift.project(*r * body[*k]) {
+                out.sum_sq += (q - *p).length_squared();
+                out.sightings += 1;
+            }
+        }
+    }
+    out.dof = 2.0 * out.sightings as f64 - 3.0 * out.frames as f64 - 2.0 * out.tracks as f64;
+    out
+}
+
+/// The misfits of several spheres' frames at one candidate `u`, summed.
+fn total(spheres: &[Vec<&LensFrame>], u: f64, principal: DVec2) -> Misfit {
+    let mut m = Misfit {
+        sum_sq: 0.0,
+        sightings: 0,
+        dof: 0.0,
+        frames: 0,
+        tracks: 0,
+    };
+    for s in spheres {
+        let x = misfit(s, u, principal);
+        m.sum_sq += x.sum_sq;
+        m.sightings += x.sightings;
+        m.dof += x.dof;
+        m.frames += x.frames;
+        m.tracks += x.tracks;
+    }
+    m
+}
+
+/// Keeps the marks of tracks seen in 3 or more frames (a track seen once
+/// or twice fits itself and tells nothing about the lens).
+fn useful(frames: &[LensFrame]) -> Vec<LensFrame> {
+    let mut seen: HashMap<usize, usize> = HashMap::new();
+    for f in frames {
+        for (t, _) in &f.marks {
+            *seen.entry(*t).or_default() += 1;
+        }
+    }
+    frames
+        .iter()
+        .map(|f| LensFrame {
+            circle: f.circle,
+            marks: f
+                .marks
+                .iter()
+                .copied()
+                .filter(|(t, _)| seen[t] >= 3)
+                .collect(),
+        })
+        .collect()
+}
+
+/// The vertex of the parabola through three equally spaced samples
+/// `(x0 - h, y0), (x0, y1), (x0 + h, y2)`, and its curvature (y'').
+fn parabola(x0: f64, h: f64, y: [f64; 3]) -> Option<(f64, f64)> {
+    let curv = (y[0] - 2.0 * y[1] + y[2]) / (h * h);
+    if !(curv > 0.0) {
+        return None;
+    }
+    let slope = (y[2] - y[0]) / (2.0 * h);
+    Some((x0 - slope / curv, curv))
+}
+
+/// The best `u` on the grid `u_i = i h` (i in `range`) and the parabola's
+/// vertex about it: (vertex, curvature of the summed squares, the misfit at
+/// the grid minimum). The vertex may be negative (a telecentric lens
+/// measured with noise).
+fn search(
+    spheres: &[Vec<&LensFrame>],
+    principal: DVec2,
+    h: f64,
+    range: std::ops::RangeInclusive<usize>,
+) -> Option<(f64, f64, Misfit)> {
+    // Beyond u = 0 the misfit is mirrored (a smooth minimum at 0).
+    let eval = |i: isize| total(spheres, (i as f64 * h).abs(), principal);
+    let (lo, hi) = (*range.start() as isize, *range.end() as isize);
+    let values: Vec<(isize, Misfit)> = (lo..=hi).map(|i| (i, eval(i))).collect();
+    let (best, at) = values
+        .iter()
+        .min_by(|a, b| a.1.sum_sq.total_cmp(&b.1.sum_sq))
+        .copied()?;
+    let get = |i: isize| {
+        values
+            .iter()
+            .find(|(j, _)| *j == i)
+            .map(|(_, m)| m.sum_sq)
+            .unwrap_or_else(|| eval(i).sum_sq)
+    };
+    let y = [get(best - 1), at.sum_sq, get(best + 1)];
+    let (vertex, curv) = parabola(best as f64 * h, h, y)?;
+    Some((vertex, curv, at))
+}
+
+/// Estimates the focal length in pixels from spheres' frames (one list per
+/// sphere, in frame order), the principal point given (pixels).
+///
+/// Returns `Unpinned` with no evidence when fewer than 8 frames carry 2 or
+/// more linked marks, or the misfit has no minimum.
+pub fn estimate_focal(
+    spheres: &[Vec<LensFrame>],
+    principal: DVec2,
+    opts: &LensOptions,
+) -> FocalEstimate {
+    let kept: Vec<Vec<LensFrame>> = spheres.iter().map(|s| useful(s)).collect();
+    let r_max = kept
+        .iter()
+        .flat_map(|s| s.iter().map(|f| f.circle.radius))
+        .fold(0.0f64, f64::max);
+    let mut unpinned = FocalEstimate {
+        verdict: LensVerdict::Unpinned,
+        evidence: LensEvidence::Rigidity,
+        focal_px: f64::INFINITY,
+        interval_px: (0.0, f64::INFINITY),
+        frames: 0,
+        sightings: 0,
+        tracks: 0,
+        rms_px: f64::NAN,
+        rms_orthographic_px: f64::NAN,
+        orthographic_error: opts.max_radius_over_focal,
+        rigidity: Reading::unpinned(),
+        outline: Reading::unpinned(),
+    };
+    // (Fewer than 8 frames with 2 marks cannot pin anything: said before
+    // any search, which keeps short takes, a sweep's trials, cheap.)
+    let evidence = kept.iter().flatten().filter(|f| f.marks.len() >= 2).count();
+    if !(r_max > 0.0) || opts.steps < 3 || evidence < MIN_FRAMES {
+        return unpinned;
+    }
+    let all: Vec<Vec<&LensFrame>> = kept.iter().map(|s| s.iter().collect()).collect();
+    let h = opts.max_radius_over_focal / r_max / opts.steps as f64;
+    let Some((vertex, curv, at)) = search(&all, principal, h, 0..=opts.steps) else {
+        return unpinned;
+    };
+    let ortho = Some(total(&all, 0.0, principal));
+    unpinned.frames = at.frames;
+    unpinned.sightings = at.sightings;
+    unpinned.tracks = at.tracks;
+    unpinned.rms_px = (at.sum_sq / at.sightings.max(1) as f64).sqrt();
+    unpinned.rms_orthographic_px =
+        ortho.map_or(f64::NAN, |m| (m.sum_sq / m.sightings.max(1) as f64).sqrt());
+    if at.frames < MIN_FRAMES || !(at.dof > 0.0) {
+        return unpinned;
+    }
+    // The curvature's interval (each sighting independent), then the
+    // jackknife's over blocks of frames; the wider stands.
+    let sigma2 = at.sum_sq / at.dof;
+    let sigma_curv = (2.0 * sigma2 / curv).sqrt();
+    let best = (vertex / h).round().max(0.0) as usize;
+    let reach = 1usize;
+    let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
+    let k = opts.blocks.max(2);
+    let mut leave: Vec<f64> = Vec::new();
+    for b in 0..k {
+        let part: Vec<Vec<&LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                let n = s.len();
+                s.iter()
+                    .enumerate()
+                    .filter(|(i, _)| i * k / n.max(1) != b)
+                    .map(|(_, f)| f)
+                    .collect()
+            })
+            .collect();
+        if let Some((v, _, _)) = search(&part, principal, h, window.clone()) {
+            leave.push(v);
+        }
+    }
+    let sigma_jack = if leave.len() >= 2 {
+        let n = leave.len() as f64;
+        let mean = leave.iter().sum::<f64>() / n;
+        ((n - 1.0) / n * leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>()).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let sigma = sigma_curv.max(sigma_jack);
+    let (mut lo_u, mut hi_u) = (vertex - 1.96 * sigma, vertex + 1.96 * sigma);
+    // A limb read half a pixel in or out (the bias of the limb on shaded,
+    // blurred outlines in our limb tests: 0.4-0.9 px) trades against the
+    // lens: the interval spans the estimates at both radii.
+    // (Searched within 2 steps of the estimate, the jackknife's within 1:
+    // a sample or a radius moves the vertex less; a vertex beyond the
+    // window is found by the parabola about its edge, a step out at most.)
+    let wide = best.saturating_sub(2 * reach)..=(best + 2 * reach).min(opts.steps);
+    for dr in [-LIMB_BIAS_PX, LIMB_BIAS_PX] {
+        let shifted: Vec<Vec<LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .map(|f| LensFrame {
+                        circle: Circle {
+                            radius: f.circle.radius + dr,
+                            ..f.circle
+                        },
+                        marks: f.marks.clone(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
+        match search(&refs, principal, h, wide.clone()) {
+            Some((v, _, _)) => {
+                lo_u = lo_u.min(v);
+                hi_u = hi_u.max(v);
+            }
+            None => hi_u = f64::INFINITY,
+        }
+    }
+    let u_max = opts.max_radius_over_focal / r_max;
+    let mut e = unpinned;
+    e.orthographic_error = (r_max * hi_u.max(0.0)).min(opts.max_radius_over_focal);
+    if !sigma.is_finite() || hi_u > u_max {
+        return e;
+    }
+    e.interval_px = (
+        1.0 / hi_u,
+        if lo_u > 0.0 {
+            1.0 / lo_u
+        } else {
+            f64::INFINITY
+        },
+    );
+    if lo_u > 0.0 {
+        e.verdict = LensVerdict::Pinned;
+        e.focal_px = 1.0 / vertex;
+    } else {
+        e.verdict = LensVerdict::Telecentric;
+    }
+    e.rigidity = Reading {
+        verdict: e.verdict,
+        focal_px: e.focal_px,
+        interval_px: e.interval_px,
+        frames: e.frames,
+    };
+    e
+}
