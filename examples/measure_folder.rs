@@ -1,25 +1,35 @@
-//! Measure your own frames from Rust: a folder of images in, one line per
-//! sphere per window out.
+//! Measure your own frames from Rust: a folder of images (or image files,
+//! or a TIFF stack) in, one line per sphere per window out, by the path
+//! `spinbench measure` takes: frame numbers and times from the file names
+//! (or `--timestamps`-style CSV as the third argument), one frame in
+//! memory at a time.
 //!
 //! ```text
-//! cargo run --release --example measure_folder -- FOLDER FPS
+//! cargo run --release --example measure_folder -- FOLDER FPS [TIMESTAMPS.csv]
 //! ```
 
-use spinbench::{Frame, MeasureOptions, Measurer};
+use spinbench::MeasureOptions;
+use spinbench::input::{Recording, Timing};
+use spinbench::measure::RecordingRun;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let (Some(folder), Some(fps)) = (args.next(), args.next()) else {
-        return Err("usage: measure_folder FOLDER FPS".into());
+        return Err("usage: measure_folder FOLDER FPS [TIMESTAMPS.csv]".into());
     };
     let fps: f64 = fps.parse()?;
+    let timing = Timing {
+        timestamps: args.next().map(Into::into),
+        ns_names: false,
+    };
+    let recording = Recording::open(&[folder.into()], fps, &timing)?;
+    for note in &recording.notes {
+        eprintln!("{note}");
+    }
     // Defaults: markers learned from the first frames (auto), the `auto`
-    // estimator, windows of 5 frames.
-    let mut measurer = Measurer::new(MeasureOptions::new(fps))?;
-    let files = spinbench::input::list_frames(&[folder.into()])?;
-    for (i, path) in files.iter().enumerate() {
-        let frame = Frame::load(path, i as u32, i as f64 / fps)?;
-        for w in measurer.push(&frame)? {
+    // estimator, windows of 5 frames, the lens estimated from the frames.
+    for step in RecordingRun::new(&recording, MeasureOptions::new(fps), None) {
+        for w in step?.rows {
             match &w.outcome {
                 Ok(e) => println!(
                     "sphere {:?} frames {}-{}: omega {:.2} rad/s about ({:.3}, {:.3}, {:.3})",

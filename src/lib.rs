@@ -44,6 +44,48 @@
 //! assert!((w.length() - truth.length()).abs() < 0.02 * truth.length());
 //! ```
 //!
+//! A recording on disk (a folder, image files or a TIFF stack, timed by
+//! its file names, a timestamps file or `fps`) takes the path `spinbench
+//! measure` takes: [`input::Recording`] plans its frames,
+//! [`measure::RecordingRun`] reads and measures them one at a time:
+//!
+//! ```
+//! use spinbench::input::{Recording, Timing};
+//! use spinbench::measure::RecordingRun;
+//! use spinbench::{MeasureOptions, Scene};
+//!
+//! # let scene = Scene::from_toml(r#"
+//! #     [camera]
+//! #     kind = "orthographic"
+//! #     width = 200
+//! #     height = 160
+//! #     mm_per_px = 0.25
+//! #     fps = 500
+//! #     frames = 6
+//! #     [[spheres]]
+//! #     diameter_mm = 30
+//! #     spin = { polar_deg = 30, deg_per_frame = 6 }
+//! #     [[spheres.stickers]]
+//! #     count = 16
+//! #     diameter_mm = 4
+//! #     color = [0.8, 0.2, 0.6]
+//! # "#, None).unwrap();
+//! # let dir = std::env::temp_dir().join(format!("spinbench-doc-{}", std::process::id()));
+//! # spinbench::sequence::write_sequence(&scene, &dir, |_, _| {}).unwrap();
+//! // `dir` holds img0000.png ... img0005.png (and the truth beside them).
+//! let recording = Recording::open(&[dir.clone()], 500.0, &Timing::default()).unwrap();
+//! assert_eq!(recording.plan.len(), 6);
+//! let mut windows = Vec::new();
+//! for step in RecordingRun::new(&recording, MeasureOptions::new(500.0), None) {
+//!     windows.extend(step.unwrap().rows);
+//! }
+//! assert_eq!(windows.len(), 2);
+//! let truth = scene.omega_camera(0, 0.0).length();
+//! let w = windows[0].outcome.as_ref().unwrap().omega.length();
+//! assert!((w - truth).abs() < 0.02 * truth);
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+//!
 //! The crate follows the data flow:
 //! scene → render → frames → measure → sweep → report.
 //! - [`scene`]: a rig as an experimentalist describes it (TOML), validated.
@@ -54,9 +96,11 @@
 //! - [`measure`]: the paper's algorithm and better estimators beside it,
 //!   from frames (rendered or from a real camera) to ω per sphere per window.
 //! - [`overlay`]: frames annotated with what was found, for a person to check.
-//! - [`input`]: a real camera's image sequence (folder or file list).
-//! - [`sweep`]: the only code that compares measurements with the truth;
-//!   [`report`] turns its `cells.csv` into a self-contained HTML page.
+//! - [`input`]: a real camera's recording (a folder, a file list or a TIFF
+//!   stack, and its timing), read a frame at a time.
+//! - [`sweep`]: the only code that compares measurements with the truth,
+//!   writing the bench's [`tables`]; [`report`], the stage after it, turns
+//!   a sweep folder's `cells.csv` into a self-contained HTML page.
 //!
 //! - [`stats`]: medians, quantiles and rate intervals, shared by every stage.
 //!

@@ -72,7 +72,10 @@ fn each_stage_imports_only_the_stages_before_it() {
             "sequence",
             &["scene", "render", "frame", "truth", "geom", "layout_file"],
         ),
-        ("measure", &["frame", "geom", "layout_file", "stats"]),
+        (
+            "measure",
+            &["frame", "input", "geom", "layout_file", "stats"],
+        ),
         ("overlay", &["frame", "measure", "geom"]),
         ("tables", &[]),
         (

@@ -10,11 +10,10 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use glam::DVec2;
-use spinbench::frame::{Frame, FrameError};
-use spinbench::geom::Pinhole;
-use spinbench::input::{Planned, TiffStack, Timing, plan_frames, plan_stack};
-use spinbench::measure::lift::Lifter;
-use spinbench::measure::{CSV_HEADER, MeasureOptions, Measurer, OrientationRow, WindowResult};
+use spinbench::input::{Recording, Timing};
+use spinbench::measure::{
+    CSV_HEADER, MeasureOptions, Measurer, OrientationRow, RecordingRun, RunErrorKind, WindowResult,
+};
 
 use super::args::{
     MethodArgs, MethodChoice, NamesChoice, TimingArgs, options, parse_markers, progress_bar,
@@ -90,17 +89,15 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             "--method layout needs --layout FILE.csv, the ball's marker layout",
         );
     }
-    let (mut opts, plan, notes) = match prepare(frames, fps, colors, m, timing) {
-        Ok(p) => p,
-        Err(e) => return Err(e),
-    };
+    let (mut opts, recording) = prepare(frames, fps, colors, m, timing)?;
+    let (plan, notes) = (&recording.plan, &recording.notes);
     with_layout(&mut opts, layout)?;
     if timing.dry_run {
-        for n in &notes {
+        for n in notes {
             eprintln!("{n}");
         }
         println!("frame,time_s,file");
-        for p in &plan {
+        for p in plan {
             println!("{},{:.9},{}", p.number, p.time_s, p.path.display());
         }
         return Ok(());
@@ -116,7 +113,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     };
     sink.line(CSV_HEADER)?;
     // (What was skipped and the gaps, once the output is known writable.)
-    for n in &notes {
+    for n in notes {
         eprintln!("{n}");
     }
     let mut orient_sink = match orientation_sink(layout) {
@@ -130,7 +127,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         Ok(f) => f,
         Err(e) => return Err(e),
     };
-    let measurer = match measure_all(&plan, opts, focal, overlay, sinks, &mut tally) {
+    let measurer = match measure_all(&recording, opts, focal, overlay, sinks, &mut tally) {
         Ok(m) => m,
         Err(e) => return Err(e),
     };
@@ -175,54 +172,28 @@ fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, CliError> {
     Ok(Some(s))
 }
 
-/// The options, the frames to read with their numbers and times, and the
-/// notes for the user (skipped files, gaps).
+/// The options and the recording (its frames planned with their numbers,
+/// times and crop origins, and the notes for the user: skipped files,
+/// gaps).
 fn prepare(
     frames: &[PathBuf],
     fps: f64,
     colors: &[String],
     m: &MethodArgs,
     timing: &TimingArgs,
-) -> Result<(MeasureOptions, Vec<Planned>, Vec<String>), CliError> {
+) -> Result<(MeasureOptions, Recording), CliError> {
     let targets = parse_markers(colors).map_err(|e| error(exit::USAGE, e))?;
     let mut opts = options(fps, m, targets).map_err(|e| error(exit::USAGE, e))?;
-    let files = spinbench::input::list_frames(frames).map_err(|e| error(exit::INPUT, e))?;
-    let skipped = spinbench::input::skipped_files(frames);
-    let skipped_note = (!skipped.is_empty()).then(|| {
-        let names: Vec<String> = skipped
-            .iter()
-            .take(4)
-            .map(|p| spinbench::input::file_name(p))
-            .collect();
-        format!(
-            "frames: skipped {} files that are not images ({}{})",
-            skipped.len(),
-            names.join(", "),
-            if skipped.len() > 4 { ", ..." } else { "" }
-        )
-    });
     let t = Timing {
         timestamps: timing.timestamps.clone(),
         ns_names: timing.names == NamesChoice::Ns,
     };
-    let stack_pages = match files.as_slice() {
-        [one] if is_tiff(one) => TiffStack::count_pages(one).map_err(|e| error(exit::INPUT, e))?,
-        _ => 1,
-    };
-    let (plan, mut notes) = if stack_pages > 1 {
-        plan_stack(&files[0], stack_pages, fps, &t)
-    } else {
-        plan_frames(&files, fps, &t)
-    }
-    .map_err(|e| error(exit::INPUT, e))?;
-    notes.splice(0..0, skipped_note);
-    opts.crops = timing.crops || timing.ball_fills_crop || plan.iter().any(|p| p.origin.is_some());
+    let recording = Recording::open(frames, fps, &t).map_err(|e| error(exit::INPUT, e))?;
+    opts.crops = timing.crops || timing.ball_fills_crop;
     opts.ball_fills_frame = timing.ball_fills_crop;
-    // Frame times come from the plan (file names, --timestamps), the white
-    // level from --bit-depth when given.
-    opts.frame_times = true;
+    // The white level from --bit-depth when given.
     opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
-    Ok((opts, plan, notes))
+    Ok((opts, recording))
 }
 
 /// Reads and measures the frames, keeping each frame's whole markers with
@@ -234,8 +205,8 @@ pub(super) fn sightings(
     m: &MethodArgs,
     timing: &TimingArgs,
 ) -> Result<Vec<spinbench::measure::layout::Sighting>, CliError> {
-    let (mut opts, plan, notes) = prepare(frames, fps, colors, m, timing)?;
-    for n in &notes {
+    let (mut opts, recording) = prepare(frames, fps, colors, m, timing)?;
+    for n in &recording.notes {
         eprintln!("{n}");
     }
     opts.sightings = true;
@@ -246,106 +217,80 @@ pub(super) fn sightings(
     };
     let mut tally = Tally::default();
     let focal = m.focal().map_err(|e| error(exit::USAGE, e))?;
-    let m = measure_all(&plan, opts, focal, &None, (&mut none, None), &mut tally)?;
+    let m = measure_all(
+        &recording,
+        opts,
+        focal,
+        &None,
+        (&mut none, None),
+        &mut tally,
+    )?;
     Ok(m.map(|mut m| m.take_sightings()).unwrap_or_default())
 }
 
 /// Reads, measures and writes every planned frame; returns the measurer
 /// (`None` if there was no frame).
 fn measure_all(
-    plan: &[Planned],
-    mut opts: MeasureOptions,
+    recording: &Recording,
+    opts: MeasureOptions,
     focal_px: Option<f64>,
     overlay: &Option<PathBuf>,
     (sink, mut orient_sink): (&mut Sink, Option<&mut Sink>),
     tally: &mut Tally,
 ) -> Result<Option<Measurer>, CliError> {
-    let pb = progress_bar(plan.len() as u64, "measure");
-    if sink.to_stdout || plan.len() < 50 {
+    let pb = progress_bar(recording.plan.len() as u64, "measure");
+    if sink.to_stdout || recording.plan.len() < 50 {
         pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let stop = |code: CliError| {
         pb.finish_and_clear();
         code
     };
-    let mut measurer: Option<Measurer> = None;
-    let mut reader = Reader::default();
-    for (i, planned) in plan.iter().enumerate() {
-        let path = &planned.path;
-        let frame = match reader.read(planned) {
-            Ok(f) => f,
+    let mut run = RecordingRun::new(recording, opts, focal_px);
+    let mut index = 0;
+    while let Some(step) = run.next() {
+        let step = match step {
+            Ok(s) => s,
             Err(e) => {
                 // What was measured before the bad frame is written first.
-                for r in measurer.as_mut().map(Measurer::release).unwrap_or_default() {
-                    tally.add(&r);
+                for r in &e.rows {
+                    tally.add(r);
                     sink.line(&r.csv_row()).map_err(stop)?;
                 }
-                return Err(stop(error(exit::INPUT, e)));
+                let code = match e.kind {
+                    RunErrorKind::Options(_) => exit::USAGE,
+                    _ => exit::INPUT,
+                };
+                return Err(stop(error(code, e)));
             }
         };
-        let m = match &mut measurer {
-            Some(m) => m,
-            None => {
-                // A pinhole about the centre of the frames (their size is
-                // known now).
-                if let Some(focal_px) = focal_px {
-                    let (cx, cy) = spinbench::geom::principal_point(frame.width, frame.height);
-                    let principal = DVec2::new(cx, cy);
-                    opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(focal_px, principal));
-                }
-                let m = Measurer::new(opts.clone()).map_err(|e| stop(error(exit::USAGE, e)))?;
-                measurer.insert(m)
-            }
-        };
-        let origin = planned
-            .origin
-            .map_or(DVec2::ZERO, |(x, y)| DVec2::new(x, y));
-        let rows = match m.push_at(&frame, origin) {
-            Ok(rows) => rows,
-            Err(e) => {
-                for r in m.release() {
-                    tally.add(&r);
-                    sink.line(&r.csv_row()).map_err(stop)?;
-                }
-                return Err(stop(error(exit::INPUT, format!("{}: {e}", path.display()))));
-            }
-        };
-        if let Some(dir) = overlay {
-            let name = path
+        if let (Some(dir), Some(frame), Some(planned), Some(m)) =
+            (overlay, &step.frame, step.planned, run.measurer())
+        {
+            let name = planned
+                .path
                 .file_stem()
                 .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| format!("{i:05}"));
-            spinbench::overlay::save(
-                &frame,
-                &m.latest(),
-                &dir.join(format!("{name}_overlay.png")),
-            )
-            .map_err(|e| stop(error(exit::OUTPUT, e)))?;
+                .unwrap_or_else(|| format!("{index:05}"));
+            spinbench::overlay::save(frame, &m.latest(), &dir.join(format!("{name}_overlay.png")))
+                .map_err(|e| stop(error(exit::OUTPUT, e)))?;
         }
-        for r in rows {
-            tally.add(&r);
+        for r in &step.rows {
+            tally.add(r);
             sink.line(&r.csv_row()).map_err(stop)?;
         }
-        for o in m.take_orientations() {
-            if let Some(s) = orient_sink.as_deref_mut() {
-                s.line(&orientation_row(&o)).map_err(stop)?;
+        if let Some(s) = orient_sink.as_deref_mut() {
+            for o in &step.orientations {
+                s.line(&orientation_row(o)).map_err(stop)?;
             }
         }
-        pb.inc(1);
-    }
-    if let Some(m) = &mut measurer {
-        for r in m.finish() {
-            tally.add(&r);
-            sink.line(&r.csv_row()).map_err(stop)?;
-        }
-        for o in m.take_orientations() {
-            if let Some(s) = orient_sink.as_deref_mut() {
-                s.line(&orientation_row(&o)).map_err(stop)?;
-            }
+        if step.frame.is_some() {
+            pb.inc(1);
+            index += 1;
         }
     }
     pb.finish_and_clear();
-    Ok(measurer)
+    Ok(run.into_measurer())
 }
 
 /// Header of the `--orientations` CSV.
@@ -401,48 +346,6 @@ fn closing_notes(m: &Measurer) {
             .map(|(lo, hi)| format!(", {lo}-{hi} blobs per sphere and frame"))
             .unwrap_or_default();
         eprintln!("markers: {}{per}", kinds.join("; "));
-    }
-}
-
-fn is_tiff(p: &std::path::Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff"))
-}
-
-/// Reads planned frames: image files one by one, or the pages of a TIFF
-/// stack in order (the stack stays open, one page in memory).
-#[derive(Default)]
-struct Reader {
-    stack: Option<TiffStack>,
-}
-
-impl Reader {
-    fn read(&mut self, p: &Planned) -> Result<Frame, FrameError> {
-        let Some(page) = p.page else {
-            return Frame::load(&p.path, p.number, p.time_s);
-        };
-        let stack = match &mut self.stack {
-            Some(s) => s,
-            None => self.stack.insert(TiffStack::open(&p.path)?),
-        };
-        // Pages are planned in page order (times increase with the page).
-        loop {
-            let (next, frame) = (stack.next_page(), stack.next_frame(p.number, p.time_s));
-            match frame {
-                Some(Err(e)) => return Err(e),
-                Some(Ok(f)) if next == Some(page) => return Ok(f),
-                Some(Ok(_)) => continue,
-                None => {
-                    return Err(FrameError {
-                        path: p.path.clone(),
-                        kind: spinbench::frame::FrameErrorKind::Decode(format!(
-                            "page {page} is past the stack's end"
-                        )),
-                    });
-                }
-            }
-        }
     }
 }
 

@@ -10,8 +10,10 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod recording;
 mod stack;
 mod times;
+pub use recording::{Frames, Recording, RecordingError};
 pub use stack::TiffStack;
 pub use times::{Planned, Timing, plan_frames, plan_stack};
 
