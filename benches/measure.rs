@@ -6,9 +6,9 @@
 //! a PNG against its decode alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use spinbench::measure::image::Image;
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::markers::Marker;
-use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect, track};
 use spinbench::measure::stickers::{StickerOptions, learn, stickers_lifted};
 use spinbench::{Renderer, Scene};
@@ -186,7 +186,7 @@ fn read_png(c: &mut Criterion) {
 /// view (a 40-marker layout; target <= 0.5 ms).
 fn orient(c: &mut Criterion) {
     use glam::{DQuat, DVec3};
-    use spinbench::measure::layout::{Layout, orient};
+    use spinbench::measure::known_layout::{Layout, orient};
     // A golden-angle spiral of 40 directions, jittered: no symmetry.
     let dirs: Vec<DVec3> = (0..40)
         .map(|i| {

@@ -2,7 +2,7 @@
 //! per marker of a ball, its body-frame direction. A data format between
 //! the stages, as a frame is: the renderer writes it for each ball it
 //! draws ([`crate::sequence`]), the measurement reads it
-//! ([`crate::measure::layout::Layout::from_csv`]), and neither imports the
+//! ([`crate::measure::known_layout::Layout::from_csv`]), and neither imports the
 //! other.
 
 use serde::{Deserialize, Serialize};

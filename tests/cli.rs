@@ -488,9 +488,10 @@ fn layout_designs_an_unambiguous_layout_and_checks_it() {
     let file = d.path().join("layout.csv");
     let (code, err) = run(&["layout", "--design", "10", "--out", file.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
-    let layout =
-        spinbench::measure::layout::Layout::from_csv(&std::fs::read_to_string(&file).unwrap())
-            .unwrap();
+    let layout = spinbench::measure::known_layout::Layout::from_csv(
+        &std::fs::read_to_string(&file).unwrap(),
+    )
+    .unwrap();
     assert_eq!(layout.dirs.len(), 10);
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
         .args(["layout", file.to_str().unwrap()])

@@ -2,7 +2,7 @@
 //! BMP and JPEG, all read into the same frame.
 
 use spinbench::Frame;
-use spinbench::measure::planes::Image;
+use spinbench::measure::image::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 
 /// A grey disk of radius 30 px at (71.3, 52.8) on a 150 × 110 image, value at 16 bits.

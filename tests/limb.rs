@@ -8,7 +8,7 @@
 //! the limb is the ring's outer edge, not the lit interior's rise.
 
 use spinbench::Renderer;
-use spinbench::measure::planes::Image;
+use spinbench::measure::image::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::sweep::grid::SweepConfig;
 use spinbench::sweep::look::Look;

@@ -6,9 +6,9 @@ use glam::DVec3;
 use proptest::prelude::*;
 use spinbench::Renderer;
 use spinbench::geom::angle_between;
+use spinbench::measure::image::Image;
 use spinbench::measure::lift::Lifter;
 use spinbench::measure::markers::Marker;
-use spinbench::measure::planes::Image;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::measure::stickers::{StickerOptions, stickers};
 use spinbench::measure::{Failure, MeasureOptions, Method};
@@ -399,7 +399,7 @@ fn memory_does_not_grow_with_the_sequence() {
 /// the layout the renderer wrote and a top speed that bounds the truth.
 #[test]
 fn known_layout_measures_fast_spin_and_orientation() {
-    use spinbench::measure::layout::Layout;
+    use spinbench::measure::known_layout::Layout;
     use spinbench::sweep::run::layout_of;
     let mut speed_err = Vec::new();
     let mut axis_err = Vec::new();
@@ -534,9 +534,9 @@ fn marked_ball(seed: u64, count: usize, deg: f64, polar: f64, frames: u32) -> Sc
 /// `layout` with markers closer than `touch` (rad) joined, transitively,
 /// into one at their mean direction.
 fn seen_as_one(
-    layout: &spinbench::measure::layout::Layout,
+    layout: &spinbench::measure::known_layout::Layout,
     touch: f64,
-) -> spinbench::measure::layout::Layout {
+) -> spinbench::measure::known_layout::Layout {
     let d = &layout.dirs;
     let mut group: Vec<usize> = (0..d.len()).collect();
     for i in 0..d.len() {
@@ -554,7 +554,7 @@ fn seen_as_one(
             out.push(sum.normalize());
         }
     }
-    spinbench::measure::layout::Layout::from_dirs(&out).unwrap()
+    spinbench::measure::known_layout::Layout::from_dirs(&out).unwrap()
 }
 
 /// Learned layout (fast-spin issue, item 4): 30 frames at <= 15 deg/frame
@@ -563,7 +563,7 @@ fn seen_as_one(
 /// targets (1 %, 1 deg).
 #[test]
 fn layout_learned_from_slow_frames_measures_the_fast_ones() {
-    use spinbench::measure::layout::{learn, orient};
+    use spinbench::measure::known_layout::{learn, orient};
     use spinbench::sweep::run::layout_of;
     let mut speed_err = Vec::new();
     let mut axis_err = Vec::new();

@@ -279,7 +279,7 @@ fn randomised_trials_draw_what_their_truth_says() {
     // frame as drawn, finds it within 1 px in at least 10 of 12.
     use crate::helpers::moments;
     use spinbench::Renderer;
-    use spinbench::measure::planes::Image;
+    use spinbench::measure::image::Image;
     use spinbench::measure::sphere::{SphereOptions, detect};
     use spinbench::sweep::look::{Look, LookRanges};
     use spinbench::sweep::trial_scene::trial_scene_with;

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use spinbench::measure::layout::symmetry::{self, lat_lon, symmetries};
-use spinbench::measure::layout::{Layout, learn};
+use spinbench::measure::known_layout::symmetry::{self, lat_lon, symmetries};
+use spinbench::measure::known_layout::{Layout, learn};
 
 use super::args::{MethodArgs, TimingArgs};
 use super::error::{CliError, error, exit, fail};
@@ -57,11 +57,11 @@ fn report(layout: &Layout) {
     println!(
         "{n} markers, closest pair {:.1} deg apart; matching tolerance {:.1} deg",
         layout.min_separation().to_degrees(),
-        spinbench::measure::layout::orient::tolerance(layout).to_degrees()
+        spinbench::measure::known_layout::orient::tolerance(layout).to_degrees()
     );
     let s = symmetries(layout, 0.5);
     if s.is_empty() {
-        let worst = spinbench::measure::layout::symmetry::worst_alias(layout);
+        let worst = spinbench::measure::known_layout::symmetry::worst_alias(layout);
         println!(
             "no symmetry: no rotation carries half the markers onto markers (the worst carries {worst} of {n}); every view fits one orientation"
         );
@@ -245,7 +245,7 @@ fn refine(
         Ok(s) => s,
         Err(e) => return Err(e),
     };
-    let r = match spinbench::measure::layout::refine::refine(&pattern, &rows) {
+    let r = match spinbench::measure::known_layout::refine::refine(&pattern, &rows) {
         Ok(r) => r,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
     };
@@ -288,7 +288,7 @@ fn busiest(
     m: &MethodArgs,
     timing: &TimingArgs,
     doing: &str,
-) -> Result<(usize, Vec<spinbench::measure::layout::Sighting>), CliError> {
+) -> Result<(usize, Vec<spinbench::measure::known_layout::Sighting>), CliError> {
     let sightings = super::measure::sightings(frames, fps, colors, m, timing)?;
     let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
         return Err(error(exit::INPUT, "no sphere was found in the frames"));

@@ -147,8 +147,8 @@ fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), Cli
     let Some(path) = &layout.layout else {
         return Ok(());
     };
-    let parsed =
-        spinbench::measure::layout::Layout::from_file(path).map_err(|e| error(exit::INPUT, e))?;
+    let parsed = spinbench::measure::known_layout::Layout::from_file(path)
+        .map_err(|e| error(exit::INPUT, e))?;
     opts.layout = Some(parsed.shared());
     if let Some(rpm) = layout.max_rpm {
         if !(rpm.is_finite() && rpm > 0.0) {
@@ -204,7 +204,7 @@ pub(super) fn sightings(
     colors: &[String],
     m: &MethodArgs,
     timing: &TimingArgs,
-) -> Result<Vec<spinbench::measure::layout::Sighting>, CliError> {
+) -> Result<Vec<spinbench::measure::known_layout::Sighting>, CliError> {
     let (mut opts, recording) = prepare(frames, fps, colors, m, timing)?;
     for n in &recording.notes {
         eprintln!("{n}");

@@ -21,7 +21,7 @@ use std::collections::VecDeque;
 
 use super::axis::{self, Track};
 use super::constant_rate;
-use super::layout::{self, Layout, Orientation};
+use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
 use super::{Estimate, Failure, MeasureOptions, Method, Spread};
 
@@ -111,7 +111,7 @@ fn from_layout(
             .filter(|(i, _)| !skip.contains(i))
             .map(|(_, f)| *f)
             .collect();
-        layout::spin(&frames, o.max_speed_rad_s)
+        known_layout::spin(&frames, o.max_speed_rad_s)
     };
     // Frames dropped one at a time (each time the one whose loss fits
     // best) while the fit misfits and more than MIN_ORIENTED remain: a
@@ -130,7 +130,7 @@ fn from_layout(
             })
             .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
         let Some((k, r)) = best else {
-            result = Err(layout::SpinError::TooFewFrames(
+            result = Err(known_layout::SpinError::TooFewFrames(
                 oriented.len() - skip.len() - 1,
             ));
             break;
@@ -151,11 +151,11 @@ fn from_layout(
             method,
             spread: Spread::UNKNOWN,
         }),
-        Err(layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
+        Err(known_layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
             oriented: n,
             frames: h.len(),
         }),
-        Err(layout::SpinError::Ambiguous(c)) => Err(Failure::SpinAliased {
+        Err(known_layout::SpinError::Ambiguous(c)) => Err(Failure::SpinAliased {
             candidates_rpm: c.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect(),
         }),
     }
@@ -193,7 +193,7 @@ fn consistent_chain(
                     .into_iter()
                     .map(|c| {
                         chain.push((*t, c));
-                        let r = layout::spin::misfit(&chain, max_speed);
+                        let r = known_layout::spin::misfit(&chain, max_speed);
                         chain.pop();
                         (r, c)
                     })
@@ -201,7 +201,7 @@ fn consistent_chain(
                     .map_or(x.camera_from_body, |(_, c)| c);
                 chain.push((*t, pick));
             }
-            let r = layout::spin::misfit(&chain, max_speed);
+            let r = known_layout::spin::misfit(&chain, max_speed);
             if found.as_ref().is_none_or(|(b, _)| r < *b) {
                 found = Some((r, chain));
             }
@@ -222,9 +222,9 @@ pub(super) fn frame_orientation(
         v.iter().map(|(_, b)| b.surface_dir).collect()
     };
     let whole = dirs(whole);
-    let best = layout::orient_among(&whole, &dirs(others), layout);
-    let near = predicted.and_then(|p| layout::orient_near(&whole, layout, p));
-    layout::orient::continuing(best, near)
+    let best = known_layout::orient_among(&whole, &dirs(others), layout);
+    let near = predicted.and_then(|p| known_layout::orient_near(&whole, layout, p));
+    known_layout::orient::continuing(best, near)
 }
 
 /// Step 1: the sphere is in every frame of the window.

@@ -4,7 +4,7 @@
 //! Stages (each a module with its options struct):
 //! [`sphere`] (Hough, peaks, sub-pixel limb fit, tracking) →
 //! [`stickers`] (colour mask, labels, blob centres) → [`lift`] (pixel →
-//! sphere point) → [`track`] (link stickers across frames) → [`axis`]
+//! sphere point) → [`link`] (link stickers across frames) → [`axis`]
 //! (paper / tls / rigid estimators and the speed fit).
 //!
 //! [`Measurer`] streams: push frames one at a time; it keeps only the
@@ -30,19 +30,19 @@ pub mod axis;
 pub mod constant_rate;
 mod estimate;
 mod failure;
-pub mod layout;
+pub mod image;
+pub mod known_layout;
 pub mod lens;
 pub mod lift;
+pub mod link;
 pub mod markers;
 mod measurer;
 mod observation;
 mod options;
-pub mod planes;
 pub mod recording;
 pub mod recurrence;
 pub mod sphere;
 pub mod stickers;
-pub mod track;
 mod window;
 
 pub use failure::{Failure, MeasureError};

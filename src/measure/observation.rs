@@ -23,5 +23,5 @@ pub(super) struct FrameObs {
     pub(super) no_markers: bool,
     /// With a marker layout: the frame's orientation, found once when the
     /// frame is observed (each window it belongs to reuses it).
-    pub(super) orientation: Option<super::layout::Orientation>,
+    pub(super) orientation: Option<super::known_layout::Orientation>,
 }

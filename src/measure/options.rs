@@ -2,9 +2,9 @@
 //! options.
 
 use super::lift::Lifter;
+use super::link::TrackOptions;
 use super::sphere::SphereOptions;
 use super::stickers::StickerOptions;
-use super::track::TrackOptions;
 
 /// Which estimator turns tracks into ω.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -104,7 +104,7 @@ pub struct MeasureOptions {
     /// The ball's marker layout: each frame is oriented against it and ω
     /// comes from the orientations (fast spin; no frame-to-frame links).
     /// Default none.
-    pub layout: Option<std::sync::Arc<super::layout::Layout>>,
+    pub layout: Option<std::sync::Arc<super::known_layout::Layout>>,
     /// Fastest spin to consider with a layout, rad/s: bounds the aliases
     /// of a fast spin. Default none (at most half a turn per frame).
     pub max_speed_rad_s: Option<f64>,

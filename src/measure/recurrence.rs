@@ -27,7 +27,7 @@
 use glam::{DMat3, DQuat, DVec3};
 
 use super::axis::kabsch;
-use super::planes::Luma;
+use super::image::Luma;
 use super::sphere::Circle;
 use crate::stats::middle;
 
@@ -50,9 +50,9 @@ pub struct Appearance {
     pub marks: Vec<(usize, DVec3)>,
 }
 
-/// The luminance of `planes` on the grid fixed to `circle`; `None` when
+/// The luminance of `image` on the grid fixed to `circle`; `None` when
 /// part of the sampled disc lies outside the image.
-pub fn appearance<L: Luma>(planes: &L, circle: &Circle) -> Option<Vec<f32>> {
+pub fn appearance<L: Luma>(image: &L, circle: &Circle) -> Option<Vec<f32>> {
     let mut out = Vec::with_capacity(GRID * GRID);
     let half = (GRID - 1) as f64 / 2.0;
     for j in 0..GRID {
@@ -63,7 +63,7 @@ pub fn appearance<L: Luma>(planes: &L, circle: &Circle) -> Option<Vec<f32>> {
             }
             let u = circle.center.x + x * REACH * circle.radius;
             let v = circle.center.y + y * REACH * circle.radius;
-            out.push(planes.bilinear(u, v)?);
+            out.push(image.bilinear(u, v)?);
         }
     }
     Some(out)

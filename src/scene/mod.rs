@@ -5,8 +5,8 @@
 //! validated [`Scene`] whose every number is in range. Knows nothing about
 //! images: projection lives in [`crate::render::camera`].
 
-pub mod layout;
 pub mod motion;
+pub mod placement;
 pub mod raw;
 mod validate;
 

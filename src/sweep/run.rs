@@ -168,7 +168,7 @@ fn measure_trial(
     // The layout modes: with the ball's layout as the renderer wrote it, or
     // as learned from a slow take; a top speed stated as
     // `layout_top_speed` x the truth.
-    let with = |layout: crate::measure::layout::Layout| {
+    let with = |layout: crate::measure::known_layout::Layout| {
         let mut o = o.clone();
         o.also.clear();
         o.method = Method::Layout;
@@ -257,8 +257,10 @@ fn bead_outline(t: &Trial) -> Option<(glam::DVec2, f64)> {
 ///
 /// # Errors
 /// A message for a ball with fewer than 3 stickers.
-pub fn layout_of(sphere: &crate::scene::Sphere) -> Result<crate::measure::layout::Layout, String> {
-    crate::measure::layout::Layout::new(crate::sequence::markers_of(sphere))
+pub fn layout_of(
+    sphere: &crate::scene::Sphere,
+) -> Result<crate::measure::known_layout::Layout, String> {
+    crate::measure::known_layout::Layout::new(crate::sequence::markers_of(sphere))
 }
 
 /// The layout learned from the trial ball's slow take ([`slow_take`]),
@@ -268,7 +270,7 @@ fn learned_layout(
     cfg: &SweepConfig,
     cell: &Cell,
     t: &Trial,
-) -> Result<crate::measure::layout::Layout, String> {
+) -> Result<crate::measure::known_layout::Layout, String> {
     let look = Look {
         neighbours: Vec::new(),
         ..t.look.clone()
@@ -282,9 +284,9 @@ fn learned_layout(
     for i in 0..scene.camera.frames {
         m.push(&renderer.frame(i)).map_err(|e| e.to_string())?;
     }
-    let (_, rows, _) = crate::measure::layout::learn::busiest(m.take_sightings())
+    let (_, rows, _) = crate::measure::known_layout::learn::busiest(m.take_sightings())
         .ok_or("no sphere in the slow take")?;
-    Ok(crate::measure::layout::learn::learn(&rows)?.layout)
+    Ok(crate::measure::known_layout::learn::learn(&rows)?.layout)
 }
 
 /// A trial's outcome with no window measured and no failure named yet.

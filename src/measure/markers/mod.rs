@@ -29,10 +29,10 @@
 use glam::DVec3;
 
 mod classify;
-mod learn;
+mod surface;
 
 pub use classify::Classifier;
-pub use learn::learn;
+pub use surface::learn;
 
 /// What the marks glued on the sphere look like, as a user says it.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -17,7 +17,7 @@ use crate::measure::lens::{
 };
 use crate::measure::lift::Lifter;
 use crate::measure::recurrence::{Turn, agreement};
-use crate::measure::{LensUsed, MeasureOptions, WindowResult, estimate, layout};
+use crate::measure::{LensUsed, MeasureOptions, WindowResult, estimate, known_layout};
 
 /// Frames the lens is estimated from (or the whole recording, if shorter):
 /// 240 frames hold a whole turn down to 1.5°/frame, and the held windows
@@ -45,7 +45,7 @@ pub(super) struct Held {
     frames: BTreeMap<usize, Vec<FrameObs>>,
     /// Orientations and sightings not yet released.
     orientations: Vec<OrientationRow>,
-    sightings: Vec<layout::Sighting>,
+    sightings: Vec<known_layout::Sighting>,
     /// The principal point: the first frame's centre.
     principal: Option<DVec2>,
 }
@@ -413,7 +413,7 @@ fn relift_all(frames: &mut [FrameObs], u: f64, principal: DVec2, opts: &MeasureO
         let (done, rest) = frames.split_at_mut(k);
         let o = &mut rest[0];
         let prior = super::observe::prior_orientations(done.iter(), o.index, opts.max_gap_frames);
-        let predicted = layout::orient::carried(&prior, o.time_s);
+        let predicted = known_layout::orient::carried(&prior, o.time_s);
         relift(o, u, principal, opts, predicted);
     }
 }

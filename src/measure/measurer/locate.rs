@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use glam::DVec2;
 
 use super::{FrameObs, Measurer, SphereState};
-use crate::measure::planes::{Image, Luma};
+use crate::measure::image::{Image, Luma};
 use crate::measure::sphere::{self, Circle, SphereError};
 use crate::stats::middle;
 
@@ -24,12 +24,12 @@ impl Measurer {
     /// best support reached when nothing at all was found.
     pub(super) fn locate(
         &mut self,
-        planes: &Image,
+        image: &Image,
         index: u32,
         time_s: f64,
     ) -> Result<(), NotFound> {
-        let filled = self.opts.ball_fills_frame.then(|| self.fill_frame(planes));
-        let mut tracked = filled.clone().unwrap_or_else(|| self.track_known(planes));
+        let filled = self.opts.ball_fills_frame.then(|| self.fill_frame(image));
+        let mut tracked = filled.clone().unwrap_or_else(|| self.track_known(image));
         let need_full = filled.is_none()
             && (self.spheres.is_empty()
                 || tracked.iter().any(Option::is_none)
@@ -37,7 +37,7 @@ impl Measurer {
                     .frames_seen
                     .is_multiple_of(self.opts.redetect_every.max(1)));
         let (best_support, refused) = if need_full {
-            self.detect_all(planes, &mut tracked)
+            self.detect_all(image, &mut tracked)
         } else {
             (0.0, None)
         };
@@ -108,8 +108,8 @@ impl Measurer {
     /// With [`MeasureOptions::ball_fills_frame`](crate::measure::MeasureOptions::ball_fills_frame):
     /// the one sphere is the circle inscribed in the frame (a ball
     /// detector's crop), whatever its limb shows.
-    fn fill_frame(&mut self, planes: &Image) -> Found {
-        let (w, h) = planes.dims();
+    fn fill_frame(&mut self, image: &Image) -> Found {
+        let (w, h) = image.dims();
         let c = Circle {
             center: DVec2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
             radius: 0.5 * w.min(h) as f64,
@@ -126,7 +126,7 @@ impl Measurer {
         // does not reach): fitted from the inscribed circle, kept when it
         // stays near it (a ball detector's crop is centred on the ball
         // within a few pixels).
-        let fitted = sphere::track(planes, &c, &self.opts.sphere)
+        let fitted = sphere::track(image, &c, &self.opts.sphere)
             .filter(|f| (f.center - c.center).length() < 0.15 * c.radius)
             .filter(|f| (f.radius / c.radius - 1.0).abs() < 0.15);
         let c = fitted.unwrap_or(c);
@@ -136,7 +136,7 @@ impl Measurer {
     /// Each known sphere tracked from its last circle moved by its velocity
     /// (sized by the median of its latest free-fit radii: a frame whose fit
     /// a sticker at the limb pulled does not shift the size of the next).
-    fn track_known(&self, planes: &Image) -> Found {
+    fn track_known(&self, image: &Image) -> Found {
         self.spheres
             .iter()
             .map(|s| {
@@ -145,7 +145,7 @@ impl Measurer {
                     ..s.last
                 };
                 let size = middle(&mut s.radii.iter().copied().collect::<Vec<f64>>());
-                sphere::track_sized(planes, &predicted, size, &self.opts.sphere)
+                sphere::track_sized(image, &predicted, size, &self.opts.sphere)
             })
             .collect()
     }
@@ -153,8 +153,8 @@ impl Measurer {
     /// Full detection: a circle near a known sphere's prediction fills it
     /// where tracking lost it; any other is a new sphere. Returns why
     /// nothing was found, if so.
-    fn detect_all(&mut self, planes: &Image, tracked: &mut Found) -> NotFound {
-        let found = match sphere::detect(planes, &self.opts.sphere) {
+    fn detect_all(&mut self, image: &Image, tracked: &mut Found) -> NotFound {
+        let found = match sphere::detect(image, &self.opts.sphere) {
             Ok(found) => found,
             Err(SphereError::NotFound {
                 best_support, best, ..

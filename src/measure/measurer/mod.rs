@@ -5,9 +5,9 @@ use std::collections::VecDeque;
 
 use glam::{DVec2, DVec3};
 
+use super::image::Image;
 use super::lift::Lifter;
 pub(super) use super::observation::FrameObs;
-use super::planes::Image;
 use super::sphere::Circle;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
 use super::{estimate, markers};
@@ -55,7 +55,7 @@ pub struct Measurer {
     /// Per-frame orientations against the layout, not yet taken.
     orientations: Vec<OrientationRow>,
     /// Per-frame whole markers (with `opts.sightings`), not yet taken.
-    sightings: Vec<super::layout::Sighting>,
+    sightings: Vec<super::known_layout::Sighting>,
     /// The lens: known, being estimated from the first frames, or decided.
     lens: lens::LensState,
     /// Each sphere's appearance in its first [`RECURRENCE_FRAMES`] frames
@@ -79,7 +79,7 @@ pub struct OrientationRow {
     /// Frame time, s.
     pub time_s: f64,
     /// `camera_from_body`, when the frame was oriented.
-    pub orientation: Option<super::layout::Orientation>,
+    pub orientation: Option<super::known_layout::Orientation>,
     /// Whole markers seen.
     pub seen: usize,
 }
@@ -190,11 +190,11 @@ impl Measurer {
         origin: DVec2,
     ) -> Result<Vec<WindowResult>, MeasureError> {
         let (time_s, white) = self.admit(frame, origin)?;
-        let planes = Image::with_white(frame, white);
+        let image = Image::with_white(frame, white);
         // Work in this frame's pixels, keep state in full-frame ones.
         self.shift(-origin, false);
         self.origin = origin;
-        let circles = self.locate(&planes, frame.index, time_s);
+        let circles = self.locate(&image, frame.index, time_s);
         let mut out = Vec::new();
         if self.spheres.is_empty() {
             let (best_support, best) = circles.err().unwrap_or((0.0, None));
@@ -222,7 +222,7 @@ impl Measurer {
             other => other,
         };
         for s in 0..self.spheres.len() {
-            self.observe(s, &planes, frame.index, &lifter);
+            self.observe(s, &image, frame.index, &lifter);
         }
         self.shift(origin, true);
         for s in 0..self.spheres.len() {
@@ -388,8 +388,8 @@ impl Measurer {
     /// The whole markers seen per frame and sphere since the last call,
     /// with their track ids (with [`MeasureOptions::sightings`]; empty
     /// without), in frame order: the input of
-    /// [`learn`](super::layout::learn::learn).
-    pub fn take_sightings(&mut self) -> Vec<super::layout::Sighting> {
+    /// [`learn`](super::known_layout::learn::learn).
+    pub fn take_sightings(&mut self) -> Vec<super::known_layout::Sighting> {
         std::mem::take(&mut self.sightings)
     }
 

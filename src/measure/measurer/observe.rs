@@ -4,12 +4,12 @@
 use glam::{DQuat, DVec3};
 
 use super::{FrameObs, Measurer, OrientationRow, SphereState};
-use crate::measure::layout::orient;
+use crate::measure::image::Image;
+use crate::measure::known_layout::orient;
 use crate::measure::lift::{self, Lifter, SphereLift};
-use crate::measure::planes::Image;
 use crate::measure::sphere::Circle;
 use crate::measure::stickers::{self, Blob};
-use crate::measure::{MeasureOptions, estimate, recurrence, sphere, track};
+use crate::measure::{MeasureOptions, estimate, link, recurrence, sphere};
 
 /// The previous observation's stickers: (track id, direction, class).
 type Previous = Vec<(usize, DVec3, u8)>;
@@ -17,7 +17,7 @@ type Previous = Vec<(usize, DVec3, u8)>;
 impl Measurer {
     /// Segments sphere `s`'s stickers in this frame and links them to the
     /// previous frame's.
-    pub(super) fn observe(&mut self, s: usize, planes: &Image, index: u32, lifter: &Lifter) {
+    pub(super) fn observe(&mut self, s: usize, image: &Image, index: u32, lifter: &Lifter) {
         let opts = &self.opts;
         let st = &mut self.spheres[s];
         let Some(cur) = st.history.back() else {
@@ -25,20 +25,20 @@ impl Measurer {
         };
         let Ok(circle) = cur.circle else { return };
         debug_assert_eq!(cur.index, index);
-        let lift = lift_for(planes, &circle, lifter, opts);
+        let lift = lift_for(image, &circle, lifter, opts);
 
         // The surface model is learned once per sphere, on the first frame
         // where a marker class is found (the fixed-colour rules need none).
         let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
         if st.model.is_none() && surface_rule {
-            st.model = stickers::learn(planes, &circle, &lift, &opts.stickers)
+            st.model = stickers::learn(image, &circle, &lift, &opts.stickers)
                 .filter(|m| !m.classes.is_empty());
             if let Some(m) = &st.model {
                 self.learned.push((st.id, m.describe()));
             }
         }
         let all =
-            stickers::stickers_lifted(planes, &circle, &lift, st.model.as_ref(), &opts.stickers);
+            stickers::stickers_lifted(image, &circle, &lift, st.model.as_ref(), &opts.stickers);
         let no_markers = surface_rule && st.model.is_none();
         if !no_markers {
             let (lo, hi) = self.blob_range.unwrap_or((usize::MAX, 0));
@@ -54,7 +54,7 @@ impl Measurer {
         cur.ambiguous = ambiguous;
         let seen = self.appearances.entry(st.id).or_default();
         if seen.len() < super::RECURRENCE_FRAMES
-            && let Some(values) = recurrence::appearance(planes, &circle)
+            && let Some(values) = recurrence::appearance(image, &circle)
         {
             seen.push(recurrence::Appearance {
                 index,
@@ -67,7 +67,7 @@ impl Measurer {
             });
         }
         if opts.sightings {
-            self.sightings.push(crate::measure::layout::Sighting {
+            self.sightings.push(crate::measure::known_layout::Sighting {
                 frame: index,
                 sphere: st.id,
                 time_s: cur.time_s,
@@ -128,10 +128,10 @@ pub(super) fn prior_orientations<'a>(
 /// The lift for this frame: with pinhole intrinsics from a cone fitted to
 /// the limb rays (a circle is not a perspective outline, least of all part
 /// of one cut by the frame edge); else from the circle.
-fn lift_for(planes: &Image, circle: &Circle, lifter: &Lifter, opts: &MeasureOptions) -> SphereLift {
+fn lift_for(image: &Image, circle: &Circle, lifter: &Lifter, opts: &MeasureOptions) -> SphereLift {
     let pinhole = matches!(lifter, Lifter::Pinhole(_));
     pinhole
-        .then(|| sphere::limb_points(planes, circle, &opts.sphere))
+        .then(|| sphere::limb_points(image, circle, &opts.sphere))
         .flatten()
         .and_then(|limb| lift::fit_cone_to_limb(lifter, circle, &limb))
         .and_then(|cone| lifter.for_cone(&cone))
@@ -175,7 +175,7 @@ fn link(st: &mut SphereState, all: &[Blob], opts: &MeasureOptions) -> (Vec<usize
         .unwrap_or(DQuat::IDENTITY);
     let pdirs: Vec<DVec3> = prev.iter().map(|(_, d, _)| *d).collect();
     let pclasses: Vec<u8> = prev.iter().map(|(_, _, c)| *c).collect();
-    let links = track::link(
+    let links = link::link(
         (&pdirs, &pclasses),
         (&dirs, &classes),
         rotation,

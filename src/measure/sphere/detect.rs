@@ -4,7 +4,7 @@
 
 use glam::DVec2;
 
-use crate::measure::planes::{Luma, Plane};
+use crate::measure::image::{Luma, Plane};
 
 use super::edges::edges;
 use super::hough::{accumulate_gradient, paper_circles};
@@ -75,7 +75,7 @@ fn full_plane<L: Luma>(luma: &L) -> Plane {
 ///
 /// # Examples
 /// ```
-/// use spinbench::measure::{planes::Plane, sphere::{detect, SphereOptions}};
+/// use spinbench::measure::{image::Plane, sphere::{detect, SphereOptions}};
 /// // A bright disk of radius 12 px centred at (20.3, 17.6) on a dark 48 × 40 image.
 /// let (w, h) = (48, 40);
 /// let data = (0..w * h)

@@ -1,7 +1,7 @@
 //! Sobel edges of a luminance plane above a fraction of its largest
 //! gradient: the input of both accumulators.
 
-use crate::measure::planes::Plane;
+use crate::measure::image::Plane;
 
 /// One edge pixel: position and unit gradient (coarse-image pixels).
 #[derive(Debug, Clone, Copy)]

@@ -4,7 +4,7 @@
 
 use glam::DVec2;
 
-use crate::measure::planes::{Luma, RingPatch};
+use crate::measure::image::{Luma, RingPatch};
 use crate::stats::middle;
 
 use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};

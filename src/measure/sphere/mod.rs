@@ -265,7 +265,7 @@ impl std::error::Error for SphereError {}
 mod tests {
     use glam::DVec2;
 
-    use crate::measure::planes::Plane;
+    use crate::measure::image::Plane;
 
     use super::fit::fit_circle;
     use super::{Circle, HoughMethod, SphereError, SphereOptions, detect, track};

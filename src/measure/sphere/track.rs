@@ -1,7 +1,7 @@
 //! Re-finding a sphere near its predicted circle without a Hough
 //! transform, and holding its size when only part of the limb is seen.
 
-use crate::measure::planes::Luma;
+use crate::measure::image::Luma;
 
 use super::fit::fit_center_at_radius;
 use super::limb::{limb_points, refine, refine_once};

@@ -3,8 +3,8 @@
 
 use glam::{DVec2, DVec3};
 
+use crate::measure::image::{Image, Luma};
 use crate::measure::lift::SphereLift;
-use crate::measure::planes::{Image, Luma};
 use crate::measure::sphere::Circle;
 
 use super::labels::label_runs;
@@ -14,7 +14,7 @@ use crate::stats::middle;
 /// The blobs of one class's mask; a blob touching a `blind` pixel (too
 /// dark to judge: the marker may go on there unseen) counts as cut.
 pub(super) fn class_blobs(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
     (u0, v0, w, h): (usize, usize, usize, usize),
@@ -22,7 +22,7 @@ pub(super) fn class_blobs(
     opts: &StickerOptions,
 ) -> Vec<Blob> {
     let (runs, n) = label_runs(m, w, h);
-    let (img_w, img_h) = planes.dims();
+    let (img_w, img_h) = image.dims();
     let mut acc: Vec<Acc> = (0..n).map(|_| Acc::default()).collect();
     let limb_r = circle.radius - opts.limb_margin_px;
     for run in &runs {
@@ -38,7 +38,7 @@ pub(super) fn class_blobs(
             let weight = 1.0 / d.z.max(0.1);
             a.dir += d * weight;
             a.area += weight;
-            a.lum_in += planes.luma(u0 + i, v0 + run.v) as f64;
+            a.lum_in += image.luma(u0 + i, v0 + run.v) as f64;
         }
         // The surface just beside the run (2-3 px past each end, outside
         // the blend ring of the mark's edge), where it is not the mask.
@@ -50,7 +50,7 @@ pub(super) fn class_blobs(
             run.u1 + 2,
         ] {
             if i < w && !m[row + i] && !blind[row + i] {
-                a.lum_ring += planes.luma(u0 + i, v0 + run.v) as f64;
+                a.lum_ring += image.luma(u0 + i, v0 + run.v) as f64;
                 a.n_ring += 1;
             }
         }

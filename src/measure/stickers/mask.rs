@@ -3,9 +3,9 @@
 
 use glam::DVec2;
 
+use crate::measure::image::{Image, Luma, Raw};
 use crate::measure::lift::SphereLift;
 use crate::measure::markers::{Marker, SurfaceModel};
-use crate::measure::planes::{Image, Luma, Raw};
 use crate::measure::sphere::Circle;
 
 use super::{ColorRule, StickerOptions};
@@ -161,13 +161,13 @@ fn disk_rows(
 /// [`ColorRule::Surface`] rule reads `model` (and `lift` for the shading);
 /// without a model it marks nothing.
 pub fn mask(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
     model: Option<&SurfaceModel>,
     opts: &StickerOptions,
 ) -> (usize, usize, usize, usize, Vec<u8>) {
-    let (w, h) = planes.dims();
+    let (w, h) = image.dims();
     let (w, h) = (w as i64, h as i64);
     let r = circle.radius;
     let u0 = ((circle.center.x - r).floor() as i64).clamp(0, w - 1);
@@ -176,7 +176,7 @@ pub fn mask(
     let v1 = ((circle.center.y + r).ceil() as i64).clamp(0, h - 1);
     let (bw, bh) = ((u1 - u0 + 1) as usize, (v1 - v0 + 1) as usize);
     let mut m = vec![0u8; bw * bh];
-    let k = planes.scale();
+    let k = image.scale();
     if opts.rule == ColorRule::Surface {
         let Some(model) = model else {
             return (u0 as usize, v0 as usize, bw, bh, m);
@@ -187,7 +187,7 @@ pub fn mask(
             let row = &mut m[j * bw..(j + 1) * bw];
             let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
             let normal = |i: usize| lift.direction(DVec2::new((ua as usize + i) as f64, v as f64));
-            match planes.row_rgb(v, ua as usize, ub as usize + 1) {
+            match image.row_rgb(v, ua as usize, ub as usize + 1) {
                 Raw::Eight(d) => test.mark_row(d, k, span, normal),
                 Raw::Sixteen(d) => test.mark_row(d, k, span, normal),
             }
@@ -204,7 +204,7 @@ pub fn mask(
         let v = v0 as usize + j;
         let row = &mut m[j * bw..(j + 1) * bw];
         let span = &mut row[(ua - u0) as usize..=(ub - u0) as usize];
-        let px = planes.row_rgb(v, ua as usize, ub as usize + 1);
+        let px = image.row_rgb(v, ua as usize, ub as usize + 1);
         for (c, t) in tests.iter().enumerate() {
             let hit = &mut hit[..span.len()];
             hit.fill(false);

@@ -20,9 +20,9 @@
 
 use glam::{DVec2, DVec3};
 
+use super::image::Image;
 use super::lift::{Lifter, SphereLift};
 use super::markers::{self, Marker, SurfaceModel};
-use super::planes::Image;
 use super::sphere::Circle;
 
 mod blobs;
@@ -147,21 +147,21 @@ impl Blob {
 /// circle (the surface model, for the default rule, is learned from this
 /// frame).
 pub fn stickers(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lifter: &Lifter,
     opts: &StickerOptions,
 ) -> Vec<Blob> {
     let lift = lifter.for_circle(circle);
-    let model = learn(planes, circle, &lift, opts);
-    stickers_lifted(planes, circle, &lift, model.as_ref(), opts)
+    let model = learn(image, circle, &lift, opts);
+    stickers_lifted(image, circle, &lift, model.as_ref(), opts)
 }
 
 /// The surface model of one sphere for `opts`' markers, learned from this
 /// frame (`None` for the fixed-colour rules, or a disk too small to learn
 /// from).
 pub fn learn(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
     opts: &StickerOptions,
@@ -169,13 +169,13 @@ pub fn learn(
     if opts.rule != ColorRule::Surface {
         return None;
     }
-    let mut model = markers::learn(planes, circle, lift, &opts.markers, opts.min_area_px)?;
+    let mut model = markers::learn(image, circle, lift, &opts.markers, opts.min_area_px)?;
     // A mark is a compact blob: a class none of whose pixels form a blob
     // in the learning frame, whole or of 4 × the minimum area (a sticker
     // turning out of view at the limb), is scattered noise (the noisy hue
     // of near-black pixels, say), not a kind of mark.
     if !model.classes.is_empty() {
-        let blobs = stickers_lifted(planes, circle, lift, Some(&model), opts);
+        let blobs = stickers_lifted(image, circle, lift, Some(&model), opts);
         let keep: Vec<bool> = (0..model.classes.len())
             .map(|k| {
                 blobs.iter().any(|b| {
@@ -191,13 +191,13 @@ pub fn learn(
 /// [`stickers`] with the lift prepared for this sphere (a pinhole lift from
 /// a cone fitted to the limb, say) and its surface model learned before.
 pub fn stickers_lifted(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
     model: Option<&SurfaceModel>,
     opts: &StickerOptions,
 ) -> Vec<Blob> {
-    let (u0, v0, w, h, classes) = mask(planes, circle, lift, model, opts);
+    let (u0, v0, w, h, classes) = mask(image, circle, lift, model, opts);
     let nclass = classes
         .iter()
         .copied()
@@ -215,7 +215,7 @@ pub fn stickers_lifted(
                 markers::ClassKind::Bright { threshold } => Some((false, threshold)),
                 markers::ClassKind::Color { .. } => None,
             });
-        let mut b = class_blobs(planes, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
+        let mut b = class_blobs(image, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
         if let Some((dark, threshold)) = level {
             b.retain(|x| x.local_contrast_passes(dark, threshold));
         }
@@ -231,8 +231,8 @@ pub fn stickers_lifted(
 mod tests {
     use glam::DVec2;
 
+    use crate::measure::image::Image;
     use crate::measure::lift::Lifter;
-    use crate::measure::planes::Image;
     use crate::measure::sphere::Circle;
 
     use super::{StickerOptions, stickers};

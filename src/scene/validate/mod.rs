@@ -13,7 +13,7 @@ use super::raw::{
 
 use super::{
     Background, Bumps, CameraSpec, Light, Lighting, Material, Projection, Scene, Sensor, Sphere,
-    Texture, Tolerance, Wall, layout,
+    Texture, Tolerance, Wall, placement,
 };
 
 mod stickers;
@@ -369,7 +369,7 @@ fn sphere(key: &str, s: &RawSphere, index: usize, seed: u64, cam: &CameraSpec) -
         None => DQuat::IDENTITY,
         Some(o) if o.random == Some(true) => {
             let mut rng = Pcg64Mcg::seed_from_u64(sub_seed(seed, 1000 + index as u64));
-            layout::uniform_rotation(&mut rng)
+            placement::uniform_rotation(&mut rng)
         }
         Some(o) => {
             let axis = direction(&k("orientation.axis"), o.axis.unwrap_or([0.0, 0.0, 1.0]))?;

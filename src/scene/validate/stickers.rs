@@ -4,7 +4,7 @@
 use glam::DVec3;
 
 use super::super::raw::RawStickers;
-use super::super::{Sticker, layout};
+use super::super::{Sticker, placement};
 use super::{Check, bad, color, direction, int_in, positive};
 
 pub(super) fn sticker_group(
@@ -81,9 +81,9 @@ fn directions(key: &str, g: &RawStickers, seed: u64) -> Check<Vec<DVec3>> {
         Ok(int_in(&format!("{key}.count"), n, 0, 10_000)? as usize)
     };
     Ok(match layout.as_str() {
-        "fibonacci" => layout::fibonacci(count(g)?),
-        "random" => layout::random(count(g)?, g.seed.unwrap_or(seed)),
-        "spread" => layout::spread(count(g)?, g.seed.unwrap_or(seed)),
+        "fibonacci" => placement::fibonacci(count(g)?),
+        "random" => placement::random(count(g)?, g.seed.unwrap_or(seed)),
+        "spread" => placement::spread(count(g)?, g.seed.unwrap_or(seed)),
         "explicit" => {
             let list = g.directions.as_ref().ok_or_else(|| {
                 (

@@ -434,7 +434,7 @@ mod tests {
     use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
 
-    use crate::measure::layout::Sighting;
+    use crate::measure::known_layout::Sighting;
 
     use super::learn;
 

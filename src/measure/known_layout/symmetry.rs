@@ -153,8 +153,8 @@ pub fn lat_lon(d: DVec3) -> (f64, f64) {
 mod tests {
     use glam::DVec3;
 
-    use crate::measure::layout::Layout;
-    use crate::measure::layout::orient::tests::random_layout;
+    use crate::measure::known_layout::Layout;
+    use crate::measure::known_layout::orient::tests::random_layout;
 
     use super::{design, lat_lon, symmetries, worst_alias};
 
@@ -178,7 +178,7 @@ mod tests {
         assert_eq!(s.len(), 23, "{}", s.len());
         assert!(s.iter().all(|x| x.matched == 6 && x.rms_rad < 1e-9));
         // The renderer's Fibonacci lattice of 16 has an exact half-turn.
-        let fib = layout_of(&crate::scene::layout::fibonacci(16));
+        let fib = layout_of(&crate::scene::placement::fibonacci(16));
         let s = symmetries(&fib, 0.9);
         assert!(
             s.iter().any(|x| x.matched == 16

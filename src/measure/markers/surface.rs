@@ -3,8 +3,8 @@
 use glam::{DVec2, DVec3};
 use nalgebra::{SMatrix, SVector};
 
+use crate::measure::image::{Image, Luma, Raw};
 use crate::measure::lift::SphereLift;
-use crate::measure::planes::{Image, Luma, Raw};
 use crate::measure::sphere::Circle;
 use crate::stats::middle;
 
@@ -88,13 +88,13 @@ struct Sample {
 /// are the minority of a sphere's surface); then each class from the pixels
 /// that depart from the surface by more than 4 robust σ.
 pub fn learn(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
     markers: &[Marker],
     min_class_px: usize,
 ) -> Option<SurfaceModel> {
-    let (samples, mut diffs, stride) = sample_disk(planes, circle, lift);
+    let (samples, mut diffs, stride) = sample_disk(image, circle, lift);
     let per_sample = stride * stride;
     // A class needs at least the pixels of the smallest blob, and 0.2 % of
     // the disk: a sticker 1/20 of the sphere's diameter across covers
@@ -172,7 +172,7 @@ pub fn learn(
 /// of every adjacent pair on those rows for the noise. Returns the samples,
 /// the differences and the stride.
 fn sample_disk(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     lift: &SphereLift,
 ) -> (Vec<Sample>, Vec<f32>, usize) {
@@ -182,7 +182,7 @@ fn sample_disk(
     let mut samples: Vec<Sample> = Vec::new();
     let mut diffs: Vec<f32> = Vec::new();
     let mut last: Option<(usize, usize, f32)> = None;
-    for_disk(planes, circle, margin, stride, |u, v, rgb| {
+    for_disk(image, circle, margin, stride, |u, v, rgb| {
         let y = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
         if let Some((lu, lv, ly)) = last
             && lv == v
@@ -407,15 +407,15 @@ impl Classes<'_> {
 /// Visits every pixel of every `stride`-th row of `circle`'s disk shrunk by
 /// `margin` px, in 8-bit units: `f(u, v, rgb)`.
 fn for_disk(
-    planes: &Image,
+    image: &Image,
     circle: &Circle,
     margin: f64,
     stride: usize,
     mut f: impl FnMut(usize, usize, [f32; 3]),
 ) {
-    let (w, h) = planes.dims();
+    let (w, h) = image.dims();
     let r = (circle.radius - margin).max(0.0);
-    let k = planes.scale();
+    let k = image.scale();
     let v0 = (circle.center.y - r).ceil().max(0.0) as usize;
     let v1 = ((circle.center.y + r).floor() as i64).min(h as i64 - 1);
     let stride = stride.max(1);
@@ -427,7 +427,7 @@ fn for_disk(
         let ub = ((circle.center.x + half).floor() as i64).min(w as i64 - 1);
         if ub >= ua as i64 {
             let ub = ub as usize;
-            match planes.row_rgb(v, ua, ub + 1) {
+            match image.row_rgb(v, ua, ub + 1) {
                 Raw::Eight(d) => {
                     for (i, p) in d.chunks_exact(3).enumerate() {
                         f(

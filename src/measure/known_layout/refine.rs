@@ -191,8 +191,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::refine;
-    use crate::measure::layout::orient::tests::random_layout;
-    use crate::measure::layout::{Layout, Sighting};
+    use crate::measure::known_layout::orient::tests::random_layout;
+    use crate::measure::known_layout::{Layout, Sighting};
 
     /// A stencil's dots 2-3° off their pattern: the sightings (a ball
     /// turning 10°/frame, markers within 65° of the view centre, 0.3° of
