@@ -12,11 +12,11 @@ use serde::{Deserialize, Serialize};
 pub struct LayoutMarker {
     /// Marker number.
     pub marker: usize,
-    /// Body-frame direction of its centre (normalised on reading).
+    /// Body-frame direction of its centre (normalised on reading): the x component.
     pub x: f64,
-    /// ″
+    /// Body-frame direction of its centre (normalised on reading): the y component.
     pub y: f64,
-    /// ″
+    /// Body-frame direction of its centre (normalised on reading): the z component.
     pub z: f64,
     /// Angular diameter seen from the ball's centre, degrees (optional).
     #[serde(default)]

@@ -84,23 +84,24 @@ pub struct CellRow {
     pub axis_covered: Option<f64>,
     /// The commonest failure of the unanswered trials (empty: none).
     pub dominant_failure: String,
-    /// Unanswered trials by failure (see [`crate::measure::Failure`]).
+    /// Unanswered trials whose commonest failure was `sphere_not_found`
+    /// (one such column per [`crate::measure::Failure`] name).
     pub n_sphere_not_found: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `too_few_sticker_pixels`.
     pub n_too_few_sticker_pixels: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `sticker_at_limb`.
     pub n_sticker_at_limb: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `track_ambiguous`.
     pub n_track_ambiguous: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `too_few_frames`.
     pub n_too_few_frames: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `degenerate_fit`.
     pub n_degenerate_fit: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `axis_in_image_plane`.
     pub n_axis_in_image_plane: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `no_markers`.
     pub n_no_markers: usize,
-    /// ″
+    /// Unanswered trials whose commonest failure was `layout_unmatched`.
     pub n_layout_unmatched: usize,
     /// Trials whose scene the validator refused (see
     /// `crate::sweep::trial_scene::SCENE_INVALID`); absent in older tables.
@@ -204,17 +205,17 @@ pub struct TrialRow {
     pub failure: String,
     /// `color`, `dark` or `bright`.
     pub mark: String,
-    /// Mark colour, linear RGB 0–1.
+    /// Mark colour, linear RGB 0–1: the red channel.
     pub mark_r: f64,
-    /// ″
+    /// Mark colour, linear RGB 0–1: the green channel.
     pub mark_g: f64,
-    /// ″
+    /// Mark colour, linear RGB 0–1: the blue channel.
     pub mark_b: f64,
-    /// Ball colour, linear RGB 0–1.
+    /// Ball colour, linear RGB 0–1: the red channel.
     pub sphere_r: f64,
-    /// ″
+    /// Ball colour, linear RGB 0–1: the green channel.
     pub sphere_g: f64,
-    /// ″
+    /// Ball colour, linear RGB 0–1: the blue channel.
     pub sphere_b: f64,
     /// Light direction from the view, degrees.
     pub light_tilt_deg: f64,

@@ -85,43 +85,43 @@ pub struct TruthRow {
     pub time_s: f64,
     /// When the values hold: the middle of the exposure, s.
     pub mid_exposure_s: f64,
-    /// Outline centre, px.
+    /// Outline centre, px: the x component.
     pub center_x_px: Option<f64>,
-    /// ″
+    /// Outline centre, px: the y component.
     pub center_y_px: Option<f64>,
     /// Equal-area radius of the outline, px.
     pub radius_px: Option<f64>,
-    /// ω, rad/s, camera frame.
+    /// ω, rad/s, camera frame: the x component.
     pub omega_x: f64,
-    /// ″
+    /// ω, rad/s, camera frame: the y component.
     pub omega_y: f64,
-    /// ″
+    /// ω, rad/s, camera frame: the z component.
     pub omega_z: f64,
     /// |ω|, rad/s.
     pub omega_rad_s: f64,
-    /// `camera_from_body`, scalar first.
+    /// `camera_from_body`, scalar first: the quaternion's w (scalar) part.
     pub qw: f64,
-    /// ″
+    /// `camera_from_body`, scalar first: the quaternion's x part.
     pub qx: f64,
-    /// ″
+    /// `camera_from_body`, scalar first: the quaternion's y part.
     pub qy: f64,
-    /// ″
+    /// `camera_from_body`, scalar first: the quaternion's z part.
     pub qz: f64,
-    /// Centre, camera frame, mm.
+    /// Centre, camera frame, mm: the x component.
     pub center_x_mm: f64,
-    /// ″
+    /// Centre, camera frame, mm: the y component.
     pub center_y_mm: f64,
-    /// ″
+    /// Centre, camera frame, mm: the z component.
     pub center_z_mm: f64,
-    /// Projection of the centre point, px.
+    /// Projection of the centre point, px: the x component.
     pub proj_center_x_px: Option<f64>,
-    /// ″
+    /// Projection of the centre point, px: the y component.
     pub proj_center_y_px: Option<f64>,
     /// Outline semi-axes, px, and the major axis's angle, degrees.
     pub ellipse_a_px: Option<f64>,
-    /// ″
+    /// Outline semi-minor axis, px.
     pub ellipse_b_px: Option<f64>,
-    /// ″
+    /// Angle of the outline's major axis from the image x axis, degrees.
     pub ellipse_angle_deg: Option<f64>,
 }
 
@@ -136,21 +136,21 @@ pub struct StickerRow {
     pub sticker: usize,
     /// Its `[[spheres.stickers]]` group.
     pub group: usize,
-    /// Direction of its centre, camera frame.
+    /// Direction of its centre, camera frame: the x component.
     pub dir_x: f64,
-    /// ″
+    /// Direction of its centre, camera frame: the y component.
     pub dir_y: f64,
-    /// ″
+    /// Direction of its centre, camera frame: the z component.
     pub dir_z: f64,
     /// Share of its area visible, 0–1.
     pub visible_fraction: f64,
-    /// Centroid of its visible image, px.
+    /// Centroid of its visible image, px: the x component.
     pub centroid_x_px: Option<f64>,
-    /// ″
+    /// Centroid of its visible image, px: the y component.
     pub centroid_y_px: Option<f64>,
-    /// Projection of its centre when visible, px.
+    /// Projection of its centre when visible, px: the x component.
     pub center_x_px: Option<f64>,
-    /// ″
+    /// Projection of its centre when visible, px: the y component.
     pub center_y_px: Option<f64>,
 }
 

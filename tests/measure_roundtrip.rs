@@ -11,7 +11,7 @@ use spinbench::measure::lift::Lifter;
 use spinbench::measure::markers::Marker;
 use spinbench::measure::sphere::{SphereOptions, detect};
 use spinbench::measure::stickers::{StickerOptions, stickers};
-use spinbench::measure::{Failure, MeasureOptions, Method};
+use spinbench::measure::{Ambiguity, Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
 use spinbench::sweep::compare::{Compared, verify};
 use spinbench::truth::frame_truth;
@@ -281,12 +281,12 @@ fn aliased_tracking_fails_as_track_ambiguous_instead_of_a_wrong_omega() {
     assert_eq!(c.len(), 6);
     for x in &c {
         match &x.result.outcome {
-            Err(Failure::TrackAmbiguous {
+            Err(Failure::TrackAmbiguous(Ambiguity::Links {
                 misfit: Some(m), ..
-            }) => assert!(*m > 0.1, "misfit {m}"),
-            Err(Failure::TrackAmbiguous {
+            })) => assert!(*m > 0.1, "misfit {m}"),
+            Err(Failure::TrackAmbiguous(Ambiguity::Links {
                 count, attempted, ..
-            }) => {
+            })) => {
                 assert!(4 * count > *attempted, "{count} of {attempted}")
             }
             other => panic!("expected track_ambiguous, got {other:?}"),

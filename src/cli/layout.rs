@@ -203,11 +203,12 @@ fn learn(
         learned.rms_rad.to_degrees()
     );
     if let Some(t) = &truth {
-        match learn::against(&learned.layout, t) {
-            Some((k, rms)) => println!(
-                "against the known layout ({} markers): {k} of {n} learned markers on known ones, rms {:.2} deg",
+        match learn::recovery(&learned.layout, t) {
+            Some(r) => println!(
+                "against the known layout ({} markers): {} of {n} learned markers on known ones, rms {:.2} deg",
                 t.dirs.len(),
-                rms.to_degrees()
+                r.matched,
+                r.rms_rad.to_degrees()
             ),
             None => println!(
                 "against the known layout: no rotation puts half the learned markers on known ones"
@@ -290,7 +291,12 @@ fn busiest(
     doing: &str,
 ) -> Result<(usize, Vec<spinbench::measure::known_layout::Sighting>), CliError> {
     let sightings = super::measure::sightings(frames, fps, colors, m, timing)?;
-    let Some((sphere, rows, spheres)) = learn::busiest(sightings) else {
+    let Some(learn::Busiest {
+        sphere,
+        sightings: rows,
+        spheres,
+    }) = learn::busiest(sightings)
+    else {
         return Err(error(exit::INPUT, "no sphere was found in the frames"));
     };
     if spheres > 1 {

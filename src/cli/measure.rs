@@ -12,7 +12,8 @@ use std::path::PathBuf;
 use glam::DVec2;
 use spinbench::input::{Recording, Timing};
 use spinbench::measure::{
-    CSV_HEADER, MeasureOptions, Measurer, OrientationRow, RecordingRun, RunErrorKind, WindowResult,
+    CSV_HEADER, MeasureOptions, Measurer, OrientationRow, RecordingRun, RunErrorKind, WhiteLevel,
+    WindowResult,
 };
 
 use super::args::{
@@ -330,7 +331,11 @@ fn closing_notes(m: &Measurer) {
     if let Some(e) = m.focal_estimate() {
         eprintln!("{}", lens_note(e));
     }
-    if let Some((w, true)) = m.white_level() {
+    if let Some(WhiteLevel {
+        level: w,
+        inferred: true,
+    }) = m.white_level()
+    {
         let bits = 32 - (w as u32).leading_zeros();
         eprintln!(
             "frames: 16-bit files holding {bits}-bit data (largest sample of the first frame <= {w}); \

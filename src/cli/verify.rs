@@ -127,9 +127,9 @@ fn line(v: &SphereVerdict) -> String {
         v.sphere,
         v.windows,
         v.ok,
-        num(v.speed_error.map(|s| s.0), 100.0),
-        num(v.speed_error.map(|s| s.1), 100.0),
-        num(v.axis_error_deg.map(|a| a.0), 1.0),
-        num(v.axis_error_deg.map(|a| a.1), 1.0),
+        num(v.speed_error.map(|s| s.median), 100.0),
+        num(v.speed_error.map(|s| s.max), 100.0),
+        num(v.axis_error_deg.map(|a| a.median), 1.0),
+        num(v.axis_error_deg.map(|a| a.max), 1.0),
     )
 }

@@ -46,7 +46,7 @@ pub enum FitError {
     },
     /// Occurs when the paper's plane form `z' = A x' + B y' + C` meets an
     /// axis within `limit_deg` of the image plane.
-    AxisNearImagePlane {
+    AxisInImagePlane {
         /// Fitted axis angle from the optical axis, degrees.
         polar_deg: f64,
         /// Limit, degrees.
@@ -61,7 +61,7 @@ impl std::fmt::Display for FitError {
                 write!(f, "too few positions ({got}, need {need})")
             }
             FitError::Degenerate { rank } => write!(f, "degenerate fit (rank {rank})"),
-            FitError::AxisNearImagePlane {
+            FitError::AxisInImagePlane {
                 polar_deg,
                 limit_deg,
             } => write!(
@@ -96,7 +96,7 @@ fn orient(axis: DVec3, tracks: &[Track]) -> DVec3 {
 ///
 /// # Errors
 /// [`FitError::TooFewPoints`] (< 3 positions), [`FitError::Degenerate`]
-/// (collinear in the image), [`FitError::AxisNearImagePlane`].
+/// (collinear in the image), [`FitError::AxisInImagePlane`].
 pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
     if track.len() < 3 {
         return Err(FitError::TooFewPoints {
@@ -134,7 +134,7 @@ pub fn paper_axis(track: &Track, limit_deg: f64) -> Result<DVec3, FitError> {
     let n = DVec3::new(sol[0], sol[1], -1.0).normalize();
     let polar = n.z.abs().acos().to_degrees();
     if polar > limit_deg || !n.is_finite() {
-        return Err(FitError::AxisNearImagePlane {
+        return Err(FitError::AxisInImagePlane {
             polar_deg: polar,
             limit_deg,
         });
@@ -491,7 +491,7 @@ mod tests {
         let t = tracks(w, &[DVec3::new(0.2, 0.4, 0.9)], 5, 0.002);
         assert!(matches!(
             paper_axis(&t[0], 85.0),
-            Err(FitError::AxisNearImagePlane { .. }) | Err(FitError::Degenerate { .. })
+            Err(FitError::AxisInImagePlane { .. }) | Err(FitError::Degenerate { .. })
         ));
     }
 

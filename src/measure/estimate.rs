@@ -23,7 +23,7 @@ use super::axis::{self, Track};
 use super::constant_rate;
 use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
-use super::{Estimate, Failure, MeasureOptions, Method, Spread};
+use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
 
 /// The estimate of one window (`h`: the window's observations of one
 /// sphere, oldest first) with `method`.
@@ -155,9 +155,11 @@ fn from_layout(
             oriented: n,
             frames: h.len(),
         }),
-        Err(known_layout::SpinError::Ambiguous(c)) => Err(Failure::SpinAliased {
-            candidates_rpm: c.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect(),
-        }),
+        Err(known_layout::SpinError::Ambiguous(c)) => {
+            Err(Failure::TrackAmbiguous(Ambiguity::Spins {
+                candidates_rpm: c.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect(),
+            }))
+        }
     }
 }
 
@@ -280,11 +282,11 @@ struct Links {
 
 impl Links {
     fn failure(&self, misfit: Option<f64>) -> Failure {
-        Failure::TrackAmbiguous {
+        Failure::TrackAmbiguous(Ambiguity::Links {
             count: self.ambiguous,
             attempted: self.attempted,
             misfit,
-        }
+        })
     }
 }
 

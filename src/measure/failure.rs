@@ -40,18 +40,10 @@ pub enum Failure {
         /// Stickers seen, all at the limb.
         count: usize,
     },
-    /// Occurs when the stickers could not be linked across frames without
-    /// guessing (aliasing: they move about as far as they are apart).
-    TrackAmbiguous {
-        /// Ambiguous links in the window.
-        count: usize,
-        /// Links attempted (stickers of each frame but the last, matched
-        /// forward).
-        attempted: usize,
-        /// When the links fitted one rotation badly: the RMS misfit (arc on
-        /// the unit sphere), which is what aliased links look like.
-        misfit: Option<f64>,
-    },
+    /// Occurs when the motion cannot be followed without guessing: the
+    /// stickers' links across frames, or (with a marker layout) the spin
+    /// between oriented frames.
+    TrackAmbiguous(Ambiguity),
     /// Occurs when the sequence is shorter than the window, or no sticker is
     /// tracked over enough frames of it.
     TooFewFrames {
@@ -74,13 +66,6 @@ pub enum Failure {
         /// Frames in the window.
         frames: usize,
     },
-    /// Occurs, with a marker layout, when several spins under the top speed
-    /// explain the window's orientations equally well (equal frame steps
-    /// cannot tell aliases apart). Named `track_ambiguous` in the output.
-    SpinAliased {
-        /// The candidate speeds, rpm, best first.
-        candidates_rpm: Vec<f64>,
-    },
     /// Occurs when the paper's method meets an axis near the image plane,
     /// which its plane form `z' = Ax' + By' + C` cannot represent.
     AxisInImagePlane {
@@ -88,6 +73,30 @@ pub enum Failure {
         polar_deg: f64,
         /// Limit, degrees.
         limit_deg: f64,
+    },
+}
+
+/// What [`Failure::TrackAmbiguous`] could not tell apart.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ambiguity {
+    /// The stickers could not be linked across frames without guessing
+    /// (aliasing: they move about as far as they are apart).
+    Links {
+        /// Ambiguous links in the window.
+        count: usize,
+        /// Links attempted (stickers of each frame but the last, matched
+        /// forward).
+        attempted: usize,
+        /// When the links fitted one rotation badly: the RMS misfit (arc on
+        /// the unit sphere), which is what aliased links look like.
+        misfit: Option<f64>,
+    },
+    /// With a marker layout: several spins under the top speed explain the
+    /// window's orientations equally well (equal frame steps cannot tell
+    /// aliases apart).
+    Spins {
+        /// The candidate speeds, rpm, best first.
+        candidates_rpm: Vec<f64>,
     },
 }
 
@@ -99,12 +108,11 @@ impl Failure {
             Failure::TooFewStickerPixels { .. } => "too_few_sticker_pixels",
             Failure::NoMarkers { .. } => "no_markers",
             Failure::StickerAtLimb { .. } => "sticker_at_limb",
-            Failure::TrackAmbiguous { .. } => "track_ambiguous",
+            Failure::TrackAmbiguous(_) => "track_ambiguous",
             Failure::TooFewFrames { .. } => "too_few_frames",
             Failure::DegenerateFit { .. } => "degenerate_fit",
             Failure::AxisInImagePlane { .. } => "axis_in_image_plane",
             Failure::LayoutUnmatched { .. } => "layout_unmatched",
-            Failure::SpinAliased { .. } => "track_ambiguous",
         }
     }
 
@@ -112,7 +120,7 @@ impl Failure {
         match e {
             FitError::TooFewPoints { got, need } => Failure::TooFewFrames { got, need },
             FitError::Degenerate { rank } => Failure::DegenerateFit { rank },
-            FitError::AxisNearImagePlane {
+            FitError::AxisInImagePlane {
                 polar_deg,
                 limit_deg,
             } => Failure::AxisInImagePlane {
@@ -166,14 +174,14 @@ impl fmt::Display for Failure {
             Failure::StickerAtLimb { count } => {
                 write!(f, "all {count} stickers are cut by the limb")
             }
-            Failure::TrackAmbiguous {
+            Failure::TrackAmbiguous(Ambiguity::Links {
                 count,
                 attempted,
                 misfit: None,
-            } => write!(f, "{count} of {attempted} sticker links ambiguous"),
-            Failure::TrackAmbiguous {
+            }) => write!(f, "{count} of {attempted} sticker links ambiguous"),
+            Failure::TrackAmbiguous(Ambiguity::Links {
                 misfit: Some(m), ..
-            } => write!(
+            }) => write!(
                 f,
                 "sticker links disagree with one rotation by {m:.3} sphere radii (aliasing: \
                  stickers move about their spacing per frame)"
@@ -185,7 +193,7 @@ impl fmt::Display for Failure {
                 "{oriented} of {frames} frames matched the marker layout (need {})",
                 super::estimate::MIN_ORIENTED
             ),
-            Failure::SpinAliased { candidates_rpm } => write!(
+            Failure::TrackAmbiguous(Ambiguity::Spins { candidates_rpm }) => write!(
                 f,
                 "spin aliased: {} speeds under the top speed fit as well ({} rpm); give a lower --max-rpm or uneven frame times",
                 candidates_rpm.len(),

@@ -45,8 +45,8 @@ pub mod sphere;
 pub mod stickers;
 mod window;
 
-pub use failure::{Failure, MeasureError};
-pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, measure_frames};
+pub use failure::{Ambiguity, Failure, MeasureError};
+pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, WhiteLevel, measure_frames};
 pub use options::{MeasureOptions, Method, Tolerance};
 pub use recording::{RecordingRun, RunError, RunErrorKind, Step};
 pub use window::{CSV_HEADER, Estimate, LensUsed, MeasureRow, SphereView, Spread, WindowResult};

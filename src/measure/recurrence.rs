@@ -238,7 +238,7 @@ pub struct Agreement {
     pub independent: f64,
     /// The turns' |ω|, first and last, rad/s.
     pub first_rad_s: f64,
-    /// ″
+    /// The last turn's |ω|, rad/s.
     pub last_rad_s: f64,
 }
 

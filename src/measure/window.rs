@@ -107,17 +107,17 @@ pub struct MeasureRow {
     /// Middle of the window's first and last frame times, s (frame times
     /// as the camera gives them: frame number / fps, or the timestamps).
     pub time_mid_s: f64,
-    /// Mean detected centre, pixels (full frame).
+    /// Mean detected centre, pixels (full frame): the x component.
     pub center_x_px: Option<f64>,
-    /// ″
+    /// Mean detected centre, pixels (full frame): the y component.
     pub center_y_px: Option<f64>,
     /// Mean detected radius, pixels.
     pub radius_px: Option<f64>,
-    /// ω, rad/s, camera frame (x right, y up, z toward the camera).
+    /// ω, rad/s, camera frame (x right, y up, z toward the camera): the x component.
     pub omega_x: Option<f64>,
-    /// ″
+    /// ω, rad/s, camera frame (x right, y up, z toward the camera): the y component.
     pub omega_y: Option<f64>,
-    /// ″
+    /// ω, rad/s, camera frame (x right, y up, z toward the camera): the z component.
     pub omega_z: Option<f64>,
     /// |ω|, rad/s.
     pub omega_rad_s: Option<f64>,
@@ -139,7 +139,7 @@ pub struct MeasureRow {
     /// Its 95 % interval, pixels (the long end empty when a telecentric
     /// lens is within it).
     pub focal_lo_px: Option<f64>,
-    /// ″ (long end)
+    /// The long end of the same 95 % interval, px (infinite: the frames allow a telecentric lens).
     pub focal_hi_px: Option<f64>,
     /// Where the lens came from (see [`LensUsed::source`]).
     pub lens: String,
@@ -163,7 +163,7 @@ impl WindowResult {
     /// lift reads |ω| about r/f high, r the image radius); an unpinned or
     /// telecentric verdict adds the orthographic error bound r/f at the
     /// interval's short end, as a uniform error (÷ √3).
-    pub fn standard_errors(&self) -> Option<(f64, f64)> {
+    pub fn standard_errors(&self) -> Option<Spread> {
         let e = self.outcome.as_ref().ok()?;
         let w = e.omega.length();
         let r = self.radius.unwrap_or(0.0);
@@ -179,7 +179,10 @@ impl WindowResult {
             }
         });
         let omega = (e.spread.omega_rad_s.powi(2) + (w * lens).powi(2)).sqrt();
-        Some((omega, e.spread.axis_rad))
+        Some(Spread {
+            omega_rad_s: omega,
+            axis_rad: e.spread.axis_rad,
+        })
     }
 
     /// Whether the answer's 95 % interval reaches past `tol` (see
@@ -191,9 +194,10 @@ impl WindowResult {
     /// end of its 95 % interval turns the ball over the window by less than
     /// the |ω| bound's share of the axis bound (1° at 10 % and 10°).
     pub fn beyond(&self, tol: &super::Tolerance, span_s: f64) -> bool {
-        let (Ok(e), Some((se_w, se_a))) = (&self.outcome, self.standard_errors()) else {
+        let (Ok(e), Some(se)) = (&self.outcome, self.standard_errors()) else {
             return false;
         };
+        let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
         let w = e.omega.length();
         let axis = tol.axis_deg.to_radians();
         if w > 1.96 * se_w {
@@ -239,8 +243,10 @@ impl WindowResult {
             omega_rpm: omega.map(|w| r6(w.length() * 60.0 / std::f64::consts::TAU)),
             stickers,
             residual: residual.map(|r| (r * 1e9).round() / 1e9),
-            omega_se_rad_s: se.map(|s| r9(s.0)).filter(|s| s.is_finite()),
-            axis_se_deg: se.map(|s| r6(s.1.to_degrees())).filter(|s| s.is_finite()),
+            omega_se_rad_s: se.map(|s| r9(s.omega_rad_s)).filter(|s| s.is_finite()),
+            axis_se_deg: se
+                .map(|s| r6(s.axis_rad.to_degrees()))
+                .filter(|s| s.is_finite()),
             focal_px: (self.lens)
                 .map(|l| l.focal_px)
                 .filter(|f| f.is_finite())

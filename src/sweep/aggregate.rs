@@ -1,7 +1,7 @@
 //! Per-cell, per-method metrics from trial outcomes, and the CSV forms.
 
 use super::compare::quantile;
-use super::run::Outcome;
+use super::run::{Coverage, Outcome};
 use crate::tables::{CellRow, round6};
 
 /// Failure names counted in `cells.csv`, in column order.
@@ -94,7 +94,7 @@ pub(crate) fn cell_metrics(
     let abs: Vec<f64> = signed.iter().map(|x| x.abs()).collect();
     let axis: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
     let used: Vec<f64> = ok.iter().filter_map(|o| o.stickers_used).collect();
-    let covered: Vec<(f64, f64)> = ok.iter().filter_map(|o| o.covered).collect();
+    let covered: Vec<Coverage> = ok.iter().filter_map(|o| o.covered).collect();
     let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     let bias = (!signed.is_empty()).then(|| signed.iter().sum::<f64>() / signed.len() as f64);
     let random = bias.and_then(|b| {
@@ -131,8 +131,8 @@ pub(crate) fn cell_metrics(
     row.axis_err_p90_deg = r6(quantile(&axis, 0.9));
     row.stickers_used =
         r6((!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64));
-    row.omega_covered = r6(mean(covered.iter().map(|c| c.0).collect()));
-    row.axis_covered = r6(mean(covered.iter().map(|c| c.1).collect()));
+    row.omega_covered = r6(mean(covered.iter().map(|c| c.omega).collect()));
+    row.axis_covered = r6(mean(covered.iter().map(|c| c.axis).collect()));
     row.dominant_failure = dominant.1.to_string();
     row
 }

@@ -45,21 +45,21 @@ pub struct JoinedRow {
     pub frame_mid: u32,
     /// Middle of the window's frame times, s.
     pub time_mid_s: f64,
-    /// Measured ω, rad/s, camera frame.
+    /// Measured ω, rad/s, camera frame: the x component.
     pub omega_x: Option<f64>,
-    /// ″
+    /// Measured ω, rad/s, camera frame: the y component.
     pub omega_y: Option<f64>,
-    /// ″
+    /// Measured ω, rad/s, camera frame: the z component.
     pub omega_z: Option<f64>,
     /// Measured |ω|, rad/s.
     pub omega_rad_s: Option<f64>,
     /// Measured |ω|, rpm.
     pub omega_rpm: Option<f64>,
-    /// True ω over the window (at its middle), rad/s, camera frame.
+    /// True ω over the window (at its middle), rad/s, camera frame: the x component.
     pub truth_omega_x: Option<f64>,
-    /// ″
+    /// True ω over the window (at its middle), rad/s, camera frame: the y component.
     pub truth_omega_y: Option<f64>,
-    /// ″
+    /// True ω over the window (at its middle), rad/s, camera frame: the z component.
     pub truth_omega_z: Option<f64>,
     /// True |ω|, rad/s.
     pub truth_omega_rad_s: Option<f64>,

@@ -20,6 +20,25 @@ use super::grid::{Cell, Mode, SweepConfig};
 use super::look::Look;
 use super::trial_scene::{SCENE_INVALID, slow_take, trial_scene_with};
 
+/// Of a trial's ok windows with standard errors, the shares whose truth
+/// lies inside their 95 % intervals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coverage {
+    /// True |ω| within ±1.96 standard errors of the measured.
+    pub omega: f64,
+    /// True axis within the 95 % cone (2.45 × the axis's standard error).
+    pub axis: f64,
+}
+
+/// A trial's ok windows' median standard errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialSpread {
+    /// Of |ω|, relative to |ω|.
+    pub omega_rel: f64,
+    /// Of the axis, degrees.
+    pub axis_deg: f64,
+}
+
 /// One trial's result for one method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -41,13 +60,11 @@ pub struct Outcome {
     pub axis_error_deg: Option<f64>,
     /// Mean number of stickers (tracks) used by the ok windows.
     pub stickers_used: Option<f64>,
-    /// Of the ok windows with standard errors, the shares whose true |ω|
-    /// lies within ±1.96 of its standard error and whose true axis lies
-    /// within the 95 % cone (2.45 × the axis's): (|ω|, axis).
-    pub covered: Option<(f64, f64)>,
-    /// The ok windows' median standard errors: of |ω| relative to |ω|,
-    /// and of the axis, degrees.
-    pub spread: Option<(f64, f64)>,
+    /// Of the ok windows with standard errors, the shares whose truth
+    /// lies inside their 95 % intervals.
+    pub covered: Option<Coverage>,
+    /// The ok windows' median standard errors.
+    pub spread: Option<TrialSpread>,
     /// The most frequent failure among the failed windows, if any.
     pub failure: Option<&'static str>,
     /// What the trial looked like.
@@ -284,9 +301,9 @@ fn learned_layout(
     for i in 0..scene.camera.frames {
         m.push(&renderer.frame(i)).map_err(|e| e.to_string())?;
     }
-    let (_, rows, _) = crate::measure::known_layout::learn::busiest(m.take_sightings())
+    let ball = crate::measure::known_layout::learn::busiest(m.take_sightings())
         .ok_or("no sphere in the slow take")?;
-    Ok(crate::measure::known_layout::learn::learn(&rows)?.layout)
+    Ok(crate::measure::known_layout::learn::learn(&ball.sightings)?.layout)
 }
 
 /// A trial's outcome with no window measured and no failure named yet.
@@ -338,7 +355,8 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared])
     let judged: Vec<(bool, bool)> = compared
         .iter()
         .filter_map(|c| {
-            let (se_w, se_a) = c.result.standard_errors()?;
+            let se = c.result.standard_errors()?;
+            let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
             let truth = c.truth_omega?.length();
             let (speed, axis) = (c.speed_error?, c.axis_error?);
             (se_w.is_finite() && se_a.is_finite())
@@ -348,21 +366,25 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared])
     let share = |f: fn(&(bool, bool)) -> bool| {
         judged.iter().filter(|j| f(j)).count() as f64 / judged.len() as f64
     };
-    let covered = (!judged.is_empty()).then(|| (share(|j| j.0), share(|j| j.1)));
+    let covered = (!judged.is_empty()).then(|| Coverage {
+        omega: share(|j| j.0),
+        axis: share(|j| j.1),
+    });
     let ses: Vec<(f64, f64)> = compared
         .iter()
         .filter_map(|c| {
             let e = c.result.outcome.as_ref().ok()?;
-            let (w, a) = c.result.standard_errors()?;
+            let se = c.result.standard_errors()?;
+            let (w, a) = (se.omega_rad_s, se.axis_rad);
             (w.is_finite() && a.is_finite()).then(|| (w / e.omega.length(), a.to_degrees()))
         })
         .collect();
     let spread = (!ses.is_empty()).then(|| {
         let m = |v: Vec<f64>| super::compare::median(&v).unwrap_or(f64::NAN);
-        (
-            m(ses.iter().map(|s| s.0).collect()),
-            m(ses.iter().map(|s| s.1).collect()),
-        )
+        TrialSpread {
+            omega_rel: m(ses.iter().map(|s| s.0).collect()),
+            axis_deg: m(ses.iter().map(|s| s.1).collect()),
+        }
     });
     let not_found = crate::measure::Failure::SphereNotFound {
         frame: 0,

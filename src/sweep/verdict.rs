@@ -52,6 +52,15 @@ pub fn scene_lifter(scene: &Scene, focal_px: Option<f64>) -> Lifter {
     }
 }
 
+/// The median and the largest of a sphere's window errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Errors {
+    /// The median.
+    pub median: f64,
+    /// The largest.
+    pub max: f64,
+}
+
 /// One sphere's windows against the scene's tolerance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphereVerdict {
@@ -61,10 +70,10 @@ pub struct SphereVerdict {
     pub windows: usize,
     /// Windows that gave ω.
     pub ok: usize,
-    /// Median and largest relative |ω| error of those (fractions).
-    pub speed_error: Option<(f64, f64)>,
-    /// Median and largest axis error, degrees.
-    pub axis_error_deg: Option<(f64, f64)>,
+    /// Relative |ω| error of those (fractions).
+    pub speed_error: Option<Errors>,
+    /// Axis error of those, degrees.
+    pub axis_error_deg: Option<Errors>,
     /// Failed windows by failure name, in order of first appearance.
     pub failures: Vec<(&'static str, usize)>,
     /// The failures the scene expects of this sphere (empty: it must be
@@ -94,7 +103,12 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
                 .iter()
                 .filter_map(|c| c.axis_error.map(f64::to_degrees))
                 .collect();
-            let spread = |v: &[f64]| median(v).map(|m| (m, v.iter().copied().fold(m, f64::max)));
+            let spread = |v: &[f64]| {
+                median(v).map(|median| Errors {
+                    median,
+                    max: v.iter().copied().fold(median, f64::max),
+                })
+            };
             let (speed_error, axis_error_deg) = (spread(&speed), spread(&axis));
             let t = &scene.tolerance;
             let expected = t.expect.get(k).filter(|e| !e.is_empty());
@@ -111,11 +125,11 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
                         })
                 }
                 None => matches!((speed_error, axis_error_deg),
-                    (Some((s, ws)), Some((a, wa)))
-                        if s <= t.omega_rel
-                            && a <= t.axis_rad.to_degrees()
-                            && t.worst_omega_rel.is_none_or(|w| ws <= w)
-                            && t.worst_axis_rad.is_none_or(|w| wa <= w.to_degrees())),
+                    (Some(s), Some(a))
+                        if s.median <= t.omega_rel
+                            && a.median <= t.axis_rad.to_degrees()
+                            && t.worst_omega_rel.is_none_or(|w| s.max <= w)
+                            && t.worst_axis_rad.is_none_or(|w| a.max <= w.to_degrees())),
             };
             SphereVerdict {
                 sphere: k,

@@ -102,10 +102,20 @@ pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
     Ok(learned)
 }
 
-/// The sightings of the sphere seen with the most whole markers (the ball a
-/// slow take is of), its id and how many spheres were seen; `None` if no
-/// sphere was.
-pub fn busiest(sightings: Vec<Sighting>) -> Option<(usize, Vec<Sighting>, usize)> {
+/// The sphere a slow take is of: the one seen with the most whole markers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Busiest {
+    /// Its id.
+    pub sphere: usize,
+    /// Its sightings.
+    pub sightings: Vec<Sighting>,
+    /// How many spheres were seen in all.
+    pub spheres: usize,
+}
+
+/// The sphere seen with the most whole markers (the ball a slow take is
+/// of); `None` if no sphere was.
+pub fn busiest(sightings: Vec<Sighting>) -> Option<Busiest> {
     let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
     for s in sightings {
         per_sphere.entry(s.sphere).or_default().push(s);
@@ -113,17 +123,32 @@ pub fn busiest(sightings: Vec<Sighting>) -> Option<(usize, Vec<Sighting>, usize)
     let spheres = per_sphere.len();
     let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
     let (&sphere, _) = per_sphere.iter().max_by_key(|(_, v)| seen(v))?;
-    let rows = per_sphere.remove(&sphere)?;
-    Some((sphere, rows, spheres))
+    let sightings = per_sphere.remove(&sphere)?;
+    Some(Busiest {
+        sphere,
+        sightings,
+        spheres,
+    })
 }
 
-/// How well `learned` recovers `truth` (both any body frame): the rotation
-/// carrying `truth` onto `learned` as [`orient`](super::orient()) finds it,
-/// then the learned markers matched and their rms angle from the truth,
-/// rad; `None` when no rotation matches at least half of them.
-pub fn against(learned: &Layout, truth: &Layout) -> Option<(usize, f64)> {
+/// How well a learned layout recovers a known one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recovery {
+    /// Learned markers on known ones.
+    pub matched: usize,
+    /// Their rms angle from the known ones, rad.
+    pub rms_rad: f64,
+}
+
+/// How well `learned` recovers `truth` (both any body frame), under the
+/// rotation carrying `truth` onto `learned` as [`orient`](super::orient())
+/// finds it; `None` when no rotation matches at least half of them.
+pub fn recovery(learned: &Layout, truth: &Layout) -> Option<Recovery> {
     let fit = super::orient(&learned.dirs, truth)?;
-    Some((fit.matched, fit.rms_rad))
+    Some(Recovery {
+        matched: fit.matched,
+        rms_rad: fit.rms_rad,
+    })
 }
 
 /// Every sighting as (frame slot, marker label, direction); labels start as

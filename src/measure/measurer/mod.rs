@@ -49,7 +49,7 @@ pub struct Measurer {
     /// Fewest and most stickers seen on a sphere in one frame.
     blob_range: Option<(usize, usize)>,
     /// The white level in use, and whether it was detected from the data.
-    white: Option<(u16, bool)>,
+    white: Option<WhiteLevel>,
     /// The latest frame's crop origin in the full frame, pixels.
     origin: DVec2,
     /// Per-frame orientations against the layout, not yet taken.
@@ -150,11 +150,8 @@ impl Measurer {
         self.blob_range
     }
 
-    /// The white level in use (the largest sample value, which maps to 255
-    /// in 8-bit units) and whether it was detected from the first frame
-    /// rather than given or implied by the bit depth; `None` before the
-    /// first frame.
-    pub fn white_level(&self) -> Option<(u16, bool)> {
+    /// The white level in use; `None` before the first frame.
+    pub fn white_level(&self) -> Option<WhiteLevel> {
         self.white
     }
 
@@ -290,12 +287,16 @@ impl Measurer {
             return Err(bad(format!("time {time_s} s is not a number")));
         }
         self.size.get_or_insert((size, bits));
-        let (white, _) = *self
+        let white = self
             .white
             .get_or_insert_with(|| match self.opts.white_level {
-                Some(w) => (w.max(1), false),
+                Some(w) => WhiteLevel {
+                    level: w.max(1),
+                    inferred: false,
+                },
                 None => detect_white(frame),
-            });
+            })
+            .level;
         Ok((time_s, white))
     }
 
@@ -440,26 +441,42 @@ fn window_of(h: &VecDeque<FrameObs>, id: usize, opts: &MeasureOptions) -> Window
     }
 }
 
+/// The white level in use: the largest sample value, which maps to 255 in
+/// 8-bit units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WhiteLevel {
+    /// The level.
+    pub level: u16,
+    /// Detected from the first frame (narrower than the file's depth)
+    /// rather than given or implied by the bit depth.
+    pub inferred: bool,
+}
+
 /// The white level of a sequence from its first frame: the bit depth's
 /// largest value, except 16-bit samples whose largest fits 10, 12 or 14
-/// bits (a camera's 10–14-bit data in a 16-bit file). Returns it and
-/// whether it was detected (narrower than the file's depth).
-fn detect_white(frame: &Frame) -> (u16, bool) {
-    let full = frame.max_value();
+/// bits (a camera's 10–14-bit data in a 16-bit file), inferred.
+fn detect_white(frame: &Frame) -> WhiteLevel {
+    let full = WhiteLevel {
+        level: frame.max_value(),
+        inferred: false,
+    };
     if frame.bit_depth() != 16 {
-        return (full, false);
+        return full;
     }
     let top = match &frame.data {
         crate::frame::Samples::Sixteen(d) => d.iter().copied().max().unwrap_or(0),
-        crate::frame::Samples::Eight(_) => return (full, false),
+        crate::frame::Samples::Eight(_) => return full,
     };
     for bits in [10u32, 12, 14] {
-        let w = ((1u32 << bits) - 1) as u16;
-        if top <= w {
-            return (w, true);
+        let level = ((1u32 << bits) - 1) as u16;
+        if top <= level {
+            return WhiteLevel {
+                level,
+                inferred: true,
+            };
         }
     }
-    (full, false)
+    full
 }
 
 /// Measures a whole in-memory sequence; a convenience over [`Measurer`].
