@@ -294,3 +294,38 @@ fn cycle_from(
     state[n] = 2;
     None
 }
+
+/// Rooms a reader can hold in mind: no file in `src/` over 600 lines, no
+/// function over 80 (its code before any `#[cfg(test)]`; a function is
+/// counted from its `fn` line to the `}` at the same indentation).
+#[test]
+fn no_file_over_600_lines_and_no_function_over_80() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut long = Vec::new();
+    for p in rust_files(&src) {
+        let text = std::fs::read_to_string(&p).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        if lines.len() > 600 {
+            long.push(format!("{}: {} lines", p.display(), lines.len()));
+        }
+        let code = lines
+            .iter()
+            .position(|l| l.starts_with("#[cfg(test)]"))
+            .unwrap_or(lines.len());
+        for (i, l) in lines[..code].iter().enumerate() {
+            let t = l.trim_start();
+            let indent = &l[..l.len() - t.len()];
+            let head = ["pub(crate) fn ", "pub(super) fn ", "pub fn ", "fn ", "const fn "];
+            if !head.iter().any(|h| t.starts_with(h)) || t.ends_with(';') {
+                continue;
+            }
+            let close = format!("{indent}}}");
+            if let Some(n) = lines[i + 1..code].iter().position(|x| *x == close) {
+                if n + 2 > 80 {
+                    long.push(format!("{}:{}: a function of {} lines", p.display(), i + 1, n + 2));
+                }
+            }
+        }
+    }
+    assert!(long.is_empty(), "too long:\n{}", long.join("\n"));
+}

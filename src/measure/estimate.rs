@@ -23,7 +23,9 @@ use super::axis::{self, Track};
 use super::constant_rate;
 use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
+use super::spread::spread;
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
+use crate::stats::middle;
 
 /// The estimate of one window (`h`: the window's observations of one
 /// sphere, oldest first) with `method`.
@@ -92,52 +94,8 @@ fn from_layout(
         });
     }
     let chain = consistent_chain(&oriented, o.max_speed_rad_s);
-    // What one step's misfit may be: a frame's orientation scatters by
-    // about its markers' RMS misfit, a step between two frames by √2 of
-    // that; 4 × the window's median frame misfit, at least 1°. A wrong
-    // match in one frame (3 markers fitting the wrong layout markers)
-    // misfits by far more: that frame is dropped and the fit repeated.
-    let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
-    misfits.sort_by(f64::total_cmp);
-    let limit = misfits
-        .get(misfits.len() / 2)
-        .map_or(1f64.to_radians(), |m| {
-            (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
-        });
-    let fit = |skip: &[usize]| {
-        let frames: Vec<(f64, glam::DQuat)> = chain
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !skip.contains(i))
-            .map(|(_, f)| *f)
-            .collect();
-        known_layout::spin(&frames, o.max_speed_rad_s)
-    };
-    // Frames dropped one at a time (each time the one whose loss fits
-    // best) while the fit misfits and more than MIN_ORIENTED remain: a
-    // rival orientation, which a symmetric-looking side gives two frames
-    // running on a real ball (SpinDOE's: frames 79-80 and 116-118 of 155,
-    // 83° off their neighbours), is dropped with its twin.
-    let mut skip: Vec<usize> = Vec::new();
-    let mut result = fit(&skip);
-    while matches!(result, Ok((_, r)) if r > limit) && oriented.len() - skip.len() > MIN_ORIENTED {
-        let best = (0..oriented.len())
-            .filter(|k| !skip.contains(k))
-            .filter_map(|k| {
-                let mut s = skip.clone();
-                s.push(k);
-                fit(&s).ok().map(|r| (k, r))
-            })
-            .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
-        let Some((k, r)) = best else {
-            result = Err(known_layout::SpinError::TooFewFrames(
-                oriented.len() - skip.len() - 1,
-            ));
-            break;
-        };
-        skip.push(k);
-        result = Ok(r);
-    }
+    let limit = step_limit(&oriented);
+    let result = fit_dropping_rivals(&chain, limit, o.max_speed_rad_s);
     match result {
         Ok((_, residual)) if residual > limit => Err(Failure::LayoutUnmatched {
             oriented: oriented.len(),
@@ -161,6 +119,59 @@ fn from_layout(
             }))
         }
     }
+}
+
+/// What one step's misfit may be: a frame's orientation scatters by about
+/// its markers' RMS misfit, a step between two frames by √2 of that; 4 ×
+/// the window's median frame misfit, at least 1°. A wrong match in one
+/// frame (3 markers fitting the wrong layout markers) misfits by far more.
+fn step_limit(oriented: &[(f64, &Orientation)]) -> f64 {
+    let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
+    middle(&mut misfits).map_or(1f64.to_radians(), |m| {
+        (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
+    })
+}
+
+/// One ω through the chained orientations, frames dropped one at a time
+/// (each time the one whose loss fits best) while the fit misfits by more
+/// than `limit` and more than [`MIN_ORIENTED`] remain: a rival orientation,
+/// which a symmetric-looking side gives two frames running on a real ball
+/// (SpinDOE's: frames 79-80 and 116-118 of 155, 83° off their neighbours),
+/// is dropped with its twin. Returns ω and its misfit.
+fn fit_dropping_rivals(
+    chain: &[(f64, glam::DQuat)],
+    limit: f64,
+    max_speed_rad_s: Option<f64>,
+) -> Result<(glam::DVec3, f64), known_layout::SpinError> {
+    let fit = |skip: &[usize]| {
+        let frames: Vec<(f64, glam::DQuat)> = chain
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !skip.contains(i))
+            .map(|(_, f)| *f)
+            .collect();
+        known_layout::spin(&frames, max_speed_rad_s)
+    };
+    let mut skip: Vec<usize> = Vec::new();
+    let mut result = fit(&skip);
+    while matches!(result, Ok((_, r)) if r > limit) && chain.len() - skip.len() > MIN_ORIENTED {
+        let best = (0..chain.len())
+            .filter(|k| !skip.contains(k))
+            .filter_map(|k| {
+                let mut s = skip.clone();
+                s.push(k);
+                fit(&s).ok().map(|r| (k, r))
+            })
+            .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
+        let Some((k, r)) = best else {
+            return Err(known_layout::SpinError::TooFewFrames(
+                chain.len() - skip.len() - 1,
+            ));
+        };
+        skip.push(k);
+        result = Ok(r);
+    }
+    result
 }
 
 /// One orientation per frame from each frame's candidates (the best and
@@ -360,7 +371,7 @@ fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<E
 
 /// `rigid`: rotations between consecutive frames (Kabsch), then one
 /// constant ω through every frame (the average is its start).
-fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
+pub(super) fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
     let (w, res) = axis::rigid_omega(tracks).map_err(Failure::from_fit)?;
     let (w, res) = constant_rate::refine(tracks, w).unwrap_or((w, res));
     Ok(Estimate {
@@ -395,124 +406,6 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
     })
 }
 
-/// The standard errors of a constant rotation `omega` (rad/s) fitted to
-/// `tracks` with RMS misfit `residual` (rad on the unit sphere), from the
-/// least-squares information (our addition; the paper reports none). A
-/// small turn δω over a time t from a track's mean time moves its mark
-/// `d` by `t δω × d`, which the mark's scatter σ (each of its two
-/// directions across `d`) reads with information `t² (I − d dᵀ) / σ²`:
-/// summed over every sighting, that is the 3 × 3 information of ω (each
-/// track's own direction being fitted too, its times are centred). σ² is
-/// the misfit's sum of squares over its degrees of freedom: two per
-/// sighting, less three for ω and two per track. |ω|'s error is the
-/// covariance along ω, the axis's the mean across it over |ω|. NaN where
-/// no degrees of freedom are left or the tracks do not pin all of ω; with
-/// `axis_given` (the paper's one track, its axis from its plane), a turn
-/// about the mark itself is not pinned, and only |ω| about the given axis
-/// has an error (the axis's is NaN).
-fn spread(tracks: &[Track], omega: glam::DVec3, residual: f64, axis_given: bool) -> Spread {
-    let sightings: usize = tracks.iter().map(|t| t.len()).sum();
-    let dof = 2.0 * sightings as f64 - 3.0 - 2.0 * tracks.len() as f64;
-    let w = omega.length();
-    if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
-        return Spread::UNKNOWN;
-    }
-    let sigma2 = residual * residual * sightings as f64 / dof;
-    let mut info = nalgebra::Matrix3::<f64>::zeros();
-    for t in tracks {
-        let n = t.len() as f64;
-        let mean_t = t.iter().map(|(s, _)| s).sum::<f64>() / n;
-        let d = t
-            .iter()
-            .map(|(_, d)| *d)
-            .sum::<glam::DVec3>()
-            .normalize_or_zero();
-        let d = nalgebra::Vector3::new(d.x, d.y, d.z);
-        let across = nalgebra::Matrix3::identity() - d * d.transpose();
-        let tt: f64 = t.iter().map(|(s, _)| (s - mean_t).powi(2)).sum();
-        info += across * tt;
-    }
-    let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
-    // One track (the paper's estimator) cannot pin a turn about its own
-    // mark: the axis then comes from elsewhere (the paper's plane), and
-    // only |ω| about it has an error from these data.
-    let eig = info.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if hi <= 0.0 || hi.is_nan() {
-        return Spread::UNKNOWN;
-    }
-    // (Elsewhere a poor information stays below: the axis is poorly
-    // pinned, and its huge error says so.)
-    if axis_given && lo < 1e-9 * hi {
-        let along = (u.transpose() * info * u)[(0, 0)];
-        return Spread {
-            omega_rad_s: if along > 0.0 {
-                (sigma2 / along).sqrt()
-            } else {
-                f64::NAN
-            },
-            axis_rad: f64::NAN,
-        };
-    }
-    let Some(inv) = info.try_inverse() else {
-        return Spread::UNKNOWN;
-    };
-    let cov = inv * sigma2;
-    // The same from the tracks' own residuals (the sandwich, clustered by
-    // track: a mark's centroid errors repeat from frame to frame, and one
-    // mark scatters more than another): each track's score `Σ τ p × e`
-    // (p the fitted position, e the residual, τ the time from the track's
-    // mean), through the information on both sides, × n/(n−1).
-    let n = tracks.len() as f64;
-    let mut meat = nalgebra::Matrix3::<f64>::zeros();
-    // The turn to each frame's time, once per frame (the window's frames
-    // are shared by its tracks): R(ω τ) = R(ω s) R(−ω t̄).
-    let mut at: Vec<(f64, glam::DQuat)> = Vec::new();
-    let mut turn_to = |s: f64| match at.iter().find(|(x, _)| *x == s) {
-        Some((_, q)) => *q,
-        None => {
-            let q = glam::DQuat::from_scaled_axis(omega * s);
-            at.push((s, q));
-            q
-        }
-    };
-    for t in tracks {
-        let mean_t = t.iter().map(|(s, _)| s).sum::<f64>() / t.len() as f64;
-        let back = glam::DQuat::from_scaled_axis(omega * mean_t);
-        let turns: Vec<glam::DQuat> = t
-            .iter()
-            .map(|(s, _)| turn_to(*s) * back.inverse())
-            .collect();
-        let b = (t.iter().zip(&turns))
-            .map(|((_, d), q)| q.inverse() * *d)
-            .sum::<glam::DVec3>()
-            .normalize_or_zero();
-        let mut g = glam::DVec3::ZERO;
-        for ((s, d), q) in t.iter().zip(&turns) {
-            let tau = s - mean_t;
-            let p = *q * b;
-            g += tau * p.cross(*d - p);
-        }
-        let g = nalgebra::Vector3::new(g.x, g.y, g.z);
-        meat += g * g.transpose();
-    }
-    let robust = if n > 1.0 {
-        inv * meat * inv * (n / (n - 1.0))
-    } else {
-        cov
-    };
-    let quad = |c: &nalgebra::Matrix3<f64>| {
-        let along = (u.transpose() * c * u)[(0, 0)];
-        (along, (c.trace() - along).max(0.0))
-    };
-    let ((a1, c1), (a2, c2)) = (quad(&cov), quad(&robust));
-    let (along, across) = (a1.max(a2), c1.max(c2));
-    Spread {
-        omega_rad_s: along.max(0.0).sqrt(),
-        axis_rad: (0.5 * across).sqrt() / w,
-    }
-}
-
 /// Step 6: an estimate whose stickers disagree with one rotation by more
 /// than `track.max_misfit` (sphere radii) came from wrong links.
 fn misfit_ok(e: Estimate, links: &Links, o: &MeasureOptions) -> Result<Estimate, Failure> {
@@ -531,67 +424,5 @@ fn blame_aliasing(e: Failure, links: &Links) -> Failure {
             links.failure(None)
         }
         other => other,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use glam::{DQuat, DVec3};
-    use rand::{Rng, SeedableRng};
-
-    use super::{Track, rigid, spread};
-
-    /// Marks scattered by σ on the sphere about a constant spin: the
-    /// standard errors match the estimates' own scatter over 400 seeded
-    /// windows (nominal 95 % intervals hold 90-98 % of the truths).
-    #[test]
-    fn standard_errors_cover_the_truth_at_their_nominal_rate() {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
-        let truth = DVec3::new(0.3, 0.9, 0.2).normalize() * 20.0;
-        let (mut speed_in, mut axis_in, mut n) = (0usize, 0usize, 0usize);
-        for _ in 0..400 {
-            let marks = rng.gen_range(3..9);
-            let sigma = rng.gen_range(0.002..0.01);
-            let tracks: Vec<Track> = (0..marks)
-                .map(|_| {
-                    let d = DVec3::new(
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(0.3..1.0),
-                    )
-                    .normalize();
-                    (0..5)
-                        .map(|k| {
-                            let t = k as f64 / 500.0;
-                            let p = DQuat::from_scaled_axis(truth * t) * d;
-                            let e = p.any_orthonormal_vector();
-                            let f = p.cross(e);
-                            let g = |rng: &mut rand_pcg::Pcg64| {
-                                let (a, b): (f64, f64) =
-                                    (rng.gen_range(1e-12..1.0), rng.gen_range(0.0..1.0));
-                                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-                            };
-                            let q = (p + (e * g(&mut rng) + f * g(&mut rng)) * sigma).normalize();
-                            (t, q)
-                        })
-                        .collect()
-                })
-                .collect();
-            let Ok(est) = rigid(&tracks) else { continue };
-            let s = spread(&tracks, est.omega, est.residual, false);
-            if !s.omega_rad_s.is_finite() {
-                continue;
-            }
-            n += 1;
-            speed_in +=
-                usize::from((est.omega.length() - truth.length()).abs() < 1.96 * s.omega_rad_s);
-            let angle = est.omega.angle_between(truth);
-            axis_in += usize::from(angle < 2.45 * s.axis_rad);
-        }
-        let (a, b) = (speed_in as f64 / n as f64, axis_in as f64 / n as f64);
-        assert!(n >= 380, "{n}");
-        // (Measured: 95.8 % and 96.8 % of 400.)
-        assert!((0.90..=0.98).contains(&a), "|w| coverage {a}");
-        assert!((0.90..=0.98).contains(&b), "axis coverage {b}");
     }
 }

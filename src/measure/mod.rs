@@ -42,6 +42,7 @@ mod options;
 pub mod recording;
 pub mod recurrence;
 pub mod sphere;
+mod spread;
 pub mod stickers;
 mod window;
 

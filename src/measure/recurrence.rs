@@ -98,26 +98,7 @@ pub fn turns(frames: &[Appearance]) -> Vec<Turn> {
         return Vec::new();
     }
     // (1) The static shading out, unit variance.
-    let mut mean = vec![0f64; len];
-    for f in frames {
-        for (m, v) in mean.iter_mut().zip(&f.values) {
-            *m += *v as f64 / n as f64;
-        }
-    }
-    let norm: Vec<Vec<f32>> = frames
-        .iter()
-        .map(|f| {
-            let d: Vec<f64> = f
-                .values
-                .iter()
-                .zip(&mean)
-                .map(|(v, m)| *v as f64 - m)
-                .collect();
-            let mu = d.iter().sum::<f64>() / len as f64;
-            let sd = (d.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / len as f64).sqrt();
-            d.iter().map(|x| ((x - mu) / sd.max(1e-9)) as f32).collect()
-        })
-        .collect();
+    let norm = standardised(frames);
     let dist = |a: usize, b: usize| -> f64 {
         let s: f32 = norm[a]
             .iter()
@@ -151,35 +132,66 @@ pub fn turns(frames: &[Appearance]) -> Vec<Turn> {
         if dist(t, t + l) > 0.8 * level {
             continue;
         }
-        let (a, b, c) = (&frames[t], &frames[t + l], &frames[t + l + 1]);
-        let Some(step) = rotation_by_tracks(&b.marks, &c.marks) else {
-            continue;
-        };
-        let Some(rest) = rotation_by_nearest(&a.marks, &b.marks) else {
-            continue;
-        };
-        let (axis, angle) = DQuat::from_mat3(&step).to_axis_angle();
-        if !(angle > 1e-6) {
-            continue;
-        }
-        let (raxis, rangle) = DQuat::from_mat3(&rest).to_axis_angle();
-        // The turn overshot by `rest` (signed about the spin's axis).
-        let over = rangle * raxis.dot(axis).signum() / angle;
-        if over.abs() > 1.0 {
-            continue;
-        }
-        let end = b.time_s - over * (c.time_s - b.time_s);
-        let period = end - a.time_s;
-        if period > 0.0 {
-            out.push(Turn {
-                frame: a.index,
-                time_s: a.time_s,
-                period_s: period,
-                omega_rad_s: std::f64::consts::TAU / period,
-            });
+        if let Some(turn) = timed(&frames[t], &frames[t + l], &frames[t + l + 1]) {
+            out.push(turn);
         }
     }
     out
+}
+
+/// Each frame's appearance with the sequence's mean (its static shading)
+/// taken out, then scaled to zero mean and unit variance.
+fn standardised(frames: &[Appearance]) -> Vec<Vec<f32>> {
+    let n = frames.len();
+    let len = frames.first().map_or(0, |f| f.values.len());
+    let mut mean = vec![0f64; len];
+    for f in frames {
+        for (m, v) in mean.iter_mut().zip(&f.values) {
+            *m += *v as f64 / n as f64;
+        }
+    }
+    frames
+        .iter()
+        .map(|f| {
+            let d: Vec<f64> = f
+                .values
+                .iter()
+                .zip(&mean)
+                .map(|(v, m)| *v as f64 - m)
+                .collect();
+            let mu = d.iter().sum::<f64>() / len as f64;
+            let sd = (d.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / len as f64).sqrt();
+            d.iter().map(|x| ((x - mu) / sd.max(1e-9)) as f32).collect()
+        })
+        .collect()
+}
+
+/// The turn from frame `a` to `b` (a whole number of frames later, where
+/// the appearance came back) timed to a fraction of a step: `b`'s
+/// overshoot past `a` (by nearest marks) against the step from `b` to `c`
+/// (by tracks). `None` when either rotation cannot be found or the
+/// overshoot exceeds a step.
+fn timed(a: &Appearance, b: &Appearance, c: &Appearance) -> Option<Turn> {
+    let step = rotation_by_tracks(&b.marks, &c.marks)?;
+    let rest = rotation_by_nearest(&a.marks, &b.marks)?;
+    let (axis, angle) = DQuat::from_mat3(&step).to_axis_angle();
+    if !(angle > 1e-6) {
+        return None;
+    }
+    let (raxis, rangle) = DQuat::from_mat3(&rest).to_axis_angle();
+    // The turn overshot by `rest` (signed about the spin's axis).
+    let over = rangle * raxis.dot(axis).signum() / angle;
+    if over.abs() > 1.0 {
+        return None;
+    }
+    let end = b.time_s - over * (c.time_s - b.time_s);
+    let period = end - a.time_s;
+    (period > 0.0).then(|| Turn {
+        frame: a.index,
+        time_s: a.time_s,
+        period_s: period,
+        omega_rad_s: std::f64::consts::TAU / period,
+    })
 }
 
 /// The rotation from marks `a` to marks `b` by their shared track ids

@@ -165,6 +165,25 @@ impl Reading {
 }
 
 impl FocalEstimate {
+    /// Nothing pinned yet: no frames, an infinite focal length, an
+    /// orthographic error bound of 0 (the caller sets its own).
+    pub fn unpinned() -> FocalEstimate {
+        FocalEstimate {
+            verdict: LensVerdict::Unpinned,
+            evidence: LensEvidence::Rigidity,
+            focal_px: f64::INFINITY,
+            interval_px: (0.0, f64::INFINITY),
+            frames: 0,
+            sightings: 0,
+            tracks: 0,
+            rms_px: f64::NAN,
+            rms_orthographic_px: f64::NAN,
+            orthographic_error: 0.0,
+            rigidity: Reading::unpinned(),
+            outline: Reading::unpinned(),
+        }
+    }
+
     /// The lifter to measure with: the pinned pinhole, else orthographic.
     pub fn lifter(&self, principal: DVec2) -> Lifter {
         match self.verdict {

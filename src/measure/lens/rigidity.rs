@@ -13,7 +13,7 @@ use crate::measure::axis::kabsch;
 use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
 
-use super::{FocalEstimate, LensEvidence, LensFrame, LensOptions, LensVerdict, Reading, lift_at};
+use super::{FocalEstimate, LensFrame, LensOptions, LensVerdict, Reading, lift_at};
 
 /// Fewest frames with 2 or more marks for an estimate.
 const MIN_FRAMES: usize = 8;
@@ -32,25 +32,17 @@ struct Misfit {
     tracks: usize,
 }
 
-/// The bundle adjustment at one candidate `u` over `frames` (each a list of
-/// (sphere-local track key, pixel) with its outline).
-fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
-    let lifts: Vec<SphereLift> = frames
-        .iter()
-        .map(|f| lift_at(&f.circle, u, principal))
-        .collect();
-    let dirs: Vec<Vec<(usize, DVec3)>> = frames
-        .iter()
-        .zip(&lifts)
-        .map(|(f, l)| f.marks.iter().map(|(t, p)| (*t, l.direction(*p))).collect())
-        .collect();
-    // Step 2: chain, then alternate. A mark's key is its (segment, track),
-    // numbered densely as the chain meets it.
+/// Every frame's marks keyed and its rotation started by chaining Kabsch
+/// fits to the marks of earlier frames: a mark's key is its (segment,
+/// track), numbered densely as the chain meets it; a frame with fewer than
+/// 2 marks known starts a new segment (at the identity), one with fewer
+/// than 2 marks is left out.
+fn chain(dirs: &[Vec<(usize, DVec3)>]) -> Chained {
     let mut segment = 0usize;
     let mut key_of: HashMap<(usize, usize), usize> = HashMap::new();
     let mut sum: Vec<DVec3> = Vec::new();
-    let mut rot: Vec<Option<DMat3>> = vec![None; frames.len()];
-    let mut keyed: Vec<Vec<(usize, DVec3)>> = vec![Vec::new(); frames.len()];
+    let mut rot: Vec<Option<DMat3>> = vec![None; dirs.len()];
+    let mut keyed: Vec<Vec<(usize, DVec3)>> = vec![Vec::new(); dirs.len()];
     for (i, d) in dirs.iter().enumerate() {
         let pairs: Vec<(DVec3, DVec3)> = d
             .iter()
@@ -76,10 +68,32 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
             rot[i] = Some(r);
         }
     }
-    let mut body = vec![DVec3::ZERO; sum.len()];
+    Chained {
+        rot,
+        keyed,
+        keys: sum.len(),
+    }
+}
+
+/// The frames chained ([`chain`]).
+struct Chained {
+    /// Each frame's rotation, body to camera (none: left out).
+    rot: Vec<Option<DMat3>>,
+    /// Each frame's marks as (key, camera-frame direction).
+    keyed: Vec<Vec<(usize, DVec3)>>,
+    /// Marks keyed in all.
+    keys: usize,
+}
+
+/// The marks' body directions and the frames' rotations by alternating
+/// averages and Kabsch fits (at most 12 rounds, until no rotation entry
+/// moves by 1e-7); returns the body directions, the rotations refined in
+/// place.
+fn alternate(keyed: &[Vec<(usize, DVec3)>], rot: &mut [Option<DMat3>], keys: usize) -> Vec<DVec3> {
+    let mut body = vec![DVec3::ZERO; keys];
     for _ in 0..12 {
         body.iter_mut().for_each(|b| *b = DVec3::ZERO);
-        for (d, r) in keyed.iter().zip(&rot) {
+        for (d, r) in keyed.iter().zip(rot.iter()) {
             let Some(r) = r else { continue };
             for (k, x) in d {
                 body[*k] += r.transpose() * *x;
@@ -110,6 +124,28 @@ fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
             break;
         }
     }
+    body
+}
+
+/// The bundle adjustment at one candidate `u` over `frames` (each a list of
+/// (sphere-local track key, pixel) with its outline).
+fn misfit(frames: &[&LensFrame], u: f64, principal: DVec2) -> Misfit {
+    let lifts: Vec<SphereLift> = frames
+        .iter()
+        .map(|f| lift_at(&f.circle, u, principal))
+        .collect();
+    let dirs: Vec<Vec<(usize, DVec3)>> = frames
+        .iter()
+        .zip(&lifts)
+        .map(|(f, l)| f.marks.iter().map(|(t, p)| (*t, l.direction(*p))).collect())
+        .collect();
+    // Step 2: chain, then alternate.
+    let Chained {
+        mut rot,
+        keyed,
+        keys,
+    } = chain(&dirs);
+    let body = alternate(&keyed, &mut rot, keys);
     // Step 3: the misfit in pixels.
     let mut out = Misfit {
         sum_sq: 0.0,
@@ -216,6 +252,69 @@ fn search(
     Some((vertex, curv, at))
 }
 
+/// The jackknife's standard error of the vertex over `k` blocks of each
+/// sphere's frames (each left out in turn, the search within `window`);
+/// infinite when fewer than two blocks' searches succeed.
+fn jackknife_sigma(
+    kept: &[Vec<LensFrame>],
+    principal: DVec2,
+    h: f64,
+    window: std::ops::RangeInclusive<usize>,
+    k: usize,
+) -> f64 {
+    let mut leave: Vec<f64> = Vec::new();
+    for b in 0..k {
+        let part: Vec<Vec<&LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                let n = s.len();
+                s.iter()
+                    .enumerate()
+                    .filter(|(i, _)| i * k / n.max(1) != b)
+                    .map(|(_, f)| f)
+                    .collect()
+            })
+            .collect();
+        if let Some((v, _, _)) = search(&part, principal, h, window.clone()) {
+            leave.push(v);
+        }
+    }
+    if leave.len() < 2 {
+        return f64::INFINITY;
+    }
+    let n = leave.len() as f64;
+    let mean = leave.iter().sum::<f64>() / n;
+    ((n - 1.0) / n * leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>()).sqrt()
+}
+
+/// The vertices found with every limb read [`LIMB_BIAS_PX`] in and out
+/// (searched within `wide`; `None` where no vertex was found).
+fn limb_bias_vertices(
+    kept: &[Vec<LensFrame>],
+    principal: DVec2,
+    h: f64,
+    wide: std::ops::RangeInclusive<usize>,
+) -> [Option<f64>; 2] {
+    [-LIMB_BIAS_PX, LIMB_BIAS_PX].map(|dr| {
+        let shifted: Vec<Vec<LensFrame>> = kept
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .map(|f| LensFrame {
+                        circle: Circle {
+                            radius: f.circle.radius + dr,
+                            ..f.circle
+                        },
+                        marks: f.marks.clone(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
+        search(&refs, principal, h, wide.clone()).map(|(v, _, _)| v)
+    })
+}
+
 /// Estimates the focal length in pixels from spheres' frames (one list per
 /// sphere, in frame order), the principal point given (pixels).
 ///
@@ -232,18 +331,8 @@ pub fn estimate_focal(
         .flat_map(|s| s.iter().map(|f| f.circle.radius))
         .fold(0.0f64, f64::max);
     let mut unpinned = FocalEstimate {
-        verdict: LensVerdict::Unpinned,
-        evidence: LensEvidence::Rigidity,
-        focal_px: f64::INFINITY,
-        interval_px: (0.0, f64::INFINITY),
-        frames: 0,
-        sightings: 0,
-        tracks: 0,
-        rms_px: f64::NAN,
-        rms_orthographic_px: f64::NAN,
         orthographic_error: opts.max_radius_over_focal,
-        rigidity: Reading::unpinned(),
-        outline: Reading::unpinned(),
+        ..FocalEstimate::unpinned()
     };
     // (Fewer than 8 frames with 2 marks cannot pin anything: said before
     // any search, which keeps short takes, a sweep's trials, cheap.)
@@ -273,31 +362,7 @@ pub fn estimate_focal(
     let best = (vertex / h).round().max(0.0) as usize;
     let reach = 1usize;
     let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
-    let k = opts.blocks.max(2);
-    let mut leave: Vec<f64> = Vec::new();
-    for b in 0..k {
-        let part: Vec<Vec<&LensFrame>> = kept
-            .iter()
-            .map(|s| {
-                let n = s.len();
-                s.iter()
-                    .enumerate()
-                    .filter(|(i, _)| i * k / n.max(1) != b)
-                    .map(|(_, f)| f)
-                    .collect()
-            })
-            .collect();
-        if let Some((v, _, _)) = search(&part, principal, h, window.clone()) {
-            leave.push(v);
-        }
-    }
-    let sigma_jack = if leave.len() >= 2 {
-        let n = leave.len() as f64;
-        let mean = leave.iter().sum::<f64>() / n;
-        ((n - 1.0) / n * leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>()).sqrt()
-    } else {
-        f64::INFINITY
-    };
+    let sigma_jack = jackknife_sigma(&kept, principal, h, window, opts.blocks.max(2));
     let sigma = sigma_curv.max(sigma_jack);
     let (mut lo_u, mut hi_u) = (vertex - 1.96 * sigma, vertex + 1.96 * sigma);
     // A limb read half a pixel in or out (the bias of the limb on shaded,
@@ -307,32 +372,31 @@ pub fn estimate_focal(
     // a sample or a radius moves the vertex less; a vertex beyond the
     // window is found by the parabola about its edge, a step out at most.)
     let wide = best.saturating_sub(2 * reach)..=(best + 2 * reach).min(opts.steps);
-    for dr in [-LIMB_BIAS_PX, LIMB_BIAS_PX] {
-        let shifted: Vec<Vec<LensFrame>> = kept
-            .iter()
-            .map(|s| {
-                s.iter()
-                    .map(|f| LensFrame {
-                        circle: Circle {
-                            radius: f.circle.radius + dr,
-                            ..f.circle
-                        },
-                        marks: f.marks.clone(),
-                    })
-                    .collect()
-            })
-            .collect();
-        let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
-        match search(&refs, principal, h, wide.clone()) {
-            Some((v, _, _)) => {
+    for v in limb_bias_vertices(&kept, principal, h, wide) {
+        match v {
+            Some(v) => {
                 lo_u = lo_u.min(v);
                 hi_u = hi_u.max(v);
             }
             None => hi_u = f64::INFINITY,
         }
     }
+    with_interval(unpinned, vertex, (lo_u, hi_u), sigma, r_max, opts)
+}
+
+/// The estimate `e` given the vertex `u = 1/f` and its interval in `u`
+/// (`sigma` its standard error): pinned when the interval excludes the
+/// orthographic lift, telecentric when it reaches it, left unpinned when
+/// it is unbounded or reaches past the closest camera considered.
+fn with_interval(
+    mut e: FocalEstimate,
+    vertex: f64,
+    (lo_u, hi_u): (f64, f64),
+    sigma: f64,
+    r_max: f64,
+    opts: &LensOptions,
+) -> FocalEstimate {
     let u_max = opts.max_radius_over_focal / r_max;
-    let mut e = unpinned;
     e.orthographic_error = (r_max * hi_u.max(0.0)).min(opts.max_radius_over_focal);
     if !sigma.is_finite() || hi_u > u_max {
         return e;

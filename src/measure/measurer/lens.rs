@@ -293,56 +293,7 @@ impl Measurer {
             est.interval_px = (1.0 / u_max, f64::INFINITY);
             return Some(est);
         }
-        // The first sign change on a coarse grid (closer still, the
-        // misreading turns back up: a lens that close does not fit).
-        // Every point evaluated: (u, misreading, its standard error).
-        let mut seen = vec![(0.0, g0, se0)];
-        let at = |u: f64, seen: &mut Vec<(f64, f64, f64)>| -> Option<f64> {
-            let (gu, se) = g(u)?;
-            seen.push((u, gu, se));
-            Some(gu)
-        };
-        let (mut a, mut fa) = (0.0, g0);
-        let (mut b, mut fb) = (u_max, f64::NAN);
-        for k in 1..=8 {
-            let u = u_max * k as f64 / 8.0;
-            let gu = at(u, &mut seen)?;
-            if gu < 0.0 {
-                (b, fb) = (u, gu);
-                break;
-            }
-            (a, fa) = (u, gu);
-        }
-        if !(fb < 0.0) {
-            return None;
-        }
-        // Regula falsi (Illinois), to a misreading of 0.02 % (a fortieth of
-        // the scatter of one turn's ratio on SpinDOE's frames, 0.8 %).
-        let mut side = 0;
-        for _ in 0..10 {
-            let c = (a * fb - b * fa) / (fb - fa);
-            let fc = at(c, &mut seen)?;
-            if fc.abs() < 2e-4 {
-                break;
-            }
-            if fc > 0.0 {
-                (a, fa) = (c, fc);
-                if side == 1 {
-                    fb *= 0.5;
-                }
-                side = 1;
-            } else {
-                (b, fb) = (c, fc);
-                if side == -1 {
-                    fa *= 0.5;
-                }
-                side = -1;
-            }
-        }
-        let (u, _, se) = seen
-            .iter()
-            .copied()
-            .min_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))?;
+        let (u, se) = first_root(g, g0, se0, u_max)?;
         // The slope of the misreading in u, from the orthographic end.
         let slope = g0 / u.max(1e-12);
         let sigma = se / slope;
@@ -437,4 +388,67 @@ fn relift(
     if let Some(l) = &opts.layout {
         o.orientation = estimate::frame_orientation(o, l, predicted);
     }
+}
+
+/// The first root of the misreading `g(u)` (with its standard error) in
+/// `(0, u_max]`, `g(0) = g0 > 0`: the first sign change on a coarse grid,
+/// then regula falsi; the root and its standard error, `None` when `g`
+/// stays positive or cannot be evaluated.
+fn first_root(
+    g: impl Fn(f64) -> Option<(f64, f64)>,
+    g0: f64,
+    se0: f64,
+    u_max: f64,
+) -> Option<(f64, f64)> {
+    // The first sign change on a coarse grid (closer still, the
+    // misreading turns back up: a lens that close does not fit).
+    // Every point evaluated: (u, misreading, its standard error).
+    let mut seen = vec![(0.0, g0, se0)];
+    let at = |u: f64, seen: &mut Vec<(f64, f64, f64)>| -> Option<f64> {
+        let (gu, se) = g(u)?;
+        seen.push((u, gu, se));
+        Some(gu)
+    };
+    let (mut a, mut fa) = (0.0, g0);
+    let (mut b, mut fb) = (u_max, f64::NAN);
+    for k in 1..=8 {
+        let u = u_max * k as f64 / 8.0;
+        let gu = at(u, &mut seen)?;
+        if gu < 0.0 {
+            (b, fb) = (u, gu);
+            break;
+        }
+        (a, fa) = (u, gu);
+    }
+    if !(fb < 0.0) {
+        return None;
+    }
+    // Regula falsi (Illinois), to a misreading of 0.02 % (a fortieth of
+    // the scatter of one turn's ratio on SpinDOE's frames, 0.8 %).
+    let mut side = 0;
+    for _ in 0..10 {
+        let c = (a * fb - b * fa) / (fb - fa);
+        let fc = at(c, &mut seen)?;
+        if fc.abs() < 2e-4 {
+            break;
+        }
+        if fc > 0.0 {
+            (a, fa) = (c, fc);
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        } else {
+            (b, fb) = (c, fc);
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    let (u, _, se) = seen
+        .iter()
+        .copied()
+        .min_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))?;
+    Some((u, se))
 }

@@ -491,6 +491,9 @@ pub fn measure_frames(
     let mut out = Vec::new();
     for f in frames {
         out.extend(m.push(f)?);
+        // (Orientations, found with a layout, are the caller's to take;
+        // unasked for here, they are dropped so memory stays flat.)
+        m.take_orientations();
     }
     out.extend(m.finish());
     Ok(out)

@@ -1,0 +1,209 @@
+//! The standard errors of a window's estimate (our addition; the paper
+//! reports none): the least-squares information of a constant rotation
+//! fitted to the window's tracks, and the sandwich clustered by track,
+//! the larger of the two standing.
+
+use super::Spread;
+use super::axis::Track;
+
+/// The standard errors of a constant rotation `omega` (rad/s) fitted to
+/// `tracks` with RMS misfit `residual` (rad on the unit sphere), from the
+/// least-squares information (our addition; the paper reports none). A
+/// small turn δω over a time t from a track's mean time moves its mark
+/// `d` by `t δω × d`, which the mark's scatter σ (each of its two
+/// directions across `d`) reads with information `t² (I − d dᵀ) / σ²`:
+/// summed over every sighting, that is the 3 × 3 information of ω (each
+/// track's own direction being fitted too, its times are centred). σ² is
+/// the misfit's sum of squares over its degrees of freedom: two per
+/// sighting, less three for ω and two per track. |ω|'s error is the
+/// covariance along ω, the axis's the mean across it over |ω|. NaN where
+/// no degrees of freedom are left or the tracks do not pin all of ω; with
+/// `axis_given` (the paper's one track, its axis from its plane), a turn
+/// about the mark itself is not pinned, and only |ω| about the given axis
+/// has an error (the axis's is NaN).
+pub(super) fn spread(
+    tracks: &[Track],
+    omega: glam::DVec3,
+    residual: f64,
+    axis_given: bool,
+) -> Spread {
+    let sightings: usize = tracks.iter().map(|t| t.len()).sum();
+    let dof = 2.0 * sightings as f64 - 3.0 - 2.0 * tracks.len() as f64;
+    let w = omega.length();
+    if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
+        return Spread::UNKNOWN;
+    }
+    let sigma2 = residual * residual * sightings as f64 / dof;
+    let info = information(tracks);
+    let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
+    // One track (the paper's estimator) cannot pin a turn about its own
+    // mark: the axis then comes from elsewhere (the paper's plane), and
+    // only |ω| about it has an error from these data.
+    let eig = info.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if hi <= 0.0 || hi.is_nan() {
+        return Spread::UNKNOWN;
+    }
+    // (Elsewhere a poor information stays below: the axis is poorly
+    // pinned, and its huge error says so.)
+    if axis_given && lo < 1e-9 * hi {
+        let along = (u.transpose() * info * u)[(0, 0)];
+        return Spread {
+            omega_rad_s: if along > 0.0 {
+                (sigma2 / along).sqrt()
+            } else {
+                f64::NAN
+            },
+            axis_rad: f64::NAN,
+        };
+    }
+    let Some(inv) = info.try_inverse() else {
+        return Spread::UNKNOWN;
+    };
+    let cov = inv * sigma2;
+    // The same from the tracks' own residuals (the sandwich, clustered by
+    // track: a mark's centroid errors repeat from frame to frame, and one
+    // mark scatters more than another): each track's score `Σ τ p × e`
+    // (p the fitted position, e the residual, τ the time from the track's
+    // mean), through the information on both sides, × n/(n−1).
+    let n = tracks.len() as f64;
+    let meat = cluster_scores(tracks, omega);
+    let robust = if n > 1.0 {
+        inv * meat * inv * (n / (n - 1.0))
+    } else {
+        cov
+    };
+    let quad = |c: &nalgebra::Matrix3<f64>| {
+        let along = (u.transpose() * c * u)[(0, 0)];
+        (along, (c.trace() - along).max(0.0))
+    };
+    let ((a1, c1), (a2, c2)) = (quad(&cov), quad(&robust));
+    let (along, across) = (a1.max(a2), c1.max(c2));
+    Spread {
+        omega_rad_s: along.max(0.0).sqrt(),
+        axis_rad: (0.5 * across).sqrt() / w,
+    }
+}
+
+/// The 3 × 3 information of ω per unit σ² (see [`spread`]): each
+/// sighting's `t² (I − d dᵀ)`, its time `t` from its track's mean time.
+fn information(tracks: &[Track]) -> nalgebra::Matrix3<f64> {
+    let mut info = nalgebra::Matrix3::<f64>::zeros();
+    for t in tracks {
+        let n = t.len() as f64;
+        let mean_t = t.iter().map(|(s, _)| s).sum::<f64>() / n;
+        let d = t
+            .iter()
+            .map(|(_, d)| *d)
+            .sum::<glam::DVec3>()
+            .normalize_or_zero();
+        let d = nalgebra::Vector3::new(d.x, d.y, d.z);
+        let across = nalgebra::Matrix3::identity() - d * d.transpose();
+        let tt: f64 = t.iter().map(|(s, _)| (s - mean_t).powi(2)).sum();
+        info += across * tt;
+    }
+    info
+}
+
+/// The sum over tracks of each track's score outer product `g gᵀ`, `g = Σ
+/// τ p × e` (p the fitted position, e the residual, τ the time from the
+/// track's mean): the sandwich's middle, clustered by track.
+fn cluster_scores(tracks: &[Track], omega: glam::DVec3) -> nalgebra::Matrix3<f64> {
+    let mut meat = nalgebra::Matrix3::<f64>::zeros();
+    // The turn to each frame's time, once per frame (the window's frames
+    // are shared by its tracks): R(ω τ) = R(ω s) R(−ω t̄).
+    let mut at: Vec<(f64, glam::DQuat)> = Vec::new();
+    let mut turn_to = |s: f64| match at.iter().find(|(x, _)| *x == s) {
+        Some((_, q)) => *q,
+        None => {
+            let q = glam::DQuat::from_scaled_axis(omega * s);
+            at.push((s, q));
+            q
+        }
+    };
+    for t in tracks {
+        let mean_t = t.iter().map(|(s, _)| s).sum::<f64>() / t.len() as f64;
+        let back = glam::DQuat::from_scaled_axis(omega * mean_t);
+        let turns: Vec<glam::DQuat> = t
+            .iter()
+            .map(|(s, _)| turn_to(*s) * back.inverse())
+            .collect();
+        let b = (t.iter().zip(&turns))
+            .map(|((_, d), q)| q.inverse() * *d)
+            .sum::<glam::DVec3>()
+            .normalize_or_zero();
+        let mut g = glam::DVec3::ZERO;
+        for ((s, d), q) in t.iter().zip(&turns) {
+            let tau = s - mean_t;
+            let p = *q * b;
+            g += tau * p.cross(*d - p);
+        }
+        let g = nalgebra::Vector3::new(g.x, g.y, g.z);
+        meat += g * g.transpose();
+    }
+    meat
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DQuat, DVec3};
+    use rand::{Rng, SeedableRng};
+
+    use super::spread;
+    use crate::measure::axis::Track;
+    use crate::measure::estimate::rigid;
+
+    /// Marks scattered by σ on the sphere about a constant spin: the
+    /// standard errors match the estimates' own scatter over 400 seeded
+    /// windows (nominal 95 % intervals hold 90-98 % of the truths).
+    #[test]
+    fn standard_errors_cover_the_truth_at_their_nominal_rate() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
+        let truth = DVec3::new(0.3, 0.9, 0.2).normalize() * 20.0;
+        let (mut speed_in, mut axis_in, mut n) = (0usize, 0usize, 0usize);
+        for _ in 0..400 {
+            let marks = rng.gen_range(3..9);
+            let sigma = rng.gen_range(0.002..0.01);
+            let tracks: Vec<Track> = (0..marks)
+                .map(|_| {
+                    let d = DVec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(0.3..1.0),
+                    )
+                    .normalize();
+                    (0..5)
+                        .map(|k| {
+                            let t = k as f64 / 500.0;
+                            let p = DQuat::from_scaled_axis(truth * t) * d;
+                            let e = p.any_orthonormal_vector();
+                            let f = p.cross(e);
+                            let g = |rng: &mut rand_pcg::Pcg64| {
+                                let (a, b): (f64, f64) =
+                                    (rng.gen_range(1e-12..1.0), rng.gen_range(0.0..1.0));
+                                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+                            };
+                            let q = (p + (e * g(&mut rng) + f * g(&mut rng)) * sigma).normalize();
+                            (t, q)
+                        })
+                        .collect()
+                })
+                .collect();
+            let Ok(est) = rigid(&tracks) else { continue };
+            let s = spread(&tracks, est.omega, est.residual, false);
+            if !s.omega_rad_s.is_finite() {
+                continue;
+            }
+            n += 1;
+            speed_in +=
+                usize::from((est.omega.length() - truth.length()).abs() < 1.96 * s.omega_rad_s);
+            let angle = est.omega.angle_between(truth);
+            axis_in += usize::from(angle < 2.45 * s.axis_rad);
+        }
+        let (a, b) = (speed_in as f64 / n as f64, axis_in as f64 / n as f64);
+        assert!(n >= 380, "{n}");
+        // (Measured: 95.8 % and 96.8 % of 400.)
+        assert!((0.90..=0.98).contains(&a), "|w| coverage {a}");
+        assert!((0.90..=0.98).contains(&b), "axis coverage {b}");
+    }
+}
