@@ -315,14 +315,25 @@ fn no_file_over_600_lines_and_no_function_over_80() {
         for (i, l) in lines[..code].iter().enumerate() {
             let t = l.trim_start();
             let indent = &l[..l.len() - t.len()];
-            let head = ["pub(crate) fn ", "pub(super) fn ", "pub fn ", "fn ", "const fn "];
+            let head = [
+                "pub(crate) fn ",
+                "pub(super) fn ",
+                "pub fn ",
+                "fn ",
+                "const fn ",
+            ];
             if !head.iter().any(|h| t.starts_with(h)) || t.ends_with(';') {
                 continue;
             }
             let close = format!("{indent}}}");
             if let Some(n) = lines[i + 1..code].iter().position(|x| *x == close) {
                 if n + 2 > 80 {
-                    long.push(format!("{}:{}: a function of {} lines", p.display(), i + 1, n + 2));
+                    long.push(format!(
+                        "{}:{}: a function of {} lines",
+                        p.display(),
+                        i + 1,
+                        n + 2
+                    ));
                 }
             }
         }

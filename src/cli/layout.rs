@@ -184,7 +184,7 @@ fn learn(
         Ok(t) => t,
         Err(e) => return Err(e),
     };
-    let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "learning") {
+    let (sphere, rows) = match most_seen(frames, fps, colors, m, timing, "learning") {
         Ok(s) => s,
         Err(e) => return Err(e),
     };
@@ -242,7 +242,7 @@ fn refine(
         Ok(t) => t,
         Err(e) => return Err(e),
     };
-    let (sphere, rows) = match busiest(frames, fps, colors, m, timing, "refining on") {
+    let (sphere, rows) = match most_seen(frames, fps, colors, m, timing, "refining on") {
         Ok(s) => s,
         Err(e) => return Err(e),
     };
@@ -282,7 +282,7 @@ fn refine(
 
 /// The sightings of the sphere seen with the most markers in the frames
 /// (saying so when there were several), with its id.
-fn busiest(
+fn most_seen(
     frames: &[PathBuf],
     fps: f64,
     colors: &[String],
@@ -291,11 +291,11 @@ fn busiest(
     doing: &str,
 ) -> Result<(usize, Vec<spinbench::measure::known_layout::Sighting>), CliError> {
     let sightings = super::measure::sightings(frames, fps, colors, m, timing)?;
-    let Some(learn::Busiest {
+    let Some(learn::MostSeen {
         sphere,
         sightings: rows,
         spheres,
-    }) = learn::busiest(sightings)
+    }) = learn::most_seen(sightings)
     else {
         return Err(error(exit::INPUT, "no sphere was found in the frames"));
     };

@@ -109,7 +109,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         Ok(run) => {
             println!(
                 "{}",
-                said(&cfg, out, shard, &run, start.elapsed().as_secs_f64())
+                summary_line(&cfg, out, shard, &run, start.elapsed().as_secs_f64())
             );
             Ok(())
         }
@@ -118,7 +118,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
 }
 
 /// What a finished (or already complete) sweep run says.
-fn said(
+fn summary_line(
     cfg: &spinbench::sweep::grid::SweepConfig,
     out: &Path,
     shard: Shard,

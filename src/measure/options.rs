@@ -68,7 +68,7 @@ pub struct MeasureOptions {
     /// they are linked between frames (default `auto`). Separate from
     /// `method`, so that asking for the paper's estimate does not also
     /// change which stickers are linked.
-    pub predictor: Method,
+    pub link_method: Method,
     /// The frames are crops of a larger sensor frame and may differ in
     /// size from one another (see [`super::Measurer::push_at`]); without
     /// it a size change is an error. Default false.
@@ -155,7 +155,7 @@ impl MeasureOptions {
             window: 5,
             method: Method::Auto,
             also: Vec::new(),
-            predictor: Method::Auto,
+            link_method: Method::Auto,
             crops: false,
             sphere: SphereOptions::default(),
             stickers: StickerOptions::default(),

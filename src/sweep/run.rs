@@ -18,7 +18,7 @@ use crate::scene::{Scene, sub_seed};
 use super::compare::{Compared, verify_frames};
 use super::grid::{Cell, Mode, SweepConfig};
 use super::look::Look;
-use super::trial_scene::{SCENE_INVALID, slow_take, trial_scene_with};
+use super::trial_scene::{SCENE_INVALID, slow_spin_scene, trial_scene_with};
 
 /// Of a trial's ok windows with standard errors, the shares whose truth
 /// lies inside their 95 % intervals.
@@ -280,7 +280,7 @@ pub fn layout_of(
     crate::measure::known_layout::Layout::new(crate::sequence::markers_of(sphere))
 }
 
-/// The layout learned from the trial ball's slow take ([`slow_take`]),
+/// The layout learned from the trial ball's slow take ([`slow_spin_scene`]),
 /// drawn alone (a ball turning slowly before the fast part), measured and
 /// learned as `spinbench layout` does.
 fn learned_layout(
@@ -292,7 +292,7 @@ fn learned_layout(
         neighbours: Vec::new(),
         ..t.look.clone()
     };
-    let scene = slow_take(cfg, cell, t.seed, &look)?;
+    let scene = slow_spin_scene(cfg, cell, t.seed, &look)?;
     let renderer = Renderer::new(&scene);
     let mut o = MeasureOptions::new(cfg.fps);
     o.stickers.markers = vec![Marker::Auto];
@@ -301,7 +301,7 @@ fn learned_layout(
     for i in 0..scene.camera.frames {
         m.push(&renderer.frame(i)).map_err(|e| e.to_string())?;
     }
-    let ball = crate::measure::known_layout::learn::busiest(m.take_sightings())
+    let ball = crate::measure::known_layout::learn::most_seen(m.take_sightings())
         .ok_or("no sphere in the slow take")?;
     Ok(crate::measure::known_layout::learn::learn(&ball.sightings)?.layout)
 }

@@ -57,7 +57,12 @@ pub fn trial_scene_with(
 /// The slow take of a trial's ball (the same ball, look and axis at
 /// [`SweepConfig::learn_deg_per_frame`], [`SweepConfig::learn_frames`]
 /// frames) that the `learned` mode learns its layout from.
-pub fn slow_take(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look) -> Result<Scene, String> {
+pub fn slow_spin_scene(
+    cfg: &SweepConfig,
+    cell: &Cell,
+    seed: u64,
+    look: &Look,
+) -> Result<Scene, String> {
     let slow = Cell {
         deg_per_frame: cfg.learn_deg_per_frame,
         ..*cell

@@ -104,7 +104,7 @@ pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
 
 /// The sphere a slow take is of: the one seen with the most whole markers.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Busiest {
+pub struct MostSeen {
     /// Its id.
     pub sphere: usize,
     /// Its sightings.
@@ -115,7 +115,7 @@ pub struct Busiest {
 
 /// The sphere seen with the most whole markers (the ball a slow take is
 /// of); `None` if no sphere was.
-pub fn busiest(sightings: Vec<Sighting>) -> Option<Busiest> {
+pub fn most_seen(sightings: Vec<Sighting>) -> Option<MostSeen> {
     let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
     for s in sightings {
         per_sphere.entry(s.sphere).or_default().push(s);
@@ -124,7 +124,7 @@ pub fn busiest(sightings: Vec<Sighting>) -> Option<Busiest> {
     let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
     let (&sphere, _) = per_sphere.iter().max_by_key(|(_, v)| seen(v))?;
     let sightings = per_sphere.remove(&sphere)?;
-    Some(Busiest {
+    Some(MostSeen {
         sphere,
         sightings,
         spheres,

@@ -31,14 +31,14 @@ pub(super) enum LensState {
     /// principal point is unknown).
     Given,
     /// Being estimated: what is held until it is decided.
-    Estimating(Box<Held>),
+    Estimating(Box<Pending>),
     /// Decided from the frames.
     Decided(FocalEstimate),
 }
 
 /// What the measurer holds while it estimates the lens.
 #[derive(Debug, Clone, Default)]
-pub(super) struct Held {
+pub(super) struct Pending {
     /// Windows not yet released, in the order they were made.
     windows: Vec<WindowResult>,
     /// Every frame's observation of each sphere (by id), in frame order.
@@ -163,7 +163,7 @@ impl Measurer {
             return Vec::new();
         };
         self.opts.sphere.axes = false;
-        let Held {
+        let Pending {
             mut windows,
             frames,
             mut orientations,

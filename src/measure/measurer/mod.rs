@@ -105,7 +105,7 @@ impl Measurer {
         }
         let layout_named = opts.method == Method::Layout
             || opts.also.contains(&Method::Layout)
-            || opts.predictor == Method::Layout;
+            || opts.link_method == Method::Layout;
         if layout_named && opts.layout.is_none() {
             return Err(MeasureError::BadOptions(
                 "method layout needs the ball's marker layout (MeasureOptions::layout)".into(),
@@ -402,10 +402,10 @@ impl Measurer {
             return None;
         }
         let w = window_of(&st.history, st.id, &self.opts);
-        let predicted = if self.opts.predictor == self.opts.method {
+        let predicted = if self.opts.link_method == self.opts.method {
             w.outcome.clone()
         } else {
-            estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.predictor)
+            estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.link_method)
         };
         if let Ok(e) = &predicted {
             self.spheres[s].omega = Some(e.omega);

@@ -147,14 +147,14 @@ pub(super) fn limb_pass<L: Luma>(
             toward.push(read(steps.toward, Some(steps.side)));
         }
     }
-    let held = Held {
+    let limits = FitLimits {
         sigma: thr / 4.0,
         rays,
         min_pts: (opts.min_support * rays as f64).max(6.0) as usize,
         opts,
         pass,
     };
-    let outline = |r: Readings| r.outline(&held);
+    let outline = |r: Readings| r.outline(&limits);
     if !precise || toward.pts == steepest.pts {
         return outline(steepest);
     }
@@ -186,7 +186,7 @@ fn less_biased(
 /// What a pass's outline fit is held to: the edge noise σ its scatter is
 /// judged by, the rays cast, the fewest inliers, the options and the pass.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Held<'a> {
+pub(super) struct FitLimits<'a> {
     sigma: f32,
     rays: usize,
     min_pts: usize,
@@ -220,11 +220,11 @@ impl Readings {
     }
 
     /// The fitted outline of these points, and its inliers.
-    fn outline(self, held: &Held) -> Option<(Circle, Vec<DVec2>)> {
-        if self.pts.len() < held.min_pts {
+    fn outline(self, limits: &FitLimits) -> Option<(Circle, Vec<DVec2>)> {
+        if self.pts.len() < limits.min_pts {
             return None;
         }
-        let outline = |pts: &[DVec2], contrast: &[f32]| fit_outline(pts, contrast, held);
+        let outline = |pts: &[DVec2], contrast: &[f32]| fit_outline(pts, contrast, limits);
         let fit = outline(&self.pts, &self.contrast)?;
         // (Circles only: an ellipse's own shape, a sphere off the axis of a
         // wide-angle lens, puts true limb points inside its mean circle.)
@@ -234,7 +234,7 @@ impl Readings {
         Some(terminator_trim(
             fit,
             (self.pts, self.contrast, self.faint),
-            held.min_pts,
+            limits.min_pts,
             outline,
         ))
     }
@@ -324,15 +324,15 @@ fn terminator_trim(
 pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
-    held: &Held,
+    limits: &FitLimits,
 ) -> Option<(Circle, Vec<DVec2>)> {
-    let Held {
+    let FitLimits {
         sigma,
         rays,
         min_pts,
         opts,
         pass,
-    } = *held;
+    } = *limits;
     let precise = pass == Pass::Precise;
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
     // A clean, well supported plain fit needs no consensus start (the
