@@ -110,21 +110,21 @@ pub fn run_group(cfg: &SweepConfig, cells: &[Cell]) -> Vec<(Cell, Vec<Outcome>)>
             .collect();
         let mut exposed: Vec<(f64, Vec<crate::frame::Frame>)> = Vec::new();
         for (cell, outcomes) in out.iter_mut() {
-            if !exposed.iter().any(|(n, _)| *n == cell.noise_dn) {
-                let mut sensor = scene.sensor.clone();
-                sensor.read_noise_dn = cell.noise_dn;
-                let frames = radiance
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| renderer.expose(&sensor, i as u32, r.clone()))
-                    .collect();
-                exposed.push((cell.noise_dn, frames));
-            }
-            let frames = &exposed
-                .iter()
-                .find(|(n, _)| *n == cell.noise_dn)
-                .map(|(_, f)| f)
-                .expect("exposed above");
+            let at = match exposed.iter().position(|(n, _)| *n == cell.noise_dn) {
+                Some(k) => k,
+                None => {
+                    let mut sensor = scene.sensor.clone();
+                    sensor.read_noise_dn = cell.noise_dn;
+                    let frames = radiance
+                        .iter()
+                        .enumerate()
+                        .map(|(i, r)| renderer.expose(&sensor, i as u32, r.clone()))
+                        .collect();
+                    exposed.push((cell.noise_dn, frames));
+                    exposed.len() - 1
+                }
+            };
+            let frames = &exposed[at].1;
             // (The cell's window plus one frame, or the config's take.)
             let take = cfg
                 .take_frames

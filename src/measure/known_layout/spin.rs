@@ -104,15 +104,11 @@ fn fitted(
         .filter(|w| w[1].0 > w[0].0)
         .map(|w| (w[1].0 - w[0].0, log(w[1].1 * w[0].1.inverse())))
         .collect();
-    if steps.is_empty() {
-        return Err(SpinError::TooFewFrames(1));
-    }
     // Candidates from the shortest step (the fewest aliases under the top
     // speed), each refined over every step by least squares.
-    let &(dt0, v0) = steps
-        .iter()
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .expect("steps");
+    let Some(&(dt0, v0)) = steps.iter().min_by(|a, b| a.0.total_cmp(&b.0)) else {
+        return Err(SpinError::TooFewFrames(1));
+    };
     let phi = v0.length();
     let top = max_speed.unwrap_or((PI / dt0) * (1.0 + 1e-9));
     let mut cands: Vec<DVec3> = Vec::new();
