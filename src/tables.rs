@@ -56,7 +56,8 @@ pub struct CellRow {
     pub correct_lo: f64,
     /// Upper end.
     pub correct_hi: f64,
-    /// Trials answered `ok` but off by more than 10 % or 10°.
+    /// Trials answered `ok` but wrong: off by more than 10 % or 10°, or
+    /// with the truth outside the 99 % intervals of most of their windows.
     pub wrong_rate: f64,
     /// Lower end of its 95 % Wilson interval.
     pub wrong_lo: f64,
@@ -197,6 +198,9 @@ pub struct TrialRow {
     pub omega_covered: Option<f64>,
     /// The same for the axis's 95 % cone.
     pub axis_covered: Option<f64>,
+    /// Share of the ok windows whose truth lies outside the 99 % interval
+    /// of |ω| or of the axis.
+    pub outside99: Option<f64>,
     /// The ok windows' median standard error of |ω|, relative.
     pub omega_se: Option<f64>,
     /// The ok windows' median standard error of the axis, degrees.

@@ -352,7 +352,7 @@ fn randomised_trials_draw_what_their_truth_says() {
 #[test]
 fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     use spinbench::sweep::FAST_SPIN_SWEEP;
-    use spinbench::sweep::aggregate::Rates;
+    use spinbench::sweep::aggregate::{Rates, trial_ok};
     let mut cfg = SweepConfig::from_toml(FAST_SPIN_SWEEP).unwrap();
     cfg.trials = 12;
     cfg.polar_deg = vec![45.0];
@@ -361,6 +361,9 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     cfg.sticker_size = vec![0.1];
     let cells = cfg.cells();
     let outcomes: Vec<Vec<Outcome>> = cells.par_iter().map(|c| run_cell(&cfg, c)).collect();
+    // (correct, confidently wrong: answered and off by more than 10 % or
+    // 10°, trials) of mode `m` at `deg`, and the share of its answered
+    // trials whose truth lay outside the 99 % intervals of most windows.
     let rate_of = |deg: f64, m: Mode| {
         let (_, out) = cells
             .iter()
@@ -369,7 +372,20 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
             .unwrap();
         let mine: Vec<&Outcome> = out.iter().filter(|o| o.method == m).collect();
         let r = Rates::of(&mine, &cfg.correct);
-        (r.fraction(r.correct), r.fraction(r.wrong), mine.len())
+        let answered: Vec<&&Outcome> = mine.iter().filter(|o| trial_ok(o)).collect();
+        let off = answered
+            .iter()
+            .filter(|o| {
+                o.speed_error.is_some_and(|s| s.abs() > 0.10)
+                    || o.axis_error_deg.is_some_and(|a| a > 10.0)
+            })
+            .count();
+        let missed = answered
+            .iter()
+            .filter(|o| o.covered.is_some_and(|c| c.missed99 > 0.5))
+            .count();
+        let of = |k: usize| k as f64 / answered.len().max(1) as f64;
+        (r.fraction(r.correct), of(off), mine.len(), of(missed))
     };
     let rate = |deg: f64, m: Method| rate_of(deg, Mode::Method(m));
     let table: Vec<_> = [12.0, 60.0, 120.0, 170.0]
@@ -381,12 +397,16 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
         .map(|&d| (d, rate_of(d, Mode::Learned)))
         .collect();
     // (Measured, learned: correct 0.92 / 1.0 / 0.67 / 0 at 12 / 60 / 120 /
-    // 170 deg/frame, nothing confidently wrong.)
-    for (d, (correct, wrong, _)) in &learned {
+    // 170 deg/frame, nothing off by 10 % or 10°; the truth outside most
+    // windows' 99 % intervals in 0 / 0 / 2 of 10 / 0 answered trials: a
+    // learned layout's orientations err by more than their frames' misfit
+    // shows, at 120 deg/frame with dark marks.)
+    for (d, (correct, wrong, _, missed)) in &learned {
         assert!(
             *wrong == 0.0,
             "learned confidently wrong at {d}: {learned:?}"
         );
+        assert!(*missed <= 0.25, "learned intervals at {d}: {learned:?}");
         if *d <= 120.0 {
             assert!(*correct >= 0.5, "learned at {d}: {learned:?}");
         }
@@ -403,6 +423,8 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     assert!(l170.0 <= 0.1, "{table:?}");
     for (_, _, l) in &table {
         assert!(l.1 <= 0.1, "layout confidently wrong: {table:?}");
+        // (Measured: none outside its 99 % intervals.)
+        assert!(l.3 <= 0.1, "layout intervals: {table:?}");
     }
 }
 
@@ -569,4 +591,59 @@ off_axis_deg = [0, 0]
         m <= 0.02 && m <= short_median / 3.0,
         "two-turn takes: median |error| {m} (short takes {short_median}): {e:?}"
     );
+}
+
+/// Error bars, judged on rigs drawn at random (seeded): speeds 0.5-30
+/// deg/frame, radii 15-60 px, 2-20 stickers of 0.08-0.2 x the diameter,
+/// any axis, noise 1-6 DN, windows of 3-7 frames, each in a randomised
+/// look (marks, colours, light, walls, blur, bumps, neighbours). Over the
+/// `auto` windows answered ok, the nominal 95 % intervals hold the truth
+/// in 90-98 % of cases, and the answers lie within the tolerance they were
+/// judged against (10 %, 10 deg) in at least 97 %.
+#[test]
+fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
+    use rand::{Rng, SeedableRng};
+    use spinbench::sweep::grid::Cell;
+    let mut cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
+    cfg.trials = 1;
+    cfg.methods = vec!["auto".into()];
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(29);
+    let cells: Vec<Cell> = (0..600)
+        .map(|i| Cell {
+            index: i,
+            scene: i,
+            polar_deg: rng.gen_range(0.0..90.0),
+            azimuth_deg: rng.gen_range(0.0..360.0),
+            deg_per_frame: rng.gen_range(0.5..30.0),
+            sticker_count: rng.gen_range(2..=20),
+            sticker_size: rng.gen_range(0.08..0.2),
+            noise_dn: rng.gen_range(1.0..6.0),
+            radius_px: rng.gen_range(15.0..60.0),
+            window: rng.gen_range(3..=7),
+        })
+        .collect();
+    let outcomes: Vec<Outcome> = cells.par_iter().flat_map(|c| run_cell(&cfg, c)).collect();
+    let judged: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| trial_ok(o) && o.covered.is_some())
+        .collect();
+    let n = judged.len() as f64;
+    let mean = |f: &dyn Fn(&Outcome) -> f64| judged.iter().map(|o| f(o)).sum::<f64>() / n;
+    let omega = mean(&|o| o.covered.map_or(0.0, |c| c.omega));
+    let axis = mean(&|o| o.covered.map_or(0.0, |c| c.axis));
+    let within = mean(&|o| {
+        let ok = o.speed_error.is_some_and(|s| s.abs() <= 0.10)
+            && o.axis_error_deg.is_some_and(|a| a <= 10.0);
+        f64::from(u8::from(ok))
+    });
+    eprintln!(
+        "{} of {} rigs answered: |w| covered {omega:.3}, axis {axis:.3}, within the tolerance {within:.3}",
+        judged.len(),
+        outcomes.len()
+    );
+    // (Measured: 263 of 600 answered, |w| 0.977, axis 0.951, all within.)
+    assert!(judged.len() >= 150, "{} answered", judged.len());
+    assert!((0.90..=0.98).contains(&omega), "|w| coverage {omega}");
+    assert!((0.90..=0.98).contains(&axis), "axis coverage {axis}");
+    assert!(within >= 0.97, "within the tolerance {within}");
 }

@@ -95,7 +95,7 @@ pub struct MethodArgs {
     /// Frames per window (the paper uses up to 5).
     #[arg(long, default_value_t = 5)]
     pub window: usize,
-    /// The error an answer may have, as |omega| and axis: a window whose 95 % interval
+    /// The error an answer may have, as |omega| and axis: a window whose 99 % interval
     /// reaches past it is written with status `uncertain` (its value and standard errors
     /// still given); `none` writes every answer as ok.
     #[arg(long, default_value = "10%,10deg", value_name = "P%,Ddeg")]

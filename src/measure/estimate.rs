@@ -23,7 +23,7 @@ use super::axis::{self, Track};
 use super::constant_rate;
 use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
-use super::spread::spread;
+use super::spread::{CircleError, circle_share, spread, student_t975};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
 use crate::stats::middle;
 
@@ -48,8 +48,9 @@ pub(super) fn estimate(
             Failure::TooFewFrames { got: 1, need: 2 }
         });
     }
+    let paper_tracks = tracks(h, true);
     let result = match method {
-        Method::Paper => paper(&tracks(h, true), o),
+        Method::Paper => paper(&paper_tracks, o),
         Method::Tls => tls(h, &surface, o),
         Method::Rigid => rigid(&surface),
         // The paper's fit is tls restricted to one track: where tls finds
@@ -63,7 +64,53 @@ pub(super) fn estimate(
     };
     result
         .and_then(|e| misfit_ok(e, &links, o))
+        .map(|e| with_circle_error(e, h, &surface, &paper_tracks, o))
         .map_err(|e| blame_aliasing(e, &links))
+}
+
+/// The window's outline error (see [`CircleError`]), from its frames'
+/// limb fits: the median inlier RMS of the limb points about the fitted
+/// outline, a per-frame measure of how well the limb is read.
+fn circle_error(h: &VecDeque<FrameObs>) -> Option<CircleError> {
+    let circles: Vec<_> = h.iter().filter_map(|f| f.circle.ok()).collect();
+    let mut rms: Vec<f64> = circles.iter().map(|c| c.rms).collect();
+    let mut radii: Vec<f64> = circles.iter().map(|c| c.radius).collect();
+    let rms = middle(&mut rms)?;
+    Some(CircleError {
+        center_px: rms,
+        radius_px: rms,
+        radius: middle(&mut radii)?,
+    })
+}
+
+/// `e` with the outline's share of its errors added (in quadrature) to
+/// the marks' own ([`circle_share`], refitting with the estimator that
+/// made `e`).
+fn with_circle_error(
+    mut e: Estimate,
+    h: &VecDeque<FrameObs>,
+    surface: &[Track],
+    paper_tracks: &[Track],
+    o: &MeasureOptions,
+) -> Estimate {
+    let Some(err) = circle_error(h) else {
+        return e;
+    };
+    let (along, across) = match e.method {
+        Method::Tls => circle_share(surface, e.omega, err, |t| {
+            tls(h, t, o).ok().map(|x| x.omega)
+        }),
+        Method::Rigid => circle_share(surface, e.omega, err, |t| rigid(t).ok().map(|x| x.omega)),
+        Method::Paper => circle_share(paper_tracks, e.omega, err, |t| {
+            paper(t, o).ok().map(|x| x.omega)
+        }),
+        _ => (0.0, 0.0),
+    };
+    e.spread = Spread {
+        omega_rad_s: (e.spread.omega_rad_s.powi(2) + along).sqrt(),
+        axis_rad: (e.spread.axis_rad.powi(2) + across).sqrt(),
+    };
+    e
 }
 
 /// Fewest oriented frames a window's spin is taken from with a layout:
@@ -107,7 +154,8 @@ fn from_layout(
                 / oriented.len().max(1),
             residual,
             method,
-            spread: Spread::UNKNOWN,
+            spread: layout_spread(&chain, omega, residual, frame_rms(&oriented).unwrap_or(0.0))
+                .with_tilt(omega, circle_error(h)),
         }),
         Err(known_layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
             oriented: n,
@@ -121,15 +169,60 @@ fn from_layout(
     }
 }
 
+/// The standard errors of a window's ω through its orientations (our
+/// addition): each frame's orientation off by a small rotation of σ_q per
+/// axis, the steps' fitted ω (their time-weighted mean) telescopes to the
+/// first and last frames', `Var = 2 σ_q² / T²` per axis over the
+/// window's span T. σ_q is the larger of what the steps' misfit shows (the
+/// fit's RMS angle per step, three axes, holds `2 σ_q²` per axis) and the
+/// frames' own: `frame_rms`, the median RMS angle of a frame's markers
+/// from the layout's, which a layout's own errors (a learned or hand-glued
+/// layout is off by a degree or so per marker) put into every frame's
+/// orientation as the markers in view change, correlated from frame to
+/// frame where the steps' misfit cannot see them. With the few steps of a
+/// window the variance is itself uncertain: scaled by (t / z)² of
+/// Student's t at 3 (steps − 1) degrees of freedom.
+fn layout_spread(
+    chain: &[(f64, glam::DQuat)],
+    omega: glam::DVec3,
+    residual: f64,
+    frame_rms: f64,
+) -> Spread {
+    let steps = chain.len().saturating_sub(1);
+    let span = match (chain.first(), chain.last()) {
+        (Some(a), Some(b)) => b.0 - a.0,
+        _ => 0.0,
+    };
+    let w = omega.length();
+    if steps < 2 || !(span > 0.0 && w > 0.0 && residual.is_finite()) {
+        return Spread::UNKNOWN;
+    }
+    let dof = 3.0 * (steps - 1) as f64;
+    let per_step = residual * residual / 3.0 * steps as f64 / (steps - 1) as f64;
+    let per_axis = per_step.max(2.0 * frame_rms * frame_rms);
+    let t = student_t975(dof) / 1.959_963_984_540_054;
+    let se = (per_axis / (span * span)).sqrt() * t;
+    Spread {
+        omega_rad_s: se,
+        axis_rad: se / w,
+    }
+}
+
 /// What one step's misfit may be: a frame's orientation scatters by about
 /// its markers' RMS misfit, a step between two frames by √2 of that; 4 ×
 /// the window's median frame misfit, at least 1°. A wrong match in one
 /// frame (3 markers fitting the wrong layout markers) misfits by far more.
 fn step_limit(oriented: &[(f64, &Orientation)]) -> f64 {
-    let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
-    middle(&mut misfits).map_or(1f64.to_radians(), |m| {
+    frame_rms(oriented).map_or(1f64.to_radians(), |m| {
         (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
     })
+}
+
+/// The window's median frame misfit: the RMS angle of a frame's markers
+/// from the layout's, rad.
+fn frame_rms(oriented: &[(f64, &Orientation)]) -> Option<f64> {
+    let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
+    middle(&mut misfits)
 }
 
 /// One ω through the chained orientations, frames dropped one at a time

@@ -130,7 +130,7 @@ pub struct MeasureOptions {
     /// crops are): the sphere is the circle inscribed in the frame, not
     /// searched for. Default false.
     pub ball_fills_frame: bool,
-    /// The error a window's answer may have: a window whose 95 % interval
+    /// The error a window's answer may have: a window whose 99 % interval
     /// reaches past it (1.96 standard errors of |ω| beyond `omega_rel` of
     /// |ω|, or the axis's 95 % cone, 2.45 standard errors, beyond
     /// `axis_deg`) is `uncertain`, its value and errors still written.

@@ -45,8 +45,14 @@ pub(super) fn spread(
         return Spread::UNKNOWN;
     }
     // (Elsewhere a poor information stays below: the axis is poorly
-    // pinned, and its huge error says so.)
-    if axis_given && lo < 1e-9 * hi {
+    // pinned, and its huge error says so.) A single track, whatever its
+    // fit, has no second mark to check its plane against: a centroid bias
+    // that grows along it (foreshortening toward the limb) bends its arc
+    // and tilts its plane by degrees that its small residual does not show
+    // (measured in the default sweep: 4 stickers at 24°/frame, one track
+    // used, axis errors 1-10° against standard errors of 0.3-1°). Its
+    // axis's error is unknown.
+    if (axis_given && lo < 1e-9 * hi) || tracks.len() == 1 {
         let along = (u.transpose() * info * u)[(0, 0)];
         return Spread {
             omega_rad_s: if along > 0.0 {
@@ -68,8 +74,12 @@ pub(super) fn spread(
     // mean), through the information on both sides, × n/(n−1).
     let n = tracks.len() as f64;
     let meat = cluster_scores(tracks, omega);
+    // With few tracks the sandwich is itself uncertain (n clusters, n − 1
+    // degrees of freedom): its variance is scaled by (t / z)², so that its
+    // ±1.96 interval is the Student-t interval of n − 1 degrees of freedom.
     let robust = if n > 1.0 {
-        inv * meat * inv * (n / (n - 1.0))
+        let t = student_t975(n - 1.0) / 1.959_963_984_540_054;
+        inv * meat * inv * (n / (n - 1.0)) * (t * t)
     } else {
         cov
     };
@@ -144,6 +154,114 @@ fn cluster_scores(tracks: &[Track], omega: glam::DVec3) -> nalgebra::Matrix3<f64
     meat
 }
 
+/// The 97.5 % quantile of Student's t with `dof` degrees of freedom:
+/// tabulated to 10, then the Cornish-Fisher expansion about the normal's
+/// (within 0.1 % from 10 up).
+pub(super) fn student_t975(dof: f64) -> f64 {
+    const TABLE: [f64; 10] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+    ];
+    if !(dof >= 1.0) {
+        return f64::INFINITY;
+    }
+    if dof < 10.5 {
+        return TABLE[(dof.round() as usize).clamp(1, 10) - 1];
+    }
+    let z: f64 = 1.959_963_984_540_054;
+    let (z3, z5) = (z.powi(3), z.powi(5));
+    z + (z3 + z) / (4.0 * dof) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
+}
+
+/// How far a window's outlines may be off, pixels: the circle's centre
+/// (each image axis) and radius errors that the lift turns into errors of
+/// ω, and which the marks' scatter cannot show (one circle per frame
+/// serves every mark, so its error moves them all together).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct CircleError {
+    /// Of the centre, along each image axis, px.
+    pub(super) center_px: f64,
+    /// Of the radius, px.
+    pub(super) radius_px: f64,
+    /// The window's radius, px.
+    pub(super) radius: f64,
+}
+
+impl Spread {
+    /// With the outline's share for estimates made from whole-frame
+    /// orientations (the known-layout mode): a centre off by `δc` px tilts
+    /// every lifted direction by about `δc / r` about an axis in the image
+    /// plane, and with them the orientations and the fitted axis: per
+    /// direction across `ω`, `(σ_c / r)² (1 + u_z²) / 2` (the two image
+    /// axes' tilts, each moving `u` by its cross product). A tilt turns
+    /// every orientation alike, which leaves |ω| as it was.
+    pub(super) fn with_tilt(self, omega: glam::DVec3, err: Option<CircleError>) -> Spread {
+        let (Some(err), w) = (err, omega.length()) else {
+            return self;
+        };
+        if !(w > 0.0 && err.radius > 0.0) {
+            return self;
+        }
+        let tilt = err.center_px / err.radius;
+        let uz = omega.z / w;
+        Spread {
+            axis_rad: (self.axis_rad.powi(2) + tilt * tilt * (1.0 + uz * uz) / 2.0).sqrt(),
+            ..self
+        }
+    }
+}
+
+/// The tracks as an outline `delta` off would have lifted them: each
+/// direction's image offset from the centre (orthographically, `r` times
+/// its in-plane part, which is what matters for a sensitivity) measured
+/// from a centre moved by `(dx, dy)` px and over a radius `r + dr`.
+fn relifted(tracks: &[Track], r: f64, (dx, dy, dr): (f64, f64, f64)) -> Vec<Track> {
+    tracks
+        .iter()
+        .map(|t| {
+            t.iter()
+                .map(|(s, d)| {
+                    let a = (glam::DVec2::new(d.x, d.y) * r - glam::DVec2::new(dx, dy)) / (r + dr);
+                    let z = (1.0 - a.length_squared()).max(0.0).sqrt().copysign(d.z);
+                    (*s, glam::DVec3::new(a.x, a.y, z).normalize_or_zero())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The outline's share of `omega`'s errors: ω refitted (by `refit`, the
+/// window's own estimator) from the tracks lifted about outlines off by
+/// one standard error in each of the centre's axes and the radius; the
+/// three changes' squares summed along ω and across it (per direction,
+/// over |ω|), as [`Spread`]'s variances. Zero where a refit fails.
+pub(super) fn circle_share(
+    tracks: &[Track],
+    omega: glam::DVec3,
+    err: CircleError,
+    refit: impl Fn(&[Track]) -> Option<glam::DVec3>,
+) -> (f64, f64) {
+    let w = omega.length();
+    if !(w > 0.0 && err.radius > 0.0) {
+        return (0.0, 0.0);
+    }
+    let u = omega / w;
+    let (c, rr) = (err.center_px, err.radius_px);
+    let (mut along, mut across) = (0.0, 0.0);
+    for delta in [(c, 0.0, 0.0), (0.0, c, 0.0), (0.0, 0.0, rr)] {
+        if delta == (0.0, 0.0, 0.0) {
+            continue;
+        }
+        let Some(moved) = refit(&relifted(tracks, err.radius, delta)) else {
+            continue;
+        };
+        let d = moved - omega;
+        let a = d.dot(u);
+        along += a * a;
+        across += (d - u * a).length_squared() / 2.0 / (w * w);
+    }
+    (along, across)
+}
+
 #[cfg(test)]
 mod tests {
     use glam::{DQuat, DVec3};
@@ -202,8 +320,11 @@ mod tests {
         }
         let (a, b) = (speed_in as f64 / n as f64, axis_in as f64 / n as f64);
         assert!(n >= 380, "{n}");
-        // (Measured: 95.8 % and 96.8 % of 400.)
-        assert!((0.90..=0.98).contains(&a), "|w| coverage {a}");
-        assert!((0.90..=0.98).contains(&b), "axis coverage {b}");
+        // (Measured: 98.25 % and 98.5 % of 400; 95.8 % and 96.8 % before
+        // the sandwich's Student-t scaling, which is conservative here,
+        // where the noise really is independent, and needed on rendered
+        // frames: the default sweep's axis coverage is 87-88 % without it.)
+        assert!((0.90..=0.99).contains(&a), "|w| coverage {a}");
+        assert!((0.90..=0.99).contains(&b), "axis coverage {b}");
     }
 }

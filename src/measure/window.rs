@@ -67,7 +67,7 @@ pub struct WindowResult {
     /// The lens the window's marks were lifted through (set by the
     /// [`Measurer`](super::Measurer); `None` where no measurer made it).
     pub lens: Option<LensUsed>,
-    /// An answer whose 95 % interval reaches past the options' tolerance
+    /// An answer whose 99 % interval reaches past the options' tolerance
     /// (see [`MeasureOptions::tolerance`](super::MeasureOptions::tolerance)):
     /// status `uncertain`, the value still given.
     pub uncertain: bool,
@@ -185,25 +185,38 @@ impl WindowResult {
         })
     }
 
-    /// Whether the answer's 95 % interval reaches past `tol` (see
+    /// Whether the answer's 99 % interval reaches past `tol` (see
     /// [`WindowResult::uncertain`]), the window spanning `span_s` seconds;
-    /// false for a failure, and where the window has no standard errors
-    /// (the layout mode for now). A rotation the window resolves (|ω| over
-    /// 1.96 standard errors) is held to both bounds; one it does not (a
-    /// ball at rest, or nearly) is certain only of being still: the upper
-    /// end of its 95 % interval turns the ball over the window by less than
-    /// the |ω| bound's share of the axis bound (1° at 10 % and 10°).
+    /// false for a failure, true where the data cannot give an error (a
+    /// single track's axis). 99 %, not 95 %: an honest 95 % interval just
+    /// inside the tolerance leaves the truth outside it, and past the
+    /// tolerance, in up to one window of twenty (measured on the default
+    /// sweep: 1 % of `auto`'s answers off by more than 10 % or 10°, with
+    /// 95 % intervals that covered; the 99 % interval holds that to a
+    /// few in a thousand). A rotation the window resolves (|ω| over 2.576
+    /// standard errors) is held to both bounds (|ω| within 2.576 standard
+    /// errors, the axis within its 99 % cone, 3.035 of them); one it does
+    /// not (a ball at rest, or nearly) is certain only of being still: the
+    /// upper end of its 99 % interval turns the ball over the window by
+    /// less than the |ω| bound's share of the axis bound (1° at 10 % and
+    /// 10°).
     pub fn beyond(&self, tol: &super::Tolerance, span_s: f64) -> bool {
         let (Ok(e), Some(se)) = (&self.outcome, self.standard_errors()) else {
             return false;
         };
         let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
+        // An error the data cannot give (a single track's axis) is not
+        // within any tolerance.
+        if !se_w.is_finite() {
+            return true;
+        }
         let w = e.omega.length();
         let axis = tol.axis_deg.to_radians();
-        if w > 1.96 * se_w {
-            1.96 * se_w > tol.omega_rel * w || 2.45 * se_a > axis
+        let (z, cone) = (2.576, 3.035);
+        if w > z * se_w {
+            !se_a.is_finite() || z * se_w > tol.omega_rel * w || cone * se_a > axis
         } else {
-            (w + 1.96 * se_w) * span_s > tol.omega_rel * axis
+            (w + z * se_w) * span_s > tol.omega_rel * axis
         }
     }
 

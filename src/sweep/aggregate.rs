@@ -33,12 +33,15 @@ pub fn trial_correct(o: &Outcome, tol: &super::grid::Tolerance) -> bool {
             (Some(s), Some(a)) if s.abs() <= tol.omega_rel && a <= tol.axis_deg)
 }
 
-/// Whether a trial answered `ok` and is off by more than 10 % or 10°: the
-/// answer an experimentalist fears most, a confident wrong one.
+/// Whether a trial answered `ok` and is wrong: off by more than 10 % or
+/// 10°, or with the truth outside the 99 % intervals of most of its ok
+/// windows. The answer an experimentalist fears most, a confident wrong
+/// one.
 pub fn trial_confidently_wrong(o: &Outcome) -> bool {
     trial_ok(o)
         && (o.speed_error.is_some_and(|s| s.abs() > 0.10)
-            || o.axis_error_deg.is_some_and(|a| a > 10.0))
+            || o.axis_error_deg.is_some_and(|a| a > 10.0)
+            || o.covered.is_some_and(|c| c.missed99 > 0.5))
 }
 
 /// How a set of trials went: answered, correct within a tolerance, and

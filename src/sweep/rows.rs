@@ -85,6 +85,7 @@ impl TrialRow {
             stickers_used: o.stickers_used.map(round6),
             omega_covered: o.covered.map(|c| round6(c.omega)),
             axis_covered: o.covered.map(|c| round6(c.axis)),
+            outside99: o.covered.map(|c| round6(c.missed99)),
             omega_se: o.spread.map(|c| round6(c.omega_rel)),
             axis_se_deg: o.spread.map(|c| round6(c.axis_deg)),
             failure: o.failure.unwrap_or("").to_string(),

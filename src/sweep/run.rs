@@ -28,6 +28,8 @@ pub struct Coverage {
     pub omega: f64,
     /// True axis within the 95 % cone (2.45 × the axis's standard error).
     pub axis: f64,
+    /// Truth outside the 99 % interval of |ω| or of the axis.
+    pub missed99: f64,
 }
 
 /// A trial's ok windows' median standard errors.
@@ -222,7 +224,11 @@ fn measure_trial(
                 .map(|c| {
                     let mut c = c.clone();
                     if let Some((_, r)) = c.result.also.iter().find(|(m, _)| mode == *m) {
+                        // Its own answer, and whether that is certain.
                         c.result.outcome = r.clone();
+                        let span_s = f64::from(c.result.frame_end - c.result.frame_start) / cfg.fps;
+                        c.result.uncertain =
+                            o.tolerance.is_some_and(|tol| c.result.beyond(&tol, span_s));
                     }
                     super::compare::score(c)
                 })
@@ -339,6 +345,37 @@ fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
     }
 }
 
+/// The ok windows' coverage (`None` when none has standard errors).
+fn coverage(compared: &[&Compared]) -> Option<Coverage> {
+    // Each ok window against its intervals: the truth inside the 95 % ones
+    // (|ω| within 1.96 standard errors, the axis within the 2.45 × cone of
+    // a two-dimensional normal), and outside either 99 % one (2.576, and
+    // 3.035 × the axis's: √(−2 ln 0.01)).
+    let judged: Vec<[bool; 3]> = compared
+        .iter()
+        .filter_map(|c| {
+            let se = c.result.standard_errors()?;
+            let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
+            let truth = c.truth_omega?.length();
+            let (speed, axis) = (c.speed_error?, c.axis_error?);
+            let off = (speed * truth).abs();
+            (se_w.is_finite() && se_a.is_finite()).then(|| {
+                [
+                    off <= 1.96 * se_w,
+                    axis <= 2.45 * se_a,
+                    off > 2.576 * se_w || axis > 3.035 * se_a,
+                ]
+            })
+        })
+        .collect();
+    let share = |k: usize| judged.iter().filter(|j| j[k]).count() as f64 / judged.len() as f64;
+    (!judged.is_empty()).then(|| Coverage {
+        omega: share(0),
+        axis: share(1),
+        missed99: share(2),
+    })
+}
+
 fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared]) -> Outcome {
     // (An `uncertain` window gave a value but not an answer.)
     let compared: Vec<&Compared> = all.iter().filter(|c| !c.result.uncertain).collect();
@@ -352,24 +389,7 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared])
         .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
         .collect();
     let fails = super::compare::failure_counts(all);
-    let judged: Vec<(bool, bool)> = compared
-        .iter()
-        .filter_map(|c| {
-            let se = c.result.standard_errors()?;
-            let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
-            let truth = c.truth_omega?.length();
-            let (speed, axis) = (c.speed_error?, c.axis_error?);
-            (se_w.is_finite() && se_a.is_finite())
-                .then(|| ((speed * truth).abs() <= 1.96 * se_w, axis <= 2.45 * se_a))
-        })
-        .collect();
-    let share = |f: fn(&(bool, bool)) -> bool| {
-        judged.iter().filter(|j| f(j)).count() as f64 / judged.len() as f64
-    };
-    let covered = (!judged.is_empty()).then(|| Coverage {
-        omega: share(|j| j.0),
-        axis: share(|j| j.1),
-    });
+    let covered = coverage(&compared);
     let ses: Vec<(f64, f64)> = compared
         .iter()
         .filter_map(|c| {
