@@ -25,10 +25,23 @@ fn foreign_dir() -> Option<PathBuf> {
     dir.is_dir().then_some(dir)
 }
 
-/// The score of one case: fraction of rows ok, median relative |ω| error,
-/// median axis error (degrees), rows; as `score.py` computes them for a
-/// case's first sphere.
-fn score(truth: &Value, csv_text: &str) -> (f64, f64, f64, usize) {
+/// One case's score, as `score.py` computes it for the case's first
+/// sphere, and the error bars' coverage.
+struct Score {
+    /// Fraction of rows ok.
+    ok: f64,
+    /// Median relative |ω| error of the ok rows.
+    speed: f64,
+    /// Median axis error of the ok rows, degrees.
+    axis: f64,
+    /// Rows.
+    rows: usize,
+    /// Ok rows whose true |ω| lies within 1.96 standard errors, and whose
+    /// true axis lies within 2.45 of its standard errors; ok rows judged.
+    covered: (usize, usize, usize),
+}
+
+fn score(truth: &Value, csv_text: &str) -> Score {
     let sp = &truth["spheres"][0];
     let w: Vec<f64> = (0..3)
         .map(|i| sp["omega_rad_s"][i].as_f64().unwrap())
@@ -47,6 +60,7 @@ fn score(truth: &Value, csv_text: &str) -> (f64, f64, f64, usize) {
     let num = |r: &csv::StringRecord, name: &str| r[col(name)].parse::<f64>().ok();
     let (mut rows, mut ok) = (0usize, 0usize);
     let (mut speed, mut axis) = (Vec::new(), Vec::new());
+    let mut covered = (0, 0, 0);
     for r in rdr.records() {
         let r = r.unwrap();
         if let (Some(x), Some(y)) = (num(&r, "center_x_px"), num(&r, "center_y_px")) {
@@ -67,18 +81,24 @@ fn score(truth: &Value, csv_text: &str) -> (f64, f64, f64, usize) {
             speed.push((mn - wn).abs() / wn);
             let c = m.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>() / (mn * wn);
             axis.push(c.clamp(-1.0, 1.0).acos().to_degrees());
+            if let (Some(se_w), Some(se_a)) = (num(&r, "omega_se_rad_s"), num(&r, "axis_se_deg")) {
+                covered.0 += usize::from((mn - wn).abs() <= 1.96 * se_w);
+                covered.1 += usize::from(axis[axis.len() - 1] <= 2.45 * se_a);
+                covered.2 += 1;
+            }
         }
     }
     let med = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v.get(v.len() / 2).copied().unwrap_or(f64::INFINITY)
     };
-    (
-        ok as f64 / rows.max(1) as f64,
-        med(&mut speed),
-        med(&mut axis),
+    Score {
+        ok: ok as f64 / rows.max(1) as f64,
+        speed: med(&mut speed),
+        axis: med(&mut axis),
         rows,
-    )
+        covered,
+    }
 }
 
 #[test]
@@ -94,7 +114,7 @@ fn foreign_sequences_measure_with_default_flags() {
         "mono_white_dots",
         "green_magenta_fast",
     ];
-    let mut report = Vec::new();
+    let (mut report, mut scores) = (Vec::new(), Vec::new());
     for case in cases {
         let case_dir = dir.join(case);
         let truth: Value =
@@ -123,16 +143,40 @@ fn foreign_sequences_measure_with_default_flags() {
             "{case}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let (ok, speed, axis, rows) = score(&truth, &String::from_utf8_lossy(&out.stdout));
+        let sc = score(&truth, &String::from_utf8_lossy(&out.stdout));
         report.push(format!(
-            "{case}: {rows} rows, ok {:.0} %, |w| {:.2} %, axis {axis:.2} deg",
-            100.0 * ok,
-            100.0 * speed
+            "{case}: {} rows, ok {:.0} %, |w| {:.2} %, axis {:.2} deg, covered {}/{}/{}",
+            sc.rows,
+            100.0 * sc.ok,
+            100.0 * sc.speed,
+            sc.axis,
+            sc.covered.0,
+            sc.covered.1,
+            sc.covered.2
         ));
-        assert!(rows >= 10, "{case}: {rows} rows");
-        assert!(ok >= 0.9, "{}", report.join("\n"));
-        assert!(speed <= 0.01, "{}", report.join("\n"));
-        assert!(axis <= 1.0, "{}", report.join("\n"));
+        scores.push(sc);
     }
-    eprintln!("{}", report.join("\n"));
+    let report = report.join("\n");
+    eprintln!("{report}");
+    for sc in &scores {
+        assert!(sc.rows >= 10, "{report}");
+        assert!(sc.ok >= 0.9, "{report}");
+        assert!(sc.speed <= 0.01, "{report}");
+        assert!(sc.axis <= 1.0, "{report}");
+    }
+    // The error bars, pooled over the cases' ok rows: the nominal 95 %
+    // intervals hold the truth in 90-98 % of them, as far as some 70 rows
+    // can tell (the 95 % Wilson interval of the share covered meets
+    // 90-98 %). (Measured: 70 and 67 of 71.)
+    let (w, a, n) = scores.iter().fold((0, 0, 0), |t, s| {
+        (t.0 + s.covered.0, t.1 + s.covered.1, t.2 + s.covered.2)
+    });
+    assert!(n >= 60, "{report}");
+    for (k, what) in [(w, "|w|"), (a, "axis")] {
+        let (lo, hi) = spinbench::stats::wilson(k, n);
+        assert!(
+            lo <= 0.98 && hi >= 0.90,
+            "{what} coverage {k} of {n}\n{report}"
+        );
+    }
 }

@@ -154,7 +154,7 @@ fn from_layout(
                 / oriented.len().max(1),
             residual,
             method,
-            spread: layout_spread(&chain, omega, residual, frame_rms(&oriented).unwrap_or(0.0))
+            spread: layout_spread(&chain, omega, residual, orientation_error(&oriented))
                 .with_tilt(omega, circle_error(h)),
         }),
         Err(known_layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
@@ -175,18 +175,18 @@ fn from_layout(
 /// first and last frames', `Var = 2 σ_q² / T²` per axis over the
 /// window's span T. σ_q is the larger of what the steps' misfit shows (the
 /// fit's RMS angle per step, three axes, holds `2 σ_q²` per axis) and the
-/// frames' own: `frame_rms`, the median RMS angle of a frame's markers
-/// from the layout's, which a layout's own errors (a learned or hand-glued
-/// layout is off by a degree or so per marker) put into every frame's
-/// orientation as the markers in view change, correlated from frame to
-/// frame where the steps' misfit cannot see them. With the few steps of a
+/// frames' own (`frame_error`, see [`orientation_error`]), which a
+/// layout's own errors (a learned or hand-glued layout is off by a degree
+/// or so per marker) put into every frame's orientation as the markers in
+/// view change, correlated from frame to frame where the steps' misfit
+/// cannot see them. With the few steps of a
 /// window the variance is itself uncertain: scaled by (t / z)² of
 /// Student's t at 3 (steps − 1) degrees of freedom.
 fn layout_spread(
     chain: &[(f64, glam::DQuat)],
     omega: glam::DVec3,
     residual: f64,
-    frame_rms: f64,
+    frame_error: f64,
 ) -> Spread {
     let steps = chain.len().saturating_sub(1);
     let span = match (chain.first(), chain.last()) {
@@ -199,7 +199,7 @@ fn layout_spread(
     }
     let dof = 3.0 * (steps - 1) as f64;
     let per_step = residual * residual / 3.0 * steps as f64 / (steps - 1) as f64;
-    let per_axis = per_step.max(2.0 * frame_rms * frame_rms);
+    let per_axis = per_step.max(2.0 * frame_error * frame_error);
     let t = student_t975(dof) / 1.959_963_984_540_054;
     let se = (per_axis / (span * span)).sqrt() * t;
     Spread {
@@ -216,6 +216,17 @@ fn step_limit(oriented: &[(f64, &Orientation)]) -> f64 {
     frame_rms(oriented).map_or(1f64.to_radians(), |m| {
         (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
     })
+}
+
+/// A frame's orientation error from its markers' misfit, rad: the median
+/// frame's RMS marker angle over √(its markers matched), what independent
+/// marker errors leave of a Kabsch fit.
+fn orientation_error(oriented: &[(f64, &Orientation)]) -> f64 {
+    let mut each: Vec<f64> = oriented
+        .iter()
+        .map(|(_, x)| x.rms_rad / (x.matched.max(1) as f64).sqrt())
+        .collect();
+    middle(&mut each).unwrap_or(0.0)
 }
 
 /// The window's median frame misfit: the RMS angle of a frame's markers
