@@ -326,15 +326,15 @@ fn no_file_over_600_lines_and_no_function_over_80() {
                 continue;
             }
             let close = format!("{indent}}}");
-            if let Some(n) = lines[i + 1..code].iter().position(|x| *x == close) {
-                if n + 2 > 80 {
-                    long.push(format!(
-                        "{}:{}: a function of {} lines",
-                        p.display(),
-                        i + 1,
-                        n + 2
-                    ));
-                }
+            if let Some(n) = lines[i + 1..code].iter().position(|x| *x == close)
+                && n + 2 > 80
+            {
+                long.push(format!(
+                    "{}:{}: a function of {} lines",
+                    p.display(),
+                    i + 1,
+                    n + 2
+                ));
             }
         }
     }

@@ -293,7 +293,7 @@ fn lens_note(args: &Args) -> Result<String, String> {
 /// The advice table, one setup per line.
 fn print_setups(setups: &[spinbench::sweep::advise::Setup]) {
     println!(
-        "method  stickers  diameter_mm  success (95% interval)  correct  conf.wrong  median_err  p90_err  median_axis"
+        "method  stickers  diameter_mm  success (95% interval)  correct  conf.wrong  covered  median_err  p90_err  median_axis"
     );
     for s in setups {
         let pct = |x: Option<f64>| {
@@ -301,7 +301,7 @@ fn print_setups(setups: &[spinbench::sweep::advise::Setup]) {
                 .unwrap_or_else(|| "-".into())
         };
         println!(
-            "{:<6}  {:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>10}  {:>7}  {:>11}",
+            "{:<6}  {:>8}  {:>11.2}  {:>6.0}% ({:>3.0}-{:>3.0}%)  {:>6.0}%  {:>9.0}%  {:>7}  {:>10}  {:>7}  {:>11}",
             s.method.name(),
             s.count,
             s.diameter_mm,
@@ -310,6 +310,9 @@ fn print_setups(setups: &[spinbench::sweep::advise::Setup]) {
             100.0 * s.success_interval.1,
             100.0 * s.correct,
             100.0 * s.confidently_wrong,
+            s.coverage
+                .map(|c| format!("{:.0}%", 100.0 * c))
+                .unwrap_or_else(|| "-".into()),
             pct(s.median_error),
             pct(s.p90_error),
             s.median_axis_deg

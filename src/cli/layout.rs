@@ -180,14 +180,8 @@ fn learn(
     let Some(fps) = fps else {
         return fail(exit::USAGE, "learning a layout from frames needs --fps");
     };
-    let truth = match truth.as_deref().map(read).transpose() {
-        Ok(t) => t,
-        Err(e) => return Err(e),
-    };
-    let (sphere, rows) = match most_seen(frames, fps, colors, m, timing, "learning") {
-        Ok(s) => s,
-        Err(e) => return Err(e),
-    };
+    let truth = truth.as_deref().map(read).transpose()?;
+    let (sphere, rows) = most_seen(frames, fps, colors, m, timing, "learning")?;
     let learned = match learn::learn(&rows) {
         Ok(l) => l,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
@@ -238,14 +232,8 @@ fn refine(
     let Some(fps) = fps else {
         return fail(exit::USAGE, "refining a layout from frames needs --fps");
     };
-    let pattern = match read(pattern) {
-        Ok(t) => t,
-        Err(e) => return Err(e),
-    };
-    let (sphere, rows) = match most_seen(frames, fps, colors, m, timing, "refining on") {
-        Ok(s) => s,
-        Err(e) => return Err(e),
-    };
+    let pattern = read(pattern)?;
+    let (sphere, rows) = most_seen(frames, fps, colors, m, timing, "refining on")?;
     let r = match spinbench::measure::known_layout::refine::refine(&pattern, &rows) {
         Ok(r) => r,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),

@@ -161,7 +161,7 @@ pub(super) fn student_t975(dof: f64) -> f64 {
     const TABLE: [f64; 10] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
     ];
-    if !(dof >= 1.0) {
+    if dof.is_nan() || dof < 1.0 {
         return f64::INFINITY;
     }
     if dof < 10.5 {

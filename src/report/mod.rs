@@ -10,6 +10,7 @@
 //! colour key ([`svg`]); and the config that produced it.
 
 pub mod folder;
+pub mod honesty;
 pub mod slicer;
 pub mod summary;
 pub mod svg;
@@ -254,7 +255,7 @@ pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
             ));
             out.push(panel.rate(
                 "wrong",
-                "confidently wrong (ok, off by > 10 % or 10°)",
+                "confidently wrong (ok, off by > 10 % or 10°, or outside 99 %)",
                 |p| p.wrong,
                 false,
             ));
@@ -287,6 +288,7 @@ pub fn page(rows: &[CellRow], tolerance: &str, config_toml: &str) -> (String, Ve
         methods(rows).join(", ")
     );
     out.push_str(&sum.html(tolerance));
+    out.push_str(&honesty::html(rows));
     out.push_str(&slicer::section(rows, sum.rpm_per_deg));
     let figs = figures(rows);
     out.push_str(

@@ -15,7 +15,10 @@ use super::svg::{FAILURE_COLOURS, esc, initials};
 pub(crate) const METRICS: [(&str, &str); 6] = [
     ("correct", "correct (answered within the tolerance)"),
     ("answered", "answered (most windows gave ω)"),
-    ("wrong", "confidently wrong (ok, off by > 10 % or 10°)"),
+    (
+        "wrong",
+        "confidently wrong (ok, off by > 10 % or 10°, or outside 99 %)",
+    ),
     ("omega", "median |ω| error of answered trials"),
     ("axis", "median axis error of answered trials"),
     ("failure", "commonest failure of unanswered trials"),

@@ -35,7 +35,7 @@ pub struct Pool {
     pub answered: usize,
     /// Answered within the tolerance.
     pub correct: usize,
-    /// Answered `ok`, off by more than 10 % or 10°.
+    /// Answered `ok` but wrong (see [`crate::tables::CellRow::wrong_rate`]).
     pub wrong: usize,
 }
 
@@ -392,7 +392,7 @@ impl Summary {
         let mut s = String::from("<section id=\"summary\"><h2>What to conclude</h2>");
         let _ = write!(
             s,
-            "<p>Correct means answered within {}; confidently wrong means answered <code>ok</code> but off by more than 10 % or 10°. \
+            "<p>Correct means answered within {}; confidently wrong means answered <code>ok</code> but off by more than 10 % or 10°, or with the truth outside most of its windows' 99 % intervals. \
              Shares carry 95 % Wilson intervals. Regions pool the axis direction and the randomised looks, which a user does not choose.</p><ul>",
             esc(tolerance)
         );

@@ -54,8 +54,12 @@ pub struct Setup {
     pub success_interval: (f64, f64),
     /// Fraction of trials answered within 2 % and 2°.
     pub correct: f64,
-    /// Fraction answered `ok` but off by more than 10 % or 10°.
+    /// Fraction answered `ok` but wrong (off by more than 10 % or 10°, or
+    /// the truth outside most windows' 99 % intervals).
     pub confidently_wrong: f64,
+    /// Coverage of the answered trials' nominal 95 % intervals, the worse
+    /// of |ω|'s and the axis's (`None`: nothing answered with intervals).
+    pub coverage: Option<f64>,
     /// Median axis error of the successful trials, degrees.
     pub median_axis_deg: Option<f64>,
     /// Median |ω| relative error of the successful trials.
@@ -153,9 +157,26 @@ pub fn config(rig: &Rig) -> SweepConfig {
     }
 }
 
+/// The answered trials' mean coverage, the worse of |ω|'s and the axis's.
+fn coverage(ok: &[&&super::run::Outcome]) -> Option<f64> {
+    let covered: Vec<_> = ok.iter().filter_map(|o| o.covered).collect();
+    let n = covered.len() as f64;
+    (n > 0.0).then(|| {
+        let w = covered.iter().map(|c| c.omega).sum::<f64>() / n;
+        let a = covered.iter().map(|c| c.axis).sum::<f64>() / n;
+        w.min(a)
+    })
+}
+
+/// The least coverage of a recommended setup's nominal 95 % intervals:
+/// 90 %, the lower end of honest (an interval that holds the truth less
+/// often claims more than the frames know).
+pub const MIN_COVERAGE: f64 = 0.90;
+
 /// Runs the focused sweep and recommends the smallest setup reaching
 /// `min_success` (e.g. 0.95) and `max_error` (e.g. 0.01) that is
-/// confidently wrong in at most [`MAX_CONFIDENTLY_WRONG`] of its trials.
+/// confidently wrong in at most [`MAX_CONFIDENTLY_WRONG`] of its trials
+/// and whose error bars cover ([`MIN_COVERAGE`]).
 pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
     let cfg = config(rig);
     let cells = cfg.cells();
@@ -186,6 +207,7 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
                     success_interval: wilson(r.answered, r.n),
                     correct: r.fraction(r.correct),
                     confidently_wrong: r.fraction(r.wrong),
+                    coverage: coverage(&ok),
                     median_axis_deg: super::compare::quantile(&axes, 0.5),
                     median_error: super::compare::quantile(&errs, 0.5),
                     p90_error: super::compare::quantile(&errs, 0.9),
@@ -197,6 +219,7 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
         s.success >= min_success
             && s.median_error.is_some_and(|e| e <= max_error)
             && s.confidently_wrong <= MAX_CONFIDENTLY_WRONG
+            && s.coverage.is_some_and(|c| c >= MIN_COVERAGE)
     };
     // (Tracking setups come first: a rig that tracks needs no layout.)
     let recommendation = match setups.iter().position(good) {
@@ -215,7 +238,7 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
                 })
                 .unwrap_or_default();
             Err(format!(
-                "no setup reaches {:.0} % success and {:.1} % error with at most 2 % confidently wrong: {best}; try a higher frame rate (speeds tried up to {:.1} deg/frame) or a larger image of the sphere",
+                "no setup reaches {:.0} % success and {:.1} % error with at most 2 % confidently wrong and error bars that cover: {best}; try a higher frame rate (speeds tried up to {:.1} deg/frame) or a larger image of the sphere",
                 100.0 * min_success,
                 100.0 * max_error,
                 cfg.deg_per_frame.last().copied().unwrap_or(0.0)

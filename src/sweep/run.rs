@@ -359,7 +359,7 @@ fn coverage(compared: &[&Compared]) -> Option<Coverage> {
             let truth = c.truth_omega?.length();
             let (speed, axis) = (c.speed_error?, c.axis_error?);
             let off = (speed * truth).abs();
-            (se_w.is_finite() && se_a.is_finite()).then(|| {
+            (se_w.is_finite() && se_a.is_finite()).then_some({
                 [
                     off <= 1.96 * se_w,
                     axis <= 2.45 * se_a,

@@ -109,30 +109,18 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     {
         return fail(exit::OUTPUT, format!("{}: {e}", dir.display()));
     }
-    let mut sink = match Sink::open(out) {
-        Ok(s) => s,
-        Err(e) => return Err(e),
-    };
+    let mut sink = Sink::open(out)?;
     sink.line(CSV_HEADER)?;
     // (What was skipped and the gaps, once the output is known writable.)
     for n in notes {
         eprintln!("{n}");
     }
-    let mut orient_sink = match orientation_sink(layout) {
-        Ok(s) => s,
-        Err(e) => return Err(e),
-    };
+    let mut orient_sink = orientation_sink(layout)?;
     let mut tally = Tally::default();
     let sinks = (&mut sink, orient_sink.as_mut());
     let focal = m.focal().map_err(|e| error(exit::USAGE, e));
-    let focal = match focal {
-        Ok(f) => f,
-        Err(e) => return Err(e),
-    };
-    let measurer = match measure_all(&recording, opts, focal, overlay, sinks, &mut tally) {
-        Ok(m) => m,
-        Err(e) => return Err(e),
-    };
+    let focal = focal?;
+    let measurer = measure_all(&recording, opts, focal, overlay, sinks, &mut tally)?;
     if let Some(m) = &measurer {
         closing_notes(m);
         recurrence_notes(m, &tally);
