@@ -48,7 +48,12 @@ pub(super) fn estimate(
             Failure::TooFewFrames { got: 1, need: 2 }
         });
     }
-    let paper_tracks = tracks(h, true);
+    // (The paper's lifted pixel means, only for the paper's estimate.)
+    let paper_tracks = if method == Method::Paper {
+        tracks(h, true)
+    } else {
+        Vec::new()
+    };
     let result = match method {
         Method::Paper => paper(&paper_tracks, o),
         Method::Tls => tls(h, &surface, o),
@@ -179,9 +184,9 @@ fn from_layout(
 /// layout's own errors (a learned or hand-glued layout is off by a degree
 /// or so per marker) put into every frame's orientation as the markers in
 /// view change, correlated from frame to frame where the steps' misfit
-/// cannot see them. With the few steps of a
-/// window the variance is itself uncertain: scaled by (t / z)² of
-/// Student's t at 3 (steps − 1) degrees of freedom.
+/// cannot see them. With the few steps of a window the variance is itself
+/// uncertain: scaled by (t / z)² of Student's t at 3 (steps − 1) degrees
+/// of freedom.
 fn layout_spread(
     chain: &[(f64, glam::DQuat)],
     omega: glam::DVec3,
