@@ -1,6 +1,7 @@
 //! The bench's two tables as types: `cells.csv`, one [`CellRow`] per cell
 //! and method, and `trials.csv`, one [`TrialRow`] per trial and method,
-//! written and read with the `csv` crate (the struct is the header). They
+//! written and read with the `csv` crate (the structs name the columns;
+//! both begin with the cell's [`CellKey`]). They
 //! sit below the sweep, which writes them, and the report, which reads
 //! them, so that neither imports the other.
 
@@ -12,12 +13,10 @@ use serde::{Deserialize, Serialize};
 /// beads would hold about one such bead unnoticed.
 pub const MAX_CONFIDENTLY_WRONG: f64 = 0.02;
 
-/// One row of `cells.csv`: a cell of the grid, one method, and how its
-/// trials went. Rates are fractions (0–1) with their 95 % Wilson
-/// intervals; errors are relative (|ω| error / |ω| true) or degrees; empty
-/// where no trial answered.
+/// A cell's coordinates, the first columns of both tables: which rig,
+/// with its speed also in rad/s and rpm at the config's fps.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct CellRow {
+pub struct CellKey {
     /// Cell index in the grid.
     pub cell: usize,
     /// Rotation axis angle from the optical axis, degrees.
@@ -40,6 +39,16 @@ pub struct CellRow {
     pub radius_px: f64,
     /// Window length, frames.
     pub window: usize,
+}
+
+/// One row of `cells.csv`: a cell of the grid, one method, and how its
+/// trials went. Rates are fractions (0–1) with their 95 % Wilson
+/// intervals; errors are relative (|ω| error / |ω| true) or degrees; empty
+/// where no trial answered.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellRow {
+    /// The cell's coordinates.
+    pub key: CellKey,
     /// Method.
     pub method: String,
     /// Trials run.
@@ -156,28 +165,8 @@ impl CellRow {
 /// look it was drawn in.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrialRow {
-    /// Cell index.
-    pub cell: usize,
-    /// Rotation axis angle from the optical axis, degrees.
-    pub polar_deg: f64,
-    /// Axis azimuth, degrees.
-    pub azimuth_deg: f64,
-    /// Speed, degrees per frame.
-    pub deg_per_frame: f64,
-    /// Speed, rad/s.
-    pub omega_rad_s: f64,
-    /// Speed, rpm.
-    pub omega_rpm: f64,
-    /// Stickers per sphere.
-    pub sticker_count: u32,
-    /// Sticker diameter / sphere diameter.
-    pub sticker_size: f64,
-    /// Read noise σ, 8-bit DN.
-    pub noise_dn: f64,
-    /// Sphere radius, px.
-    pub radius_px: f64,
-    /// Window, frames.
-    pub window: usize,
+    /// The cell's coordinates.
+    pub key: CellKey,
     /// Trial number in the cell.
     pub trial: u32,
     /// The trial's seed (below 2^53, so that spreadsheets keep it exact).
@@ -247,19 +236,69 @@ pub struct TrialRow {
     pub off_axis_deg: Option<f64>,
 }
 
-/// The header line of a serde struct's CSV (from one serialised row).
-fn header_of<T: Serialize>(row: &T) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.serialize(row);
-    let bytes = w.into_inner().unwrap_or_default();
-    String::from_utf8_lossy(&bytes)
-        .lines()
-        .next()
-        .unwrap_or_default()
-        .to_string()
+/// The field names of a serde struct, nested structs' (such as
+/// [`CellKey`]) spliced in place of their field: what the csv crate cannot
+/// write as a header itself.
+fn names<'de, T: Deserialize<'de>>() -> Vec<&'static str> {
+    fn of<'de, T: Deserialize<'de>>() -> &'static [&'static str] {
+        let mut got: &'static [&'static str] = &[];
+        let _ = T::deserialize(Names(&mut got));
+        got
+    }
+    let key = of::<CellKey>();
+    of::<T>()
+        .iter()
+        .flat_map(|n| if *n == "key" { key.to_vec() } else { vec![*n] })
+        .collect()
 }
 
-/// Rows of any table as CSV lines without the header (for appending).
+/// A deserializer that only records the field names it is asked for.
+struct Names<'a>(&'a mut &'static [&'static str]);
+
+/// Why [`Names`] stops: it has what it came for.
+#[derive(Debug)]
+struct Stop;
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("field names taken")
+    }
+}
+
+impl std::error::Error for Stop {}
+
+impl serde::de::Error for Stop {
+    fn custom<M: std::fmt::Display>(_: M) -> Self {
+        Stop
+    }
+}
+
+impl<'de> serde::Deserializer<'de> for Names<'_> {
+    type Error = Stop;
+
+    fn deserialize_any<V: serde::de::Visitor<'de>>(self, _: V) -> Result<V::Value, Stop> {
+        Err(Stop)
+    }
+
+    fn deserialize_struct<V: serde::de::Visitor<'de>>(
+        self,
+        _: &'static str,
+        fields: &'static [&'static str],
+        _: V,
+    ) -> Result<V::Value, Stop> {
+        *self.0 = fields;
+        Err(Stop)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+        bytes byte_buf option unit unit_struct newtype_struct seq tuple
+        tuple_struct map enum identifier ignored_any
+    }
+}
+
+/// Rows of any table as CSV lines without the header (for appending; a
+/// nested struct's fields in place).
 pub fn lines<T: Serialize>(rows: &[T]) -> String {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
@@ -272,7 +311,7 @@ pub fn lines<T: Serialize>(rows: &[T]) -> String {
 
 /// The header line of `trials.csv`.
 pub fn trial_header() -> String {
-    header_of(&TrialRow::default())
+    names::<TrialRow>().join(",")
 }
 
 /// Six decimals, as the table shows them (keeps files stable).
@@ -282,7 +321,7 @@ pub fn round6(x: f64) -> f64 {
 
 /// The header line of `cells.csv`.
 pub fn header() -> String {
-    header_of(&CellRow::default())
+    names::<CellRow>().join(",")
 }
 
 /// Rows as CSV lines without the header (for appending).
@@ -290,15 +329,28 @@ pub fn rows_text(rows: &[CellRow]) -> String {
     lines(rows)
 }
 
-/// Parses `cells.csv`.
+/// Parses `cells.csv`: its header must be this version's ([`header`]);
+/// rows are read by position.
 ///
 /// # Errors
-/// A message naming the line that does not parse.
+/// A message naming the line that does not parse, or a header of another
+/// version.
 pub fn read(text: &str) -> Result<Vec<CellRow>, String> {
     let mut r = csv::Reader::from_reader(text.as_bytes());
+    let head = r.headers().map_err(|e| format!("cells.csv: {e}"))?;
+    if head.iter().collect::<Vec<_>>().join(",") != header() {
+        return Err(
+            "cells.csv: its header is not this version's (write it again with this spinbench)"
+                .into(),
+        );
+    }
     let mut out = Vec::new();
-    for (i, row) in r.deserialize::<CellRow>().enumerate() {
-        out.push(row.map_err(|e| format!("cells.csv line {}: {e}", i + 2))?);
+    for (i, row) in r.records().enumerate() {
+        let row = row.map_err(|e| format!("cells.csv line {}: {e}", i + 2))?;
+        out.push(
+            row.deserialize::<CellRow>(None)
+                .map_err(|e| format!("cells.csv line {}: {e}", i + 2))?,
+        );
     }
     if out.is_empty() {
         return Err("cells.csv has no rows".into());
@@ -313,7 +365,10 @@ mod tests {
     #[test]
     fn rows_round_trip_through_the_csv_text() {
         let mut r = CellRow {
-            cell: 7,
+            key: super::CellKey {
+                cell: 7,
+                ..Default::default()
+            },
             method: "auto".into(),
             trials: 20,
             omega_err_median: Some(0.012),

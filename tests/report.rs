@@ -148,17 +148,17 @@ fn summary_matches_its_trials(dir: &Path, cfg: &SweepConfig) -> Summary {
             let mine: Vec<_> = rows.iter().filter(|r| r.method == sum.method).collect();
             for r in &mine {
                 let p = Pool::of(mine.iter().copied().filter(|x| {
-                    x.deg_per_frame == r.deg_per_frame
-                        && x.sticker_count == r.sticker_count
-                        && x.sticker_size == r.sticker_size
-                        && x.radius_px == r.radius_px
-                        && x.noise_dn == r.noise_dn
-                        && x.window == r.window
+                    x.key.deg_per_frame == r.key.deg_per_frame
+                        && x.key.sticker_count == r.key.sticker_count
+                        && x.key.sticker_size == r.key.sticker_size
+                        && x.key.radius_px == r.key.radius_px
+                        && x.key.noise_dn == r.key.noise_dn
+                        && x.key.window == r.key.window
                 }));
                 assert!(
                     p.rate(p.correct) < TARGET || p.rate(p.wrong) > MAX_WRONG,
                     "the rig of cell {} meets the target but no region was named",
-                    r.cell
+                    r.key.cell
                 );
             }
         }
@@ -230,7 +230,7 @@ fn browser_report_renders_in_headless_chromium_and_its_selectors_change_the_map(
     let rows =
         table::read(&std::fs::read_to_string(dir.path().join("cells.csv")).unwrap()).unwrap();
     let speeds = {
-        let mut v: Vec<f64> = rows.iter().map(|r| r.deg_per_frame).collect();
+        let mut v: Vec<f64> = rows.iter().map(|r| r.key.deg_per_frame).collect();
         v.sort_by(f64::total_cmp);
         v.dedup();
         v
@@ -240,12 +240,11 @@ fn browser_report_renders_in_headless_chromium_and_its_selectors_change_the_map(
     let expect = |method: &str, metric: &str| {
         let p0 = rows
             .iter()
-            .map(|r| r.polar_deg)
+            .map(|r| r.key.polar_deg)
             .fold(f64::INFINITY, f64::min);
-        let p =
-            Pool::of(rows.iter().filter(|r| {
-                r.method == method && r.polar_deg == p0 && r.deg_per_frame == speeds[0]
-            }));
+        let p = Pool::of(rows.iter().filter(|r| {
+            r.method == method && r.key.polar_deg == p0 && r.key.deg_per_frame == speeds[0]
+        }));
         let k = if metric == "wrong" {
             p.wrong
         } else {
@@ -256,7 +255,7 @@ fn browser_report_renders_in_headless_chromium_and_its_selectors_change_the_map(
     let a = map_cells(&dom("method=paper&metric=wrong"));
     let b = map_cells(&dom("method=tls&metric=correct&count=20"));
     let polars = {
-        let mut v: Vec<f64> = rows.iter().map(|r| r.polar_deg).collect();
+        let mut v: Vec<f64> = rows.iter().map(|r| r.key.polar_deg).collect();
         v.sort_by(f64::total_cmp);
         v.dedup();
         v.len()

@@ -57,20 +57,20 @@ pub fn groups(rows: &[CellRow]) -> Vec<Group> {
     let mut out = Vec::new();
     for m in methods {
         let mine: Vec<&CellRow> = rows.iter().filter(|r| r.method == m).collect();
-        let mut speeds: Vec<f64> = mine.iter().map(|r| r.deg_per_frame).collect();
+        let mut speeds: Vec<f64> = mine.iter().map(|r| r.key.deg_per_frame).collect();
         speeds.sort_by(f64::total_cmp);
         speeds.dedup();
-        let mut counts: Vec<u32> = mine.iter().map(|r| r.sticker_count).collect();
+        let mut counts: Vec<u32> = mine.iter().map(|r| r.key.sticker_count).collect();
         counts.sort_unstable();
         counts.dedup();
         for s in speeds {
             out.extend(pooled(&mine, m, format!("{s} °/frame"), |r| {
-                r.deg_per_frame == s
+                r.key.deg_per_frame == s
             }));
         }
         for c in counts {
             out.extend(pooled(&mine, m, format!("{c} stickers"), |r| {
-                r.sticker_count == c
+                r.key.sticker_count == c
             }));
         }
     }
@@ -152,15 +152,18 @@ pub fn html(rows: &[CellRow]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use crate::tables::CellRow;
+    use crate::tables::{CellKey, CellRow};
 
     use super::{groups, html};
 
     fn row(method: &str, speed: f64, count: u32, omega: f64, axis: f64) -> CellRow {
         CellRow {
+            key: CellKey {
+                deg_per_frame: speed,
+                sticker_count: count,
+                ..CellKey::default()
+            },
             method: method.into(),
-            deg_per_frame: speed,
-            sticker_count: count,
             trials: 40,
             answered_rate: 1.0,
             omega_covered: Some(omega),

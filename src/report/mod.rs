@@ -84,10 +84,10 @@ impl Panel<'_> {
         self.rows
             .iter()
             .filter(|r| {
-                r.sticker_count == self.count
+                r.key.sticker_count == self.count
                     && r.method == self.method
-                    && r.polar_deg == polar
-                    && r.deg_per_frame == speed
+                    && r.key.polar_deg == polar
+                    && r.key.deg_per_frame == speed
             })
             .collect()
     }
@@ -227,11 +227,11 @@ impl Panel<'_> {
 /// commonest failure over axis angle × speed, every other dimension
 /// pooled.
 pub fn figures(rows: &[CellRow]) -> Vec<Figure> {
-    let polars = uniq(rows, |r| r.polar_deg);
-    let speeds = uniq(rows, |r| r.deg_per_frame);
+    let polars = uniq(rows, |r| r.key.polar_deg);
+    let speeds = uniq(rows, |r| r.key.deg_per_frame);
     let rpm_per_deg = summary::summarise_rpm(rows);
     let mut out = Vec::new();
-    for count in uniq(rows, |r| r.sticker_count) {
+    for count in uniq(rows, |r| r.key.sticker_count) {
         for method in methods(rows) {
             let panel = Panel {
                 rows,
@@ -310,7 +310,7 @@ pub fn page(rows: &[CellRow], tolerance: &str, config_toml: &str) -> (String, Ve
 
 #[cfg(test)]
 mod tests {
-    use crate::tables::CellRow;
+    use crate::tables::{CellKey, CellRow};
 
     use super::page;
 
@@ -326,15 +326,18 @@ mod tests {
         fail: &str,
     ) -> CellRow {
         let mut r = CellRow {
-            polar_deg: polar,
-            azimuth_deg: 30.0,
-            deg_per_frame: 6.0,
-            omega_rpm: 1000.0,
-            sticker_count: count,
-            sticker_size: 0.1,
-            noise_dn: 2.0,
-            radius_px: 40.0,
-            window: 5,
+            key: CellKey {
+                polar_deg: polar,
+                azimuth_deg: 30.0,
+                deg_per_frame: 6.0,
+                omega_rpm: 1000.0,
+                sticker_count: count,
+                sticker_size: 0.1,
+                noise_dn: 2.0,
+                radius_px: 40.0,
+                window: 5,
+                ..CellKey::default()
+            },
             method: method.into(),
             trials: 20,
             ..CellRow::default()

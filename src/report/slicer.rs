@@ -55,13 +55,13 @@ fn data(rows: &[CellRow], rpm_per_deg: f64) -> String {
             s,
             "{}[{},{},{},{},{},{},{},{},{},{},{},{},{},{},[{}]]",
             if i > 0 { "," } else { "" },
-            r.polar_deg,
-            r.deg_per_frame,
-            r.sticker_count,
-            r.sticker_size,
-            r.radius_px,
-            r.noise_dn,
-            r.window,
+            r.key.polar_deg,
+            r.key.deg_per_frame,
+            r.key.sticker_count,
+            r.key.sticker_size,
+            r.key.radius_px,
+            r.key.noise_dn,
+            r.key.window,
             methods.iter().position(|m| *m == r.method).unwrap_or(0),
             r.trials,
             k(r.answered_rate),
@@ -131,27 +131,27 @@ pub fn section(rows: &[CellRow], rpm_per_deg: f64) -> String {
     s.push_str(&select(
         "count",
         "stickers",
-        &values(rows, |r| r.sticker_count),
+        &values(rows, |r| r.key.sticker_count),
     ));
     s.push_str(&select(
         "size",
         "sticker size (× diameter)",
-        &values(rows, |r| r.sticker_size),
+        &values(rows, |r| r.key.sticker_size),
     ));
     s.push_str(&select(
         "radius",
         "radius (px)",
-        &values(rows, |r| r.radius_px),
+        &values(rows, |r| r.key.radius_px),
     ));
     s.push_str(&select(
         "noise",
         "noise (DN)",
-        &values(rows, |r| r.noise_dn),
+        &values(rows, |r| r.key.noise_dn),
     ));
     s.push_str(&select(
         "window",
         "window (frames)",
-        &values(rows, |r| r.window),
+        &values(rows, |r| r.key.window),
     ));
     s.push_str("</form><p id=\"slice\"></p><div class=\"mapwrap\"><div id=\"map\"></div><div id=\"legend\"></div></div>");
     let _ = write!(

@@ -100,14 +100,14 @@ impl Bounds {
     /// Whether `r` lies in the box.
     pub fn contains(&self, r: &CellRow) -> bool {
         let within = |x: f64, (lo, hi): (f64, f64)| x >= lo && x <= hi;
-        within(r.deg_per_frame, self.speed)
-            && r.sticker_count >= self.count.0
-            && r.sticker_count <= self.count.1
-            && within(r.sticker_size, self.size)
-            && within(r.radius_px, self.radius)
-            && within(r.noise_dn, self.noise)
-            && r.window >= self.window.0
-            && r.window <= self.window.1
+        within(r.key.deg_per_frame, self.speed)
+            && r.key.sticker_count >= self.count.0
+            && r.key.sticker_count <= self.count.1
+            && within(r.key.sticker_size, self.size)
+            && within(r.key.radius_px, self.radius)
+            && within(r.key.noise_dn, self.noise)
+            && r.key.window >= self.window.0
+            && r.key.window <= self.window.1
     }
 
     /// In words, e.g. "6–12 °/frame, 10–20 stickers of 0.1 D, r 40 px,
@@ -202,14 +202,14 @@ fn regions(rows: &[CellRow], method: &str) -> Vec<Region> {
     let mine: Vec<&CellRow> = rows.iter().filter(|r| r.method == method).collect();
     let all: Vec<CellRow> = mine.iter().map(|r| (*r).clone()).collect();
     let (speeds, counts, sizes) = (
-        spans(&uniq(&all, |r| r.deg_per_frame)),
-        spans(&uniq(&all, |r| r.sticker_count)),
-        spans(&uniq(&all, |r| r.sticker_size)),
+        spans(&uniq(&all, |r| r.key.deg_per_frame)),
+        spans(&uniq(&all, |r| r.key.sticker_count)),
+        spans(&uniq(&all, |r| r.key.sticker_size)),
     );
     let (radii, noises, windows) = (
-        spans(&uniq(&all, |r| r.radius_px)),
-        spans(&uniq(&all, |r| r.noise_dn)),
-        spans(&uniq(&all, |r| r.window)),
+        spans(&uniq(&all, |r| r.key.radius_px)),
+        spans(&uniq(&all, |r| r.key.noise_dn)),
+        spans(&uniq(&all, |r| r.key.window)),
     );
     let mut out = Vec::new();
     for &speed in &speeds {
@@ -245,8 +245,8 @@ fn regions(rows: &[CellRow], method: &str) -> Vec<Region> {
 /// rpm per degree per frame of the rows (their fps × 60 / 360).
 pub(crate) fn summarise_rpm(rows: &[CellRow]) -> f64 {
     rows.iter()
-        .find(|r| r.deg_per_frame > 0.0)
-        .map(|r| r.omega_rpm / r.deg_per_frame)
+        .find(|r| r.key.deg_per_frame > 0.0)
+        .map(|r| r.key.omega_rpm / r.key.deg_per_frame)
         .unwrap_or(0.0)
 }
 
@@ -304,13 +304,13 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
 /// most [`MAX_WRONG`]).
 fn use_where(rows: &[CellRow], methods: &[String]) -> Vec<(f64, f64, String, Pool)> {
     let mut use_where = Vec::new();
-    for radius in uniq(rows, |r| r.radius_px) {
-        for speed in uniq(rows, |r| r.deg_per_frame) {
+    for radius in uniq(rows, |r| r.key.radius_px) {
+        for speed in uniq(rows, |r| r.key.deg_per_frame) {
             let best = methods
                 .iter()
                 .map(|m| {
                     let p = Pool::of(rows.iter().filter(|r| {
-                        &r.method == m && r.radius_px == radius && r.deg_per_frame == speed
+                        &r.method == m && r.key.radius_px == radius && r.key.deg_per_frame == speed
                     }));
                     (m.clone(), p)
                 })
@@ -329,10 +329,10 @@ fn use_where(rows: &[CellRow], methods: &[String]) -> Vec<(f64, f64, String, Poo
 fn dangers(rows: &[CellRow], methods: &[String]) -> Vec<(String, u32, f64, Pool)> {
     let mut dangers = Vec::new();
     for m in methods {
-        for count in uniq(rows, |r| r.sticker_count) {
-            for speed in uniq(rows, |r| r.deg_per_frame) {
+        for count in uniq(rows, |r| r.key.sticker_count) {
+            for speed in uniq(rows, |r| r.key.deg_per_frame) {
                 let p = Pool::of(rows.iter().filter(|r| {
-                    &r.method == m && r.sticker_count == count && r.deg_per_frame == speed
+                    &r.method == m && r.key.sticker_count == count && r.key.deg_per_frame == speed
                 }));
                 if p.trials > 0 && p.rate(p.wrong) >= 0.10 {
                     dangers.push((m.clone(), count, speed, p));
@@ -352,7 +352,7 @@ fn stickers(rows: &[CellRow], boxes: &[Region]) -> Vec<Region> {
     // For each radius, the one sticker count and size with the region
     // (over speed, noise and window) where it is most often correct.
     let mut stickers: Vec<Region> = Vec::new();
-    for radius in uniq(rows, |r| r.radius_px) {
+    for radius in uniq(rows, |r| r.key.radius_px) {
         let best = boxes
             .iter()
             .filter(safe)

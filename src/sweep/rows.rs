@@ -1,15 +1,15 @@
 //! The sweep's rows of the bench's tables ([`crate::tables`]): a cell's
 //! columns, and a trial's outcome and look as a `trials.csv` row.
 
-use crate::tables::{CellRow, TrialRow, round6};
+use crate::tables::{CellKey, CellRow, TrialRow, round6};
 
 use super::grid::Cell;
 use super::run::Outcome;
 
-impl CellRow {
-    /// The cell's columns, metrics empty (zero), for `method`.
-    pub(crate) fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
-        CellRow {
+impl CellKey {
+    /// The coordinates of `cell` at `fps`.
+    pub(crate) fn of(cell: &Cell, fps: f64) -> CellKey {
+        CellKey {
             cell: cell.index,
             polar_deg: cell.polar_deg,
             azimuth_deg: cell.azimuth_deg,
@@ -21,38 +21,21 @@ impl CellRow {
             noise_dn: cell.noise_dn,
             radius_px: cell.radius_px,
             window: cell.window,
+        }
+    }
+}
+
+impl CellRow {
+    /// The cell's columns, metrics empty (zero, intervals 0-1), for
+    /// `method`.
+    pub(crate) fn of_cell(cell: &Cell, fps: f64, method: &str) -> CellRow {
+        CellRow {
+            key: CellKey::of(cell, fps),
             method: method.to_string(),
-            trials: 0,
-            answered_rate: 0.0,
-            answered_lo: 0.0,
             answered_hi: 1.0,
-            correct_rate: 0.0,
-            correct_lo: 0.0,
             correct_hi: 1.0,
-            wrong_rate: 0.0,
-            wrong_lo: 0.0,
             wrong_hi: 1.0,
-            omega_covered: None,
-            axis_covered: None,
-            omega_err_median: None,
-            omega_err_p90: None,
-            omega_bias: None,
-            omega_random: None,
-            axis_err_median_deg: None,
-            axis_err_p90_deg: None,
-            stickers_used: None,
-            dominant_failure: String::new(),
-            n_sphere_not_found: 0,
-            n_too_few_sticker_pixels: 0,
-            n_sticker_at_limb: 0,
-            n_track_ambiguous: 0,
-            n_too_few_frames: 0,
-            n_degenerate_fit: 0,
-            n_axis_in_image_plane: 0,
-            n_no_markers: 0,
-            n_layout_unmatched: 0,
-            n_scene_invalid: 0,
-            n_uncertain: 0,
+            ..CellRow::default()
         }
     }
 }
@@ -60,24 +43,13 @@ impl CellRow {
 impl TrialRow {
     /// The row of outcome `o` in `cell`.
     pub fn of(cell: &Cell, fps: f64, o: &Outcome) -> TrialRow {
-        let c = CellRow::of_cell(cell, fps, o.method.name());
         let l = &o.look;
         let r3 = |x: f64| (x * 1e3).round() / 1e3;
         TrialRow {
-            cell: c.cell,
-            polar_deg: c.polar_deg,
-            azimuth_deg: c.azimuth_deg,
-            deg_per_frame: c.deg_per_frame,
-            omega_rad_s: c.omega_rad_s,
-            omega_rpm: c.omega_rpm,
-            sticker_count: c.sticker_count,
-            sticker_size: c.sticker_size,
-            noise_dn: c.noise_dn,
-            radius_px: c.radius_px,
-            window: c.window,
+            key: CellKey::of(cell, fps),
             trial: o.trial,
             seed: o.seed,
-            method: c.method,
+            method: o.method.name().to_string(),
             windows: o.windows,
             ok: o.ok,
             omega_err: o.speed_error.map(round6),
@@ -137,8 +109,8 @@ mod tests {
         let back = read(&text).unwrap();
         assert_eq!(back, vec![r]);
         // 6 deg per frame at 1000 fps: 1000 rpm, 104.72 rad/s.
-        assert!((back[0].omega_rpm - 1000.0).abs() < 1e-9);
-        assert!((back[0].omega_rad_s - 104.719755).abs() < 1e-6);
+        assert!((back[0].key.omega_rpm - 1000.0).abs() < 1e-9);
+        assert!((back[0].key.omega_rad_s - 104.719755).abs() < 1e-6);
         assert!(
             header().starts_with("cell,polar_deg,azimuth_deg,deg_per_frame,omega_rad_s,omega_rpm,")
         );
