@@ -114,12 +114,10 @@ pub struct CellRow {
     /// Unanswered trials whose commonest failure was `layout_unmatched`.
     pub n_layout_unmatched: usize,
     /// Trials whose scene the validator refused (see
-    /// `crate::sweep::trial_scene::SCENE_INVALID`); absent in older tables.
-    #[serde(default)]
+    /// `crate::sweep::trial_scene::SCENE_INVALID`).
     pub n_scene_invalid: usize,
-    /// Trials whose windows were mostly `uncertain` (answers whose 95 %
-    /// interval reaches past the tolerance); absent in older tables.
-    #[serde(default)]
+    /// Trials whose windows were mostly `uncertain` (answers whose 99 %
+    /// interval reaches past the tolerance).
     pub n_uncertain: usize,
 }
 
@@ -228,11 +226,9 @@ pub struct TrialRow {
     pub neighbours: usize,
     /// Through a pinhole lens: the camera's distance, ball radii (empty:
     /// telecentric).
-    #[serde(default)]
     pub distance_radii: Option<f64>,
     /// Through a pinhole lens: the ball's angle off the optical axis,
     /// degrees.
-    #[serde(default)]
     pub off_axis_deg: Option<f64>,
 }
 
