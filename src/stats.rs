@@ -58,13 +58,16 @@ pub fn middle<T: TotalOrder>(x: &mut [T]) -> Option<T> {
     Some(*x.select_nth_unstable_by(mid, T::total).1)
 }
 
+/// The 97.5 % quantile of the standard normal: the two-sided 95 % `z`.
+pub const Z_975: f64 = 1.959_963_984_540_054;
+
 /// The 95 % Wilson score interval of `k` successes in `n` trials,
 /// `(0, 1)` when `n = 0`.
 pub fn wilson(k: usize, n: usize) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
-    let (n, p, z) = (n as f64, k as f64 / n as f64, 1.959_963_984_540_054);
+    let (n, p, z) = (n as f64, k as f64 / n as f64, Z_975);
     let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / (1.0 + z * z / n);
     ((centre - half).max(0.0), (centre + half).min(1.0))

@@ -25,7 +25,7 @@ use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
 use super::spread::{CircleError, circle_share, spread, student_t975};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
-use crate::stats::middle;
+use crate::stats::{Z_975, middle};
 
 /// The estimate of one window (`h`: the window's observations of one
 /// sphere, oldest first) with `method`.
@@ -205,7 +205,7 @@ fn layout_spread(
     let dof = 3.0 * (steps - 1) as f64;
     let per_step = residual * residual / 3.0 * steps as f64 / (steps - 1) as f64;
     let per_axis = per_step.max(2.0 * frame_error * frame_error);
-    let t = student_t975(dof) / 1.959_963_984_540_054;
+    let t = student_t975(dof) / Z_975;
     let se = (per_axis / (span * span)).sqrt() * t;
     Spread {
         omega_rad_s: se,

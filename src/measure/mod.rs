@@ -50,4 +50,6 @@ pub use failure::{Ambiguity, Failure, MeasureError};
 pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, WhiteLevel, measure_frames};
 pub use options::{MeasureOptions, Method, Tolerance};
 pub use recording::{RecordingRun, RunError, RunErrorKind, Step};
-pub use window::{CSV_HEADER, Estimate, LensUsed, MeasureRow, SphereView, Spread, WindowResult};
+pub use window::{
+    CSV_HEADER, Estimate, Interval, LensUsed, MeasureRow, SphereView, Spread, WindowResult,
+};

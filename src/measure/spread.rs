@@ -5,6 +5,7 @@
 
 use super::Spread;
 use super::axis::Track;
+use crate::stats::Z_975;
 
 /// The standard errors of a constant rotation `omega` (rad/s) fitted to
 /// `tracks` with RMS misfit `residual` (rad on the unit sphere), from the
@@ -78,7 +79,7 @@ pub(super) fn spread(
     // degrees of freedom): its variance is scaled by (t / z)², so that its
     // ±1.96 interval is the Student-t interval of n − 1 degrees of freedom.
     let robust = if n > 1.0 {
-        let t = student_t975(n - 1.0) / 1.959_963_984_540_054;
+        let t = student_t975(n - 1.0) / Z_975;
         inv * meat * inv * (n / (n - 1.0)) * (t * t)
     } else {
         cov
@@ -167,7 +168,7 @@ pub(super) fn student_t975(dof: f64) -> f64 {
     if dof < 10.5 {
         return TABLE[(dof.round() as usize).clamp(1, 10) - 1];
     }
-    let z: f64 = 1.959_963_984_540_054;
+    let z = Z_975;
     let (z3, z5) = (z.powi(3), z.powi(5));
     z + (z3 + z) / (4.0 * dof) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
 }
@@ -268,6 +269,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::spread;
+    use crate::measure::Interval;
     use crate::measure::axis::Track;
     use crate::measure::estimate::rigid;
 
@@ -279,6 +281,7 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
         let truth = DVec3::new(0.3, 0.9, 0.2).normalize() * 20.0;
         let (mut speed_in, mut axis_in, mut n) = (0usize, 0usize, 0usize);
+        let p95 = Interval::P95;
         for _ in 0..400 {
             let marks = rng.gen_range(3..9);
             let sigma = rng.gen_range(0.002..0.01);
@@ -313,10 +316,11 @@ mod tests {
                 continue;
             }
             n += 1;
-            speed_in +=
-                usize::from((est.omega.length() - truth.length()).abs() < 1.96 * s.omega_rad_s);
+            speed_in += usize::from(
+                (est.omega.length() - truth.length()).abs() < p95.omega * s.omega_rad_s,
+            );
             let angle = est.omega.angle_between(truth);
-            axis_in += usize::from(angle < 2.45 * s.axis_rad);
+            axis_in += usize::from(angle < p95.axis * s.axis_rad);
         }
         let (a, b) = (speed_in as f64 / n as f64, axis_in as f64 / n as f64);
         assert!(n >= 380, "{n}");

@@ -37,6 +37,31 @@ pub struct Spread {
     pub axis_rad: f64,
 }
 
+/// The multipliers of a [`Spread`]'s intervals, as the window's status and
+/// the bench's coverage judge them: |ω| within `omega` standard errors,
+/// the axis within a cone of `axis` of its standard errors (the radius
+/// holding that share of a two-dimensional normal, √(−2 ln(1 − p))).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Standard errors of |ω| either side.
+    pub omega: f64,
+    /// The axis cone's half-angle, in the axis's standard errors.
+    pub axis: f64,
+}
+
+impl Interval {
+    /// The nominal 95 % interval (the one the CSV's errors are read with).
+    pub const P95: Interval = Interval {
+        omega: 1.96,
+        axis: 2.45,
+    };
+    /// The 99 % interval an `ok` answer must keep within the tolerance.
+    pub const P99: Interval = Interval {
+        omega: 2.576,
+        axis: 3.035,
+    };
+}
+
 impl Spread {
     /// Nothing known.
     pub const UNKNOWN: Spread = Spread {
@@ -212,7 +237,10 @@ impl WindowResult {
         }
         let w = e.omega.length();
         let axis = tol.axis_deg.to_radians();
-        let (z, cone) = (2.576, 3.035);
+        let Interval {
+            omega: z,
+            axis: cone,
+        } = Interval::P99;
         if w > z * se_w {
             !se_a.is_finite() || z * se_w > tol.omega_rel * w || cone * se_a > axis
         } else {

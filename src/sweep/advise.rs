@@ -160,12 +160,7 @@ pub fn config(rig: &Rig) -> SweepConfig {
 /// The answered trials' mean coverage, the worse of |ω|'s and the axis's.
 fn coverage(ok: &[&&super::run::Outcome]) -> Option<f64> {
     let covered: Vec<_> = ok.iter().filter_map(|o| o.covered).collect();
-    let n = covered.len() as f64;
-    (n > 0.0).then(|| {
-        let w = covered.iter().map(|c| c.omega).sum::<f64>() / n;
-        let a = covered.iter().map(|c| c.axis).sum::<f64>() / n;
-        w.min(a)
-    })
+    super::run::Coverage::mean(&covered).map(|c| c.omega.min(c.axis))
 }
 
 /// The least coverage of a recommended setup's nominal 95 % intervals:

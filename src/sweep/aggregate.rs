@@ -98,7 +98,6 @@ pub(crate) fn cell_metrics(
     let axis: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
     let used: Vec<f64> = ok.iter().filter_map(|o| o.stickers_used).collect();
     let covered: Vec<Coverage> = ok.iter().filter_map(|o| o.covered).collect();
-    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     let bias = (!signed.is_empty()).then(|| signed.iter().sum::<f64>() / signed.len() as f64);
     let random = bias.and_then(|b| {
         (signed.len() > 1).then(|| {
@@ -134,8 +133,9 @@ pub(crate) fn cell_metrics(
     row.axis_err_p90_deg = r6(quantile(&axis, 0.9));
     row.stickers_used =
         r6((!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64));
-    row.omega_covered = r6(mean(covered.iter().map(|c| c.omega).collect()));
-    row.axis_covered = r6(mean(covered.iter().map(|c| c.axis).collect()));
+    let covered = Coverage::mean(&covered);
+    row.omega_covered = r6(covered.map(|c| c.omega));
+    row.axis_covered = r6(covered.map(|c| c.axis));
     row.dominant_failure = dominant.1.to_string();
     row
 }

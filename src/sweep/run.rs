@@ -11,7 +11,7 @@
 //! records their name and the sweep carries on.
 
 use crate::measure::markers::Marker;
-use crate::measure::{MeasureOptions, Method};
+use crate::measure::{Interval, MeasureOptions, Method};
 use crate::render::Renderer;
 use crate::scene::{Scene, sub_seed};
 
@@ -30,6 +30,20 @@ pub struct Coverage {
     pub axis: f64,
     /// Truth outside the 99 % interval of |ω| or of the axis.
     pub missed99: f64,
+}
+
+impl Coverage {
+    /// The mean of `trials`' coverages, each share averaged alone
+    /// (`None` for none).
+    pub fn mean(trials: &[Coverage]) -> Option<Coverage> {
+        let n = trials.len() as f64;
+        let share = |f: fn(&Coverage) -> f64| trials.iter().map(f).sum::<f64>() / n;
+        (!trials.is_empty()).then(|| Coverage {
+            omega: share(|c| c.omega),
+            axis: share(|c| c.axis),
+            missed99: share(|c| c.missed99),
+        })
+    }
 }
 
 /// A trial's ok windows' median standard errors.
@@ -347,10 +361,9 @@ fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
 
 /// The ok windows' coverage (`None` when none has standard errors).
 fn coverage(compared: &[&Compared]) -> Option<Coverage> {
-    // Each ok window against its intervals: the truth inside the 95 % ones
-    // (|ω| within 1.96 standard errors, the axis within the 2.45 × cone of
-    // a two-dimensional normal), and outside either 99 % one (2.576, and
-    // 3.035 × the axis's: √(−2 ln 0.01)).
+    // Each ok window against its intervals (see `Interval`): the truth
+    // inside the 95 % ones, and outside either 99 % one.
+    let (p95, p99) = (Interval::P95, Interval::P99);
     let judged: Vec<[bool; 3]> = compared
         .iter()
         .filter_map(|c| {
@@ -361,9 +374,9 @@ fn coverage(compared: &[&Compared]) -> Option<Coverage> {
             let off = (speed * truth).abs();
             (se_w.is_finite() && se_a.is_finite()).then_some({
                 [
-                    off <= 1.96 * se_w,
-                    axis <= 2.45 * se_a,
-                    off > 2.576 * se_w || axis > 3.035 * se_a,
+                    off <= p95.omega * se_w,
+                    axis <= p95.axis * se_a,
+                    off > p99.omega * se_w || axis > p99.axis * se_a,
                 ]
             })
         })
