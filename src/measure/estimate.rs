@@ -19,8 +19,7 @@
 
 use std::collections::VecDeque;
 
-use super::axis::{self, Track};
-use super::constant_rate;
+use super::estimators::{self, Track};
 use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
 use super::spread::{CircleError, circle_share, spread, student_t975};
@@ -466,9 +465,9 @@ fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<E
         .map(|c| c.radius)
         .fold(0.0, f64::max);
     let floor = o.centroid_floor_px / r.max(1.0);
-    let (axis, kept) = axis::tls_fit(tracks, floor).map_err(Failure::from_fit)?;
+    let (axis, kept) = estimators::tls_fit(tracks, floor).map_err(Failure::from_fit)?;
     let kept: Vec<Track> = kept.into_iter().map(|i| tracks[i].clone()).collect();
-    let (w, res) = axis::speed(axis, &kept).map_err(Failure::from_fit)?;
+    let (w, res) = estimators::speed(axis, &kept).map_err(Failure::from_fit)?;
     Ok(Estimate {
         omega: axis * w,
         stickers: kept.len(),
@@ -481,8 +480,8 @@ fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<E
 /// `rigid`: rotations between consecutive frames (Kabsch), then one
 /// constant ω through every frame (the average is its start).
 pub(super) fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
-    let (w, res) = axis::rigid_omega(tracks).map_err(Failure::from_fit)?;
-    let (w, res) = constant_rate::refine(tracks, w).unwrap_or((w, res));
+    let (w, res) = estimators::rigid_omega(tracks).map_err(Failure::from_fit)?;
+    let (w, res) = estimators::refine(tracks, w).unwrap_or((w, res));
     Ok(Estimate {
         omega: w,
         stickers: tracks.len(),
@@ -504,8 +503,8 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
             need: 3,
         });
     }
-    let axis = axis::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
-    let (w, res) = axis::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
+    let axis = estimators::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
+    let (w, res) = estimators::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
     Ok(Estimate {
         omega: axis * w,
         stickers: 1,

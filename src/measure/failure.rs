@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use super::axis::FitError;
+use super::estimators::FitError;
 use super::sphere;
 
 /// Why a window gave no ω. Each variant carries its numbers.

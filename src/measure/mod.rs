@@ -4,7 +4,7 @@
 //! Stages (each a module with its options struct):
 //! [`sphere`] (Hough, peaks, sub-pixel limb fit, tracking) →
 //! [`stickers`] (colour mask, labels, blob centres) → [`lift`] (pixel →
-//! sphere point) → [`link`] (link stickers across frames) → [`axis`]
+//! sphere point) → [`link`] (link stickers across frames) → [`estimators`]
 //! (paper / tls / rigid estimators and the speed fit).
 //!
 //! [`Measurer`] streams: push frames one at a time; it keeps only the
@@ -26,8 +26,7 @@
 //!   pair, `rigid`'s per-pair rotations are noisy (a seeded case: 9.6 % for
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
-pub mod axis;
-pub mod constant_rate;
+pub mod estimators;
 mod estimate;
 mod failure;
 pub mod image;

@@ -26,7 +26,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use super::axis::kabsch;
+use super::estimators::kabsch;
 use super::image::Luma;
 use super::sphere::Circle;
 use crate::stats::middle;

@@ -4,7 +4,7 @@
 //! the larger of the two standing.
 
 use super::Spread;
-use super::axis::Track;
+use super::estimators::Track;
 use crate::stats::Z_975;
 
 /// The standard errors of a constant rotation `omega` (rad/s) fitted to
@@ -270,7 +270,7 @@ mod tests {
 
     use super::spread;
     use crate::measure::Interval;
-    use crate::measure::axis::Track;
+    use crate::measure::estimators::Track;
     use crate::measure::estimate::rigid;
 
     /// Marks scattered by σ on the sphere about a constant spin: the

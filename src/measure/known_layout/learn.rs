@@ -20,7 +20,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use crate::measure::axis::kabsch;
+use crate::measure::estimators::kabsch;
 
 use super::{Layout, Sighting};
 

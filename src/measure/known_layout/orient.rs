@@ -343,7 +343,7 @@ pub(super) fn fit_matches(ms: &[Match], seen: &[DVec3], layout: &Layout) -> Opti
         .iter()
         .map(|&(j, i, _)| (layout.dirs[i], seen[j]))
         .collect();
-    crate::measure::axis::kabsch(&pairs).map(|(r, _)| r)
+    crate::measure::estimators::kabsch(&pairs).map(|(r, _)| r)
 }
 
 fn refine(rot: DMat3, seen: &[DVec3], layout: &Layout, tol: f64) -> Option<(DMat3, Vec<Match>)> {

@@ -14,7 +14,7 @@ use glam::{DMat3, DQuat, DVec3};
 
 use super::orient::{self, Orientation, fit_matches, matches, tolerance};
 use super::{Layout, Sighting};
-use crate::measure::axis::kabsch;
+use crate::measure::estimators::kabsch;
 
 /// A layout refined from sightings.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,7 +242,7 @@ mod tests {
             .copied()
             .zip(drawn.iter().copied())
             .collect();
-        let (rot, _) = crate::measure::axis::kabsch(&pairs).unwrap();
+        let (rot, _) = crate::measure::estimators::kabsch(&pairs).unwrap();
         let errs: Vec<f64> = (r.layout.dirs.iter().zip(&drawn))
             .map(|(a, b)| (rot * *a).dot(*b).clamp(-1.0, 1.0).acos().to_degrees())
             .collect();

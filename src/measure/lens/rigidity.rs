@@ -9,7 +9,7 @@ use std::collections::HashMap;
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::measure::axis::kabsch;
+use crate::measure::estimators::kabsch;
 use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
 

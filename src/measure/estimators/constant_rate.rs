@@ -1,7 +1,7 @@
 //! One constant ω fitted to every frame of a window at once (our addition,
 //! beside the paper's plane fit).
 //!
-//! [`rigid_omega`](super::axis::rigid_omega) averages the rotations between
+//! [`rigid_omega`](super::rigid_omega) averages the rotations between
 //! consecutive frames; their sum telescopes, so the middle frames' noise
 //! cancels and with it their information: in effect it compares the first
 //! and the last frame. Here the model is the motion itself: sticker `i`
@@ -17,7 +17,7 @@
 use glam::{DQuat, DVec3};
 use nalgebra::{Matrix3, Vector3};
 
-use super::axis::Track;
+use super::Track;
 
 /// Refines `start` (rad/s) to the constant ω that best explains all
 /// `tracks` (each at least two directions); returns it with the RMS angle
@@ -108,7 +108,7 @@ pub(crate) fn refine(tracks: &[Track], start: DVec3) -> Option<(DVec3, f64)> {
 mod tests {
     use glam::{DQuat, DVec3};
 
-    use crate::measure::axis::Track;
+    use crate::measure::estimators::Track;
 
     use super::refine;
 
@@ -156,7 +156,7 @@ mod tests {
         let (mut joint, mut pairs) = (0.0, 0.0);
         for seed in 0..200 {
             let t = tracks(w, 0.0035, seed);
-            let (start, _) = super::super::axis::rigid_omega(&t).unwrap();
+            let (start, _) = super::super::rigid_omega(&t).unwrap();
             let (got, _) = refine(&t, start).unwrap();
             joint += (got - w).length_squared();
             pairs += (start - w).length_squared();
