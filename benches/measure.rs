@@ -8,8 +8,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use spinbench::measure::image::Image;
 use spinbench::measure::lift::Lifter;
-use spinbench::measure::markers::Marker;
 use spinbench::measure::sphere::{SphereOptions, detect, track};
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::stickers::{StickerOptions, learn, stickers_lifted};
 use spinbench::{Renderer, Scene};
 
@@ -62,7 +62,7 @@ fn bench(c: &mut Criterion) {
         } else {
             format!(" {bits}-bit")
         };
-        // The markers (auto) are learned once per sphere, outside the loops;
+        // The stickers (auto) are learned once per sphere, outside the loops;
         // learning has its own line.
         let first = detect(&Image::new(&f0), &sphere).unwrap()[0];
         let lift = Lifter::Orthographic.for_circle(&first);
@@ -137,7 +137,7 @@ fn pipeline(c: &mut Criterion) {
         b.iter(|| {
             one.install(|| {
                 let mut o = spinbench::measure::MeasureOptions::new(500.0);
-                o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
+                o.stickers.kinds = vec![StickerKind::Color([20.0, 158.0, 31.0])];
                 let mut m = spinbench::measure::Measurer::new(o).unwrap();
                 let mut rows = 0;
                 for i in 0..100u32 {
@@ -182,8 +182,8 @@ fn read_png(c: &mut Criterion) {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Orientation of one frame against a marker layout with 20 markers in
-/// view (a 40-marker layout; target <= 0.5 ms).
+/// Orientation of one frame against a sticker layout with 20 stickers in
+/// view (a 40-sticker layout; target <= 0.5 ms).
 fn orient(c: &mut Criterion) {
     use glam::{DQuat, DVec3};
     use spinbench::measure::known_layout::{Layout, orient};

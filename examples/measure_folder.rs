@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for note in &recording.notes {
         eprintln!("{note}");
     }
-    // Defaults: markers learned from the first frames (auto), the `auto`
+    // Defaults: stickers learned from the first frames (auto), the `auto`
     // estimator, windows of 5 frames, the lens estimated from the frames.
     for step in RecordingRun::new(&recording, MeasureOptions::new(fps), None) {
         for w in step?.rows {

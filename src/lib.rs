@@ -124,7 +124,7 @@ pub mod tables;
 pub mod truth;
 
 pub use frame::Frame;
-pub use measure::markers::Marker;
+pub use measure::stickers::kind::StickerKind;
 pub use measure::{
     Estimate, Failure, MeasureError, MeasureOptions, Measurer, Method, WindowResult, measure_frames,
 };

@@ -2,12 +2,12 @@
 //!
 //! Takes a validated scene and an output folder, writes
 //! `scene.toml` (the scene used), `frame_00000.png` …, `truth.csv` and
-//! `stickers.csv`, `layout_0.csv`… (each ball's marker layout; dropped frames have neither a file nor truth rows;
+//! `stickers.csv`, `layout_0.csv`… (each ball's sticker layout; dropped frames have neither a file nor truth rows;
 //! a monochrome sensor's frames are grey PNGs). The scene copy is written first and each frame's rows are
 //! flushed as soon as the frame is saved, so an interrupted run keeps every
 //! finished frame with its truth.
 
-use crate::layout_file::LayoutMarker;
+use crate::layout_file::LayoutSticker;
 use std::fmt;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -43,15 +43,15 @@ impl fmt::Display for WriteError {
 
 impl std::error::Error for WriteError {}
 
-/// A ball's stickers as the rows of its marker layout file (body-frame
+/// A ball's stickers as the rows of its sticker layout file (body-frame
 /// directions, angular diameters, colours as `R,G,B` 0-255).
-pub fn markers_of(sphere: &crate::scene::Sphere) -> Vec<LayoutMarker> {
+pub fn stickers_of(sphere: &crate::scene::Sphere) -> Vec<LayoutSticker> {
     sphere
         .stickers
         .iter()
         .enumerate()
-        .map(|(i, k)| LayoutMarker {
-            marker: i,
+        .map(|(i, k)| LayoutSticker {
+            sticker: i,
             x: k.direction.x,
             y: k.direction.y,
             z: k.direction.z,
@@ -98,13 +98,13 @@ pub fn write_sequence(
     let mut stickers = BufWriter::new(File::create(&sticker_path).map_err(io(&sticker_path))?);
     writeln!(truth, "{TRUTH_HEADER}").map_err(io(&truth_path))?;
     writeln!(stickers, "{STICKER_HEADER}").map_err(io(&sticker_path))?;
-    // Each ball's marker layout, for `measure --layout`.
+    // Each ball's sticker layout, for `measure --layout`.
     // (A ball with fewer than 3 stickers has no layout to match.)
     for (i, sphere) in scene.spheres.iter().enumerate() {
-        let markers = markers_of(sphere);
-        if markers.len() >= 3 {
+        let stickers = stickers_of(sphere);
+        if stickers.len() >= 3 {
             let p = dir.join(format!("layout_{i}.csv"));
-            std::fs::write(&p, crate::layout_file::to_csv(&markers)).map_err(io(&p))?;
+            std::fs::write(&p, crate::layout_file::to_csv(&stickers)).map_err(io(&p))?;
         }
     }
     let renderer = Renderer::new(scene);

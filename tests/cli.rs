@@ -552,7 +552,7 @@ fn layout_learned_from_slow_frames_measures_a_fast_take() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // (Measured: 10 of 16 markers, the rest never whole in view; 0.12 deg.)
+    // (Measured: 10 of 16 stickers, the rest never whole in view; 0.12 deg.)
     let rms: f64 = text
         .split("on known ones, rms ")
         .nth(1)
@@ -601,7 +601,7 @@ fn layout_learned_from_slow_frames_measures_a_fast_take() {
 
 /// A rig that needs a known layout: `advise --layout-out` writes a designed
 /// layout of the recommended count, which `layout --check` reads back
-/// without symmetry, and prints where to glue its markers.
+/// without symmetry, and prints where to glue its stickers.
 #[test]
 fn advise_writes_the_layout_a_fast_rig_needs() {
     let dir = tempfile::tempdir().unwrap();
@@ -702,7 +702,7 @@ fn layout_refine_moves_a_pattern_onto_the_dots() {
     ]);
     assert_eq!(code, Some(0), "{err}");
     // The drawn dots, and a pattern with each moved 2.5° about an axis of
-    // its own (deterministic: the marker's number picks it).
+    // its own (deterministic: the sticker's number picks it).
     let truth = std::fs::read_to_string(dir.join("layout_0.csv")).unwrap();
     let drawn: Vec<[f64; 3]> = truth
         .lines()
@@ -755,7 +755,7 @@ fn layout_refine_moves_a_pattern_onto_the_dots() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(text.contains("moved, by"), "{text}");
-    // Each marker the frames saw: within 1° of its dot, up to the one
+    // Each sticker the frames saw: within 1° of its dot, up to the one
     // rotation the body frame is free to take (fitted here); the pattern
     // was 2.5° off every one.
     let got: Vec<glam::DVec3> = std::fs::read_to_string(&refined)
@@ -779,7 +779,7 @@ fn layout_refine_moves_a_pattern_onto_the_dots() {
     let patterned: Vec<glam::DVec3> = (0..drawn.len())
         .map(|i| moved(i, drawn[i].to_array()))
         .collect();
-    // The markers the frames moved (beyond the small turn of the whole),
+    // The stickers the frames moved (beyond the small turn of the whole),
     // by their pair angles, which no choice of body frame changes.
     let seen: Vec<usize> = (0..got.len())
         .filter(|&i| {

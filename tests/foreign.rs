@@ -1,6 +1,6 @@
 //! The outside check: sequences drawn by an independent renderer
 //! (`../shared/foreign/`, see its README), measured by the `measure`
-//! command with default flags plus what a user would say (the markers named
+//! command with default flags plus what a user would say (the stickers named
 //! in `truth.json`, and `--focal-px` where the user knows it), and scored as
 //! its `score.py` does. They stand for any camera: nothing in the
 //! measurement is tuned to them.

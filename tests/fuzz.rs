@@ -6,7 +6,7 @@
 use proptest::prelude::*;
 use spinbench::Renderer;
 use spinbench::frame::{Frame, Samples};
-use spinbench::measure::markers::Marker;
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::{MeasureOptions, Measurer, Method, WindowResult};
 use spinbench::scene::{Projection, Scene};
 use spinbench::truth::frame_truth;
@@ -112,7 +112,7 @@ fn check_windows(rows: &[WindowResult]) -> Result<(), TestCaseError> {
 
 fn measure_all(frames: &[Frame]) -> Vec<WindowResult> {
     let mut o = MeasureOptions::new(500.0);
-    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
+    o.stickers.kinds = vec![StickerKind::Color([20.0, 158.0, 31.0])];
     o.also = vec![Method::Paper, Method::Tls, Method::Rigid];
     let mut m = Measurer::new(o).unwrap();
     let mut out = Vec::new();

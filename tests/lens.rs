@@ -6,7 +6,7 @@
 use spinbench::measure::lens::{FocalEstimate, LensVerdict};
 use spinbench::measure::{MeasureOptions, Measurer};
 use spinbench::sweep::compare::median;
-use spinbench::{Marker, Renderer};
+use spinbench::{Renderer, StickerKind};
 
 use crate::helpers::scene;
 
@@ -74,7 +74,7 @@ fn measure(text: &str) -> (f64, f64, f64, Option<FocalEstimate>) {
     let sc = scene(text);
     let r = Renderer::new(&sc);
     let mut opts = MeasureOptions::new(sc.camera.fps);
-    opts.stickers.markers = vec![Marker::Auto];
+    opts.stickers.kinds = vec![StickerKind::Auto];
     opts.estimate_focal = true;
     let mut m = Measurer::new(opts).unwrap();
     let mut windows = Vec::new();
@@ -301,7 +301,7 @@ fn crops_the_ball_fills_measure_with_the_layout() {
     let layout = layout_of(&s.spheres[0]).unwrap();
     let measure = |fills: bool| {
         let mut o = MeasureOptions::new(400.0);
-        o.stickers.markers = vec![Marker::Dark];
+        o.stickers.kinds = vec![StickerKind::Dark];
         o.layout = Some(layout.clone().shared());
         o.max_speed_rad_s = Some(1.3 * 120f64.to_radians() * 400.0);
         o.ball_fills_frame = fills;

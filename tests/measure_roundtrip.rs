@@ -8,8 +8,8 @@ use spinbench::Renderer;
 use spinbench::geom::angle_between;
 use spinbench::measure::image::Image;
 use spinbench::measure::lift::Lifter;
-use spinbench::measure::markers::Marker;
 use spinbench::measure::sphere::{SphereOptions, detect};
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::stickers::{StickerOptions, stickers};
 use spinbench::measure::{Ambiguity, Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
@@ -26,7 +26,7 @@ fn calibration() -> Scene {
 fn run(scene: &Scene, method: Method) -> Vec<Compared> {
     let mut o = MeasureOptions::new(scene.camera.fps);
     o.method = method;
-    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])]; // the scene's green, 8-bit
+    o.stickers.kinds = vec![StickerKind::Color([20.0, 158.0, 31.0])]; // the scene's green, 8-bit
     verify(scene, o, |_, _| {}).unwrap()
 }
 
@@ -121,7 +121,7 @@ fn surface_centre_removes_the_limb_bias_of_the_2d_mean() {
     let img = Image::new(&f);
     let c = detect(&img, &SphereOptions::default()).unwrap()[0];
     let opts = StickerOptions {
-        markers: vec![Marker::Color([25.0, 178.0, 25.0])],
+        kinds: vec![StickerKind::Color([25.0, 178.0, 25.0])],
         ..Default::default()
     };
     let blobs = stickers(&img, &c, &Lifter::Orthographic, &opts);
@@ -255,7 +255,7 @@ fn pinhole_lift_from_the_limb_cone_holds_off_axis() {
     let s = scene(&text);
     let (cx, cy) = spinbench::geom::principal_point(s.camera.width, s.camera.height);
     let mut o = MeasureOptions::new(s.camera.fps);
-    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
+    o.stickers.kinds = vec![StickerKind::Color([20.0, 158.0, 31.0])];
     o.lifter = Lifter::Pinhole(spinbench::geom::Pinhole::from_focal_px(
         800.0,
         glam::DVec2::new(cx, cy),
@@ -276,7 +276,7 @@ fn aliased_tracking_fails_as_track_ambiguous_instead_of_a_wrong_omega() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/edge_fast_alias.toml");
     let scene = Scene::load(&path).unwrap();
     let mut o = MeasureOptions::new(scene.camera.fps);
-    o.stickers.markers = vec![Marker::parse("magenta").unwrap()]; // the scene's marks
+    o.stickers.kinds = vec![StickerKind::parse("magenta").unwrap()]; // the scene's marks
     let c = verify(&scene, o, |_, _| {}).unwrap();
     assert_eq!(c.len(), 6);
     for x in &c {
@@ -378,7 +378,7 @@ fn memory_does_not_grow_with_the_sequence() {
     let r = Renderer::new(&s);
     let frames: Vec<_> = (0..9).map(|i| r.frame(i)).collect();
     let mut o = MeasureOptions::new(500.0);
-    o.stickers.markers = vec![Marker::Color([20.0, 158.0, 31.0])];
+    o.stickers.kinds = vec![StickerKind::Color([20.0, 158.0, 31.0])];
     let mut m = spinbench::measure::Measurer::new(o).unwrap();
     let mut rows = 0;
     for i in 0..600u32 {
@@ -395,7 +395,7 @@ fn memory_does_not_grow_with_the_sequence() {
 }
 
 /// Fast spin with a known layout: rendered balls of 10-20 hand-glued
-/// (random) markers at r >= 40 px, 60 and 120 deg per frame, measured with
+/// (random) stickers at r >= 40 px, 60 and 120 deg per frame, measured with
 /// the layout the renderer wrote and a top speed that bounds the truth.
 #[test]
 fn known_layout_measures_fast_spin_and_orientation() {
@@ -420,7 +420,7 @@ fn known_layout_measures_fast_spin_and_orientation() {
         ));
         let layout: Layout = layout_of(&s.spheres[0]).unwrap();
         let mut o = MeasureOptions::new(400.0);
-        o.stickers.markers = vec![spinbench::Marker::Dark];
+        o.stickers.kinds = vec![spinbench::StickerKind::Dark];
         o.layout = Some(layout.shared());
         // A top speed 1.3 x the truth: the next alias (360 - deg per frame)
         // lies above it for both speeds.
@@ -446,14 +446,14 @@ fn known_layout_measures_fast_spin_and_orientation() {
                     speed_err.push((e.omega.length() / truth.length() - 1.0).abs());
                     axis_err.push(e.omega.angle_between(truth).to_degrees());
                 }
-                // With 10 markers a frame may show fewer than 3 whole ones:
+                // With 10 stickers a frame may show fewer than 3 whole ones:
                 // an honest refusal, never an alias (the top speed bounds it).
                 Err(f) => assert_eq!(f.name(), "layout_unmatched", "{f}"),
             }
         }
     }
-    // (Measured: 24 of 32; the 10-marker ball often shows fewer than 3
-    // whole markers.)
+    // (Measured: 24 of 32; the 10-sticker ball often shows fewer than 3
+    // whole stickers.)
     assert!(
         speed_err.len() * 10 >= windows * 7,
         "{} of {windows} windows answered",
@@ -485,7 +485,7 @@ proptest::proptest! {
     /// No confidently wrong window with a known layout at 20-170 deg per
     /// frame, whatever the axis, layout and orientation, when the top speed
     /// bounds the truth (by 5-50 %): windows either answer within 10 % or
-    /// refuse (aliases under the bound, too few markers).
+    /// refuse (aliases under the bound, too few stickers).
     #[test]
     fn known_layout_is_never_confidently_wrong(
         deg in 20.0f64..170.0,
@@ -518,8 +518,8 @@ proptest::proptest! {
     }
 }
 
-/// A ball of `count` hand-glued dark markers spinning at `deg` per frame
-/// (r = 44 px, 400 fps, read noise 2 DN); the markers depend on `seed`
+/// A ball of `count` hand-glued dark stickers spinning at `deg` per frame
+/// (r = 44 px, 400 fps, read noise 2 DN); the stickers depend on `seed`
 /// alone, so a slow and a fast take of one ball share them.
 fn marked_ball(seed: u64, count: usize, deg: f64, polar: f64, frames: u32) -> Scene {
     scene(&format!(
@@ -531,7 +531,7 @@ fn marked_ball(seed: u64, count: usize, deg: f64, polar: f64, frames: u32) -> Sc
     ))
 }
 
-/// `layout` with markers closer than `touch` (rad) joined, transitively,
+/// `layout` with stickers closer than `touch` (rad) joined, transitively,
 /// into one at their mean direction.
 fn seen_as_one(
     layout: &spinbench::measure::known_layout::Layout,
@@ -576,7 +576,7 @@ fn layout_learned_from_slow_frames_measures_the_fast_ones() {
         let polar = 35.0 + 20.0 * k as f64;
         let s = marked_ball(seed, *count, *slow, polar, 30);
         let mut o = MeasureOptions::new(400.0);
-        o.stickers.markers = vec![Marker::Dark];
+        o.stickers.kinds = vec![StickerKind::Dark];
         o.sightings = true;
         let renderer = Renderer::new(&s);
         let mut m = spinbench::Measurer::new(o.clone()).unwrap();
@@ -586,10 +586,10 @@ fn layout_learned_from_slow_frames_measures_the_fast_ones() {
         let learned = learn::learn(&m.take_sightings()).unwrap();
         // Against the truth: the rotation that carries the true layout onto
         // the learned one (the learned body frame is arbitrary), then the
-        // rms over the markers it matched.
+        // rms over the stickers it matched.
         let truth = layout_of(&s.spheres[0]).unwrap();
         // (Random gluing lets stickers overlap: two that touch are one blob
-        // to any camera, so the truth to recover has them as one marker at
+        // to any camera, so the truth to recover has them as one sticker at
         // their mean direction.)
         // (Angular diameter of a 5 mm sticker on a 22 mm radius: 5 / 22 rad.)
         let seen = seen_as_one(&truth, 5.0 / 22.0);
@@ -608,7 +608,7 @@ fn layout_learned_from_slow_frames_measures_the_fast_ones() {
             fit.rms_rad.to_degrees(),
             truth.dirs.len()
         );
-        // (Markers never seen whole are absent; most are seen.)
+        // (Stickers never seen whole are absent; most are seen.)
         assert!(
             learned.layout.dirs.len() * 2 >= truth.dirs.len(),
             "ball {k}: {} of {} markers learned",
@@ -679,7 +679,7 @@ fn symmetric_layout_keeps_one_branch_per_window() {
             30 + 25 * k
         ));
         let mut o = MeasureOptions::new(400.0);
-        o.stickers.markers = vec![Marker::Dark];
+        o.stickers.kinds = vec![StickerKind::Dark];
         o.layout = Some(layout_of(&s.spheres[0]).unwrap().shared());
         o.max_speed_rad_s = Some(1.3 * f64::to_radians(*deg) * 400.0);
         let renderer = Renderer::new(&s);

@@ -8,7 +8,7 @@ use std::process::Command;
 
 use spinbench::Renderer;
 use spinbench::frame::{Frame, Samples};
-use spinbench::measure::markers::Marker;
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::{MeasureOptions, measure_frames};
 
 use crate::helpers::scene;
@@ -210,7 +210,7 @@ fn twelve_bit_data_in_16_bit_files_measures_like_full_range() {
         })
         .collect();
     let mut o = MeasureOptions::new(1000.0);
-    o.stickers.markers = vec![Marker::Dark];
+    o.stickers.kinds = vec![StickerKind::Dark];
     let mean_w = |frames: &[Frame]| {
         let rows = measure_frames(frames, o.clone()).unwrap();
         let w: Vec<f64> = rows

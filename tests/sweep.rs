@@ -6,12 +6,12 @@ use std::collections::HashMap;
 use rayon::prelude::*;
 use spinbench::measure::Method;
 use spinbench::sweep::aggregate::trial_ok;
-use spinbench::sweep::grid::{Mode, SweepConfig};
+use spinbench::sweep::grid::{SweepConfig, SweepMethod};
 use spinbench::sweep::run::{Outcome, run_cell};
 use spinbench::sweep::{QUICK_SWEEP, Shard, run_sweep};
 
 /// (success rate, median |speed error|, median axis error °) per (cell, method).
-type Metrics = HashMap<(usize, Mode), (f64, f64, f64)>;
+type Metrics = HashMap<(usize, SweepMethod), (f64, f64, f64)>;
 
 fn metrics() -> (SweepConfig, Metrics) {
     let cfg = SweepConfig::from_toml(QUICK_SWEEP).unwrap();
@@ -56,7 +56,7 @@ fn cell(cfg: &SweepConfig, polar: f64, speed: f64, count: u32) -> usize {
 #[test]
 fn quick_sweep_shows_the_physics() {
     let (cfg, m) = metrics();
-    let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), Mode::Method(meth))];
+    let at = |p, s, n, meth| m[&(cell(&cfg, p, s, n), SweepMethod::Method(meth))];
     // The paper's plane form is poor and worst near the image plane;
     // tls/auto are not (measured on this quick sweep of 6 randomised
     // trials per cell: paper 23° at 0° and 24° at 88°, auto 0.6-1.0°; on
@@ -364,7 +364,7 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
     // (correct, confidently wrong: answered and off by more than 10 % or
     // 10°, trials) of mode `m` at `deg`, and the share of its answered
     // trials whose truth lay outside the 99 % intervals of most windows.
-    let rate_of = |deg: f64, m: Mode| {
+    let rate_of = |deg: f64, m: SweepMethod| {
         let (_, out) = cells
             .iter()
             .zip(&outcomes)
@@ -387,14 +387,14 @@ fn fast_spin_sweep_maps_where_a_known_layout_takes_over() {
         let of = |k: usize| k as f64 / answered.len().max(1) as f64;
         (r.fraction(r.correct), of(off), mine.len(), of(missed))
     };
-    let rate = |deg: f64, m: Method| rate_of(deg, Mode::Method(m));
+    let rate = |deg: f64, m: Method| rate_of(deg, SweepMethod::Method(m));
     let table: Vec<_> = [12.0, 60.0, 120.0, 170.0]
         .iter()
         .map(|&d| (d, rate(d, Method::Auto), rate(d, Method::Layout)))
         .collect();
     let learned: Vec<_> = [12.0, 60.0, 120.0, 170.0]
         .iter()
-        .map(|&d| (d, rate_of(d, Mode::Learned)))
+        .map(|&d| (d, rate_of(d, SweepMethod::Learned)))
         .collect();
     // (Measured, learned: correct 0.92 / 1.0 / 0.67 / 0 at 12 / 60 / 120 /
     // 170 deg/frame, nothing off by 10 % or 10°; the truth outside most

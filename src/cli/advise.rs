@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use spinbench::measure::markers::Marker;
+use spinbench::measure::stickers::kind::StickerKind;
 
 use super::error::{CliError, exit, fail};
 
@@ -35,7 +35,7 @@ pub struct Args {
     #[command(flatten)]
     look: LookArgs,
     /// When the rig needs a known layout: design one of the recommended count
-    /// (no rotation carries more than a third of its markers onto markers), write it
+    /// (no rotation carries more than a third of its stickers onto stickers), write it
     /// to this CSV and print its placement guide.
     #[arg(long, value_name = "FILE.csv")]
     layout_out: Option<PathBuf>,
@@ -58,8 +58,8 @@ pub struct Args {
 pub struct LookArgs {
     /// Your marks: a colour name or R,G,B (0-255) of your stickers, or dark
     /// (black dots) or bright (white dots). Default: any of them.
-    #[arg(long, value_parser = parse_marker)]
-    pub marker_color: Option<Marker>,
+    #[arg(long, value_parser = parse_sticker)]
+    pub marker_color: Option<StickerKind>,
     /// Your ball's colour: a colour name or R,G,B (0-255). Default: drawn.
     #[arg(long, value_parser = parse_rgb)]
     pub ball_color: Option<[f64; 3]>,
@@ -76,13 +76,13 @@ impl LookArgs {
     pub fn ranges(&self) -> spinbench::sweep::look::LookRanges {
         let mut r = spinbench::sweep::look::LookRanges::default();
         match self.marker_color {
-            Some(Marker::Dark) => r.marks = vec!["dark".into()],
-            Some(Marker::Bright) => r.marks = vec!["bright".into()],
-            Some(Marker::Color(c)) => {
+            Some(StickerKind::Dark) => r.marks = vec!["dark".into()],
+            Some(StickerKind::Bright) => r.marks = vec!["bright".into()],
+            Some(StickerKind::Color(c)) => {
                 r.marks = vec!["color".into()];
                 r.mark_rgb = Some(c.map(|x| (x / 255.0) as f64));
             }
-            Some(Marker::Auto) | None => {}
+            Some(StickerKind::Auto) | None => {}
         }
         r.sphere_rgb = self.ball_color;
         match self.background.as_str() {
@@ -111,21 +111,23 @@ fn parse_axis(s: &str) -> Result<(f64, f64), String> {
     }
 }
 
-/// A marker word (see `measure --markers`), not `auto`.
-fn parse_marker(s: &str) -> Result<Marker, String> {
-    match Marker::parse(s)? {
-        Marker::Auto => Err("auto is not a colour: name your marks, or leave the flag out".into()),
+/// A sticker word (see `measure --markers`), not `auto`.
+fn parse_sticker(s: &str) -> Result<StickerKind, String> {
+    match StickerKind::parse(s)? {
+        StickerKind::Auto => {
+            Err("auto is not a colour: name your marks, or leave the flag out".into())
+        }
         m => Ok(m),
     }
 }
 
 /// A colour name or R,G,B (0-255) as linear albedo 0-1.
 fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
-    match Marker::parse(s)? {
-        Marker::Color(c) => Ok(c.map(|x| (x / 255.0) as f64)),
-        Marker::Dark => Ok([0.05; 3]),
-        Marker::Bright => Ok([0.9; 3]),
-        Marker::Auto => Err("auto is not a colour".into()),
+    match StickerKind::parse(s)? {
+        StickerKind::Color(c) => Ok(c.map(|x| (x / 255.0) as f64)),
+        StickerKind::Dark => Ok([0.05; 3]),
+        StickerKind::Bright => Ok([0.9; 3]),
+        StickerKind::Auto => Err("auto is not a colour".into()),
     }
 }
 

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use spinbench::measure::markers::Marker;
 use spinbench::measure::stickers::ColorRule;
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::{MeasureOptions, Method};
 use spinbench::scene::Scene;
 
@@ -178,13 +178,17 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     pb
 }
 
-/// The `--markers` words as markers.
-pub fn parse_markers(words: &[String]) -> Result<Vec<Marker>, String> {
-    words.iter().map(|w| Marker::parse(w)).collect()
+/// The `--markers` words as stickers.
+pub fn parse_stickers(words: &[String]) -> Result<Vec<StickerKind>, String> {
+    words.iter().map(|w| StickerKind::parse(w)).collect()
 }
 
 /// The measurement's options from the shared flags.
-pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<MeasureOptions, String> {
+pub fn options(
+    fps: f64,
+    m: &MethodArgs,
+    stickers: Vec<StickerKind>,
+) -> Result<MeasureOptions, String> {
     if !(fps.is_finite() && fps > 0.0) {
         return Err(format!("--fps must be > 0, got {fps}"));
     }
@@ -195,13 +199,14 @@ pub fn options(fps: f64, m: &MethodArgs, markers: Vec<Marker>) -> Result<Measure
     o.window = m.window;
     o.tolerance = parse_tolerance(&m.tolerance)?;
     o.method = m.method.method();
-    if m.rule != RuleChoice::Surface && !markers.iter().any(|k| matches!(k, Marker::Color(_))) {
+    if m.rule != RuleChoice::Surface && !stickers.iter().any(|k| matches!(k, StickerKind::Color(_)))
+    {
         return Err(format!(
             "--rule {} needs a marker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
             m.rule.name()
         ));
     }
-    o.stickers.markers = markers;
+    o.stickers.kinds = stickers;
     match m.rule {
         RuleChoice::Index => o.stickers.rule = ColorRule::Index { c: m.index_c },
         RuleChoice::Chroma => {

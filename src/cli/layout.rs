@@ -1,4 +1,4 @@
-//! `spinbench layout`: learn a ball's marker layout from slow frames, check
+//! `spinbench layout`: learn a ball's sticker layout from slow frames, check
 //! a layout for symmetries, or design one without them (with a placement
 //! guide in latitude and longitude).
 
@@ -19,7 +19,7 @@ pub struct Args {
     /// A layout CSV to check for symmetries.
     #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["inputs", "design"])]
     pub check: Option<PathBuf>,
-    /// Design a layout of N markers instead.
+    /// Design a layout of N stickers instead.
     #[arg(long, value_name = "N", conflicts_with = "inputs")]
     pub design: Option<usize>,
     /// Seed of the design.
@@ -40,7 +40,7 @@ pub struct Args {
     pub truth: Option<PathBuf>,
     /// A known layout to refine from the frames instead of learning one (a
     /// printed pattern whose dots were drawn through a stencil or glued by
-    /// hand, a few degrees off): each marker moved to where the frames see
+    /// hand, a few degrees off): each sticker moved to where the frames see
     /// it; write it with --out and measure with it.
     #[arg(long, value_name = "FILE.csv", conflicts_with = "truth")]
     pub refine: Option<PathBuf>,
@@ -51,7 +51,7 @@ pub struct Args {
 }
 
 /// Prints `layout`'s symmetries and near-symmetries (rotations that carry
-/// at least half its markers onto markers).
+/// at least half its stickers onto stickers).
 fn report(layout: &Layout) {
     let n = layout.dirs.len();
     println!(
@@ -142,7 +142,7 @@ pub(super) fn read(path: &Path) -> Result<Layout, CliError> {
 }
 
 /// `layout --design N`.
-/// Designs a layout of `count` markers without symmetry (seeded), writes
+/// Designs a layout of `count` stickers without symmetry (seeded), writes
 /// it to `out` if given and prints its placement guide.
 pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> Result<(), CliError> {
     let layout = match symmetry::design(count, seed, 200) {
@@ -168,7 +168,7 @@ pub(super) fn design(count: usize, seed: u64, out: &Option<PathBuf>) -> Result<(
 }
 
 /// `layout FRAMES... --fps F --out FILE`: the layout of the ball seen in
-/// the most frames, learned from its tracked markers.
+/// the most frames, learned from its tracked stickers.
 fn learn(
     frames: &[PathBuf],
     fps: Option<f64>,
@@ -192,8 +192,8 @@ fn learn(
         learned.frames_used,
         learned.frames,
         learned.merged,
-        learned.sightings_per_marker.iter().min().unwrap_or(&0),
-        learned.sightings_per_marker.iter().max().unwrap_or(&0),
+        learned.sightings_per_sticker.iter().min().unwrap_or(&0),
+        learned.sightings_per_sticker.iter().max().unwrap_or(&0),
         learned.rms_rad.to_degrees()
     );
     if let Some(t) = &truth {
@@ -220,7 +220,7 @@ fn learn(
 }
 
 /// `layout FRAMES... --fps F --refine PATTERN.csv [--out FILE]`: the
-/// pattern's markers moved to where the frames see them.
+/// pattern's stickers moved to where the frames see them.
 fn refine(
     frames: &[PathBuf],
     fps: Option<f64>,
@@ -238,7 +238,7 @@ fn refine(
         Ok(r) => r,
         Err(e) => return fail(exit::INPUT, format!("sphere {sphere}: {e}")),
     };
-    let moved: Vec<(usize, f64)> = (r.shifts_rad.iter().zip(&r.sightings_per_marker))
+    let moved: Vec<(usize, f64)> = (r.shifts_rad.iter().zip(&r.sightings_per_sticker))
         .enumerate()
         .filter(|(_, (_, n))| **n >= 3)
         .map(|(i, (s, _))| (i, s.to_degrees()))
@@ -254,7 +254,7 @@ fn refine(
         median.unwrap_or(0.0),
         largest.map_or(String::new(), |(i, d)| format!(
             ", {d:.2} deg at most (marker {})",
-            r.layout.markers[i].marker
+            r.layout.stickers[i].sticker
         )),
         r.rms_rad.0.to_degrees(),
         r.rms_rad.1.to_degrees()
@@ -268,7 +268,7 @@ fn refine(
     Ok(())
 }
 
-/// The sightings of the sphere seen with the most markers in the frames
+/// The sightings of the sphere seen with the most stickers in the frames
 /// (saying so when there were several), with its id.
 fn most_seen(
     frames: &[PathBuf],

@@ -2,7 +2,7 @@
 //! arguments ([`clap::Args`]) and returning a typed [`error::CliError`],
 //! which [`run`] prints once with its exit code; [`args`] holds the flags
 //! several commands share. The only code that prints or exits; every
-//! judgement (marker words, lift choice, frame times, verdicts) is a
+//! judgement (sticker words, lift choice, frame times, verdicts) is a
 //! library function.
 
 use std::process::ExitCode;
@@ -44,7 +44,7 @@ enum Command {
     Sweep(sweep::Args),
     /// Which sticker count and size to glue on for a rig (a focused sweep).
     Advise(advise::Args),
-    /// Learn a ball's marker layout from frames of it spinning slowly enough to track
+    /// Learn a ball's sticker layout from frames of it spinning slowly enough to track
     /// (30 frames at up to 15 deg/frame do), check a layout for symmetries (views that
     /// fit more than one orientation), or design one without them, with a placement guide.
     Layout(layout::Args),

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long, conflicts_with = "config")]
     quick: bool,
     /// The embedded fast-spin sweep instead: frame-to-frame tracking against a known
-    /// marker layout and one learned from a slow take, 3 to 170 deg/frame (about 2 min).
+    /// sticker layout and one learned from a slow take, 3 to 170 deg/frame (about 2 min).
     #[arg(long, conflicts_with_all = ["config", "quick"])]
     fast_spin: bool,
     /// Worker threads (default: all cores).

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use spinbench::sweep::compare::verify;
-use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_markers, verdicts};
+use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_stickers, verdicts};
 
-use super::args::{MethodArgs, load_scene, options, parse_markers, progress_bar};
+use super::args::{MethodArgs, load_scene, options, parse_stickers, progress_bar};
 use super::error::{CliError, exit, fail};
 
 /// `spinbench verify`'s arguments.
@@ -32,9 +32,9 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
     };
-    let targets = match parse_markers(colors) {
+    let targets = match parse_stickers(colors) {
         // The experimentalist knows the colours glued on: the scene's.
-        Ok(t) if t.is_empty() => scene_markers(&scene),
+        Ok(t) if t.is_empty() => scene_stickers(&scene),
         Ok(t) => t,
         Err(e) => return fail(exit::USAGE, e),
     };

@@ -3,7 +3,7 @@
 //! The steps, in order (each a function below, each refusal a named
 //! [`Failure`]):
 //! 1. [`sphere_seen`]: the sphere was found in every frame of the window;
-//! 2. [`markers_seen`]: marks were found at all (`no_markers`,
+//! 2. [`stickers_seen`]: marks were found at all (`no_markers`,
 //!    `too_few_sticker_pixels`), and some were whole (`sticker_at_limb`);
 //! 3. [`links_unambiguous`]: the frame-to-frame links are not ambiguous in
 //!    numbers (aliasing, `track_ambiguous`);
@@ -34,7 +34,7 @@ pub(super) fn estimate(
     method: Method,
 ) -> Result<Estimate, Failure> {
     sphere_seen(h, o)?;
-    markers_seen(h, o)?;
+    stickers_seen(h, o)?;
     if o.layout.is_some() {
         return from_layout(h, o, method);
     }
@@ -122,10 +122,10 @@ fn with_circle_error(
 /// agree with), three give two steps that one ω must explain. Measured on
 /// the fast-spin sweep (1440 trials at 30-170°/frame): of the 6 trials
 /// answered confidently wrong, the windows with two oriented frames, each
-/// from 3 matched markers, gave |ω| 30 % low.
+/// from 3 matched stickers, gave |ω| 30 % low.
 pub(crate) const MIN_ORIENTED: usize = 3;
 
-/// With a marker layout (instead of steps 3-7): each frame's orientation
+/// With a sticker layout (instead of steps 3-7): each frame's orientation
 /// against the layout (found when the frame was observed), then one ω
 /// through the orientations, aliases
 /// chosen under `o.max_speed_rad_s`.
@@ -181,7 +181,7 @@ fn from_layout(
 /// fit's RMS angle per step, three axes, holds `2 σ_q²` per axis) and the
 /// frames' own (`frame_error`, see [`orientation_error`]), which a
 /// layout's own errors (a learned or hand-glued layout is off by a degree
-/// or so per marker) put into every frame's orientation as the markers in
+/// or so per sticker) put into every frame's orientation as the stickers in
 /// view change, correlated from frame to frame where the steps' misfit
 /// cannot see them. With the few steps of a window the variance is itself
 /// uncertain: scaled by (t / z)² of Student's t at 3 (steps − 1) degrees
@@ -213,18 +213,18 @@ fn layout_spread(
 }
 
 /// What one step's misfit may be: a frame's orientation scatters by about
-/// its markers' RMS misfit, a step between two frames by √2 of that; 4 ×
+/// its stickers' RMS misfit, a step between two frames by √2 of that; 4 ×
 /// the window's median frame misfit, at least 1°. A wrong match in one
-/// frame (3 markers fitting the wrong layout markers) misfits by far more.
+/// frame (3 stickers fitting the wrong layout stickers) misfits by far more.
 fn step_limit(oriented: &[(f64, &Orientation)]) -> f64 {
     frame_rms(oriented).map_or(1f64.to_radians(), |m| {
         (4.0 * std::f64::consts::SQRT_2 * m).max(1f64.to_radians())
     })
 }
 
-/// A frame's orientation error from its markers' misfit, rad: the median
-/// frame's RMS marker angle over √(its markers matched), what independent
-/// marker errors leave of a Kabsch fit.
+/// A frame's orientation error from its stickers' misfit, rad: the median
+/// frame's RMS sticker angle over √(its stickers matched), what independent
+/// sticker errors leave of a Kabsch fit.
 fn orientation_error(oriented: &[(f64, &Orientation)]) -> f64 {
     let mut each: Vec<f64> = oriented
         .iter()
@@ -233,7 +233,7 @@ fn orientation_error(oriented: &[(f64, &Orientation)]) -> f64 {
     middle(&mut each).unwrap_or(0.0)
 }
 
-/// The window's median frame misfit: the RMS angle of a frame's markers
+/// The window's median frame misfit: the RMS angle of a frame's stickers
 /// from the layout's, rad.
 fn frame_rms(oriented: &[(f64, &Orientation)]) -> Option<f64> {
     let mut misfits: Vec<f64> = oriented.iter().map(|(_, x)| x.rms_rad).collect();
@@ -331,7 +331,7 @@ fn consistent_chain(
     found.map_or(best, |(_, c)| c)
 }
 
-/// One frame's orientation against `layout` from its whole markers.
+/// One frame's orientation against `layout` from its whole stickers.
 pub(super) fn frame_orientation(
     f: &FrameObs,
     layout: &Layout,
@@ -362,13 +362,13 @@ fn sphere_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure
 }
 
 /// Step 2: marks were found, and some of them whole.
-fn markers_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
+fn stickers_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
     let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
     if seen == 0 && h.iter().all(|f| f.no_markers) {
         return Err(Failure::NoMarkers {
             looked_for: o
                 .stickers
-                .markers
+                .kinds
                 .iter()
                 .map(|m| m.name())
                 .collect::<Vec<_>>()
@@ -504,7 +504,8 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
         });
     }
     let axis = estimators::paper_axis(longest, o.paper_limit_deg).map_err(Failure::from_fit)?;
-    let (w, res) = estimators::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
+    let (w, res) =
+        estimators::speed(axis, std::slice::from_ref(longest)).map_err(Failure::from_fit)?;
     Ok(Estimate {
         omega: axis * w,
         stickers: 1,

@@ -30,9 +30,9 @@ pub enum Failure {
         minimum: usize,
     },
     /// Occurs when no pixel of the sphere departs from its surface the way
-    /// the markers asked for would (a colour not on the sphere, say).
+    /// the stickers asked for would (a colour not on the sphere, say).
     NoMarkers {
-        /// The markers looked for, as the user named them.
+        /// The stickers looked for, as the user named them.
         looked_for: String,
     },
     /// Occurs when every sticker in the window is cut by the limb.
@@ -41,7 +41,7 @@ pub enum Failure {
         count: usize,
     },
     /// Occurs when the motion cannot be followed without guessing: the
-    /// stickers' links across frames, or (with a marker layout) the spin
+    /// stickers' links across frames, or (with a sticker layout) the spin
     /// between oriented frames.
     TrackAmbiguous(Ambiguity),
     /// Occurs when the sequence is shorter than the window, or no sticker is
@@ -57,8 +57,8 @@ pub enum Failure {
         /// Numerical rank of the fit.
         rank: usize,
     },
-    /// Occurs, with a marker layout, when fewer than two frames of the
-    /// window could be oriented against it (too few whole markers seen, or
+    /// Occurs, with a sticker layout, when fewer than two frames of the
+    /// window could be oriented against it (too few whole stickers seen, or
     /// none matching the layout).
     LayoutUnmatched {
         /// Frames of the window oriented.
@@ -91,7 +91,7 @@ pub enum Ambiguity {
         /// the unit sphere), which is what aliased links look like.
         misfit: Option<f64>,
     },
-    /// With a marker layout: several spins under the top speed explain the
+    /// With a sticker layout: several spins under the top speed explain the
     /// window's orientations equally well (equal frame steps cannot tell
     /// aliases apart).
     Spins {

@@ -55,7 +55,7 @@ pub struct Links {
     pub ambiguous: usize,
 }
 
-/// Links `current` to `previous` stickers (directions and marker classes)
+/// Links `current` to `previous` stickers (directions and sticker classes)
 /// given the predicted rotation `current ≈ rotation · previous`; only
 /// stickers of one class can be one sticker.
 pub(crate) fn link(

@@ -26,15 +26,14 @@
 //!   pair, `rigid`'s per-pair rotations are noisy (a seeded case: 9.6 % for
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
-pub mod estimators;
 mod estimate;
+pub mod estimators;
 mod failure;
 pub mod image;
 pub mod known_layout;
 pub mod lens;
 pub mod lift;
 pub mod link;
-pub mod markers;
 mod measurer;
 mod observation;
 mod options;

@@ -19,9 +19,9 @@ pub(super) struct FrameObs {
     pub(super) blobs: Vec<(usize, Blob)>,
     pub(super) largest_blob: usize,
     pub(super) ambiguous: usize,
-    /// No marker class has been learned for the sphere yet.
+    /// No sticker class has been learned for the sphere yet.
     pub(super) no_markers: bool,
-    /// With a marker layout: the frame's orientation, found once when the
+    /// With a sticker layout: the frame's orientation, found once when the
     /// frame is observed (each window it belongs to reuses it).
     pub(super) orientation: Option<super::known_layout::Orientation>,
 }

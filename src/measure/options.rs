@@ -17,7 +17,7 @@ pub enum Method {
     Rigid,
     /// The best estimator the window's data supports.
     Auto,
-    /// Each frame's absolute orientation against the ball's known marker
+    /// Each frame's absolute orientation against the ball's known sticker
     /// layout ([`MeasureOptions::layout`]), ω through the orientations: for
     /// spins too fast to track (our addition). Any method given with a
     /// layout measures this way.
@@ -101,14 +101,14 @@ pub struct MeasureOptions {
     /// stickers still to be linked (the rotation is predicted over the real
     /// interval). Default 2.
     pub max_gap_frames: u32,
-    /// The ball's marker layout: each frame is oriented against it and ω
+    /// The ball's sticker layout: each frame is oriented against it and ω
     /// comes from the orientations (fast spin; no frame-to-frame links).
     /// Default none.
     pub layout: Option<std::sync::Arc<super::known_layout::Layout>>,
     /// Fastest spin to consider with a layout, rad/s: bounds the aliases
     /// of a fast spin. Default none (at most half a turn per frame).
     pub max_speed_rad_s: Option<f64>,
-    /// Keep every frame's whole markers with their track ids (for learning
+    /// Keep every frame's whole stickers with their track ids (for learning
     /// a layout from the recording: [`Measurer::take_sightings`]). Default
     /// false.
     ///

@@ -29,7 +29,7 @@ pub struct Step<'a> {
     pub frame: Option<Frame>,
     /// Windows finished by this frame (or, closing, all still held).
     pub rows: Vec<WindowResult>,
-    /// Per-frame orientations found (with a marker layout).
+    /// Per-frame orientations found (with a sticker layout).
     pub orientations: Vec<OrientationRow>,
 }
 
@@ -97,7 +97,7 @@ impl<'a> RecordingRun<'a> {
     }
 
     /// The measurer (none before the first frame): its lens, white level
-    /// and markers learned, for the closing notes.
+    /// and stickers learned, for the closing notes.
     pub fn measurer(&self) -> Option<&Measurer> {
         self.measurer.as_ref()
     }

@@ -270,8 +270,8 @@ mod tests {
 
     use super::spread;
     use crate::measure::Interval;
-    use crate::measure::estimators::Track;
     use crate::measure::estimate::rigid;
+    use crate::measure::estimators::Track;
 
     /// Marks scattered by σ on the sphere about a constant spin: the
     /// standard errors match the estimates' own scatter over 400 seeded

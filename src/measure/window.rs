@@ -148,7 +148,7 @@ pub struct MeasureRow {
     pub omega_rad_s: Option<f64>,
     /// |ω|, revolutions per minute.
     pub omega_rpm: Option<f64>,
-    /// Stickers (tracks) or layout markers used.
+    /// Stickers (tracks) or layout stickers used.
     pub stickers: Option<usize>,
     /// RMS misfit about the fitted rotation, rad (sphere radii).
     pub residual: Option<f64>,

@@ -43,7 +43,7 @@ pub struct Rig {
 pub struct Setup {
     /// How it is measured: `auto` (frame-to-frame tracking) or `layout`
     /// (each frame oriented against the ball's known layout).
-    pub method: super::grid::Mode,
+    pub method: super::grid::SweepMethod,
     /// Stickers per sphere.
     pub count: u32,
     /// Sticker diameter, mm.

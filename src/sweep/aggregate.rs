@@ -86,7 +86,7 @@ impl Rates {
 pub(crate) fn cell_metrics(
     cell: &super::grid::Cell,
     fps: f64,
-    method: super::grid::Mode,
+    method: super::grid::SweepMethod,
     outcomes: &[&Outcome],
     tol: &super::grid::Tolerance,
 ) -> CellRow {
@@ -170,7 +170,7 @@ mod tests {
             cell: 0,
             trial: 0,
             seed: 0,
-            method: super::super::grid::Mode::Method(crate::measure::Method::Auto),
+            method: super::super::grid::SweepMethod::Method(crate::measure::Method::Auto),
             windows: 2,
             ok,
             speed_error: (ok > 0).then_some(speed),

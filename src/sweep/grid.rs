@@ -198,35 +198,35 @@ pub struct SweepConfig {
 /// [`SweepConfig::learn_deg_per_frame`]), as a user with a recording that
 /// starts slow would (`spinbench layout`, then `measure --layout`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Mode {
+pub enum SweepMethod {
     /// A measurement method.
     Method(Method),
     /// The layout mode with a learned layout.
     Learned,
 }
 
-impl Mode {
+impl SweepMethod {
     /// Its name in configs and tables.
     pub fn name(&self) -> &'static str {
         match self {
-            Mode::Method(m) => m.name(),
-            Mode::Learned => "learned",
+            SweepMethod::Method(m) => m.name(),
+            SweepMethod::Learned => "learned",
         }
     }
 
-    /// A mode by name.
-    pub fn parse(s: &str) -> Option<Mode> {
+    /// A sweep method by name.
+    pub fn parse(s: &str) -> Option<SweepMethod> {
         match s {
-            "learned" => Some(Mode::Learned),
-            _ => Method::parse(s).map(Mode::Method),
+            "learned" => Some(SweepMethod::Learned),
+            _ => Method::parse(s).map(SweepMethod::Method),
         }
     }
 }
 
-/// A mode is the method it measures with.
-impl PartialEq<Method> for Mode {
+/// A sweep method is the measurement method it measures with.
+impl PartialEq<Method> for SweepMethod {
     fn eq(&self, m: &Method) -> bool {
-        *self == Mode::Method(*m)
+        *self == SweepMethod::Method(*m)
     }
 }
 
@@ -314,7 +314,7 @@ impl SweepConfig {
             return Err("trials must be >= 1".into());
         }
         for m in &self.methods {
-            Mode::parse(m).ok_or_else(|| format!("methods: unknown method \"{m}\""))?;
+            SweepMethod::parse(m).ok_or_else(|| format!("methods: unknown method \"{m}\""))?;
         }
         if !["random", "spread", "fibonacci"].contains(&self.sticker_layout.as_str()) {
             return Err(format!(
@@ -334,7 +334,7 @@ impl SweepConfig {
                 self.learn_frames
             ));
         }
-        // (Tracking links markers up to about 20-40°/frame; past that a
+        // (Tracking links stickers up to about 20-40°/frame; past that a
         // slow take is not slow.)
         if !(self.learn_deg_per_frame > 0.0 && self.learn_deg_per_frame <= 30.0) {
             return Err(format!(
@@ -369,8 +369,11 @@ impl SweepConfig {
     }
 
     /// The methods, parsed.
-    pub fn methods(&self) -> Vec<Mode> {
-        self.methods.iter().filter_map(|m| Mode::parse(m)).collect()
+    pub fn methods(&self) -> Vec<SweepMethod> {
+        self.methods
+            .iter()
+            .filter_map(|m| SweepMethod::parse(m))
+            .collect()
     }
 
     /// Every cell, in a fixed order: noise and window vary fastest, so the

@@ -10,13 +10,13 @@
 //! method. Failures are data: the outcome
 //! records their name and the sweep carries on.
 
-use crate::measure::markers::Marker;
+use crate::measure::stickers::kind::StickerKind;
 use crate::measure::{Interval, MeasureOptions, Method};
 use crate::render::Renderer;
 use crate::scene::{Scene, sub_seed};
 
 use super::compare::{Compared, verify_frames};
-use super::grid::{Cell, Mode, SweepConfig};
+use super::grid::{Cell, SweepConfig, SweepMethod};
 use super::look::Look;
 use super::trial_scene::{SCENE_INVALID, slow_spin_scene, trial_scene_with};
 
@@ -65,7 +65,7 @@ pub struct Outcome {
     /// The trial's seed.
     pub seed: u64,
     /// Method.
-    pub method: Mode,
+    pub method: SweepMethod,
     /// Windows measured.
     pub windows: usize,
     /// Windows that gave ω.
@@ -172,33 +172,36 @@ struct Trial<'a> {
 /// the tracking methods in one measurement (every method on the same
 /// tracks: tracking is predicted from the auto estimate, so the methods
 /// differ only in the estimator, a bad estimate would otherwise also spoil
-/// its method's sticker linking), the layout mode in another, and the
-/// learned mode in a third after learning the layout from a slow take.
+/// its method's sticker linking), the layout method in another, and the
+/// learned method in a third after learning the layout from a slow take.
 fn measure_trial(
     cfg: &SweepConfig,
     cell: &Cell,
     t: &Trial,
     frames: &[crate::frame::Frame],
 ) -> Vec<Outcome> {
-    let modes = cfg.methods();
-    let o = tracking_options(cfg, cell, &modes);
+    let methods = cfg.methods();
+    let o = tracking_options(cfg, cell, &methods);
     let bead = bead_outline(t);
     let on_bead = |c: &Compared| match (c.result.center, bead) {
         (Some(m), Some((at, r))) => c.truth_sphere == Some(0) && (m - at).length() < r,
         _ => c.truth_sphere.is_none_or(|s| s == 0),
     };
     let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
-    // (Only when some mode tracks: a layout-only config measures nothing
+    // (Only when some method tracks: a layout-only config measures nothing
     // else.)
-    let tracks = modes
-        .iter()
-        .any(|m| !matches!(m, Mode::Method(Method::Layout) | Mode::Learned));
+    let tracks = methods.iter().any(|m| {
+        !matches!(
+            m,
+            SweepMethod::Method(Method::Layout) | SweepMethod::Learned
+        )
+    });
     let compared = if tracks {
         mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default())
     } else {
         Vec::new()
     };
-    // The layout modes: with the ball's layout as the renderer wrote it, or
+    // The layout methods: with the ball's layout as the renderer wrote it, or
     // as learned from a slow take; a top speed stated as
     // `layout_top_speed` x the truth.
     let with = |layout: crate::measure::known_layout::Layout| {
@@ -211,33 +214,33 @@ fn measure_trial(
             .map(mine)
             .unwrap_or_default()
     };
-    let known = modes
-        .contains(&Mode::Method(Method::Layout))
+    let known = methods
+        .contains(&SweepMethod::Method(Method::Layout))
         .then(|| t.scene.spheres.first())
         .flatten()
         .and_then(|s| layout_of(s).ok())
         .map(with)
         .unwrap_or_default();
-    let learned = modes
-        .contains(&Mode::Learned)
+    let learned = methods
+        .contains(&SweepMethod::Learned)
         .then(|| learned_layout(cfg, cell, t).map(with));
-    modes
+    methods
         .iter()
-        .map(|&mode| {
-            let source = match mode {
-                Mode::Method(Method::Layout) => &known,
-                Mode::Learned => match &learned {
+        .map(|&method| {
+            let source = match method {
+                SweepMethod::Method(Method::Layout) => &known,
+                SweepMethod::Learned => match &learned {
                     Some(Ok(c)) => c,
-                    _ => return unlearned(cell, t, mode, frames.len()),
+                    _ => return unlearned(cell, t, method, frames.len()),
                 },
-                Mode::Method(_) => &compared,
+                SweepMethod::Method(_) => &compared,
             };
             // The method's own outcome for each window.
             let view: Vec<Compared> = source
                 .iter()
                 .map(|c| {
                     let mut c = c.clone();
-                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| mode == *m) {
+                    if let Some((_, r)) = c.result.also.iter().find(|(m, _)| method == *m) {
                         // Its own answer, and whether that is certain.
                         c.result.outcome = r.clone();
                         let span_s = f64::from(c.result.frame_end - c.result.frame_start) / cfg.fps;
@@ -247,29 +250,29 @@ fn measure_trial(
                     super::compare::score(c)
                 })
                 .collect();
-            let mut o = summarize(cell, t.index, t.seed, mode, &view);
+            let mut o = summarize(cell, t.index, t.seed, method, &view);
             o.look = t.look.clone();
             o
         })
         .collect()
 }
 
-/// The options the tracking methods of `modes` are measured with: `auto`,
+/// The options the tracking methods of `methods` are measured with: `auto`,
 /// every other tracking method on its tracks.
-fn tracking_options(cfg: &SweepConfig, cell: &Cell, modes: &[Mode]) -> MeasureOptions {
+fn tracking_options(cfg: &SweepConfig, cell: &Cell, methods: &[SweepMethod]) -> MeasureOptions {
     let mut o = MeasureOptions::new(cfg.fps);
     o.window = cell.window;
     o.method = Method::Auto;
-    o.also = modes
+    o.also = methods
         .iter()
         .filter_map(|m| match m {
-            Mode::Method(Method::Layout) | Mode::Learned => None,
-            Mode::Method(m) => Some(*m),
+            SweepMethod::Method(Method::Layout) | SweepMethod::Learned => None,
+            SweepMethod::Method(m) => Some(*m),
         })
         .collect();
     // What a user would say of marks they did not name: nothing (auto);
     // of a lens they do not know: nothing (estimated from the frames).
-    o.stickers.markers = vec![Marker::Auto];
+    o.stickers.kinds = vec![StickerKind::Auto];
     o.estimate_focal = true;
     o
 }
@@ -289,15 +292,15 @@ fn bead_outline(t: &Trial) -> Option<(glam::DVec2, f64)> {
         .and_then(|b| Some((b.projected_center_px?, b.radius_px()?)))
 }
 
-/// A ball's known marker layout, as the renderer writes it
-/// ([`crate::sequence::markers_of`]).
+/// A ball's known sticker layout, as the renderer writes it
+/// ([`crate::sequence::stickers_of`]).
 ///
 /// # Errors
 /// A message for a ball with fewer than 3 stickers.
 pub fn layout_of(
     sphere: &crate::scene::Sphere,
 ) -> Result<crate::measure::known_layout::Layout, String> {
-    crate::measure::known_layout::Layout::new(crate::sequence::markers_of(sphere))
+    crate::measure::known_layout::Layout::new(crate::sequence::stickers_of(sphere))
 }
 
 /// The layout learned from the trial ball's slow take ([`slow_spin_scene`]),
@@ -315,7 +318,7 @@ fn learned_layout(
     let scene = slow_spin_scene(cfg, cell, t.seed, &look)?;
     let renderer = Renderer::new(&scene);
     let mut o = MeasureOptions::new(cfg.fps);
-    o.stickers.markers = vec![Marker::Auto];
+    o.stickers.kinds = vec![StickerKind::Auto];
     o.sightings = true;
     let mut m = crate::measure::Measurer::new(o).map_err(|e| e.to_string())?;
     for i in 0..scene.camera.frames {
@@ -327,7 +330,7 @@ fn learned_layout(
 }
 
 /// A trial's outcome with no window measured and no failure named yet.
-fn unanswered(cell: &Cell, trial: u32, seed: u64, method: Mode, look: &Look) -> Outcome {
+fn unanswered(cell: &Cell, trial: u32, seed: u64, method: SweepMethod, look: &Look) -> Outcome {
     Outcome {
         cell: cell.index,
         trial,
@@ -347,7 +350,7 @@ fn unanswered(cell: &Cell, trial: u32, seed: u64, method: Mode, look: &Look) -> 
 
 /// The outcome of a trial whose layout could not be learned: every window
 /// of its frames refused as `layout_unmatched`.
-fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
+fn unlearned(cell: &Cell, t: &Trial, method: SweepMethod, frames: usize) -> Outcome {
     let failure = crate::measure::Failure::LayoutUnmatched {
         oriented: 0,
         frames: cell.window,
@@ -355,7 +358,7 @@ fn unlearned(cell: &Cell, t: &Trial, mode: Mode, frames: usize) -> Outcome {
     Outcome {
         windows: (frames + 1).saturating_sub(cell.window),
         failure: Some(failure.name()),
-        ..unanswered(cell, t.index, t.seed, mode, t.look)
+        ..unanswered(cell, t.index, t.seed, method, t.look)
     }
 }
 
@@ -389,7 +392,7 @@ fn coverage(compared: &[&Compared]) -> Option<Coverage> {
     })
 }
 
-fn summarize(cell: &Cell, trial: u32, seed: u64, method: Mode, all: &[Compared]) -> Outcome {
+fn summarize(cell: &Cell, trial: u32, seed: u64, method: SweepMethod, all: &[Compared]) -> Outcome {
     // (An `uncertain` window gave a value but not an answer.)
     let compared: Vec<&Compared> = all.iter().filter(|c| !c.result.uncertain).collect();
     let speed: Vec<f64> = compared.iter().filter_map(|c| c.speed_error).collect();

@@ -1,18 +1,18 @@
 //! What `verify` decides, as library functions (the CLI prints them; tests
-//! and the sweep call them too): the markers an experimentalist would name
+//! and the sweep call them too): the stickers an experimentalist would name
 //! for a scene, the lift its camera implies, and the per-sphere verdict
 //! against the scene's tolerance.
 
 use crate::geom::{Intrinsics, Pinhole};
 use crate::measure::lift::Lifter;
-use crate::measure::markers::Marker;
+use crate::measure::stickers::kind::StickerKind;
 use crate::scene::Scene;
 
 use super::compare::{Compared, failure_counts, median};
 
 /// The marks glued on the scene's spheres, as a user would name them: each
 /// sticker colour in 8-bit units (grey ones as `dark` / `bright`), once.
-pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
+pub fn scene_stickers(scene: &Scene) -> Vec<StickerKind> {
     let lum = |c: glam::DVec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
     let mut out = Vec::new();
     for s in &scene.spheres {
@@ -21,12 +21,12 @@ pub fn scene_markers(scene: &Scene) -> Vec<Marker> {
                 // A grey camera sees only levels: a mark darker or brighter
                 // than the ball it is glued on.
                 if lum(k.color) < lum(s.material.albedo) {
-                    Marker::Dark
+                    StickerKind::Dark
                 } else {
-                    Marker::Bright
+                    StickerKind::Bright
                 }
             } else {
-                Marker::from_rgb([
+                StickerKind::from_rgb([
                     (k.color.x * 255.0) as f32,
                     (k.color.y * 255.0) as f32,
                     (k.color.z * 255.0) as f32,

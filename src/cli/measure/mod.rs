@@ -2,7 +2,7 @@
 //!
 //! Rows are written and flushed as soon as they exist, so nothing written
 //! is lost when a later frame fails; notes on what was skipped, gaps, bit
-//! depth and the markers learned go to standard error.
+//! depth and the stickers learned go to standard error.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -18,7 +18,7 @@ mod notes;
 use notes::{Tally, closing_notes, recurrence_notes};
 
 use super::args::{
-    MethodArgs, MethodChoice, NamesChoice, TimingArgs, options, parse_markers, progress_bar,
+    MethodArgs, MethodChoice, NamesChoice, TimingArgs, options, parse_stickers, progress_bar,
 };
 use super::error::{CliError, error, exit, fail};
 
@@ -55,10 +55,10 @@ pub struct Args {
     layout: LayoutArgs,
 }
 
-/// A known marker layout: what `measure --layout` reads.
+/// A known sticker layout: what `measure --layout` reads.
 #[derive(clap::Args)]
 pub struct LayoutArgs {
-    /// The ball's marker layout (CSV marker,x,y,z[,diameter_deg][,color]: body-frame
+    /// The ball's sticker layout (CSV marker,x,y,z[,diameter_deg][,color]: body-frame
     /// directions; `render` writes layout_0.csv): orient every frame against it and take
     /// omega from the orientations, for spins too fast for frame-to-frame tracking.
     #[arg(long, value_name = "FILE.csv")]
@@ -172,7 +172,7 @@ fn prepare(
     m: &MethodArgs,
     timing: &TimingArgs,
 ) -> Result<(MeasureOptions, Recording), CliError> {
-    let targets = parse_markers(colors).map_err(|e| error(exit::USAGE, e))?;
+    let targets = parse_stickers(colors).map_err(|e| error(exit::USAGE, e))?;
     let mut opts = options(fps, m, targets).map_err(|e| error(exit::USAGE, e))?;
     let t = Timing {
         timestamps: timing.timestamps.clone(),
@@ -186,7 +186,7 @@ fn prepare(
     Ok((opts, recording))
 }
 
-/// Reads and measures the frames, keeping each frame's whole markers with
+/// Reads and measures the frames, keeping each frame's whole stickers with
 /// their track ids (for `layout`: learning a layout); no rows are written.
 pub(super) fn sightings(
     frames: &[PathBuf],

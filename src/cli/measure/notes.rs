@@ -1,6 +1,6 @@
 //! What `spinbench measure` tells the user on standard error once the
 //! rows are written: the windows counted by outcome per sphere, the lens,
-//! the white level, the markers learned, and the ball's turns against the
+//! the white level, the stickers learned, and the ball's turns against the
 //! windows.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -24,7 +24,7 @@ pub(super) fn closing_notes(m: &Measurer) {
              read as {bits}-bit (--bit-depth to say otherwise)"
         );
     }
-    let learned = m.markers_learned();
+    let learned = m.stickers_learned();
     if !learned.is_empty() {
         let mut kinds: Vec<&str> = learned.iter().map(|(_, d)| d.as_str()).collect();
         kinds.dedup();
@@ -100,7 +100,7 @@ impl Tally {
             }
         );
         // With several spheres, each one's share (a circle that never shows
-        // a marker, such as a round fitting in the background, says so).
+        // a sticker, such as a round fitting in the background, says so).
         if self.each.len() > 1 {
             for (id, e) in &self.each {
                 let at = e.circle.map_or(String::new(), |(c, r)| {

@@ -34,8 +34,8 @@ pub use paper::paper_axis;
 pub(crate) use rigid::kabsch;
 pub use rigid::rigid_omega;
 pub use speed::speed;
-pub(crate) use tls::tls_fit;
 pub use tls::tls_axis;
+pub(crate) use tls::tls_fit;
 
 /// One sticker's positions over a window: `(time s, unit direction)`, in
 /// time order, at least one entry.

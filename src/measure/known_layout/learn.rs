@@ -1,21 +1,21 @@
-//! A ball's marker layout learned from a recording of it (our addition):
+//! A ball's sticker layout learned from a recording of it (our addition):
 //! from frames slow enough for frame-to-frame tracking, the tracked whole
-//! markers are carried into one body frame and averaged.
+//! stickers are carried into one body frame and averaged.
 //!
-//! 1. Chain: the rotation between consecutive frames from the markers
+//! 1. Chain: the rotation between consecutive frames from the stickers
 //!    tracked in both (Kabsch); the body frame is the camera frame of the
 //!    first frame.
 //! 2. Alternate until still: each track's body direction is the mean of its
 //!    sightings carried back by their frames' orientations, and each frame's
 //!    orientation is the Kabsch rotation of the body directions onto its
 //!    sightings (a small bundle adjustment on the sphere).
-//! 3. Close loops: a marker that leaves the view and comes back is a new
+//! 3. Close loops: a sticker that leaves the view and comes back is a new
 //!    track; two tracks never seen in the same frame whose body directions
 //!    lie closer than half the closest pair seen together (the layout's own
-//!    spacing, measured from the data) are one marker. Merge, then step 2
+//!    spacing, measured from the data) are one sticker. Merge, then step 2
 //!    again, which spreads the drift of the chain over the loop.
-//! 4. Sightings off their marker by more than 4 × the rms misfit (at least
-//!    1°) are dropped once (a tracker swap, a merged blob); markers seen in
+//! 4. Sightings off their sticker by more than 4 × the rms misfit (at least
+//!    1°) are dropped once (a tracker swap, a merged blob); stickers seen in
 //!    fewer than 3 frames are left out.
 
 use glam::{DMat3, DQuat, DVec3};
@@ -30,37 +30,37 @@ pub struct Learned {
     /// The layout, in the body frame of the first oriented frame (the
     /// camera's axes at that frame).
     pub layout: Layout,
-    /// Frames seen on each marker, in layout order.
-    pub sightings_per_marker: Vec<usize>,
-    /// RMS angle between a sighting and its marker's learned direction,
+    /// Frames seen on each sticker, in layout order.
+    pub sightings_per_sticker: Vec<usize>,
+    /// RMS angle between a sighting and its sticker's learned direction,
     /// rad: the scatter of the centroids plus what the fit left.
     pub rms_rad: f64,
-    /// Frames that saw at least 2 of the learned markers, of those given.
+    /// Frames that saw at least 2 of the learned stickers, of those given.
     pub frames_used: usize,
     /// Frames given.
     pub frames: usize,
-    /// Tracks joined into another when the marker came back into view.
+    /// Tracks joined into another when the sticker came back into view.
     pub merged: usize,
     /// The per-frame orientations (`camera_from_body`), for the frames used.
     pub orientations: Vec<(u32, DQuat)>,
 }
 
-/// Fewest sightings for a marker to enter the layout.
+/// Fewest sightings for a sticker to enter the layout.
 const MIN_SIGHTINGS: usize = 3;
 
 /// Learns the layout of one sphere from its sightings (in frame order; pass
 /// one sphere's rows of [`Measurer::take_sightings`]).
 ///
 /// # Errors
-/// A message when fewer than 3 markers were seen in at least 3 frames each,
-/// the frames could not be chained (fewer than 2 markers tracked from one
+/// A message when fewer than 3 stickers were seen in at least 3 frames each,
+/// the frames could not be chained (fewer than 2 stickers tracked from one
 /// frame to the next throughout), or the sightings scatter about their
-/// markers by more than half the layout's matching tolerance (the tracker
-/// confused markers).
+/// stickers by more than half the layout's matching tolerance (the tracker
+/// confused stickers).
 ///
 /// [`Measurer::take_sightings`]: crate::measure::Measurer::take_sightings
 pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
-    if sightings.iter().all(|s| s.markers.is_empty()) {
+    if sightings.iter().all(|s| s.stickers.is_empty()) {
         return Err("no whole marker was seen in any frame".into());
     }
     let mut obs = Observations::new(sightings);
@@ -88,7 +88,7 @@ pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
     let learned = finish(&obs, &dirs, &rot, sightings, merged)?;
     // A layout whose sightings scatter by more than half the tolerance it
     // will be matched with cannot orient a frame later: the tracker linked
-    // different markers (frames too fast), or the blobs are not markers.
+    // different stickers (frames too fast), or the blobs are not stickers.
     let tol = super::orient::tolerance(&learned.layout);
     if learned.rms_rad > 0.5 * tol {
         return Err(format!(
@@ -102,7 +102,7 @@ pub fn learn(sightings: &[Sighting]) -> Result<Learned, String> {
     Ok(learned)
 }
 
-/// The sphere a slow take is of: the one seen with the most whole markers.
+/// The sphere a slow take is of: the one seen with the most whole stickers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MostSeen {
     /// Its id.
@@ -113,7 +113,7 @@ pub struct MostSeen {
     pub spheres: usize,
 }
 
-/// The sphere seen with the most whole markers (the ball a slow take is
+/// The sphere seen with the most whole stickers (the ball a slow take is
 /// of); `None` if no sphere was.
 pub fn most_seen(sightings: Vec<Sighting>) -> Option<MostSeen> {
     let mut per_sphere: std::collections::BTreeMap<usize, Vec<Sighting>> = Default::default();
@@ -121,7 +121,7 @@ pub fn most_seen(sightings: Vec<Sighting>) -> Option<MostSeen> {
         per_sphere.entry(s.sphere).or_default().push(s);
     }
     let spheres = per_sphere.len();
-    let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.markers.len()).sum::<usize>();
+    let seen = |v: &Vec<Sighting>| v.iter().map(|s| s.stickers.len()).sum::<usize>();
     let (&sphere, _) = per_sphere.iter().max_by_key(|(_, v)| seen(v))?;
     let sightings = per_sphere.remove(&sphere)?;
     Some(MostSeen {
@@ -134,7 +134,7 @@ pub fn most_seen(sightings: Vec<Sighting>) -> Option<MostSeen> {
 /// How well a learned layout recovers a known one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Recovery {
-    /// Learned markers on known ones.
+    /// Learned stickers on known ones.
     pub matched: usize,
     /// Their rms angle from the known ones, rad.
     pub rms_rad: f64,
@@ -151,7 +151,7 @@ pub fn recovery(learned: &Layout, truth: &Layout) -> Option<Recovery> {
     })
 }
 
-/// Every sighting as (frame slot, marker label, direction); labels start as
+/// Every sighting as (frame slot, sticker label, direction); labels start as
 /// track ids (made dense) and are merged by loop closure.
 struct Observations {
     /// (frame slot, label, camera-frame direction).
@@ -169,7 +169,7 @@ impl Observations {
         // Tracks seen in at least 2 frames (a blob seen once links nothing).
         let mut all: Vec<usize> = sightings
             .iter()
-            .flat_map(|s| s.markers.iter().map(|m| m.0))
+            .flat_map(|s| s.stickers.iter().map(|m| m.0))
             .collect();
         all.sort_unstable();
         let mut ids: Vec<usize> = all
@@ -183,7 +183,7 @@ impl Observations {
             .enumerate()
             .flat_map(|(f, s)| {
                 let ids = &ids;
-                s.markers.iter().filter_map(move |(t, d)| {
+                s.stickers.iter().filter_map(move |(t, d)| {
                     let label = ids.binary_search(t).ok()?;
                     Some((f, label, d.normalize_or_zero()))
                 })
@@ -205,10 +205,10 @@ impl Observations {
         t
     }
 
-    /// Joins tracks that are one marker seen again (step 3); returns how
+    /// Joins tracks that are one sticker seen again (step 3); returns how
     /// many were joined.
     fn merge(&mut self, dirs: &[Option<DVec3>]) -> usize {
-        // Which marker labels share a frame.
+        // Which sticker labels share a frame.
         let mut per_frame: Vec<Vec<usize>> = vec![Vec::new(); self.frames];
         for &(f, t, _) in &self.rows {
             per_frame[f].push(self.root(t));
@@ -225,7 +225,7 @@ impl Observations {
         let roots: Vec<usize> = (0..n).filter(|&t| self.root(t) == t).collect();
         let dir = |t: usize| dirs[t];
         // The layout's spacing as the data shows it: the closest pair of
-        // markers seen in one frame.
+        // stickers seen in one frame.
         let mut spacing = f64::INFINITY;
         let mut cands = Vec::new();
         for (i, &a) in roots.iter().enumerate() {
@@ -283,7 +283,7 @@ impl Observations {
         if n == 0 { 0.0 } else { (ss / n as f64).sqrt() }
     }
 
-    /// Drops sightings off their marker by more than `limit`; returns how
+    /// Drops sightings off their sticker by more than `limit`; returns how
     /// many.
     fn drop_outliers(
         &mut self,
@@ -312,7 +312,7 @@ impl Observations {
 /// of its tracks seen in earlier frames (Kabsch on 2 or more; with one, the
 /// predicted orientation turned by the least rotation that puts it on its
 /// sighting; with none, the prediction), the prediction being the previous
-/// frame's turn repeated. `None` before the first frame with markers. Also
+/// frame's turn repeated. `None` before the first frame with stickers. Also
 /// gives the number of frames with 2 or more tracks seen before.
 fn chain(sightings: &[Sighting]) -> (Vec<Option<DMat3>>, usize) {
     let mut linked = 0;
@@ -322,7 +322,7 @@ fn chain(sightings: &[Sighting]) -> (Vec<Option<DMat3>>, usize) {
     let mut step = DMat3::IDENTITY;
     for (i, s) in sightings.iter().enumerate() {
         let pairs: Vec<(DVec3, DVec3)> = s
-            .markers
+            .stickers
             .iter()
             .filter_map(|(t, d)| Some((body.get(t)?.normalize(), *d)))
             .collect();
@@ -334,11 +334,11 @@ fn chain(sightings: &[Sighting]) -> (Vec<Option<DMat3>>, usize) {
                 Some(DMat3::from_quat(DQuat::from_rotation_arc(pr * *b, *d)) * pr)
             }
             (_, Some(pr)) => Some(pr),
-            (_, None) if !s.markers.is_empty() => Some(DMat3::IDENTITY),
+            (_, None) if !s.stickers.is_empty() => Some(DMat3::IDENTITY),
             _ => None,
         };
         let Some(rot) = rot else { continue };
-        for (t, d) in &s.markers {
+        for (t, d) in &s.stickers {
             *body.entry(*t).or_insert(DVec3::ZERO) += rot.transpose() * *d;
         }
         if let Some(l) = last {
@@ -350,10 +350,10 @@ fn chain(sightings: &[Sighting]) -> (Vec<Option<DMat3>>, usize) {
     (out, linked)
 }
 
-/// Step 2: alternates marker directions and frame orientations until the
+/// Step 2: alternates sticker directions and frame orientations until the
 /// orientations move by less than 1e-9 rad; returns each label's body
 /// direction (`None` for merged-away labels and unseen ones). Frames with
-/// fewer than 2 markers keep no orientation.
+/// fewer than 2 stickers keep no orientation.
 fn adjust(obs: &Observations, rot: &mut [Option<DMat3>]) -> Vec<Option<DVec3>> {
     let mut dirs = vec![None; obs.tracks];
     for _ in 0..50 {
@@ -375,7 +375,7 @@ fn adjust(obs: &Observations, rot: &mut [Option<DMat3>]) -> Vec<Option<DVec3>> {
         }
         let mut moved: f64 = 0.0;
         for (r, p) in rot.iter_mut().zip(&pairs) {
-            // (One marker: the least turn that puts it on its sighting.)
+            // (One sticker: the least turn that puts it on its sighting.)
             let new = match (p.as_slice(), *r) {
                 (p, _) if p.len() >= 2 => kabsch(p).map(|(m, _)| m).or(*r),
                 ([(m, d)], Some(r)) => {
@@ -398,7 +398,7 @@ fn adjust(obs: &Observations, rot: &mut [Option<DMat3>]) -> Vec<Option<DVec3>> {
 }
 
 /// Step 4 and the result: the body frame moved to the first oriented
-/// frame's camera frame, markers with at least [`MIN_SIGHTINGS`].
+/// frame's camera frame, stickers with at least [`MIN_SIGHTINGS`].
 fn finish(
     obs: &Observations,
     dirs: &[Option<DVec3>],
@@ -438,7 +438,7 @@ fn finish(
         .filter_map(|(r, s)| Some((s.frame, DQuat::from_mat3(&((*r)? * anchor.transpose())))))
         .collect();
     Ok(Learned {
-        sightings_per_marker: keep.iter().map(|(t, _)| count[*t]).collect(),
+        sightings_per_sticker: keep.iter().map(|(t, _)| count[*t]).collect(),
         rms_rad: obs.rms(&kept, rot),
         frames_used: {
             let mut n = vec![0usize; rot.len()];
@@ -464,9 +464,9 @@ mod tests {
     use super::learn;
 
     /// Sightings of `layout` spinning at `step` rad/frame about `axis`,
-    /// markers within 65° of the view direction (+z), centroids scattered by
+    /// stickers within 65° of the view direction (+z), centroids scattered by
     /// `noise` rad, track ids as a tracker would give them (new id when a
-    /// marker comes back into view).
+    /// sticker comes back into view).
     fn sightings(dirs: &[DVec3], axis: DVec3, step: f64, frames: u32, noise: f64) -> Vec<Sighting> {
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         let mut track = vec![None; dirs.len()];
@@ -474,7 +474,7 @@ mod tests {
         (0..frames)
             .map(|i| {
                 let q = DQuat::from_axis_angle(axis.normalize(), step * i as f64);
-                let mut markers = Vec::new();
+                let mut stickers = Vec::new();
                 for (k, d) in dirs.iter().enumerate() {
                     let c = q * *d;
                     if c.z < 65f64.to_radians().cos() {
@@ -490,13 +490,13 @@ mod tests {
                         rng.gen_range(-1.0..1.0),
                         rng.gen_range(-1.0..1.0),
                     ) * noise;
-                    markers.push((id, (c + jitter).normalize()));
+                    stickers.push((id, (c + jitter).normalize()));
                 }
                 Sighting {
                     frame: i,
                     sphere: 0,
                     time_s: i as f64,
-                    markers,
+                    stickers,
                 }
             })
             .collect()
@@ -525,7 +525,7 @@ mod tests {
     #[test]
     fn a_spinning_layout_is_learned_with_its_loops_closed() {
         let truth = random_dirs(14, 3);
-        // 12 deg/frame for 40 frames: 480 deg, every marker comes back.
+        // 12 deg/frame for 40 frames: 480 deg, every sticker comes back.
         let s = sightings(
             &truth,
             DVec3::new(0.3, 1.0, 0.2),
@@ -535,7 +535,7 @@ mod tests {
         );
         let l = learn(&s).unwrap();
         assert!(l.merged > 0, "loops closed");
-        // Each learned marker on one true one (the body frame is the first
+        // Each learned sticker on one true one (the body frame is the first
         // frame's camera frame, where the truth is `truth` itself).
         let mut worst: f64 = 0.0;
         for d in &l.layout.dirs {
@@ -550,20 +550,20 @@ mod tests {
             "worst marker {:.2} deg off",
             worst.to_degrees()
         );
-        // Markers never seen (the axis leaves a cap unseen) are absent, none twice.
+        // Stickers never seen (the axis leaves a cap unseen) are absent, none twice.
         assert!(l.layout.dirs.len() <= truth.len());
         assert!(l.layout.min_separation() > 20f64.to_radians());
         assert!(l.layout.dirs.len() >= 10, "{} markers", l.layout.dirs.len());
     }
 
     #[test]
-    fn too_few_markers_or_no_chain_is_a_message() {
+    fn too_few_stickers_or_no_chain_is_a_message() {
         assert!(learn(&[]).is_err());
         let truth = random_dirs(14, 4);
-        // 90 deg/frame: no marker tracked twice (each frame's ids new).
+        // 90 deg/frame: no sticker tracked twice (each frame's ids new).
         let mut s = sightings(&truth, DVec3::Y, 90f64.to_radians(), 10, 0.0);
         for (i, x) in s.iter_mut().enumerate() {
-            for m in &mut x.markers {
+            for m in &mut x.stickers {
                 m.0 += 100 * i;
             }
         }

@@ -1,10 +1,10 @@
-//! Fast spin from a known marker layout (our addition; beyond Lin & Yang,
+//! Fast spin from a known sticker layout (our addition; beyond Lin & Yang,
 //! whose frame-to-frame method stops where stickers move about as far per
 //! frame as they are apart).
 //!
-//! Takes a layout file (the body-frame directions of a ball's markers,
+//! Takes a layout file (the body-frame directions of a ball's stickers,
 //! `marker,x,y,z[,diameter_deg][,color]`) and, per frame, the directions
-//! of the whole markers seen on the sphere; gives each frame's absolute
+//! of the whole stickers seen on the sphere; gives each frame's absolute
 //! orientation ([`orient()`]: matched without known correspondences, refined
 //! by Kabsch), and a window's ω from its orientations through aliasing
 //! ([`spin()`]: the relative rotations unwrapped, aliases chosen by a stated
@@ -23,7 +23,7 @@ use glam::DVec3;
 pub use orient::{Orientation, orient, orient_among, orient_near};
 pub use spin::{SpinError, spin};
 
-/// The whole markers seen on one sphere in one frame, with the ids of the
+/// The whole stickers seen on one sphere in one frame, with the ids of the
 /// tracks that link them between frames (see
 /// [`MeasureOptions::sightings`](crate::measure::MeasureOptions::sightings)).
 #[derive(Debug, Clone, PartialEq)]
@@ -35,19 +35,19 @@ pub struct Sighting {
     /// Frame time, s.
     pub time_s: f64,
     /// (track id, camera-frame unit direction from the sphere's centre).
-    pub markers: Vec<(usize, DVec3)>,
+    pub stickers: Vec<(usize, DVec3)>,
 }
 
-pub use crate::layout_file::LayoutMarker;
+pub use crate::layout_file::LayoutSticker;
 
-/// A ball's marker layout with its pair angles, ready for matching.
+/// A ball's sticker layout with its pair angles, ready for matching.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
     /// The rows as read.
-    pub markers: Vec<LayoutMarker>,
+    pub stickers: Vec<LayoutSticker>,
     /// Unit directions, body frame.
     pub dirs: Vec<DVec3>,
-    /// Every pair's angle (rad) with its two markers, sorted by angle.
+    /// Every pair's angle (rad) with its two stickers, sorted by angle.
     pub pairs: Vec<(f64, usize, usize)>,
 }
 
@@ -55,21 +55,21 @@ impl Layout {
     /// A layout from body-frame directions (normalised).
     ///
     /// # Errors
-    /// A message for fewer than 3 markers or a zero or non-finite direction.
-    pub fn new(markers: Vec<LayoutMarker>) -> Result<Layout, String> {
-        if markers.len() < 3 {
+    /// A message for fewer than 3 stickers or a zero or non-finite direction.
+    pub fn new(stickers: Vec<LayoutSticker>) -> Result<Layout, String> {
+        if stickers.len() < 3 {
             return Err(format!(
                 "a layout needs at least 3 markers, got {}",
-                markers.len()
+                stickers.len()
             ));
         }
-        let mut dirs = Vec::with_capacity(markers.len());
-        for m in &markers {
+        let mut dirs = Vec::with_capacity(stickers.len());
+        for m in &stickers {
             let d = DVec3::new(m.x, m.y, m.z);
             if !d.is_finite() || d.length() < 1e-9 {
                 return Err(format!(
                     "marker {}: direction ({}, {}, {}) is not a direction",
-                    m.marker, m.x, m.y, m.z
+                    m.sticker, m.x, m.y, m.z
                 ));
             }
             dirs.push(d.normalize());
@@ -82,13 +82,13 @@ impl Layout {
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         Ok(Layout {
-            markers,
+            stickers,
             dirs,
             pairs,
         })
     }
 
-    /// A layout of bare directions (markers numbered in order, no size or
+    /// A layout of bare directions (stickers numbered in order, no size or
     /// colour).
     ///
     /// # Errors
@@ -97,8 +97,8 @@ impl Layout {
         Layout::new(
             dirs.iter()
                 .enumerate()
-                .map(|(i, d)| LayoutMarker {
-                    marker: i,
+                .map(|(i, d)| LayoutSticker {
+                    sticker: i,
                     x: d.x,
                     y: d.y,
                     z: d.z,
@@ -131,10 +131,10 @@ impl Layout {
 
     /// The layout as CSV text.
     pub fn to_csv(&self) -> String {
-        crate::layout_file::to_csv(&self.markers)
+        crate::layout_file::to_csv(&self.stickers)
     }
 
-    /// The smallest angle between two markers, rad.
+    /// The smallest angle between two stickers, rad.
     pub fn min_separation(&self) -> f64 {
         self.pairs
             .first()
@@ -161,7 +161,7 @@ mod tests {
         assert_eq!(l.dirs[1], DVec3::Y);
         assert_eq!(l.pairs.len(), 3);
         assert!((l.min_separation() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-        assert_eq!(Layout::from_csv(&l.to_csv()).unwrap().markers, l.markers);
+        assert_eq!(Layout::from_csv(&l.to_csv()).unwrap().stickers, l.stickers);
         assert!(Layout::from_csv("marker,x,y,z\n0,1,0,0\n1,0,1,0\n").is_err());
         assert!(Layout::from_csv("marker,x,y,z\n0,1,0,0\n1,0,1,0\n2,0,0,0\n").is_err());
         assert!(Layout::from_csv("marker,x,y,z\n0,1,0,zero\n").is_err());

@@ -1,7 +1,7 @@
-//! One frame's orientation from the markers seen and the layout, without
-//! known correspondences: hypotheses from a pair of seen markers whose
+//! One frame's orientation from the stickers seen and the layout, without
+//! known correspondences: hypotheses from a pair of seen stickers whose
 //! angle matches a pair of the layout (the two-vector construction),
-//! scored by how many seen markers land on a layout marker, the best
+//! scored by how many seen stickers land on a layout sticker, the best
 //! refined by Kabsch (the least-squares rotation) on its matches.
 
 use glam::{DMat3, DQuat, DVec3};
@@ -13,28 +13,28 @@ use super::Layout;
 pub struct Orientation {
     /// Rotation taking body-frame vectors to camera-frame ones.
     pub camera_from_body: DQuat,
-    /// RMS angle between the matched seen markers and their layout
-    /// markers, rad.
+    /// RMS angle between the matched seen stickers and their layout
+    /// stickers, rad.
     pub rms_rad: f64,
-    /// Seen markers matched to the layout.
+    /// Seen stickers matched to the layout.
     pub matched: usize,
-    /// Seen markers.
+    /// Seen stickers.
     pub seen: usize,
     /// Other hypotheses as good (same number matched) at least 5° away: a
     /// symmetry of the layout seen from here.
     pub rivals: usize,
     /// The rivals refined as the best was (at most [`MAX_ALTERNATIVES`]):
     /// `camera_from_body` of each other orientation that matches as many
-    /// markers. A window's spin fit keeps the candidates that chain.
+    /// stickers. A window's spin fit keeps the candidates that chain.
     pub alternatives: Vec<DQuat>,
 }
 
-/// How far from the view centre a layout marker must be seen, degrees: a
-/// hypothesis that turns a marker this far into the visible face (where
+/// How far from the view centre a layout sticker must be seen, degrees: a
+/// hypothesis that turns a sticker this far into the visible face (where
 /// foreshortening is at most 1 / cos 50° ≈ 1.6, well inside the 70°
-/// limit of whole markers) and finds nothing there is contradicted by the
-/// plain surface. Three seen markers fit a wrong triple of a layout of
-/// 10-30 evenly spread markers often: on the fast-spin sweep at 120°/frame
+/// limit of whole stickers) and finds nothing there is contradicted by the
+/// plain surface. Three seen stickers fit a wrong triple of a layout of
+/// 10-30 evenly spread stickers often: on the fast-spin sweep at 120°/frame
 /// frames matched on 3 were 80-165° off in about one of three windows that
 /// answered wrong.
 pub const MUST_SEE_DEG: f64 = 50.0;
@@ -43,10 +43,10 @@ pub const MUST_SEE_DEG: f64 = 50.0;
 /// symmetry seen along its axis shows 2; more is a view too sparse to use).
 pub const MAX_ALTERNATIVES: usize = 3;
 
-/// The matching tolerance for `layout`: 4° (a marker's seen centre is off
+/// The matching tolerance for `layout`: 4° (a sticker's seen centre is off
 /// its true direction by up to about 1.5° near the 70° view limit, where
 /// foreshortening biases the centroid), at most a quarter of the closest
-/// pair's angle (so that one seen marker cannot match two).
+/// pair's angle (so that one seen sticker cannot match two).
 pub fn tolerance(layout: &Layout) -> f64 {
     (4f64.to_radians()).min(0.25 * layout.min_separation())
 }
@@ -64,13 +64,13 @@ pub(super) fn two_vector(a: DVec3, b: DVec3, p: DVec3, q: DVec3) -> Option<DMat3
     Some(basis(p, q)? * basis(a, b)?.transpose())
 }
 
-/// A scored hypothesis: (markers matched, sum of squared angles, rotation).
+/// A scored hypothesis: (stickers matched, sum of squared angles, rotation).
 type Hypothesis = (usize, f64, DMat3);
 
-/// (seen marker, layout marker, angle between them, rad).
+/// (seen sticker, layout sticker, angle between them, rad).
 pub(super) type Match = (usize, usize, f64);
 
-/// Matches each seen marker to its nearest layout marker under `rot`
+/// Matches each seen sticker to its nearest layout sticker under `rot`
 /// within `tol` (one-to-one, nearest first): (seen, layout, angle).
 pub(super) fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -> Vec<Match> {
     let cos_tol = tol.cos();
@@ -94,7 +94,7 @@ pub(super) fn matches(rot: &DMat3, seen: &[DVec3], layout: &[DVec3], tol: f64) -
     cands
 }
 
-/// The orientation of a ball whose whole markers are seen along `seen`
+/// The orientation of a ball whose whole stickers are seen along `seen`
 /// (camera frame, unit, from the sphere's centre), or `None` when fewer
 /// than 3 are seen or no hypothesis matches at least 3 and half of them.
 pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
@@ -102,8 +102,8 @@ pub fn orient(seen: &[DVec3], layout: &Layout) -> Option<Orientation> {
 }
 
 /// [`orient`] with the directions of the blobs seen that are not whole
-/// markers (`others`: merged, cut by the limb): a hypothesis that puts a
-/// marker in plain view is contradicted unless a whole marker or one of
+/// stickers (`others`: merged, cut by the limb): a hypothesis that puts a
+/// sticker in plain view is contradicted unless a whole sticker or one of
 /// these lies there ([`MUST_SEE_DEG`]).
 pub fn orient_among(seen: &[DVec3], others: &[DVec3], layout: &Layout) -> Option<Orientation> {
     let m = seen.len();
@@ -111,7 +111,7 @@ pub fn orient_among(seen: &[DVec3], others: &[DVec3], layout: &Layout) -> Option
         return None;
     }
     let tol = tolerance(layout);
-    // Anchor pairs from the markers nearest the view centre (the camera's
+    // Anchor pairs from the stickers nearest the view centre (the camera's
     // +z), whose seen centres are the most accurate.
     let mut order: Vec<usize> = (0..m).collect();
     order.sort_by(|&a, &b| seen[b].z.total_cmp(&seen[a].z));
@@ -156,11 +156,11 @@ pub fn orient_among(seen: &[DVec3], others: &[DVec3], layout: &Layout) -> Option
 
 /// The orientation near `predicted` (`camera_from_body`, say the previous
 /// frame's carried on by the spin): the layout under it matched to the
-/// seen markers within twice the tolerance, refined by Kabsch on those
+/// seen stickers within twice the tolerance, refined by Kabsch on those
 /// matches (then within the tolerance). `None` when fewer than 3 match.
 /// The plain-view check of [`orient_among`] is not applied: continuity is
-/// this hypothesis's evidence, and a marker the segmentation missed (under
-/// a highlight, say) is what drives a frame of 3 seen markers to a wrong
+/// this hypothesis's evidence, and a sticker the segmentation missed (under
+/// a highlight, say) is what drives a frame of 3 seen stickers to a wrong
 /// orientation that explains them as well.
 pub fn orient_near(seen: &[DVec3], layout: &Layout, predicted: DQuat) -> Option<Orientation> {
     let tol = tolerance(layout);
@@ -203,8 +203,8 @@ pub fn carried(prior: &[(f64, DQuat)], t: f64) -> Option<DQuat> {
 }
 
 /// Of the search's best and the orientation that continues the spin
-/// ([`orient_near`]): the continuing one where it explains as many markers
-/// (a view of 3-4 markers fits more than one orientation; SpinDOE's real
+/// ([`orient_near`]): the continuing one where it explains as many stickers
+/// (a view of 3-4 stickers fits more than one orientation; SpinDOE's real
 /// frames with 3 seen flipped by 83° for 2-3 frames), the best becoming
 /// its rival; else the best, with the continuing one as a rival for a
 /// window to chain.
@@ -253,7 +253,7 @@ fn search(
     let mut tops: Vec<(usize, DMat3)> = Vec::new();
     let cos_tol = tol.cos();
     'search: for &(a, b, ang) in anchors {
-        // The anchors' own angle is off by at most twice a marker's error.
+        // The anchors' own angle is off by at most twice a sticker's error.
         let lo = layout.pairs.partition_point(|p| p.0 < ang - 2.0 * tol);
         for &(_, i, k) in layout.pairs[lo..]
             .iter()
@@ -264,7 +264,7 @@ fn search(
                 else {
                     continue;
                 };
-                // Quick score: seen markers with a layout marker within the
+                // Quick score: seen stickers with a layout sticker within the
                 // tolerance, abandoned once it cannot reach the best.
                 let floor = best.as_ref().map_or(0, |b| b.0);
                 let mut score = 0;
@@ -292,7 +292,7 @@ fn search(
                     best = Some((score, err, rot));
                 }
                 tops.push((score, rot));
-                // Every marker matched well: no other hypothesis can do
+                // Every sticker matched well: no other hypothesis can do
                 // better than a rival (a symmetry) of this one.
                 if score == m && (err / m as f64).sqrt() < 0.5 * tol && tops.len() > 64 {
                     break 'search;
@@ -303,10 +303,10 @@ fn search(
     (best, tops)
 }
 
-/// Layout markers that `rot` turns within [`MUST_SEE_DEG`] of the view
-/// centre (the camera's +z) that no seen marker matched and no other blob
+/// Layout stickers that `rot` turns within [`MUST_SEE_DEG`] of the view
+/// centre (the camera's +z) that no seen sticker matched and no other blob
 /// explains (`others`: blobs seen but not whole, such as two touching
-/// markers seen as one, within `near[i]` of marker `i`).
+/// stickers seen as one, within `near[i]` of sticker `i`).
 fn missing(rot: &DMat3, ms: &[Match], layout: &[DVec3], others: &[DVec3], near: &[f64]) -> usize {
     let cos_must = MUST_SEE_DEG.to_radians().cos();
     layout
@@ -321,7 +321,7 @@ fn missing(rot: &DMat3, ms: &[Match], layout: &[DVec3], others: &[DVec3], near: 
         .count()
 }
 
-/// For each layout marker, how far a blob that is not a whole marker may
+/// For each layout sticker, how far a blob that is not a whole sticker may
 /// lie from it and still be it: half the angle to its nearest neighbour
 /// (where the centroid of the two seen as one blob lies) plus the
 /// matching tolerance.
@@ -336,8 +336,8 @@ fn nearness(layout: &Layout, tol: f64) -> Vec<f64> {
 
 /// Kabsch on the matches of `rot`, re-match, Kabsch again: the refined
 /// rotation and its matches.
-/// The least-squares rotation (Kabsch) taking the matched layout markers
-/// onto their seen markers.
+/// The least-squares rotation (Kabsch) taking the matched layout stickers
+/// onto their seen stickers.
 pub(super) fn fit_matches(ms: &[Match], seen: &[DVec3], layout: &Layout) -> Option<DMat3> {
     let pairs: Vec<(DVec3, DVec3)> = ms
         .iter()
@@ -413,7 +413,7 @@ pub(crate) mod tests {
         let mut worst = 0.0f64;
         for _ in 0..50 {
             let q = random_turn(&mut rng);
-            // Seen: markers facing the camera within 65°, each off by a
+            // Seen: stickers facing the camera within 65°, each off by a
             // random 0.3° (a centroid's scatter at r = 40 px).
             let seen: Vec<DVec3> = layout
                 .dirs
@@ -433,7 +433,7 @@ pub(crate) mod tests {
             worst = worst.max(o.camera_from_body.angle_between(q).to_degrees());
             assert_eq!(o.matched, seen.len());
         }
-        // 0.3° of scatter on 3-8 markers: orientation within 0.5°.
+        // 0.3° of scatter on 3-8 stickers: orientation within 0.5°.
         assert!(worst < 0.5, "worst orientation error {worst} deg");
     }
 
@@ -444,7 +444,7 @@ pub(crate) mod tests {
         let mut tried = 0;
         for _ in 0..40 {
             let q = random_turn(&mut rng);
-            // Three or more markers seen within 60° of the view centre.
+            // Three or more stickers seen within 60° of the view centre.
             let seen: Vec<DVec3> = (layout.dirs.iter())
                 .map(|l| q * *l)
                 .filter(|d| d.z > 60f64.to_radians().cos())
@@ -463,7 +463,7 @@ pub(crate) mod tests {
             );
             assert_eq!(o.matched, seen.len());
             // 90° off: nothing there (or, by chance, another orientation
-            // that explains the markers, never the truth's neighbourhood).
+            // that explains the stickers, never the truth's neighbourhood).
             let far = DQuat::from_axis_angle(DVec3::X, 90f64.to_radians());
             if let Some(o) = orient_near(&seen, &layout, far * q) {
                 assert!(

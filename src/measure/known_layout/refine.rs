@@ -2,12 +2,12 @@
 //! dots drawn through a stencil, or glued by hand to a printed pattern,
 //! sit a degree or a few off the pattern's directions. Each frame is
 //! oriented against the pattern (the search, then the spin carried on from
-//! the frames before, as the measurement does); each marker's direction is
+//! the frames before, as the measurement does); each sticker's direction is
 //! then the mean of its sightings turned into the body frame; the frames
-//! are oriented again on the refined markers and the means taken again,
-//! until no marker moves. The refined layout is turned back onto the pattern as a
-//! whole (a rotation of every marker at once is the body frame's choice,
-//! not a shift), so its markers keep their numbers, sizes and colours and
+//! are oriented again on the refined stickers and the means taken again,
+//! until no sticker moves. The refined layout is turned back onto the pattern as a
+//! whole (a rotation of every sticker at once is the body frame's choice,
+//! not a shift), so its stickers keep their numbers, sizes and colours and
 //! the orientations they give stay comparable with the pattern's.
 
 use glam::{DMat3, DQuat, DVec3};
@@ -21,21 +21,21 @@ use crate::measure::estimators::kabsch;
 pub struct Refined {
     /// The refined layout: the pattern's rows, their directions moved.
     pub layout: Layout,
-    /// How far each marker moved, rad.
+    /// How far each sticker moved, rad.
     pub shifts_rad: Vec<f64>,
-    /// Sightings that moved each marker (a marker seen in fewer than 3
+    /// Sightings that moved each sticker (a sticker seen in fewer than 3
     /// frames keeps the pattern's direction).
-    pub sightings_per_marker: Vec<usize>,
+    pub sightings_per_sticker: Vec<usize>,
     /// Frames oriented.
     pub frames_used: usize,
     /// Frames given.
     pub frames: usize,
-    /// RMS angle of a matched sighting from its marker on the pattern and
+    /// RMS angle of a matched sighting from its sticker on the pattern and
     /// on the refined layout, rad.
     pub rms_rad: (f64, f64),
 }
 
-/// Fewest sightings that move a marker.
+/// Fewest sightings that move a sticker.
 const MIN_SIGHTINGS: usize = 3;
 
 /// Refines `pattern` from one sphere's `sightings` (in frame order).
@@ -45,12 +45,12 @@ const MIN_SIGHTINGS: usize = 3;
 pub fn refine(pattern: &Layout, sightings: &[Sighting]) -> Result<Refined, String> {
     let seen: Vec<(f64, Vec<DVec3>)> = sightings
         .iter()
-        .map(|s| (s.time_s, s.markers.iter().map(|(_, d)| *d).collect()))
+        .map(|s| (s.time_s, s.stickers.iter().map(|(_, d)| *d).collect()))
         .collect();
-    // Sightings match their markers within twice the orientation's
+    // Sightings match their stickers within twice the orientation's
     // tolerance (the dots sit off the pattern by about as much as the
     // tolerance allows), at most 0.45 of the closest pair's angle (so that
-    // one sighting cannot match two markers).
+    // one sighting cannot match two stickers).
     let tol = (2.0 * tolerance(pattern)).min(0.45 * pattern.min_separation());
     let mut layout = pattern.clone();
     let mut oriented = orient_all(&seen, &layout);
@@ -64,7 +64,7 @@ pub fn refine(pattern: &Layout, sightings: &[Sighting]) -> Result<Refined, Strin
     let before = rms(&seen, &oriented, &layout, tol);
     let mut counts = vec![0usize; layout.dirs.len()];
     // Each pass recovers part of the dots' offsets (a frame's fit to the
-    // old markers takes up some of them): passes until no marker moves by
+    // old stickers takes up some of them): passes until no sticker moves by
     // a hundredth of a degree, at most 50.
     for _ in 0..50 {
         let last = layout.dirs.clone();
@@ -95,7 +95,7 @@ pub fn refine(pattern: &Layout, sightings: &[Sighting]) -> Result<Refined, Strin
             .collect();
         let (back, _) = kabsch(&pairs).ok_or("the refined markers do not fix a rotation")?;
         layout = with_dirs(pattern, moved.iter().map(|d| back * *d).collect())?;
-        // The frames again, on the refined markers.
+        // The frames again, on the refined stickers.
         for ((_, dirs), q) in seen.iter().zip(oriented.iter_mut()) {
             let Some(old) = *q else { continue };
             *q = refit(DMat3::from_quat(old), dirs, &layout, tol).or(Some(old));
@@ -114,7 +114,7 @@ pub fn refine(pattern: &Layout, sightings: &[Sighting]) -> Result<Refined, Strin
             .map(|(a, b)| a.dot(*b).clamp(-1.0, 1.0).acos())
             .collect(),
         layout,
-        sightings_per_marker: counts,
+        sightings_per_sticker: counts,
         frames_used: oriented.iter().filter(|o| o.is_some()).count(),
         frames: seen.len(),
         rms_rad: (before, after),
@@ -154,7 +154,7 @@ fn refit(rot: DMat3, dirs: &[DVec3], layout: &Layout, tol: f64) -> Option<DQuat>
     fit_matches(&ms, dirs, layout).map(|r| DQuat::from_mat3(&r).normalize())
 }
 
-/// RMS angle of the matched sightings from their markers, rad.
+/// RMS angle of the matched sightings from their stickers, rad.
 fn rms(seen: &[(f64, Vec<DVec3>)], oriented: &[Option<DQuat>], layout: &Layout, tol: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for ((_, dirs), q) in seen.iter().zip(oriented) {
@@ -174,8 +174,8 @@ fn rms(seen: &[(f64, Vec<DVec3>)], oriented: &[Option<DQuat>], layout: &Layout, 
 /// `pattern`'s rows with new directions.
 fn with_dirs(pattern: &Layout, dirs: Vec<DVec3>) -> Result<Layout, String> {
     Layout::new(
-        (pattern.markers.iter().zip(dirs))
-            .map(|(m, d)| super::LayoutMarker {
+        (pattern.stickers.iter().zip(dirs))
+            .map(|(m, d)| super::LayoutSticker {
                 x: d.x,
                 y: d.y,
                 z: d.z,
@@ -195,8 +195,8 @@ mod tests {
     use crate::measure::known_layout::{Layout, Sighting};
 
     /// A stencil's dots 2-3° off their pattern: the sightings (a ball
-    /// turning 10°/frame, markers within 65° of the view centre, 0.3° of
-    /// centroid scatter) move each marker back within half a degree.
+    /// turning 10°/frame, stickers within 65° of the view centre, 0.3° of
+    /// centroid scatter) move each sticker back within half a degree.
     #[test]
     fn dots_a_few_degrees_off_their_pattern_are_found_where_they_are() {
         let truth = random_layout(20, 7);
@@ -216,7 +216,7 @@ mod tests {
         let sightings: Vec<Sighting> = (0..120)
             .map(|k| {
                 let q = DQuat::from_axis_angle(axis, (10.0 * k as f64).to_radians()) * start;
-                let markers = (actual.dirs.iter().enumerate())
+                let stickers = (actual.dirs.iter().enumerate())
                     .map(|(i, d)| (i, q * *d))
                     .filter(|(_, d)| d.z > 65f64.to_radians().cos())
                     .map(|(i, d)| {
@@ -228,7 +228,7 @@ mod tests {
                     frame: k,
                     sphere: 0,
                     time_s: k as f64 / 300.0,
-                    markers,
+                    stickers,
                 }
             })
             .collect();
@@ -246,13 +246,13 @@ mod tests {
         let errs: Vec<f64> = (r.layout.dirs.iter().zip(&drawn))
             .map(|(a, b)| (rot * *a).dot(*b).clamp(-1.0, 1.0).acos().to_degrees())
             .collect();
-        // (Markers on the far side of this spin's axis are never seen and
+        // (Stickers on the far side of this spin's axis are never seen and
         // keep the pattern's direction.)
-        let seen: Vec<f64> = (errs.iter().zip(&r.sightings_per_marker))
+        let seen: Vec<f64> = (errs.iter().zip(&r.sightings_per_sticker))
             .filter(|(_, n)| **n >= 3)
             .map(|(e, _)| *e)
             .collect();
-        assert!(seen.len() >= 15, "{:?}", r.sightings_per_marker);
+        assert!(seen.len() >= 15, "{:?}", r.sightings_per_sticker);
         let worst = seen.iter().copied().fold(0.0, f64::max);
         let before = (pattern.dirs.iter().zip(&drawn))
             .map(|(a, b)| a.dot(*b).clamp(-1.0, 1.0).acos().to_degrees())

@@ -2,8 +2,8 @@
 //! without them (the idea behind a designed dot pattern: every view of the
 //! ball should fit one orientation only).
 //!
-//! A rotation other than the identity that carries most markers onto
-//! markers makes views ambiguous: orientation is then defined only modulo
+//! A rotation other than the identity that carries most stickers onto
+//! stickers makes views ambiguous: orientation is then defined only modulo
 //! it, and mixing branches between frames gives a wrong spin.
 
 use glam::{DQuat, DVec3};
@@ -12,20 +12,20 @@ use rand::{Rng, SeedableRng};
 use super::Layout;
 use super::orient::{tolerance, two_vector};
 
-/// A rotation that carries many of a layout's markers onto markers.
+/// A rotation that carries many of a layout's stickers onto stickers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Symmetry {
     /// The rotation (body frame).
     pub rotation: DQuat,
-    /// Markers carried within the matching tolerance of a marker.
+    /// Stickers carried within the matching tolerance of a sticker.
     pub matched: usize,
     /// RMS angle of those, rad.
     pub rms_rad: f64,
 }
 
 /// The rotations other than the identity (at least 5° from it and from
-/// each other) that carry at least `min_share` of the markers within the
-/// matching tolerance of a marker, most matched first.
+/// each other) that carry at least `min_share` of the stickers within the
+/// matching tolerance of a sticker, most matched first.
 pub fn symmetries(layout: &Layout, min_share: f64) -> Vec<Symmetry> {
     let n = layout.dirs.len();
     let tol = tolerance(layout);
@@ -84,19 +84,19 @@ pub fn symmetries(layout: &Layout, min_share: f64) -> Vec<Symmetry> {
     found
 }
 
-/// The most markers any rotation other than the identity carries onto
-/// markers (0 when none carries 3).
+/// The most stickers any rotation other than the identity carries onto
+/// stickers (0 when none carries 3).
 pub fn worst_alias(layout: &Layout) -> usize {
     symmetries(layout, 0.0).first().map_or(0, |s| s.matched)
 }
 
-/// A layout of `count` markers for hand-gluing: of `tries` seeded random
-/// layouts whose markers are at least 0.6 × the even spacing apart, the one
-/// whose worst alias carries the fewest markers (ties: the widest
+/// A layout of `count` stickers for hand-gluing: of `tries` seeded random
+/// layouts whose stickers are at least 0.6 × the even spacing apart, the one
+/// whose worst alias carries the fewest stickers (ties: the widest
 /// spacing).
 ///
 /// # Errors
-/// A message for fewer than 4 or more than 60 markers.
+/// A message for fewer than 4 or more than 60 stickers.
 pub fn design(count: usize, seed: u64, tries: usize) -> Result<Layout, String> {
     if !(4..=60).contains(&count) {
         return Err(format!("a designed layout has 4-60 markers, got {count}"));
@@ -140,7 +140,7 @@ pub fn design(count: usize, seed: u64, tries: usize) -> Result<Layout, String> {
     })
 }
 
-/// Where to glue marker `d` (a body-frame unit vector): latitude and
+/// Where to glue sticker `d` (a body-frame unit vector): latitude and
 /// longitude on the ball, degrees (the body z axis is the pole, longitude
 /// counted from body x toward body y).
 pub fn lat_lon(d: DVec3) -> (f64, f64) {
@@ -186,7 +186,7 @@ mod tests {
             "{s:?}"
         );
         // A designed layout: no rotation carries more than a third of its
-        // markers onto markers; a random hand-glued one usually does better
+        // stickers onto stickers; a random hand-glued one usually does better
         // than Fibonacci already.
         let d = design(16, 1, 40).unwrap();
         assert!(worst_alias(&d) <= 16 / 3, "worst alias {}", worst_alias(&d));

@@ -200,7 +200,7 @@ impl Measurer {
             }
             for s in &mut sightings {
                 if let Some(f) = find(&lifted, s.sphere, s.frame) {
-                    s.markers = (f.blobs.iter())
+                    s.stickers = (f.blobs.iter())
                         .filter(|(_, b)| b.usable())
                         .map(|(id, b)| (*id, b.surface_dir))
                         .collect();

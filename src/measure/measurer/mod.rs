@@ -10,7 +10,7 @@ use super::lift::Lifter;
 pub(super) use super::observation::FrameObs;
 use super::sphere::Circle;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
-use super::{estimate, markers};
+use super::{estimate, stickers};
 use crate::frame::Frame;
 
 mod lens;
@@ -28,8 +28,8 @@ pub(super) struct SphereState {
     omega: Option<DVec3>,
     next_track: usize,
     missing: u32,
-    /// The sphere's surface and marker classes, once learned.
-    model: Option<markers::SurfaceModel>,
+    /// The sphere's surface and sticker classes, once learned.
+    model: Option<stickers::SurfaceModel>,
     /// Free-fit radii of the latest frames (at most 2 windows), pixels: the
     /// sphere's size for frames that see only part of its limb.
     radii: VecDeque<f64>,
@@ -44,7 +44,7 @@ pub struct Measurer {
     frames_seen: usize,
     /// The first frame's size and bit depth.
     size: Option<((u32, u32), u8)>,
-    /// Marker classes learned, per sphere id, in the order learned.
+    /// Sticker classes learned, per sphere id, in the order learned.
     learned: Vec<(usize, String)>,
     /// Fewest and most stickers seen on a sphere in one frame.
     blob_range: Option<(usize, usize)>,
@@ -54,7 +54,7 @@ pub struct Measurer {
     origin: DVec2,
     /// Per-frame orientations against the layout, not yet taken.
     orientations: Vec<OrientationRow>,
-    /// Per-frame whole markers (with `opts.sightings`), not yet taken.
+    /// Per-frame whole stickers (with `opts.sightings`), not yet taken.
     sightings: Vec<super::known_layout::Sighting>,
     /// The lens: known, being estimated from the first frames, or decided.
     lens: lens::LensState,
@@ -68,7 +68,7 @@ pub struct Measurer {
 /// 2°/frame.
 pub const RECURRENCE_FRAMES: usize = 400;
 
-/// One frame's orientation of one sphere against the marker layout (see
+/// One frame's orientation of one sphere against the sticker layout (see
 /// [`Measurer::take_orientations`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrientationRow {
@@ -80,7 +80,7 @@ pub struct OrientationRow {
     pub time_s: f64,
     /// `camera_from_body`, when the frame was oriented.
     pub orientation: Option<super::known_layout::Orientation>,
-    /// Whole markers seen.
+    /// Whole stickers seen.
     pub seen: usize,
 }
 
@@ -138,14 +138,14 @@ impl Measurer {
         &self.opts
     }
 
-    /// The marker classes learned so far, per sphere id (one entry per
+    /// The sticker classes learned so far, per sphere id (one entry per
     /// sphere, made the frame its model was learned), e.g. `(0, "red + dark")`.
-    pub fn markers_learned(&self) -> &[(usize, String)] {
+    pub fn stickers_learned(&self) -> &[(usize, String)] {
         &self.learned
     }
 
     /// Fewest and most stickers found on one sphere in one frame, over the
-    /// frames where its markers were known.
+    /// frames where its stickers were known.
     pub fn stickers_per_frame(&self) -> Option<(usize, usize)> {
         self.blob_range
     }
@@ -380,13 +380,13 @@ impl Measurer {
             .collect()
     }
 
-    /// The per-frame orientations found since the last call (with a marker
+    /// The per-frame orientations found since the last call (with a sticker
     /// layout; empty without one), in frame order.
     pub fn take_orientations(&mut self) -> Vec<OrientationRow> {
         std::mem::take(&mut self.orientations)
     }
 
-    /// The whole markers seen per frame and sphere since the last call,
+    /// The whole stickers seen per frame and sphere since the last call,
     /// with their track ids (with [`MeasureOptions::sightings`]; empty
     /// without), in frame order: the input of
     /// [`learn`](super::known_layout::learn::learn).

@@ -28,7 +28,7 @@ impl Measurer {
         let lift = lift_for(image, &circle, lifter, opts);
 
         // The surface model is learned once per sphere, on the first frame
-        // where a marker class is found (the fixed-colour rules need none).
+        // where a sticker class is found (the fixed-colour rules need none).
         let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
         if st.model.is_none() && surface_rule {
             st.model = stickers::learn(image, &circle, &lift, &opts.stickers)
@@ -71,7 +71,7 @@ impl Measurer {
                 frame: index,
                 sphere: st.id,
                 time_s: cur.time_s,
-                markers: (cur.blobs.iter())
+                stickers: (cur.blobs.iter())
                     .filter(|(_, b)| b.usable())
                     .map(|(id, b)| (*id, b.surface_dir))
                     .collect(),

@@ -12,7 +12,7 @@ use super::{Blob, StickerOptions};
 use crate::stats::middle;
 
 /// The blobs of one class's mask; a blob touching a `blind` pixel (too
-/// dark to judge: the marker may go on there unseen) counts as cut.
+/// dark to judge: the sticker may go on there unseen) counts as cut.
 pub(super) fn class_blobs(
     image: &Image,
     circle: &Circle,

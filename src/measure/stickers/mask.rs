@@ -5,8 +5,8 @@ use glam::DVec2;
 
 use crate::measure::image::{Image, Luma, Raw};
 use crate::measure::lift::SphereLift;
-use crate::measure::markers::{Marker, SurfaceModel};
 use crate::measure::sphere::Circle;
+use crate::measure::stickers::kind::{StickerKind, SurfaceModel};
 
 use super::{ColorRule, StickerOptions};
 
@@ -112,10 +112,10 @@ fn dominant(c: [f32; 3]) -> usize {
 
 /// The colours of the fixed-colour rules (index, chroma).
 fn colors(opts: &StickerOptions) -> Vec<[f32; 3]> {
-    opts.markers
+    opts.kinds
         .iter()
         .filter_map(|m| match m {
-            Marker::Color(c) => Some(*c),
+            StickerKind::Color(c) => Some(*c),
             _ => None,
         })
         .collect()
@@ -157,7 +157,7 @@ fn disk_rows(
 
 /// Sticker mask over the sphere's bounding square: `(u0, v0, w, h, mask)`
 /// with `mask` holding 0 for no sticker, 1 + the pixel's class for a
-/// sticker pixel, `markers::BLIND` for one too dark to judge. The
+/// sticker pixel, `kind::BLIND` for one too dark to judge. The
 /// [`ColorRule::Surface`] rule reads `model` (and `lift` for the shading);
 /// without a model it marks nothing.
 pub fn mask(
@@ -222,11 +222,11 @@ pub fn mask(
     (u0 as usize, v0 as usize, bw, bh, m)
 }
 
-/// Whitish pixels (see [`markers::WHITISH`]) whose four neighbours are all
+/// Whitish pixels (see [`kind::WHITISH`]) whose four neighbours are all
 /// whitish or blind are a highlight's core and become blind; the rest (the
 /// one- or two-pixel blend ring around a sticker) are surface.
 fn settle_whitish(m: &mut [u8], w: usize, h: usize) {
-    use crate::measure::markers::{BLIND, WHITISH};
+    use crate::measure::stickers::kind::{BLIND, WHITISH};
     if !m.contains(&WHITISH) {
         return;
     }

@@ -22,8 +22,10 @@ use glam::{DVec2, DVec3};
 
 use super::image::Image;
 use super::lift::{Lifter, SphereLift};
-use super::markers::{self, Marker, SurfaceModel};
+pub mod kind;
+
 use super::sphere::Circle;
+pub use kind::{StickerKind, SurfaceModel};
 
 mod blobs;
 mod labels;
@@ -37,7 +39,7 @@ pub use mask::{is_sticker, mask};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ColorRule {
     /// Departure from the sphere's own surface, learned from the data (see
-    /// [`markers`]): works for any marker colour, dark and bright marks and
+    /// [`stickers`]): works for any sticker colour, dark and bright marks and
     /// grey frames. The default.
     Surface,
     /// The paper's index condition with threshold C (8-bit units).
@@ -59,9 +61,9 @@ pub enum ColorRule {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StickerOptions {
     /// What the marks look like; a pixel of any of them is a sticker pixel.
-    /// Default `[Marker::Auto]`. The paper's index rule and the chroma rule
+    /// Default `[StickerKind::Auto]`. The paper's index rule and the chroma rule
     /// use the colours only.
-    pub markers: Vec<Marker>,
+    pub kinds: Vec<StickerKind>,
     /// Pixel condition. Default [`ColorRule::Surface`].
     pub rule: ColorRule,
     /// Blobs smaller than this many pixels are dropped as specks. Default 6.
@@ -80,7 +82,7 @@ pub struct StickerOptions {
 impl Default for StickerOptions {
     fn default() -> Self {
         StickerOptions {
-            markers: vec![Marker::Auto],
+            kinds: vec![StickerKind::Auto],
             rule: ColorRule::Surface,
             min_area_px: 6,
             limb_margin_px: 1.5,
@@ -112,7 +114,7 @@ pub struct Blob {
     /// (surface area over 1.7 × the median of the frame's whole blobs of
     /// its class).
     pub merged: bool,
-    /// The marker class it belongs to (index into the learned classes, or
+    /// The sticker class it belongs to (index into the learned classes, or
     /// into the colours for the index and chroma rules).
     pub class: u8,
     /// Mean luminance inside over the mean of the surface just beside it
@@ -157,7 +159,7 @@ pub fn stickers(
     stickers_lifted(image, circle, &lift, model.as_ref(), opts)
 }
 
-/// The surface model of one sphere for `opts`' markers, learned from this
+/// The surface model of one sphere for `opts`' stickers, learned from this
 /// frame (`None` for the fixed-colour rules, or a disk too small to learn
 /// from).
 pub fn learn(
@@ -169,7 +171,7 @@ pub fn learn(
     if opts.rule != ColorRule::Surface {
         return None;
     }
-    let mut model = markers::learn(image, circle, lift, &opts.markers, opts.min_area_px)?;
+    let mut model = kind::learn(image, circle, lift, &opts.kinds, opts.min_area_px)?;
     // A mark is a compact blob: a class none of whose pixels form a blob
     // in the learning frame, whole or of 4 × the minimum area (a sticker
     // turning out of view at the limb), is scattered noise (the noisy hue
@@ -201,19 +203,19 @@ pub fn stickers_lifted(
     let nclass = classes
         .iter()
         .copied()
-        .filter(|&c| c < markers::WHITISH)
+        .filter(|&c| c < kind::WHITISH)
         .max()
         .unwrap_or(0);
-    let blind: Vec<bool> = classes.iter().map(|&x| x == markers::BLIND).collect();
+    let blind: Vec<bool> = classes.iter().map(|&x| x == kind::BLIND).collect();
     let mut blobs = Vec::new();
     for c in 1..=nclass {
         let m: Vec<bool> = classes.iter().map(|&x| x == c).collect();
         let level = model
             .and_then(|md| md.classes.get(c as usize - 1))
             .and_then(|k| match k.kind {
-                markers::ClassKind::Dark { threshold } => Some((true, threshold)),
-                markers::ClassKind::Bright { threshold } => Some((false, threshold)),
-                markers::ClassKind::Color { .. } => None,
+                kind::ClassKind::Dark { threshold } => Some((true, threshold)),
+                kind::ClassKind::Bright { threshold } => Some((false, threshold)),
+                kind::ClassKind::Color { .. } => None,
             });
         let mut b = class_blobs(image, circle, lift, (u0, v0, w, h), (&m, &blind), opts);
         if let Some((dark, threshold)) = level {

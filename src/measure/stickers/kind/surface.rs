@@ -1,4 +1,4 @@
-//! Learning a sphere's surface and its marker classes from one frame.
+//! Learning a sphere's surface and its sticker classes from one frame.
 
 use glam::{DVec2, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -8,7 +8,7 @@ use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
 use crate::stats::middle;
 
-use super::{ClassKind, Marker, MarkerClass, SurfaceModel, basis, chroma_of, hue_name};
+use super::{ClassKind, StickerClass, StickerKind, SurfaceModel, basis, chroma_of, hue_name};
 
 /// The middle of `x` (reorders it, see [`middle`]); 0 if empty.
 fn median(x: &mut [f32]) -> f32 {
@@ -76,7 +76,7 @@ struct Sample {
     n: DVec3,
 }
 
-/// Learns a sphere's surface and the marker classes asked for from one
+/// Learns a sphere's surface and the sticker classes asked for from one
 /// frame. Returns the model even when no class is found (its `classes` is
 /// then empty, and `SurfaceModel::describe` says so), or `None` when the
 /// disk holds too few pixels to learn from.
@@ -91,7 +91,7 @@ pub fn learn(
     image: &Image,
     circle: &Circle,
     lift: &SphereLift,
-    markers: &[Marker],
+    stickers: &[StickerKind],
     min_class_px: usize,
 ) -> Option<SurfaceModel> {
     let (samples, mut diffs, stride) = sample_disk(image, circle, lift);
@@ -120,9 +120,12 @@ pub fn learn(
     };
     // 3. Shading (only for dark and bright marks), robustly: marks,
     // highlights and texture are outliers.
-    let wants_levels = markers
-        .iter()
-        .any(|m| matches!(m, Marker::Dark | Marker::Bright | Marker::Auto));
+    let wants_levels = stickers.iter().any(|m| {
+        matches!(
+            m,
+            StickerKind::Dark | StickerKind::Bright | StickerKind::Auto
+        )
+    });
     let mut ratios: Vec<f32> = Vec::new();
     if wants_levels && let Some(coef) = fit_shading(&samples) {
         model.shading = coef;
@@ -151,15 +154,15 @@ pub fn learn(
         stride,
     };
     let mut found = Vec::new();
-    for m in markers {
+    for m in stickers {
         match *m {
-            Marker::Color(rgb) => {
+            StickerKind::Color(rgb) => {
                 let hue = chroma_of(rgb).normalize_or_zero();
-                found.extend(classes.color(hue, Marker::Color(rgb).name()));
+                found.extend(classes.color(hue, StickerKind::Color(rgb).name()));
             }
-            Marker::Dark => found.extend(classes.level(true)),
-            Marker::Bright => found.extend(classes.level(false)),
-            Marker::Auto => found.extend(classes.auto()),
+            StickerKind::Dark => found.extend(classes.level(true)),
+            StickerKind::Bright => found.extend(classes.level(false)),
+            StickerKind::Auto => found.extend(classes.auto()),
         }
     }
     model.classes = found;
@@ -223,7 +226,7 @@ fn surface_chroma(samples: &[Sample], floor: f32) -> Option<([f32; 2], f32)> {
     Some((cs.into(), (1.4826 * median(&mut d)).max(0.004)))
 }
 
-/// Step 5: the marker classes from the samples that depart from the
+/// Step 5: the sticker classes from the samples that depart from the
 /// surface.
 struct Classes<'a> {
     /// (chromaticity, luminance) of every sample not black.
@@ -253,7 +256,7 @@ impl Classes<'_> {
 
     /// A colour class: chromatic pixels departing from the surface whose
     /// own hue lies within 45° of `hue`.
-    fn color(&self, hue: glam::Vec2, label: String) -> Option<MarkerClass> {
+    fn color(&self, hue: glam::Vec2, label: String) -> Option<StickerClass> {
         let cand: Vec<glam::Vec2> = self
             .chromas
             .iter()
@@ -269,7 +272,7 @@ impl Classes<'_> {
         let mut cx: Vec<f32> = cand.iter().map(|c| c.x).collect();
         let mut cy: Vec<f32> = cand.iter().map(|c| c.y).collect();
         let cm = [median(&mut cx), median(&mut cy)];
-        Some(MarkerClass {
+        Some(StickerClass {
             kind: ClassKind::Color {
                 chroma: cm,
                 hue: hue.into(),
@@ -281,7 +284,7 @@ impl Classes<'_> {
 
     /// A dark (or bright) class: samples darker (brighter) than the shading
     /// predicts by more than 4 σ of the ratio.
-    fn level(&self, dark: bool) -> Option<MarkerClass> {
+    fn level(&self, dark: bool) -> Option<StickerClass> {
         let sigma = self.model.ratio_sigma;
         let lim = 4.0 * sigma;
         let mut cand: Vec<f32> = self
@@ -301,7 +304,7 @@ impl Classes<'_> {
         } else {
             half.max(1.0 + 3.0 * sigma)
         };
-        Some(MarkerClass {
+        Some(StickerClass {
             kind: if dark {
                 ClassKind::Dark { threshold }
             } else {
@@ -314,7 +317,7 @@ impl Classes<'_> {
 
     /// `auto`: the colour classes at the hue peaks of the departing
     /// chromatic samples, or a level class when it outweighs them.
-    fn auto(&self) -> Vec<MarkerClass> {
+    fn auto(&self) -> Vec<StickerClass> {
         let found = self.hue_peaks();
         // The marks are colours, or a level: the stronger of dark and
         // bright (by pixels) when it outweighs the largest colour class
@@ -336,7 +339,7 @@ impl Classes<'_> {
     /// largest bin within ±2 bins, 30° of hue) holding enough samples is a
     /// colour class, the largest first; a peak within 45° of a class
     /// already found is the same colour (its edge blend, say).
-    fn hue_peaks(&self) -> Vec<MarkerClass> {
+    fn hue_peaks(&self) -> Vec<StickerClass> {
         let mut bins = [0usize; 24];
         let hue_bin = |c: glam::Vec2| {
             let t = c.y.atan2(c.x) / std::f32::consts::TAU + 0.5;
@@ -355,7 +358,7 @@ impl Classes<'_> {
             })
             .collect();
         order.sort_by(|x, y| bins[*y].cmp(&bins[*x]));
-        let mut found: Vec<MarkerClass> = Vec::new();
+        let mut found: Vec<StickerClass> = Vec::new();
         let mut hues: Vec<glam::Vec2> = Vec::new();
         for b in order {
             let t = (b as f32 + 0.5) / 24.0 * std::f32::consts::TAU - std::f32::consts::PI;
@@ -387,7 +390,7 @@ impl Classes<'_> {
     /// under white light (a specular highlight); between the surface and a
     /// class found before is the blend at that class's edge (red on green
     /// blends to yellow).
-    fn not_a_mark(&self, cm: glam::Vec2, found: &[MarkerClass]) -> bool {
+    fn not_a_mark(&self, cm: glam::Vec2, found: &[StickerClass]) -> bool {
         let cs = self.cs;
         let toward_white =
             cm.length() < cs.length() && cm.normalize_or_zero().dot(cs.normalize_or_zero()) > 0.87;

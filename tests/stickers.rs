@@ -1,11 +1,11 @@
-//! Markers of any look, on spheres of any colour, under any light: the
-//! default measurement (markers `auto`, learned from the sphere's own
+//! Stickers of any look, on spheres of any colour, under any light: the
+//! default measurement (stickers `auto`, learned from the sphere's own
 //! surface) must find them without being told their colour. Our renderer
 //! is one camera among many: nothing here uses the colours the measurement
 //! once had presets for.
 
 use proptest::prelude::*;
-use spinbench::measure::markers::Marker;
+use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::{Failure, MeasureOptions, Method};
 use spinbench::scene::Scene;
 use spinbench::sweep::compare::{Compared, verify};
@@ -13,11 +13,11 @@ use spinbench::sweep::look::hsv;
 
 use crate::helpers::{medians, scene};
 
-/// A look: sphere colour, marker colour, light direction and levels.
+/// A look: sphere colour, sticker colour, light direction and levels.
 #[derive(Debug, Clone)]
 struct Look {
     sphere: [f64; 3],
-    marker: [f64; 3],
+    sticker: [f64; 3],
     light: [f64; 3],
     ambient: f64,
     background: f64,
@@ -39,14 +39,14 @@ fn look_scene(look: &Look, polar: f64, speed: f64, seed: u64) -> Scene {
         1.0 - look.ambient,
         look.background,
         f(look.sphere),
-        f(look.marker),
+        f(look.sticker),
     ))
 }
 
-fn run(s: &Scene, markers: Vec<Marker>) -> Vec<Compared> {
+fn run(s: &Scene, stickers: Vec<StickerKind>) -> Vec<Compared> {
     let mut o = MeasureOptions::new(s.camera.fps);
     o.method = Method::Auto;
-    o.stickers.markers = markers;
+    o.stickers.kinds = stickers;
     verify(s, o, |_, _| {}).unwrap()
 }
 
@@ -70,7 +70,7 @@ fn any_look() -> impl Strategy<Value = Look> {
                 // Coloured marks.
                 0 => Look {
                     sphere: hsv(hue, sat, 0.85),
-                    marker: hsv(hue + offset, msat, 0.8),
+                    sticker: hsv(hue + offset, msat, 0.8),
                     light,
                     ambient,
                     background: bg,
@@ -78,7 +78,7 @@ fn any_look() -> impl Strategy<Value = Look> {
                 // Black dots.
                 1 => Look {
                     sphere: hsv(hue, sat, 0.85),
-                    marker: [0.04, 0.04, 0.04],
+                    sticker: [0.04, 0.04, 0.04],
                     light,
                     ambient,
                     background: bg,
@@ -86,7 +86,7 @@ fn any_look() -> impl Strategy<Value = Look> {
                 // White dots on a dark ball.
                 _ => Look {
                     sphere: hsv(hue, sat * 0.5, 0.3),
-                    marker: [0.95, 0.95, 0.95],
+                    sticker: [0.95, 0.95, 0.95],
                     light,
                     ambient,
                     background: 0.5 * bg,
@@ -99,7 +99,7 @@ proptest! {
     // 12 seeded cases in CI; PROPTEST_CASES=200 to fuzz longer.
     #![proptest_config(crate::helpers::proptest_config(12, 20261216))]
 
-    /// The default (auto) finds the markers and measures ω within 3 % and
+    /// The default (auto) finds the stickers and measures ω within 3 % and
     /// 3° (median over the windows), or within 1 % and 2° of what the same
     /// geometry gives with green stickers on a white ball told by name (a
     /// few sticker layouts at some axes are hard whatever their colour:
@@ -107,17 +107,17 @@ proptest! {
     /// look of 600 cases, violet marks on a pink ball lit from below, 3.5°
     /// against 1.8°).
     #[test]
-    fn auto_markers_measure_any_look(
+    fn auto_stickers_measure_any_look(
         look in any_look(), polar in 0.0f64..80.0, speed in 5.0f64..10.0, seed in 0u64..1000
     ) {
         let s = look_scene(&look, polar, speed, seed);
-        let c = run(&s, vec![Marker::Auto]);
+        let c = run(&s, vec![StickerKind::Auto]);
         let (sp, ax, ok) = medians(&c);
         prop_assert!(ok >= 3, "seed {seed} {look:?}: {ok} ok windows: {:?}",
             c.iter().map(|x| x.result.outcome.as_ref().err().map(Failure::name)).collect::<Vec<_>>());
         if !(sp < 0.03 && ax < 3.0) {
-            let preset = Look { sphere: [0.9; 3], marker: [0.08, 0.62, 0.12], ..look.clone() };
-            let named = Marker::parse("green").unwrap();
+            let preset = Look { sphere: [0.9; 3], sticker: [0.08, 0.62, 0.12], ..look.clone() };
+            let named = StickerKind::parse("green").unwrap();
             let (psp, pax, _) = medians(&run(&look_scene(&preset, polar, speed, seed), vec![named]));
             prop_assert!(sp < psp + 0.01 && ax < pax + 2.0,
                 "seed {seed} {look:?}: {:.2} % {ax:.2} deg (preset {:.2} % {pax:.2} deg)", 100.0 * sp, 100.0 * psp);
@@ -126,18 +126,18 @@ proptest! {
 }
 
 #[test]
-fn a_marker_that_is_not_on_the_sphere_fails_as_no_markers() {
+fn a_sticker_that_is_not_on_the_sphere_fails_as_no_markers() {
     // Green marks on a white ball, looked for as red: every window fails,
     // as no_markers, saying what was looked for.
     let look = Look {
         sphere: [0.9, 0.9, 0.9],
-        marker: [0.1, 0.7, 0.15],
+        sticker: [0.1, 0.7, 0.15],
         light: [0.3, 0.4, 1.0],
         ambient: 0.25,
         background: 0.05,
     };
     let s = look_scene(&look, 30.0, 6.0, 5);
-    let c = run(&s, vec![Marker::parse("red").unwrap()]);
+    let c = run(&s, vec![StickerKind::parse("red").unwrap()]);
     assert!(!c.is_empty());
     for x in &c {
         match &x.result.outcome {
@@ -146,7 +146,7 @@ fn a_marker_that_is_not_on_the_sphere_fails_as_no_markers() {
         }
     }
     // Told the right words, or nothing (auto), the same frames measure.
-    for m in [Marker::parse("green").unwrap(), Marker::Auto] {
+    for m in [StickerKind::parse("green").unwrap(), StickerKind::Auto] {
         let (sp, ax, ok) = medians(&run(&s, vec![m]));
         assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{m:?}: {ok} {sp} {ax}");
     }
@@ -159,18 +159,18 @@ fn a_shading_misfit_at_the_terminator_is_not_a_dark_mark() {
     // shading, smooth in the normal, overshoots the dim crescent at the
     // terminator, whose pixels then read as dark. Before blobs were held
     // to their contrast with the surface beside them, 4 such blobs per
-    // frame were linked as markers and every window failed as
+    // frame were linked as stickers and every window failed as
     // track_ambiguous (misfit 0.053-0.067 radii). Measured since: 5 of 5
     // windows ok, 0.60 % / 0.40 deg.
     let look = Look {
         sphere: [0.85, 0.5815, 0.5815],
-        marker: [0.04, 0.04, 0.04],
+        sticker: [0.04, 0.04, 0.04],
         light: [-0.5811, 0.6923, 1.0],
         ambient: 0.162,
         background: 0.095,
     };
     let s = look_scene(&look, 68.69, 6.858, 828);
-    let (sp, ax, ok) = medians(&run(&s, vec![Marker::Auto]));
+    let (sp, ax, ok) = medians(&run(&s, vec![StickerKind::Auto]));
     eprintln!("terminator look: {ok} ok, {:.2} % {ax:.2} deg", 100.0 * sp);
     assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{ok} ok, {sp} {ax}");
 }

@@ -79,7 +79,7 @@ impl Classifier {
     /// The class of a pixel (`rgb` 8-bit units; `normal` gives its surface
     /// normal, called only for dark and bright classes): `Some(k)` for a
     /// pixel of class `k`, `Some(BLIND)` for one too dark for any class to
-    /// be told from the surface (a marker there is partly unseen, so its
+    /// be told from the surface (a sticker there is partly unseen, so its
     /// centre is not to be trusted), `Some(WHITISH)` for a candidate
     /// highlight, `None` for surface.
     #[inline(always)]
@@ -102,7 +102,7 @@ impl Classifier {
             let ds2 = (q - self.cs * s).length_squared();
             if ds2 > depart2 {
                 // White (a specular highlight, which hides the colour of
-                // whatever lies under it) competes with the marker colours
+                // whatever lies under it) competes with the sticker colours
                 // where it is not the surface's own colour.
                 let dw2 = q.length_squared();
                 let white_departs = self.cs.length_squared() * s2 > depart2;

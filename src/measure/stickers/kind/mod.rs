@@ -1,28 +1,28 @@
-//! Markers as a user describes them, and the classes learned from the data
+//! Stickers as a user describes them, and the classes learned from the data
 //! that find their pixels (our replacement for Lin & Yang §2.1's fixed index
 //! condition, which stays available as the baseline).
 //!
 //! Takes one sphere's pixels (a frame's colour planes, its circle and lift)
-//! and what the user said the marks look like ([`Marker`]); gives a
+//! and what the user said the marks look like ([`StickerKind`]); gives a
 //! [`SurfaceModel`]: the sphere's own surface (its chromaticity and spread,
 //! its shading as a smooth function of the surface normal, the image noise)
-//! and one [`MarkerClass`] per kind of mark found. A marker pixel is one
+//! and one [`StickerClass`] per kind of mark found. A sticker pixel is one
 //! that departs from the sphere's local surface, by more than the surface's
 //! own spread and the noise explain:
 //! - in colour for coloured marks: the pixel's chromaticity (shading-free)
-//!   lies nearer the learned marker colour than the surface colour or white
+//!   lies nearer the learned sticker colour than the surface colour or white
 //!   (a specular highlight is white, not a sticker);
 //! - in luminance relative to the local shading for `dark` and `bright`
 //!   marks (black dots on a white or orange ball, white dots on a dark one,
 //!   grey frames): the ratio of the pixel's luminance to the fitted shading
-//!   passes half-way to the learned marker level (the half-contrast point,
+//!   passes half-way to the learned sticker level (the half-contrast point,
 //!   which puts a blob's edge where its outline is, whatever its contrast).
 //!
 //! Nothing here is a constant fitted to one renderer: every threshold is a
-//! number of the data's own spreads (4 robust σ: a false marker pixel per
+//! number of the data's own spreads (4 robust σ: a false sticker pixel per
 //! ~15 000 surface pixels under Gaussian noise), or half-way between two
 //! learned levels. The model is learned once per sphere (the first frame
-//! where a marker class is found) and applied to every later frame: shading
+//! where a sticker class is found) and applied to every later frame: shading
 //! is fixed to the image of the sphere when the lights are fixed, however it
 //! turns.
 
@@ -36,7 +36,7 @@ pub use surface::learn;
 
 /// What the marks glued on the sphere look like, as a user says it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Marker {
+pub enum StickerKind {
     /// A colour, RGB 0–255 (a name such as `red`, or measured values); only
     /// its hue and saturation matter, not its brightness.
     Color([f32; 3]),
@@ -48,7 +48,7 @@ pub enum Marker {
     Auto,
 }
 
-/// The colour names [`Marker::parse`] knows, with their RGB.
+/// The colour names [`StickerKind::parse`] knows, with their RGB.
 pub const COLOR_NAMES: [(&str, [f32; 3]); 7] = [
     ("red", [220.0, 30.0, 30.0]),
     ("orange", [240.0, 130.0, 20.0]),
@@ -59,7 +59,7 @@ pub const COLOR_NAMES: [(&str, [f32; 3]); 7] = [
     ("magenta", [200.0, 30.0, 200.0]),
 ];
 
-impl Marker {
+impl StickerKind {
     /// Parses a colour name (see [`COLOR_NAMES`]), `R,G,B` (0–255), `dark`
     /// (or `black`), `bright` (or `white`) or `auto`. A grey `R,G,B` is
     /// taken as dark or bright by its level.
@@ -69,22 +69,22 @@ impl Marker {
     ///
     /// # Examples
     /// ```
-    /// use spinbench::measure::markers::Marker;
-    /// assert_eq!(Marker::parse("dark"), Ok(Marker::Dark));
-    /// assert_eq!(Marker::parse("20,20,20"), Ok(Marker::Dark));
-    /// assert!(matches!(Marker::parse("Yellow"), Ok(Marker::Color(_))));
-    /// assert!(Marker::parse("purple").is_err());
+    /// use spinbench::measure::stickers::kind::StickerKind;
+    /// assert_eq!(StickerKind::parse("dark"), Ok(StickerKind::Dark));
+    /// assert_eq!(StickerKind::parse("20,20,20"), Ok(StickerKind::Dark));
+    /// assert!(matches!(StickerKind::parse("Yellow"), Ok(StickerKind::Color(_))));
+    /// assert!(StickerKind::parse("purple").is_err());
     /// ```
-    pub fn parse(s: &str) -> Result<Marker, String> {
+    pub fn parse(s: &str) -> Result<StickerKind, String> {
         let t = s.trim().to_ascii_lowercase();
         match t.as_str() {
-            "auto" => return Ok(Marker::Auto),
-            "dark" | "black" => return Ok(Marker::Dark),
-            "bright" | "white" => return Ok(Marker::Bright),
+            "auto" => return Ok(StickerKind::Auto),
+            "dark" | "black" => return Ok(StickerKind::Dark),
+            "bright" | "white" => return Ok(StickerKind::Bright),
             _ => {}
         }
         if let Some((_, rgb)) = COLOR_NAMES.iter().find(|(n, _)| *n == t) {
-            return Ok(Marker::Color(*rgb));
+            return Ok(StickerKind::Color(*rgb));
         }
         let names: Vec<&str> = COLOR_NAMES.iter().map(|(n, _)| *n).collect();
         let usage = || {
@@ -101,20 +101,20 @@ impl Marker {
         if v.len() != 3 || v.iter().any(|c| !(0.0..=255.0).contains(c)) {
             return Err(usage());
         }
-        Ok(Marker::from_rgb([v[0], v[1], v[2]]))
+        Ok(StickerKind::from_rgb([v[0], v[1], v[2]]))
     }
 
-    /// The marker a colour (RGB 0–255) describes: a colour, or, without
+    /// The sticker a colour (RGB 0–255) describes: a colour, or, without
     /// chroma (within 0.05 of grey), dark or bright by its level.
-    pub(crate) fn from_rgb(rgb: [f32; 3]) -> Marker {
+    pub(crate) fn from_rgb(rgb: [f32; 3]) -> StickerKind {
         if chroma_of(rgb).length() < 0.05 {
             if rgb.iter().sum::<f32>() < 3.0 * 128.0 {
-                Marker::Dark
+                StickerKind::Dark
             } else {
-                Marker::Bright
+                StickerKind::Bright
             }
         } else {
-            Marker::Color(rgb)
+            StickerKind::Color(rgb)
         }
     }
 
@@ -122,10 +122,10 @@ impl Marker {
     /// when the RGB is one of [`COLOR_NAMES`], else `R,G,B`.
     pub fn name(&self) -> String {
         match self {
-            Marker::Dark => "dark".into(),
-            Marker::Bright => "bright".into(),
-            Marker::Auto => "auto".into(),
-            Marker::Color(rgb) => COLOR_NAMES
+            StickerKind::Dark => "dark".into(),
+            StickerKind::Bright => "bright".into(),
+            StickerKind::Auto => "auto".into(),
+            StickerKind::Color(rgb) => COLOR_NAMES
                 .iter()
                 .find(|(_, c)| c == rgb)
                 .map(|(n, _)| n.to_string())
@@ -166,13 +166,13 @@ fn hue_name(c: glam::Vec2) -> &'static str {
 pub(crate) const BLIND: u8 = u8::MAX;
 
 /// The class [`SurfaceModel::classify`] gives a pixel nearer white than
-/// the surface and every marker colour, on a coloured sphere: a specular
+/// the surface and every sticker colour, on a coloured sphere: a specular
 /// highlight, which hides the colour of what lies under it, or the blend
 /// at a sticker's edge between complementary colours (yellow and blue
 /// average to grey). The mask keeps only compact regions of them as blind.
 pub(crate) const WHITISH: u8 = u8::MAX - 1;
 
-/// What a learned class of marker pixels looks like.
+/// What a learned class of sticker pixels looks like.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ClassKind {
     /// A colour: the class's median chromaticity.
@@ -196,9 +196,9 @@ pub enum ClassKind {
     },
 }
 
-/// One class of marker pixels learned from a frame.
+/// One class of sticker pixels learned from a frame.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MarkerClass {
+pub struct StickerClass {
     /// What it looks like.
     pub kind: ClassKind,
     /// A name for messages (`red`, `dark`, ...).
@@ -207,7 +207,7 @@ pub struct MarkerClass {
     pub pixels: usize,
 }
 
-/// A sphere's surface and the marker classes on it.
+/// A sphere's surface and the sticker classes on it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceModel {
     /// The surface's median chromaticity.
@@ -223,7 +223,7 @@ pub struct SurfaceModel {
     /// Robust σ of the luminance over the shading (a ratio) on the surface.
     pub ratio_sigma: f32,
     /// The classes found, in the order asked for.
-    pub classes: Vec<MarkerClass>,
+    pub classes: Vec<StickerClass>,
     /// Disk pixels of the learning frame.
     pub pixels: usize,
 }
@@ -267,7 +267,7 @@ impl SurfaceModel {
             return (8.0 * self.noise).max(3.0);
         }
         let cs = glam::Vec2::from(self.chroma);
-        let one = |c: &MarkerClass| match c.kind {
+        let one = |c: &StickerClass| match c.kind {
             ClassKind::Color { chroma, .. } => {
                 let sep = (glam::Vec2::from(chroma) - cs).length().max(1e-3);
                 4.0 * self.noise / (3f32.sqrt() * sep)
@@ -279,7 +279,7 @@ impl SurfaceModel {
         self.classes.iter().map(one).fold(3.0, f32::max)
     }
 
-    /// One line for users: `red + dark` or `no marker`.
+    /// One line for users: `red + dark` or `no sticker`.
     pub(crate) fn describe(&self) -> String {
         if self.classes.is_empty() {
             return "no marker".into();
@@ -322,22 +322,22 @@ impl SurfaceModel {
 
 #[cfg(test)]
 mod tests {
-    use super::{Marker, chroma_of, hue_name};
+    use super::{StickerKind, chroma_of, hue_name};
 
     #[test]
     fn names_and_triples_parse() {
-        assert_eq!(Marker::parse("auto"), Ok(Marker::Auto));
-        assert_eq!(Marker::parse("BLACK"), Ok(Marker::Dark));
-        assert_eq!(Marker::parse("250,250,250"), Ok(Marker::Bright));
+        assert_eq!(StickerKind::parse("auto"), Ok(StickerKind::Auto));
+        assert_eq!(StickerKind::parse("BLACK"), Ok(StickerKind::Dark));
+        assert_eq!(StickerKind::parse("250,250,250"), Ok(StickerKind::Bright));
         assert_eq!(
-            Marker::parse("208,57,55"),
-            Ok(Marker::Color([208.0, 57.0, 55.0]))
+            StickerKind::parse("208,57,55"),
+            Ok(StickerKind::Color([208.0, 57.0, 55.0]))
         );
-        let e = Marker::parse("teal").unwrap_err();
+        let e = StickerKind::parse("teal").unwrap_err();
         assert!(e.contains("magenta") && e.contains("dark"), "{e}");
-        assert!(Marker::parse("1,2").is_err());
-        assert!(Marker::parse("1,2,300").is_err());
-        assert_eq!(Marker::parse("red").unwrap().name(), "red");
+        assert!(StickerKind::parse("1,2").is_err());
+        assert!(StickerKind::parse("1,2,300").is_err());
+        assert_eq!(StickerKind::parse("red").unwrap().name(), "red");
     }
 
     #[test]
