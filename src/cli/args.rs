@@ -187,7 +187,7 @@ pub fn parse_stickers(words: &[String]) -> Result<Vec<StickerKind>, String> {
 pub fn options(
     fps: f64,
     m: &MethodArgs,
-    stickers: Vec<StickerKind>,
+    kinds: Vec<StickerKind>,
 ) -> Result<MeasureOptions, String> {
     if !(fps.is_finite() && fps > 0.0) {
         return Err(format!("--fps must be > 0, got {fps}"));
@@ -199,14 +199,13 @@ pub fn options(
     o.window = m.window;
     o.tolerance = parse_tolerance(&m.tolerance)?;
     o.method = m.method.method();
-    if m.rule != RuleChoice::Surface && !stickers.iter().any(|k| matches!(k, StickerKind::Color(_)))
-    {
+    if m.rule != RuleChoice::Surface && !kinds.iter().any(|k| matches!(k, StickerKind::Color(_))) {
         return Err(format!(
-            "--rule {} needs a marker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
+            "--rule {} needs a sticker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
             m.rule.name()
         ));
     }
-    o.stickers.kinds = stickers;
+    o.stickers.kinds = kinds;
     match m.rule {
         RuleChoice::Index => o.stickers.rule = ColorRule::Index { c: m.index_c },
         RuleChoice::Chroma => {

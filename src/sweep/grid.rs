@@ -214,6 +214,15 @@ impl SweepMethod {
         }
     }
 
+    /// Whether it measures by tracking stickers from frame to frame (not
+    /// against a layout).
+    pub fn tracks(&self) -> bool {
+        !matches!(
+            self,
+            SweepMethod::Method(Method::Layout) | SweepMethod::Learned
+        )
+    }
+
     /// A sweep method by name.
     pub fn parse(s: &str) -> Option<SweepMethod> {
         match s {

@@ -190,12 +190,7 @@ fn measure_trial(
     let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
     // (Only when some method tracks: a layout-only config measures nothing
     // else.)
-    let tracks = methods.iter().any(|m| {
-        !matches!(
-            m,
-            SweepMethod::Method(Method::Layout) | SweepMethod::Learned
-        )
-    });
+    let tracks = methods.iter().any(SweepMethod::tracks);
     let compared = if tracks {
         mine(verify_frames(t.scene, t.renderer, frames, o.clone()).unwrap_or_default())
     } else {

@@ -91,7 +91,7 @@ pub fn learn(
     image: &Image,
     circle: &Circle,
     lift: &SphereLift,
-    stickers: &[StickerKind],
+    kinds: &[StickerKind],
     min_class_px: usize,
 ) -> Option<SurfaceModel> {
     let (samples, mut diffs, stride) = sample_disk(image, circle, lift);
@@ -120,12 +120,7 @@ pub fn learn(
     };
     // 3. Shading (only for dark and bright marks), robustly: marks,
     // highlights and texture are outliers.
-    let wants_levels = stickers.iter().any(|m| {
-        matches!(
-            m,
-            StickerKind::Dark | StickerKind::Bright | StickerKind::Auto
-        )
-    });
+    let wants_levels = kinds.iter().any(|m| !matches!(m, StickerKind::Color(_)));
     let mut ratios: Vec<f32> = Vec::new();
     if wants_levels && let Some(coef) = fit_shading(&samples) {
         model.shading = coef;
@@ -154,7 +149,7 @@ pub fn learn(
         stride,
     };
     let mut found = Vec::new();
-    for m in stickers {
+    for m in kinds {
         match *m {
             StickerKind::Color(rgb) => {
                 let hue = chroma_of(rgb).normalize_or_zero();
