@@ -1,5 +1,6 @@
 //! spinbench's one integration-test binary, built from modules (after ripgrep).
 
+mod avalanche;
 mod cli;
 mod foreign;
 mod formats;

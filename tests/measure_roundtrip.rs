@@ -372,8 +372,9 @@ proptest! {
 
 #[test]
 fn memory_does_not_grow_with_the_sequence() {
-    // 600 frames through the streaming measurer: it holds at most one window
-    // per sphere in view (the frames are rendered once and replayed).
+    // 600 frames through the streaming measurer: it holds at most the
+    // longest window (3 × 5 frames by default) per sphere in view (the
+    // frames are rendered once and replayed).
     let s = spin_scene(30.0, 20.0, 6.0, 7, "fibonacci", 20);
     let r = Renderer::new(&s);
     let frames: Vec<_> = (0..9).map(|i| r.frame(i)).collect();
@@ -386,7 +387,7 @@ fn memory_does_not_grow_with_the_sequence() {
         f.index = i;
         rows += m.push(&f).unwrap().len();
         assert!(
-            m.held_frames() <= 5,
+            m.held_frames() <= 15,
             "frame {i}: {} frames held",
             m.held_frames()
         );

@@ -95,6 +95,13 @@ pub struct MethodArgs {
     /// Frames per window (the paper uses up to 5).
     #[arg(long, default_value_t = 5)]
     pub window: usize,
+    /// The longest a window may grow to, frames: a window that cannot answer within the
+    /// tolerance (one sticker, collinear tracks, a wide interval) is tried again over more
+    /// of the frames before it, and its frame_start..frame_end say which it used (default
+    /// 3 x --window; --max-window equal to --window never grows; the paper's method and
+    /// the layout mode never grow)
+    #[arg(long)]
+    pub max_window: Option<usize>,
     /// The error an answer may have, as |omega| and axis: a window whose 99 % interval
     /// reaches past it is written with status `uncertain` (its value and standard errors
     /// still given); `none` writes every answer as ok.
@@ -197,6 +204,15 @@ pub fn options(
     }
     let mut o = MeasureOptions::new(fps);
     o.window = m.window;
+    if let Some(n) = m.max_window {
+        if n < m.window {
+            return Err(format!(
+                "--max-window must be >= --window ({}), got {n}",
+                m.window
+            ));
+        }
+        o.max_window = Some(n);
+    }
     o.tolerance = parse_tolerance(&m.tolerance)?;
     o.method = m.method.method();
     if m.rule != RuleChoice::Surface && !kinds.iter().any(|k| matches!(k, StickerKind::Color(_))) {

@@ -17,8 +17,6 @@
 //!    degenerate one while some links were ambiguous fails as
 //!    `track_ambiguous` (the ambiguity is the cause), not as the symptom.
 
-use std::collections::VecDeque;
-
 use super::estimators::{self, Track};
 use super::known_layout::{self, Layout, Orientation};
 use super::observation::FrameObs;
@@ -29,7 +27,7 @@ use crate::stats::{Z_975, middle};
 /// The estimate of one window (`h`: the window's observations of one
 /// sphere, oldest first) with `method`.
 pub(super) fn estimate(
-    h: &VecDeque<FrameObs>,
+    h: &[FrameObs],
     o: &MeasureOptions,
     method: Method,
 ) -> Result<Estimate, Failure> {
@@ -75,7 +73,7 @@ pub(super) fn estimate(
 /// The window's outline error (see [`CircleError`]), from its frames'
 /// limb fits: the median inlier RMS of the limb points about the fitted
 /// outline, a per-frame measure of how well the limb is read.
-fn circle_error(h: &VecDeque<FrameObs>) -> Option<CircleError> {
+fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
     let circles: Vec<_> = h.iter().filter_map(|f| f.circle.ok()).collect();
     let mut rms: Vec<f64> = circles.iter().map(|c| c.rms).collect();
     let mut radii: Vec<f64> = circles.iter().map(|c| c.radius).collect();
@@ -92,7 +90,7 @@ fn circle_error(h: &VecDeque<FrameObs>) -> Option<CircleError> {
 /// made `e`).
 fn with_circle_error(
     mut e: Estimate,
-    h: &VecDeque<FrameObs>,
+    h: &[FrameObs],
     surface: &[Track],
     paper_tracks: &[Track],
     o: &MeasureOptions,
@@ -129,11 +127,7 @@ pub(crate) const MIN_ORIENTED: usize = 3;
 /// against the layout (found when the frame was observed), then one ω
 /// through the orientations, aliases
 /// chosen under `o.max_speed_rad_s`.
-fn from_layout(
-    h: &VecDeque<FrameObs>,
-    o: &MeasureOptions,
-    method: Method,
-) -> Result<Estimate, Failure> {
+fn from_layout(h: &[FrameObs], o: &MeasureOptions, method: Method) -> Result<Estimate, Failure> {
     let oriented: Vec<(f64, &Orientation)> = h
         .iter()
         .filter_map(|f| Some((f.time_s, f.orientation.as_ref()?)))
@@ -349,7 +343,7 @@ pub(super) fn frame_orientation(
 }
 
 /// Step 1: the sphere is in every frame of the window.
-fn sphere_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
+fn sphere_seen(h: &[FrameObs], o: &MeasureOptions) -> Result<(), Failure> {
     match h.iter().find(|f| f.circle.is_err()) {
         Some(miss) => Err(Failure::SphereNotFound {
             frame: miss.index,
@@ -362,7 +356,7 @@ fn sphere_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure
 }
 
 /// Step 2: marks were found, and some of them whole.
-fn stickers_seen(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<(), Failure> {
+fn stickers_seen(h: &[FrameObs], o: &MeasureOptions) -> Result<(), Failure> {
     let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
     if seen == 0 && h.iter().all(|f| f.no_markers) {
         return Err(Failure::NoMarkers {
@@ -415,7 +409,7 @@ impl Links {
 /// `track.max_ambiguous_fraction` the surviving links are as likely wrong
 /// as right, and a fit on them gives a confident, wrong ω; the window is
 /// refused instead.
-fn links_unambiguous(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<Links, Failure> {
+fn links_unambiguous(h: &[FrameObs], o: &MeasureOptions) -> Result<Links, Failure> {
     let links = Links {
         ambiguous: h.iter().map(|f| f.ambiguous).sum(),
         attempted: h
@@ -435,7 +429,7 @@ fn links_unambiguous(h: &VecDeque<FrameObs>, o: &MeasureOptions) -> Result<Links
 /// Step 4: each linked sticker's usable directions over the window (at
 /// least two): sphere-surface centres for our estimators, or the paper's
 /// lifted 2D pixel means (`paper`).
-pub(super) fn tracks(h: &VecDeque<FrameObs>, paper: bool) -> Vec<Track> {
+pub(super) fn tracks(h: &[FrameObs], paper: bool) -> Vec<Track> {
     let mut ids: Vec<usize> = h
         .iter()
         .flat_map(|f| f.blobs.iter().map(|(id, _)| *id))
@@ -458,7 +452,7 @@ pub(super) fn tracks(h: &VecDeque<FrameObs>, paper: bool) -> Vec<Track> {
 }
 
 /// `tls`: one axis shared by every track, then the speed about it.
-fn tls(h: &VecDeque<FrameObs>, tracks: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
+fn tls(h: &[FrameObs], tracks: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
     let r = h
         .iter()
         .filter_map(|f| f.circle.ok())

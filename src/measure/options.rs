@@ -56,6 +56,21 @@ pub struct MeasureOptions {
     pub fps: f64,
     /// Frames per window, k ≥ 2 (the paper uses 1–5). Default 5.
     pub window: usize,
+    /// The longest a window may grow to, frames (our addition; the paper's
+    /// windows are fixed). A window of `window` frames that cannot answer
+    /// certainly (its fit degenerate, one sticker, stickers only at the
+    /// limb, or an interval wider than the tolerance) is tried again over
+    /// more of the frames before it, `window − 1` more at a time, up to
+    /// this many; the first that answers within the tolerance stands, with
+    /// the frames it used as its `frame_start`..`frame_end`. Otherwise the
+    /// `window`-frame answer or refusal stands. Only the tracking
+    /// estimators grow (`tls`, `rigid`, `auto`; the paper's method and the
+    /// layout mode keep `window` frames). `None`: 3 × `window` (15 frames
+    /// by default: the avalanche bead of #25 with 2-3 stickers in view
+    /// was answered in 57-86 % of 13-frame windows against 17-38 % of
+    /// 5-frame ones, and a slowly changing spin stays near constant over
+    /// 15 frames at 1000 fps). `Some(window)` never grows.
+    pub max_window: Option<usize>,
     /// Estimator. Default [`Method::Auto`].
     pub method: Method,
     /// Sphere detection.
@@ -148,11 +163,21 @@ pub struct MeasureOptions {
 }
 
 impl MeasureOptions {
+    /// The frames a window may grow to (see [`MeasureOptions::max_window`]):
+    /// `window` for the paper's method and the layout mode.
+    pub fn longest_window(&self) -> usize {
+        match self.method {
+            Method::Paper | Method::Layout => self.window,
+            _ => self.max_window.unwrap_or(3 * self.window).max(self.window),
+        }
+    }
+
     /// Defaults at frame rate `fps`.
     pub fn new(fps: f64) -> MeasureOptions {
         MeasureOptions {
             fps,
             window: 5,
+            max_window: None,
             method: Method::Auto,
             also: Vec::new(),
             link_method: Method::Auto,

@@ -257,6 +257,9 @@ fn measure_trial(
 fn tracking_options(cfg: &SweepConfig, cell: &Cell, methods: &[SweepMethod]) -> MeasureOptions {
     let mut o = MeasureOptions::new(cfg.fps);
     o.window = cell.window;
+    // A cell's windows are its `window` frames: growing them would measure
+    // as many more as the trial happens to render.
+    o.max_window = Some(cell.window);
     o.method = Method::Auto;
     o.also = methods
         .iter()

@@ -68,8 +68,8 @@ pub struct SphereVerdict {
     pub sphere: usize,
     /// Windows matched to it.
     pub windows: usize,
-    /// Windows that gave ω.
-    pub ok: usize,
+    /// Windows that gave ω (status `ok` or `uncertain`).
+    pub answered: usize,
     /// Relative |ω| error of those (fractions).
     pub speed_error: Option<Errors>,
     /// Axis error of those, degrees.
@@ -134,7 +134,7 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
             SphereVerdict {
                 sphere: k,
                 windows: mine.len(),
-                ok: speed.len(),
+                answered: speed.len(),
                 speed_error,
                 axis_error_deg,
                 failures: failure_counts(&mine),

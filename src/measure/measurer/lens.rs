@@ -6,7 +6,7 @@
 // `!(x > 0.0)` is meant: it is true for NaN too, which is refused with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 
 use glam::DVec2;
 
@@ -322,10 +322,10 @@ impl Measurer {
             if j + 1 < k {
                 continue;
             }
-            let h: VecDeque<FrameObs> = f[j + 1 - k..=j].iter().cloned().collect();
-            let again = window_of(&h, id, &self.opts);
-            w.outcome = again.outcome;
-            w.also = again.also;
+            let from = (j + 1).saturating_sub(self.opts.longest_window());
+            // Measured again whole: the relifted frames may answer over
+            // fewer frames than before (or need more).
+            *w = window_of(&f[from..=j], id, &self.opts);
         }
     }
 }

@@ -75,7 +75,7 @@ impl Measurer {
                     None
                 },
             });
-            while s.history.len() > self.opts.window {
+            while s.history.len() > self.opts.longest_window() {
                 s.history.pop_front();
             }
         }

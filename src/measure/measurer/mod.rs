@@ -156,7 +156,8 @@ impl Measurer {
     }
 
     /// Frames of observations held (summed over spheres): bounded by
-    /// `window × spheres in view`, whatever the sequence length.
+    /// the longest window ([`MeasureOptions::longest_window`]) × spheres in
+    /// view, whatever the sequence length.
     pub fn held_frames(&self) -> usize {
         self.spheres.iter().map(|s| s.history.len()).sum()
     }
@@ -397,26 +398,71 @@ impl Measurer {
     /// The window ending at sphere `s`'s latest frame, once it is full.
     fn window(&mut self, s: usize) -> Option<WindowResult> {
         let k = self.opts.window;
-        let st = &self.spheres[s];
+        let st = &mut self.spheres[s];
         if st.history.len() < k {
             return None;
         }
-        let w = window_of(&st.history, st.id, &self.opts);
-        let predicted = if self.opts.link_method == self.opts.method {
-            w.outcome.clone()
-        } else {
-            estimate::estimate(&self.spheres[s].history, &self.opts, self.opts.link_method)
-        };
+        let h = st.history.make_contiguous();
+        let w = window_of(h, st.id, &self.opts);
+        let predicted =
+            if self.opts.link_method == self.opts.method && w.frame_start == h[h.len() - k].index {
+                w.outcome.clone()
+            } else {
+                estimate::estimate(&h[h.len() - k..], &self.opts, self.opts.link_method)
+            };
         if let Ok(e) = &predicted {
-            self.spheres[s].omega = Some(e.omega);
+            st.omega = Some(e.omega);
         }
         Some(w)
     }
 }
 
-/// The window of observations `h` (oldest first, `window` of them) of
-/// sphere `id`: ω by `opts.method` and by each of `opts.also`.
-fn window_of(h: &VecDeque<FrameObs>, id: usize, opts: &MeasureOptions) -> WindowResult {
+/// The window of sphere `id` ending at the latest of its observations `h`
+/// (oldest first, at least `opts.window` of them): its last `window`
+/// frames, grown over the frames before them while it cannot answer
+/// certainly (see [`MeasureOptions::max_window`]).
+pub(super) fn window_of(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResult {
+    let k = opts.window.min(h.len());
+    let first = fixed_window(&h[h.len() - k..], id, opts);
+    let longest = opts.longest_window().min(h.len());
+    let mut len = k;
+    while len < longest && !answers(&first, opts) {
+        len = (len + k.max(2) - 1).min(longest);
+        let mut w = fixed_window(&h[h.len() - len..], id, opts);
+        if answers(&w, opts) {
+            // The paper's estimate beside it keeps the paper's window.
+            for (m, r) in &mut w.also {
+                if *m == Method::Paper {
+                    *r = estimate::estimate(&h[h.len() - k..], opts, Method::Paper);
+                }
+            }
+            return w;
+        }
+    }
+    first
+}
+
+/// Whether a window answered within the tolerance, or failed in a way more
+/// frames cannot mend (the sphere lost, links ambiguous, no sticker of the
+/// kinds asked for on it).
+fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
+    match &w.outcome {
+        Ok(_) => {
+            let span_s = f64::from(w.frame_end - w.frame_start) / opts.fps;
+            !opts.tolerance.is_some_and(|t| w.beyond(&t, span_s))
+        }
+        Err(f) => !matches!(
+            f,
+            Failure::DegenerateFit { .. }
+                | Failure::StickerAtLimb { .. }
+                | Failure::NoMarkers { .. }
+        ),
+    }
+}
+
+/// The window of exactly the observations `h` (oldest first) of sphere
+/// `id`: ω by `opts.method` and by each of `opts.also`.
+fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResult {
     let k = h.len();
     let (first, last) = (h[0].index, h[k - 1].index);
     let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);

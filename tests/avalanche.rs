@@ -1,0 +1,193 @@
+//! The paper's own application (#25): an avalanche of small beads seen at
+//! the side wall, each with a few stickers, drifting slowly past a textured
+//! wall while they turn. Rendered in randomised looks and checked bead by
+//! bead against the truth.
+
+use rand::{Rng, SeedableRng};
+use spinbench::StickerKind;
+use spinbench::measure::{MeasureOptions, Method};
+use spinbench::sweep::compare::{Compared, verify};
+
+use crate::helpers::scene;
+
+/// One avalanche: `beads` beads of radius `r_px` on a jittered grid (every
+/// third one touching its right-hand neighbour), `stickers` of 15° each
+/// placed at random, 3.5–7.7°/frame about random axes, drifting
+/// 0.1–0.4 px/frame, a grain wall, 2–4 DN of read noise, 24 frames at
+/// 1000 fps; bead, sticker and wall colours drawn from `seed`. Returns
+/// the scene's TOML and the stickers' colour, 8-bit, as a user would name
+/// it.
+fn avalanche(seed: u64, beads: usize, r_px: f64, stickers: u32) -> (String, [f32; 3]) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let (w, h, mm_per_px) = (640.0, 480.0, 0.05);
+    let r_mm = r_px * mm_per_px;
+    let beads_colours: [[f64; 3]; 4] = [
+        [0.15, 0.22, 0.7],
+        [0.45, 0.2, 0.55],
+        [0.75, 0.75, 0.72],
+        [0.2, 0.55, 0.6],
+    ];
+    let sticker_colours: [[f64; 3]; 4] = [
+        [0.85, 0.1, 0.08],
+        [0.9, 0.8, 0.1],
+        [0.1, 0.7, 0.15],
+        [0.85, 0.1, 0.7],
+    ];
+    let bead = beads_colours[rng.gen_range(0..beads_colours.len())];
+    let mark = loop {
+        let m = sticker_colours[rng.gen_range(0..sticker_colours.len())];
+        // Not the bead's own hue (a green sticker on a teal bead).
+        if (0..3).map(|i| (m[i] - bead[i]).abs()).sum::<f64>() > 0.6 {
+            break m;
+        }
+    };
+    let mut text = format!(
+        "seed = {seed}\n[camera]\nkind = \"orthographic\"\nwidth = {w}\nheight = {h}\nmm_per_px = {mm_per_px}\n\
+         fps = 1000\nexposure_s = 0.0001\nframes = 24\n\
+         [light]\nambient = {:.2}\n[[light.directional]]\ndirection = [{:.2}, 0.6, 1.0]\nintensity = 0.7\n\
+         [background]\ncolor = 0.05\n[background.wall]\npoint_mm = [0, 0, -4]\nnormal = [0, 0, 1]\n\
+         color = {:.2}\ntexture = \"grain\"\nscale_mm = {:.2}\n\
+         [sensor]\nread_noise_dn = {:.1}\nseed = {seed}\n",
+        rng.gen_range(0.2..0.35),
+        rng.gen_range(-0.4..0.4),
+        rng.gen_range(0.2..0.5),
+        rng.gen_range(0.2..0.5),
+        rng.gen_range(2.0..4.0),
+    );
+    let cols = ((beads as f64 * w / h).sqrt()).round().max(1.0) as usize;
+    let rows = beads.div_ceil(cols);
+    let (cw, ch) = (w / cols as f64, h / rows as f64);
+    let mut last_x = f64::NAN;
+    for i in 0..beads {
+        let (c, r) = (i % cols, i / cols);
+        let mut x = ((c as f64 + 0.5) * cw - w / 2.0 + rng.gen_range(-0.2..0.2) * cw) * mm_per_px;
+        let y = ((r as f64 + 0.5) * ch - h / 2.0 + rng.gen_range(-0.2..0.2) * ch) * mm_per_px;
+        if i % 3 == 1 && c > 0 {
+            // Touching the bead before it (on the same row, 0.5 px apart).
+            x = last_x + 2.0 * r_mm + 0.5 * mm_per_px;
+        }
+        last_x = x;
+        let (v, a) = (
+            rng.gen_range(0.1..0.4) * mm_per_px * 1000.0,
+            rng.gen_range(0.0..std::f64::consts::TAU),
+        );
+        text += &format!(
+            "[[spheres]]\ndiameter_mm = {:.4}\nposition_mm = [{x:.4}, {y:.4}, 0]\n\
+             velocity_mm_s = [{:.4}, {:.4}, 0]\norientation = {{ random = true }}\n\
+             spin = {{ polar_deg = {:.1}, azimuth_deg = {:.1}, deg_per_frame = {:.2} }}\n\
+             [spheres.material]\nalbedo = [{}, {}, {}]\nspecular = 0.5\nshininess = 60\n\
+             [[spheres.stickers]]\ncount = {stickers}\nlayout = \"random\"\nangular_radius_deg = 7.5\n\
+             color = [{}, {}, {}]\nseed = {}\n",
+            2.0 * r_mm,
+            v * a.cos(),
+            v * a.sin(),
+            rng.gen_range(0.0..70.0),
+            rng.gen_range(0.0..360.0),
+            rng.gen_range(3.5..7.7),
+            bead[0],
+            bead[1],
+            bead[2],
+            mark[0],
+            mark[1],
+            mark[2],
+            seed * 100 + i as u64,
+        );
+    }
+    (text, mark.map(|x| (x * 255.0) as f32))
+}
+
+/// The windows of one avalanche, measured as a user would (the stickers'
+/// colour named), windows growing up to `max_window` frames.
+fn measured(seed: u64, beads: usize, r_px: f64, stickers: u32, max_window: usize) -> Vec<Compared> {
+    measured_by(seed, beads, r_px, stickers, max_window, Method::Auto)
+}
+
+/// [`measured`] by `method`.
+fn measured_by(
+    seed: u64,
+    beads: usize,
+    r_px: f64,
+    stickers: u32,
+    max_window: usize,
+    method: Method,
+) -> Vec<Compared> {
+    let (text, mark) = avalanche(seed, beads, r_px, stickers);
+    let s = scene(&text);
+    let mut o = MeasureOptions::new(s.camera.fps);
+    o.method = method;
+    o.stickers.kinds = vec![StickerKind::Color(mark)];
+    o.max_window = Some(max_window);
+    verify(&s, o, |_, _| {}).unwrap()
+}
+
+/// Share of windows `ok`.
+fn ok_share(c: &[Compared]) -> f64 {
+    c.iter().filter(|c| c.result.is_ok()).count() as f64 / c.len().max(1) as f64
+}
+
+/// Growing windows answer the beads that five frames cannot: over four
+/// rendered avalanches (12 beads of r 24 px, 7 stickers of 15°), the share
+/// of windows `ok` rises from 0.285 with fixed 5-frame windows to 0.589
+/// with windows grown up to 15 frames (measured), and the answers stay
+/// right: the median error of the `ok` windows is 1.0 % in |ω| and 1.0° in
+/// the axis (measured, 565 windows; bound here at 1.5 and 1.5), and none
+/// of them is off by more than the 10 %/10° tolerance it claims (measured
+/// 0 of 565; bound at 3 %). The paper's method keeps its 5 frames.
+#[test]
+fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
+    let (mut fixed, mut grown) = (Vec::new(), Vec::new());
+    for seed in 1..=4 {
+        fixed.extend(measured(seed, 12, 24.0, 7, 5));
+        grown.extend(measured(seed, 12, 24.0, 7, 15));
+    }
+    let (f, g) = (ok_share(&fixed), ok_share(&grown));
+    assert!(
+        f < 0.35 && g > 0.5 && g > 1.6 * f,
+        "ok share fixed {f:.3}, grown {g:.3}"
+    );
+    let ok: Vec<&Compared> = grown.iter().filter(|c| c.result.is_ok()).collect();
+    let speed: Vec<f64> = ok
+        .iter()
+        .filter_map(|c| c.speed_error.map(f64::abs))
+        .collect();
+    let axis: Vec<f64> = ok
+        .iter()
+        .filter_map(|c| c.axis_error.map(f64::to_degrees))
+        .collect();
+    let (ms, ma) = (
+        spinbench::stats::median(&speed).unwrap(),
+        spinbench::stats::median(&axis).unwrap(),
+    );
+    assert!(
+        ms < 0.015 && ma < 1.5,
+        "median |w| {:.2} %, axis {ma:.2} deg",
+        100.0 * ms
+    );
+    let wrong = speed
+        .iter()
+        .zip(&axis)
+        .filter(|(s, a)| **s > 0.10 || **a > 10.0)
+        .count();
+    assert!(
+        wrong as f64 <= 0.03 * ok.len() as f64,
+        "{wrong} of {} ok windows beyond 10 % or 10 deg",
+        ok.len()
+    );
+    // Grown windows say which frames they used: some span more than 5.
+    let longest = ok
+        .iter()
+        .map(|c| c.result.frame_end - c.result.frame_start + 1)
+        .max()
+        .unwrap_or(0);
+    assert!(
+        (6..=15).contains(&longest),
+        "longest window {longest} frames"
+    );
+    let paper = measured_by(1, 12, 24.0, 7, 15, Method::Paper);
+    assert!(
+        paper
+            .iter()
+            .all(|c| c.result.frame_end - c.result.frame_start + 1 == 5),
+        "the paper's windows grew"
+    );
+}
