@@ -191,3 +191,89 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         "the paper's windows grew"
     );
 }
+
+/// The bead table reads each bead as the truth has it: over eight
+/// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
+/// stickers), the median bead's |ω| is within 1 % of the truth, its
+/// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
+/// within 0.1 px (measured: 0.61 %, 1.3 %, 0.05 px), and a bead without an
+/// `ok` window names why (`no_markers`, `degenerate_fit`, ...). The worst
+/// beads are those of light beads on a dark wall, whose limb is read short
+/// (see `defect_light_beads_on_a_dark_wall_read_short`).
+#[test]
+fn the_bead_table_reads_each_bead_as_the_truth_has_it() {
+    let errors = bead_errors(1..=8);
+    let med = |i: usize| {
+        let v: Vec<f64> = errors.iter().filter_map(|e| e[i]).map(f64::abs).collect();
+        spinbench::stats::median(&v).unwrap()
+    };
+    let (w, v, r) = (med(0), med(1), med(2));
+    assert!(
+        w < 0.01 && v < 0.02 && r < 0.1,
+        "median bead: |w| {w:.4}, speed {v:.4}, radius {r:.3} px"
+    );
+}
+
+/// Known defect (#25): a light grey bead on a dark grain wall, lit from
+/// above, has a shadowed side as dark as the wall, and its limb there is
+/// read on the terminator: the radius comes out up to 1.5 px short of 24
+/// (seeds 5 and 9 of these avalanches, measured 1.54 px) and |ω| up to
+/// 10 % high. Held here
+/// until the limb model removes the bias: every bead's radius within
+/// 0.3 px.
+#[test]
+#[ignore = "known defect (#25): the limb of a light bead on a dark wall is read on its terminator"]
+fn defect_light_beads_on_a_dark_wall_read_short() {
+    let errors = bead_errors([5, 9]);
+    let worst = errors
+        .iter()
+        .filter_map(|e| e[2])
+        .fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(worst < 0.3, "worst radius error {worst:.2} px");
+}
+
+/// Per bead of the avalanches of `seeds` (12 beads of r 24 px, 7
+/// stickers): the bead table's relative |ω| error (beads with `ok`
+/// windows), relative centre-speed error and radius error, px. Asserts
+/// that a bead with no `ok` window says why.
+fn bead_errors(seeds: impl IntoIterator<Item = u64>) -> Vec<[Option<f64>; 3]> {
+    use spinbench::measure::beads::BeadTable;
+    let mut out = Vec::new();
+    for seed in seeds {
+        let (text, mark) = avalanche(seed, 12, 24.0, 7);
+        let s = scene(&text);
+        let mut o = MeasureOptions::new(s.camera.fps);
+        o.stickers.kinds = vec![StickerKind::Color(mark)];
+        let c = verify(&s, o, |_, _| {}).unwrap();
+        let mut table = BeadTable::new(Some(0.05));
+        for w in &c {
+            table.add_window(&w.result);
+        }
+        for row in table.rows() {
+            // The truth bead of the measured one.
+            let Some(k) = c
+                .iter()
+                .filter(|w| w.result.sphere == Some(row.sphere))
+                .find_map(|w| w.truth_sphere)
+            else {
+                continue;
+            };
+            let motion = &s.spheres[k].motion;
+            let speed_px_s = motion.velocity_mm_s.truncate().length() / 0.05;
+            let w = row
+                .omega_rad_s
+                .map(|w| w / motion.omega_rad_s.length() - 1.0);
+            if w.is_some() {
+                assert!(row.windows_ok > 0 && row.rolling_ratio.is_some(), "{row:?}");
+            } else {
+                assert!(row.windows_ok == 0 && !row.failures.is_empty(), "{row:?}");
+            }
+            out.push([
+                w,
+                row.speed_px_s.map(|v| v / speed_px_s - 1.0),
+                row.radius_px.map(|r| r - 24.0),
+            ]);
+        }
+    }
+    out
+}

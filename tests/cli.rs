@@ -93,7 +93,7 @@ fn measure_on_a_rendered_folder_agrees_with_truth_csv() {
     let header = lines.next().unwrap();
     assert_eq!(
         header,
-        "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail"
+        "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail,velocity_x_px_s,velocity_y_px_s"
     );
     let truth = std::fs::read_to_string(frames.join("truth.csv")).unwrap();
     let mut tl = truth.lines();
@@ -480,6 +480,61 @@ fn verify_joins_truth_by_position_on_the_avalanche_wall() {
             x.frame_start + (x.frame_end - x.frame_start) / 2
         );
     }
+}
+
+#[test]
+fn measure_writes_one_bead_row_per_bead_of_the_avalanche_wall() {
+    let d = tempfile::tempdir().unwrap();
+    let frames = d.path().join("av");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/avalanche_wall.toml");
+    let (code, err) = run(&["render", scene, "--out", frames.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let beads = d.path().join("beads.csv");
+    let (code, err) = run(&[
+        "measure",
+        frames.to_str().unwrap(),
+        "--fps",
+        "2000",
+        "--markers",
+        "red",
+        "--markers",
+        "green",
+        "--mm-per-px",
+        "0.05",
+        "--beads",
+        beads.to_str().unwrap(),
+        "--out",
+        d.path().join("omega.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let mut r = csv::Reader::from_path(&beads).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    // The scene's seven beads, each seen in its 12 frames or fewer.
+    assert_eq!(rows.len(), 7, "{rows:?}");
+    for row in &rows {
+        let seen: usize = row[col("frames_seen")].parse().unwrap();
+        assert!((1..=12).contains(&seen), "{row:?}");
+        // The scene's beads move at about 60 mm/s (0.05 mm/px).
+        if let Ok(v) = row[col("speed_mm_s")].parse::<f64>() {
+            assert!((40.0..80.0).contains(&v), "{row:?}");
+            let px: f64 = row[col("speed_px_s")].parse().unwrap();
+            assert!((px * 0.05 - v).abs() < 1e-3, "{row:?}");
+        }
+        let ok: usize = row[col("windows_ok")].parse().unwrap();
+        assert_eq!(ok == 0, row[col("omega_rad_s")].is_empty(), "{row:?}");
+        assert!(ok > 0 || !row[col("failures")].is_empty(), "{row:?}");
+    }
+    let (code, err) = run(&[
+        "measure",
+        frames.to_str().unwrap(),
+        "--fps",
+        "2000",
+        "--mm-per-px=0",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--mm-per-px"), "{err}");
 }
 
 #[test]

@@ -26,6 +26,7 @@
 //!   pair, `rigid`'s per-pair rotations are noisy (a seeded case: 9.6 % for
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
+pub mod beads;
 mod estimate;
 pub mod estimators;
 mod failure;

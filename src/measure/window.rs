@@ -85,6 +85,10 @@ pub struct WindowResult {
     pub center: Option<DVec2>,
     /// Mean detected radius, pixels.
     pub radius: Option<f64>,
+    /// The centre's velocity over the window, pixels per second (image
+    /// axes: x right, y down): the least-squares slope of the detected
+    /// centres against their frame times; `None` with fewer than two.
+    pub velocity: Option<DVec2>,
     /// ω or why not.
     pub outcome: Result<Estimate, Failure>,
     /// The outcomes of [`MeasureOptions::also`](super::MeasureOptions::also)'s methods on the same tracks.
@@ -115,7 +119,7 @@ pub struct LensUsed {
 
 /// CSV header of `spinbench measure` (column names shared with `truth.csv`;
 /// see [`MeasureRow`]).
-pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail";
+pub const CSV_HEADER: &str = "sphere,frame_start,frame_end,frame_mid,time_mid_s,center_x_px,center_y_px,radius_px,omega_x,omega_y,omega_z,omega_rad_s,omega_rpm,stickers,residual,omega_se_rad_s,axis_se_deg,focal_px,focal_lo_px,focal_hi_px,lens,status,detail,velocity_x_px_s,velocity_y_px_s";
 
 /// One row of `spinbench measure`'s table (one struct, one header: written
 /// with the `csv` crate). Empty fields where a failure leaves no value.
@@ -172,6 +176,12 @@ pub struct MeasureRow {
     pub status: String,
     /// The failure in words, with its numbers (empty when ok).
     pub detail: String,
+    /// The centre's velocity over the window, pixels per second, image x
+    /// (right); the last two columns, so that readers of the earlier
+    /// columns by position keep them.
+    pub velocity_x_px_s: Option<f64>,
+    /// The same along image y (down).
+    pub velocity_y_px_s: Option<f64>,
 }
 
 impl WindowResult {
@@ -277,6 +287,8 @@ impl WindowResult {
             center_x_px: self.center.map(|c| r6(c.x)),
             center_y_px: self.center.map(|c| r6(c.y)),
             radius_px: self.radius.map(r6),
+            velocity_x_px_s: self.velocity.map(|v| r6(v.x)),
+            velocity_y_px_s: self.velocity.map(|v| r6(v.y)),
             omega_x: omega.map(|w| r9(w.x)),
             omega_y: omega.map(|w| r9(w.y)),
             omega_z: omega.map(|w| r9(w.z)),
@@ -348,6 +360,7 @@ mod tests {
             time_s: 0.006,
             center: Some(DVec2::new(10.0, 20.0)),
             radius: Some(30.0),
+            velocity: None,
             outcome: Ok(Estimate {
                 omega: DVec3::new(0.0, 0.0, std::f64::consts::TAU),
                 stickers: 5,
@@ -377,7 +390,7 @@ mod tests {
             lines.next(),
             Some(
                 "2,4,8,6,0.006,10.0,20.0,30.0,0.0,0.0,6.283185307,6.283185307,60.0,5,0.001,\
-                 0.066414831,0.572958,1200.0,1100.0,,rigidity,ok,"
+                 0.066414831,0.572958,1200.0,1100.0,,rigidity,ok,,,"
             )
         );
         assert_eq!(r.csv_row(), text.lines().nth(1).unwrap());

@@ -9,6 +9,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use spinbench::input::{Recording, Timing};
+use spinbench::measure::beads::BeadTable;
 use spinbench::measure::{
     CSV_HEADER, MeasureOptions, Measurer, OrientationRow, RecordingRun, RunErrorKind,
 };
@@ -49,6 +50,14 @@ pub struct Args {
     /// Write each frame annotated with circles, sticker centres and the axis.
     #[arg(long)]
     overlay: Option<PathBuf>,
+    /// Write one row per bead over the whole recording to this CSV: frames seen,
+    /// windows ok, median |omega| and its spread, radius, centre speed, rolling ratio
+    /// |omega| R / |v|, and what its other windows failed as.
+    #[arg(long, value_name = "FILE.csv")]
+    beads: Option<PathBuf>,
+    /// The scale, millimetres per pixel: the bead table's speeds also in mm/s.
+    #[arg(long, value_name = "MM")]
+    mm_per_px: Option<f64>,
     #[command(flatten)]
     timing: TimingArgs,
     #[command(flatten)]
@@ -117,10 +126,26 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     }
     let mut orient_sink = orientation_sink(layout)?;
     let mut tally = Tally::default();
+    if let Some(s) = a.mm_per_px {
+        if !(s.is_finite() && s > 0.0) {
+            return fail(exit::USAGE, format!("--mm-per-px must be > 0, got {s}"));
+        }
+    }
+    tally.beads = BeadTable::new(a.mm_per_px);
+    let beads_sink = a
+        .beads
+        .as_ref()
+        .map(|p| Sink::open(&Some(p.clone())))
+        .transpose()?;
     let sinks = (&mut sink, orient_sink.as_mut());
     let focal = m.focal().map_err(|e| error(exit::USAGE, e));
     let focal = focal?;
-    let measurer = measure_all(&recording, opts, focal, overlay, sinks, &mut tally)?;
+    let measured = measure_all(&recording, opts, focal, overlay, sinks, &mut tally);
+    // The bead table of what was measured, also when a frame stopped the run.
+    if let Some(s) = beads_sink {
+        write_beads(s, &tally.beads)?;
+    }
+    let measurer = measured?;
     if let Some(m) = &measurer {
         closing_notes(m);
         recurrence_notes(m, &tally);
@@ -274,6 +299,9 @@ fn measure_all(
                 s.line(&orientation_row(o)).map_err(stop)?;
             }
         }
+        if let (Some(f), Some(m)) = (&step.frame, run.measurer()) {
+            tally.beads.add_frame(f.index, m.found());
+        }
         if step.frame.is_some() {
             pb.inc(1);
             index += 1;
@@ -282,6 +310,26 @@ fn measure_all(
     pb.finish_and_clear();
     Ok(run.into_measurer())
 }
+
+/// Writes the bead table (`--beads`) to `sink`.
+fn write_beads(mut sink: Sink, beads: &BeadTable) -> Result<(), CliError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in beads.rows() {
+        w.serialize(r).map_err(|e| error(exit::OUTPUT, e))?;
+    }
+    let text = w.into_inner().map_err(|e| error(exit::OUTPUT, e))?;
+    let text = String::from_utf8_lossy(&text);
+    if text.is_empty() {
+        sink.line(BEADS_HEADER)?;
+    }
+    for line in text.lines() {
+        sink.line(line)?;
+    }
+    Ok(())
+}
+
+/// Header of the `--beads` CSV (written as is when no bead was found).
+const BEADS_HEADER: &str = "sphere,first_frame,last_frame,frames_seen,windows,windows_ok,omega_rad_s,omega_spread_rad_s,radius_px,speed_px_s,speed_mm_s,rolling_ratio,failures";
 
 /// Header of the `--orientations` CSV.
 const ORIENTATION_HEADER: &str =

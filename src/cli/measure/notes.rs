@@ -3,6 +3,7 @@
 //! the white level, the stickers learned, and the ball's turns against the
 //! windows.
 
+use spinbench::measure::beads::BeadTable;
 use std::collections::{BTreeMap, BTreeSet};
 
 use glam::DVec2;
@@ -47,6 +48,8 @@ pub(super) struct Tally {
     failed: BTreeMap<&'static str, usize>,
     /// Per sphere: windows ok, failures by name, the last centre and radius.
     each: BTreeMap<usize, SphereTally>,
+    /// Every bead over the recording (`--beads`).
+    pub(super) beads: BeadTable,
 }
 
 /// One sphere's windows, for the summary.
@@ -59,6 +62,7 @@ struct SphereTally {
 
 impl Tally {
     pub(super) fn add(&mut self, r: &WindowResult) {
+        self.beads.add_window(r);
         if let Some(s) = r.sphere {
             self.spheres.insert(s);
             let e = self.each.entry(s).or_default();

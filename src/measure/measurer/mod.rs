@@ -203,6 +203,7 @@ impl Measurer {
                 time_s,
                 center: None,
                 radius: None,
+                velocity: None,
                 also: Vec::new(),
                 lens: None,
                 uncertain: false,
@@ -318,6 +319,14 @@ impl Measurer {
         }
     }
 
+    /// The ids of the spheres found in the latest frame.
+    pub fn found(&self) -> Vec<usize> {
+        (self.spheres.iter())
+            .filter(|s| s.history.back().is_some_and(|h| h.circle.is_ok()))
+            .map(|s| s.id)
+            .collect()
+    }
+
     /// What was found in the latest frame, for drawing an overlay: per
     /// sphere its id, circle, stickers (track id, blob) and latest ω.
     pub fn latest(&self) -> Vec<SphereView> {
@@ -360,6 +369,7 @@ impl Measurer {
                 time_s: 0.0,
                 center: Some(s.last.center),
                 radius: Some(s.last.radius),
+                velocity: None,
                 also: Vec::new(),
                 lens: None,
                 uncertain: false,
@@ -460,6 +470,20 @@ fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
     }
 }
 
+/// The centre's velocity over the observations `h`, px/s: the
+/// least-squares slope of the detected centres against their times.
+fn velocity(h: &[FrameObs]) -> Option<DVec2> {
+    let seen: Vec<(f64, DVec2)> = (h.iter())
+        .filter_map(|o| o.circle.ok().map(|c| (o.time_s, c.center)))
+        .collect();
+    let n = seen.len() as f64;
+    let t_mean = seen.iter().map(|(t, _)| t).sum::<f64>() / n;
+    let c_mean = seen.iter().map(|(_, c)| *c).sum::<DVec2>() / n;
+    let tt: f64 = seen.iter().map(|(t, _)| (t - t_mean).powi(2)).sum();
+    let tc: DVec2 = seen.iter().map(|(t, c)| (*c - c_mean) * (t - t_mean)).sum();
+    (seen.len() >= 2 && tt > 0.0).then(|| tc / tt)
+}
+
 /// The window of exactly the observations `h` (oldest first) of sphere
 /// `id`: ω by `opts.method` and by each of `opts.also`.
 fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResult {
@@ -478,6 +502,7 @@ fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResul
         time_s,
         center,
         radius,
+        velocity: velocity(h),
         outcome: estimate::estimate(h, opts, opts.method),
         also: (opts.also.iter())
             .map(|&m| (m, estimate::estimate(h, opts, m)))
