@@ -126,10 +126,10 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     }
     let mut orient_sink = orientation_sink(layout)?;
     let mut tally = Tally::default();
-    if let Some(s) = a.mm_per_px {
-        if !(s.is_finite() && s > 0.0) {
-            return fail(exit::USAGE, format!("--mm-per-px must be > 0, got {s}"));
-        }
+    if let Some(s) = a.mm_per_px
+        && !(s.is_finite() && s > 0.0)
+    {
+        return fail(exit::USAGE, format!("--mm-per-px must be > 0, got {s}"));
     }
     tally.beads = BeadTable::new(a.mm_per_px);
     let beads_sink = a
