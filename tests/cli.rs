@@ -537,6 +537,69 @@ fn measure_writes_one_bead_row_per_bead_of_the_avalanche_wall() {
     assert!(err.contains("--mm-per-px"), "{err}");
 }
 
+/// Issue #27's timestamped recording: the frames of `dropped_frames`
+/// (4 of 30 dropped) renamed by nanosecond timestamps, as cameras name
+/// them, measure with `--timestamps timestamps.csv` to the very rows of the
+/// plainly numbered frames, gaps included; so do the names alone.
+#[test]
+fn timestamped_files_measure_as_the_plainly_numbered_ones() {
+    let d = tempfile::tempdir().unwrap();
+    let plain = d.path().join("plain");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/dropped_frames.toml");
+    let (code, err) = run(&["render", scene, "--out", plain.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let stamped = d.path().join("stamped");
+    std::fs::create_dir(&stamped).unwrap();
+    let mut csv = String::from("file,time_s\n");
+    for e in std::fs::read_dir(&plain).unwrap() {
+        let p = e.unwrap().path();
+        let Some(k) = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("frame_"))
+            .and_then(|n| n.strip_suffix(".png"))
+            .and_then(|n| n.parse::<u64>().ok())
+        else {
+            continue;
+        };
+        let name = format!("{}.png", 1_700_000_000_000_000_000u64 + k * 1_000_000);
+        std::fs::copy(&p, stamped.join(&name)).unwrap();
+        csv += &format!("{name},{}\n", k as f64 / 1000.0);
+    }
+    let stamps = d.path().join("timestamps.csv");
+    std::fs::write(&stamps, csv).unwrap();
+    let measure = |dir: &Path, extra: &[&str]| {
+        let out = bin()
+            .args(["measure", dir.to_str().unwrap(), "--fps", "1000"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (
+            String::from_utf8(out.stdout).unwrap(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (want, notes) = measure(&plain, &[]);
+    assert!(notes.contains("4 missing in 3 gaps"), "{notes}");
+    assert!(want.lines().count() > 20, "{want}");
+    let (got, notes) = measure(&stamped, &["--timestamps", stamps.to_str().unwrap()]);
+    assert_eq!(got, want);
+    assert!(notes.contains("4 missing in 3 gaps"), "{notes}");
+    let (got, _) = measure(
+        &stamped,
+        &["--timestamps", stamps.to_str().unwrap(), "--names", "ns"],
+    );
+    assert_eq!(got, want);
+    let (got, notes) = measure(&stamped, &[]);
+    assert!(notes.contains("timestamps in ns"), "{notes}");
+    assert_eq!(got, want);
+}
+
 #[test]
 fn layout_designs_an_unambiguous_layout_and_checks_it() {
     let d = tempfile::tempdir().unwrap();

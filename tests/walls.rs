@@ -64,7 +64,7 @@ fn each_stage_imports_only_the_stages_before_it() {
         ("stats", &[]),
         ("layout_file", &[]),
         ("frame", &["geom"]),
-        ("input", &["frame", "geom"]),
+        ("input", &["frame", "geom", "stats"]),
         ("scene", &["geom"]),
         ("render", &["scene", "frame", "geom"]),
         ("truth", &["scene", "render", "geom"]),

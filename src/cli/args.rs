@@ -147,11 +147,17 @@ pub struct MethodArgs {
 pub struct TimingArgs {
     /// Exact frame times: a CSV with columns file,time_s (or frame,time_s, frame being the
     /// number in the file name or the page of a TIFF stack), for dropped frames and uneven
-    /// strobes; optional columns x0_px,y0_px give each crop's origin (see --crops).
-    #[arg(long, value_name = "FILE.csv", conflicts_with = "names")]
+    /// strobes; optional columns x0_px,y0_px give each crop's origin (see --crops). The
+    /// times and the order are the file's; frames are numbered by frame periods of --fps
+    /// from the first time (or, keyed by frame, by the names' frame numbers), so a dropped
+    /// frame is a gap.
+    #[arg(long, value_name = "FILE.csv")]
     pub timestamps: Option<PathBuf>,
     /// What the number in the file names is: frame (default: img0010.png is frame 10, at
-    /// 10 / fps s) or ns (a timestamp in nanoseconds, as some cameras and SpinDOE name files).
+    /// 10 / fps s; numbers too large for frame numbers, such as 1700000000000000000.png, are
+    /// read as timestamps in the unit that puts frames one period apart) or ns (a timestamp
+    /// in nanoseconds, as some cameras and SpinDOE name files; beside --timestamps, a key
+    /// only).
     #[arg(long, value_enum, default_value_t = NamesChoice::Frame)]
     pub names: NamesChoice,
     /// Bits the camera records (8-16); default: the file's depth, or for 16-bit files the
