@@ -84,7 +84,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         t.axis_rad.to_degrees()
     );
     println!(
-        "sphere  windows  answered  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures  verdict"
+        "sphere  windows  ok  median|w|err%  worst|w|err%  median_axis_deg  worst_axis_deg  failures  verdict"
     );
     let all = verdicts(&scene, &compared);
     for v in &all {
@@ -123,10 +123,10 @@ fn line(v: &SphereVerdict) -> String {
         (false, false) => format!("FAIL (expected to fail as {})", v.expected.join(" or ")),
     };
     format!(
-        "{:>6}  {:>7}  {:>8}  {:>13}  {:>12}  {:>15}  {:>14}  {fails}  {verdict}",
+        "{:>6}  {:>7}  {:>2}  {:>13}  {:>12}  {:>15}  {:>14}  {fails}  {verdict}",
         v.sphere,
         v.windows,
-        v.answered,
+        v.ok,
         num(v.speed_error.map(|s| s.median), 100.0),
         num(v.speed_error.map(|s| s.max), 100.0),
         num(v.axis_error_deg.map(|a| a.median), 1.0),

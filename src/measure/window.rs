@@ -185,6 +185,15 @@ pub struct MeasureRow {
 }
 
 impl WindowResult {
+    /// Its status as written: `ok`, `uncertain`, or the failure's name.
+    pub fn status(&self) -> &'static str {
+        match &self.outcome {
+            Ok(_) if self.uncertain => "uncertain",
+            Ok(_) => "ok",
+            Err(f) => f.name(),
+        }
+    }
+
     /// The window's middle frame number.
     pub fn frame_mid(&self) -> u32 {
         self.frame_start + (self.frame_end - self.frame_start) / 2
@@ -272,7 +281,7 @@ impl WindowResult {
                 Some(e.omega),
                 Some(e.stickers),
                 Some(e.residual),
-                if self.uncertain { "uncertain" } else { "ok" }.to_string(),
+                self.status().to_string(),
                 String::new(),
             ),
             Err(f) => (None, None, None, f.name().to_string(), f.to_string()),

@@ -68,8 +68,10 @@ pub struct SphereVerdict {
     pub sphere: usize,
     /// Windows matched to it.
     pub windows: usize,
-    /// Windows that gave ω (status `ok` or `uncertain`).
-    pub answered: usize,
+    /// Windows answered `ok` (within the tolerance they claim; `uncertain`
+    /// ones are counted with the failures, and their values are not
+    /// judged: they do not claim the tolerance).
+    pub ok: usize,
     /// Relative |ω| error of those (fractions).
     pub speed_error: Option<Errors>,
     /// Axis error of those, degrees.
@@ -97,10 +99,12 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
                 .collect();
             let speed: Vec<f64> = mine
                 .iter()
+                .filter(|c| c.result.is_ok())
                 .filter_map(|c| c.speed_error.map(f64::abs))
                 .collect();
             let axis: Vec<f64> = mine
                 .iter()
+                .filter(|c| c.result.is_ok())
                 .filter_map(|c| c.axis_error.map(f64::to_degrees))
                 .collect();
             let spread = |v: &[f64]| {
@@ -113,15 +117,13 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
             let t = &scene.tolerance;
             let expected = t.expect.get(k).filter(|e| !e.is_empty());
             let pass = match expected {
-                // Built to fail: every window fails, each as expected.
+                // Built to fail: every window fails (or is uncertain), each
+                // as expected.
                 Some(names) => {
                     !mine.is_empty()
                         && mine.iter().all(|c| {
-                            c.result
-                                .outcome
-                                .as_ref()
-                                .err()
-                                .is_some_and(|f| names.iter().any(|n| n == f.name()))
+                            let status = c.result.status();
+                            status != "ok" && names.iter().any(|n| n == status)
                         })
                 }
                 None => matches!((speed_error, axis_error_deg),
@@ -134,7 +136,7 @@ pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {
             SphereVerdict {
                 sphere: k,
                 windows: mine.len(),
-                answered: speed.len(),
+                ok: speed.len(),
                 speed_error,
                 axis_error_deg,
                 failures: failure_counts(&mine),
