@@ -600,6 +600,70 @@ fn timestamped_files_measure_as_the_plainly_numbered_ones() {
     assert_eq!(got, want);
 }
 
+/// `--start`, `--end` and `--every` pick frames without copying files: the
+/// rows lie within the range, and every second frame of `calibration_motor`
+/// (7.2 deg/frame, so 14.4 per frame read) measures its |omega| within 0.5 %
+/// of all frames' (measured 0.01 %).
+#[test]
+fn start_end_and_every_select_frames() {
+    let d = tempfile::tempdir().unwrap();
+    let frames = d.path().join("f");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/calibration_motor.toml");
+    let (code, err) = run(&["render", scene, "--out", frames.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let fps = spinbench::Scene::load(std::path::Path::new(scene))
+        .unwrap()
+        .camera
+        .fps
+        .to_string();
+    let measure = |extra: &[&str]| -> Vec<(u32, u32, f64)> {
+        let out = bin()
+            .args(["measure", frames.to_str().unwrap(), "--fps", &fps])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        r.deserialize::<spinbench::measure::MeasureRow>()
+            .map(|x| x.unwrap())
+            .filter(|x| x.status == "ok")
+            .map(|x| (x.frame_start, x.frame_end, x.omega_rad_s.unwrap()))
+            .collect()
+    };
+    let all = measure(&[]);
+    let some = measure(&["--start", "6", "--end", "20"]);
+    assert!(
+        !some.is_empty() && some.iter().all(|r| r.0 >= 6 && r.1 <= 20),
+        "{some:?}"
+    );
+    let half = measure(&["--every", "2"]);
+    assert!(half.len() >= 5, "{half:?}");
+    assert!(
+        half.iter().all(|r| r.0 % 2 == 0 && r.1 % 2 == 0),
+        "{half:?}"
+    );
+    let med = |v: &[(u32, u32, f64)]| {
+        spinbench::stats::median(&v.iter().map(|r| r.2).collect::<Vec<_>>()).unwrap()
+    };
+    let (a, h) = (med(&all), med(&half));
+    assert!((h / a - 1.0).abs() < 0.005, "all {a}, every 2nd {h}");
+    let (code, err) = run(&[
+        "measure",
+        frames.to_str().unwrap(),
+        "--fps",
+        &fps,
+        "--start",
+        "1000",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("no frame left"), "{err}");
+}
+
 #[test]
 fn layout_designs_an_unambiguous_layout_and_checks_it() {
     let d = tempfile::tempdir().unwrap();

@@ -439,3 +439,31 @@ proptest::proptest! {
         proptest::prop_assert!(ok.len() >= 4, "{} ok\n{}", ok.len(), out);
     }
 }
+
+/// Frames decoded ahead on other threads come out as the plan reads them,
+/// one by one in order: each equal to its file loaded in place, with the
+/// plan's number and time (so the rows cannot depend on the threads).
+#[test]
+fn frames_decoded_ahead_are_the_plans_frames_in_order() {
+    let d = tempfile::tempdir().unwrap();
+    render_to(d.path());
+    let rec = spinbench::input::Recording::open(
+        &[d.path().to_path_buf()],
+        1000.0,
+        &spinbench::input::Timing::default(),
+    )
+    .unwrap();
+    let mut n = 0;
+    for (p, f) in rec.frames() {
+        let f = f.unwrap();
+        assert_eq!(f, Frame::load(&p.path, p.number, p.time_s).unwrap());
+        assert_eq!((f.index, f.time_s), (p.number, p.time_s));
+        n += 1;
+    }
+    assert_eq!(n, rec.plan.len());
+    // Stopping early leaves no decoder behind to block (the reader is
+    // dropped mid-way).
+    let mut early = rec.frames();
+    assert!(early.next().is_some_and(|(_, f)| f.is_ok()));
+    drop(early);
+}

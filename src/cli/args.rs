@@ -178,6 +178,17 @@ pub struct TimingArgs {
     /// Print the frames that would be read, with their numbers and times, and exit.
     #[arg(long)]
     pub dry_run: bool,
+    /// Read only frames numbered from N on (the frame numbers as planned: the file
+    /// names', the timestamps', or the pages').
+    #[arg(long, value_name = "N")]
+    pub start: Option<u32>,
+    /// Read only frames numbered up to N (inclusive).
+    #[arg(long, value_name = "N")]
+    pub end: Option<u32>,
+    /// Read every K-th of those frames (a fast camera's slow spin: K times the angle per
+    /// window); frames keep their numbers and times.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub every: u32,
 }
 
 /// A progress bar of `total` steps labelled `what`.

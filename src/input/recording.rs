@@ -83,17 +83,60 @@ impl Recording {
         Ok(Recording { plan, notes })
     }
 
+    /// Keeps the planned frames numbered `start..=end` (either end open),
+    /// and of those every `every`-th, in order; the frames keep their
+    /// numbers and times. Adds a note when it drops any.
+    ///
+    /// # Errors
+    /// A message when no frame is left, or `every` is 0.
+    pub fn select(
+        &mut self,
+        start: Option<u32>,
+        end: Option<u32>,
+        every: u32,
+    ) -> Result<(), String> {
+        if every == 0 {
+            return Err("--every must be at least 1".into());
+        }
+        let before = self.plan.len();
+        let (lo, hi) = (start.unwrap_or(0), end.unwrap_or(u32::MAX));
+        self.plan.retain(|p| (lo..=hi).contains(&p.number));
+        let mut k = 0;
+        self.plan.retain(|_| {
+            k += 1;
+            (k - 1) % every == 0
+        });
+        if self.plan.is_empty() {
+            return Err(format!(
+                "no frame left of {before}: --start {lo}, --end {hi}, --every {every} select none"
+            ));
+        }
+        if self.plan.len() < before {
+            self.notes.push(format!(
+                "frames: {} of {before} selected (frames {}..{}, every {every})",
+                self.plan.len(),
+                self.plan[0].number,
+                self.plan[self.plan.len() - 1].number
+            ));
+        }
+        Ok(())
+    }
+
     /// Whether the timing gave crop origins (the frames are crops of a
     /// larger frame).
     pub fn has_origins(&self) -> bool {
         self.plan.iter().any(|p| p.origin.is_some())
     }
 
-    /// The frames, read one at a time in plan order, each with its plan.
+    /// The frames, read in plan order, each with its plan. Image files are
+    /// decoded ahead by up to [`DECODERS`] threads (at most two frames
+    /// ahead each, so memory stays flat), a stack page by page.
     pub fn frames(&self) -> Frames<'_> {
+        let files = self.plan.iter().all(|p| p.page.is_none());
         Frames {
             plan: self.plan.iter(),
             stack: None,
+            ahead: files.then(|| Ahead::start(&self.plan)).flatten(),
         }
     }
 }
@@ -109,6 +152,7 @@ fn is_tiff(p: &Path) -> bool {
 pub struct Frames<'a> {
     plan: std::slice::Iter<'a, Planned>,
     stack: Option<TiffStack>,
+    ahead: Option<Ahead>,
 }
 
 impl<'a> Iterator for Frames<'a> {
@@ -116,7 +160,60 @@ impl<'a> Iterator for Frames<'a> {
 
     fn next(&mut self) -> Option<Self::Item> {
         let p = self.plan.next()?;
-        Some((p, self.read(p)))
+        let frame = match self.ahead.as_mut().and_then(Ahead::next) {
+            Some(f) => f,
+            None => self.read(p),
+        };
+        Some((p, frame))
+    }
+}
+
+/// Most threads that decode image files ahead of the measurement: decoding
+/// a PNG is about half a real frame's cost (155 frames of 1280 × 1024:
+/// 1.1 s in all), and the measurement itself runs in order on one.
+pub const DECODERS: usize = 4;
+
+/// Image files decoded ahead, in order: decoder `i` of `n` reads planned
+/// frames `i, i + n, ...` into its own channel of two, and frames are taken
+/// from the channels in turn, so the order (and every result) is the plan's
+/// whatever the threads' timing. A decoder stops when its frames are taken
+/// or the reader is dropped.
+struct Ahead {
+    channels: Vec<std::sync::mpsc::Receiver<Result<Frame, FrameError>>>,
+    next: usize,
+}
+
+impl Ahead {
+    /// Decoders for `plan`, or `None` on a single core (read in place).
+    fn start(plan: &[Planned]) -> Option<Ahead> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let n = cores.min(DECODERS).min(plan.len());
+        if n < 2 {
+            return None;
+        }
+        let channels = (0..n)
+            .map(|i| {
+                let (tx, rx) = std::sync::mpsc::sync_channel(2);
+                let mine: Vec<Planned> = plan.iter().skip(i).step_by(n).cloned().collect();
+                std::thread::spawn(move || {
+                    for p in mine {
+                        if tx.send(Frame::load(&p.path, p.number, p.time_s)).is_err() {
+                            return;
+                        }
+                    }
+                });
+                rx
+            })
+            .collect();
+        Some(Ahead { channels, next: 0 })
+    }
+
+    /// The next planned frame, decoded.
+    fn next(&mut self) -> Option<Result<Frame, FrameError>> {
+        let n = self.channels.len();
+        let f = self.channels[self.next % n].recv().ok();
+        self.next += 1;
+        f
     }
 }
 

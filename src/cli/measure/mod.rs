@@ -203,7 +203,13 @@ fn prepare(
         timestamps: timing.timestamps.clone(),
         ns_names: timing.names == NamesChoice::Ns,
     };
-    let recording = Recording::open(frames, fps, &t).map_err(|e| error(exit::INPUT, e))?;
+    let mut recording = Recording::open(frames, fps, &t).map_err(|e| error(exit::INPUT, e))?;
+    recording
+        .select(timing.start, timing.end, timing.every)
+        .map_err(|e| error(exit::USAGE, e))?;
+    // Stickers are linked across up to `max_gap_frames` missing frames: of
+    // the frames read, so across the ones `--every` skips too.
+    opts.max_gap_frames = (opts.max_gap_frames + 1) * timing.every - 1;
     opts.crops = timing.crops || timing.ball_fills_crop;
     opts.ball_fills_frame = timing.ball_fills_crop;
     // The white level from --bit-depth when given.
