@@ -467,3 +467,140 @@ fn frames_decoded_ahead_are_the_plans_frames_in_order() {
     assert!(early.next().is_some_and(|(_, f)| f.is_ok()));
     drop(early);
 }
+
+/// A real Photron recording (pyMRAW's `ball_12bit`, MIT, vendored under
+/// `tests/data/photron` with its notice): a ball falling in 15 frames of
+/// 384 × 384 at 12 bits packed, 30 000 fps. The header's size, depth,
+/// rate and first frame are read, the ball is found in all 15 frames, and
+/// its centre lies on a parabola in time within 0.1 px (measured 0.005 px
+/// at 2.6 px/frame; at 30 000 fps the fall is a straight line to the
+/// pixel).
+#[test]
+fn a_photron_12_bit_recording_is_read_and_its_ball_found_in_every_frame() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photron/ball_12bit.cihx");
+    let rec = spinbench::input::Recording::open(
+        std::slice::from_ref(&path),
+        30000.0,
+        &spinbench::input::Timing::default(),
+    )
+    .unwrap();
+    assert_eq!(rec.plan.len(), 15);
+    assert_eq!((rec.plan[0].number, rec.plan[14].number), (52, 66));
+    assert!((rec.plan[0].time_s - 52.0 / 30000.0).abs() < 1e-12);
+    assert!(
+        rec.notes[0].contains("384x384 at 12 bits"),
+        "{:?}",
+        rec.notes
+    );
+    let mut m = spinbench::measure::Measurer::new(MeasureOptions::new(30000.0)).unwrap();
+    let mut track = Vec::new();
+    for (p, f) in rec.frames() {
+        let f = f.unwrap();
+        assert_eq!(f.bit_depth(), 16);
+        m.push(&f).unwrap();
+        // The ball: the largest circle found.
+        let ball = m
+            .latest()
+            .into_iter()
+            .max_by(|a, b| a.circle.radius.total_cmp(&b.circle.radius))
+            .unwrap();
+        track.push((p.time_s, ball.circle.center, ball.circle.radius));
+    }
+    // A parabola through the centres, each axis: y = a + b t + c t².
+    let t0 = track[0].0;
+    let fit = |axis: usize| -> f64 {
+        let rows: Vec<(f64, f64)> = track
+            .iter()
+            .map(|(t, c, _)| ((t - t0) * 1e3, if axis == 0 { c.x } else { c.y }))
+            .collect();
+        let a = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| rows[i].0.powi(j as i32));
+        let b = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|r| r.1));
+        let x = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
+        ((&a * x - b).norm_squared() / rows.len() as f64).sqrt()
+    };
+    let (rx, ry) = (fit(0), fit(1));
+    assert!(
+        rx < 0.1 && ry < 0.1,
+        "rms about a parabola: x {rx:.3} px, y {ry:.3} px"
+    );
+}
+
+/// Photron `.mraw` at 8 and 16 bits (a `.cih` text header) reads back the
+/// samples written, frame by frame, grey in all three channels; a `.mraw`
+/// shorter than its header says, and a colour recording, are refused.
+#[test]
+fn photron_8_and_16_bit_files_read_back_what_was_written() {
+    let d = tempfile::tempdir().unwrap();
+    let (w, h, n) = (4u32, 3u32, 2u32);
+    for bits in [8u32, 16] {
+        let cih = d.path().join(format!("r{bits}.cih"));
+        std::fs::write(
+            &cih,
+            format!(
+                "#Camera Information Header\nRecord Rate(fps) : 1000\nTotal Frame : {n}\nStart Frame : -5\n\
+                 Image Width : {w}\nImage Height : {h}\nColor Type : Mono\nColor Bit : {bits}\n"
+            ),
+        )
+        .unwrap();
+        let value = |k: u32, i: u32| (k * 100 + i * 7) as u16;
+        let mut raw = Vec::new();
+        for k in 0..n {
+            for i in 0..w * h {
+                match bits {
+                    8 => raw.push(value(k, i) as u8),
+                    _ => raw.extend((value(k, i) * 40).to_le_bytes()),
+                }
+            }
+        }
+        std::fs::write(cih.with_extension("mraw"), &raw).unwrap();
+        let rec = spinbench::input::Recording::open(
+            std::slice::from_ref(&cih),
+            1000.0,
+            &spinbench::input::Timing::default(),
+        )
+        .unwrap();
+        // The first saved frame is 5 before the trigger: numbered from 0,
+        // timed from the trigger.
+        assert_eq!(rec.plan[1].number, 1);
+        assert!((rec.plan[0].time_s + 0.005).abs() < 1e-12);
+        for (k, (_, f)) in rec.frames().enumerate() {
+            let f = f.unwrap();
+            for i in 0..w * h {
+                let want = if bits == 8 {
+                    value(k as u32, i) as u8 as u16
+                } else {
+                    value(k as u32, i) * 40
+                };
+                let rgb = f.rgb(i % w, i / w).unwrap();
+                assert_eq!(rgb, [want; 3], "{bits}-bit frame {k} pixel {i}");
+            }
+        }
+        // Short files and colour are refused with the reason.
+        std::fs::write(cih.with_extension("mraw"), &raw[..raw.len() - 1]).unwrap();
+        let e = spinbench::input::Recording::open(
+            std::slice::from_ref(&cih),
+            1000.0,
+            &Default::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bytes, but the header"), "{e}");
+    }
+    let colour = d.path().join("c.cih");
+    std::fs::write(&colour, "Record Rate(fps) : 1000\nTotal Frame : 1\nImage Width : 2\nImage Height : 2\nColor Type : Color\nColor Bit : 24\n").unwrap();
+    let e = spinbench::input::Recording::open(&[colour], 1000.0, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("colour"), "{e}");
+    // The camera's rate rules: another --fps is refused, naming the rate.
+    let cih = d.path().join("r16.cih");
+    std::fs::write(
+        cih.with_extension("mraw"),
+        vec![0u8; (w * h * 2 * n) as usize],
+    )
+    .unwrap();
+    let e = spinbench::input::Recording::open(&[cih], 500.0, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("give --fps 1000"), "{e}");
+}

@@ -1,4 +1,5 @@
-//! Frame sequences from files: a folder or a list of image paths.
+//! Frame sequences from files: a folder or a list of image paths, a TIFF
+//! stack, or a Photron camera file.
 //!
 //! Takes the paths a user gives, gives the ordered list of image files to
 //! read one at a time (so only the current frame is in memory). A folder is
@@ -10,6 +11,7 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+pub mod photron;
 mod recording;
 mod stack;
 mod times;

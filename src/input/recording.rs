@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use crate::frame::{Frame, FrameError, FrameErrorKind};
 
+use super::photron::{PhotronFile, is_photron};
 use super::{
     InputError, Planned, TiffStack, Timing, file_name, list_frames, plan_frames, plan_stack,
     skipped_files,
@@ -56,6 +57,9 @@ impl Recording {
     /// [`RecordingError`] for missing or image-less paths, an unreadable
     /// stack, or frames that cannot be timed.
     pub fn open(paths: &[PathBuf], fps: f64, timing: &Timing) -> Result<Recording, RecordingError> {
+        if let Some(camera) = photron_of(paths) {
+            return Recording::photron(&camera, fps, timing);
+        }
         let files = list_frames(paths).map_err(RecordingError::Input)?;
         let skipped = skipped_files(paths);
         let stack_pages = match files.as_slice() {
@@ -80,6 +84,60 @@ impl Recording {
                 ),
             );
         }
+        Ok(Recording { plan, notes })
+    }
+
+    /// A Photron recording (`.cihx`/`.cih` with its `.mraw`): frame `k`
+    /// of the file is the camera's frame `start + k` counted from the
+    /// trigger, at `(start + k) / rate` s from it (numbered from 0 when the
+    /// first saved frame is before the trigger).
+    fn photron(path: &Path, fps: f64, timing: &Timing) -> Result<Recording, RecordingError> {
+        let h = PhotronFile::open(path)
+            .map_err(RecordingError::Frame)?
+            .header;
+        if timing.timestamps.is_some() || timing.ns_names {
+            return Err(RecordingError::Timing(format!(
+                "{}: a Photron recording's times come from its header, not --timestamps or --names",
+                path.display()
+            )));
+        }
+        if ((fps - h.fps) / h.fps).abs() > 1e-3 {
+            return Err(RecordingError::Timing(format!(
+                "{}: the camera recorded at {} fps; give --fps {}",
+                path.display(),
+                h.fps,
+                h.fps
+            )));
+        }
+        let offset = if h.start_frame >= 0 {
+            h.start_frame as u64
+        } else {
+            0
+        };
+        let plan = (0..h.frames)
+            .map(|k| Planned {
+                path: path.to_path_buf(),
+                page: Some(k),
+                number: (offset + u64::from(k)).min(u64::from(u32::MAX)) as u32,
+                time_s: (h.start_frame + i64::from(k)) as f64 / h.fps,
+                origin: None,
+            })
+            .collect();
+        let notes = vec![format!(
+            "frames: a Photron recording ({}), {} frames of {}x{} at {} bits ({} used), {} fps, the first saved {} frames from the trigger",
+            if h.camera.is_empty() {
+                "camera unnamed"
+            } else {
+                &h.camera
+            },
+            h.frames,
+            h.width,
+            h.height,
+            h.bits,
+            h.effective_bits,
+            h.fps,
+            h.start_frame
+        )];
         Ok(Recording { plan, notes })
     }
 
@@ -136,8 +194,36 @@ impl Recording {
         Frames {
             plan: self.plan.iter(),
             stack: None,
+            camera: None,
             ahead: files.then(|| Ahead::start(&self.plan)).flatten(),
         }
+    }
+}
+
+/// The Photron header or frames file `paths` name: one such file, or a
+/// folder holding one header and no images.
+fn photron_of(paths: &[PathBuf]) -> Option<PathBuf> {
+    let [one] = paths else { return None };
+    if one.is_file() {
+        return is_photron(one).then(|| one.clone());
+    }
+    let entries: Vec<PathBuf> = std::fs::read_dir(one)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    if entries.iter().any(|p| super::is_image(p)) {
+        return None;
+    }
+    let headers: Vec<&PathBuf> = (entries.iter())
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("cihx") || e.eq_ignore_ascii_case("cih"))
+        })
+        .collect();
+    match headers.as_slice() {
+        [h] => Some((*h).clone()),
+        _ => None,
     }
 }
 
@@ -152,6 +238,7 @@ fn is_tiff(p: &Path) -> bool {
 pub struct Frames<'a> {
     plan: std::slice::Iter<'a, Planned>,
     stack: Option<TiffStack>,
+    camera: Option<PhotronFile>,
     ahead: Option<Ahead>,
 }
 
@@ -222,6 +309,13 @@ impl Frames<'_> {
         let Some(page) = p.page else {
             return Frame::load(&p.path, p.number, p.time_s);
         };
+        if is_photron(&p.path) {
+            let camera = match &mut self.camera {
+                Some(c) => c,
+                None => self.camera.insert(PhotronFile::open(&p.path)?),
+            };
+            return camera.frame(page, p.number, p.time_s);
+        }
         let stack = match &mut self.stack {
             Some(s) => s,
             None => self.stack.insert(TiffStack::open(&p.path)?),

@@ -288,11 +288,16 @@ fn measure_all(
         if let (Some(dir), Some(frame), Some(planned), Some(m)) =
             (overlay, &step.frame, step.planned, run.measurer())
         {
-            let name = planned
+            let stem = planned
                 .path
                 .file_stem()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| format!("{index:05}"));
+                .map(|n| n.to_string_lossy().into_owned());
+            // (A stack's or a camera file's pages share one file name.)
+            let name = match (stem, planned.page) {
+                (Some(s), Some(page)) => format!("{s}_{page:05}"),
+                (Some(s), None) => s,
+                (None, _) => format!("{index:05}"),
+            };
             spinbench::overlay::save(frame, &m.latest(), &dir.join(format!("{name}_overlay.png")))
                 .map_err(|e| stop(error(exit::OUTPUT, e)))?;
         }
