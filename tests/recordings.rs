@@ -604,3 +604,90 @@ fn photron_8_and_16_bit_files_read_back_what_was_written() {
         .to_string();
     assert!(e.contains("give --fps 1000"), "{e}");
 }
+
+/// Median |ω| of a measure CSV's `ok` rows, and how many there are.
+fn ok_median(csv_text: &str) -> (f64, usize) {
+    let mut r = csv::Reader::from_reader(csv_text.as_bytes());
+    let w: Vec<f64> = r
+        .deserialize::<spinbench::measure::MeasureRow>()
+        .map(|x| x.unwrap())
+        .filter(|x| x.status == "ok")
+        .map(|x| x.omega_rad_s.unwrap())
+        .collect();
+    (spinbench::stats::median(&w).unwrap_or(f64::NAN), w.len())
+}
+
+/// A rendered sequence encoded with x264 at 240 fps (yuv420p, crf 14, as a
+/// phone or camera would write it) measures within 1 % of its PNG frames
+/// (measured 0.15 %), every window answered; the same stream stored to
+/// play at 30 fps (a phone's slow motion) is read with its times scaled to
+/// `--fps 240`, and says so.
+#[test]
+#[ignore = "needs the ffmpeg program (.ci/run installs Debian's ffmpeg): run with --ignored video_"]
+fn video_an_x264_encoding_measures_as_its_frames() {
+    let d = tempfile::tempdir().unwrap();
+    let png = d.path().join("png");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/calibration_motor.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .args(["render", scene, "--out"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let encode = |rate: &str, name: &str| {
+        let file = d.path().join(name);
+        let out = Command::new("ffmpeg")
+            .args(["-v", "error", "-framerate", rate, "-i"])
+            .arg(png.join("frame_%05d.png"))
+            .args(["-c:v", "libx264", "-crf", "14", "-pix_fmt", "yuv420p"])
+            .arg(&file)
+            .output()
+            .expect("the ffmpeg program (apt install ffmpeg)");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        file
+    };
+    let (code, frames, _) = measure(&[png.to_str().unwrap(), "--fps", "240"]);
+    assert_eq!(code, 0);
+    let (want, n) = ok_median(&frames);
+    for (rate, name) in [("240", "a.mp4"), ("30", "slow.mp4")] {
+        let file = encode(rate, name);
+        let (code, rows, err) = measure(&[file.to_str().unwrap(), "--fps", "240"]);
+        assert_eq!(code, 0, "{err}");
+        let (got, m) = ok_median(&rows);
+        assert_eq!(m, n, "{err}");
+        assert!(
+            (got / want - 1.0).abs() < 0.01,
+            "video {got}, frames {want}"
+        );
+        assert_eq!(
+            rate == "30",
+            err.contains("slow motion, times scaled"),
+            "{err}"
+        );
+    }
+}
+
+/// Without ffmpeg on PATH a video is refused in one line that names the
+/// program and how to install it.
+#[test]
+fn a_video_without_ffmpeg_names_the_program_to_install() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("clip.mp4");
+    std::fs::write(&file, b"not really a video").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_spinbench"))
+        .env("PATH", d.path())
+        .args(["measure", file.to_str().unwrap(), "--fps", "240"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(
+        err.contains("ffprobe program, not found on PATH") && err.contains("apt install ffmpeg"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+}

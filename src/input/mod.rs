@@ -15,6 +15,7 @@ pub mod photron;
 mod recording;
 mod stack;
 mod times;
+pub mod video;
 pub use recording::{Frames, Recording, RecordingError};
 pub use stack::TiffStack;
 pub use times::{Planned, Timing, plan_frames, plan_stack};

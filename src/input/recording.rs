@@ -9,6 +9,8 @@ use std::path::{Path, PathBuf};
 use crate::frame::{Frame, FrameError, FrameErrorKind};
 
 use super::photron::{PhotronFile, is_photron};
+use super::times::{Clash, number_by_time};
+use super::video::{VideoInfo, VideoReader, is_video};
 use super::{
     InputError, Planned, TiffStack, Timing, file_name, list_frames, plan_frames, plan_stack,
     skipped_files,
@@ -59,6 +61,11 @@ impl Recording {
     pub fn open(paths: &[PathBuf], fps: f64, timing: &Timing) -> Result<Recording, RecordingError> {
         if let Some(camera) = photron_of(paths) {
             return Recording::photron(&camera, fps, timing);
+        }
+        if let [one] = paths
+            && is_video(one)
+        {
+            return Recording::video(one, fps, timing);
         }
         let files = list_frames(paths).map_err(RecordingError::Input)?;
         let skipped = skipped_files(paths);
@@ -141,6 +148,68 @@ impl Recording {
         Ok(Recording { plan, notes })
     }
 
+    /// A video file (through ffmpeg): its frames in presentation order at
+    /// the container's timestamps, numbered by frame periods of `fps` (a
+    /// dropped frame is a gap). A video whose frames are not `1 / fps`
+    /// apart in the median (a phone's slow motion, stored to play at 30
+    /// fps) has its times scaled so that they are, and a note says so; a
+    /// variable frame rate is noted too.
+    fn video(path: &Path, fps: f64, timing: &Timing) -> Result<Recording, RecordingError> {
+        if timing.timestamps.is_some() || timing.ns_names {
+            return Err(RecordingError::Timing(format!(
+                "{}: a video's times come from its container, not --timestamps or --names",
+                path.display()
+            )));
+        }
+        let info = VideoInfo::probe(path).map_err(RecordingError::Frame)?;
+        let mut notes = vec![format!(
+            "frames: a video of {} frames, {}x{}, {:.3} s by its timestamps",
+            info.times_s.len(),
+            info.width,
+            info.height,
+            info.times_s.last().copied().unwrap_or(0.0)
+        )];
+        let dt: Vec<f64> = info.times_s.windows(2).map(|w| w[1] - w[0]).collect();
+        let mut times = info.times_s.clone();
+        if let Some(med) = crate::stats::median(&dt).filter(|m| *m > 0.0) {
+            let scale = 1.0 / (med * fps);
+            if (scale - 1.0).abs() > 0.05 {
+                notes.push(format!(
+                    "frames: the video's timestamps are {:.3} ms apart ({:.2} fps), --fps says {fps}: read as slow motion, times scaled by {scale:.3}",
+                    med * 1e3,
+                    1.0 / med
+                ));
+                times.iter_mut().for_each(|t| *t *= scale);
+            }
+        }
+        if let Some(v) = info.variable_rate() {
+            notes.push(format!("frames: {v}"));
+        }
+        let numbers = number_by_time(&times, fps).map_err(|e| {
+            RecordingError::Timing(match e {
+                Clash::Beyond(i) => {
+                    format!("{}: frame {i} lies beyond 2^32 frames", path.display())
+                }
+                Clash::Same(i, j) => format!(
+                    "{}: frames {i} and {j} are within one frame period at {fps} fps (check --fps)",
+                    path.display()
+                ),
+            })
+        })?;
+        let plan = (0..times.len())
+            .map(|k| Planned {
+                path: path.to_path_buf(),
+                page: Some(k as u32),
+                number: numbers[k],
+                time_s: times[k],
+                origin: None,
+            })
+            .collect();
+        super::times::finish(plan, notes)
+            .map(|(plan, notes)| Recording { plan, notes })
+            .map_err(RecordingError::Timing)
+    }
+
     /// Keeps the planned frames numbered `start..=end` (either end open),
     /// and of those every `every`-th, in order; the frames keep their
     /// numbers and times. Adds a note when it drops any.
@@ -195,6 +264,7 @@ impl Recording {
             plan: self.plan.iter(),
             stack: None,
             camera: None,
+            video: None,
             ahead: files.then(|| Ahead::start(&self.plan)).flatten(),
         }
     }
@@ -239,6 +309,7 @@ pub struct Frames<'a> {
     plan: std::slice::Iter<'a, Planned>,
     stack: Option<TiffStack>,
     camera: Option<PhotronFile>,
+    video: Option<VideoReader>,
     ahead: Option<Ahead>,
 }
 
@@ -309,6 +380,13 @@ impl Frames<'_> {
         let Some(page) = p.page else {
             return Frame::load(&p.path, p.number, p.time_s);
         };
+        if is_video(&p.path) {
+            let video = match &mut self.video {
+                Some(v) => v,
+                None => self.video.insert(VideoReader::open(&p.path)?),
+            };
+            return video.frame(page, p.number, p.time_s);
+        }
         if is_photron(&p.path) {
             let camera = match &mut self.camera {
                 Some(c) => c,

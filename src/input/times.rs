@@ -217,29 +217,54 @@ fn by_time(
     fps: f64,
     what: &str,
 ) -> Result<Vec<Planned>, String> {
-    let t0 = times.iter().map(|s| s.time_s).fold(f64::INFINITY, f64::min);
-    let mut plan = Vec::with_capacity(files.len());
-    for (f, s) in files.iter().zip(times) {
-        let k = ((s.time_s - t0) * fps).round();
-        if !(0.0..=f64::from(u32::MAX)).contains(&k) {
-            return Err(format!(
-                "{}: {what} put it {:.3} s after the first frame, beyond 2^32 frames at {fps} fps",
-                f.display(),
-                s.time_s - t0
-            ));
-        }
-        plan.push(planned(f, k as u32, s.time_s, s.origin));
-    }
-    let mut order: Vec<&Planned> = plan.iter().collect();
-    order.sort_by_key(|p| p.number);
-    if let Some(w) = order.windows(2).find(|w| w[0].number == w[1].number) {
-        return Err(format!(
+    let t: Vec<f64> = times.iter().map(|s| s.time_s).collect();
+    let numbers = number_by_time(&t, fps).map_err(|e| match e {
+        Clash::Beyond(i) => format!(
+            "{}: {what} put it {:.3} s after the first frame, beyond 2^32 frames at {fps} fps",
+            files[i].display(),
+            t[i] - t.iter().copied().fold(f64::INFINITY, f64::min)
+        ),
+        Clash::Same(i, j) => format!(
             "{} and {}: {what} put them within one frame period of each other at {fps} fps (a duplicate, or check --fps)",
-            w[0].path.display(),
-            w[1].path.display()
-        ));
+            files[i].display(),
+            files[j].display()
+        ),
+    })?;
+    Ok((files.iter().zip(times).zip(numbers))
+        .map(|((f, s), k)| planned(f, k, s.time_s, s.origin))
+        .collect())
+}
+
+/// Why frames cannot be numbered by their times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Clash {
+    /// Frame `i` lies beyond 2^32 frame periods.
+    Beyond(usize),
+    /// Frames `i` and `j` round to one frame number.
+    Same(usize, usize),
+}
+
+/// Frame numbers for `times` (s): frame periods of `fps` from the
+/// earliest, rounded.
+///
+/// # Errors
+/// The frames that cannot be numbered.
+pub(crate) fn number_by_time(times: &[f64], fps: f64) -> Result<Vec<u32>, Clash> {
+    let t0 = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut numbers = Vec::with_capacity(times.len());
+    for (i, t) in times.iter().enumerate() {
+        let k = ((t - t0) * fps).round();
+        if !(0.0..=f64::from(u32::MAX)).contains(&k) {
+            return Err(Clash::Beyond(i));
+        }
+        numbers.push(k as u32);
     }
-    Ok(plan)
+    let mut order: Vec<usize> = (0..numbers.len()).collect();
+    order.sort_by_key(|&i| numbers[i]);
+    if let Some(w) = order.windows(2).find(|w| numbers[w[0]] == numbers[w[1]]) {
+        return Err(Clash::Same(w[0].min(w[1]), w[0].max(w[1])));
+    }
+    Ok(numbers)
 }
 
 /// The unit of name timestamps `n` (counts per second, and its name): of
@@ -330,7 +355,7 @@ fn no_duplicates(files: &[PathBuf], numbers: &[u64]) -> Result<(), String> {
 
 /// Sorts a plan into time order, refuses numbers that do not increase with
 /// time, and notes the gaps.
-fn finish(
+pub(super) fn finish(
     mut plan: Vec<Planned>,
     mut notes: Vec<String>,
 ) -> Result<(Vec<Planned>, Vec<String>), String> {
