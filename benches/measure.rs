@@ -164,6 +164,49 @@ fn many(c: &mut Criterion) {
     });
 }
 
+/// Thirty beads of r 20 px at 640×480 (6 stickers of 15° each, a grain
+/// wall, 3 DN of noise; #25's target: at most 15 ms a frame), streamed
+/// through the measurer: on one core, and on every core (the spheres of a
+/// frame are observed and their windows estimated in parallel).
+fn thirty(c: &mut Criterion) {
+    let mut text = String::from(
+        "seed = 3\n[camera]\nkind = \"orthographic\"\nwidth = 640\nheight = 480\nmm_per_px = 0.05\n\
+         fps = 1000\nframes = 30\n[background.wall]\npoint_mm = [0, 0, -4]\nnormal = [0, 0, 1]\n\
+         color = 0.35\ntexture = \"grain\"\nscale_mm = 0.3\n[sensor]\nread_noise_dn = 3\n",
+    );
+    for i in 0..30 {
+        let (x, y) = ((i % 6) as f64 * 5.0 - 12.5, (i / 6) as f64 * 4.6 - 9.2);
+        text += &format!(
+            "[[spheres]]\ndiameter_mm = 2.0\nposition_mm = [{x}, {y}, 0]\nvelocity_mm_s = [10, -5, 0]\n\
+             orientation = {{ random = true }}\nspin = {{ polar_deg = {}, azimuth_deg = {}, deg_per_frame = 5 }}\n\
+             [spheres.material]\nalbedo = [0.15, 0.22, 0.7]\n[[spheres.stickers]]\ncount = 6\n\
+             layout = \"random\"\nangular_radius_deg = 7.5\ncolor = [0.85, 0.1, 0.08]\nseed = {i}\n",
+            (i * 13) % 70,
+            (i * 47) % 360
+        );
+    }
+    let scene = Scene::from_toml(&text, None).unwrap();
+    let r = Renderer::new(&scene);
+    let frames: Vec<_> = (0..30).map(|i| r.frame(i)).collect();
+    let run = || {
+        let mut o = spinbench::measure::MeasureOptions::new(1000.0);
+        o.stickers.kinds = vec![StickerKind::parse("red").unwrap()];
+        let mut m = spinbench::measure::Measurer::new(o).unwrap();
+        frames
+            .iter()
+            .map(|f| m.push(f).unwrap().len())
+            .sum::<usize>()
+    };
+    let one = one_core();
+    c.bench_function("measure 30 frames of 30 beads r20 640x480 (1 core)", |b| {
+        one.install(|| b.iter(run))
+    });
+    c.bench_function(
+        "measure 30 frames of 30 beads r20 640x480 (all cores)",
+        |b| b.iter(run),
+    );
+}
+
 /// Reading a 640×480 PNG as a frame against decoding it alone (target: no
 /// more than the decode).
 fn read_png(c: &mut Criterion) {
@@ -263,6 +306,6 @@ fn lens(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench, pipeline, many, read_png, orient, lens
+    targets = bench, pipeline, many, thirty, read_png, orient, lens
 }
 criterion_main!(benches);

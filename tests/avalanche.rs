@@ -277,3 +277,24 @@ fn bead_errors(seeds: impl IntoIterator<Item = u64>) -> Vec<[Option<f64>; 3]> {
     }
     out
 }
+
+/// The spheres of a frame are observed on several threads, with the very
+/// windows of one thread: an avalanche of 12 beads measured on one core
+/// and on every core gives equal results, window by window.
+#[test]
+fn many_beads_measure_alike_on_one_core_and_on_all() {
+    let (text, mark) = avalanche(3, 12, 24.0, 7);
+    let s = scene(&text);
+    let mut o = MeasureOptions::new(s.camera.fps);
+    o.stickers.kinds = vec![StickerKind::Color(mark)];
+    let all = verify(&s, o.clone(), |_, _| {}).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let single = one.install(|| verify(&s, o, |_, _| {}).unwrap());
+    assert_eq!(all.len(), single.len());
+    for (a, b) in all.iter().zip(&single) {
+        assert_eq!(a.result, b.result);
+    }
+}

@@ -220,15 +220,9 @@ impl Measurer {
             Lifter::Pinhole(camera) => Lifter::Pinhole(camera.cropped(origin)),
             other => other,
         };
-        for s in 0..self.spheres.len() {
-            self.observe(s, &image, frame.index, &lifter);
-        }
+        self.observe_all(&image, frame.index, &lifter);
         self.shift(origin, true);
-        for s in 0..self.spheres.len() {
-            if let Some(w) = self.window(s) {
-                out.push(w);
-            }
-        }
+        out.extend(self.windows());
         if let Some(WindowResult {
             outcome: Err(Failure::SphereNotFound { best: Some(b), .. }),
             ..
@@ -405,26 +399,45 @@ impl Measurer {
         std::mem::take(&mut self.sightings)
     }
 
-    /// The window ending at sphere `s`'s latest frame, once it is full.
-    fn window(&mut self, s: usize) -> Option<WindowResult> {
-        let k = self.opts.window;
-        let st = &mut self.spheres[s];
-        if st.history.len() < k {
-            return None;
+    /// The windows ending at each sphere's latest frame, once full (in
+    /// parallel when there are several spheres), in sphere order.
+    fn windows(&mut self) -> Vec<WindowResult> {
+        use rayon::prelude::{IntoParallelRefMutIterator, ParallelIterator};
+        let opts = &self.opts;
+        if self.spheres.len() >= observe::PARALLEL_SPHERES {
+            let done: Vec<Option<WindowResult>> = self
+                .spheres
+                .par_iter_mut()
+                .map(|st| window(st, opts))
+                .collect();
+            done.into_iter().flatten().collect()
+        } else {
+            self.spheres
+                .iter_mut()
+                .filter_map(|st| window(st, opts))
+                .collect()
         }
-        let h = st.history.make_contiguous();
-        let w = window_of(h, st.id, &self.opts);
-        let predicted =
-            if self.opts.link_method == self.opts.method && w.frame_start == h[h.len() - k].index {
-                w.outcome.clone()
-            } else {
-                estimate::estimate(&h[h.len() - k..], &self.opts, self.opts.link_method)
-            };
-        if let Ok(e) = &predicted {
-            st.omega = Some(e.omega);
-        }
-        Some(w)
     }
+}
+
+/// The window ending at sphere `st`'s latest frame, once it is full; its
+/// ω also predicts where its stickers go next.
+fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<WindowResult> {
+    let k = opts.window;
+    if st.history.len() < k {
+        return None;
+    }
+    let h = st.history.make_contiguous();
+    let w = window_of(h, st.id, opts);
+    let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
+        w.outcome.clone()
+    } else {
+        estimate::estimate(&h[h.len() - k..], opts, opts.link_method)
+    };
+    if let Ok(e) = &predicted {
+        st.omega = Some(e.omega);
+    }
+    Some(w)
 }
 
 /// The window of sphere `id` ending at the latest of its observations `h`

@@ -14,88 +14,152 @@ use crate::measure::{MeasureOptions, estimate, link, recurrence, sphere};
 /// The previous observation's stickers: (track id, direction, class).
 type Previous = Vec<(usize, DVec3, u8)>;
 
-impl Measurer {
-    /// Segments sphere `s`'s stickers in this frame and links them to the
-    /// previous frame's.
-    pub(super) fn observe(&mut self, s: usize, image: &Image, index: u32, lifter: &Lifter) {
-        let opts = &self.opts;
-        let st = &mut self.spheres[s];
-        let Some(cur) = st.history.back() else {
-            return;
-        };
-        let Ok(circle) = cur.circle else { return };
-        debug_assert_eq!(cur.index, index);
-        let lift = lift_for(image, &circle, lifter, opts);
+/// What observing one sphere in one frame gives beyond its own state:
+/// merged into the measurer in sphere order, so that the result does not
+/// depend on which thread observed which sphere.
+#[derive(Default)]
+pub(super) struct Observed {
+    /// Its sticker classes, the frame they were learned.
+    learned: Option<(usize, String)>,
+    /// Stickers found (when it has a surface model or a fixed rule).
+    blobs: Option<usize>,
+    /// Its whole stickers (with `opts.sightings`).
+    sighting: Option<crate::measure::known_layout::Sighting>,
+    /// Its orientation against the layout (with one).
+    orientation: Option<OrientationRow>,
+}
 
-        // The surface model is learned once per sphere, on the first frame
-        // where a sticker class is found (the fixed-colour rules need none).
-        let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
-        if st.model.is_none() && surface_rule {
-            st.model = stickers::learn(image, &circle, &lift, &opts.stickers)
-                .filter(|m| !m.classes.is_empty());
-            if let Some(m) = &st.model {
-                self.learned.push((st.id, m.describe()));
-            }
-        }
-        let all =
-            stickers::stickers_lifted(image, &circle, &lift, st.model.as_ref(), &opts.stickers);
-        let no_markers = surface_rule && st.model.is_none();
-        if !no_markers {
-            let (lo, hi) = self.blob_range.unwrap_or((usize::MAX, 0));
-            self.blob_range = Some((lo.min(all.len()), hi.max(all.len())));
-        }
-        let (ids, ambiguous) = link(st, &all, opts);
-        let Some(cur) = st.history.back_mut() else {
-            return;
+impl Measurer {
+    /// Observes every sphere in this frame (in parallel when there are
+    /// several: each sphere's segmentation, lift and links are its own),
+    /// then merges what they found in sphere order.
+    pub(super) fn observe_all(&mut self, image: &Image, index: u32, lifter: &Lifter) {
+        use rayon::prelude::{IntoParallelRefMutIterator, ParallelIterator};
+        let opts = &self.opts;
+        let mut seen: Vec<Vec<recurrence::Appearance>> = (self.spheres.iter())
+            .map(|s| std::mem::take(self.appearances.entry(s.id).or_default()))
+            .collect();
+        let mut work: Vec<(&mut SphereState, &mut Vec<recurrence::Appearance>)> =
+            self.spheres.iter_mut().zip(seen.iter_mut()).collect();
+        let one = |(st, seen): &mut (&mut SphereState, &mut Vec<recurrence::Appearance>)| {
+            observe(st, seen, opts, image, index, lifter)
         };
-        cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
-        cur.no_markers = no_markers;
-        cur.blobs = ids.into_iter().zip(all).collect();
-        cur.ambiguous = ambiguous;
-        let seen = self.appearances.entry(st.id).or_default();
-        if seen.len() < super::RECURRENCE_FRAMES
-            && let Some(values) = recurrence::appearance(image, &circle)
-        {
-            seen.push(recurrence::Appearance {
-                index,
-                time_s: cur.time_s,
-                values,
-                marks: (cur.blobs.iter())
-                    .filter(|(_, b)| b.usable())
-                    .map(|(id, b)| (*id, b.surface_dir))
-                    .collect(),
-            });
+        // (Below a few spheres the threads cost more than they save.)
+        let observed: Vec<Observed> = if work.len() >= PARALLEL_SPHERES {
+            work.par_iter_mut().map(one).collect()
+        } else {
+            work.iter_mut().map(one).collect()
+        };
+        for (s, seen) in self.spheres.iter().zip(seen) {
+            self.appearances.insert(s.id, seen);
         }
-        if opts.sightings {
-            self.sightings.push(crate::measure::known_layout::Sighting {
-                frame: index,
-                sphere: st.id,
-                time_s: cur.time_s,
-                stickers: (cur.blobs.iter())
-                    .filter(|(_, b)| b.usable())
-                    .map(|(id, b)| (*id, b.surface_dir))
-                    .collect(),
-            });
-        }
-        if let Some(layout) = &opts.layout {
-            let time_s = cur.time_s;
-            let before = st.history.iter().take(st.history.len().saturating_sub(1));
-            let prior = prior_orientations(before, index, opts.max_gap_frames);
-            let predicted = orient::carried(&prior, time_s);
-            let Some(cur) = st.history.back_mut() else {
-                return;
-            };
-            let orientation = estimate::frame_orientation(cur, layout, predicted);
-            cur.orientation = orientation.clone();
-            self.orientations.push(OrientationRow {
-                frame: index,
-                sphere: st.id,
-                time_s: cur.time_s,
-                orientation,
-                seen: cur.blobs.iter().filter(|(_, b)| b.usable()).count(),
-            });
+        for o in observed {
+            self.learned.extend(o.learned);
+            if let Some(n) = o.blobs {
+                let (lo, hi) = self.blob_range.unwrap_or((usize::MAX, 0));
+                self.blob_range = Some((lo.min(n), hi.max(n)));
+            }
+            self.sightings.extend(o.sighting);
+            self.orientations.extend(o.orientation);
         }
     }
+}
+
+/// Fewest spheres in view for them to be observed on several threads.
+pub(super) const PARALLEL_SPHERES: usize = 4;
+
+/// Segments sphere `st`'s stickers in this frame and links them to the
+/// previous frame's; keeps its first frames' appearance in `seen` (for the
+/// turns).
+fn observe(
+    st: &mut SphereState,
+    seen: &mut Vec<recurrence::Appearance>,
+    opts: &MeasureOptions,
+    image: &Image,
+    index: u32,
+    lifter: &Lifter,
+) -> Observed {
+    let mut out = Observed::default();
+    let Some(cur) = st.history.back() else {
+        return out;
+    };
+    let Ok(circle) = cur.circle else { return out };
+    debug_assert_eq!(cur.index, index);
+    let lift = lift_for(image, &circle, lifter, opts);
+
+    // The surface model is learned once per sphere, on the first frame
+    // where a sticker class is found (the fixed-colour rules need none).
+    let surface_rule = opts.stickers.rule == stickers::ColorRule::Surface;
+    if st.model.is_none() && surface_rule {
+        st.model = stickers::learn(image, &circle, &lift, &opts.stickers)
+            .filter(|m| !m.classes.is_empty());
+        out.learned = st.model.as_ref().map(|m| (st.id, m.describe()));
+    }
+    let all = stickers::stickers_lifted(image, &circle, &lift, st.model.as_ref(), &opts.stickers);
+    let no_markers = surface_rule && st.model.is_none();
+    if !no_markers {
+        out.blobs = Some(all.len());
+    }
+    let (ids, ambiguous) = link(st, &all, opts);
+    let Some(cur) = st.history.back_mut() else {
+        return out;
+    };
+    cur.largest_blob = all.iter().map(|b| b.area_px).max().unwrap_or(0);
+    cur.no_markers = no_markers;
+    cur.blobs = ids.into_iter().zip(all).collect();
+    cur.ambiguous = ambiguous;
+    let usable = |cur: &FrameObs| -> Vec<(usize, DVec3)> {
+        (cur.blobs.iter())
+            .filter(|(_, b)| b.usable())
+            .map(|(id, b)| (*id, b.surface_dir))
+            .collect()
+    };
+    if seen.len() < super::RECURRENCE_FRAMES
+        && let Some(values) = recurrence::appearance(image, &circle)
+    {
+        seen.push(recurrence::Appearance {
+            index,
+            time_s: cur.time_s,
+            values,
+            marks: usable(cur),
+        });
+    }
+    if opts.sightings {
+        out.sighting = Some(crate::measure::known_layout::Sighting {
+            frame: index,
+            sphere: st.id,
+            time_s: cur.time_s,
+            stickers: usable(cur),
+        });
+    }
+    if let Some(layout) = &opts.layout {
+        out.orientation = orient_against(st, layout, index, opts);
+    }
+    out
+}
+
+/// Sphere `st`'s latest frame oriented against `layout`, from its whole
+/// stickers and the orientation its previous frames predict.
+fn orient_against(
+    st: &mut SphereState,
+    layout: &crate::measure::known_layout::Layout,
+    index: u32,
+    opts: &MeasureOptions,
+) -> Option<OrientationRow> {
+    let time_s = st.history.back()?.time_s;
+    let before = st.history.iter().take(st.history.len().saturating_sub(1));
+    let prior = prior_orientations(before, index, opts.max_gap_frames);
+    let predicted = orient::carried(&prior, time_s);
+    let cur = st.history.back_mut()?;
+    let orientation = estimate::frame_orientation(cur, layout, predicted);
+    cur.orientation = orientation.clone();
+    Some(OrientationRow {
+        frame: index,
+        sphere: st.id,
+        time_s,
+        orientation,
+        seen: cur.blobs.iter().filter(|(_, b)| b.usable()).count(),
+    })
 }
 
 /// The two latest oriented observations of `before` (in frame order, all
