@@ -156,7 +156,9 @@ fn closeups_through_an_unknown_lens_measure_as_if_it_were_known() {
 }
 
 /// The `recurrence:` line of sphere 0 in `measure`'s stderr and its two
-/// numbers, "... windows +0.00 % in the median, +1.94 % at worst: agree".
+/// two numbers, "... windows +0.00 % in the median (99 %: ±1.41 %), +1.94
+/// % at worst: agree" (the interval's number is not parsed: it follows a
+/// `±`).
 fn recurrence(err: &str) -> (String, Vec<f64>) {
     let line = err
         .lines()

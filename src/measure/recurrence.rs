@@ -254,6 +254,19 @@ pub struct Agreement {
     pub last_rad_s: f64,
 }
 
+impl Agreement {
+    /// The standard error of [`Agreement::median`]: the turns' spread over
+    /// the root of the independent turns, × 1.2533 (a median's efficiency
+    /// against a mean's under normal scatter); NaN with fewer than two
+    /// independent turns (one turn has no spread to judge it by).
+    pub fn median_se(&self) -> f64 {
+        if self.turns < 2 || self.independent < 2.0 {
+            return f64::NAN;
+        }
+        1.2533 * self.spread / self.independent.sqrt()
+    }
+}
+
 /// Compares turns with windows given as (middle time s, |ω| rad/s).
 pub fn agreement(turns: &[Turn], windows: &[(f64, f64)]) -> Option<Agreement> {
     let mut ratios = Vec::new();
@@ -292,4 +305,27 @@ pub fn agreement(turns: &[Turn], windows: &[(f64, f64)]) -> Option<Agreement> {
         first_rad_s: turns.first().map_or(f64::NAN, |t| t.omega_rad_s),
         last_rad_s: turns.last().map_or(f64::NAN, |t| t.omega_rad_s),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Agreement;
+
+    /// The median's standard error is the turns' spread over the root of
+    /// the independent turns (× 1.2533); one turn cannot say.
+    #[test]
+    fn the_agreement_median_has_an_error_from_the_turns_scatter() {
+        let a = Agreement {
+            turns: 40,
+            median: 0.001,
+            worst: 0.02,
+            spread: 0.01,
+            independent: 4.0,
+            first_rad_s: 50.0,
+            last_rad_s: 49.0,
+        };
+        assert!((a.median_se() - 1.2533 * 0.01 / 2.0).abs() < 1e-12);
+        let one = Agreement { turns: 1, independent: 1.0, ..a };
+        assert!(one.median_se().is_nan());
+    }
 }

@@ -142,14 +142,26 @@ pub(super) fn recurrence_notes(m: &Measurer, tally: &Tally) {
         let Some(a) = agreement(&turns, speeds) else {
             continue;
         };
-        let verdict = if a.median.abs() <= 0.01 && a.worst.abs() <= 0.02 {
+        // The median's 99 % interval, from the turns' own scatter.
+        let half = spinbench::measure::Interval::P99.omega * a.median_se();
+        let tolerance = m.options().tolerance.map_or(f64::INFINITY, |t| t.omega_rel);
+        let verdict = if half.is_nan() || half > tolerance {
+            "uncertain: too few or too scattered turns to check the windows to the tolerance"
+        } else if a.median.abs() <= half.max(0.01)
+            && a.worst.abs() <= 0.02_f64.max(a.median.abs() + half)
+        {
             "agree"
         } else {
             "DISAGREE: check the lens (--focal-px), the radius range and the markers"
         };
+        let interval = if half.is_finite() {
+            format!(" (99 %: ±{:.2} %)", 100.0 * half)
+        } else {
+            String::new()
+        };
         eprintln!(
             "recurrence: sphere {id}: {} turns timed by the image repeating, |omega| {:.2} -> {:.2} rad/s; \
-             windows {:+.2} % in the median, {:+.2} % at worst: {verdict}",
+             windows {:+.2} % in the median{interval}, {:+.2} % at worst: {verdict}",
             a.turns,
             a.first_rad_s,
             a.last_rad_s,
