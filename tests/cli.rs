@@ -231,6 +231,13 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
 }
 
 /// One line on stderr, no Rust panic text.
+/// Renders the shipped scene `scenes/NAME.toml` into `dir` with the CLI.
+fn render_shipped(name: &str, dir: &Path) {
+    let scene = format!("{}/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let (code, err) = run(&["render", &scene, "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+}
+
 fn one_clean_line(err: &str) {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(
@@ -486,9 +493,7 @@ fn verify_joins_truth_by_position_on_the_avalanche_wall() {
 fn measure_writes_one_bead_row_per_bead_of_the_avalanche_wall() {
     let d = tempfile::tempdir().unwrap();
     let frames = d.path().join("av");
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/avalanche_wall.toml");
-    let (code, err) = run(&["render", scene, "--out", frames.to_str().unwrap()]);
-    assert_eq!(code, Some(0), "{err}");
+    render_shipped("avalanche_wall", &frames);
     let beads = d.path().join("beads.csv");
     let (code, err) = run(&[
         "measure",
@@ -545,9 +550,7 @@ fn measure_writes_one_bead_row_per_bead_of_the_avalanche_wall() {
 fn timestamped_files_measure_as_the_plainly_numbered_ones() {
     let d = tempfile::tempdir().unwrap();
     let plain = d.path().join("plain");
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/dropped_frames.toml");
-    let (code, err) = run(&["render", scene, "--out", plain.to_str().unwrap()]);
-    assert_eq!(code, Some(0), "{err}");
+    render_shipped("dropped_frames", &plain);
     let stamped = d.path().join("stamped");
     std::fs::create_dir(&stamped).unwrap();
     let mut csv = String::from("file,time_s\n");

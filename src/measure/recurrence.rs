@@ -325,7 +325,11 @@ mod tests {
             last_rad_s: 49.0,
         };
         assert!((a.median_se() - 1.2533 * 0.01 / 2.0).abs() < 1e-12);
-        let one = Agreement { turns: 1, independent: 1.0, ..a };
+        let one = Agreement {
+            turns: 1,
+            independent: 1.0,
+            ..a
+        };
         assert!(one.median_se().is_nan());
     }
 }
