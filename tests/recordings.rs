@@ -607,13 +607,8 @@ fn photron_8_and_16_bit_files_read_back_what_was_written() {
 
 /// Median |ω| of a measure CSV's `ok` rows, and how many there are.
 fn ok_median(csv_text: &str) -> (f64, usize) {
-    let mut r = csv::Reader::from_reader(csv_text.as_bytes());
-    let w: Vec<f64> = r
-        .deserialize::<spinbench::measure::MeasureRow>()
-        .map(|x| x.unwrap())
-        .filter(|x| x.status == "ok")
-        .map(|x| x.omega_rad_s.unwrap())
-        .collect();
+    let (ok, _) = ok_rows(csv_text);
+    let w: Vec<f64> = ok.iter().map(|r| r.2).collect();
     (spinbench::stats::median(&w).unwrap_or(f64::NAN), w.len())
 }
 
