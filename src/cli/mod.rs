@@ -51,6 +51,10 @@ enum Command {
     /// Join the folders of sweep shards into one.
     Merge(merge::Args),
     /// Render a scene in memory, measure it and compare with the truth.
+    ///
+    /// Per sphere: the windows answered ok (uncertain ones count with the failures: they
+    /// do not claim the tolerance), the median and worst errors of those against the
+    /// scene's [tolerance], the failures and the verdict; exit 6 past the tolerance.
     Verify(verify::Args),
 }
 
