@@ -512,6 +512,16 @@ fn measure_writes_one_bead_row_per_bead_of_the_avalanche_wall() {
         d.path().join("omega.csv").to_str().unwrap(),
     ]);
     assert_eq!(code, Some(0), "{err}");
+    // The beads never answered say why: the one cut by the frame edge, and
+    // the one with a single whole sticker in view.
+    assert!(
+        err.contains("seen only cut by the limb or the frame's edge"),
+        "{err}"
+    );
+    assert!(
+        err.contains("every answer's interval is wider than --tolerance"),
+        "{err}"
+    );
     let mut r = csv::Reader::from_path(&beads).unwrap();
     let h = r.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();

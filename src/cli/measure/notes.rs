@@ -111,7 +111,6 @@ impl Tally {
                     format!(" (r {r:.1} px at {:.0}, {:.0})", c.x, c.y)
                 });
                 let fails: Vec<String> = e.failed.iter().map(|(k, v)| format!("{k} {v}")).collect();
-                let none = e.ok == 0 && e.failed.len() == 1 && e.failed.contains_key("no_markers");
                 text += &format!(
                     "\n  sphere {id}{at}: {} ok{}{}",
                     e.ok,
@@ -120,15 +119,32 @@ impl Tally {
                     } else {
                         format!(", {}", fails.join(", "))
                     },
-                    if none {
-                        ": no marker in any window, perhaps not a ball (--radius-px MIN:MAX leaves it out)"
-                    } else {
-                        ""
-                    }
+                    why_never(e)
                 );
             }
         }
         text
+    }
+}
+
+/// Why a sphere that never answered `ok` did not, in words, when all its
+/// windows say one thing: no sticker seen, one sticker (or collinear ones)
+/// at a time, or answers too uncertain; empty otherwise.
+fn why_never(e: &SphereTally) -> &'static str {
+    if e.ok > 0 {
+        return "";
+    }
+    let only = |names: &[&str]| e.failed.keys().all(|k| names.contains(k));
+    if only(&["no_markers"]) {
+        ": no marker in any window, perhaps not a ball (--radius-px MIN:MAX leaves it out)"
+    } else if only(&["sticker_at_limb"]) {
+        ": its stickers are seen only cut by the limb or the frame's edge (left out: their centres are biased)"
+    } else if only(&["uncertain"]) {
+        ": every answer's interval is wider than --tolerance (few stickers or a short arc); a longer --max-window, or a looser --tolerance"
+    } else if only(&["degenerate_fit", "uncertain"]) {
+        ": one sticker (or collinear ones) in view at a time: its axis cannot be told; a longer --max-window, or more stickers on the ball"
+    } else {
+        ""
     }
 }
 
