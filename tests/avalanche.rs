@@ -196,8 +196,9 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
 /// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
 /// stickers), the median bead's |ω| is within 1 % of the truth, its
 /// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
-/// within 0.1 px (measured: 0.61 %, 1.3 %, 0.05 px), and a bead without an
-/// `ok` window names why (`no_markers`, `degenerate_fit`, ...). The worst
+/// within 0.1 px (measured: 0.61 %, 1.3 %, 0.05 px), each bead keeps one
+/// id through the recording, and a bead without an `ok` window names why
+/// (`no_markers`, `degenerate_fit`, ...). The worst
 /// beads are those of light beads on a dark wall, whose limb is read short
 /// (see `defect_light_beads_on_a_dark_wall_read_short`).
 #[test]
@@ -249,6 +250,23 @@ fn bead_errors(seeds: impl IntoIterator<Item = u64>) -> Vec<[Option<f64>; 3]> {
         for w in &c {
             table.add_window(&w.result);
         }
+        // Ids stay stable through the recording: every window of a measured
+        // bead lies on one scene bead, and no scene bead has two ids.
+        let mut pairs: Vec<(usize, usize)> = c
+            .iter()
+            .filter_map(|w| Some((w.result.sphere?, w.truth_sphere?)))
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut ids: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+        let mut truths: Vec<usize> = pairs.iter().map(|p| p.1).collect();
+        ids.dedup();
+        truths.sort_unstable();
+        truths.dedup();
+        assert!(
+            ids.len() == pairs.len() && truths.len() == pairs.len(),
+            "seed {seed}: {pairs:?}"
+        );
         for row in table.rows() {
             // The truth bead of the measured one.
             let Some(k) = c
