@@ -22,6 +22,9 @@ use serde::Serialize;
 use super::WindowResult;
 use crate::stats::{median, quantile};
 
+/// Header of the bead table (what a table of no bead is written as).
+pub const BEADS_HEADER: &str = "sphere,first_frame,last_frame,frames_seen,windows,windows_ok,omega_rad_s,omega_spread_rad_s,radius_px,speed_px_s,speed_mm_s,rolling_ratio,failures";
+
 /// One bead over the recording: a row of the bead table (`measure
 /// --beads`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -148,5 +151,25 @@ impl BeadTable {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BEADS_HEADER, BeadTable};
+
+    /// The header is the row struct's: a table of one bead written with
+    /// the csv crate starts with it.
+    #[test]
+    fn the_header_is_the_rows_struct() {
+        let mut t = BeadTable::new(None);
+        t.add_frame(3, [0]);
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in t.rows() {
+            w.serialize(r).unwrap();
+        }
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert_eq!(text.lines().next(), Some(BEADS_HEADER));
+        assert_eq!(text.lines().nth(1), Some("0,3,3,1,0,0,,,,,,,"));
     }
 }

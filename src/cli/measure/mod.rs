@@ -331,16 +331,13 @@ fn write_beads(mut sink: Sink, beads: &BeadTable) -> Result<(), CliError> {
     let text = w.into_inner().map_err(|e| error(exit::OUTPUT, e))?;
     let text = String::from_utf8_lossy(&text);
     if text.is_empty() {
-        sink.line(BEADS_HEADER)?;
+        sink.line(spinbench::measure::beads::BEADS_HEADER)?;
     }
     for line in text.lines() {
         sink.line(line)?;
     }
     Ok(())
 }
-
-/// Header of the `--beads` CSV (written as is when no bead was found).
-const BEADS_HEADER: &str = "sphere,first_frame,last_frame,frames_seen,windows,windows_ok,omega_rad_s,omega_spread_rad_s,radius_px,speed_px_s,speed_mm_s,rolling_ratio,failures";
 
 /// Header of the `--orientations` CSV.
 const ORIENTATION_HEADER: &str =

@@ -448,15 +448,19 @@ pub(super) fn window_of(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> Win
     let k = opts.window.min(h.len());
     let first = fixed_window(&h[h.len() - k..], id, opts);
     let longest = opts.longest_window().min(h.len());
+    if longest <= k || answers(&first, opts) {
+        return first;
+    }
     let mut len = k;
-    while len < longest && !answers(&first, opts) {
+    while len < longest {
         len = (len + k.max(2) - 1).min(longest);
         let mut w = fixed_window(&h[h.len() - len..], id, opts);
         if answers(&w, opts) {
-            // The paper's estimate beside it keeps the paper's window.
-            for (m, r) in &mut w.also {
+            // The paper's estimate beside it keeps the paper's window: the
+            // one the `window`-frame try already made.
+            for ((m, r), (_, kept)) in w.also.iter_mut().zip(&first.also) {
                 if *m == Method::Paper {
-                    *r = estimate::estimate(&h[h.len() - k..], opts, Method::Paper);
+                    *r = kept.clone();
                 }
             }
             return w;
