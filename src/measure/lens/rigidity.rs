@@ -8,6 +8,7 @@
 use std::collections::HashMap;
 
 use glam::{DMat3, DVec2, DVec3};
+use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use crate::measure::estimators::kabsch;
 use crate::measure::lift::SphereLift;
@@ -235,7 +236,9 @@ fn search(
     // Beyond u = 0 the misfit is mirrored (a smooth minimum at 0).
     let eval = |i: isize| total(spheres, (i as f64 * h).abs(), principal);
     let (lo, hi) = (*range.start() as isize, *range.end() as isize);
-    let values: Vec<(isize, Misfit)> = (lo..=hi).map(|i| (i, eval(i))).collect();
+    // (Each candidate is one pure sum, evaluated in parallel and collected
+    // in grid order: the same values on any thread count.)
+    let values: Vec<(isize, Misfit)> = (lo..=hi).into_par_iter().map(|i| (i, eval(i))).collect();
     let (best, at) = values
         .iter()
         .min_by(|a, b| a.1.sum_sq.total_cmp(&b.1.sum_sq))
@@ -262,23 +265,23 @@ fn jackknife_sigma(
     window: std::ops::RangeInclusive<usize>,
     k: usize,
 ) -> f64 {
-    let mut leave: Vec<f64> = Vec::new();
-    for b in 0..k {
-        let part: Vec<Vec<&LensFrame>> = kept
-            .iter()
-            .map(|s| {
-                let n = s.len();
-                s.iter()
-                    .enumerate()
-                    .filter(|(i, _)| i * k / n.max(1) != b)
-                    .map(|(_, f)| f)
-                    .collect()
-            })
-            .collect();
-        if let Some((v, _, _)) = search(&part, principal, h, window.clone()) {
-            leave.push(v);
-        }
-    }
+    let leave: Vec<f64> = (0..k)
+        .into_par_iter()
+        .filter_map(|b| {
+            let part: Vec<Vec<&LensFrame>> = kept
+                .iter()
+                .map(|s| {
+                    let n = s.len();
+                    s.iter()
+                        .enumerate()
+                        .filter(|(i, _)| i * k / n.max(1) != b)
+                        .map(|(_, f)| f)
+                        .collect()
+                })
+                .collect();
+            search(&part, principal, h, window.clone()).map(|(v, _, _)| v)
+        })
+        .collect();
     if leave.len() < 2 {
         return f64::INFINITY;
     }
@@ -295,7 +298,7 @@ fn limb_bias_vertices(
     h: f64,
     wide: std::ops::RangeInclusive<usize>,
 ) -> [Option<f64>; 2] {
-    [-LIMB_BIAS_PX, LIMB_BIAS_PX].map(|dr| {
+    let at = |dr: f64| {
         let shifted: Vec<Vec<LensFrame>> = kept
             .iter()
             .map(|s| {
@@ -312,7 +315,9 @@ fn limb_bias_vertices(
             .collect();
         let refs: Vec<Vec<&LensFrame>> = shifted.iter().map(|s| s.iter().collect()).collect();
         search(&refs, principal, h, wide.clone()).map(|(v, _, _)| v)
-    })
+    };
+    let (inward, outward) = rayon::join(|| at(-LIMB_BIAS_PX), || at(LIMB_BIAS_PX));
+    [inward, outward]
 }
 
 /// Estimates the focal length in pixels from spheres' frames (one list per
