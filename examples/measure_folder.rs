@@ -8,9 +8,7 @@
 //! cargo run --release --example measure_folder -- FOLDER FPS [TIMESTAMPS.csv]
 //! ```
 
-use spinbench::MeasureOptions;
-use spinbench::input::{Recording, Timing};
-use spinbench::measure::RecordingRun;
+use spinbench::measure::{RecordingRun, Settings};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -18,17 +16,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: measure_folder FOLDER FPS [TIMESTAMPS.csv]".into());
     };
     let fps: f64 = fps.parse()?;
-    let timing = Timing {
-        timestamps: args.next().map(Into::into),
-        ns_names: false,
-    };
-    let recording = Recording::open(&[folder.into()], fps, &timing)?;
+    // `spinbench measure`'s defaults: stickers learned from the first
+    // frames (auto), the `auto` estimator, windows of 5 frames, the lens
+    // estimated from the frames; every flag is a field of `Settings`.
+    let mut settings = Settings::new(fps);
+    settings.timestamps = args.next().map(Into::into);
+    let recording = settings.recording(&[folder.into()])?;
     for note in &recording.notes {
         eprintln!("{note}");
     }
-    // Defaults: stickers learned from the first frames (auto), the `auto`
-    // estimator, windows of 5 frames, the lens estimated from the frames.
-    for step in RecordingRun::new(&recording, MeasureOptions::new(fps), None) {
+    let (opts, focal_px) = (settings.options()?, settings.focal()?);
+    for step in RecordingRun::new(&recording, opts, focal_px) {
         for w in step?.rows {
             match &w.outcome {
                 Ok(e) => println!(

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use spinbench::measure::stickers::ColorRule;
-use spinbench::measure::stickers::kind::StickerKind;
-use spinbench::measure::{MeasureOptions, Method};
+use spinbench::measure::Method;
+use spinbench::measure::settings::{PixelRule, Settings};
+use spinbench::measure::sphere::HoughMethod;
 use spinbench::scene::Scene;
 
 /// The embedded default scene (the paper's calibration rig).
@@ -55,12 +55,12 @@ pub enum RuleChoice {
 }
 
 impl RuleChoice {
-    // The name on the command line.
-    pub fn name(self) -> &'static str {
+    // The library's rule.
+    pub fn rule(self) -> PixelRule {
         match self {
-            RuleChoice::Surface => "surface",
-            RuleChoice::Chroma => "chroma",
-            RuleChoice::Index => "index",
+            RuleChoice::Surface => PixelRule::Surface,
+            RuleChoice::Chroma => PixelRule::Chroma,
+            RuleChoice::Index => PixelRule::Index,
         }
     }
 }
@@ -117,7 +117,7 @@ pub struct MethodArgs {
     pub index_c: f32,
     /// Sphere radius range in pixels, MIN:MAX (default 8 to half the short side).
     #[arg(long, value_name = "MIN:MAX")]
-    #[arg(value_parser = parse_radius_range)]
+    #[arg(value_parser = spinbench::measure::settings::parse_radius_range)]
     pub radius_px: Option<(f64, f64)>,
     /// Pinhole focal length in pixels (focal length / pixel pitch): exact
     /// back-projection instead of the paper's orthographic lift.
@@ -202,87 +202,42 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     pb
 }
 
-/// The `--markers` words as stickers.
-pub fn parse_stickers(words: &[String]) -> Result<Vec<StickerKind>, String> {
-    words.iter().map(|w| StickerKind::parse(w)).collect()
-}
-
-/// The measurement's options from the shared flags.
-pub fn options(
+/// The settings the shared flags make: the library's [`Settings`], which
+/// checks them (`timing` for the commands that read frames).
+pub fn settings(
     fps: f64,
+    markers: &[String],
     m: &MethodArgs,
-    kinds: Vec<StickerKind>,
-) -> Result<MeasureOptions, String> {
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(format!("--fps must be > 0, got {fps}"));
+    timing: Option<&TimingArgs>,
+) -> Settings {
+    let mut s = Settings::new(fps);
+    s.markers = markers.to_vec();
+    s.method = m.method.method();
+    s.window = m.window;
+    s.max_window = m.max_window;
+    s.tolerance = m.tolerance.clone();
+    s.rule = m.rule.rule();
+    s.index_c = m.index_c;
+    s.radius_px = m.radius_px;
+    s.focal_px = m.focal_px;
+    s.lens_mm = m.lens_mm;
+    s.pixel_um = m.pixel_um;
+    s.telecentric = m.telecentric;
+    s.hough = match m.hough {
+        HoughChoice::Gradient => HoughMethod::Gradient,
+        HoughChoice::Paper => HoughMethod::Paper,
+    };
+    if let Some(t) = timing {
+        s.timestamps = t.timestamps.clone();
+        s.ns_names = t.names == NamesChoice::Ns;
+        s.bit_depth = t.bit_depth;
+        s.crops = t.crops;
+        s.ball_fills_crop = t.ball_fills_crop;
+        s.start = t.start;
+        s.end = t.end;
+        s.every = t.every;
     }
-    if m.window < 2 {
-        return Err(format!("--window must be >= 2, got {}", m.window));
-    }
-    let mut o = MeasureOptions::new(fps);
-    o.window = m.window;
-    if let Some(n) = m.max_window {
-        if n < m.window {
-            return Err(format!(
-                "--max-window must be >= --window ({}), got {n}",
-                m.window
-            ));
-        }
-        o.max_window = Some(n);
-    }
-    o.tolerance = parse_tolerance(&m.tolerance)?;
-    o.method = m.method.method();
-    if m.rule != RuleChoice::Surface && !kinds.iter().any(|k| matches!(k, StickerKind::Color(_))) {
-        return Err(format!(
-            "--rule {} needs a sticker colour (red, ..., or R,G,B); dark, bright and auto need --rule surface",
-            m.rule.name()
-        ));
-    }
-    o.stickers.kinds = kinds;
-    match m.rule {
-        RuleChoice::Index => o.stickers.rule = ColorRule::Index { c: m.index_c },
-        RuleChoice::Chroma => {
-            o.stickers.rule = ColorRule::Chroma {
-                tolerance: 0.12,
-                min_sum: 30.0,
-            }
-        }
-        RuleChoice::Surface => {}
-    }
-    if let Some(r) = m.radius_px {
-        o.sphere.radius_px = Some(r);
-    }
-    if m.hough == HoughChoice::Paper {
-        o.sphere.method = spinbench::measure::sphere::HoughMethod::Paper;
-    }
-    // (A pinhole lift needs the frames' size for its principal point: the
-    // commands set it, from the frames or the scene.)
-    m.focal()?;
-    o.estimate_focal = !m.telecentric;
-    Ok(o)
-}
-
-impl MethodArgs {
-    /// The focal length in pixels the user gave (--focal-px, or --lens-mm
-    /// with --pixel-um), checked.
-    pub fn focal(&self) -> Result<Option<f64>, String> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                Err(format!("--{name} must be > 0, got {v}"))
-            }
-        };
-        if let Some(f) = self.focal_px {
-            return positive("focal-px", f).map(Some);
-        }
-        match (self.lens_mm, self.pixel_um) {
-            (Some(l), Some(p)) => Ok(Some(
-                positive("lens-mm", l)? / positive("pixel-um", p)? * 1000.0,
-            )),
-            _ => Ok(None),
-        }
-    }
+    s
 }
 
 /// The scene file, or the embedded calibration scene.
@@ -293,44 +248,4 @@ pub fn load_scene(path: &Option<PathBuf>) -> Result<Scene, String> {
             Scene::from_toml(DEFAULT_SCENE, Some("calibration_motor")).map_err(|e| e.to_string())
         }
     }
-}
-
-/// `MIN:MAX` pixels, 0 < MIN <= MAX.
-pub fn parse_radius_range(s: &str) -> Result<(f64, f64), String> {
-    let v: Result<Vec<f64>, _> = s.split(':').map(|x| x.trim().parse::<f64>()).collect();
-    match v.as_deref() {
-        Ok([a, b]) if *a > 0.0 && b >= a => Ok((*a, *b)),
-        Ok([_, _]) => Err(format!("{s}: expected 0 < MIN <= MAX")),
-        _ => Err(format!("{s}: expected MIN:MAX in pixels")),
-    }
-}
-
-/// `--tolerance P%,Ddeg` (or `none`).
-fn parse_tolerance(text: &str) -> Result<Option<spinbench::measure::Tolerance>, String> {
-    if text.trim().eq_ignore_ascii_case("none") {
-        return Ok(None);
-    }
-    let bad = || format!("--tolerance wants P%,Ddeg (e.g. 5%,5deg) or none, got {text:?}");
-    let (w, a) = text.split_once(',').ok_or_else(bad)?;
-    let w: f64 = w
-        .trim()
-        .strip_suffix('%')
-        .ok_or_else(bad)?
-        .trim()
-        .parse()
-        .map_err(|_| bad())?;
-    let a: f64 = a
-        .trim()
-        .strip_suffix("deg")
-        .ok_or_else(bad)?
-        .trim()
-        .parse()
-        .map_err(|_| bad())?;
-    if !(w > 0.0 && w.is_finite() && a > 0.0 && a.is_finite()) {
-        return Err(bad());
-    }
-    Ok(Some(spinbench::measure::Tolerance {
-        omega_rel: w / 100.0,
-        axis_deg: a,
-    }))
 }

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use spinbench::sweep::compare::verify;
-use spinbench::sweep::verdict::{SphereVerdict, scene_lifter, scene_stickers, verdicts};
+use spinbench::sweep::verdict::{SphereVerdict, verdicts, verify_options};
 
-use super::args::{MethodArgs, load_scene, options, parse_stickers, progress_bar};
+use super::args::{MethodArgs, load_scene, progress_bar, settings};
 use super::error::{CliError, exit, fail};
 
 /// `spinbench verify`'s arguments.
@@ -32,19 +32,10 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         Ok(s) => s,
         Err(e) => return fail(exit::SCENE, e),
     };
-    let targets = match parse_stickers(colors) {
-        // The experimentalist knows the colours glued on: the scene's.
-        Ok(t) if t.is_empty() => scene_stickers(&scene),
-        Ok(t) => t,
-        Err(e) => return fail(exit::USAGE, e),
-    };
-    let mut opts = match options(scene.camera.fps, m, targets) {
+    let opts = match verify_options(&scene, &settings(scene.camera.fps, colors, m, None)) {
         Ok(o) => o,
         Err(e) => return fail(exit::USAGE, e),
     };
-    // (The scene's lens is known: verify lifts through it, or --focal-px.)
-    opts.lifter = scene_lifter(&scene, m.focal().ok().flatten());
-    opts.estimate_focal = false;
     let pb = progress_bar(scene.camera.frames as u64, "verify");
     let compared = match verify(&scene, opts, |d, _| pb.set_position(d as u64)) {
         Ok(c) => c,

@@ -18,7 +18,7 @@ mod times;
 pub mod video;
 pub use recording::{Frames, Recording, RecordingError};
 pub use stack::TiffStack;
-pub use times::{Planned, Timing, plan_frames, plan_stack};
+pub use times::{Clash, Planned, Timing, number_by_time, plan_frames, plan_stack};
 
 /// A path's file name as text (empty for a path without one).
 pub fn file_name(p: &Path) -> String {

@@ -237,7 +237,7 @@ fn by_time(
 
 /// Why frames cannot be numbered by their times.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Clash {
+pub enum Clash {
     /// Frame `i` lies beyond 2^32 frame periods.
     Beyond(usize),
     /// Frames `i` and `j` round to one frame number.
@@ -249,7 +249,7 @@ pub(crate) enum Clash {
 ///
 /// # Errors
 /// The frames that cannot be numbered.
-pub(crate) fn number_by_time(times: &[f64], fps: f64) -> Result<Vec<u32>, Clash> {
+pub fn number_by_time(times: &[f64], fps: f64) -> Result<Vec<u32>, Clash> {
     let t0 = times.iter().copied().fold(f64::INFINITY, f64::min);
     let mut numbers = Vec::with_capacity(times.len());
     for (i, t) in times.iter().enumerate() {

@@ -40,6 +40,7 @@ mod observation;
 mod options;
 pub mod recording;
 pub mod recurrence;
+pub mod settings;
 pub mod sphere;
 mod spread;
 pub mod stickers;
@@ -48,7 +49,8 @@ mod window;
 pub use failure::{Ambiguity, Failure, MeasureError};
 pub use measurer::{LENS_FRAMES, Measurer, OrientationRow, WhiteLevel, measure_frames};
 pub use options::{MeasureOptions, Method, Tolerance};
-pub use recording::{RecordingRun, RunError, RunErrorKind, Step};
+pub use recording::{RecordingRun, RunError, RunErrorKind, Step, options_for_frame};
+pub use settings::{PrepareError, SettingError, Settings};
 pub use window::{
     CSV_HEADER, Estimate, Interval, LensUsed, MeasureRow, SphereView, Spread, WindowResult,
 };

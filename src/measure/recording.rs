@@ -125,16 +125,27 @@ impl<'a> RecordingRun<'a> {
         let m = match self.measurer.take() {
             Some(m) => m,
             None => {
-                let mut opts = self.opts.clone();
-                if let Some(f) = self.focal_px {
-                    let (cx, cy) = principal_point(frame.width, frame.height);
-                    opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(f, DVec2::new(cx, cy)));
-                }
+                let opts = options_for_frame(self.opts.clone(), self.focal_px, frame);
                 Measurer::new(opts).map_err(|e| self.stop(RunErrorKind::Options(e)))?
             }
         };
         Ok(self.measurer.insert(m))
     }
+}
+
+/// `opts` for frames like `frame`: a focal length given in pixels becomes
+/// a pinhole about the frame's centre (the principal point needs its
+/// size), else the options stay as they are.
+pub fn options_for_frame(
+    mut opts: MeasureOptions,
+    focal_px: Option<f64>,
+    frame: &Frame,
+) -> MeasureOptions {
+    if let Some(f) = focal_px {
+        let (cx, cy) = principal_point(frame.width, frame.height);
+        opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(f, DVec2::new(cx, cy)));
+    }
+    opts
 }
 
 impl<'a> Iterator for RecordingRun<'a> {

@@ -69,7 +69,7 @@ impl CameraSpec {
     }
 
     /// Whether frame `index` is written (not one of the dropped frames).
-    pub(crate) fn is_written(&self, index: u32) -> bool {
+    pub fn is_written(&self, index: u32) -> bool {
         self.dropped.binary_search(&index).is_err()
     }
 

@@ -87,6 +87,27 @@ pub struct SphereVerdict {
     pub pass: bool,
 }
 
+/// The options `verify` measures `scene` with, from the user's settings:
+/// the marks named (none: the scene's own colours, which the
+/// experimentalist knows), the scene's lens (or the focal length given)
+/// and no focal estimate.
+///
+/// # Errors
+/// The first setting refused.
+pub fn verify_options(
+    scene: &Scene,
+    settings: &crate::measure::Settings,
+) -> Result<crate::measure::MeasureOptions, crate::measure::SettingError> {
+    let mut kinds = settings.sticker_kinds()?;
+    if kinds.is_empty() {
+        kinds = scene_stickers(scene);
+    }
+    let mut opts = settings.options_with(kinds)?;
+    opts.lifter = scene_lifter(scene, settings.focal()?);
+    opts.estimate_focal = false;
+    Ok(opts)
+}
+
 /// The verdict for each of the scene's spheres against the scene's
 /// `[tolerance]`.
 pub fn verdicts(scene: &Scene, compared: &[Compared]) -> Vec<SphereVerdict> {

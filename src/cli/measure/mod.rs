@@ -8,19 +8,17 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
-use spinbench::input::{Recording, Timing};
+use spinbench::input::Recording;
 use spinbench::measure::beads::BeadTable;
 use spinbench::measure::{
-    CSV_HEADER, MeasureOptions, Measurer, OrientationRow, RecordingRun, RunErrorKind,
+    CSV_HEADER, MeasureOptions, Measurer, OrientationRow, PrepareError, RecordingRun, RunErrorKind,
 };
 
 mod notes;
 
 use notes::{Tally, closing_notes, recurrence_notes};
 
-use super::args::{
-    MethodArgs, MethodChoice, NamesChoice, TimingArgs, options, parse_stickers, progress_bar,
-};
+use super::args::{MethodArgs, TimingArgs, progress_bar, settings};
 use super::error::{CliError, error, exit, fail};
 
 /// `spinbench measure`'s arguments.
@@ -94,15 +92,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         &a.layout,
         &a.timing,
     );
-    if m.method == MethodChoice::Layout && layout.layout.is_none() {
-        return fail(
-            exit::USAGE,
-            "--method layout needs --layout FILE.csv, the ball's marker layout",
-        );
-    }
-    let (mut opts, recording) = prepare(frames, fps, colors, m, timing)?;
+    let (opts, recording, focal) = prepare(frames, fps, colors, m, timing, Some(layout))?;
     let (plan, notes) = (&recording.plan, &recording.notes);
-    with_layout(&mut opts, layout)?;
     if timing.dry_run {
         for n in notes {
             eprintln!("{n}");
@@ -138,8 +129,6 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         .map(|p| Sink::open(&Some(p.clone())))
         .transpose()?;
     let sinks = (&mut sink, orient_sink.as_mut());
-    let focal = m.focal().map_err(|e| error(exit::USAGE, e));
-    let focal = focal?;
     let measured = measure_all(&recording, opts, focal, overlay, sinks, &mut tally);
     // The bead table of what was measured, also when a frame stopped the run.
     if let Some(s) = beads_sink {
@@ -157,26 +146,6 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `--layout FILE` and `--max-rpm` into the options.
-fn with_layout(opts: &mut MeasureOptions, layout: &LayoutArgs) -> Result<(), CliError> {
-    let Some(path) = &layout.layout else {
-        return Ok(());
-    };
-    let parsed = spinbench::measure::known_layout::Layout::from_file(path)
-        .map_err(|e| error(exit::INPUT, e))?;
-    opts.layout = Some(parsed.shared());
-    if let Some(rpm) = layout.max_rpm {
-        if !(rpm.is_finite() && rpm > 0.0) {
-            return Err(error(
-                exit::USAGE,
-                format!("--max-rpm must be > 0, got {rpm}"),
-            ));
-        }
-        opts.max_speed_rad_s = Some(rpm * std::f64::consts::TAU / 60.0);
-    }
-    Ok(())
-}
-
 /// The `--orientations` file, opened with its header written.
 fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, CliError> {
     let Some(p) = &layout.orientations else {
@@ -187,34 +156,34 @@ fn orientation_sink(layout: &LayoutArgs) -> Result<Option<Sink>, CliError> {
     Ok(Some(s))
 }
 
-/// The options and the recording (its frames planned with their numbers,
+/// The options, the recording (its frames planned with their numbers,
 /// times and crop origins, and the notes for the user: skipped files,
-/// gaps).
+/// gaps) and the focal length given: the library's [`Settings`] from the
+/// flags.
 fn prepare(
     frames: &[PathBuf],
     fps: f64,
     colors: &[String],
     m: &MethodArgs,
     timing: &TimingArgs,
-) -> Result<(MeasureOptions, Recording), CliError> {
-    let targets = parse_stickers(colors).map_err(|e| error(exit::USAGE, e))?;
-    let mut opts = options(fps, m, targets).map_err(|e| error(exit::USAGE, e))?;
-    let t = Timing {
-        timestamps: timing.timestamps.clone(),
-        ns_names: timing.names == NamesChoice::Ns,
+    layout: Option<&LayoutArgs>,
+) -> Result<(MeasureOptions, Recording, Option<f64>), CliError> {
+    let mut s = settings(fps, colors, m, Some(timing));
+    if let Some(l) = layout {
+        s.layout = l.layout.clone();
+        s.max_rpm = l.max_rpm;
+    }
+    let refused = |e: PrepareError| {
+        let code = match e {
+            PrepareError::Setting(_) => exit::USAGE,
+            PrepareError::Recording(_) | PrepareError::Layout(_) => exit::INPUT,
+        };
+        error(code, e)
     };
-    let mut recording = Recording::open(frames, fps, &t).map_err(|e| error(exit::INPUT, e))?;
-    recording
-        .select(timing.start, timing.end, timing.every)
-        .map_err(|e| error(exit::USAGE, e))?;
-    // Stickers are linked across up to `max_gap_frames` missing frames: of
-    // the frames read, so across the ones `--every` skips too.
-    opts.max_gap_frames = (opts.max_gap_frames + 1) * timing.every - 1;
-    opts.crops = timing.crops || timing.ball_fills_crop;
-    opts.ball_fills_frame = timing.ball_fills_crop;
-    // The white level from --bit-depth when given.
-    opts.white_level = timing.bit_depth.map(|b| ((1u32 << b) - 1) as u16);
-    Ok((opts, recording))
+    let opts = s.options().map_err(refused)?;
+    let focal = s.focal().map_err(|e| error(exit::USAGE, e))?;
+    let recording = s.recording(frames).map_err(refused)?;
+    Ok((opts, recording, focal))
 }
 
 /// Reads and measures the frames, keeping each frame's whole stickers with
@@ -226,7 +195,7 @@ pub(super) fn sightings(
     m: &MethodArgs,
     timing: &TimingArgs,
 ) -> Result<Vec<spinbench::measure::known_layout::Sighting>, CliError> {
-    let (mut opts, recording) = prepare(frames, fps, colors, m, timing)?;
+    let (mut opts, recording, focal) = prepare(frames, fps, colors, m, timing, None)?;
     for n in &recording.notes {
         eprintln!("{n}");
     }
@@ -237,7 +206,6 @@ pub(super) fn sightings(
         to_stdout: false,
     };
     let mut tally = Tally::default();
-    let focal = m.focal().map_err(|e| error(exit::USAGE, e))?;
     let m = measure_all(
         &recording,
         opts,

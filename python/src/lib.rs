@@ -1,0 +1,718 @@
+//! `spinbench._spinbench`: the Rust library as Python sees it. Each
+//! function here is one library call with the GIL released; tables cross
+//! as the CLI's CSV text (one writer, one schema), which `spinbench`'s
+//! Python side reads into DataFrames with fixed dtypes.
+
+use std::path::PathBuf;
+
+use numpy::ndarray::{Array, IxDyn};
+use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use spinbench::frame::{Frame, Samples};
+use spinbench::measure::settings::PixelRule;
+use spinbench::measure::sphere::HoughMethod;
+use spinbench::measure::{
+    CSV_HEADER, MeasureOptions, Measurer, Method, PrepareError, RecordingRun, Settings,
+    WindowResult, options_for_frame,
+};
+use spinbench::scene::Scene;
+
+create_exception!(
+    _spinbench,
+    SpinbenchError,
+    PyException,
+    "What could not be done, in the CLI's words (args[0]); a measurement stopped by a bad frame carries the rows measured before it as CSV text (args[1])."
+);
+
+/// The CLI's message in Python's words: `--max-window` becomes `max_window`.
+fn pythonic(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find("--") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 2..];
+        let n = after
+            .find(|c: char| !(c.is_ascii_lowercase() || c == '-'))
+            .unwrap_or(after.len());
+        if n == 0 {
+            out.push_str("--");
+        } else {
+            out.push_str(&after[..n].replace('-', "_"));
+        }
+        rest = &after[n..];
+    }
+    out.push_str(rest);
+    out
+}
+
+fn bad(message: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(pythonic(&message.to_string()))
+}
+
+fn failed(message: impl std::fmt::Display) -> PyErr {
+    SpinbenchError::new_err((pythonic(&message.to_string()), String::new()))
+}
+
+fn prepare_error(e: PrepareError) -> PyErr {
+    match e {
+        PrepareError::Setting(s) => bad(s),
+        other => failed(other),
+    }
+}
+
+/// The measurement settings from the keywords Python was given (`None`
+/// values are left at the CLI's defaults).
+fn settings_of(fps: f64, kw: &Bound<'_, PyDict>) -> PyResult<Settings> {
+    let mut s = Settings::new(fps);
+    for (k, v) in kw.iter() {
+        let key: String = k.extract()?;
+        if v.is_none() {
+            continue;
+        }
+        let named = |e: PyErr| bad(format!("{key}: {e}"));
+        match key.as_str() {
+            "markers" => {
+                s.markers = match v.extract::<String>() {
+                    Ok(one) => vec![one],
+                    Err(_) => v.extract::<Vec<String>>().map_err(named)?,
+                }
+            }
+            "method" => {
+                let m: String = v.extract().map_err(named)?;
+                s.method = Method::parse(&m).ok_or_else(|| {
+                    bad(format!(
+                        "method must be paper, tls, rigid, auto or layout, got {m:?}"
+                    ))
+                })?;
+            }
+            "window" => s.window = v.extract().map_err(named)?,
+            "max_window" => s.max_window = Some(v.extract().map_err(named)?),
+            "tolerance" => s.tolerance = v.extract().map_err(named)?,
+            "rule" => {
+                let r: String = v.extract().map_err(named)?;
+                s.rule = PixelRule::parse(&r).ok_or_else(|| {
+                    bad(format!("rule must be surface, chroma or index, got {r:?}"))
+                })?;
+            }
+            "index_c" => s.index_c = v.extract().map_err(named)?,
+            "radius_px" => s.radius_px = Some(v.extract().map_err(named)?),
+            "focal_px" => s.focal_px = Some(v.extract().map_err(named)?),
+            "lens_mm" => s.lens_mm = Some(v.extract().map_err(named)?),
+            "pixel_um" => s.pixel_um = Some(v.extract().map_err(named)?),
+            "telecentric" => s.telecentric = v.extract().map_err(named)?,
+            "hough" => {
+                let h: String = v.extract().map_err(named)?;
+                s.hough = match h.as_str() {
+                    "gradient" => HoughMethod::Gradient,
+                    "paper" => HoughMethod::Paper,
+                    _ => return Err(bad(format!("hough must be gradient or paper, got {h:?}"))),
+                };
+            }
+            "timestamps" => s.timestamps = Some(v.extract().map_err(named)?),
+            "names" => {
+                let n: String = v.extract().map_err(named)?;
+                s.ns_names = match n.as_str() {
+                    "frame" => false,
+                    "ns" => true,
+                    _ => return Err(bad(format!("names must be frame or ns, got {n:?}"))),
+                };
+            }
+            "bit_depth" => s.bit_depth = Some(v.extract().map_err(named)?),
+            "crops" => s.crops = v.extract().map_err(named)?,
+            "ball_fills_crop" => s.ball_fills_crop = v.extract().map_err(named)?,
+            "start" => s.start = Some(v.extract().map_err(named)?),
+            "end" => s.end = Some(v.extract().map_err(named)?),
+            "every" => s.every = v.extract().map_err(named)?,
+            "layout" => s.layout = Some(v.extract().map_err(named)?),
+            "max_rpm" => s.max_rpm = Some(v.extract().map_err(named)?),
+            _ => return Err(bad(format!("{key} is not a measurement setting"))),
+        }
+    }
+    Ok(s)
+}
+
+/// Rows as CSV lines, each ending in a newline.
+fn push_rows(text: &mut String, rows: &[WindowResult]) {
+    for r in rows {
+        text.push_str(&r.csv_row());
+        text.push('\n');
+    }
+}
+
+/// Measures image files (a folder, files, a TIFF stack, a Photron file
+/// or a video) as `spinbench measure` does: the CSV text and the notes.
+#[pyfunction]
+#[pyo3(signature = (paths, fps, settings))]
+fn measure_files(
+    py: Python<'_>,
+    paths: Vec<PathBuf>,
+    fps: f64,
+    settings: &Bound<'_, PyDict>,
+) -> PyResult<(String, Vec<String>)> {
+    let s = settings_of(fps, settings)?;
+    py.detach(|| {
+        let opts = s.options().map_err(prepare_error)?;
+        let focal = s.focal().map_err(bad)?;
+        let recording = s.recording(&paths).map_err(prepare_error)?;
+        let mut text = format!("{CSV_HEADER}\n");
+        for step in RecordingRun::new(&recording, opts, focal) {
+            match step {
+                Ok(step) => push_rows(&mut text, &step.rows),
+                Err(e) => {
+                    let mut rows_text = String::new();
+                    push_rows(&mut rows_text, &e.rows);
+                    let message = e.to_string();
+                    return Err(SpinbenchError::new_err((
+                        pythonic(&message),
+                        format!("{text}{rows_text}"),
+                    )));
+                }
+            }
+        }
+        Ok((text, recording.notes.clone()))
+    })
+}
+
+/// Frames of an array: `(N, H, W)` grey or `(N, H, W, 3)` RGB samples,
+/// C-contiguous.
+struct Stack<'a, T> {
+    data: &'a [T],
+    n: usize,
+    h: usize,
+    w: usize,
+    rgb: bool,
+}
+
+impl<T: Copy> Stack<'_, T> {
+    /// Frame `i` as interleaved RGB (grey repeated, as a grey image file
+    /// is read).
+    fn frame(&self, i: usize) -> Vec<T> {
+        let per = self.h * self.w * if self.rgb { 3 } else { 1 };
+        let px = &self.data[i * per..(i + 1) * per];
+        if self.rgb {
+            px.to_vec()
+        } else {
+            px.iter().flat_map(|&v| [v, v, v]).collect()
+        }
+    }
+}
+
+/// The shape of frames given as an array, checked: `(frames, rgb)`.
+fn stack_shape(shape: &[usize], what: &str) -> PyResult<(usize, usize, usize, bool)> {
+    match shape {
+        // (A 3-wide "grey frame" is one RGB frame given alone.)
+        [h, w, 3] => Err(bad(format!(
+            "{what} of shape {:?} looks like one RGB frame (H, W, 3): give frames as (N, H, W, 3), e.g. frame[None]",
+            [h, w, &3]
+        ))),
+        [n, h, w] if *n > 0 && *h > 0 && *w > 0 => Ok((*n, *h, *w, false)),
+        [n, h, w, 3] if *n > 0 && *h > 0 && *w > 0 => Ok((*n, *h, *w, true)),
+        _ => Err(bad(format!(
+            "{what} must be frames as an array of shape (N, H, W) or (N, H, W, 3) with N, H, W > 0, got shape {shape:?}"
+        ))),
+    }
+}
+
+/// Samples of one array frame.
+enum Pixels<'a> {
+    Eight(Stack<'a, u8>),
+    Sixteen(Stack<'a, u16>),
+}
+
+impl Pixels<'_> {
+    fn count(&self) -> usize {
+        match self {
+            Pixels::Eight(s) => s.n,
+            Pixels::Sixteen(s) => s.n,
+        }
+    }
+
+    fn frame(&self, i: usize, index: u32, time_s: f64) -> Frame {
+        let (w, h, data) = match self {
+            Pixels::Eight(s) => (s.w, s.h, Samples::Eight(s.frame(i))),
+            Pixels::Sixteen(s) => (s.w, s.h, Samples::Sixteen(s.frame(i))),
+        };
+        Frame {
+            index,
+            time_s,
+            width: w as u32,
+            height: h as u32,
+            data,
+        }
+    }
+}
+
+/// Frame numbers and times for `n` array frames: positions at `fps`, or
+/// frame periods from the first of `times` (seconds).
+fn array_timing(n: usize, fps: f64, times: Option<Vec<f64>>) -> PyResult<Vec<(u32, f64)>> {
+    let Some(times) = times else {
+        return Ok((0..n).map(|i| (i as u32, i as f64 / fps)).collect());
+    };
+    if times.len() != n {
+        return Err(bad(format!(
+            "times must give one time per frame: {} times for {n} frames",
+            times.len()
+        )));
+    }
+    if let Some(t) = times.iter().find(|t| !t.is_finite()) {
+        return Err(bad(format!("times must be finite seconds, got {t}")));
+    }
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(bad(format!("fps must be > 0, got {fps}")));
+    }
+    let numbers = spinbench::input::number_by_time(&times, fps).map_err(|c| match c {
+        spinbench::input::Clash::Beyond(i) => bad(format!(
+            "times[{i}] lies beyond 2^32 frame periods of the first"
+        )),
+        spinbench::input::Clash::Same(i, j) => bad(format!(
+            "times[{i}] and times[{j}] fall within one frame period at {fps} fps (a duplicate, or check fps)"
+        )),
+    })?;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| times[a].total_cmp(&times[b]));
+    if order.iter().enumerate().any(|(k, &i)| k != i) {
+        return Err(bad("times must increase: give the frames in time order"));
+    }
+    Ok(numbers.into_iter().zip(times).collect())
+}
+
+/// Measures frames given as a numpy array (see [`Stack`]).
+#[pyfunction]
+#[pyo3(signature = (frames, fps, settings, times=None))]
+fn measure_array(
+    py: Python<'_>,
+    frames: &Bound<'_, PyAny>,
+    fps: f64,
+    settings: &Bound<'_, PyDict>,
+    times: Option<Vec<f64>>,
+) -> PyResult<String> {
+    let s = settings_of(fps, settings)?;
+    if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u8>>() {
+        let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
+        let data = a
+            .as_slice()
+            .map_err(|_| bad("source must be C-contiguous"))?;
+        let pixels = Pixels::Eight(Stack { data, n, h, w, rgb });
+        let timing = array_timing(n, fps, times)?;
+        return py.detach(|| measure_pixels(&s, &pixels, &timing));
+    }
+    if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u16>>() {
+        let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
+        let data = a
+            .as_slice()
+            .map_err(|_| bad("source must be C-contiguous"))?;
+        let pixels = Pixels::Sixteen(Stack { data, n, h, w, rgb });
+        let timing = array_timing(n, fps, times)?;
+        return py.detach(|| measure_pixels(&s, &pixels, &timing));
+    }
+    Err(bad(
+        "source must be a folder, a path, a list of paths, or a numpy array of uint8 or uint16 frames",
+    ))
+}
+
+/// The measurement of array frames: the CSV text.
+fn measure_pixels(s: &Settings, pixels: &Pixels<'_>, timing: &[(u32, f64)]) -> PyResult<String> {
+    if s.timestamps.is_some() || s.start.is_some() || s.end.is_some() || s.every != 1 {
+        return Err(bad(
+            "timestamps, start, end and every pick files: for an array, pass times= and slice the array",
+        ));
+    }
+    let mut opts = s.options().map_err(prepare_error)?;
+    opts.frame_times = true;
+    let focal = s.focal().map_err(bad)?;
+    let mut text = format!("{CSV_HEADER}\n");
+    let mut measurer: Option<Measurer> = None;
+    for (i, &(index, time_s)) in timing.iter().enumerate().take(pixels.count()) {
+        let frame = pixels.frame(i, index, time_s);
+        let m = match measurer.take() {
+            Some(m) => m,
+            None => Measurer::new(options_for_frame(opts.clone(), focal, &frame)).map_err(bad)?,
+        };
+        let m = measurer.insert(m);
+        match m.push(&frame) {
+            Ok(rows) => push_rows(&mut text, &rows),
+            Err(e) => {
+                let held = m.release();
+                push_rows(&mut text, &held);
+                return Err(SpinbenchError::new_err((
+                    pythonic(&format!("frame {i}: {e}")),
+                    text,
+                )));
+            }
+        }
+    }
+    if let Some(m) = measurer.as_mut() {
+        push_rows(&mut text, &m.finish());
+    }
+    Ok(text)
+}
+
+/// A streaming measurement: frames pushed one at a time.
+#[pyclass(name = "Measurer", module = "spinbench._spinbench")]
+struct PyMeasurer {
+    opts: MeasureOptions,
+    focal: Option<f64>,
+    inner: Option<Measurer>,
+    pushed: u32,
+    fps: f64,
+    finished: bool,
+}
+
+#[pymethods]
+impl PyMeasurer {
+    #[new]
+    #[pyo3(signature = (fps, settings))]
+    fn new(fps: f64, settings: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let s = settings_of(fps, settings)?;
+        let mut opts = s.options().map_err(prepare_error)?;
+        opts.frame_times = true;
+        Ok(PyMeasurer {
+            opts,
+            focal: s.focal().map_err(bad)?,
+            inner: None,
+            pushed: 0,
+            fps,
+            finished: false,
+        })
+    }
+
+    /// Pushes one frame (`(H, W)` or `(H, W, 3)`, uint8 or uint16) at
+    /// `time_s` (default: its position at the frame rate), its pixel
+    /// (0, 0) at `origin` in the full frame; the CSV lines of the windows
+    /// it finished.
+    #[pyo3(signature = (frame, time_s=None, origin=None))]
+    fn push(
+        &mut self,
+        py: Python<'_>,
+        frame: &Bound<'_, PyAny>,
+        time_s: Option<f64>,
+        origin: Option<(f64, f64)>,
+    ) -> PyResult<String> {
+        if self.finished {
+            return Err(failed("this Measurer is finished: make a new one"));
+        }
+        let index = self.pushed;
+        let t = time_s.unwrap_or(f64::from(index) / self.fps);
+        if !t.is_finite() {
+            return Err(bad(format!("time_s must be finite seconds, got {t}")));
+        }
+        let one = |shape: &[usize]| -> PyResult<(usize, usize, bool)> {
+            match shape {
+                [h, w] if *h > 0 && *w > 0 => Ok((*h, *w, false)),
+                [h, w, 3] if *h > 0 && *w > 0 => Ok((*h, *w, true)),
+                _ => Err(bad(format!(
+                    "frame must be an array of shape (H, W) or (H, W, 3), got shape {shape:?}"
+                ))),
+            }
+        };
+        let f = if let Ok(a) = frame.extract::<PyReadonlyArrayDyn<'_, u8>>() {
+            let (h, w, rgb) = one(a.shape())?;
+            let data = a
+                .as_slice()
+                .map_err(|_| bad("frame must be C-contiguous"))?;
+            Pixels::Eight(Stack {
+                data,
+                n: 1,
+                h,
+                w,
+                rgb,
+            })
+            .frame(0, index, t)
+        } else if let Ok(a) = frame.extract::<PyReadonlyArrayDyn<'_, u16>>() {
+            let (h, w, rgb) = one(a.shape())?;
+            let data = a
+                .as_slice()
+                .map_err(|_| bad("frame must be C-contiguous"))?;
+            Pixels::Sixteen(Stack {
+                data,
+                n: 1,
+                h,
+                w,
+                rgb,
+            })
+            .frame(0, index, t)
+        } else {
+            return Err(bad("frame must be a numpy array of uint8 or uint16"));
+        };
+        let origin = origin.map_or(glam::DVec2::ZERO, |(x, y)| glam::DVec2::new(x, y));
+        let m = match self.inner.take() {
+            Some(m) => m,
+            None => {
+                Measurer::new(options_for_frame(self.opts.clone(), self.focal, &f)).map_err(bad)?
+            }
+        };
+        let m = self.inner.insert(m);
+        let rows = py.detach(|| m.push_at(&f, origin)).map_err(failed)?;
+        self.pushed += 1;
+        let mut text = String::new();
+        push_rows(&mut text, &rows);
+        Ok(text)
+    }
+
+    /// Ends the recording: the CSV lines of every window still held.
+    fn finish(&mut self, py: Python<'_>) -> String {
+        self.finished = true;
+        let mut text = String::new();
+        if let Some(m) = self.inner.as_mut() {
+            let rows = py.detach(|| m.finish());
+            push_rows(&mut text, &rows);
+        }
+        text
+    }
+
+    /// Frames pushed so far.
+    #[getter]
+    fn frames(&self) -> u32 {
+        self.pushed
+    }
+}
+
+/// A scene from TOML text (`name` for messages).
+fn scene_of(text: &str, name: Option<&str>) -> PyResult<Scene> {
+    Scene::from_toml(text, name).map_err(|e| bad(format!("scene: {e}")))
+}
+
+/// Renders a scene: its written frames as one array (`(N, H, W, 3)`, or
+/// `(N, H, W)` for a monochrome sensor; uint8 or uint16 as the sensor
+/// writes them), the truth and sticker CSV texts.
+#[pyfunction]
+#[pyo3(signature = (toml, name=None, frames=None))]
+fn render<'py>(
+    py: Python<'py>,
+    toml: &str,
+    name: Option<&str>,
+    frames: Option<u32>,
+) -> PyResult<(Bound<'py, PyAny>, String, String)> {
+    let scene = scene_of(toml, name)?;
+    let scene = match frames {
+        Some(n) => scene.first_frames(n),
+        None => scene,
+    };
+    let (width, height) = (scene.camera.width as usize, scene.camera.height as usize);
+    let mono = scene.sensor.monochrome;
+    let (pixels, truth, stickers) = py.detach(|| render_all(&scene));
+    let n = truth.0;
+    let shape: Vec<usize> = if mono {
+        vec![n, height, width]
+    } else {
+        vec![n, height, width, 3]
+    };
+    let keep = |px: Vec<u16>| -> Vec<u16> {
+        if mono {
+            px.chunks_exact(3).map(|c| c[0]).collect()
+        } else {
+            px
+        }
+    };
+    let array = match pixels {
+        RenderedPixels::Eight(v) => {
+            let v = if mono {
+                v.chunks_exact(3).map(|c| c[0]).collect()
+            } else {
+                v
+            };
+            Array::from_shape_vec(IxDyn(&shape), v)
+                .map_err(failed)?
+                .into_pyarray(py)
+                .into_any()
+        }
+        RenderedPixels::Sixteen(v) => Array::from_shape_vec(IxDyn(&shape), keep(v))
+            .map_err(failed)?
+            .into_pyarray(py)
+            .into_any(),
+    };
+    Ok((array, truth.1, stickers))
+}
+
+/// Rendered samples, every frame's in turn.
+enum RenderedPixels {
+    Eight(Vec<u8>),
+    Sixteen(Vec<u16>),
+}
+
+/// Every written frame of `scene`: the samples, (frames, truth CSV) and
+/// the sticker CSV.
+fn render_all(scene: &Scene) -> (RenderedPixels, (usize, String), String) {
+    use spinbench::truth::{STICKER_HEADER, TRUTH_HEADER, frame_truth};
+    let renderer = spinbench::Renderer::new(scene);
+    let mut truth = format!("{TRUTH_HEADER}\n");
+    let mut stickers = format!("{STICKER_HEADER}\n");
+    let (mut eight, mut sixteen) = (Vec::new(), Vec::new());
+    let mut n = 0;
+    for index in 0..scene.camera.frames {
+        if !scene.camera.is_written(index) {
+            continue;
+        }
+        let frame = renderer.frame(index);
+        match frame.data {
+            Samples::Eight(v) => eight.extend(v),
+            Samples::Sixteen(v) => sixteen.extend(v),
+        }
+        let (spheres, st) = frame_truth(scene, &renderer.camera, index);
+        for s in &spheres {
+            truth.push_str(&s.csv_row());
+            truth.push('\n');
+        }
+        for s in &st {
+            stickers.push_str(&s.csv_row());
+            stickers.push('\n');
+        }
+        n += 1;
+    }
+    let pixels = if sixteen.is_empty() {
+        RenderedPixels::Eight(eight)
+    } else {
+        RenderedPixels::Sixteen(sixteen)
+    };
+    (pixels, (n, truth), stickers)
+}
+
+/// `spinbench verify` on a scene: the joined CSV (every window beside its
+/// truth) and each sphere's verdict as a dict.
+#[pyfunction]
+#[pyo3(signature = (toml, name, settings))]
+fn verify<'py>(
+    py: Python<'py>,
+    toml: &str,
+    name: Option<&str>,
+    settings: &Bound<'py, PyDict>,
+) -> PyResult<(String, Bound<'py, PyList>)> {
+    use spinbench::sweep::compare::verify;
+    use spinbench::sweep::verdict::{verdicts, verify_options};
+    let scene = scene_of(toml, name)?;
+    let mut s = settings_of(scene.camera.fps, settings)?;
+    if settings.get_item("markers")?.is_none_or(|m| m.is_none()) {
+        s.markers.clear();
+    }
+    let opts = verify_options(&scene, &s).map_err(bad)?;
+    let (compared, all) = py.detach(|| {
+        let compared = verify(&scene, opts, |_, _| {}).map_err(failed)?;
+        let all = verdicts(&scene, &compared);
+        Ok::<_, PyErr>((compared, all))
+    })?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for c in &compared {
+        w.serialize(c.joined()).map_err(failed)?;
+    }
+    let joined = String::from_utf8(w.into_inner().map_err(failed)?).map_err(failed)?;
+    let list = PyList::empty(py);
+    for v in &all {
+        let d = PyDict::new(py);
+        d.set_item("sphere", v.sphere)?;
+        d.set_item("windows", v.windows)?;
+        d.set_item("ok", v.ok)?;
+        d.set_item("median_omega_error", v.speed_error.map(|e| e.median))?;
+        d.set_item("worst_omega_error", v.speed_error.map(|e| e.max))?;
+        d.set_item("median_axis_error_deg", v.axis_error_deg.map(|e| e.median))?;
+        d.set_item("worst_axis_error_deg", v.axis_error_deg.map(|e| e.max))?;
+        let failures = PyDict::new(py);
+        for (k, c) in &v.failures {
+            failures.set_item(*k, *c)?;
+        }
+        d.set_item("failures", failures)?;
+        d.set_item("expected", v.expected.clone())?;
+        d.set_item("passed", v.pass)?;
+        list.append(d)?;
+    }
+    Ok((joined, list))
+}
+
+/// The text of an embedded sweep config by name (`default`, `quick`,
+/// `fast-spin`), or `None`.
+#[pyfunction]
+fn embedded_sweep(name: &str) -> Option<&'static str> {
+    use spinbench::sweep::{FAST_SPIN_SWEEP, QUICK_SWEEP, grid::DEFAULT_SWEEP};
+    match name {
+        "default" => Some(DEFAULT_SWEEP),
+        "quick" => Some(QUICK_SWEEP),
+        "fast-spin" | "fast_spin" => Some(FAST_SPIN_SWEEP),
+        _ => None,
+    }
+}
+
+/// Runs shard `index` of `count` of the sweep config `toml` into `out`
+/// (resumed when its cells are there) on `threads` threads (default: all
+/// cores): (cells run, cells already there, cells of the shard).
+#[pyfunction]
+#[pyo3(signature = (toml, out, index=0, count=1, threads=None))]
+fn sweep_run(
+    py: Python<'_>,
+    toml: &str,
+    out: PathBuf,
+    index: usize,
+    count: usize,
+    threads: Option<usize>,
+) -> PyResult<(usize, usize, usize)> {
+    use spinbench::sweep::{Shard, grid::SweepConfig, run_sweep};
+    let cfg = SweepConfig::from_toml(toml).map_err(|e| bad(format!("config: {e}")))?;
+    if count == 0 || index >= count {
+        return Err(bad(format!(
+            "shard must be 0 <= index < count, got {index}/{count}"
+        )));
+    }
+    if threads == Some(0) {
+        return Err(bad("threads must be >= 1"));
+    }
+    py.detach(|| {
+        let run = || run_sweep(&cfg, &out, Shard { index, count }, |_, _| {});
+        let result = match threads {
+            Some(t) => rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(failed)?
+                .install(run),
+            None => run(),
+        };
+        let r = result.map_err(failed)?;
+        Ok((r.ran, r.already, r.shard_cells))
+    })
+}
+
+/// Joins shard folders into `out` (refused when cells are missing unless
+/// `partial`): (cells, the config's cells, the first missing).
+#[pyfunction]
+#[pyo3(signature = (dirs, out, partial=false))]
+fn sweep_merge(
+    py: Python<'_>,
+    dirs: Vec<PathBuf>,
+    out: PathBuf,
+    partial: bool,
+) -> PyResult<(usize, usize, Vec<usize>)> {
+    py.detach(|| {
+        let m = spinbench::sweep::merge(&dirs, &out, partial).map_err(failed)?;
+        Ok((m.cells, m.config_cells, m.missing))
+    })
+}
+
+/// Writes a sweep folder's report (report.html and heatmaps).
+#[pyfunction]
+fn sweep_report(py: Python<'_>, out: PathBuf) -> PyResult<()> {
+    py.detach(|| spinbench::report::write(&out).map_err(failed))
+}
+
+/// The Rust side of the `spinbench` package.
+#[pymodule]
+fn _spinbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SpinbenchError", m.py().get_type::<SpinbenchError>())?;
+    m.add("MEASURE_HEADER", CSV_HEADER)?;
+    m.add("TRUTH_HEADER", spinbench::truth::TRUTH_HEADER)?;
+    // The CLI's embedded default scene (the paper's calibration rig).
+    m.add(
+        "DEFAULT_SCENE",
+        include_str!("../../scenes/calibration_motor.toml"),
+    )?;
+    m.add_function(wrap_pyfunction!(measure_files, m)?)?;
+    m.add_function(wrap_pyfunction!(measure_array, m)?)?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_function(wrap_pyfunction!(embedded_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_report, m)?)?;
+    m.add_class::<PyMeasurer>()?;
+    Ok(())
+}

@@ -1,0 +1,188 @@
+"""The Python package against the CLI it shares its library with.
+
+Needs the `spinbench` binary: SPINBENCH_BIN, or target/release/spinbench
+of this repository (`cargo build --release`). Without it the tests fail,
+saying so: they compare against it.
+"""
+
+from __future__ import annotations
+
+import doctest
+import os
+import pathlib
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import spinbench
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+SCENE = REPO / "scenes" / "calibration_motor.toml"
+
+
+def cli() -> str:
+    b = os.environ.get("SPINBENCH_BIN") or str(REPO / "target" / "release" / "spinbench")
+    if not os.path.exists(b):
+        pytest.fail(f"the spinbench binary is missing ({b}): build it with cargo build --release or set SPINBENCH_BIN")
+    return b
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([cli(), *args], check=True, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory) -> pathlib.Path:
+    """The calibration scene's first 12 frames, rendered by the CLI."""
+    d = tmp_path_factory.mktemp("frames")
+    run("render", str(SCENE), "--out", str(d), "--frames", "12")
+    return d
+
+
+def test_measure_a_folder_and_the_same_frames_as_an_array_give_the_cli_rows(rendered, tmp_path):
+    out = tmp_path / "cli.csv"
+    run("measure", str(rendered), "--fps", "500", "--out", str(out))
+    cli_rows = spinbench._measure_table(out.read_text())
+    folder = spinbench.measure(rendered, fps=500)
+    pd.testing.assert_frame_equal(folder, cli_rows)
+    frames, truth = spinbench.render(SCENE, frames=12)
+    assert frames.shape == (12, 300, 400, 3) and frames.dtype == np.uint8
+    array = spinbench.measure(frames, fps=500)
+    pd.testing.assert_frame_equal(array, cli_rows)
+    # The schema: the CSV's columns, in order, with fixed dtypes.
+    assert list(folder.columns) == spinbench.MEASURE_COLUMNS
+    assert str(folder.sphere.dtype) == "Int64" and str(folder.frame_start.dtype) == "int64"
+    assert folder.omega_rad_s.dtype == np.float64
+    # Real answers: 8 windows of 5 frames over 12, all ok, within 1 % of
+    # the truth's 62.83 rad/s (the scene spins at 600 rpm).
+    assert len(folder) == 8 and (folder.status == "ok").all()
+    true = truth.omega_rad_s.iloc[0]
+    assert abs(true - 62.8319) < 1e-3
+    assert (abs(folder.omega_rad_s / true - 1) < 0.01).all()
+
+
+def test_a_grey_array_measures_as_its_rgb_copy():
+    frames, _ = spinbench.render(SCENE, frames=8)
+    grey = frames.mean(axis=3).astype(np.uint8)
+    a = spinbench.measure(grey, fps=500, markers="dark", telecentric=True)
+    b = spinbench.measure(np.repeat(grey[..., None], 3, axis=3), fps=500, markers="dark", telecentric=True)
+    pd.testing.assert_frame_equal(a, b)
+    assert len(a) == 4
+
+
+def test_the_streaming_measurer_gives_the_same_rows_as_measure():
+    frames, _ = spinbench.render(SCENE, frames=10)
+    whole = spinbench.measure(frames, fps=500, window=4)
+    m = spinbench.Measurer(fps=500, window=4)
+    parts = [m.push(f) for f in frames]
+    # A non-contiguous view is read as well (copied once).
+    assert m.frames == 10
+    parts.append(m.finish())
+    streamed = pd.concat(parts, ignore_index=True)
+    pd.testing.assert_frame_equal(streamed, whole)
+    with pytest.raises(spinbench.SpinbenchError, match="finished"):
+        m.push(frames[0])
+
+
+def test_array_times_number_frames_and_a_gap_stays_a_gap():
+    frames, _ = spinbench.render(SCENE, frames=12)
+    keep = [i for i in range(12) if i != 6]
+    df = spinbench.measure(frames[keep], fps=500, timestamps=[i / 500 for i in keep], max_window=5)
+    # Frame 6 is missing: no window spans 4..8 with 5 frames read.
+    assert 6 not in set(df.frame_mid) or (df.frame_end - df.frame_start).max() >= 5
+    assert df.frame_end.max() == 11
+    with pytest.raises(ValueError, match="times must give one time per frame"):
+        spinbench.measure(frames, fps=500, timestamps=[0.0, 0.002])
+    with pytest.raises(ValueError, match=r"times\[1\] and times\[2\]"):
+        spinbench.measure(frames[:3], fps=500, timestamps=[0.0, 0.002, 0.0021])
+
+
+def test_bad_arguments_name_themselves():
+    frames, _ = spinbench.render(SCENE, frames=3)
+    cases = [
+        (dict(window=1), "window must be >= 2, got 1"),
+        (dict(max_window=3), "max_window must be >= window (5), got 3"),
+        (dict(method="best"), "method must be paper, tls, rigid, auto or layout"),
+        (dict(markers="teal-ish"), "teal-ish"),
+        (dict(tolerance="5"), "tolerance wants P%,Ddeg"),
+        (dict(focal_px=-3.0), "focal_px must be > 0, got -3"),
+        (dict(rule="index"), "rule index needs a sticker colour"),
+        (dict(method="layout"), "method layout needs layout FILE.csv"),
+    ]
+    for kw, message in cases:
+        with pytest.raises(ValueError) as e:
+            spinbench.measure(frames, fps=500, **kw)
+        assert message in str(e.value), (kw, str(e.value))
+    with pytest.raises(ValueError, match="fps must be > 0"):
+        spinbench.measure(frames, fps=0)
+    with pytest.raises(ValueError, match="source must hold uint8 or uint16"):
+        spinbench.measure(frames.astype(np.float32), fps=500)
+    with pytest.raises(ValueError, match=r"looks like one RGB frame"):
+        spinbench.measure(frames[0], fps=500)
+    with pytest.raises(ValueError, match=r"shape \(N, H, W\) or \(N, H, W, 3\)"):
+        spinbench.measure(frames[0, :, :, 0], fps=500)
+    with pytest.raises(TypeError):
+        spinbench.measure(frames, fps=500, windw=4)
+
+
+def test_what_cannot_be_done_says_why_and_keeps_the_rows_before_it(rendered, tmp_path):
+    with pytest.raises(spinbench.SpinbenchError, match="No such file"):
+        spinbench.measure(tmp_path / "nothing-here", fps=500)
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for p in sorted(rendered.glob("frame_*.png")):
+        (broken / p.name).write_bytes(p.read_bytes())
+    last = sorted(broken.glob("frame_*.png"))[-1]
+    last.write_bytes(b"\x89PNG\r\n\x1a\n not a png")
+    with pytest.raises(spinbench.SpinbenchError) as e:
+        spinbench.measure(broken, fps=500)
+    assert last.name in str(e.value)
+    rows = e.value.rows
+    # Frames 0-10 were read: their windows are kept (7 of 5 frames).
+    assert list(rows.columns) == spinbench.MEASURE_COLUMNS
+    assert len(rows) == 7 and rows.frame_end.max() == 10
+
+
+def test_render_measure_verify():
+    frames, truth = spinbench.render(SCENE.read_text(), frames=12)
+    assert list(truth.frame) == list(range(12))
+    df = spinbench.measure(frames, fps=500, telecentric=True)
+    ok = df[df.status == "ok"]
+    assert len(ok) == 8
+    err = abs(ok.omega_rad_s.to_numpy() / truth.omega_rad_s.iloc[0] - 1)
+    assert err.max() < 0.01
+    joined = spinbench.verify(SCENE)
+    assert joined.attrs["passed"] is True
+    (v,) = joined.attrs["verdicts"]
+    assert v["passed"] and v["windows"] == v["ok"] == 26
+    assert v["median_omega_error"] < 0.01 and v["median_axis_error_deg"] < 1.0
+    assert {"omega_err", "axis_err_deg", "truth_omega_rad_s"} <= set(joined.columns)
+    with pytest.raises(ValueError, match="scene"):
+        spinbench.render("[camera]\nwidth = -3\n")
+
+
+def test_a_quick_sweep_on_a_two_worker_cluster_is_the_cli_sweep(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    cli_out = tmp_path / "cli"
+    run("sweep", "--quick", "--out", str(cli_out))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            s = spinbench.sweep("quick", out=tmp_path / "dask", client=client)
+    for name in ("cells.csv", "trials.csv"):
+        assert (s.folder / name).read_bytes() == (cli_out / name).read_bytes(), name
+    assert len(s.cells) == 18 * 4 and (s.folder / "report.html").exists()
+    # One machine, the same bytes.
+    one = spinbench.sweep("quick", out=tmp_path / "one")
+    assert (one.folder / "cells.csv").read_bytes() == (cli_out / "cells.csv").read_bytes()
+    # An incomplete set of shards is refused, as `spinbench merge` does.
+    run("sweep", "--quick", "--shard", "0/2", "--out", str(tmp_path / "half"))
+    with pytest.raises(spinbench.SpinbenchError, match="missing"):
+        spinbench._spinbench.sweep_merge([str(tmp_path / "half")], str(tmp_path / "merged"), False)
+
+
+def test_the_docstring_examples_run():
+    failures, tried = doctest.testmod(spinbench, optionflags=doctest.ELLIPSIS)
+    assert tried >= 8 and failures == 0
