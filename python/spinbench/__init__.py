@@ -39,6 +39,7 @@ __all__ = [
     "MEASURE_COLUMNS",
     "Advice",
     "Measurer",
+    "advise",
     "SpinbenchError",
     "Sweep",
     "measure",
@@ -439,8 +440,73 @@ def sweep(
 
 @dataclasses.dataclass
 class Advice:
-    """What ``spinbench advise`` recommends (see :func:`advise`)."""
+    """What ``spinbench advise`` found for a rig (see :func:`advise`)."""
 
+    #: One row per setup tried (method, stickers, diameter_mm, success and
+    #: its 95 % interval, correct, confidently_wrong, coverage, errors).
     setups: pd.DataFrame
+    #: The recommended setup's row, or None (then ``reason`` says why).
     recommendation: Optional[dict[str, Any]]
+    #: Why nothing is recommended (None when something is).
     reason: Optional[str]
+    #: The speeds the focused sweep tried, degrees per frame.
+    speeds_deg_per_frame: list[float]
+    #: What the lens costs the orthographic lift (distance_radii,
+    #: focal_px, orthographic_error, frames_per_turn), when its distance
+    #: was given.
+    lens: Optional[dict[str, float]]
+
+
+def advise(
+    sphere_diameter_mm: float,
+    px_per_mm: float,
+    fps: float,
+    max_rpm: float,
+    *,
+    noise: float = 2.0,
+    axis: tuple[float, float] = (0.0, 90.0),
+    trials: int = 8,
+    marker_color: Optional[str] = None,
+    ball_color: Optional[str] = None,
+    background: str = "any",
+    blur: str = "any",
+    working_distance_mm: Optional[float] = None,
+    lens_mm: Optional[float] = None,
+    pixel_um: Optional[float] = None,
+) -> Advice:
+    """``spinbench advise``: which stickers to glue on for a rig, from a
+    focused sweep in the rig's looks (the arguments are the CLI's flags).
+
+    >>> import spinbench
+    >>> a = spinbench.advise(40, 2.5, 1000, 1000, trials=2, marker_color="red",
+    ...                      background="plain", blur="none")
+    >>> {"method", "stickers", "success"} <= set(a.setups.columns)
+    True
+    >>> a.recommendation is not None or bool(a.reason)
+    True
+    """
+    d = _spinbench.advise(
+        float(sphere_diameter_mm),
+        float(px_per_mm),
+        float(fps),
+        float(max_rpm),
+        float(noise),
+        (float(axis[0]), float(axis[1])),
+        int(trials),
+        marker_color,
+        ball_color,
+        background,
+        blur,
+        working_distance_mm,
+        lens_mm,
+        pixel_um,
+    )
+    setups = pd.DataFrame(d["setups"])
+    i = d["recommendation"]
+    return Advice(
+        setups=setups,
+        recommendation=None if i is None else dict(d["setups"][i]),
+        reason=d["reason"],
+        speeds_deg_per_frame=list(d["speeds_deg_per_frame"]),
+        lens=d["lens"],
+    )

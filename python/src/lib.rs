@@ -694,6 +694,123 @@ fn sweep_report(py: Python<'_>, out: PathBuf) -> PyResult<()> {
     py.detach(|| spinbench::report::write(&out).map_err(failed))
 }
 
+/// `spinbench advise`: the focused sweep for a rig in its looks, and what
+/// it recommends. A dict: `setups` (one dict per setup), `recommendation`
+/// (an index into them, or None with `reason`), `speeds_deg_per_frame`,
+/// and `lens` (what the lens costs, when its distance is known).
+#[pyfunction]
+#[pyo3(signature = (sphere_diameter_mm, px_per_mm, fps, max_rpm, noise=2.0, axis=(0.0, 90.0), trials=8,
+    marker_color=None, ball_color=None, background="any", blur="any", working_distance_mm=None,
+    lens_mm=None, pixel_um=None))]
+#[allow(clippy::too_many_arguments)]
+fn advise<'py>(
+    py: Python<'py>,
+    sphere_diameter_mm: f64,
+    px_per_mm: f64,
+    fps: f64,
+    max_rpm: f64,
+    noise: f64,
+    axis: (f64, f64),
+    trials: u32,
+    marker_color: Option<&str>,
+    ball_color: Option<&str>,
+    background: &str,
+    blur: &str,
+    working_distance_mm: Option<f64>,
+    lens_mm: Option<f64>,
+    pixel_um: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use spinbench::measure::stickers::kind::StickerKind;
+    use spinbench::sweep::advise::{Rig, advise, check};
+    use spinbench::sweep::lens_advice::{distance_of, lens_advice};
+    use spinbench::sweep::look::{LookRanges, ball_rgb};
+    let marks = marker_color
+        .map(StickerKind::parse)
+        .transpose()
+        .map_err(|e| bad(format!("marker_color: {e}")))?;
+    let ball = ball_color
+        .map(ball_rgb)
+        .transpose()
+        .map_err(|e| bad(format!("ball_color: {e}")))?;
+    let look = LookRanges::for_rig(marks, ball, background, blur).map_err(bad)?;
+    let rig = Rig {
+        diameter_mm: sphere_diameter_mm,
+        px_per_mm,
+        fps,
+        max_rpm,
+        noise_dn: noise,
+        polar_deg: axis,
+        trials: trials.max(1),
+        look,
+    };
+    check(&rig).map_err(bad)?;
+    let distance = match (lens_mm, pixel_um, working_distance_mm) {
+        (Some(l), Some(p), None) if l > 0.0 && p > 0.0 => {
+            Some(distance_of(l / p * 1000.0, px_per_mm))
+        }
+        (Some(_), Some(_), None) => return Err(bad("lens_mm and pixel_um must be > 0")),
+        (None, None, d) => d,
+        _ => {
+            return Err(bad(
+                "give the lens as working_distance_mm, or as lens_mm with pixel_um",
+            ));
+        }
+    };
+    let lens = match distance {
+        Some(d) => Some(
+            lens_advice(sphere_diameter_mm, px_per_mm, d, fps, max_rpm).ok_or_else(|| {
+                bad(format!(
+                    "working_distance_mm must put the camera outside the ball, got {d} mm"
+                ))
+            })?,
+        ),
+        None => None,
+    };
+    let a = py.detach(|| advise(&rig, 0.95, 0.01));
+    let out = PyDict::new(py);
+    let setups = PyList::empty(py);
+    for s in &a.setups {
+        let d = PyDict::new(py);
+        d.set_item("method", s.method.name())?;
+        d.set_item("stickers", s.count)?;
+        d.set_item("diameter_mm", s.diameter_mm)?;
+        d.set_item("success", s.success)?;
+        d.set_item("success_lo", s.success_interval.0)?;
+        d.set_item("success_hi", s.success_interval.1)?;
+        d.set_item("correct", s.correct)?;
+        d.set_item("confidently_wrong", s.confidently_wrong)?;
+        d.set_item("coverage", s.coverage)?;
+        d.set_item("median_error", s.median_error)?;
+        d.set_item("p90_error", s.p90_error)?;
+        d.set_item("median_axis_deg", s.median_axis_deg)?;
+        setups.append(d)?;
+    }
+    out.set_item("setups", setups)?;
+    match &a.recommendation {
+        Ok(i) => {
+            out.set_item("recommendation", *i)?;
+            out.set_item("reason", py.None())?;
+        }
+        Err(why) => {
+            out.set_item("recommendation", py.None())?;
+            out.set_item("reason", why)?;
+        }
+    }
+    out.set_item("speeds_deg_per_frame", a.speeds_deg_per_frame.clone())?;
+    match lens {
+        Some(l) => {
+            let d = PyDict::new(py);
+            d.set_item("distance_radii", l.distance_radii)?;
+            d.set_item("focal_px", l.focal_px)?;
+            d.set_item("orthographic_error", l.orthographic_error)?;
+            d.set_item("frames_per_turn", l.frames_per_turn)?;
+            out.set_item("lens", d)?;
+        }
+        None => out.set_item("lens", py.None())?,
+    }
+    Ok(out)
+}
+
 /// The Rust side of the `spinbench` package.
 #[pymodule]
 fn _spinbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -713,6 +830,7 @@ fn _spinbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_report, m)?)?;
+    m.add_function(wrap_pyfunction!(advise, m)?)?;
     m.add_class::<PyMeasurer>()?;
     Ok(())
 }

@@ -183,6 +183,27 @@ def test_a_quick_sweep_on_a_two_worker_cluster_is_the_cli_sweep(tmp_path):
         spinbench._spinbench.sweep_merge([str(tmp_path / "half")], str(tmp_path / "merged"), False)
 
 
+def test_advise_recommends_what_the_cli_does():
+    rig = ["--sphere-diameter-mm", "40", "--px-per-mm", "2.5", "--fps", "1000", "--max-rpm", "1000",
+           "--trials", "2", "--marker-color", "red", "--background", "plain", "--blur", "none"]
+    text = run("advise", *rig, "--working-distance-mm", "300").stdout
+    a = spinbench.advise(40, 2.5, 1000, 1000, trials=2, marker_color="red", background="plain",
+                         blur="none", working_distance_mm=300)
+    table = [l.split() for l in text.splitlines() if l.startswith(("auto ", "rigid ", "tls ", "paper ", "layout "))]
+    assert len(table) == len(a.setups) > 0
+    for cells, (_, s) in zip(table, a.setups.iterrows()):
+        assert cells[0] == s.method and int(cells[1]) == s.stickers
+        assert cells[3] == f"{100 * s.success:.0f}%"
+    if a.recommendation is not None:
+        r = a.recommendation
+        assert f"recommendation: {r['stickers']} stickers of {r['diameter_mm']:.2f} mm" in text
+    assert abs(a.lens["distance_radii"] - 15.0) < 1e-12 and abs(a.lens["focal_px"] - 750.0) < 1e-9
+    with pytest.raises(ValueError, match="px_per_mm must be > 0"):
+        spinbench.advise(40, -1, 1000, 1000)
+    with pytest.raises(ValueError, match="background must be plain, wall or any"):
+        spinbench.advise(40, 2.5, 1000, 1000, background="sky")
+
+
 def test_the_docstring_examples_run():
     failures, tried = doctest.testmod(spinbench, optionflags=doctest.ELLIPSIS)
     assert tried >= 8 and failures == 0

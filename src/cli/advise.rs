@@ -73,27 +73,13 @@ pub struct LookArgs {
 
 impl LookArgs {
     /// The sweep's default look ranges narrowed by these flags.
-    pub fn ranges(&self) -> spinbench::sweep::look::LookRanges {
-        let mut r = spinbench::sweep::look::LookRanges::default();
-        match self.marker_color {
-            Some(StickerKind::Dark) => r.marks = vec!["dark".into()],
-            Some(StickerKind::Bright) => r.marks = vec!["bright".into()],
-            Some(StickerKind::Color(c)) => {
-                r.marks = vec!["color".into()];
-                r.mark_rgb = Some(c.map(|x| (x / 255.0) as f64));
-            }
-            Some(StickerKind::Auto) | None => {}
-        }
-        r.sphere_rgb = self.ball_color;
-        match self.background.as_str() {
-            "plain" => r.wall_share = 0.0,
-            "wall" => r.wall_share = 1.0,
-            _ => {}
-        }
-        if self.blur == "none" {
-            r.blur_share = 0.0;
-        }
-        r
+    pub fn ranges(&self) -> Result<spinbench::sweep::look::LookRanges, String> {
+        spinbench::sweep::look::LookRanges::for_rig(
+            self.marker_color,
+            self.ball_color,
+            &self.background,
+            &self.blur,
+        )
     }
 }
 
@@ -123,12 +109,7 @@ fn parse_sticker(s: &str) -> Result<StickerKind, String> {
 
 /// A colour name or R,G,B (0-255) as linear albedo 0-1.
 fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
-    match StickerKind::parse(s)? {
-        StickerKind::Color(c) => Ok(c.map(|x| (x / 255.0) as f64)),
-        StickerKind::Dark => Ok([0.05; 3]),
-        StickerKind::Bright => Ok([0.9; 3]),
-        StickerKind::Auto => Err("auto is not a colour".into()),
-    }
+    spinbench::sweep::look::ball_rgb(s)
 }
 
 /// Runs `advise`: the focused sweep, the setups it found, the layout and
@@ -144,7 +125,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         noise_dn: args.noise,
         polar_deg: args.axis,
         trials: args.trials.max(1),
-        look: look.ranges(),
+        look: match look.ranges() {
+            Ok(r) => r,
+            Err(e) => return fail(exit::USAGE, e),
+        },
     };
     if let Err(e) = check(&rig) {
         return fail(exit::USAGE, e);

@@ -17,6 +17,8 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use crate::measure::stickers::kind::StickerKind;
+
 /// The ranges trials are drawn from (`[look]` in a sweep config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -67,6 +69,67 @@ pub struct LookRanges {
     /// (the frame widens to hold it: the principal point stays at the
     /// image centre).
     pub off_axis_deg: [f64; 2],
+}
+
+impl LookRanges {
+    /// The sweep's default ranges narrowed to a user's rig, as `advise`
+    /// takes it: their marks (none: any kind and colour), their ball's
+    /// colour (linear RGB 0-1; none: drawn), what is behind the ball
+    /// (`plain`, `wall` or `any`) and the motion blur (`none` or `any`).
+    ///
+    /// # Errors
+    /// A background or blur word of another kind, or `auto` as the marks.
+    pub fn for_rig(
+        marks: Option<StickerKind>,
+        ball_rgb: Option<[f64; 3]>,
+        background: &str,
+        blur: &str,
+    ) -> Result<LookRanges, String> {
+        let mut r = LookRanges::default();
+        match marks {
+            Some(StickerKind::Dark) => r.marks = vec!["dark".into()],
+            Some(StickerKind::Bright) => r.marks = vec!["bright".into()],
+            Some(StickerKind::Color(c)) => {
+                r.marks = vec!["color".into()];
+                r.mark_rgb = Some(c.map(|x| f64::from(x / 255.0)));
+            }
+            Some(StickerKind::Auto) => {
+                return Err("auto is not a colour: name your marks, or leave them out".into());
+            }
+            None => {}
+        }
+        r.sphere_rgb = ball_rgb;
+        match background {
+            "plain" => r.wall_share = 0.0,
+            "wall" => r.wall_share = 1.0,
+            "any" => {}
+            other => {
+                return Err(format!(
+                    "background must be plain, wall or any, got {other:?}"
+                ));
+            }
+        }
+        match blur {
+            "none" => r.blur_share = 0.0,
+            "any" => {}
+            other => return Err(format!("blur must be none or any, got {other:?}")),
+        }
+        Ok(r)
+    }
+}
+
+/// A ball's colour word (a colour name, `R,G,B` 0-255, `dark` or
+/// `bright`) as linear albedo 0-1.
+///
+/// # Errors
+/// A word that names no colour, or `auto`.
+pub fn ball_rgb(word: &str) -> Result<[f64; 3], String> {
+    match StickerKind::parse(word)? {
+        StickerKind::Color(c) => Ok(c.map(|x| f64::from(x / 255.0))),
+        StickerKind::Dark => Ok([0.05; 3]),
+        StickerKind::Bright => Ok([0.9; 3]),
+        StickerKind::Auto => Err("auto is not a colour".into()),
+    }
 }
 
 impl Default for LookRanges {
