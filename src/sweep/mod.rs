@@ -44,6 +44,21 @@ pub struct Shard {
     pub count: usize,
 }
 
+impl Shard {
+    /// Whether scene group `scene` is this shard's. Groups are dealt by a
+    /// hash of their index, not in turn: a grid's axes alternate, so
+    /// dealing in turn gave one of 2 shards of the default sweep twice the
+    /// other's work (37 s against 73 s on one core each).
+    pub fn holds(&self, scene: usize) -> bool {
+        // splitmix64's finaliser: every input bit moves every output bit.
+        let mut z = (scene as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        z % self.count.max(1) as u64 == self.index as u64
+    }
+}
+
 /// A failure of the sweep as a whole (per-trial failures are data).
 #[derive(Debug)]
 pub struct SweepError {
@@ -111,7 +126,7 @@ pub fn run_sweep(
         .cells()
         .into_iter()
         // By scene group, so that a shard keeps the shared tracing.
-        .filter(|c| c.scene % shard.count.max(1) == shard.index)
+        .filter(|c| shard.holds(c.scene))
         .collect();
     let shard_cells = mine.len();
     let todo: Vec<grid::Cell> = mine
