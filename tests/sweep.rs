@@ -162,10 +162,24 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
     // One shard of two is refused, nothing written, unless asked for.
     let half = tempfile::tempdir().unwrap();
     let e = spinbench::sweep::merge(&[_a.path().to_path_buf()], half.path(), false).unwrap_err();
-    assert!(e.to_string().contains("9 of the config's 18 cells"), "{e}");
+    let first = Shard { index: 0, count: 2 };
+    let held: Vec<usize> = cfg
+        .cells()
+        .iter()
+        .filter(|c| first.holds(c.scene))
+        .map(|c| c.index)
+        .collect();
+    let missing = (0..18).find(|i| !held.contains(i)).unwrap();
+    // (The deal is by a hash: neither shard is empty or whole here.)
+    assert!((4..=14).contains(&held.len()), "{held:?}");
+    assert!(
+        e.to_string()
+            .contains(&format!("{} of the config's 18 cells", held.len())),
+        "{e}"
+    );
     assert!(!half.path().join("cells.csv").exists());
     let m = spinbench::sweep::merge(&[_a.path().to_path_buf()], half.path(), true).unwrap();
-    assert_eq!((m.cells, m.config_cells, m.missing[0]), (9, 18, 1));
+    assert_eq!((m.cells, m.config_cells, m.missing[0]), (held.len(), 18, missing));
     assert_eq!(
         std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
         one
