@@ -349,6 +349,10 @@ class Sweep:
     trials: pd.DataFrame
     folder: pathlib.Path
 
+    def __iter__(self):
+        """``cells, trials = spinbench.sweep(...)``."""
+        return iter((self.cells, self.trials))
+
 
 def _sweep_text(config: Union[str, PathLike]) -> str:
     if isinstance(config, str):

@@ -174,6 +174,8 @@ def test_a_quick_sweep_on_a_two_worker_cluster_is_the_cli_sweep(tmp_path):
     for name in ("cells.csv", "trials.csv"):
         assert (s.folder / name).read_bytes() == (cli_out / name).read_bytes(), name
     assert len(s.cells) == 18 * 4 and (s.folder / "report.html").exists()
+    cells, trials = s
+    assert len(trials) == 18 * 6 * 4 and cells is s.cells
     # One machine, the same bytes.
     one = spinbench.sweep("quick", out=tmp_path / "one")
     assert (one.folder / "cells.csv").read_bytes() == (cli_out / "cells.csv").read_bytes()
@@ -181,6 +183,35 @@ def test_a_quick_sweep_on_a_two_worker_cluster_is_the_cli_sweep(tmp_path):
     run("sweep", "--quick", "--shard", "0/2", "--out", str(tmp_path / "half"))
     with pytest.raises(spinbench.SpinbenchError, match="missing"):
         spinbench._spinbench.sweep_merge([str(tmp_path / "half")], str(tmp_path / "merged"), False)
+
+
+def test_rust_works_with_the_gil_released(rendered):
+    import threading
+    import time
+
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    t = threading.Thread(target=tick)
+    frames, _ = spinbench.render(SCENE)
+    t.start()
+    start = time.perf_counter()
+    for _ in range(3):
+        spinbench.measure(frames, fps=500)
+        spinbench.measure(rendered, fps=500)
+    end = time.perf_counter()
+    stop.set()
+    t.join()
+    # The other thread kept running while Rust measured: with the GIL
+    # held it would stall for whole measurements (about 20 ms each).
+    during = [x for x in ticks if start <= x <= end]
+    gaps = np.diff(during)
+    assert len(during) > 10 and gaps.max() < 0.5 * (end - start) / 6, (len(during), gaps.max())
 
 
 def test_advise_recommends_what_the_cli_does():
