@@ -179,7 +179,10 @@ fn sweep_files_do_not_depend_on_threads_shards_or_interruption() {
     );
     assert!(!half.path().join("cells.csv").exists());
     let m = spinbench::sweep::merge(&[_a.path().to_path_buf()], half.path(), true).unwrap();
-    assert_eq!((m.cells, m.config_cells, m.missing[0]), (held.len(), 18, missing));
+    assert_eq!(
+        (m.cells, m.config_cells, m.missing[0]),
+        (held.len(), 18, missing)
+    );
     assert_eq!(
         std::fs::read_to_string(merged.path().join("cells.csv")).unwrap(),
         one

@@ -149,7 +149,9 @@ def measure(
     start: Optional[int] = None,
     end: Optional[int] = None,
     every: int = 1,
-) -> pd.DataFrame:
+    beads: bool = False,
+    mm_per_px: Optional[float] = None,
+) -> Union[pd.DataFrame, tuple[pd.DataFrame, pd.DataFrame]]:
     """omega per sphere per window, as ``spinbench measure`` writes it.
 
     ``source`` is a folder of frames, an image file, a list of image
@@ -162,7 +164,9 @@ def measure(
     (``file,time_s``).
 
     Returns a DataFrame with the CSV's columns (:data:`MEASURE_COLUMNS`)
-    and dtypes; ``df.attrs["notes"]`` holds what the CLI prints to stderr
+    and dtypes; with ``beads=True``, also the bead table (``--beads``: one
+    row per bead over the recording, its speeds in mm/s too with
+    ``mm_per_px``) as a second DataFrame; ``df.attrs["notes"]`` holds what the CLI prints to stderr
     about the frames (skipped files, gaps). A frame that stops the run
     raises :class:`SpinbenchError` whose ``rows`` attribute holds the
     windows measured before it.
@@ -203,7 +207,7 @@ def measure(
             kw.update(
                 _settings(timestamps=timestamps, names=names, start=start, end=end, every=every)
             )
-            text, notes = _spinbench.measure_files(paths, float(fps), kw)
+            text, bead_text, notes = _spinbench.measure_files(paths, float(fps), kw, mm_per_px)
         else:
             if isinstance(timestamps, (str, os.PathLike)):
                 raise ValueError("timestamps must be the frames' times in seconds when source is an array")
@@ -211,13 +215,28 @@ def measure(
                 raise ValueError("names, start, end and every pick files: slice the array instead")
             frames = _frames_array(source)
             times = None if timestamps is None else [float(t) for t in timestamps]
-            text = _spinbench.measure_array(frames, float(fps), kw, times)
+            text, bead_text = _spinbench.measure_array(frames, float(fps), kw, times, mm_per_px)
             notes = []
     except SpinbenchError as e:
         raise _with_rows(e) from None
     df = _measure_table(text)
     df.attrs["notes"] = list(notes)
+    if beads:
+        return df, _bead_table(bead_text)
     return df
+
+
+def _bead_table(text: str) -> pd.DataFrame:
+    """The bead table's CSV text with its dtypes (src/measure/beads.rs)."""
+    header = text.splitlines()[0].split(",")
+    ints = {"sphere", "first_frame", "last_frame", "frames_seen", "windows", "windows_ok"}
+    dtypes = {c: ("int64" if c in ints else str if c == "failures" else "float64") for c in header}
+    return pd.read_csv(
+        io.StringIO(text),
+        dtype=dtypes,
+        keep_default_na=False,
+        na_values={c: [""] for c in header if c != "failures"},
+    )
 
 
 def _with_rows(e: SpinbenchError) -> SpinbenchError:

@@ -15,11 +15,18 @@ class SpinbenchError(Exception):
     frame, as CSV text."""
 
 def measure_files(
-    paths: Sequence[Union[str, PathLike[str]]], fps: float, settings: dict[str, Any]
-) -> tuple[str, list[str]]: ...
+    paths: Sequence[Union[str, PathLike[str]]],
+    fps: float,
+    settings: dict[str, Any],
+    mm_per_px: Optional[float] = None,
+) -> tuple[str, str, list[str]]: ...
 def measure_array(
-    frames: np.ndarray, fps: float, settings: dict[str, Any], times: Optional[Sequence[float]] = None
-) -> str: ...
+    frames: np.ndarray,
+    fps: float,
+    settings: dict[str, Any],
+    times: Optional[Sequence[float]] = None,
+    mm_per_px: Optional[float] = None,
+) -> tuple[str, str]: ...
 
 class Measurer:
     def __init__(self, fps: float, settings: dict[str, Any]) -> None: ...

@@ -13,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use spinbench::frame::{Frame, Samples};
+use spinbench::measure::beads::{BEADS_HEADER, BeadTable};
 use spinbench::measure::settings::PixelRule;
 use spinbench::measure::sphere::HoughMethod;
 use spinbench::measure::{
@@ -143,37 +144,84 @@ fn push_rows(text: &mut String, rows: &[WindowResult]) {
     }
 }
 
+/// What a measurement wrote: the measure CSV text and every bead.
+struct Written {
+    text: String,
+    beads: BeadTable,
+}
+
+impl Written {
+    fn new(mm_per_px: Option<f64>) -> PyResult<Written> {
+        if let Some(s) = mm_per_px
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(bad(format!("mm_per_px must be > 0, got {s}")));
+        }
+        Ok(Written {
+            text: format!("{CSV_HEADER}\n"),
+            beads: BeadTable::new(mm_per_px),
+        })
+    }
+
+    fn rows(&mut self, rows: &[WindowResult]) {
+        for r in rows {
+            self.beads.add_window(r);
+        }
+        push_rows(&mut self.text, rows);
+    }
+
+    /// The measure CSV, and the bead table's.
+    fn texts(self) -> PyResult<(String, String)> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in self.beads.rows() {
+            w.serialize(r).map_err(failed)?;
+        }
+        let mut beads = String::from_utf8(w.into_inner().map_err(failed)?).map_err(failed)?;
+        if beads.is_empty() {
+            beads = format!("{BEADS_HEADER}\n");
+        }
+        Ok((self.text, beads))
+    }
+
+    /// The error that stopped a run, with the rows written before it.
+    fn stopped(mut self, message: &str, held: &[WindowResult]) -> PyErr {
+        self.rows(held);
+        SpinbenchError::new_err((pythonic(message), self.text))
+    }
+}
+
 /// Measures image files (a folder, files, a TIFF stack, a Photron file
-/// or a video) as `spinbench measure` does: the CSV text and the notes.
+/// or a video) as `spinbench measure` does: the CSV text, the bead table
+/// (`--beads`, with `mm_per_px` its `--mm-per-px`) and the notes.
 #[pyfunction]
-#[pyo3(signature = (paths, fps, settings))]
+#[pyo3(signature = (paths, fps, settings, mm_per_px=None))]
 fn measure_files(
     py: Python<'_>,
     paths: Vec<PathBuf>,
     fps: f64,
     settings: &Bound<'_, PyDict>,
-) -> PyResult<(String, Vec<String>)> {
+    mm_per_px: Option<f64>,
+) -> PyResult<(String, String, Vec<String>)> {
     let s = settings_of(fps, settings)?;
+    let mut out = Written::new(mm_per_px)?;
     py.detach(|| {
         let opts = s.options().map_err(prepare_error)?;
         let focal = s.focal().map_err(bad)?;
         let recording = s.recording(&paths).map_err(prepare_error)?;
-        let mut text = format!("{CSV_HEADER}\n");
-        for step in RecordingRun::new(&recording, opts, focal) {
+        let mut run = RecordingRun::new(&recording, opts, focal);
+        while let Some(step) = run.next() {
             match step {
-                Ok(step) => push_rows(&mut text, &step.rows),
-                Err(e) => {
-                    let mut rows_text = String::new();
-                    push_rows(&mut rows_text, &e.rows);
-                    let message = e.to_string();
-                    return Err(SpinbenchError::new_err((
-                        pythonic(&message),
-                        format!("{text}{rows_text}"),
-                    )));
+                Ok(step) => {
+                    out.rows(&step.rows);
+                    if let (Some(f), Some(m)) = (&step.frame, run.measurer()) {
+                        out.beads.add_frame(f.index, m.found());
+                    }
                 }
+                Err(e) => return Err(out.stopped(&e.to_string(), &e.rows)),
             }
         }
-        Ok((text, recording.notes.clone()))
+        let (text, beads) = out.texts()?;
+        Ok((text, beads, recording.notes.clone()))
     })
 }
 
@@ -282,15 +330,17 @@ fn array_timing(n: usize, fps: f64, times: Option<Vec<f64>>) -> PyResult<Vec<(u3
 
 /// Measures frames given as a numpy array (see [`Stack`]).
 #[pyfunction]
-#[pyo3(signature = (frames, fps, settings, times=None))]
+#[pyo3(signature = (frames, fps, settings, times=None, mm_per_px=None))]
 fn measure_array(
     py: Python<'_>,
     frames: &Bound<'_, PyAny>,
     fps: f64,
     settings: &Bound<'_, PyDict>,
     times: Option<Vec<f64>>,
-) -> PyResult<String> {
+    mm_per_px: Option<f64>,
+) -> PyResult<(String, String)> {
     let s = settings_of(fps, settings)?;
+    let out = Written::new(mm_per_px)?;
     if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u8>>() {
         let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
         let data = a
@@ -298,7 +348,7 @@ fn measure_array(
             .map_err(|_| bad("source must be C-contiguous"))?;
         let pixels = Pixels::Eight(Stack { data, n, h, w, rgb });
         let timing = array_timing(n, fps, times)?;
-        return py.detach(|| measure_pixels(&s, &pixels, &timing));
+        return py.detach(|| measure_pixels(&s, &pixels, &timing, out));
     }
     if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u16>>() {
         let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
@@ -307,15 +357,21 @@ fn measure_array(
             .map_err(|_| bad("source must be C-contiguous"))?;
         let pixels = Pixels::Sixteen(Stack { data, n, h, w, rgb });
         let timing = array_timing(n, fps, times)?;
-        return py.detach(|| measure_pixels(&s, &pixels, &timing));
+        return py.detach(|| measure_pixels(&s, &pixels, &timing, out));
     }
     Err(bad(
         "source must be a folder, a path, a list of paths, or a numpy array of uint8 or uint16 frames",
     ))
 }
 
-/// The measurement of array frames: the CSV text.
-fn measure_pixels(s: &Settings, pixels: &Pixels<'_>, timing: &[(u32, f64)]) -> PyResult<String> {
+/// The measurement of array frames: the CSV texts of the windows and
+/// the beads.
+fn measure_pixels(
+    s: &Settings,
+    pixels: &Pixels<'_>,
+    timing: &[(u32, f64)],
+    mut out: Written,
+) -> PyResult<(String, String)> {
     if s.timestamps.is_some() || s.start.is_some() || s.end.is_some() || s.every != 1 {
         return Err(bad(
             "timestamps, start, end and every pick files: for an array, pass times= and slice the array",
@@ -324,7 +380,6 @@ fn measure_pixels(s: &Settings, pixels: &Pixels<'_>, timing: &[(u32, f64)]) -> P
     let mut opts = s.options().map_err(prepare_error)?;
     opts.frame_times = true;
     let focal = s.focal().map_err(bad)?;
-    let mut text = format!("{CSV_HEADER}\n");
     let mut measurer: Option<Measurer> = None;
     for (i, &(index, time_s)) in timing.iter().enumerate().take(pixels.count()) {
         let frame = pixels.frame(i, index, time_s);
@@ -334,21 +389,20 @@ fn measure_pixels(s: &Settings, pixels: &Pixels<'_>, timing: &[(u32, f64)]) -> P
         };
         let m = measurer.insert(m);
         match m.push(&frame) {
-            Ok(rows) => push_rows(&mut text, &rows),
+            Ok(rows) => {
+                out.rows(&rows);
+                out.beads.add_frame(frame.index, m.found());
+            }
             Err(e) => {
                 let held = m.release();
-                push_rows(&mut text, &held);
-                return Err(SpinbenchError::new_err((
-                    pythonic(&format!("frame {i}: {e}")),
-                    text,
-                )));
+                return Err(out.stopped(&format!("frame {i}: {e}"), &held));
             }
         }
     }
     if let Some(m) = measurer.as_mut() {
-        push_rows(&mut text, &m.finish());
+        out.rows(&m.finish());
     }
-    Ok(text)
+    out.texts()
 }
 
 /// A streaming measurement: frames pushed one at a time.

@@ -63,6 +63,24 @@ def test_measure_a_folder_and_the_same_frames_as_an_array_give_the_cli_rows(rend
     assert (abs(folder.omega_rad_s / true - 1) < 0.01).all()
 
 
+def test_the_bead_table_is_the_clis(rendered, tmp_path):
+    out = tmp_path / "beads.csv"
+    run("measure", str(rendered), "--fps", "500", "--out", str(tmp_path / "w.csv"),
+        "--beads", str(out), "--mm-per-px", "0.2")
+    windows, beads = spinbench.measure(rendered, fps=500, beads=True, mm_per_px=0.2)
+    pd.testing.assert_frame_equal(beads, spinbench._bead_table(out.read_text()))
+    frames, truth = spinbench.render(SCENE, frames=12)
+    _, from_array = spinbench.measure(frames, fps=500, beads=True, mm_per_px=0.2)
+    pd.testing.assert_frame_equal(from_array, beads)
+    (b,) = beads.itertuples()
+    assert (b.sphere, b.first_frame, b.last_frame, b.frames_seen, b.windows_ok) == (0, 0, 11, 12, 8)
+    # The scene's ball: radius 100 px, 62.83 rad/s, still.
+    assert abs(b.radius_px - 100) < 0.5 and abs(b.omega_rad_s / truth.omega_rad_s.iloc[0] - 1) < 0.01
+    assert str(beads.frames_seen.dtype) == "int64" and beads.failures.dtype != np.float64
+    with pytest.raises(ValueError, match="mm_per_px must be > 0"):
+        spinbench.measure(frames, fps=500, beads=True, mm_per_px=-1)
+
+
 def test_a_grey_array_measures_as_its_rgb_copy():
     frames, _ = spinbench.render(SCENE, frames=8)
     grey = frames.mean(axis=3).astype(np.uint8)
