@@ -296,9 +296,15 @@ class Measurer:
         return int(self._inner.frames)
 
 
+def _names_a_file(text: str) -> bool:
+    """Whether a string is a path rather than TOML text: an existing file,
+    or one line without ``=`` (TOML text always has one)."""
+    return os.path.isfile(text) or ("\n" not in text and "=" not in text)
+
+
 def _scene_text(scene: Union[str, PathLike]) -> tuple[str, Optional[str]]:
     """TOML text and its name: a path's file, or the text itself."""
-    if isinstance(scene, os.PathLike) or (isinstance(scene, str) and "\n" not in scene and "=" not in scene):
+    if isinstance(scene, os.PathLike) or (isinstance(scene, str) and _names_a_file(scene)):
         p = pathlib.Path(scene)
         try:
             return p.read_text(), str(p)
@@ -378,7 +384,7 @@ def _sweep_text(config: Union[str, PathLike]) -> str:
         embedded = _spinbench.embedded_sweep(config)
         if embedded is not None:
             return embedded
-    if isinstance(config, os.PathLike) or (isinstance(config, str) and "\n" not in config and "=" not in config):
+    if isinstance(config, os.PathLike) or (isinstance(config, str) and _names_a_file(config)):
         p = pathlib.Path(config)
         try:
             return p.read_text()

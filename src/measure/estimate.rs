@@ -462,13 +462,58 @@ fn tls(h: &[FrameObs], tracks: &[Track], o: &MeasureOptions) -> Result<Estimate,
     let (axis, kept) = estimators::tls_fit(tracks, floor).map_err(Failure::from_fit)?;
     let kept: Vec<Track> = kept.into_iter().map(|i| tracks[i].clone()).collect();
     let (w, res) = estimators::speed(axis, &kept).map_err(Failure::from_fit)?;
+    let mut sp = spread(&kept, axis * w, res, false);
+    // The information above is a constant rotation's, fitted to every
+    // sighting at once; `tls` pools each track's plane instead and scatters
+    // more (its axis intervals held the truth in 88 % at 3°/frame on the
+    // default sweep). Where three or more tracks allow it, the axis's error
+    // is also taken by leaving each track out in turn, the wider standing.
+    if let Some(j) = tls_jackknife(&kept, axis, floor) {
+        sp.axis_rad = sp.axis_rad.max(j);
+    }
     Ok(Estimate {
         omega: axis * w,
         stickers: kept.len(),
         residual: res,
         method: Method::Tls,
-        spread: spread(&kept, axis * w, res, false),
+        spread: sp,
     })
+}
+
+/// The jackknife's standard error (rad, along each direction across it)
+/// of the `tls` axis `axis` over `tracks`, each left out in turn, scaled
+/// to Student's t at n − 1 degrees of freedom as the sandwich is; `None`
+/// with fewer than 3 tracks or 3 refits.
+fn tls_jackknife(tracks: &[Track], axis: glam::DVec3, floor: f64) -> Option<f64> {
+    let n = tracks.len();
+    if n < 3 {
+        return None;
+    }
+    let refits: Vec<glam::DVec3> = (0..n)
+        .filter_map(|i| {
+            let rest: Vec<Track> = tracks
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, t)| t.clone())
+                .collect();
+            let (a, _) = estimators::tls_fit(&rest, floor).ok()?;
+            Some(if a.dot(axis) < 0.0 { -a } else { a })
+        })
+        .collect();
+    let k = refits.len() as f64;
+    if k < 3.0 {
+        return None;
+    }
+    let mean = refits.iter().copied().sum::<glam::DVec3>().normalize_or_zero();
+    let sum_sq: f64 = refits
+        .iter()
+        .map(|a| a.cross(mean).length().asin().powi(2))
+        .sum();
+    // (Two directions share the squared angles: each carries half.)
+    let var = (k - 1.0) / k * sum_sq / 2.0;
+    let t = super::spread::student_t975(k - 1.0) / crate::stats::Z_975;
+    Some(var.sqrt() * t)
 }
 
 /// `rigid`: rotations between consecutive frames (Kabsch), then one
