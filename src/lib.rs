@@ -44,15 +44,16 @@
 //! assert!((w.length() - truth.length()).abs() < 0.02 * truth.length());
 //! ```
 //!
-//! A recording on disk (a folder, image files or a TIFF stack, timed by
-//! its file names, a timestamps file or `fps`) takes the path `spinbench
-//! measure` takes: [`input::Recording`] plans its frames,
-//! [`measure::RecordingRun`] reads and measures them one at a time:
+//! A recording on disk (a folder, image files, a TIFF stack, a camera
+//! file or a video, timed by its file names, a timestamps file or `fps`)
+//! takes the path `spinbench measure` and the Python package take:
+//! [`measure::Settings`] holds the flags (with their defaults) and makes
+//! the options and the planned [`input::Recording`],
+//! [`measure::RecordingRun`] reads and measures its frames one at a time:
 //!
 //! ```
-//! use spinbench::input::{Recording, Timing};
-//! use spinbench::measure::RecordingRun;
-//! use spinbench::{MeasureOptions, Scene};
+//! use spinbench::Scene;
+//! use spinbench::measure::{RecordingRun, Settings};
 //!
 //! # let scene = Scene::from_toml(r#"
 //! #     [camera]
@@ -73,10 +74,13 @@
 //! # let dir = std::env::temp_dir().join(format!("spinbench-doc-{}", std::process::id()));
 //! # spinbench::sequence::write_sequence(&scene, &dir, |_, _| {}).unwrap();
 //! // `dir` holds img0000.png ... img0005.png (and the truth beside them).
-//! let recording = Recording::open(&[dir.clone()], 500.0, &Timing::default()).unwrap();
+//! let mut settings = Settings::new(500.0); // `spinbench measure --fps 500`
+//! settings.window = 5; // --window 5 (the default)
+//! let recording = settings.recording(&[dir.clone()]).unwrap();
 //! assert_eq!(recording.plan.len(), 6);
+//! let (opts, focal_px) = (settings.options().unwrap(), settings.focal().unwrap());
 //! let mut windows = Vec::new();
-//! for step in RecordingRun::new(&recording, MeasureOptions::new(500.0), None) {
+//! for step in RecordingRun::new(&recording, opts, focal_px) {
 //!     windows.extend(step.unwrap().rows);
 //! }
 //! assert_eq!(windows.len(), 2);

@@ -505,7 +505,11 @@ fn tls_jackknife(tracks: &[Track], axis: glam::DVec3, floor: f64) -> Option<f64>
     if k < 3.0 {
         return None;
     }
-    let mean = refits.iter().copied().sum::<glam::DVec3>().normalize_or_zero();
+    let mean = refits
+        .iter()
+        .copied()
+        .sum::<glam::DVec3>()
+        .normalize_or_zero();
     let sum_sq: f64 = refits
         .iter()
         .map(|a| a.cross(mean).length().asin().powi(2))
