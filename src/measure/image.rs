@@ -300,6 +300,41 @@ fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
     }
 }
 
+/// The distance of each pixel's colour from the grey axis, 8-bit units:
+/// the opponent channels `(R − G)/√2` and `(R + G − 2B)/√6` as one
+/// magnitude. A bead as bright as the wall behind it, but coloured on a
+/// grey one, stands out here where luminance shows nothing (our addition:
+/// the paper finds spheres in luminance alone).
+pub fn chroma(image: &Image) -> Plane {
+    let (w, h) = (image.width, image.height);
+    let mut data = Vec::with_capacity(w * h);
+    let (a, b) = (std::f32::consts::FRAC_1_SQRT_2, 1.0 / 6f32.sqrt());
+    for v in 0..h {
+        for u in 0..w {
+            let [r, g, bl] = image.rgb(u, v);
+            let (c1, c2) = ((r - g) * a, (r + g - 2.0 * bl) * b);
+            data.push((c1 * c1 + c2 * c2).sqrt());
+        }
+    }
+    Plane {
+        width: w,
+        height: h,
+        data,
+    }
+}
+
+/// Whether a frame holds colour: any of about a thousand pixels spread
+/// over it with channels that differ (a grey or monochrome frame's are
+/// equal everywhere).
+pub fn has_colour(image: &Image) -> bool {
+    let n = image.width * image.height;
+    let step = (n / 1024).max(1);
+    (0..n).step_by(step).any(|i| {
+        let [r, g, b] = image.rgb(i % image.width, i / image.width);
+        r != g || g != b
+    })
+}
+
 /// A sample type for the pyramid's first level, whose sums of 12 samples
 /// are kept in `u16` (eight lanes per vector): 8-bit samples exactly,
 /// 16-bit ones with their 4 low bits dropped first (12 bits, 0.06 of an
@@ -398,6 +433,28 @@ mod tests {
     use crate::frame::{Frame, Samples};
 
     use super::{Image, Luma, Plane, RingPatch};
+
+    #[test]
+    fn chroma_is_the_distance_from_grey_and_grey_frames_have_none() {
+        let px = |rgb: [u8; 3]| Frame {
+            index: 0,
+            time_s: 0.0,
+            width: 2,
+            height: 1,
+            data: Samples::Eight([rgb, [90, 90, 90]].concat()),
+        };
+        let purple = px([158, 56, 143]);
+        let c = super::chroma(&Image::new(&purple));
+        // (R - G)/sqrt 2 and (R + G - 2B)/sqrt 6 of (158, 56, 143).
+        let want = ((102.0f32 / 2f32.sqrt()).powi(2) + (-72.0f32 / 6f32.sqrt()).powi(2)).sqrt();
+        assert!(
+            (c.data[0] - want).abs() < 1e-3 && c.data[1] == 0.0,
+            "{:?}",
+            c.data
+        );
+        assert!(super::has_colour(&Image::new(&purple)));
+        assert!(!super::has_colour(&Image::new(&px([90, 90, 90]))));
+    }
 
     #[test]
     fn bilinear_interpolates_and_rejects_outside() {

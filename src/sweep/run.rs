@@ -168,6 +168,30 @@ struct Trial<'a> {
     look: &'a Look,
 }
 
+/// The windows of the measured bead (`bead`: its outline when it has
+/// neighbours): those centred on it; a window with no centre (its sphere
+/// not found in any of its frames) when its sphere is the bead's (another
+/// window of that id lies on the bead) or the bead is alone. A neighbour
+/// found once and then lost is clutter, not the bead's failure.
+fn on_bead(c: Vec<Compared>, bead: Option<(glam::DVec2, f64)>) -> Vec<Compared> {
+    let at_bead = |c: &Compared| match (c.result.center, bead) {
+        (Some(m), Some((at, r))) => c.truth_sphere == Some(0) && (m - at).length() < r,
+        _ => false,
+    };
+    let ids: Vec<Option<usize>> = c
+        .iter()
+        .filter(|w| at_bead(w))
+        .map(|w| w.result.sphere)
+        .collect();
+    c.into_iter()
+        .filter(|w| match (w.result.center, bead) {
+            (Some(_), Some(_)) => at_bead(w),
+            (None, Some(_)) => ids.contains(&w.result.sphere),
+            _ => w.truth_sphere.is_none_or(|s| s == 0),
+        })
+        .collect()
+}
+
 /// Measures one trial's frames for `cell` with every method of the config:
 /// the tracking methods in one measurement (every method on the same
 /// tracks: tracking is predicted from the auto estimate, so the methods
@@ -183,11 +207,7 @@ fn measure_trial(
     let methods = cfg.methods();
     let o = tracking_options(cfg, cell, &methods);
     let bead = bead_outline(t);
-    let on_bead = |c: &Compared| match (c.result.center, bead) {
-        (Some(m), Some((at, r))) => c.truth_sphere == Some(0) && (m - at).length() < r,
-        _ => c.truth_sphere.is_none_or(|s| s == 0),
-    };
-    let mine = |c: Vec<Compared>| -> Vec<Compared> { c.into_iter().filter(on_bead).collect() };
+    let mine = |c: Vec<Compared>| on_bead(c, bead);
     // (Only when some method tracks: a layout-only config measures nothing
     // else.)
     let tracks = methods.iter().any(SweepMethod::tracks);

@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use glam::DVec2;
 
 use super::{FrameObs, Measurer, SphereState};
-use crate::measure::image::{Image, Luma};
+use crate::measure::image::{self, Image, Luma, Plane};
 use crate::measure::sphere::{self, Circle, SphereError};
 use crate::stats::middle;
 
@@ -29,7 +29,16 @@ impl Measurer {
         time_s: f64,
     ) -> Result<(), NotFound> {
         let filled = self.opts.ball_fills_frame.then(|| self.fill_frame(image));
-        let mut tracked = filled.clone().unwrap_or_else(|| self.track_known(image));
+        // The frame's chroma, made when a sphere was found in it (or when
+        // luminance finds none).
+        let mut chroma = self
+            .spheres
+            .iter()
+            .any(|s| s.chroma)
+            .then(|| image::chroma(image));
+        let mut tracked = filled
+            .clone()
+            .unwrap_or_else(|| self.track_known(image, chroma.as_ref()));
         let need_full = filled.is_none()
             && (self.spheres.is_empty()
                 || tracked.iter().any(Option::is_none)
@@ -37,7 +46,7 @@ impl Measurer {
                     .frames_seen
                     .is_multiple_of(self.opts.redetect_every.max(1)));
         let (best_support, refused) = if need_full {
-            self.detect_all(image, &mut tracked)
+            self.detect_all(image, &mut tracked, &mut chroma)
         } else {
             (0.0, None)
         };
@@ -90,7 +99,7 @@ impl Measurer {
     }
 
     /// A new sphere seen as `c`, with the next id.
-    fn add_sphere(&mut self, c: Circle) {
+    fn add_sphere(&mut self, c: Circle, chroma: bool) {
         self.spheres.push(SphereState {
             id: self.next_id,
             last: c,
@@ -101,6 +110,7 @@ impl Measurer {
             missing: 0,
             model: None,
             radii: VecDeque::new(),
+            chroma,
         });
         self.next_id += 1;
     }
@@ -120,7 +130,7 @@ impl Measurer {
             axes: None,
         };
         if self.spheres.is_empty() {
-            self.add_sphere(c);
+            self.add_sphere(c, false);
         }
         // The limb where the crop shows it (the corners, a side the ball
         // does not reach): fitted from the inscribed circle, kept when it
@@ -136,7 +146,7 @@ impl Measurer {
     /// Each known sphere tracked from its last circle moved by its velocity
     /// (sized by the median of its latest free-fit radii: a frame whose fit
     /// a sticker at the limb pulled does not shift the size of the next).
-    fn track_known(&self, image: &Image) -> Found {
+    fn track_known(&self, image: &Image, chroma: Option<&Plane>) -> Found {
         self.spheres
             .iter()
             .map(|s| {
@@ -145,7 +155,10 @@ impl Measurer {
                     ..s.last
                 };
                 let size = middle(&mut s.radii.iter().copied().collect::<Vec<f64>>());
-                sphere::track_sized(image, &predicted, size, &self.opts.sphere)
+                match chroma.filter(|_| s.chroma) {
+                    Some(plane) => sphere::track_sized(plane, &predicted, size, &self.opts.sphere),
+                    None => sphere::track_sized(image, &predicted, size, &self.opts.sphere),
+                }
             })
             .collect()
     }
@@ -153,15 +166,34 @@ impl Measurer {
     /// Full detection: a circle near a known sphere's prediction fills it
     /// where tracking lost it; any other is a new sphere. Returns why
     /// nothing was found, if so.
-    fn detect_all(&mut self, image: &Image, tracked: &mut Found) -> NotFound {
-        let found = match sphere::detect(image, &self.opts.sphere) {
+    ///
+    /// In a colour frame the chroma is searched too (a coloured bead as
+    /// bright as a grey wall shows no limb in luminance): a sphere found
+    /// only there is taken in and tracked in chroma from then on, and what
+    /// luminance found on it (its dark marks) is dropped.
+    fn detect_all(
+        &mut self,
+        image: &Image,
+        tracked: &mut Found,
+        chroma: &mut Option<Plane>,
+    ) -> NotFound {
+        let luma = sphere::detect(image, &self.opts.sphere);
+        let in_chroma = if image::has_colour(image) {
+            let plane = chroma.get_or_insert_with(|| image::chroma(image));
+            sphere::detect(plane, &self.opts.sphere).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        let luma = match luma {
             Ok(found) => found,
             Err(SphereError::NotFound {
                 best_support, best, ..
-            }) => return (best_support, best),
+            }) if in_chroma.is_empty() => return (best_support, best),
+            Err(SphereError::NotFound { .. }) => Vec::new(),
             Err(_) => return (0.0, None),
         };
-        for c in found {
+        let found = merge_chroma(luma, in_chroma);
+        for (c, in_chroma) in found {
             // Same sphere as a known one (tracked or lost)?
             let near = self.spheres.iter().position(|s| {
                 (s.last.center + s.velocity - c.center).length() < 0.5 * s.last.radius
@@ -170,11 +202,82 @@ impl Measurer {
                 Some(k) if tracked[k].is_none() => tracked[k] = Some((c, c.radius)),
                 Some(_) => {}
                 None => {
-                    self.add_sphere(c);
+                    self.add_sphere(c, in_chroma);
                     tracked.push(Some((c, c.radius)));
                 }
             }
         }
         (0.0, None)
+    }
+}
+
+/// The spheres of a frame from its luminance and its chroma, each with
+/// whether it came from the chroma. A chroma circle is taken only where
+/// every luminance circle it overlaps is a mark on it (less than half its
+/// radius, centred within its limb and half the mark's radius): elsewhere
+/// luminance saw a sphere there (the same one, or the chroma circle is a
+/// coloured mark on it) and is kept. The marks on a chroma sphere are not
+/// spheres (dark stickers on a coloured bead are circles in luminance).
+fn merge_chroma(luma: Vec<Circle>, chroma: Vec<Circle>) -> Vec<(Circle, bool)> {
+    let overlap = |a: &Circle, b: &Circle| (a.center - b.center).length() < a.radius + b.radius;
+    let on = |small: &Circle, big: &Circle| {
+        small.radius < 0.5 * big.radius
+            && (small.center - big.center).length() < big.radius + 0.5 * small.radius
+    };
+    let new: Vec<Circle> = chroma
+        .into_iter()
+        .filter(|c| luma.iter().all(|l| !overlap(c, l) || on(l, c)))
+        .collect();
+    let kept: Vec<(Circle, bool)> = luma
+        .into_iter()
+        .filter(|l| !new.iter().any(|c| on(l, c)))
+        .map(|l| (l, false))
+        .collect();
+    kept.into_iter()
+        .chain(new.into_iter().map(|c| (c, true)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec2;
+
+    use super::{Circle, merge_chroma};
+
+    fn circle(x: f64, y: f64, r: f64) -> Circle {
+        Circle {
+            center: DVec2::new(x, y),
+            radius: r,
+            support: 1.0,
+            rms: 0.0,
+            edge_sigma: 0.0,
+            elongation: 0.0,
+            axes: None,
+        }
+    }
+
+    #[test]
+    fn chroma_adds_a_bead_luminance_missed_and_drops_the_marks_found_on_it() {
+        // Luminance saw two dark marks of a coloured bead (one cut by its
+        // limb) and another bead; the chroma saw the coloured bead, the other
+        // bead again (slightly off) and a coloured mark on it.
+        let luma = vec![
+            circle(100.0, 100.0, 6.0),
+            circle(100.0, 139.0, 8.0),
+            circle(300.0, 100.0, 40.0),
+        ];
+        let chroma = vec![
+            circle(100.0, 110.0, 40.0),
+            circle(302.0, 101.0, 38.0),
+            circle(310.0, 90.0, 7.0),
+        ];
+        let merged = merge_chroma(luma, chroma);
+        let got: Vec<(f64, f64, bool)> = merged
+            .iter()
+            .map(|(c, ch)| (c.center.x, c.radius, *ch))
+            .collect();
+        assert_eq!(got, vec![(300.0, 40.0, false), (100.0, 40.0, true)]);
+        // Without a chroma circle luminance's stand as they are.
+        assert_eq!(merge_chroma(vec![circle(1.0, 1.0, 9.0)], vec![]).len(), 1);
     }
 }

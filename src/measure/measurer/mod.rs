@@ -33,6 +33,9 @@ pub(super) struct SphereState {
     /// Free-fit radii of the latest frames (at most 2 windows), pixels: the
     /// sphere's size for frames that see only part of its limb.
     radii: VecDeque<f64>,
+    /// Found (and tracked) in the frame's chroma, not its luminance: a
+    /// coloured bead as bright as the grey wall behind it.
+    chroma: bool,
 }
 
 /// Streaming measurement over a sequence.
