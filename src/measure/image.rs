@@ -307,13 +307,20 @@ fn luma_run<T: Copy + Into<u32>>(rgb: &[T], k: f32, out: &mut [f32]) {
 /// the paper finds spheres in luminance alone).
 pub fn chroma(image: &Image) -> Plane {
     let (w, h) = (image.width, image.height);
-    let mut data = Vec::with_capacity(w * h);
-    let (a, b) = (std::f32::consts::FRAC_1_SQRT_2, 1.0 / 6f32.sqrt());
-    for v in 0..h {
-        for u in 0..w {
-            let [r, g, bl] = image.rgb(u, v);
-            let (c1, c2) = ((r - g) * a, (r + g - 2.0 * bl) * b);
-            data.push((c1 * c1 + c2 * c2).sqrt());
+    let mut data = vec![0.0f32; w * h];
+    let k = image.k;
+    // (c1² + c2² = ((R − G)²/2 + (R + G − 2B)²/6) k², in 8-bit units.)
+    fn run<T: Copy + Into<f32>>(rgb: &[T], k: f32, out: &mut [f32]) {
+        for (o, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
+            let (r, g, b) = (p[0].into(), p[1].into(), p[2].into());
+            let (d, s) = (r - g, r + g - 2.0 * b);
+            *o = (0.5 * d * d + s * s / 6.0).sqrt() * k;
+        }
+    }
+    for (v, out) in data.chunks_exact_mut(w.max(1)).enumerate().take(h) {
+        match image.row_rgb(v, 0, w) {
+            Raw::Eight(d) => run(d, k, out),
+            Raw::Sixteen(d) => run(d, k, out),
         }
     }
     Plane {

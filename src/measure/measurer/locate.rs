@@ -11,6 +11,10 @@ use crate::measure::image::{self, Image, Luma, Plane};
 use crate::measure::sphere::{self, Circle, SphereError};
 use crate::stats::middle;
 
+/// Full detections between searches of the frame's chroma (see
+/// `detect_all`).
+const CHROMA_EVERY: u32 = 4;
+
 /// Each sphere's circle this frame, when found: (circle, its free-fit radius).
 type Found = Vec<Option<(Circle, f64)>>;
 
@@ -178,7 +182,14 @@ impl Measurer {
         chroma: &mut Option<Plane>,
     ) -> NotFound {
         let luma = sphere::detect(image, &self.opts.sphere);
-        let in_chroma = if image::has_colour(image) {
+        // The chroma is searched at the first full detection and every
+        // fourth after (a coloured bead that enters is found within 4
+        // redetections, 100 frames by default), and whenever luminance
+        // finds nothing: searching it at every one cost a single bead's
+        // stream about 10 % of its time (criterion, 640 x 480).
+        self.full_detections += 1;
+        let due = (self.full_detections - 1).is_multiple_of(CHROMA_EVERY) || luma.is_err();
+        let in_chroma = if due && image::has_colour(image) {
             let plane = chroma.get_or_insert_with(|| image::chroma(image));
             sphere::detect(plane, &self.opts.sphere).unwrap_or_default()
         } else {

@@ -61,6 +61,8 @@ pub struct Measurer {
     sightings: Vec<super::known_layout::Sighting>,
     /// The lens: known, being estimated from the first frames, or decided.
     lens: lens::LensState,
+    /// Full detections run so far (the chroma is searched every few).
+    full_detections: u32,
     /// Each sphere's appearance in its first [`RECURRENCE_FRAMES`] frames
     /// (by id), for the recurrence check.
     appearances: std::collections::BTreeMap<usize, Vec<super::recurrence::Appearance>>,
@@ -133,6 +135,7 @@ impl Measurer {
             origin: DVec2::ZERO,
             lens,
             appearances: Default::default(),
+            full_detections: 0,
         })
     }
 
