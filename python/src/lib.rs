@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use numpy::ndarray::{Array, IxDyn};
+use numpy::ndarray::IxDyn;
 use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
@@ -341,27 +341,52 @@ fn measure_array(
 ) -> PyResult<(String, String)> {
     let s = settings_of(fps, settings)?;
     let out = Written::new(mm_per_px)?;
-    if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u8>>() {
-        let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
-        let data = a
-            .as_slice()
-            .map_err(|_| bad("source must be C-contiguous"))?;
-        let pixels = Pixels::Eight(Stack { data, n, h, w, rgb });
-        let timing = array_timing(n, fps, times)?;
-        return py.detach(|| measure_pixels(&s, &pixels, &timing, out));
+    let array = Array::of(frames).ok_or_else(|| {
+        bad("source must be a folder, a path, a list of paths, or a numpy array of uint8 or uint16 frames")
+    })?;
+    let pixels = array.pixels(|shape| stack_shape(shape, "source"), "source")?;
+    let timing = array_timing(pixels.count(), fps, times)?;
+    py.detach(|| measure_pixels(&s, &pixels, &timing, out))
+}
+
+/// A numpy array of uint8 or uint16 samples, borrowed read-only.
+enum Array<'py> {
+    Eight(PyReadonlyArrayDyn<'py, u8>),
+    Sixteen(PyReadonlyArrayDyn<'py, u16>),
+}
+
+impl<'py> Array<'py> {
+    /// The array, when it holds uint8 or uint16 samples.
+    fn of(a: &Bound<'py, PyAny>) -> Option<Array<'py>> {
+        if let Ok(x) = a.extract::<PyReadonlyArrayDyn<'py, u8>>() {
+            return Some(Array::Eight(x));
+        }
+        a.extract::<PyReadonlyArrayDyn<'py, u16>>()
+            .ok()
+            .map(Array::Sixteen)
     }
-    if let Ok(a) = frames.extract::<PyReadonlyArrayDyn<'_, u16>>() {
-        let (n, h, w, rgb) = stack_shape(a.shape(), "source")?;
-        let data = a
-            .as_slice()
-            .map_err(|_| bad("source must be C-contiguous"))?;
-        let pixels = Pixels::Sixteen(Stack { data, n, h, w, rgb });
-        let timing = array_timing(n, fps, times)?;
-        return py.detach(|| measure_pixels(&s, &pixels, &timing, out));
+
+    /// Its frames, read in place: `shape` checks the array's shape into
+    /// (frames, height, width, rgb); `what` names it in errors.
+    fn pixels(
+        &self,
+        shape: impl Fn(&[usize]) -> PyResult<(usize, usize, usize, bool)>,
+        what: &str,
+    ) -> PyResult<Pixels<'_>> {
+        let contiguous = || bad(format!("{what} must be C-contiguous"));
+        Ok(match self {
+            Array::Eight(a) => {
+                let (n, h, w, rgb) = shape(a.shape())?;
+                let data = a.as_slice().map_err(|_| contiguous())?;
+                Pixels::Eight(Stack { data, n, h, w, rgb })
+            }
+            Array::Sixteen(a) => {
+                let (n, h, w, rgb) = shape(a.shape())?;
+                let data = a.as_slice().map_err(|_| contiguous())?;
+                Pixels::Sixteen(Stack { data, n, h, w, rgb })
+            }
+        })
     }
-    Err(bad(
-        "source must be a folder, a path, a list of paths, or a numpy array of uint8 or uint16 frames",
-    ))
 }
 
 /// The measurement of array frames: the CSV texts of the windows and
@@ -454,44 +479,18 @@ impl PyMeasurer {
         if !t.is_finite() {
             return Err(bad(format!("time_s must be finite seconds, got {t}")));
         }
-        let one = |shape: &[usize]| -> PyResult<(usize, usize, bool)> {
+        let one = |shape: &[usize]| -> PyResult<(usize, usize, usize, bool)> {
             match shape {
-                [h, w] if *h > 0 && *w > 0 => Ok((*h, *w, false)),
-                [h, w, 3] if *h > 0 && *w > 0 => Ok((*h, *w, true)),
+                [h, w] if *h > 0 && *w > 0 => Ok((1, *h, *w, false)),
+                [h, w, 3] if *h > 0 && *w > 0 => Ok((1, *h, *w, true)),
                 _ => Err(bad(format!(
                     "frame must be an array of shape (H, W) or (H, W, 3), got shape {shape:?}"
                 ))),
             }
         };
-        let f = if let Ok(a) = frame.extract::<PyReadonlyArrayDyn<'_, u8>>() {
-            let (h, w, rgb) = one(a.shape())?;
-            let data = a
-                .as_slice()
-                .map_err(|_| bad("frame must be C-contiguous"))?;
-            Pixels::Eight(Stack {
-                data,
-                n: 1,
-                h,
-                w,
-                rgb,
-            })
-            .frame(0, index, t)
-        } else if let Ok(a) = frame.extract::<PyReadonlyArrayDyn<'_, u16>>() {
-            let (h, w, rgb) = one(a.shape())?;
-            let data = a
-                .as_slice()
-                .map_err(|_| bad("frame must be C-contiguous"))?;
-            Pixels::Sixteen(Stack {
-                data,
-                n: 1,
-                h,
-                w,
-                rgb,
-            })
-            .frame(0, index, t)
-        } else {
-            return Err(bad("frame must be a numpy array of uint8 or uint16"));
-        };
+        let array = Array::of(frame)
+            .ok_or_else(|| bad("frame must be a numpy array of uint8 or uint16"))?;
+        let f = array.pixels(one, "frame")?.frame(0, index, t);
         let origin = origin.map_or(glam::DVec2::ZERO, |(x, y)| glam::DVec2::new(x, y));
         let m = match self.inner.take() {
             Some(m) => m,
@@ -569,12 +568,12 @@ fn render<'py>(
             } else {
                 v
             };
-            Array::from_shape_vec(IxDyn(&shape), v)
+            numpy::ndarray::Array::from_shape_vec(IxDyn(&shape), v)
                 .map_err(failed)?
                 .into_pyarray(py)
                 .into_any()
         }
-        RenderedPixels::Sixteen(v) => Array::from_shape_vec(IxDyn(&shape), keep(v))
+        RenderedPixels::Sixteen(v) => numpy::ndarray::Array::from_shape_vec(IxDyn(&shape), keep(v))
             .map_err(failed)?
             .into_pyarray(py)
             .into_any(),

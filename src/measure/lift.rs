@@ -215,15 +215,7 @@ mod tests {
     use super::{Lifter, fit_cone_to_limb};
 
     fn circle() -> Circle {
-        Circle {
-            center: DVec2::new(100.0, 80.0),
-            radius: 50.0,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        }
+        Circle::given(DVec2::new(100.0, 80.0), 50.0)
     }
 
     #[test]
@@ -254,15 +246,10 @@ mod tests {
             .collect();
         let l = Lifter::Pinhole(Pinhole::from_focal_px(f, DVec2::new(cx, cy)));
         // Start from a poor circle: 3 px off and 150 px for 160.
-        let guess = Circle {
-            center: DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
-            radius: 150.0,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        };
+        let guess = Circle::given(
+            DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
+            150.0,
+        );
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(
             crate::geom::angle_between(cone.axis, axis) < 1e-9,

@@ -124,15 +124,10 @@ impl Measurer {
     /// detector's crop), whatever its limb shows.
     fn fill_frame(&mut self, image: &Image) -> Found {
         let (w, h) = image.dims();
-        let c = Circle {
-            center: DVec2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
-            radius: 0.5 * w.min(h) as f64,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        };
+        let c = Circle::given(
+            DVec2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
+            0.5 * w.min(h) as f64,
+        );
         if self.spheres.is_empty() {
             self.add_sphere(c, false);
         }
@@ -256,15 +251,7 @@ mod tests {
     use super::{Circle, merge_chroma};
 
     fn circle(x: f64, y: f64, r: f64) -> Circle {
-        Circle {
-            center: DVec2::new(x, y),
-            radius: r,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        }
+        Circle::given(DVec2::new(x, y), r)
     }
 
     #[test]

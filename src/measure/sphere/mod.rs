@@ -167,6 +167,20 @@ impl Axes {
 }
 
 impl Circle {
+    /// A circle given rather than fitted to an image (a crop's inscribed
+    /// circle, a guess): full support, no residual, no ellipse.
+    pub fn given(center: DVec2, radius: f64) -> Circle {
+        Circle {
+            center,
+            radius,
+            support: 1.0,
+            rms: 0.0,
+            edge_sigma: 0.0,
+            elongation: 0.0,
+            axes: None,
+        }
+    }
+
     /// The half-width of the band a precise limb search needs around this
     /// outline: 4 px (a sub-pixel fit's reach after a good first guess)
     /// plus the ellipse's departure from its mean circle.
@@ -380,15 +394,7 @@ mod tests {
     #[test]
     fn tracking_follows_a_moved_disk() {
         let p = disk(120, 100, 52.0, 50.0, 25.0);
-        let prev = Circle {
-            center: DVec2::new(49.0, 48.5),
-            radius: 24.0,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        };
+        let prev = Circle::given(DVec2::new(49.0, 48.5), 24.0);
         let c = track(&p, &prev, &SphereOptions::default()).unwrap();
         assert!((c.center - DVec2::new(52.0, 50.0)).length() < 0.02);
     }

@@ -267,15 +267,7 @@ mod tests {
             height: h,
             data: crate::frame::Samples::Eight(data),
         };
-        let c = Circle {
-            center: DVec2::new(10.0, 25.0),
-            radius: 30.0,
-            support: 1.0,
-            rms: 0.0,
-            edge_sigma: 0.0,
-            elongation: 0.0,
-            axes: None,
-        };
+        let c = Circle::given(DVec2::new(10.0, 25.0), 30.0);
         let mut blobs = stickers(
             &Image::new(&f),
             &c,
