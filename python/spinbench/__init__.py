@@ -429,7 +429,9 @@ def sweep(
     With ``client`` a ``dask.distributed.Client``, the cells are split into
     ``shards`` (default: one per worker), each shard runs on a worker and
     returns its files, and the shards are merged here with the CLI's
-    merge, which refuses an incomplete set. The tables are bit-identical
+    merge, which refuses an incomplete set. The default count is the
+    workers connected when ``sweep`` is called: on a cluster that starts
+    its jobs over time, ``client.wait_for_workers(n)`` first. The tables are bit-identical
     to a one-machine run's.
 
     >>> import spinbench
@@ -443,7 +445,13 @@ def sweep(
         if client is None:
             _spinbench.sweep_run(text, os.fspath(folder), 0, 1, threads)
         else:
-            n = shards if shards is not None else max(1, len(client.scheduler_info().get("workers", {})))
+            if shards is None:
+                # One shard per worker connected now (a cluster still
+                # starting is waited for until its first worker).
+                if not client.scheduler_info().get("workers"):
+                    client.wait_for_workers(1)
+                shards = len(client.scheduler_info().get("workers", {}))
+            n = shards
             if n < 1:
                 raise ValueError(f"shards must be >= 1, got {n}")
             futures = [client.submit(_sweep_shard, text, i, n, pure=False) for i in range(n)]
