@@ -402,40 +402,92 @@ fn measure_pixels(
             "timestamps, start, end and every pick files: for an array, pass times= and slice the array",
         ));
     }
-    let mut opts = s.options().map_err(prepare_error)?;
-    opts.frame_times = true;
-    let focal = s.focal().map_err(bad)?;
-    let mut measurer: Option<Measurer> = None;
+    let mut stream = Stream::new(s)?;
     for (i, &(index, time_s)) in timing.iter().enumerate().take(pixels.count()) {
         let frame = pixels.frame(i, index, time_s);
-        let m = match measurer.take() {
-            Some(m) => m,
-            None => Measurer::new(options_for_frame(opts.clone(), focal, &frame)).map_err(bad)?,
-        };
-        let m = measurer.insert(m);
-        match m.push(&frame) {
+        match stream.push(&frame, glam::DVec2::ZERO)? {
             Ok(rows) => {
                 out.rows(&rows);
-                out.beads.add_frame(frame.index, m.found());
+                out.beads.add_frame(frame.index, stream.found());
             }
             Err(e) => {
-                let held = m.release();
+                let held = stream.release();
                 return Err(out.stopped(&format!("frame {i}: {e}"), &held));
             }
         }
     }
-    if let Some(m) = measurer.as_mut() {
-        out.rows(&m.finish());
-    }
+    out.rows(&stream.finish());
     out.texts()
+}
+
+/// Frames measured in order: the measurer is made at the first (whose
+/// size places a given focal length's principal point, as
+/// `RecordingRun` does), and the orientations a layout finds are dropped
+/// after each frame, as `measure_frames` does, so memory stays flat.
+struct Stream {
+    opts: MeasureOptions,
+    focal: Option<f64>,
+    inner: Option<Measurer>,
+}
+
+impl Stream {
+    /// The measurement `s` asks for, its frames timed by their own times.
+    fn new(s: &Settings) -> PyResult<Stream> {
+        let mut opts = s.options().map_err(prepare_error)?;
+        opts.frame_times = true;
+        Ok(Stream {
+            opts,
+            focal: s.focal().map_err(bad)?,
+            inner: None,
+        })
+    }
+
+    /// Pushes `frame` (its pixel (0, 0) at `origin`): the windows it
+    /// finished, or why the frame was refused; `Err` when the options are
+    /// refused at the first frame.
+    fn push(
+        &mut self,
+        frame: &Frame,
+        origin: glam::DVec2,
+    ) -> PyResult<Result<Vec<WindowResult>, spinbench::MeasureError>> {
+        let m = match &mut self.inner {
+            Some(m) => m,
+            None => self.inner.insert(
+                Measurer::new(options_for_frame(self.opts.clone(), self.focal, frame))
+                    .map_err(bad)?,
+            ),
+        };
+        let rows = m.push_at(frame, origin);
+        m.take_orientations();
+        Ok(rows)
+    }
+
+    /// The ids of the spheres found in the latest frame.
+    fn found(&self) -> Vec<usize> {
+        self.inner.as_ref().map(Measurer::found).unwrap_or_default()
+    }
+
+    /// Every window still held, the recording ended.
+    fn finish(&mut self) -> Vec<WindowResult> {
+        self.inner
+            .as_mut()
+            .map(Measurer::finish)
+            .unwrap_or_default()
+    }
+
+    /// The windows held when a frame stopped the run.
+    fn release(&mut self) -> Vec<WindowResult> {
+        self.inner
+            .as_mut()
+            .map(Measurer::release)
+            .unwrap_or_default()
+    }
 }
 
 /// A streaming measurement: frames pushed one at a time.
 #[pyclass(name = "Measurer", module = "spinbench._spinbench")]
 struct PyMeasurer {
-    opts: MeasureOptions,
-    focal: Option<f64>,
-    inner: Option<Measurer>,
+    stream: Stream,
     pushed: u32,
     fps: f64,
     finished: bool,
@@ -447,12 +499,8 @@ impl PyMeasurer {
     #[pyo3(signature = (fps, settings))]
     fn new(fps: f64, settings: &Bound<'_, PyDict>) -> PyResult<Self> {
         let s = settings_of(fps, settings)?;
-        let mut opts = s.options().map_err(prepare_error)?;
-        opts.frame_times = true;
         Ok(PyMeasurer {
-            opts,
-            focal: s.focal().map_err(bad)?,
-            inner: None,
+            stream: Stream::new(&s)?,
             pushed: 0,
             fps,
             finished: false,
@@ -492,14 +540,8 @@ impl PyMeasurer {
             .ok_or_else(|| bad("frame must be a numpy array of uint8 or uint16"))?;
         let f = array.pixels(one, "frame")?.frame(0, index, t);
         let origin = origin.map_or(glam::DVec2::ZERO, |(x, y)| glam::DVec2::new(x, y));
-        let m = match self.inner.take() {
-            Some(m) => m,
-            None => {
-                Measurer::new(options_for_frame(self.opts.clone(), self.focal, &f)).map_err(bad)?
-            }
-        };
-        let m = self.inner.insert(m);
-        let rows = py.detach(|| m.push_at(&f, origin)).map_err(failed)?;
+        let stream = &mut self.stream;
+        let rows = py.detach(|| stream.push(&f, origin))?.map_err(failed)?;
         self.pushed += 1;
         let mut text = String::new();
         push_rows(&mut text, &rows);
@@ -509,11 +551,10 @@ impl PyMeasurer {
     /// Ends the recording: the CSV lines of every window still held.
     fn finish(&mut self, py: Python<'_>) -> String {
         self.finished = true;
+        let stream = &mut self.stream;
+        let rows = py.detach(|| stream.finish());
         let mut text = String::new();
-        if let Some(m) = self.inner.as_mut() {
-            let rows = py.detach(|| m.finish());
-            push_rows(&mut text, &rows);
-        }
+        push_rows(&mut text, &rows);
         text
     }
 
