@@ -127,12 +127,13 @@ fn ok_share(c: &[Compared]) -> f64 {
 
 /// Growing windows answer the beads that five frames cannot: over four
 /// rendered avalanches (12 beads of r 24 px, 7 stickers of 15°), the share
-/// of windows `ok` rises from 0.285 with fixed 5-frame windows to 0.589
-/// with windows grown up to 15 frames (measured), and the answers stay
-/// right: the median error of the `ok` windows is 1.0 % in |ω| and 1.0° in
-/// the axis (measured, 565 windows; bound here at 1.5 and 1.5), and none
-/// of them is off by more than the 10 %/10° tolerance it claims (measured
-/// 0 of 565; bound at 3 %). The paper's method keeps its 5 frames.
+/// of windows `ok` rises from 0.39 with fixed 5-frame windows to 0.73
+/// with windows grown up to 15 frames (measured; both take the whole
+/// stickers near the limb where they must), and the answers stay right:
+/// the median error of the `ok` windows is 0.97 % in |ω| and 1.0° in the
+/// axis (measured, 697 windows; bound here at 1.5 and 1.5), and 1 of them
+/// is off by more than the 10 %/10° tolerance it claims (10.6 %; bound at
+/// 3 %). The paper's method keeps its 5 frames.
 #[test]
 fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
     let (mut fixed, mut grown) = (Vec::new(), Vec::new());
@@ -142,7 +143,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
     }
     let (f, g) = (ok_share(&fixed), ok_share(&grown));
     assert!(
-        f < 0.35 && g > 0.5 && g > 1.6 * f,
+        f < 0.45 && g > 0.65 && g > 1.6 * f,
         "ok share fixed {f:.3}, grown {g:.3}"
     );
     let ok: Vec<&Compared> = grown.iter().filter(|c| c.result.is_ok()).collect();

@@ -24,20 +24,40 @@ use super::spread::{CircleError, circle_share, spread, student_t975};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
 use crate::stats::{Z_975, middle};
 
+/// Which of a window's blobs its fit takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Marks {
+    /// Whole blobs inside the limb's margin ([`Blob::usable`](super::stickers::Blob)).
+    Inside,
+    /// Also the whole blobs near the limb, for a window that cannot answer
+    /// without them.
+    NearLimb,
+}
+
+impl Marks {
+    fn takes(self, b: &super::stickers::Blob) -> bool {
+        match self {
+            Marks::Inside => b.usable(),
+            Marks::NearLimb => b.usable_near_limb(),
+        }
+    }
+}
+
 /// The estimate of one window (`h`: the window's observations of one
-/// sphere, oldest first) with `method`.
+/// sphere, oldest first) with `method`, from the blobs `marks` takes.
 pub(super) fn estimate(
     h: &[FrameObs],
     o: &MeasureOptions,
     method: Method,
+    marks: Marks,
 ) -> Result<Estimate, Failure> {
     sphere_seen(h, o)?;
-    stickers_seen(h, o)?;
+    stickers_seen(h, o, marks)?;
     if o.layout.is_some() {
         return from_layout(h, o, method);
     }
     let links = links_unambiguous(h, o)?;
-    let surface = tracks(h, false);
+    let surface = tracks(h, false, marks);
     if surface.is_empty() {
         return Err(if links.ambiguous > 0 {
             links.failure(None)
@@ -47,7 +67,7 @@ pub(super) fn estimate(
     }
     // (The paper's lifted pixel means, only for the paper's estimate.)
     let paper_tracks = if method == Method::Paper {
-        tracks(h, true)
+        tracks(h, true, marks)
     } else {
         Vec::new()
     };
@@ -356,7 +376,7 @@ fn sphere_seen(h: &[FrameObs], o: &MeasureOptions) -> Result<(), Failure> {
 }
 
 /// Step 2: marks were found, and some of them whole.
-fn stickers_seen(h: &[FrameObs], o: &MeasureOptions) -> Result<(), Failure> {
+fn stickers_seen(h: &[FrameObs], o: &MeasureOptions, marks: Marks) -> Result<(), Failure> {
     let seen: usize = h.iter().map(|f| f.blobs.len()).sum();
     if seen == 0 && h.iter().all(|f| f.no_markers) {
         return Err(Failure::NoMarkers {
@@ -377,7 +397,7 @@ fn stickers_seen(h: &[FrameObs], o: &MeasureOptions) -> Result<(), Failure> {
     }
     let usable: usize = h
         .iter()
-        .map(|f| f.blobs.iter().filter(|(_, b)| b.usable()).count())
+        .map(|f| f.blobs.iter().filter(|(_, b)| marks.takes(b)).count())
         .sum();
     if usable == 0 {
         return Err(Failure::StickerAtLimb { count: seen });
@@ -429,7 +449,7 @@ fn links_unambiguous(h: &[FrameObs], o: &MeasureOptions) -> Result<Links, Failur
 /// Step 4: each linked sticker's usable directions over the window (at
 /// least two): sphere-surface centres for our estimators, or the paper's
 /// lifted 2D pixel means (`paper`).
-pub(super) fn tracks(h: &[FrameObs], paper: bool) -> Vec<Track> {
+pub(super) fn tracks(h: &[FrameObs], paper: bool, marks: Marks) -> Vec<Track> {
     let mut ids: Vec<usize> = h
         .iter()
         .flat_map(|f| f.blobs.iter().map(|(id, _)| *id))
@@ -442,7 +462,7 @@ pub(super) fn tracks(h: &[FrameObs], paper: bool) -> Vec<Track> {
                 .filter_map(|f| {
                     f.blobs
                         .iter()
-                        .find(|(i, b)| i == id && b.usable())
+                        .find(|(i, b)| i == id && marks.takes(b))
                         .map(|(_, b)| (f.time_s, if paper { b.mean_dir } else { b.surface_dir }))
                 })
                 .collect::<Track>()

@@ -139,6 +139,16 @@ impl SphereLift {
 }
 
 impl SphereLift {
+    /// The angle between the direction toward the camera and the limb, rad:
+    /// a right angle for the orthographic lift, less through a pinhole
+    /// (which sees less than a hemisphere).
+    pub fn horizon(&self) -> f64 {
+        match *self {
+            SphereLift::Orthographic { .. } => std::f64::consts::FRAC_PI_2,
+            SphereLift::Pinhole { center, .. } => (1.0 / center.length().max(1.0)).acos(),
+        }
+    }
+
     /// The pixel where the surface point in direction `d` (unit vector from
     /// the sphere centre, camera frame) is seen: the inverse of
     /// [`direction`](Self::direction) on the visible side. `None` behind a

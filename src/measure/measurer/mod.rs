@@ -9,13 +9,17 @@ use super::image::Image;
 use super::lift::Lifter;
 pub(super) use super::observation::FrameObs;
 use super::sphere::Circle;
+use super::stickers;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
-use super::{estimate, stickers};
 use crate::frame::Frame;
 
 mod lens;
 mod locate;
 mod observe;
+mod windows;
+
+use windows::window;
+pub(super) use windows::window_of;
 
 pub use lens::LENS_FRAMES;
 
@@ -423,115 +427,6 @@ impl Measurer {
                 .filter_map(|st| window(st, opts))
                 .collect()
         }
-    }
-}
-
-/// The window ending at sphere `st`'s latest frame, once it is full; its
-/// ω also predicts where its stickers go next.
-fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<WindowResult> {
-    let k = opts.window;
-    if st.history.len() < k {
-        return None;
-    }
-    let h = st.history.make_contiguous();
-    let w = window_of(h, st.id, opts);
-    let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
-        w.outcome.clone()
-    } else {
-        estimate::estimate(&h[h.len() - k..], opts, opts.link_method)
-    };
-    if let Ok(e) = &predicted {
-        st.omega = Some(e.omega);
-    }
-    Some(w)
-}
-
-/// The window of sphere `id` ending at the latest of its observations `h`
-/// (oldest first, at least `opts.window` of them): its last `window`
-/// frames, grown over the frames before them while it cannot answer
-/// certainly (see [`MeasureOptions::max_window`]).
-pub(super) fn window_of(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResult {
-    let k = opts.window.min(h.len());
-    let first = fixed_window(&h[h.len() - k..], id, opts);
-    let longest = opts.longest_window().min(h.len());
-    if longest <= k || answers(&first, opts) {
-        return first;
-    }
-    let mut len = k;
-    while len < longest {
-        len = (len + k.max(2) - 1).min(longest);
-        let mut w = fixed_window(&h[h.len() - len..], id, opts);
-        if answers(&w, opts) {
-            // The paper's estimate beside it keeps the paper's window: the
-            // one the `window`-frame try already made.
-            for ((m, r), (_, kept)) in w.also.iter_mut().zip(&first.also) {
-                if *m == Method::Paper {
-                    *r = kept.clone();
-                }
-            }
-            return w;
-        }
-    }
-    first
-}
-
-/// Whether a window answered within the tolerance, or failed in a way more
-/// frames cannot mend (the sphere lost, links ambiguous, no sticker of the
-/// kinds asked for on it).
-fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
-    match &w.outcome {
-        Ok(_) => {
-            let span_s = f64::from(w.frame_end - w.frame_start) / opts.fps;
-            !opts.tolerance.is_some_and(|t| w.beyond(&t, span_s))
-        }
-        Err(f) => !matches!(
-            f,
-            Failure::DegenerateFit { .. }
-                | Failure::StickerAtLimb { .. }
-                | Failure::NoMarkers { .. }
-        ),
-    }
-}
-
-/// The centre's velocity over the observations `h`, px/s: the
-/// least-squares slope of the detected centres against their times.
-fn velocity(h: &[FrameObs]) -> Option<DVec2> {
-    let seen: Vec<(f64, DVec2)> = (h.iter())
-        .filter_map(|o| o.circle.ok().map(|c| (o.time_s, c.center)))
-        .collect();
-    let n = seen.len() as f64;
-    let t_mean = seen.iter().map(|(t, _)| t).sum::<f64>() / n;
-    let c_mean = seen.iter().map(|(_, c)| *c).sum::<DVec2>() / n;
-    let tt: f64 = seen.iter().map(|(t, _)| (t - t_mean).powi(2)).sum();
-    let tc: DVec2 = seen.iter().map(|(t, c)| (*c - c_mean) * (t - t_mean)).sum();
-    (seen.len() >= 2 && tt > 0.0).then(|| tc / tt)
-}
-
-/// The window of exactly the observations `h` (oldest first) of sphere
-/// `id`: ω by `opts.method` and by each of `opts.also`.
-fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions) -> WindowResult {
-    let k = h.len();
-    let (first, last) = (h[0].index, h[k - 1].index);
-    let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
-    let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
-    let center = (!circles.is_empty())
-        .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
-    let radius = (!circles.is_empty())
-        .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
-    WindowResult {
-        sphere: Some(id),
-        frame_start: first,
-        frame_end: last,
-        time_s,
-        center,
-        radius,
-        velocity: velocity(h),
-        outcome: estimate::estimate(h, opts, opts.method),
-        also: (opts.also.iter())
-            .map(|&m| (m, estimate::estimate(h, opts, m)))
-            .collect(),
-        lens: None,
-        uncertain: false,
     }
 }
 

@@ -11,6 +11,20 @@ use super::labels::label_runs;
 use super::{Blob, StickerOptions};
 use crate::stats::middle;
 
+/// A pixel whose centre lies within half a pixel of the fitted limb is a
+/// pixel the limb crosses: a blob reaching it is cut (its visible part
+/// moves on the body as it turns).
+const CUT_MARGIN_PX: f64 = 0.5;
+
+/// How far short of the horizon a blob near the limb must end to count as
+/// whole, degrees. A cap of angular radius ρ about θ from the view is whole
+/// while θ + ρ ≤ 90°; the visible part of a cut one, read as a cap of its
+/// area about its centre, reaches 91° or more once its centre has moved
+/// by 1° (computed for caps of 7.5–30°). The blobs' own reach is read
+/// about 0.4° short (cap radii from the surface area of rendered 7.5°
+/// stickers: 7.15° median), hence 2° rather than 0.
+const HORIZON_MARGIN_DEG: f64 = 2.0;
+
 /// The blobs of one class's mask; a blob touching a `blind` pixel (too
 /// dark to judge: the sticker may go on there unseen) counts as cut.
 pub(super) fn class_blobs(
@@ -24,7 +38,8 @@ pub(super) fn class_blobs(
     let (runs, n) = label_runs(m, w, h);
     let (img_w, img_h) = image.dims();
     let mut acc: Vec<Acc> = (0..n).map(|_| Acc::default()).collect();
-    let limb_r = circle.radius - opts.limb_margin_px;
+    let near_r = circle.radius - opts.limb_margin_px;
+    let limb_r = circle.radius - CUT_MARGIN_PX;
     for run in &runs {
         let a = &mut acc[run.label as usize - 1];
         let v = (v0 + run.v) as f64;
@@ -63,9 +78,11 @@ pub(super) fn class_blobs(
         let (c0, c1) = (run.u0.saturating_sub(2), (run.u1 + 2).min(w));
         let unseen = (run.v.saturating_sub(2)..(run.v + 3).min(h))
             .any(|j| blind[j * w + c0..j * w + c1].iter().any(|&b| b));
-        if frame_edge || unseen || far(run.u0).max(far(run.u1 - 1)) > limb_r {
+        let reach = far(run.u0).max(far(run.u1 - 1));
+        if frame_edge || unseen || reach > limb_r {
             a.limb = true;
         }
+        a.near |= reach > near_r;
     }
     let mut blobs = blobs_of(acc, circle, lift, opts);
     mark_merged(&mut blobs);
@@ -81,6 +98,7 @@ struct Acc {
     dir: DVec3,
     area: f64,
     limb: bool,
+    near: bool,
     lum_in: f64,
     lum_ring: f64,
     n_ring: usize,
@@ -91,6 +109,7 @@ fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOpt
     let r2 = circle.radius * circle.radius;
     let view = lift.direction(circle.center);
     let cos_max_view = opts.max_view_angle_deg.to_radians().cos();
+    let horizon = lift.horizon() - HORIZON_MARGIN_DEG.to_radians();
     acc.into_iter()
         .filter(|a| a.n >= opts.min_area_px)
         .map(|a| {
@@ -98,13 +117,22 @@ fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOpt
             let surface_dir = a.dir.normalize_or_zero();
             let mean_dir = lift.direction(mean);
             let too_far = surface_dir.dot(view) < cos_max_view;
+            let surface_area = a.area / r2;
+            // A cap whose visible part, as a cap of its area about its
+            // centre, reaches past the horizon is cut there.
+            let reach = surface_dir.dot(view).clamp(-1.0, 1.0).acos()
+                + (1.0 - surface_area / std::f64::consts::TAU)
+                    .clamp(-1.0, 1.0)
+                    .acos();
+            let cut = a.limb || too_far || (a.near && reach > horizon);
             Blob {
                 area_px: a.n,
                 mean_px: mean,
                 surface_dir,
                 mean_dir,
-                at_limb: a.limb || too_far,
-                surface_area: a.area / r2,
+                at_limb: cut,
+                near_limb: a.near && !cut,
+                surface_area,
                 merged: false,
                 class: 0,
                 local_ratio: (a.n_ring > 0 && a.lum_ring > 0.0)
@@ -120,7 +148,7 @@ fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOpt
 fn mark_merged(blobs: &mut [Blob]) {
     let mut whole: Vec<f64> = blobs
         .iter()
-        .filter(|b| !b.at_limb)
+        .filter(|b| !b.at_limb && !b.near_limb)
         .map(|b| b.surface_area)
         .collect();
     if whole.len() >= 3 {
@@ -128,5 +156,58 @@ fn mark_merged(blobs: &mut [Blob]) {
         for b in blobs.iter_mut() {
             b.merged = b.surface_area > 1.7 * median;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DVec2, DVec3};
+
+    use super::{Acc, blobs_of};
+    use crate::measure::lift::Lifter;
+    use crate::measure::sphere::Circle;
+    use crate::measure::stickers::StickerOptions;
+
+    /// A blob near the limb (its pixels within the margin, none within
+    /// half a pixel) whose surface centre is `theta_deg` from the view and
+    /// whose surface area is a cap of `rho_deg`.
+    fn near_blob(theta_deg: f64, rho_deg: f64) -> Acc {
+        let (t, r) = (theta_deg.to_radians(), rho_deg.to_radians());
+        let area = std::f64::consts::TAU * (1.0 - r.cos());
+        Acc {
+            n: 40,
+            su: 40.0 * 100.0,
+            sv: 40.0 * 60.0,
+            dir: DVec3::new(t.sin(), 0.0, t.cos()),
+            area: area * 1600.0,
+            near: true,
+            ..Acc::default()
+        }
+    }
+
+    #[test]
+    fn a_near_blob_reaching_past_the_horizon_is_cut() {
+        // r 40 px, orthographic: the horizon is 90°, less the 2° margin.
+        let c = Circle::given(DVec2::new(60.0, 60.0), 40.0);
+        let lift = Lifter::Orthographic.for_circle(&c);
+        let opts = StickerOptions::default();
+        // Whole: a 15° cap about 65° (its edge at 80°); cut: the visible
+        // part of a 25° cap about 70° (centre 68.7°, a cap of 24.3°).
+        let b = blobs_of(
+            vec![near_blob(65.0, 15.0), near_blob(68.7, 24.3)],
+            &c,
+            &lift,
+            &opts,
+        );
+        assert!(b[0].near_limb && !b[0].at_limb, "{:?}", b[0]);
+        assert!(b[1].at_limb && !b[1].near_limb, "{:?}", b[1]);
+        // An 18° cap about 69° ends at 87°: whole; at 71°, past 88°: cut.
+        let b = blobs_of(
+            vec![near_blob(69.0, 18.0), near_blob(71.0, 18.0)],
+            &c,
+            &lift,
+            &opts,
+        );
+        assert!(b[0].near_limb && !b[0].at_limb && b[1].at_limb, "{b:?}");
     }
 }

@@ -69,7 +69,8 @@ pub struct StickerOptions {
     /// Blobs smaller than this many pixels are dropped as specks. Default 6.
     pub min_area_px: usize,
     /// A blob with a pixel farther than `radius − limb_margin_px` from the
-    /// centre is flagged as cut by the limb. Default 1.5.
+    /// centre is flagged as near the limb (a blob with a pixel within half
+    /// a pixel of it, as cut). Default 1.5.
     pub limb_margin_px: f64,
     /// A blob whose surface centre is farther than this from the view
     /// direction is flagged too, degrees. Default 72. Near the limb the
@@ -107,6 +108,12 @@ pub struct Blob {
     /// partly out of view: the visible part of a sticker there moves its
     /// centroid as the sticker turns into view).
     pub at_limb: bool,
+    /// Whether the blob, not cut, reaches within `limb_margin_px` of the
+    /// limb: whole, but foreshortened there to a few pixels across, so its
+    /// centre is less certain (measured on rendered avalanches of r 24 px
+    /// beads: 1.2° median error against 0.5° for the blobs inside). Left
+    /// out unless a window cannot answer without it.
+    pub near_limb: bool,
     /// Surface area covered on the sphere, in units of the sphere radius²
     /// (Σ 1/z' over the pixels, divided by R²).
     pub surface_area: f64,
@@ -141,6 +148,12 @@ impl Blob {
 
     /// Whether the blob's centre can be trusted in a fit.
     pub(crate) fn usable(&self) -> bool {
+        !self.at_limb && !self.merged && !self.near_limb
+    }
+
+    /// Whether the blob's centre can be used when the window cannot answer
+    /// from the [`usable`](Self::usable) ones: also those near the limb.
+    pub(crate) fn usable_near_limb(&self) -> bool {
         !self.at_limb && !self.merged
     }
 }
@@ -181,7 +194,8 @@ pub fn learn(
         let keep: Vec<bool> = (0..model.classes.len())
             .map(|k| {
                 blobs.iter().any(|b| {
-                    b.class as usize == k && (!b.at_limb || b.area_px >= 4 * opts.min_area_px)
+                    b.class as usize == k
+                        && (!(b.at_limb || b.near_limb) || b.area_px >= 4 * opts.min_area_px)
                 })
             })
             .collect();
@@ -278,5 +292,62 @@ mod tests {
         assert_eq!(blobs.len(), 2, "{blobs:?}");
         assert!(blobs[0].at_limb && !blobs[0].usable(), "{:?}", blobs[0]);
         assert!(!blobs[1].at_limb && blobs[1].usable(), "{:?}", blobs[1]);
+    }
+
+    #[test]
+    fn whole_stickers_near_the_limb_are_told_from_cut_ones() {
+        // A grey ball of r 40 px with green caps: 15° about 20° from the
+        // view (inside), 15° about 65° (whole, its edge 0.6 px inside the
+        // limb) and 25° about 70° (cut: 5° of it past the limb, its visible
+        // part's centre 68.7° out, inside the 72° the view test allows).
+        let deg = |d: f64| d.to_radians();
+        let dir = |x: f64, y: f64, t: f64| {
+            format!(
+                "[{:.5}, {:.5}, {:.5}]",
+                x * deg(t).sin(),
+                y * deg(t).sin(),
+                deg(t).cos()
+            )
+        };
+        let text = format!(
+            "seed = 1\n[camera]\nkind = \"orthographic\"\nwidth = 120\nheight = 120\nmm_per_px = 0.1\n\
+             fps = 100\nframes = 1\n[light]\nambient = 0.6\n[[light.directional]]\ndirection = [0, 0, 1]\n\
+             intensity = 0.4\n[[spheres]]\ndiameter_mm = 8\n[spheres.material]\nalbedo = 0.6\n\
+             [[spheres.stickers]]\ndirections = [{}, {}]\nangular_radius_deg = 15\ncolor = [0.1, 0.7, 0.1]\n\
+             [[spheres.stickers]]\ndirections = [{}]\nangular_radius_deg = 25\ncolor = [0.1, 0.7, 0.1]\n\
+             [sensor]\nsupersampling = 3\n",
+            dir(0.0, 1.0, 20.0),
+            dir(-1.0, 0.0, 65.0),
+            dir(1.0, 0.0, 70.0),
+        );
+        let scene = crate::scene::Scene::from_toml(&text, None).unwrap();
+        let renderer = crate::render::Renderer::new(&scene);
+        let (truth, _) = crate::truth::frame_truth(&scene, &renderer.camera, 0);
+        let c = Circle::given(truth[0].projected_center_px.unwrap(), 40.0);
+        let opts = StickerOptions {
+            kinds: vec![super::StickerKind::Color([25.0, 178.0, 25.0])],
+            ..StickerOptions::default()
+        };
+        let blobs = stickers(
+            &Image::new(&renderer.frame(0)),
+            &c,
+            &Lifter::Orthographic,
+            &opts,
+        );
+        assert_eq!(blobs.len(), 3, "{blobs:?}");
+        let side = |x: f64, y: f64| {
+            let b = blobs.iter().find(|b| {
+                let d = b.surface_dir;
+                d.x * x + d.y * y > 0.2
+            });
+            b.unwrap_or_else(|| panic!("none toward ({x}, {y}): {blobs:?}"))
+        };
+        let (inside, whole, cut) = (side(0.0, 1.0), side(-1.0, 0.0), side(1.0, 0.0));
+        assert!(inside.usable() && !inside.near_limb, "{inside:?}");
+        assert!(
+            whole.near_limb && !whole.usable() && whole.usable_near_limb(),
+            "{whole:?}"
+        );
+        assert!(cut.at_limb && !cut.usable_near_limb(), "{cut:?}");
     }
 }

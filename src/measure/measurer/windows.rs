@@ -1,0 +1,152 @@
+//! The windows a sphere's observations give: the last `window` frames,
+//! grown over the frames before them, and the whole blobs near the limb
+//! taken in, while the window cannot answer.
+
+use glam::DVec2;
+
+use super::{FrameObs, SphereState};
+use crate::measure::estimate::{self, Marks};
+use crate::measure::sphere::Circle;
+use crate::measure::{Failure, MeasureOptions, Method, WindowResult};
+
+/// The window ending at sphere `st`'s latest frame, once it is full; its
+/// ω also predicts where its stickers go next.
+pub(super) fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<WindowResult> {
+    let k = opts.window;
+    if st.history.len() < k {
+        return None;
+    }
+    let h = st.history.make_contiguous();
+    let w = window_of(h, st.id, opts);
+    let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
+        w.outcome.clone()
+    } else {
+        estimate::estimate(&h[h.len() - k..], opts, opts.link_method, Marks::Inside)
+    };
+    if let Ok(e) = &predicted {
+        st.omega = Some(e.omega);
+    }
+    Some(w)
+}
+
+/// The window of sphere `id` ending at the latest of its observations `h`
+/// (oldest first, at least `opts.window` of them): its last `window`
+/// frames, grown over the frames before them while it cannot answer
+/// certainly (see [`MeasureOptions::max_window`]), from the whole blobs
+/// inside the limb's margin; where no length answers from those, the same
+/// lengths again with the whole blobs near the limb too (see [`Marks`]).
+pub(in crate::measure) fn window_of(
+    h: &[FrameObs],
+    id: usize,
+    opts: &MeasureOptions,
+) -> WindowResult {
+    let k = opts.window.min(h.len());
+    let first = fixed_window(&h[h.len() - k..], id, opts, Marks::Inside);
+    if answers(&first, opts) {
+        return first;
+    }
+    let longest = opts.longest_window().min(h.len()).max(k);
+    let mut lengths = vec![k];
+    while lengths[lengths.len() - 1] < longest {
+        lengths.push((lengths[lengths.len() - 1] + k.max(2) - 1).min(longest));
+    }
+    let grown = lengths[1..].iter().map(|&len| (len, Marks::Inside));
+    // The paper's method keeps the paper's marks, as it keeps its window.
+    let near_limb = !matches!(opts.method, Method::Paper | Method::Layout);
+    let near = lengths
+        .iter()
+        .filter(|_| near_limb)
+        .map(|&len| (len, Marks::NearLimb));
+    for (len, marks) in grown.chain(near) {
+        let part = &h[h.len() - len..];
+        if marks == Marks::NearLimb && !near_limb_seen(part) {
+            continue;
+        }
+        let w = fixed_window(part, id, opts, marks);
+        if answers(&w, opts) {
+            return keep_paper(w, &first);
+        }
+    }
+    first
+}
+
+/// Whether a blob of the observations `h` is whole and near the limb.
+fn near_limb_seen(h: &[FrameObs]) -> bool {
+    h.iter().any(|f| {
+        f.blobs
+            .iter()
+            .any(|(_, b)| b.usable_near_limb() && !b.usable())
+    })
+}
+
+/// `w` with the paper's estimate beside it from `first`: the paper's window
+/// is the one the `window`-frame try already made, on its own marks.
+fn keep_paper(mut w: WindowResult, first: &WindowResult) -> WindowResult {
+    for ((m, r), (_, kept)) in w.also.iter_mut().zip(&first.also) {
+        if *m == Method::Paper {
+            *r = kept.clone();
+        }
+    }
+    w
+}
+
+/// Whether a window answered within the tolerance, or failed in a way more
+/// frames cannot mend (the sphere lost, links ambiguous, no sticker of the
+/// kinds asked for on it).
+fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
+    match &w.outcome {
+        Ok(_) => {
+            let span_s = f64::from(w.frame_end - w.frame_start) / opts.fps;
+            !opts.tolerance.is_some_and(|t| w.beyond(&t, span_s))
+        }
+        Err(f) => !matches!(
+            f,
+            Failure::DegenerateFit { .. }
+                | Failure::StickerAtLimb { .. }
+                | Failure::NoMarkers { .. }
+        ),
+    }
+}
+
+/// The centre's velocity over the observations `h`, px/s: the
+/// least-squares slope of the detected centres against their times.
+fn velocity(h: &[FrameObs]) -> Option<DVec2> {
+    let seen: Vec<(f64, DVec2)> = (h.iter())
+        .filter_map(|o| o.circle.ok().map(|c| (o.time_s, c.center)))
+        .collect();
+    let n = seen.len() as f64;
+    let t_mean = seen.iter().map(|(t, _)| t).sum::<f64>() / n;
+    let c_mean = seen.iter().map(|(_, c)| *c).sum::<DVec2>() / n;
+    let tt: f64 = seen.iter().map(|(t, _)| (t - t_mean).powi(2)).sum();
+    let tc: DVec2 = seen.iter().map(|(t, c)| (*c - c_mean) * (t - t_mean)).sum();
+    (seen.len() >= 2 && tt > 0.0).then(|| tc / tt)
+}
+
+/// The window of exactly the observations `h` (oldest first) of sphere
+/// `id`: ω by `opts.method` and by each of `opts.also`, from the blobs
+/// `marks` takes.
+fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions, marks: Marks) -> WindowResult {
+    let k = h.len();
+    let (first, last) = (h[0].index, h[k - 1].index);
+    let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
+    let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
+    let center = (!circles.is_empty())
+        .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
+    let radius = (!circles.is_empty())
+        .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
+    WindowResult {
+        sphere: Some(id),
+        frame_start: first,
+        frame_end: last,
+        time_s,
+        center,
+        radius,
+        velocity: velocity(h),
+        outcome: estimate::estimate(h, opts, opts.method, marks),
+        also: (opts.also.iter())
+            .map(|&m| (m, estimate::estimate(h, opts, m, marks)))
+            .collect(),
+        lens: None,
+        uncertain: false,
+    }
+}
