@@ -197,7 +197,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
 /// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
 /// stickers), the median bead's |ω| is within 1 % of the truth, its
 /// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
-/// within 0.1 px (measured: 0.61 %, 1.3 %, 0.05 px), each bead keeps one
+/// within 0.1 px (measured: 0.45 %, 1.0 %, 0.05 px), each bead keeps one
 /// id through the recording, and a bead without an `ok` window names why
 /// (`no_markers`, `degenerate_fit`, ...). The worst
 /// beads are those of light beads on a dark wall, whose limb is read short

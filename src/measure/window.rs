@@ -62,6 +62,31 @@ impl Interval {
     };
 }
 
+impl Estimate {
+    /// Whether the 99 % interval of this answer with standard errors `se`
+    /// reaches past `tol` over a window of `span_s` seconds (see
+    /// [`WindowResult::beyond`]). Wider errors never bring it back within.
+    pub(crate) fn beyond(&self, se: Spread, tol: &super::Tolerance, span_s: f64) -> bool {
+        let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
+        // An error the data cannot give (a single track's axis) is not
+        // within any tolerance.
+        if !se_w.is_finite() {
+            return true;
+        }
+        let w = self.omega.length();
+        let axis = tol.axis_deg.to_radians();
+        let Interval {
+            omega: z,
+            axis: cone,
+        } = Interval::P99;
+        if w > z * se_w {
+            !se_a.is_finite() || z * se_w > tol.omega_rel * w || cone * se_a > axis
+        } else {
+            (w + z * se_w) * span_s > tol.omega_rel * axis
+        }
+    }
+}
+
 impl Spread {
     /// Nothing known.
     pub const UNKNOWN: Spread = Spread {
@@ -248,23 +273,7 @@ impl WindowResult {
         let (Ok(e), Some(se)) = (&self.outcome, self.standard_errors()) else {
             return false;
         };
-        let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
-        // An error the data cannot give (a single track's axis) is not
-        // within any tolerance.
-        if !se_w.is_finite() {
-            return true;
-        }
-        let w = e.omega.length();
-        let axis = tol.axis_deg.to_radians();
-        let Interval {
-            omega: z,
-            axis: cone,
-        } = Interval::P99;
-        if w > z * se_w {
-            !se_a.is_finite() || z * se_w > tol.omega_rel * w || cone * se_a > axis
-        } else {
-            (w + z * se_w) * span_s > tol.omega_rel * axis
-        }
+        e.beyond(se, tol, span_s)
     }
 
     /// Whether the window answered within the tolerance (an `ok` row).

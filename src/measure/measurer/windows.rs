@@ -21,7 +21,13 @@ pub(super) fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<Wind
     let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
         w.outcome.clone()
     } else {
-        estimate::estimate(&h[h.len() - k..], opts, opts.link_method, Marks::Inside)
+        estimate::estimate(
+            &h[h.len() - k..],
+            opts,
+            opts.link_method,
+            Marks::Inside,
+            true,
+        )
     };
     if let Ok(e) = &predicted {
         st.omega = Some(e.omega);
@@ -41,7 +47,7 @@ pub(in crate::measure) fn window_of(
     opts: &MeasureOptions,
 ) -> WindowResult {
     let k = opts.window.min(h.len());
-    let first = fixed_window(&h[h.len() - k..], id, opts, Marks::Inside);
+    let first = fixed_window(&h[h.len() - k..], id, opts, Marks::Inside, false);
     if answers(&first, opts) {
         return first;
     }
@@ -62,7 +68,9 @@ pub(in crate::measure) fn window_of(
         if marks == Marks::NearLimb && !near_limb_seen(part) {
             continue;
         }
-        let w = fixed_window(part, id, opts, marks);
+        // (A try that answers is given whole: only its errors' outline
+        // share is skipped, and only where it cannot answer anyway.)
+        let w = fixed_window(part, id, opts, marks, true);
         if answers(&w, opts) {
             return keep_paper(w, &first);
         }
@@ -124,8 +132,15 @@ fn velocity(h: &[FrameObs]) -> Option<DVec2> {
 
 /// The window of exactly the observations `h` (oldest first) of sphere
 /// `id`: ω by `opts.method` and by each of `opts.also`, from the blobs
-/// `marks` takes.
-fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions, marks: Marks) -> WindowResult {
+/// `marks` takes; with `probe`, the main answer may skip what only a window
+/// that answers needs (see [`estimate::estimate`]).
+fn fixed_window(
+    h: &[FrameObs],
+    id: usize,
+    opts: &MeasureOptions,
+    marks: Marks,
+    probe: bool,
+) -> WindowResult {
     let k = h.len();
     let (first, last) = (h[0].index, h[k - 1].index);
     let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
@@ -142,9 +157,9 @@ fn fixed_window(h: &[FrameObs], id: usize, opts: &MeasureOptions, marks: Marks) 
         center,
         radius,
         velocity: velocity(h),
-        outcome: estimate::estimate(h, opts, opts.method, marks),
+        outcome: estimate::estimate(h, opts, opts.method, marks, probe),
         also: (opts.also.iter())
-            .map(|&m| (m, estimate::estimate(h, opts, m, marks)))
+            .map(|&m| (m, estimate::estimate(h, opts, m, marks, false)))
             .collect(),
         lens: None,
         uncertain: false,
