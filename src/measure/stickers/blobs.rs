@@ -13,7 +13,9 @@ use crate::stats::middle;
 
 /// A pixel whose centre lies within half a pixel of the fitted limb is a
 /// pixel the limb crosses: a blob reaching it is cut (its visible part
-/// moves on the body as it turns).
+/// moves on the body as it turns). A cut blob's outermost pixel can sit up
+/// to a pixel inside along a row; such a blob is near the limb, and the
+/// horizon test ([`HORIZON_MARGIN_DEG`]) or the view angle tells it cut.
 const CUT_MARGIN_PX: f64 = 0.5;
 
 /// How far short of the horizon a blob near the limb must end to count as
