@@ -121,12 +121,15 @@ fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOpt
             let too_far = surface_dir.dot(view) < cos_max_view;
             let surface_area = a.area / r2;
             // A cap whose visible part, as a cap of its area about its
-            // centre, reaches past the horizon is cut there.
-            let reach = surface_dir.dot(view).clamp(-1.0, 1.0).acos()
-                + (1.0 - surface_area / std::f64::consts::TAU)
-                    .clamp(-1.0, 1.0)
-                    .acos();
-            let cut = a.limb || too_far || (a.near && reach > horizon);
+            // centre, reaches past the horizon is cut there (asked only of
+            // blobs near the limb).
+            let reach = || {
+                surface_dir.dot(view).clamp(-1.0, 1.0).acos()
+                    + (1.0 - surface_area / std::f64::consts::TAU)
+                        .clamp(-1.0, 1.0)
+                        .acos()
+            };
+            let cut = a.limb || too_far || (a.near && reach() > horizon);
             Blob {
                 area_px: a.n,
                 mean_px: mean,
