@@ -127,13 +127,15 @@ fn ok_share(c: &[Compared]) -> f64 {
 
 /// Growing windows answer the beads that five frames cannot: over four
 /// rendered avalanches (12 beads of r 24 px, 7 stickers of 15°), the share
-/// of windows `ok` rises from 0.39 with fixed 5-frame windows to 0.73
-/// with windows grown up to 15 frames (measured; both take the whole
+/// of windows `ok` rises from 0.39 with fixed 5-frame windows to 0.77
+/// with windows grown up to 15 frames (measured, 707 of 921 windows: the
+/// windows of the first frames grow over the frames after them, and those
+/// that come to the same frames are given once; both take the whole
 /// stickers near the limb where they must), and the answers stay right:
 /// the median error of the `ok` windows is 0.97 % in |ω| and 1.0° in the
-/// axis (measured, 697 windows; bound here at 1.5 and 1.5), and 1 of them
-/// is off by more than the 10 %/10° tolerance it claims (10.6 %; bound at
-/// 3 %). The paper's method keeps its 5 frames.
+/// axis (measured; bound here at 1.5 and 1.5), and 1 of them is off by
+/// more than the 10 %/10° tolerance it claims (10.6 %; bound at 3 %). The
+/// paper's method keeps its 5 frames.
 #[test]
 fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
     let (mut fixed, mut grown) = (Vec::new(), Vec::new());
@@ -197,7 +199,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
 /// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
 /// stickers), the median bead's |ω| is within 1 % of the truth, its
 /// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
-/// within 0.1 px (measured: 0.45 %, 1.0 %, 0.05 px), each bead keeps one
+/// within 0.1 px (measured: 0.45 %, 1.2 %, 0.05 px), each bead keeps one
 /// id through the recording, and a bead without an `ok` window names why
 /// (`no_markers`, `degenerate_fit`, ...). The worst
 /// beads are those of light beads on a dark wall, whose limb is read short
@@ -316,4 +318,50 @@ fn many_beads_measure_alike_on_one_core_and_on_all() {
     for (a, b) in all.iter().zip(&single) {
         assert_eq!(a.result, b.result);
     }
+}
+
+/// A bead whose first frames show one sticker (a second one turns into
+/// view at frame 7): the windows ending at frames 4-7 cannot answer alone
+/// and have no frames before them to grow over, so they grow over the
+/// frames after them, from the first frame, and answer as frames 0-12
+/// (measured: before, 4 windows `degenerate_fit`). The windows that came
+/// to the same frames (those ending at 9-11, uncertain alone, and the one
+/// made at frame 12) are given once: every row names its own frames.
+#[test]
+fn windows_of_the_first_frames_grow_over_the_frames_after_them() {
+    let s = scene(
+        "seed = 3\n[camera]\nkind = \"orthographic\"\nwidth = 200\nheight = 200\nmm_per_px = 0.25\n\
+         fps = 500\nframes = 20\n[[spheres]]\ndiameter_mm = 20\nposition_mm = [0, 0, 0]\n\
+         spin = { polar_deg = 90, azimuth_deg = 90, deg_per_frame = 6 }\n\
+         [spheres.material]\nalbedo = 0.9\n[[spheres.stickers]]\n\
+         directions = [[0.2, 0.3, 1.0], [-0.94, 0.1, -0.34]]\nangular_radius_deg = 10\n\
+         color = [0.75, 0.1, 0.7]\n[sensor]\nread_noise_dn = 1.0\n",
+    );
+    let mut o = MeasureOptions::new(s.camera.fps);
+    o.stickers.kinds = vec![StickerKind::Color([191.0, 25.0, 178.0])];
+    let rows = verify(&s, o, |_, _| {}).unwrap();
+    let frames: Vec<(u32, u32)> = (rows.iter())
+        .map(|c| (c.result.frame_start, c.result.frame_end))
+        .collect();
+    let first = &rows[0];
+    assert_eq!(frames[0], (0, 12), "{frames:?}");
+    let (speed, axis) = (first.speed_error.unwrap(), first.axis_error.unwrap());
+    assert!(first.result.is_ok(), "{:?}", first.result.outcome);
+    // (Measured 0.4 % and 0.54 deg; the scene's tolerance is 5 % and 5 deg.)
+    assert!(
+        speed.abs() < 0.02 && axis.to_degrees() < 2.0,
+        "{speed} {axis}"
+    );
+    let mut distinct = frames.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert_eq!(distinct.len(), frames.len(), "{frames:?}");
+    // 16 windows of 5 frames; 10 rows, 9 of them ok (one at frame 18,
+    // whose sticker is leaving, with its frames before it, fails).
+    let ok = rows.iter().filter(|c| c.result.is_ok()).count();
+    assert!(
+        rows.len() == 10 && ok >= 9,
+        "{} rows, {ok} ok: {frames:?}",
+        rows.len()
+    );
 }

@@ -97,7 +97,8 @@ pub struct MethodArgs {
     pub window: usize,
     /// The longest a window may grow to, frames: a window that cannot answer within the
     /// tolerance (one sticker, collinear tracks, a wide interval) is tried again over more
-    /// of the frames before it, and its frame_start..frame_end say which it used (default
+    /// of the frames before it (a sphere's first windows: after it, rows naming the same
+    /// frames written once), and its frame_start..frame_end say which it used (default
     /// 3 x --window; --max-window equal to --window never grows; the paper's method and
     /// the layout mode never grow)
     #[arg(long)]

@@ -63,7 +63,11 @@ pub struct MeasureOptions {
     /// more of the frames before it, `window − 1` more at a time, up to
     /// this many; the first that answers within the tolerance stands, with
     /// the frames it used as its `frame_start`..`frame_end`. Otherwise the
-    /// `window`-frame answer or refusal stands. Only the tracking
+    /// `window`-frame answer or refusal stands. A window of a sphere's
+    /// first frames, with fewer than this many before it, is grown over
+    /// the frames after it too (windows from the sphere's first frame, in
+    /// the same steps), and the measurer holds it until they arrive;
+    /// windows that come to the same frames are given once. Only the tracking
     /// estimators grow (`tls`, `rigid`, `auto`; the paper's method and the
     /// layout mode keep `window` frames). `None`: 3 × `window` (15 frames
     /// by default: the avalanche bead of #25 with 2-3 stickers in view

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 
 use glam::DVec2;
 
+use super::windows::answers;
 use super::{FrameObs, Measurer, OrientationRow, window_of};
 use crate::frame::Frame;
 use crate::measure::lens::{
@@ -122,7 +123,9 @@ impl Measurer {
     /// read) and keep what was measured.
     pub fn release(&mut self) -> Vec<WindowResult> {
         let held = self.decide_lens();
-        self.stamp(held)
+        let mut out = self.forward(held);
+        out.extend(self.flush());
+        self.stamp(out)
     }
 
     /// Holds this frame's windows (and orientations, sightings) while the
@@ -214,6 +217,8 @@ impl Measurer {
                 }
             }
             self.opts.lifter = est.lifter(principal);
+        } else {
+            self.measure_held(&frames, &mut windows, true);
         }
         self.orientations.splice(0..0, orientations);
         self.sightings.splice(0..0, sightings);
@@ -312,20 +317,34 @@ impl Measurer {
 
     /// Each held window measured again from the lifted frames.
     fn measure_again(&self, lifted: &BTreeMap<usize, Vec<FrameObs>>, windows: &mut [WindowResult]) {
-        let k = self.opts.window;
-        for w in windows {
+        self.measure_held(lifted, windows, false);
+    }
+
+    /// Each held window (with `cut_only`, each that did not answer and
+    /// whose growth its sphere's first frames cut short) measured again
+    /// from the held observations `held` (by sphere id): from its own
+    /// frames and, where its sphere's first frames cut its growth short,
+    /// the frames after it (see [`window_of`]).
+    fn measure_held(
+        &self,
+        held: &BTreeMap<usize, Vec<FrameObs>>,
+        windows: &mut [WindowResult],
+        cut_only: bool,
+    ) {
+        let (k, longest) = (self.opts.window, self.opts.longest_window());
+        for w in windows.iter_mut() {
             let Some(id) = w.sphere else { continue };
-            let Some(f) = lifted.get(&id) else { continue };
+            let Some(f) = held.get(&id) else { continue };
             let Some(j) = f.iter().position(|o| o.index == w.frame_end) else {
                 continue;
             };
-            if j + 1 < k {
+            if j + 1 < k || (cut_only && (j + 1 >= longest || answers(w, &self.opts))) {
                 continue;
             }
-            let from = (j + 1).saturating_sub(self.opts.longest_window());
+            let from = (j + 1).saturating_sub(longest);
             // Measured again whole: the relifted frames may answer over
             // fewer frames than before (or need more).
-            *w = window_of(&f[from..=j], id, &self.opts);
+            *w = window_of(&f[from..], j - from, id, &self.opts);
         }
     }
 }

@@ -13,6 +13,7 @@ use super::stickers;
 use super::{Failure, MeasureError, MeasureOptions, Method, SphereView, WindowResult};
 use crate::frame::Frame;
 
+mod forward;
 mod lens;
 mod locate;
 mod observe;
@@ -70,6 +71,9 @@ pub struct Measurer {
     /// Each sphere's appearance in its first [`RECURRENCE_FRAMES`] frames
     /// (by id), for the recurrence check.
     appearances: std::collections::BTreeMap<usize, Vec<super::recurrence::Appearance>>,
+    /// Windows made but not yet given out: growing over the frames after
+    /// them, or behind one that is.
+    waiting: std::collections::VecDeque<forward::Waiting>,
 }
 
 /// Frames per sphere kept for the recurrence check: 400 frames of a
@@ -140,6 +144,7 @@ impl Measurer {
             lens,
             appearances: Default::default(),
             full_detections: 0,
+            waiting: forward::none(),
         })
     }
 
@@ -172,7 +177,10 @@ impl Measurer {
         self.spheres.iter().map(|s| s.history.len()).sum()
     }
 
-    /// Processes the next frame; returns the windows it completes.
+    /// Processes the next frame; returns the windows it completes (a
+    /// window of a sphere's first frames that cannot answer waits for the
+    /// frames after it, and the windows made after it wait with it: see
+    /// [`MeasureOptions::max_window`]).
     /// Frame times are `index / fps` (the frame's own `time_s` is ignored so
     /// files and renders are treated alike).
     ///
@@ -241,6 +249,7 @@ impl Measurer {
             b.circle.center += origin;
         }
         let out = self.hold_while_estimating(frame, out);
+        let out = self.forward(out);
         Ok(self.stamp(out))
     }
 
@@ -352,10 +361,12 @@ impl Measurer {
     }
 
     /// Call after the last frame: the windows still held while the lens
-    /// was being estimated, and the spheres whose sequence was shorter
-    /// than one window.
+    /// was being estimated or waiting for frames after them, and the
+    /// spheres whose sequence was shorter than one window.
     pub fn finish(&mut self) -> Vec<WindowResult> {
-        let mut out = self.decide_lens();
+        let held = self.decide_lens();
+        let mut out = self.forward(held);
+        out.extend(self.flush());
         if self.frames_seen < self.opts.window {
             out.extend(self.too_short());
         }

@@ -1,6 +1,7 @@
 //! The windows a sphere's observations give: the last `window` frames,
 //! grown over the frames before them, and the whole blobs near the limb
-//! taken in, while the window cannot answer.
+//! taken in, while the window cannot answer; where the sphere's first
+//! frames cut that growth short, over the frames after them.
 
 use glam::DVec2;
 
@@ -17,7 +18,7 @@ pub(super) fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<Wind
         return None;
     }
     let h = st.history.make_contiguous();
-    let w = window_of(h, st.id, opts);
+    let w = window_of(h, h.len() - 1, st.id, opts);
     let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
         w.outcome.clone()
     } else {
@@ -35,47 +36,108 @@ pub(super) fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<Wind
     Some(w)
 }
 
-/// The window of sphere `id` ending at the latest of its observations `h`
-/// (oldest first, at least `opts.window` of them): its last `window`
-/// frames, grown over the frames before them while it cannot answer
-/// certainly (see [`MeasureOptions::max_window`]), from the whole blobs
-/// inside the limb's margin; where no length answers from those, the same
-/// lengths again with the whole blobs near the limb too (see [`Marks`]).
+/// The window of sphere `id` ending at its observation `h[end]` (`h`
+/// oldest first, at least `opts.window` of them up to `end`): its last
+/// `window` frames, grown over the frames before them while it cannot
+/// answer certainly (see [`MeasureOptions::max_window`]), from the whole
+/// blobs inside the limb's margin; where no length answers from those, the
+/// same lengths again with the whole blobs near the limb too (see
+/// [`Marks`]). Where `h` begins too late for the longest window (the
+/// sphere's first frames) and no length answers, the window is grown over
+/// the frames of `h` after `end` too: the windows from `h`'s first frame,
+/// in the same steps, up to the longest (again inside marks first).
 pub(in crate::measure) fn window_of(
     h: &[FrameObs],
+    end: usize,
     id: usize,
     opts: &MeasureOptions,
 ) -> WindowResult {
-    let k = opts.window.min(h.len());
-    let first = fixed_window(&h[h.len() - k..], id, opts, Marks::Inside, false);
+    let back = &h[..=end];
+    let k = opts.window.min(back.len());
+    let first = fixed_window(&back[back.len() - k..], id, opts, Marks::Inside, false);
     if answers(&first, opts) {
         return first;
     }
-    let longest = opts.longest_window().min(h.len()).max(k);
-    let mut lengths = vec![k];
-    while lengths[lengths.len() - 1] < longest {
-        lengths.push((lengths[lengths.len() - 1] + k.max(2) - 1).min(longest));
-    }
-    let grown = lengths[1..].iter().map(|&len| (len, Marks::Inside));
-    // The paper's method keeps the paper's marks, as it keeps its window.
-    let near_limb = !matches!(opts.method, Method::Paper | Method::Layout);
-    let near = lengths
-        .iter()
-        .filter(|_| near_limb)
-        .map(|&len| (len, Marks::NearLimb));
-    for (len, marks) in grown.chain(near) {
-        let part = &h[h.len() - len..];
-        if marks == Marks::NearLimb && !near_limb_seen(part) {
-            continue;
+    let longest = opts.longest_window().max(k);
+    let before = lengths(k, longest.min(back.len()));
+    for (part, marks) in tries(&before, 1, opts).map(|(n, m)| (&back[back.len() - n..], m)) {
+        if let Some(w) = answered(part, id, opts, marks, &first) {
+            return w;
         }
-        // (A try that answers is given whole: only its errors' outline
-        // share is skipped, and only where it cannot answer anyway.)
-        let w = fixed_window(part, id, opts, marks, true);
-        if answers(&w, opts) {
-            return keep_paper(w, &first);
+    }
+    grown_after(h, end, back.len(), id, opts, first)
+}
+
+/// `first`, the window ending at `h[end]` that no length up to `end`
+/// answered, grown over the frames after it: the windows from `h`'s first
+/// frame of the lengths ([`lengths`], up to all of `h`) beyond `tried`
+/// frames, inside marks first (see [`window_of`]); `first` where none
+/// answers.
+pub(super) fn grown_after(
+    h: &[FrameObs],
+    end: usize,
+    tried: usize,
+    id: usize,
+    opts: &MeasureOptions,
+    first: WindowResult,
+) -> WindowResult {
+    let k = opts.window.min(end + 1);
+    let longest = opts.longest_window().max(k).min(h.len());
+    let after: Vec<usize> = (lengths(k, longest).into_iter())
+        .filter(|&n| n > tried.max(end + 1))
+        .collect();
+    for (part, marks) in tries(&after, 0, opts).map(|(n, m)| (&h[..n], m)) {
+        if let Some(w) = answered(part, id, opts, marks, &first) {
+            return w;
         }
     }
     first
+}
+
+/// The tries of the window lengths `lens` (but the first `skip` of them)
+/// with the inside marks, then of all of them with the near-limb marks
+/// too (not for the paper's method, which keeps the paper's marks as it
+/// keeps its window).
+fn tries<'a>(
+    lens: &'a [usize],
+    skip: usize,
+    opts: &MeasureOptions,
+) -> impl Iterator<Item = (usize, Marks)> + 'a {
+    let near_limb = !matches!(opts.method, Method::Paper | Method::Layout);
+    let inside = lens.iter().skip(skip).map(|&n| (n, Marks::Inside));
+    let near = (lens.iter())
+        .filter(move |_| near_limb)
+        .map(|&n| (n, Marks::NearLimb));
+    inside.chain(near)
+}
+
+/// The window of exactly the observations `h` from the blobs `marks`
+/// takes, when it answers (with the paper's estimate of `first` beside
+/// it); `None` where it does not, or no whole blob near the limb is seen.
+fn answered(
+    h: &[FrameObs],
+    id: usize,
+    opts: &MeasureOptions,
+    marks: Marks,
+    first: &WindowResult,
+) -> Option<WindowResult> {
+    if marks == Marks::NearLimb && !near_limb_seen(h) {
+        return None;
+    }
+    // (A try that answers is given whole: only its errors' outline share
+    // is skipped, and only where it cannot answer anyway.)
+    let w = fixed_window(h, id, opts, marks, true);
+    answers(&w, opts).then(|| keep_paper(w, first))
+}
+
+/// The window lengths tried, in order: `k`, then `k − 1` more frames at
+/// a time (each step shares one frame with the last), up to `longest`.
+pub(super) fn lengths(k: usize, longest: usize) -> Vec<usize> {
+    let mut n = vec![k];
+    while n[n.len() - 1] < longest {
+        n.push((n[n.len() - 1] + k.max(2) - 1).min(longest));
+    }
+    n
 }
 
 /// Whether a blob of the observations `h` is whole and near the limb.
@@ -101,7 +163,7 @@ fn keep_paper(mut w: WindowResult, first: &WindowResult) -> WindowResult {
 /// Whether a window answered within the tolerance, or failed in a way more
 /// frames cannot mend (the sphere lost, links ambiguous, no sticker of the
 /// kinds asked for on it).
-fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
+pub(super) fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
     match &w.outcome {
         Ok(_) => {
             let span_s = f64::from(w.frame_end - w.frame_start) / opts.fps;

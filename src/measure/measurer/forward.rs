@@ -1,0 +1,136 @@
+//! Windows waiting for frames after them: a window of a sphere's first
+//! frames that no length answered, its growth over the frames before it
+//! cut short by the sphere's first frame, is held while the frames after
+//! it arrive and tried again over them (see [`grown_after`]) until it
+//! answers or reaches the longest window. The windows behind it are held
+//! too, so that they come out in the order they were made. Windows so
+//! grown from the same first frame can come to the same frames (and the
+//! window made where they end, grown back, to the same again): each set
+//! of frames answered is given once, as the earliest window's.
+
+use std::collections::VecDeque;
+
+use super::windows::{answers, grown_after, lengths};
+use super::{Measurer, WindowResult};
+
+/// A window made, and whether it waits for more frames.
+#[derive(Debug, Clone)]
+pub(super) struct Waiting {
+    window: WindowResult,
+    /// Still growing over the frames after it.
+    grows: bool,
+    /// Its sphere's frames when it was last tried.
+    tried: usize,
+    /// An answer over the same frames as an earlier window's: not given.
+    same: bool,
+}
+
+impl Measurer {
+    /// This frame's windows `made`, after the waiting windows were tried
+    /// again over the frame just observed; returns the windows no longer
+    /// waiting, in the order they were made.
+    pub(super) fn forward(&mut self, made: Vec<WindowResult>) -> Vec<WindowResult> {
+        self.grow_waiting(false);
+        for w in made {
+            let tried = self.frames_of(&w);
+            let grows = tried.is_some_and(|n| n < self.opts.longest_window())
+                && self.young(&w)
+                && !answers(&w, &self.opts);
+            self.waiting.push_back(Waiting {
+                window: w,
+                grows,
+                tried: tried.unwrap_or(0),
+                same: false,
+            });
+        }
+        self.mark_same();
+        let ready = self.waiting.iter().take_while(|w| !w.grows).count();
+        (self.waiting.drain(..ready))
+            .filter(|w| !w.same)
+            .map(|w| w.window)
+            .collect()
+    }
+
+    /// Marks each waiting answer over the same frames of the same sphere
+    /// as an earlier waiting answer's.
+    fn mark_same(&mut self) {
+        let frames = |w: &Waiting| {
+            (w.window.outcome.is_ok() && !w.grows).then_some((
+                w.window.sphere,
+                w.window.frame_start,
+                w.window.frame_end,
+            ))
+        };
+        for i in 1..self.waiting.len() {
+            let Some(f) = frames(&self.waiting[i]) else {
+                continue;
+            };
+            if (self.waiting.iter().take(i)).any(|w| !w.same && frames(w) == Some(f)) {
+                self.waiting[i].same = true;
+            }
+        }
+    }
+
+    /// Every waiting window, each tried a last time over all of its
+    /// sphere's frames seen (the recording ends, or its caller stops).
+    pub(super) fn flush(&mut self) -> Vec<WindowResult> {
+        self.grow_waiting(true);
+        self.mark_same();
+        (self.waiting.drain(..))
+            .filter(|w| !w.same)
+            .map(|w| w.window)
+            .collect()
+    }
+
+    /// The frames its sphere holds up to the end of `w` (`None` where the
+    /// sphere is gone or the frame is no longer held).
+    fn frames_of(&self, w: &WindowResult) -> Option<usize> {
+        let s = self.spheres.iter().find(|s| Some(s.id) == w.sphere)?;
+        Some(s.history.iter().position(|o| o.index == w.frame_end)? + 1)
+    }
+
+    /// Whether the sphere of `w` still holds its first frame (its history
+    /// not yet full), so that frames after `w` can make it a longer window.
+    fn young(&self, w: &WindowResult) -> bool {
+        (self.spheres.iter())
+            .find(|s| Some(s.id) == w.sphere)
+            .is_some_and(|s| s.history.len() < self.opts.longest_window())
+    }
+
+    /// Tries each growing window again where its sphere now holds one of
+    /// the lengths a window takes (with `last`, whatever it holds), and
+    /// stops its growth where it answered, reached the longest window or
+    /// lost its sphere.
+    fn grow_waiting(&mut self, last: bool) {
+        let opts = &self.opts;
+        let longest = opts.longest_window();
+        let steps = lengths(opts.window, longest);
+        for wt in self.waiting.iter_mut().filter(|w| w.grows) {
+            let Some(st) = self
+                .spheres
+                .iter_mut()
+                .find(|s| Some(s.id) == wt.window.sphere)
+            else {
+                wt.grows = false;
+                continue;
+            };
+            let n = st.history.len().min(longest);
+            let h = st.history.make_contiguous();
+            let Some(end) = h.iter().position(|o| o.index == wt.window.frame_end) else {
+                wt.grows = false;
+                continue;
+            };
+            if n > wt.tried && (last || steps.contains(&n)) {
+                let first = wt.window.clone();
+                wt.window = grown_after(&h[..n], end, wt.tried, st.id, opts, first);
+                wt.tried = n;
+            }
+            wt.grows = !last && n < longest && !answers(&wt.window, opts);
+        }
+    }
+}
+
+/// An empty queue.
+pub(super) fn none() -> VecDeque<Waiting> {
+    VecDeque::new()
+}
