@@ -331,21 +331,23 @@ impl Measurer {
         windows: &mut [WindowResult],
         cut_only: bool,
     ) {
+        use rayon::prelude::{IntoParallelRefMutIterator, ParallelIterator};
         let (k, longest) = (self.opts.window, self.opts.longest_window());
-        for w in windows.iter_mut() {
-            let Some(id) = w.sphere else { continue };
-            let Some(f) = held.get(&id) else { continue };
+        // (Each window on its own: in parallel, the same on any thread count.)
+        windows.par_iter_mut().for_each(|w| {
+            let Some(id) = w.sphere else { return };
+            let Some(f) = held.get(&id) else { return };
             let Some(j) = f.iter().position(|o| o.index == w.frame_end) else {
-                continue;
+                return;
             };
             if j + 1 < k || (cut_only && (j + 1 >= longest || answers(w, &self.opts))) {
-                continue;
+                return;
             }
             let from = (j + 1).saturating_sub(longest);
             // Measured again whole: the relifted frames may answer over
             // fewer frames than before (or need more).
             *w = window_of(&f[from..], j - from, id, &self.opts);
-        }
+        });
     }
 }
 
