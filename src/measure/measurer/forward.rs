@@ -32,13 +32,10 @@ impl Measurer {
     pub(super) fn forward(&mut self, made: Vec<WindowResult>) -> Vec<WindowResult> {
         self.grow_waiting(false);
         for w in made {
-            let tried = self.frames_of(&w);
-            let grows = tried.is_some_and(|n| n < self.opts.longest_window())
-                && self.young(&w)
-                && !answers(&w, &self.opts);
+            let tried = self.growing(&w).filter(|_| !answers(&w, &self.opts));
             self.waiting.push_back(Waiting {
                 window: w,
-                grows,
+                grows: tried.is_some(),
                 tried: tried.unwrap_or(0),
                 same: false,
             });
@@ -54,19 +51,12 @@ impl Measurer {
     /// Marks each waiting answer over the same frames of the same sphere
     /// as an earlier waiting answer's.
     fn mark_same(&mut self) {
-        let frames = |w: &Waiting| {
-            (w.window.outcome.is_ok() && !w.grows).then_some((
-                w.window.sphere,
-                w.window.frame_start,
-                w.window.frame_end,
-            ))
-        };
-        for i in 1..self.waiting.len() {
-            let Some(f) = frames(&self.waiting[i]) else {
-                continue;
-            };
-            if (self.waiting.iter().take(i)).any(|w| !w.same && frames(w) == Some(f)) {
-                self.waiting[i].same = true;
+        let mut given = std::collections::HashSet::new();
+        for w in self.waiting.iter_mut().filter(|w| !w.grows) {
+            let r = &w.window;
+            let frames = (r.sphere, r.frame_start, r.frame_end);
+            if r.outcome.is_ok() && !w.same && !given.insert(frames) {
+                w.same = true;
             }
         }
     }
@@ -82,19 +72,16 @@ impl Measurer {
             .collect()
     }
 
-    /// The frames its sphere holds up to the end of `w` (`None` where the
-    /// sphere is gone or the frame is no longer held).
-    fn frames_of(&self, w: &WindowResult) -> Option<usize> {
+    /// The frames the sphere of `w` holds, where they can still grow `w`
+    /// over the frames after it: the sphere still holds its first frame
+    /// (its history is not yet full) and the end of `w`. (Every window was
+    /// tried over all of them: a new one ends at the latest, and one held
+    /// while the lens was estimated was measured again over them.)
+    fn growing(&self, w: &WindowResult) -> Option<usize> {
         let s = self.spheres.iter().find(|s| Some(s.id) == w.sphere)?;
-        Some(s.history.iter().position(|o| o.index == w.frame_end)? + 1)
-    }
-
-    /// Whether the sphere of `w` still holds its first frame (its history
-    /// not yet full), so that frames after `w` can make it a longer window.
-    fn young(&self, w: &WindowResult) -> bool {
-        (self.spheres.iter())
-            .find(|s| Some(s.id) == w.sphere)
-            .is_some_and(|s| s.history.len() < self.opts.longest_window())
+        let n = s.history.len();
+        (n < self.opts.longest_window() && s.history.iter().any(|o| o.index == w.frame_end))
+            .then_some(n)
     }
 
     /// Tries each growing window again where its sphere now holds one of
@@ -114,7 +101,7 @@ impl Measurer {
                 wt.grows = false;
                 continue;
             };
-            let n = st.history.len().min(longest);
+            let n = st.history.len();
             let h = st.history.make_contiguous();
             let Some(end) = h.iter().position(|o| o.index == wt.window.frame_end) else {
                 wt.grows = false;
