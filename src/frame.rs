@@ -213,22 +213,55 @@ impl Frame {
     /// # Errors
     /// [`FrameError`] for unreadable, truncated or empty images.
     pub fn load(path: &Path, index: u32, time_s: f64) -> Result<Frame, FrameError> {
+        Frame::load_into(path, index, time_s, Vec::new())
+    }
+
+    /// [`load`](Self::load) into `spare`, a buffer a frame no longer
+    /// needed gave back: an 8-bit RGB image is decoded into it (its
+    /// allocation kept when large enough), any other kind as `load` does.
+    ///
+    /// # Errors
+    /// As [`load`](Self::load).
+    pub fn load_into(
+        path: &Path,
+        index: u32,
+        time_s: f64,
+        mut spare: Vec<u8>,
+    ) -> Result<Frame, FrameError> {
+        use image::ImageDecoder;
         let err = |kind| FrameError {
             path: path.to_path_buf(),
             kind,
         };
-        let reader = image::ImageReader::open(path)
-            .map_err(|e| err(FrameErrorKind::Io(e)))?
-            .with_guessed_format()
-            .map_err(|e| err(FrameErrorKind::Io(e)))?;
-        let img = reader.decode().map_err(|e| match e {
+        let decode = |e| match e {
             image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
             other => err(FrameErrorKind::Decode(other.to_string())),
-        })?;
-        if img.width() == 0 || img.height() == 0 {
+        };
+        let decoder = image::ImageReader::open(path)
+            .map_err(|e| err(FrameErrorKind::Io(e)))?
+            .with_guessed_format()
+            .map_err(|e| err(FrameErrorKind::Io(e)))?
+            .into_decoder()
+            .map_err(decode)?;
+        let (width, height) = decoder.dimensions();
+        if width == 0 || height == 0 {
             return Err(err(FrameErrorKind::Empty));
         }
-        Ok(Frame::from_image_owned(img, index, time_s))
+        if decoder.color_type() != image::ColorType::Rgb8 {
+            let img = DynamicImage::from_decoder(decoder).map_err(decode)?;
+            return Ok(Frame::from_image_owned(img, index, time_s));
+        }
+        let bytes = usize::try_from(decoder.total_bytes())
+            .map_err(|_| err(FrameErrorKind::Decode("image too large".into())))?;
+        spare.resize(bytes, 0);
+        decoder.read_image(&mut spare).map_err(decode)?;
+        Ok(Frame {
+            index,
+            time_s,
+            width,
+            height,
+            data: Samples::Eight(spare),
+        })
     }
 
     /// [`from_image`](Self::from_image) taking the image: an RGB image's

@@ -454,13 +454,61 @@ fn frames_decoded_ahead_are_the_plans_frames_in_order() {
     )
     .unwrap();
     let mut n = 0;
-    for (p, f) in rec.frames() {
+    let mut frames = rec.frames();
+    while let Some((p, f)) = frames.next() {
         let f = f.unwrap();
         assert_eq!(f, Frame::load(&p.path, p.number, p.time_s).unwrap());
         assert_eq!((f.index, f.time_s), (p.number, p.time_s));
         n += 1;
+        // Every other frame given back: the next ones decode into it.
+        if n % 2 == 0 {
+            frames.recycle(f);
+        }
     }
     assert_eq!(n, rec.plan.len());
+    // Buffers given back are decoded into whatever the next image's size
+    // and kind (RGB, grey, 16-bit).
+    let mixed = tempfile::tempdir().unwrap();
+    let rgb = |w: u32, h: u32| {
+        image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb([x as u8, y as u8, 7])
+        }))
+    };
+    let images = [
+        rgb(12, 9),
+        rgb(30, 4),
+        image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(5, 5, |x, _| {
+            image::Luma([x as u8])
+        })),
+        rgb(3, 2),
+        image::DynamicImage::ImageRgb16(image::ImageBuffer::from_fn(4, 4, |x, _| {
+            image::Rgb([x as u16 * 4000, 9, 60000])
+        })),
+        rgb(12, 9),
+    ];
+    for (i, img) in images.iter().enumerate() {
+        img.save(mixed.path().join(format!("f{i:02}.png"))).unwrap();
+    }
+    let rec = spinbench::input::Recording::open(
+        &[mixed.path().to_path_buf()],
+        1000.0,
+        &spinbench::input::Timing::default(),
+    )
+    .unwrap();
+    let mut frames = rec.frames();
+    let mut n = 0;
+    while let Some((p, f)) = frames.next() {
+        let f = f.unwrap();
+        assert_eq!(
+            f,
+            Frame::load(&p.path, p.number, p.time_s).unwrap(),
+            "{}",
+            p.path.display()
+        );
+        n += 1;
+        frames.recycle(f);
+    }
+    assert_eq!(n, images.len());
     // Stopping early leaves no decoder behind to block (the reader is
     // dropped mid-way).
     let mut early = rec.frames();

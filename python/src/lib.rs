@@ -216,6 +216,9 @@ fn measure_files(
                     if let (Some(f), Some(m)) = (&step.frame, run.measurer()) {
                         out.beads.add_frame(f.index, m.found());
                     }
+                    if let Some(f) = step.frame {
+                        run.recycle(f);
+                    }
                 }
                 Err(e) => return Err(out.stopped(&e.to_string(), &e.rows)),
             }

@@ -339,6 +339,11 @@ pub const DECODERS: usize = 4;
 struct Ahead {
     channels: Vec<std::sync::mpsc::Receiver<Result<Frame, FrameError>>>,
     next: usize,
+    /// Buffers of frames given back ([`Frames::recycle`]), decoded into
+    /// again: a frame decoded on one thread and freed on another would
+    /// otherwise come back as fresh pages (SpinDOE's 155 frames of
+    /// 1280 × 1024 on 2 cores: 55 700 page faults against 4 300 on one).
+    spare: std::sync::Arc<std::sync::Mutex<Vec<Vec<u8>>>>,
 }
 
 impl Ahead {
@@ -349,13 +354,19 @@ impl Ahead {
         if n < 2 {
             return None;
         }
+        let spare = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let channels = (0..n)
             .map(|i| {
                 let (tx, rx) = std::sync::mpsc::sync_channel(2);
                 let mine: Vec<Planned> = plan.iter().skip(i).step_by(n).cloned().collect();
+                let spare = std::sync::Arc::clone(&spare);
                 std::thread::spawn(move || {
                     for p in mine {
-                        if tx.send(Frame::load(&p.path, p.number, p.time_s)).is_err() {
+                        // (A poisoned pool only costs the reuse.)
+                        let buf = spare.lock().ok().and_then(|mut s| s.pop());
+                        let frame =
+                            Frame::load_into(&p.path, p.number, p.time_s, buf.unwrap_or_default());
+                        if tx.send(frame).is_err() {
                             return;
                         }
                     }
@@ -363,7 +374,21 @@ impl Ahead {
                 rx
             })
             .collect();
-        Some(Ahead { channels, next: 0 })
+        Some(Ahead {
+            channels,
+            next: 0,
+            spare,
+        })
+    }
+
+    /// Keeps `frame`'s buffer for a decoder to decode into (as many as
+    /// can be decoding or waiting at once; others are freed).
+    fn recycle(&self, frame: Frame) {
+        if let (crate::frame::Samples::Eight(buf), Ok(mut spare)) = (frame.data, self.spare.lock())
+            && spare.len() < 3 * self.channels.len()
+        {
+            spare.push(buf);
+        }
     }
 
     /// The next planned frame, decoded.
@@ -376,6 +401,14 @@ impl Ahead {
 }
 
 impl Frames<'_> {
+    /// Gives back a frame read and no longer needed: its buffer is decoded
+    /// into again (image files decoded ahead; otherwise it is freed).
+    pub fn recycle(&mut self, frame: Frame) {
+        if let Some(a) = &self.ahead {
+            a.recycle(frame);
+        }
+    }
+
     fn read(&mut self, p: &Planned) -> Result<Frame, FrameError> {
         let Some(page) = p.page else {
             return Frame::load(&p.path, p.number, p.time_s);

@@ -102,6 +102,13 @@ impl<'a> RecordingRun<'a> {
         self.measurer.as_ref()
     }
 
+    /// Gives back a step's frame once it is no longer needed, so that
+    /// the next frames are decoded into its buffer (optional: a frame
+    /// dropped is only freed).
+    pub fn recycle(&mut self, frame: Frame) {
+        self.frames.recycle(frame);
+    }
+
     /// The measurer, for what only the whole run knows (sightings).
     pub fn into_measurer(self) -> Option<Measurer> {
         self.measurer

@@ -281,7 +281,8 @@ fn measure_all(
         if let (Some(f), Some(m)) = (&step.frame, run.measurer()) {
             tally.beads.add_frame(f.index, m.found());
         }
-        if step.frame.is_some() {
+        if let Some(f) = step.frame {
+            run.recycle(f);
             pb.inc(1);
             index += 1;
         }
