@@ -247,12 +247,20 @@ impl Frame {
         if width == 0 || height == 0 {
             return Err(err(FrameErrorKind::Empty));
         }
+        // (The image crate's own limit, as its `decode` applies it.)
+        let limit = image::Limits::default().max_alloc.unwrap_or(u64::MAX);
+        let total = decoder.total_bytes();
+        if total > limit {
+            return Err(err(FrameErrorKind::Decode(format!(
+                "a {width} x {height} image needs {total} bytes, over the {limit}-byte limit"
+            ))));
+        }
         if decoder.color_type() != image::ColorType::Rgb8 {
             let img = DynamicImage::from_decoder(decoder).map_err(decode)?;
             return Ok(Frame::from_image_owned(img, index, time_s));
         }
-        let bytes = usize::try_from(decoder.total_bytes())
-            .map_err(|_| err(FrameErrorKind::Decode("image too large".into())))?;
+        // (At most the limit: it fits a usize.)
+        let bytes = total as usize;
         spare.resize(bytes, 0);
         decoder.read_image(&mut spare).map_err(decode)?;
         Ok(Frame {

@@ -84,3 +84,53 @@ fn zero_byte_and_misnamed_files_are_errors_naming_the_file() {
             .contains("text.png")
     );
 }
+
+/// A PNG whose header claims more pixels than it may decode (100 000 ×
+/// 100 000 RGB, 30 GB, more than this machine holds; the file a few bytes
+/// long) is an error naming the file, not an allocation that aborts: read
+/// in place and into a buffer given back.
+#[test]
+fn a_png_claiming_gigabytes_is_an_error() {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend(100_000u32.to_be_bytes());
+    ihdr.extend(100_000u32.to_be_bytes());
+    ihdr.extend([8, 2, 0, 0, 0]); // 8-bit RGB, deflate, no filter, no interlace
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(13u32.to_be_bytes());
+    png.extend(&ihdr);
+    png.extend(crc32(&ihdr).to_be_bytes());
+    // A few bytes of image data (an empty zlib stream), then the end.
+    for (kind, data) in [
+        (
+            &b"IDAT"[..],
+            &[0x78u8, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01][..],
+        ),
+        (b"IEND", &[]),
+    ] {
+        let chunk = [kind, data].concat();
+        png.extend((data.len() as u32).to_be_bytes());
+        png.extend(&chunk);
+        png.extend(crc32(&chunk).to_be_bytes());
+    }
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("huge.png");
+    std::fs::write(&path, &png).unwrap();
+    let e = Frame::load(&path, 0, 0.0).unwrap_err();
+    assert!(e.to_string().contains("huge.png"), "{e}");
+    let e = Frame::load_into(&path, 0, 0.0, vec![0; 64]).unwrap_err();
+    assert!(e.to_string().contains("huge.png"), "{e}");
+}
