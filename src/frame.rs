@@ -119,10 +119,22 @@ fn write_png(img: Option<DynamicImage>, path: &Path) -> Result<(), FrameError> {
         ))
     })?;
     img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| match e {
-            image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
-            other => err(FrameErrorKind::Decode(other.to_string())),
-        })
+        .map_err(|e| FrameError::of_image(path, e))
+}
+
+impl FrameError {
+    /// The image crate's error `e` on the file `path`: its I/O errors as
+    /// I/O, every other as a decoding failure.
+    fn of_image(path: &Path, e: image::ImageError) -> FrameError {
+        let kind = match e {
+            image::ImageError::IoError(io) => FrameErrorKind::Io(io),
+            other => FrameErrorKind::Decode(other.to_string()),
+        };
+        FrameError {
+            path: path.to_path_buf(),
+            kind,
+        }
+    }
 }
 
 impl fmt::Display for FrameError {
@@ -233,10 +245,7 @@ impl Frame {
             path: path.to_path_buf(),
             kind,
         };
-        let decode = |e| match e {
-            image::ImageError::IoError(io) => err(FrameErrorKind::Io(io)),
-            other => err(FrameErrorKind::Decode(other.to_string())),
-        };
+        let decode = |e| FrameError::of_image(path, e);
         let decoder = image::ImageReader::open(path)
             .map_err(|e| err(FrameErrorKind::Io(e)))?
             .with_guessed_format()
