@@ -26,6 +26,7 @@ mod edges;
 mod fit;
 mod hough;
 mod limb;
+mod outline;
 mod peaks;
 mod profile;
 mod track;

@@ -1,0 +1,213 @@
+//! The outline through a pass's limb points: a robust circle fit (an
+//! ellipse where a wide-angle lens makes one), its inliers and scatter.
+
+use glam::DVec2;
+
+use crate::stats::middle;
+
+use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};
+use super::{Circle, Pass, SphereOptions};
+
+/// What a pass's outline fit is held to: the edge noise σ its scatter is
+/// judged by, the rays cast, the fewest inliers, the options and the pass.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct FitLimits<'a> {
+    pub(super) sigma: f32,
+    pub(super) rays: usize,
+    pub(super) min_pts: usize,
+    pub(super) opts: &'a SphereOptions,
+    pub(super) pass: Pass,
+}
+
+/// The outline through a ray's limb points: a circle, trimmed of outliers
+/// (stickers at the limb, neighbours, highlights, rays where the limb has
+/// no contrast against a textured wall) until the inlier set stops
+/// changing; then, for a full-resolution pass whose circle scatters more
+/// than the noise explains, an ellipse (a sphere off the axis of a
+/// wide-angle lens images as one), kept when it explains the points and is
+/// near round. The ellipse's elongation widens the next pass's band, so
+/// that its ends (up to 5 px off the mean circle for a ball 40° off the
+/// axis of a 94° lens) stay inside the search.
+pub(super) fn fit_outline(
+    pts: &[DVec2],
+    contrast: &[f32],
+    limits: &FitLimits,
+) -> Option<(Circle, Vec<DVec2>)> {
+    let FitLimits {
+        sigma,
+        rays,
+        min_pts,
+        opts,
+        pass,
+    } = *limits;
+    let precise = pass == Pass::Precise;
+    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
+    // A clean, well supported plain fit needs no consensus start (the
+    // common case, and the cheap one); otherwise start from the consensus.
+    let plain = trimmed(pts, None, min_pts, fit_circle, residual);
+    let clean = plain.as_ref().is_some_and(|(f, k)| {
+        let n = k.iter().filter(|&&x| x).count();
+        n as f64 >= 0.8 * rays as f64
+            && rms_of(pts, k, |p| residual(f, p)) <= opts.rms_limit(edge_sigma(k, contrast, sigma))
+    });
+    let (fit, keep) = match plain {
+        Some(p) if clean || !precise => p,
+        _ => trimmed(pts, consensus_circle(pts), min_pts, fit_circle, residual)?,
+    };
+    let predicted = edge_sigma(&keep, contrast, sigma);
+    let mut circle = Circle {
+        center: fit.0,
+        radius: fit.1,
+        support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
+        rms: rms_of(pts, &keep, |p| residual(&fit, p)),
+        edge_sigma: predicted,
+        elongation: 0.0,
+        axes: None,
+    };
+    // The free ellipse through the circle's inliers, as lens evidence
+    // (a fit of a few hundred points: microseconds).
+    if precise && opts.axes && circle.support >= 0.5 {
+        circle.axes = fit_ellipse(&kept(pts, &keep)).map(|e| e.axes());
+    }
+    if pass != Pass::Coarse
+        && circle.rms > opts.rms_limit(predicted)
+        && let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance)
+    {
+        let erms = rms_of(pts, &ekeep, |p| e.distance(p));
+        let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+        // Near round: a sphere 45° off the axis of a pinhole lens
+        // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
+        // "ellipse" is something else (two touching beads, a shadow).
+        if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
+            circle = Circle {
+                center: e.center,
+                radius: (e.a * e.b).sqrt(),
+                support,
+                rms: erms,
+                edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+                elongation: 0.5 * (e.a - e.b),
+                axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
+            };
+            let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
+            return Some((circle, inliers.collect()));
+        }
+    }
+    let inliers = pts.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p);
+    Some((circle, inliers.collect()))
+}
+
+/// The points within 1 px of the circle through three of them that most
+/// points agree with (64 triples spread around the ray order, so each spans
+/// the visible arc): a start that strong edges inside the limb (bright
+/// stickers on a dark limb, a neighbour) cannot drag, as they drag a least
+/// squares fit of all points when half the limb has no contrast. `None` if
+/// no triple gathers a third of the points.
+pub(super) fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
+    let n = pts.len();
+    if n < 9 {
+        return None;
+    }
+    let (mut best, mut best_count) = (None, n / 3);
+    for k in 0..64usize {
+        let a = (k * 7919) % n;
+        let b = (a + n / 3 + k % 5) % n;
+        let c = (a + 2 * n / 3 - k % 7) % n;
+        let Some((center, r)) = circle_through(pts[a], pts[b], pts[c]) else {
+            continue;
+        };
+        // Within 1 px of the circle, without a square root.
+        let (lo, hi) = ((r - 1.0).max(0.0).powi(2), (r + 1.0).powi(2));
+        let count = pts
+            .iter()
+            .filter(|p| (lo..=hi).contains(&(**p - center).length_squared()))
+            .count();
+        if count > best_count {
+            best_count = count;
+            best = Some((center, r));
+        }
+    }
+    let (center, r) = best?;
+    Some(
+        pts.iter()
+            .map(|p| ((*p - center).length() - r).abs() <= 1.0)
+            .collect(),
+    )
+}
+
+/// Robust fit: fit the points of `start` (all if `None`), then repeatedly
+/// drop those farther than three robust σ (1.4826 × the median absolute
+/// residual, at least 0.5 px) and refit, until the inlier set stops
+/// changing (at most 6 rounds). Returns the model and which points are
+/// inliers.
+pub(super) fn trimmed<M>(
+    pts: &[DVec2],
+    start: Option<Vec<bool>>,
+    min_pts: usize,
+    fit: impl Fn(&[DVec2]) -> Option<M>,
+    residual: impl Fn(&M, DVec2) -> f64,
+) -> Option<(M, Vec<bool>)> {
+    let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
+    let mut model = fit(&kept(pts, &keep))?;
+    for _ in 0..6 {
+        let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
+        let mut abs: Vec<f64> = res
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(r, _)| r.abs())
+            .collect();
+        let mad = middle(&mut abs).unwrap_or(0.0);
+        let cut = (3.0 * 1.4826 * mad).max(0.5);
+        let next: Vec<bool> = res.iter().map(|r| r.abs() <= cut).collect();
+        let n = next.iter().filter(|&&k| k).count();
+        if n < min_pts {
+            return None;
+        }
+        if next == keep {
+            break;
+        }
+        keep = next;
+        let inliers: Vec<DVec2> = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        model = fit(&inliers)?;
+    }
+    Some((model, keep))
+}
+
+/// RMS of `residual` over the inliers.
+/// The points whose `keep` is set.
+fn kept(pts: &[DVec2], keep: &[bool]) -> Vec<DVec2> {
+    pts.iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect()
+}
+
+pub(super) fn rms_of(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for (p, _) in pts.iter().zip(keep).filter(|(_, k)| **k) {
+        s += residual(*p).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// The limb points' scatter that the image noise alone predicts, pixels:
+/// a crossing of a step of height `d` (per pixel) under noise σ lands
+/// within about σ / d of the edge, and the two levels it is taken between
+/// are each means of 4 noisy samples, which adds half as much again; RMS
+/// over the inlier rays.
+pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], sigma: f32) -> f64 {
+    let (mut s, mut n) = (0.0f64, 0usize);
+    for (_, &d) in keep.iter().zip(contrast).filter(|(k, _)| **k) {
+        s += (1.5 * sigma as f64 / d.max(1e-3) as f64).powi(2);
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
