@@ -199,7 +199,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
 /// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
 /// stickers), the median bead's |ω| is within 1 % of the truth, its
 /// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
-/// within 0.1 px (measured: 0.45 %, 1.2 %, 0.05 px), each bead keeps one
+/// within 0.1 px (measured: 0.46 %, 0.97 %, 0.03 px), each bead keeps one
 /// id through the recording, and a bead without an `ok` window names why
 /// (`no_markers`, `degenerate_fit`, ...). The worst
 /// beads are those of light beads on a dark wall, whose limb is read short
@@ -212,6 +212,7 @@ fn the_bead_table_reads_each_bead_as_the_truth_has_it() {
         spinbench::stats::median(&v).unwrap()
     };
     let (w, v, r) = (med(0), med(1), med(2));
+    eprintln!("median bead: |w| {w:.4}, speed {v:.4}, radius {r:.3} px");
     assert!(
         w < 0.01 && v < 0.02 && r < 0.1,
         "median bead: |w| {w:.4}, speed {v:.4}, radius {r:.3} px"
@@ -220,11 +221,12 @@ fn the_bead_table_reads_each_bead_as_the_truth_has_it() {
 
 /// Known defect (#25): a light grey bead on a dark grain wall, lit from
 /// above, has a shadowed side as dark as the wall, and its limb there is
-/// read on the terminator: the radius comes out up to 1.5 px short of 24
-/// (seeds 5 and 9 of these avalanches, measured 1.54 px) and |ω| up to
-/// 10 % high. Held here
-/// until the limb model removes the bias: every bead's radius within
-/// 0.3 px.
+/// read on the terminator, 1-4 px inside. The outline fit leans on the lit
+/// side (its points weighted by their steps' heights), which leaves the
+/// radius up to 0.5 px short of 24 (seeds 5 and 9 of these avalanches:
+/// measured 0.46 px; 1.54 px with equal weights) and |ω| a few % high.
+/// Held here until the shaded side is read on its limb or left out:
+/// every bead's radius within 0.3 px.
 #[test]
 #[ignore = "known defect (#25): the limb of a light bead on a dark wall is read on its terminator"]
 fn defect_light_beads_on_a_dark_wall_read_short() {

@@ -625,7 +625,7 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
     cfg.trials = 1;
     cfg.methods = vec!["auto".into()];
     let mut rng = rand_pcg::Pcg64::seed_from_u64(29);
-    let cells: Vec<Cell> = (0..600)
+    let cells: Vec<Cell> = (0..1800)
         .map(|i| Cell {
             index: i,
             scene: i,
@@ -658,8 +658,10 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
         judged.len(),
         outcomes.len()
     );
-    // (Measured: 263 of 600 answered, |w| 0.977, axis 0.951, all within.)
-    assert!(judged.len() >= 150, "{} answered", judged.len());
+    // (Measured: 810 of 1800 answered, |w| 0.977, axis 0.977, all within.
+    // 1800 rigs: with some 800 answered the shares are known to ±0.5 %;
+    // 600 rigs left ±1 %, about the distance to the bounds.)
+    assert!(judged.len() >= 500, "{} answered", judged.len());
     assert!((0.90..=0.98).contains(&omega), "|w| coverage {omega}");
     assert!((0.90..=0.98).contains(&axis), "axis coverage {axis}");
     assert!(within >= 0.97, "within the tolerance {within}");

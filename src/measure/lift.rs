@@ -21,7 +21,7 @@ use glam::{DVec2, DVec3};
 
 use crate::geom::Pinhole;
 
-use super::sphere::Circle;
+use super::sphere::{Circle, LimbPoints};
 
 /// How pixels are lifted onto the sphere.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,7 +168,13 @@ impl SphereLift {
 /// axis moved in the plane perpendicular to it). `None` with fewer than 6
 /// points or if the fit does not settle.
 pub fn fit_cone(rays: &[DVec3], start: &Cone) -> Option<Cone> {
-    if rays.len() < 6 {
+    fit_cone_weighted(rays, &vec![1.0; rays.len()], start)
+}
+
+/// [`fit_cone`] minimising Σ wᵢ (angle(rayᵢ, axis) − half-angle)² (one
+/// positive weight per ray).
+pub fn fit_cone_weighted(rays: &[DVec3], w: &[f64], start: &Cone) -> Option<Cone> {
+    if rays.len() < 6 || w.len() != rays.len() {
         return None;
     }
     let (mut axis, mut alpha) = (start.axis.normalize(), start.half_angle);
@@ -179,14 +185,14 @@ pub fn fit_cone(rays: &[DVec3], start: &Cone) -> Option<Cone> {
         let e2 = axis.cross(e1);
         let mut jtj = nalgebra::Matrix3::<f64>::zeros();
         let mut jtr = nalgebra::Vector3::<f64>::zeros();
-        for r in rays {
+        for (r, &wi) in rays.iter().zip(w) {
             let cos = r.dot(axis).clamp(-1.0, 1.0);
             let ang = cos.acos();
             let sin = ang.sin().max(1e-9);
             let j = nalgebra::Vector3::new(-r.dot(e1) / sin, -r.dot(e2) / sin, -1.0);
             let res = ang - alpha;
-            jtj += j * j.transpose();
-            jtr += j * res;
+            jtj += j * j.transpose() * wi;
+            jtr += j * (wi * res);
         }
         let delta = jtj.lu().solve(&(-jtr))?;
         axis = (axis + e1 * delta[0] + e2 * delta[1]).normalize();
@@ -204,15 +210,20 @@ pub fn fit_cone(rays: &[DVec3], start: &Cone) -> Option<Cone> {
     })
 }
 
-/// [`fit_cone`] on limb points in pixels, through the pinhole `lifter`,
-/// starting from the cone of `circle`.
-pub(crate) fn fit_cone_to_limb(lifter: &Lifter, circle: &Circle, limb: &[DVec2]) -> Option<Cone> {
+/// [`fit_cone_weighted`] on limb points in pixels (weighted as the
+/// outline fit weighs them), through the pinhole `lifter`, starting from
+/// the cone of `circle`.
+pub(crate) fn fit_cone_to_limb(
+    lifter: &Lifter,
+    circle: &Circle,
+    limb: &LimbPoints,
+) -> Option<Cone> {
     let Lifter::Pinhole(camera) = *lifter else {
         return None;
     };
     let start = lifter.cone_of_circle(circle)?;
-    let rays: Vec<DVec3> = limb.iter().map(|p| camera.ray(*p)).collect();
-    fit_cone(&rays, &start)
+    let rays: Vec<DVec3> = limb.pts.iter().map(|p| camera.ray(*p)).collect();
+    fit_cone_weighted(&rays, &limb.weight, &start)
 }
 
 #[cfg(test)]
@@ -220,7 +231,7 @@ mod tests {
     use glam::{DVec2, DVec3};
 
     use crate::geom::Pinhole;
-    use crate::measure::sphere::Circle;
+    use crate::measure::sphere::{Circle, LimbPoints};
 
     use super::{Lifter, fit_cone_to_limb};
 
@@ -260,6 +271,10 @@ mod tests {
             DVec2::new(cx + f * 18.0 / 150.0 + 3.0, cy + f * 9.0 / 150.0 - 2.0),
             150.0,
         );
+        let limb = LimbPoints {
+            weight: vec![1.0; limb.len()],
+            pts: limb,
+        };
         let cone = fit_cone_to_limb(&l, &guess, &limb).unwrap();
         assert!(
             crate::geom::angle_between(cone.axis, axis) < 1e-9,

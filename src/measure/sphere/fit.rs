@@ -34,8 +34,15 @@ fn centre_and_scale(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 
 /// Least-squares circle through points: algebraic (Kåsa) fit on centred,
 /// scaled data, then geometric Gauss–Newton on Σ(|p − c| − r)².
+#[cfg(test)]
 pub(crate) fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
-    if pts.len() < 3 {
+    fit_circle_weighted(pts, &vec![1.0; pts.len()])
+}
+
+/// [`fit_circle`] minimising Σ wᵢ(|pᵢ − c| − r)² (weights `w`, one per
+/// point, positive).
+pub(crate) fn fit_circle_weighted(pts: &[DVec2], w: &[f64]) -> Option<(DVec2, f64)> {
+    if pts.len() < 3 || w.len() != pts.len() {
         return None;
     }
     let (mean, scale) = centre_and_scale(pts)?;
@@ -43,19 +50,20 @@ pub(crate) fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     // the normal equations from six sums (a 3 × 3 system).
     let (mut sxx, mut sxy, mut syy, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut sxz, mut syz, mut sz) = (0.0, 0.0, 0.0);
-    for p in pts {
+    let mut n = 0.0;
+    for (p, &wi) in pts.iter().zip(w) {
         let q = (*p - mean) / scale;
         let z = -(q.x * q.x + q.y * q.y);
         (sxx, sxy, syy, sx, sy) = (
-            sxx + q.x * q.x,
-            sxy + q.x * q.y,
-            syy + q.y * q.y,
-            sx + q.x,
-            sy + q.y,
+            sxx + wi * q.x * q.x,
+            sxy + wi * q.x * q.y,
+            syy + wi * q.y * q.y,
+            sx + wi * q.x,
+            sy + wi * q.y,
         );
-        (sxz, syz, sz) = (sxz + q.x * z, syz + q.y * z, sz + z);
+        (sxz, syz, sz) = (sxz + wi * q.x * z, syz + wi * q.y * z, sz + wi * z);
+        n += wi;
     }
-    let n = pts.len() as f64;
     let m = Matrix3::new(sxx, sxy, sx, sxy, syy, sy, sx, sy, n);
     let sol = m.lu().solve(&Vector3::new(sxz, syz, sz))?;
     let c0 = DVec2::new(-sol[0] / 2.0, -sol[1] / 2.0);
@@ -66,17 +74,19 @@ pub(crate) fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
     let mut c = c0 * scale + mean;
     let mut r = r0sq.sqrt() * scale;
     // Geometric refinement: Gauss–Newton on the residuals |p − c| − r, whose
-    // Jacobian rows are (−cos, −sin, −1) of each point's direction.
+    // Jacobian rows are (−cos, −sin, −1) of each point's direction
+    // (normal equations JᵀWJ δ = −JᵀW r).
     for _ in 0..10 {
         let (mut aa, mut ab, mut bb, mut a1, mut b1) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut ra, mut rb, mut r1) = (0.0, 0.0, 0.0);
-        for p in pts {
+        for (p, &wi) in pts.iter().zip(w) {
             let d = *p - c;
             let len = d.length().max(1e-12);
             let res = len - r;
             let (ja, jb) = (-d.x / len, -d.y / len);
-            (aa, ab, bb, a1, b1) = (aa + ja * ja, ab + ja * jb, bb + jb * jb, a1 + ja, b1 + jb);
-            (ra, rb, r1) = (ra + ja * res, rb + jb * res, r1 + res);
+            let (wa, wb) = (wi * ja, wi * jb);
+            (aa, ab, bb, a1, b1) = (aa + wa * ja, ab + wa * jb, bb + wb * jb, a1 + wa, b1 + wb);
+            (ra, rb, r1) = (ra + wa * res, rb + wb * res, r1 + wi * res);
         }
         // (J has a −1 column: its sums enter with that sign.)
         let jtj = Matrix3::new(aa, ab, -a1, ab, bb, -b1, -a1, -b1, n);
@@ -132,11 +142,12 @@ impl Ellipse {
 /// `A x² + B xy + C y² + D x + E y + F = 0` with `A + C = 1` (a
 /// normalisation that does not depend on the orientation, and excludes
 /// lines), on centred, scaled data, reweighted twice by the inverse squared
-/// gradient so that the algebraic error approaches the geometric one.
+/// gradient so that the algebraic error approaches the geometric one, and
+/// by `w` (one weight per point, see [`fit_circle_weighted`]).
 /// `None` if the conic is not a real ellipse.
-pub(super) fn fit_ellipse(pts: &[DVec2]) -> Option<Ellipse> {
+pub(super) fn fit_ellipse(pts: &[DVec2], w: &[f64]) -> Option<Ellipse> {
     use nalgebra::{SMatrix, SVector};
-    if pts.len() < 6 {
+    if pts.len() < 6 || w.len() != pts.len() {
         return None;
     }
     let (mean, scale) = centre_and_scale(pts)?;
@@ -146,9 +157,9 @@ pub(super) fn fit_ellipse(pts: &[DVec2]) -> Option<Ellipse> {
         let [a, b, c, d, e, _] = conic;
         let mut m = SMatrix::<f64, 5, 5>::zeros();
         let mut rhs = SVector::<f64, 5>::zeros();
-        for q in &qs {
+        for (q, wi) in qs.iter().zip(w) {
             let g = DVec2::new(2.0 * a * q.x + b * q.y + d, b * q.x + 2.0 * c * q.y + e);
-            let w = 1.0 / g.length_squared().max(1e-6);
+            let w = wi / g.length_squared().max(1e-6);
             let row = SVector::<f64, 5>::new(q.x * q.x - q.y * q.y, q.x * q.y, q.x, q.y, 1.0);
             m += row * row.transpose() * w;
             rhs += row * (-q.y * q.y * w);
@@ -182,21 +193,31 @@ pub(super) fn fit_ellipse(pts: &[DVec2]) -> Option<Ellipse> {
 }
 
 /// The centre of the circle of radius `r` through points, by Gauss–Newton
-/// on Σ(|p − c| − r)² from `start`, points farther than three robust σ
-/// (at least 0.5 px) dropped after the first solve.
-pub(super) fn fit_center_at_radius(pts: &[DVec2], r: f64, start: DVec2) -> Option<DVec2> {
+/// on Σ wᵢ(|pᵢ − c| − r)² from `start` (weights `w`, see
+/// [`fit_circle_weighted`]), points farther than three robust σ (at least
+/// 0.5 px) dropped after the first solve.
+pub(super) fn fit_center_at_radius(
+    pts: &[DVec2],
+    w: &[f64],
+    r: f64,
+    start: DVec2,
+) -> Option<DVec2> {
+    if w.len() != pts.len() {
+        return None;
+    }
     let mut c = start;
     let mut keep: Vec<bool> = vec![true; pts.len()];
     for round in 0..3 {
         for _ in 0..8 {
             let (mut aa, mut ab, mut bb, mut ra, mut rb) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for (p, _) in pts.iter().zip(&keep).filter(|(_, k)| **k) {
+            for ((p, wi), _) in pts.iter().zip(w).zip(&keep).filter(|(_, k)| **k) {
                 let d = *p - c;
                 let len = d.length().max(1e-12);
                 let res = len - r;
                 let (ja, jb) = (-d.x / len, -d.y / len);
-                (aa, ab, bb) = (aa + ja * ja, ab + ja * jb, bb + jb * jb);
-                (ra, rb) = (ra + ja * res, rb + jb * res);
+                let (wa, wb) = (wi * ja, wi * jb);
+                (aa, ab, bb) = (aa + wa * ja, ab + wa * jb, bb + wb * jb);
+                (ra, rb) = (ra + wa * res, rb + wb * res);
             }
             let det = aa * bb - ab * ab;
             if det.abs() < 1e-12 {

@@ -7,7 +7,7 @@ use glam::DVec2;
 use crate::measure::image::{Luma, RingPatch};
 use crate::stats::middle;
 
-use super::outline::{FitLimits, fit_outline};
+use super::outline::{FitLimits, LimbPoints, fit_outline};
 use super::profile::{crossing, may_be_terminator, steepness, step_index};
 use super::{Circle, Pass, SphereOptions};
 
@@ -74,13 +74,14 @@ pub(super) fn refine_once<L: Luma>(
     limb_pass(luma, center, radius, band, pass, opts).map(|(c, _)| c)
 }
 
-/// The limb points (inliers of the fit, pixels) found by a precise pass
-/// around `circle`: for fitting a perspective model to the limb itself.
+/// The limb points (inliers of the fit, pixels, with their weights) found
+/// by a precise pass around `circle`: for fitting a perspective model to
+/// the limb itself.
 pub(crate) fn limb_points<L: Luma>(
     luma: &L,
     circle: &Circle,
     opts: &SphereOptions,
-) -> Option<Vec<DVec2>> {
+) -> Option<LimbPoints> {
     limb_pass(
         luma,
         circle.center,
@@ -100,7 +101,7 @@ pub(super) fn limb_pass<L: Luma>(
     band: f64,
     pass: Pass,
     opts: &SphereOptions,
-) -> Option<(Circle, Vec<DVec2>)> {
+) -> Option<(Circle, LimbPoints)> {
     let precise = pass == Pass::Precise;
     // One ray per 1.5 px of limb; coarse passes only need a rough circle.
     let max_rays = if precise { 1440 } else { 160 };
@@ -153,6 +154,7 @@ pub(super) fn limb_pass<L: Luma>(
         min_pts: (opts.min_support * rays as f64).max(6.0) as usize,
         opts,
         pass,
+        textured: leave > 1.5 * thr,
     };
     let outline = |r: Readings| r.outline(&limits);
     if !precise || toward.pts == steepest.pts {
@@ -170,10 +172,10 @@ pub(super) fn limb_pass<L: Luma>(
 /// edges, the steepest steps, are clear outliers the trim drops, their
 /// outer edges subtle ones it keeps).
 fn less_biased(
-    steepest: Option<(Circle, Vec<DVec2>)>,
-    toward: Option<(Circle, Vec<DVec2>)>,
+    steepest: Option<(Circle, LimbPoints)>,
+    toward: Option<(Circle, LimbPoints)>,
     opts: &SphereOptions,
-) -> Option<(Circle, Vec<DVec2>)> {
+) -> Option<(Circle, LimbPoints)> {
     match (steepest, toward) {
         (Some(a), Some(b)) => {
             let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma);
@@ -209,7 +211,7 @@ impl Readings {
     }
 
     /// The fitted outline of these points, and its inliers.
-    fn outline(self, limits: &FitLimits) -> Option<(Circle, Vec<DVec2>)> {
+    fn outline(self, limits: &FitLimits) -> Option<(Circle, LimbPoints)> {
         if self.pts.len() < limits.min_pts {
             return None;
         }
@@ -268,11 +270,11 @@ const MIN_TERMINATOR_PX: f64 = 0.75;
 /// firm step inside the limb is a sticker, which the outline's symmetric
 /// trim handles.
 fn terminator_trim(
-    mut fit: (Circle, Vec<DVec2>),
+    mut fit: (Circle, LimbPoints),
     (mut pts, mut contrast, mut faint): (Vec<DVec2>, Vec<f32>, Vec<bool>),
     min_pts: usize,
-    outline: impl Fn(&[DVec2], &[f32]) -> Option<(Circle, Vec<DVec2>)>,
-) -> (Circle, Vec<DVec2>) {
+    outline: impl Fn(&[DVec2], &[f32]) -> Option<(Circle, LimbPoints)>,
+) -> (Circle, LimbPoints) {
     for _ in 0..4 {
         let c = fit.0;
         let cut = (3.0 * c.edge_sigma).max(MIN_TERMINATOR_PX);

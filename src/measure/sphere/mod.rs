@@ -35,6 +35,7 @@ pub use detect::detect;
 
 pub(crate) use limb::limb_points;
 pub use limb::refine;
+pub(crate) use outline::LimbPoints;
 pub use track::track;
 pub(crate) use track::track_sized;
 
@@ -320,6 +321,34 @@ mod tests {
             .collect();
         let (c, r) = fit_circle(&pts).unwrap();
         assert!((c - DVec2::new(3.0, -2.0)).length() < 1e-9 && (r - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn weighted_circle_fit_leans_on_the_points_it_trusts() {
+        // A circle of radius 24 read on its limb over half its turn (steps
+        // of 55, as a lit limb) and 3 px inside over the other half (steps
+        // of 10, a terminator): weights d² put the radius 0.56 px short and
+        // the centre 0.79 px toward the limb read, equal weights 1.5 and 1.9 px.
+        let (pts, w): (Vec<DVec2>, Vec<f64>) = (0..100)
+            .map(|i| {
+                let t = i as f64 / 100.0 * std::f64::consts::TAU;
+                let (r, d) = if t < std::f64::consts::PI {
+                    (24.0, 55.0)
+                } else {
+                    (21.0, 10.0)
+                };
+                (DVec2::new(50.0 + r * t.cos(), 40.0 + r * t.sin()), d * d)
+            })
+            .unzip();
+        let (c, r) = super::fit::fit_circle_weighted(&pts, &w).unwrap();
+        assert!((r - 23.44).abs() < 0.01, "weighted radius {r}");
+        assert!((c - DVec2::new(50.0, 40.79)).length() < 0.05, "{c}");
+        let (c, r) = fit_circle(&pts).unwrap();
+        assert!((r - 22.5).abs() < 0.1, "equal weights: radius {r}");
+        assert!(
+            (c - DVec2::new(50.0, 41.9)).length() < 0.1,
+            "equal weights: {c}"
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@ use glam::DVec2;
 
 use crate::stats::middle;
 
-use super::fit::{Ellipse, circle_through, fit_circle, fit_ellipse};
+use super::fit::{Ellipse, circle_through, fit_circle_weighted, fit_ellipse};
 use super::{Circle, Pass, SphereOptions};
 
 /// What a pass's outline fit is held to: the edge noise σ its scatter is
@@ -17,6 +17,9 @@ pub(super) struct FitLimits<'a> {
     pub(super) min_pts: usize,
     pub(super) opts: &'a SphereOptions,
     pub(super) pass: Pass,
+    /// Whether the background around the limb is textured (its variation
+    /// 3 px apart beyond 1.5 × the pixel noise's, see `limb::thresholds`).
+    pub(super) textured: bool,
 }
 
 /// The outline through a ray's limb points: a circle, trimmed of outliers
@@ -32,34 +35,44 @@ pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
     limits: &FitLimits,
-) -> Option<(Circle, Vec<DVec2>)> {
+) -> Option<(Circle, LimbPoints)> {
     let FitLimits {
         sigma,
         rays,
         min_pts,
         opts,
         pass,
+        textured,
     } = *limits;
     let precise = pass == Pass::Precise;
+    let w = weights(contrast, textured);
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
     // A clean, well supported plain fit needs no consensus start (the
     // common case, and the cheap one); otherwise start from the consensus.
-    let plain = trimmed(pts, None, min_pts, fit_circle, residual);
+    let plain = trimmed(pts, &w, None, min_pts, fit_circle_weighted, residual);
     let clean = plain.as_ref().is_some_and(|(f, k)| {
         let n = k.iter().filter(|&&x| x).count();
         n as f64 >= 0.8 * rays as f64
-            && rms_of(pts, k, |p| residual(f, p)) <= opts.rms_limit(edge_sigma(k, contrast, sigma))
+            && rms_of(pts, &w, k, |p| residual(f, p))
+                <= opts.rms_limit(edge_sigma(k, contrast, &w, sigma))
     });
     let (fit, keep) = match plain {
         Some(p) if clean || !precise => p,
-        _ => trimmed(pts, consensus_circle(pts), min_pts, fit_circle, residual)?,
+        _ => trimmed(
+            pts,
+            &w,
+            consensus_circle(pts),
+            min_pts,
+            fit_circle_weighted,
+            residual,
+        )?,
     };
-    let predicted = edge_sigma(&keep, contrast, sigma);
+    let predicted = edge_sigma(&keep, contrast, &w, sigma);
     let mut circle = Circle {
         center: fit.0,
         radius: fit.1,
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
-        rms: rms_of(pts, &keep, |p| residual(&fit, p)),
+        rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
         elongation: 0.0,
         axes: None,
@@ -67,13 +80,14 @@ pub(super) fn fit_outline(
     // The free ellipse through the circle's inliers, as lens evidence
     // (a fit of a few hundred points: microseconds).
     if precise && opts.axes && circle.support >= 0.5 {
-        circle.axes = fit_ellipse(&kept(pts, &keep)).map(|e| e.axes());
+        let inliers = LimbPoints::kept(pts, &w, &keep);
+        circle.axes = fit_ellipse(&inliers.pts, &inliers.weight).map(|e| e.axes());
     }
     if pass != Pass::Coarse
         && circle.rms > opts.rms_limit(predicted)
-        && let Some((e, ekeep)) = trimmed(pts, None, min_pts, fit_ellipse, Ellipse::distance)
+        && let Some((e, ekeep)) = trimmed(pts, &w, None, min_pts, fit_ellipse, Ellipse::distance)
     {
-        let erms = rms_of(pts, &ekeep, |p| e.distance(p));
+        let erms = rms_of(pts, &w, &ekeep, |p| e.distance(p));
         let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
         // Near round: a sphere 45° off the axis of a pinhole lens
         // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
@@ -84,16 +98,57 @@ pub(super) fn fit_outline(
                 radius: (e.a * e.b).sqrt(),
                 support,
                 rms: erms,
-                edge_sigma: edge_sigma(&ekeep, contrast, sigma),
+                edge_sigma: edge_sigma(&ekeep, contrast, &w, sigma),
                 elongation: 0.5 * (e.a - e.b),
                 axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
             };
-            let inliers = pts.iter().zip(&ekeep).filter(|(_, k)| **k).map(|(p, _)| *p);
-            return Some((circle, inliers.collect()));
+            return Some((circle, LimbPoints::kept(pts, &w, &ekeep)));
         }
     }
-    let inliers = pts.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p);
-    Some((circle, inliers.collect()))
+    Some((circle, LimbPoints::kept(pts, &w, &keep)))
+}
+
+/// Limb points with their weights in the outline fits, each point's
+/// inverse variance up to a common factor. Against a textured wall a
+/// reading's scatter is the wall's variation over the step's height `d`
+/// (see [`edge_sigma`]; measured on light beads on a dark grain wall: RMS
+/// 0.1 px where the lit limb steps by 55 DN, 0.5-0.9 px where the shaded
+/// side's faint limb, 10 DN, is read on the terminator 1-4 px inside, as
+/// 1.5 σ / d predicts with the wall's σ of 3.5 DN), so there the weight is
+/// `d²` (those beads' radii: 0.8 px short at the median and 1.5 px at
+/// worst unweighted, 0.3 and 0.7 px weighted). On a plain background the
+/// scatter is the sampling's, about the same on every ray (measured 0.13
+/// px on a calibration ball whose steps predict 0.04-0.08 px), and the
+/// weights are equal: `d²` there moved the ball's radius by 0.02 px and
+/// nothing else.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct LimbPoints {
+    pub(crate) pts: Vec<DVec2>,
+    pub(crate) weight: Vec<f64>,
+}
+
+impl LimbPoints {
+    /// The points of `pts` (weights `w`) whose `keep` is set.
+    fn kept(pts: &[DVec2], w: &[f64], keep: &[bool]) -> LimbPoints {
+        let (pts, weight) = pts
+            .iter()
+            .zip(w)
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|((p, w), _)| (*p, *w))
+            .unzip();
+        LimbPoints { pts, weight }
+    }
+}
+
+/// The fits' weight of each point (see [`LimbPoints`]): on a textured
+/// background its step's height squared, else 1.
+fn weights(contrast: &[f32], textured: bool) -> Vec<f64> {
+    if textured {
+        contrast.iter().map(|&d| f64::from(d).powi(2)).collect()
+    } else {
+        vec![1.0; contrast.len()]
+    }
 }
 
 /// The points within 1 px of the circle through three of them that most
@@ -141,13 +196,18 @@ pub(super) fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
 /// inliers.
 pub(super) fn trimmed<M>(
     pts: &[DVec2],
+    w: &[f64],
     start: Option<Vec<bool>>,
     min_pts: usize,
-    fit: impl Fn(&[DVec2]) -> Option<M>,
+    fit: impl Fn(&[DVec2], &[f64]) -> Option<M>,
     residual: impl Fn(&M, DVec2) -> f64,
 ) -> Option<(M, Vec<bool>)> {
     let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
-    let mut model = fit(&kept(pts, &keep))?;
+    let fit_kept = |keep: &[bool]| {
+        let k = LimbPoints::kept(pts, w, keep);
+        fit(&k.pts, &k.weight)
+    };
+    let mut model = fit_kept(&keep)?;
     for _ in 0..6 {
         let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
         let mut abs: Vec<f64> = res
@@ -167,47 +227,38 @@ pub(super) fn trimmed<M>(
             break;
         }
         keep = next;
-        let inliers: Vec<DVec2> = pts
-            .iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(p, _)| *p)
-            .collect();
-        model = fit(&inliers)?;
+        model = fit_kept(&keep)?;
     }
     Some((model, keep))
 }
 
-/// RMS of `residual` over the inliers.
-/// The points whose `keep` is set.
-fn kept(pts: &[DVec2], keep: &[bool]) -> Vec<DVec2> {
-    pts.iter()
-        .zip(keep)
-        .filter(|(_, k)| **k)
-        .map(|(p, _)| *p)
-        .collect()
-}
-
-pub(super) fn rms_of(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64) -> f64 {
-    let (mut s, mut n) = (0.0, 0usize);
-    for (p, _) in pts.iter().zip(keep).filter(|(_, k)| **k) {
-        s += residual(*p).powi(2);
-        n += 1;
+/// Weighted RMS of `residual` over the inliers (weights `w`, see
+/// [`LimbPoints`]): the scatter of the points the fit leans on.
+pub(super) fn rms_of(
+    pts: &[DVec2],
+    w: &[f64],
+    keep: &[bool],
+    residual: impl Fn(DVec2) -> f64,
+) -> f64 {
+    let (mut s, mut n) = (0.0, 0.0);
+    for ((p, w), _) in pts.iter().zip(w).zip(keep).filter(|(_, k)| **k) {
+        s += w * residual(*p).powi(2);
+        n += w;
     }
-    (s / n.max(1) as f64).sqrt()
+    if n > 0.0 { (s / n).sqrt() } else { 0.0 }
 }
 
 /// The limb points' scatter that the image noise alone predicts, pixels:
 /// a crossing of a step of height `d` (per pixel) under noise σ lands
 /// within about σ / d of the edge, and the two levels it is taken between
 /// are each means of 4 noisy samples, which adds half as much again; RMS
-/// over the inlier rays.
-pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], sigma: f32) -> f64 {
-    let (mut s, mut n) = (0.0f64, 0usize);
-    for (_, &d) in keep.iter().zip(contrast).filter(|(k, _)| **k) {
-        s += (1.5 * sigma as f64 / d.max(1e-3) as f64).powi(2);
-        n += 1;
+/// over the inlier rays, weighted by `w` as [`rms_of`] weighs the
+/// residuals.
+pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], w: &[f64], sigma: f32) -> f64 {
+    let (mut s, mut n) = (0.0f64, 0.0f64);
+    for ((_, &d), &w) in keep.iter().zip(contrast).zip(w).filter(|((k, _), _)| **k) {
+        s += w * (1.5 * f64::from(sigma) / f64::from(d.max(1e-3))).powi(2);
+        n += w;
     }
-    (s / n.max(1) as f64).sqrt()
+    if n > 0.0 { (s / n).sqrt() } else { 0.0 }
 }
-

@@ -70,10 +70,10 @@ pub(crate) fn track_sized<L: Luma>(
     if c.support >= 0.9 {
         return Some((c, free));
     }
-    let Some(pts) = limb_points(luma, &c, opts) else {
+    let Some(limb) = limb_points(luma, &c, opts) else {
         return Some((c, free));
     };
-    match fit_center_at_radius(&pts, r, c.center) {
+    match fit_center_at_radius(&limb.pts, &limb.weight, r, c.center) {
         Some(center) => Some((
             Circle {
                 center,
