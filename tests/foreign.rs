@@ -167,7 +167,7 @@ fn foreign_sequences_measure_with_default_flags() {
     // The error bars, pooled over the cases' ok rows: the nominal 95 %
     // intervals hold the truth in 90-98 % of them, as far as some 70 rows
     // can tell (the 95 % Wilson interval of the share covered meets
-    // 90-98 %). (Measured: 70 and 67 of 71.)
+    // 90-98 %). (Measured: 71 and 68 of 72.)
     let (w, a, n) = scores.iter().fold((0, 0, 0), |t, s| {
         (t.0 + s.covered.0, t.1 + s.covered.1, t.2 + s.covered.2)
     });
