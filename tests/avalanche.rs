@@ -127,12 +127,12 @@ fn ok_share(c: &[Compared]) -> f64 {
 
 /// Growing windows answer the beads that five frames cannot: over four
 /// rendered avalanches (12 beads of r 24 px, 7 stickers of 15°), the share
-/// of windows `ok` rises from 0.39 with fixed 5-frame windows to 0.77
-/// with windows grown up to 15 frames (measured, 707 of 921 windows: the
+/// of windows `ok` rises from 0.40 with fixed 5-frame windows to 0.78
+/// with windows grown up to 15 frames (measured, 713 of 920 windows: the
 /// windows of the first frames grow over the frames after them, and those
 /// that come to the same frames are given once; both take the whole
 /// stickers near the limb where they must), and the answers stay right:
-/// the median error of the `ok` windows is 0.97 % in |ω| and 1.0° in the
+/// the median error of the `ok` windows is 0.99 % in |ω| and 1.0° in the
 /// axis (measured; bound here at 1.5 and 1.5), and 1 of them is off by
 /// more than the 10 %/10° tolerance it claims (10.6 %; bound at 3 %). The
 /// paper's method keeps its 5 frames.
@@ -144,6 +144,11 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         grown.extend(measured(seed, 12, 24.0, 7, 15));
     }
     let (f, g) = (ok_share(&fixed), ok_share(&grown));
+    eprintln!(
+        "ok share fixed {f:.3} of {}, grown {g:.3} of {}",
+        fixed.len(),
+        grown.len()
+    );
     assert!(
         f < 0.45 && g > 0.65 && g > 1.6 * f,
         "ok share fixed {f:.3}, grown {g:.3}"
@@ -161,6 +166,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         spinbench::stats::median(&speed).unwrap(),
         spinbench::stats::median(&axis).unwrap(),
     );
+    eprintln!("median |w| {:.2} %, axis {ma:.2} deg", 100.0 * ms);
     assert!(
         ms < 0.015 && ma < 1.5,
         "median |w| {:.2} %, axis {ma:.2} deg",
@@ -171,6 +177,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         .zip(&axis)
         .filter(|(s, a)| **s > 0.10 || **a > 10.0)
         .count();
+    eprintln!("{wrong} of {} ok windows beyond 10 % or 10 deg", ok.len());
     assert!(
         wrong as f64 <= 0.03 * ok.len() as f64,
         "{wrong} of {} ok windows beyond 10 % or 10 deg",

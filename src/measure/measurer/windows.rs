@@ -161,8 +161,7 @@ fn keep_paper(mut w: WindowResult, first: &WindowResult) -> WindowResult {
 }
 
 /// Whether a window answered within the tolerance, or failed in a way more
-/// frames cannot mend (the sphere lost, links ambiguous, no sticker of the
-/// kinds asked for on it).
+/// frames cannot mend (the sphere lost, links ambiguous).
 pub(super) fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
     match &w.outcome {
         Ok(_) => {
@@ -174,6 +173,7 @@ pub(super) fn answers(w: &WindowResult, opts: &MeasureOptions) -> bool {
             Failure::DegenerateFit { .. }
                 | Failure::StickerAtLimb { .. }
                 | Failure::NoMarkers { .. }
+                | Failure::TooFewFrames { .. }
         ),
     }
 }
