@@ -426,6 +426,84 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
 }
 
 #[test]
+#[ignore = "slow (a 100 000-frame Photron file of 230 MB, about 20 s): runs in .ci/run; cargo test --release -- --ignored slow_"]
+fn slow_a_100000_frame_photron_file_runs_in_flat_memory() {
+    // An 8-bit Photron recording of 48 x 48 px, every frame a grey ball
+    // (r 16 px) with three dark dots; peak memory on 100 000 frames
+    // against 500.
+    let d = tempfile::tempdir().unwrap();
+    let (w, h) = (48usize, 48usize);
+    let mut frame = vec![30u8; w * h];
+    for v in 0..h {
+        for u in 0..w {
+            let (x, y) = (u as f64 - 23.7, v as f64 - 24.2);
+            if x * x + y * y < 16.0 * 16.0 {
+                frame[v * w + u] = 200;
+            }
+            for (dx, dy) in [(-6.0, -4.0), (5.0, -6.0), (1.0, 7.0)] {
+                if (x - dx).powi(2) + (y - dy).powi(2) < 2.5 * 2.5 {
+                    frame[v * w + u] = 40;
+                }
+            }
+        }
+    }
+    let peak = |n: usize| {
+        let cih = d.path().join(format!("r{n}.cih"));
+        std::fs::write(
+            &cih,
+            format!(
+                "#Camera Information Header\nRecord Rate(fps) : 1000\nTotal Frame : {n}\nStart Frame : 0\n\
+                 Image Width : {w}\nImage Height : {h}\nColor Type : Mono\nColor Bit : 8\n"
+            ),
+        )
+        .unwrap();
+        {
+            use std::io::Write;
+            let mut f =
+                std::io::BufWriter::new(std::fs::File::create(cih.with_extension("mraw")).unwrap());
+            for _ in 0..n {
+                f.write_all(&frame).unwrap();
+            }
+        }
+        let csv = d.path().join(format!("r{n}.csv"));
+        let child = bin()
+            .args([
+                "measure",
+                cih.to_str().unwrap(),
+                "--fps",
+                "1000",
+                "--markers",
+                "dark",
+                "--out",
+            ])
+            .arg(&csv)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let (_, kb) = peak_rss_kb(child);
+        let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+        std::fs::remove_file(cih.with_extension("mraw")).unwrap();
+        (kb, rows)
+    };
+    let (small, rows_small) = peak(500);
+    let (big, rows_big) = peak(100_000);
+    eprintln!("peak RSS: {small} kB at 500 frames, {big} kB at 100000 ({rows_big} rows)");
+    assert!(
+        rows_small >= 496 && rows_big >= 99_996,
+        "{rows_small} {rows_big}"
+    );
+    // Measured: 9.0 MB peak at 500 frames, 13.7 MB at 100 000. The frames'
+    // plan is a few bytes whatever their count (listed one by one it took
+    // 12 MB); what grows is what the summary and the bead table keep of
+    // each window for their medians (|ω|, radius, speed, rolling ratio,
+    // time: about 48 bytes a window). Held here at 64 bytes a frame.
+    assert!(
+        (big - small.min(big)) * 1024 < 64 * 99_500,
+        "peak {small} kB at 500 frames, {big} kB at 100000"
+    );
+}
+
+#[test]
 fn render_of_the_first_frames_writes_a_scene_that_says_so() {
     // `render --frames 3` used to write 3 frames beside a scene.toml that
     // said 30; the copy must rebuild exactly what was written.

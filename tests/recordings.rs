@@ -533,8 +533,14 @@ fn a_photron_12_bit_recording_is_read_and_its_ball_found_in_every_frame() {
     )
     .unwrap();
     assert_eq!(rec.plan.len(), 15);
-    assert_eq!((rec.plan[0].number, rec.plan[14].number), (52, 66));
-    assert!((rec.plan[0].time_s - 52.0 / 30000.0).abs() < 1e-12);
+    assert_eq!(
+        (
+            rec.plan.get(0).unwrap().number,
+            rec.plan.get(14).unwrap().number
+        ),
+        (52, 66)
+    );
+    assert!((rec.plan.get(0).unwrap().time_s - 52.0 / 30000.0).abs() < 1e-12);
     assert!(
         rec.notes[0].contains("384x384 at 12 bits"),
         "{:?}",
@@ -609,8 +615,8 @@ fn photron_8_and_16_bit_files_read_back_what_was_written() {
         .unwrap();
         // The first saved frame is 5 before the trigger: numbered from 0,
         // timed from the trigger.
-        assert_eq!(rec.plan[1].number, 1);
-        assert!((rec.plan[0].time_s + 0.005).abs() < 1e-12);
+        assert_eq!(rec.plan.get(1).unwrap().number, 1);
+        assert!((rec.plan.get(0).unwrap().time_s + 0.005).abs() < 1e-12);
         for (k, (_, f)) in rec.frames().enumerate() {
             let f = f.unwrap();
             for i in 0..w * h {

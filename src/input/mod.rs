@@ -12,10 +12,12 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 pub mod photron;
+mod plan;
 mod recording;
 mod stack;
 mod times;
 pub mod video;
+pub use plan::{Plan, PlanIter};
 pub use recording::{Frames, Recording, RecordingError};
 pub use stack::TiffStack;
 pub use times::{Clash, Planned, Timing, number_by_time, plan_frames, plan_stack};

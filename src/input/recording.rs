@@ -12,8 +12,8 @@ use super::photron::{PhotronFile, is_photron};
 use super::times::{Clash, number_by_time};
 use super::video::{VideoInfo, VideoReader, is_video};
 use super::{
-    InputError, Planned, TiffStack, Timing, file_name, list_frames, plan_frames, plan_stack,
-    skipped_files,
+    InputError, Plan, PlanIter, Planned, TiffStack, Timing, file_name, list_frames, plan_frames,
+    plan_stack, skipped_files,
 };
 
 /// Why a recording could not be opened.
@@ -45,7 +45,7 @@ impl std::error::Error for RecordingError {}
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     /// The frames to read, in time order.
-    pub plan: Vec<Planned>,
+    pub plan: Plan,
     /// Notes for the user: files skipped as not images, the numbering, gaps.
     pub notes: Vec<String>,
 }
@@ -91,7 +91,10 @@ impl Recording {
                 ),
             );
         }
-        Ok(Recording { plan, notes })
+        Ok(Recording {
+            plan: Plan::listed(plan),
+            notes,
+        })
     }
 
     /// A Photron recording (`.cihx`/`.cih` with its `.mraw`): frame `k`
@@ -121,15 +124,7 @@ impl Recording {
         } else {
             0
         };
-        let plan = (0..h.frames)
-            .map(|k| Planned {
-                path: path.to_path_buf(),
-                page: Some(k),
-                number: (offset + u64::from(k)).min(u64::from(u32::MAX)) as u32,
-                time_s: (h.start_frame + i64::from(k)) as f64 / h.fps,
-                origin: None,
-            })
-            .collect();
+        let plan = Plan::pages(path.to_path_buf(), h.frames, offset, h.start_frame, h.fps);
         let notes = vec![format!(
             "frames: a Photron recording ({}), {} frames of {}x{} at {} bits ({} used), {} fps, the first saved {} frames from the trigger",
             if h.camera.is_empty() {
@@ -206,7 +201,10 @@ impl Recording {
             })
             .collect();
         super::times::finish(plan, notes)
-            .map(|(plan, notes)| Recording { plan, notes })
+            .map(|(plan, notes)| Recording {
+                plan: Plan::listed(plan),
+                notes,
+            })
             .map_err(RecordingError::Timing)
     }
 
@@ -227,23 +225,19 @@ impl Recording {
         }
         let before = self.plan.len();
         let (lo, hi) = (start.unwrap_or(0), end.unwrap_or(u32::MAX));
-        self.plan.retain(|p| (lo..=hi).contains(&p.number));
-        let mut k = 0;
-        self.plan.retain(|_| {
-            k += 1;
-            (k - 1) % every == 0
-        });
+        self.plan.select(lo, hi, every as usize);
         if self.plan.is_empty() {
             return Err(format!(
                 "no frame left of {before}: --start {lo}, --end {hi}, --every {every} select none"
             ));
         }
         if self.plan.len() < before {
+            let number = |i: usize| self.plan.get(i).map_or(0, |p| p.number);
             self.notes.push(format!(
                 "frames: {} of {before} selected (frames {}..{}, every {every})",
                 self.plan.len(),
-                self.plan[0].number,
-                self.plan[self.plan.len() - 1].number
+                number(0),
+                number(self.plan.len() - 1)
             ));
         }
         Ok(())
@@ -252,20 +246,20 @@ impl Recording {
     /// Whether the timing gave crop origins (the frames are crops of a
     /// larger frame).
     pub fn has_origins(&self) -> bool {
-        self.plan.iter().any(|p| p.origin.is_some())
+        (self.plan.as_listed()).is_some_and(|v| v.iter().any(|p| p.origin.is_some()))
     }
 
     /// The frames, read in plan order, each with its plan. Image files are
     /// decoded ahead by up to [`DECODERS`] threads (at most two frames
     /// ahead each, so memory stays flat), a stack page by page.
     pub fn frames(&self) -> Frames<'_> {
-        let files = self.plan.iter().all(|p| p.page.is_none());
+        let files = (self.plan.as_listed()).filter(|v| v.iter().all(|p| p.page.is_none()));
         Frames {
             plan: self.plan.iter(),
             stack: None,
             camera: None,
             video: None,
-            ahead: files.then(|| Ahead::start(&self.plan)).flatten(),
+            ahead: files.and_then(Ahead::start),
         }
     }
 }
@@ -306,21 +300,21 @@ fn is_tiff(p: &Path) -> bool {
 
 /// The frames of a [`Recording`], read as they are asked for.
 pub struct Frames<'a> {
-    plan: std::slice::Iter<'a, Planned>,
+    plan: PlanIter<'a>,
     stack: Option<TiffStack>,
     camera: Option<PhotronFile>,
     video: Option<VideoReader>,
     ahead: Option<Ahead>,
 }
 
-impl<'a> Iterator for Frames<'a> {
-    type Item = (&'a Planned, Result<Frame, FrameError>);
+impl Iterator for Frames<'_> {
+    type Item = (Planned, Result<Frame, FrameError>);
 
     fn next(&mut self) -> Option<Self::Item> {
         let p = self.plan.next()?;
         let frame = match self.ahead.as_mut().and_then(Ahead::next) {
             Some(f) => f,
-            None => self.read(p),
+            None => self.read(&p),
         };
         Some((p, frame))
     }

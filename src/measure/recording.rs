@@ -22,9 +22,9 @@ use super::{MeasureError, MeasureOptions, Measurer, OrientationRow, WindowResult
 
 /// What one step of a run gave: the frame read (none for the closing
 /// step), the windows finished and the orientations found.
-pub struct Step<'a> {
+pub struct Step {
     /// The frame's plan (none for the closing step).
-    pub planned: Option<&'a Planned>,
+    pub planned: Option<Planned>,
     /// The frame (none for the closing step).
     pub frame: Option<Frame>,
     /// Windows finished by this frame (or, closing, all still held).
@@ -155,8 +155,8 @@ pub fn options_for_frame(
     opts
 }
 
-impl<'a> Iterator for RecordingRun<'a> {
-    type Item = Result<Step<'a>, RunError>;
+impl Iterator for RecordingRun<'_> {
+    type Item = Result<Step, RunError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         if self.done {

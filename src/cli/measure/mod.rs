@@ -99,7 +99,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             eprintln!("{n}");
         }
         println!("frame,time_s,file");
-        for p in plan {
+        for p in plan.iter() {
             println!("{},{:.9},{}", p.number, p.time_s, p.path.display());
         }
         return Ok(());
@@ -254,7 +254,7 @@ fn measure_all(
             }
         };
         if let (Some(dir), Some(frame), Some(planned), Some(m)) =
-            (overlay, &step.frame, step.planned, run.measurer())
+            (overlay, &step.frame, &step.planned, run.measurer())
         {
             let stem = planned
                 .path
