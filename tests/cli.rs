@@ -362,6 +362,23 @@ fn peak_rss_kb(mut child: std::process::Child) -> (std::process::ExitStatus, u64
     }
 }
 
+/// Peak resident memory (kB) of `spinbench measure ARGS --out CSV`, which
+/// must succeed, and the lines it wrote to `csv`.
+fn measure_peak(args: &[&str], csv: &Path) -> (u64, usize) {
+    let child = bin()
+        .arg("measure")
+        .args(args)
+        .arg("--out")
+        .arg(csv)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (st, kb) = peak_rss_kb(child);
+    assert!(st.success(), "measure {args:?}: {st:?}");
+    let rows = std::fs::read_to_string(csv).unwrap().lines().count();
+    (kb, rows)
+}
+
 #[test]
 #[ignore = "slow (50 000 files, about 8 s): runs in .ci/run; cargo test --release -- --ignored slow_"]
 fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
@@ -390,24 +407,14 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
             std::fs::hard_link(one.join("frame_00000.png"), dir.join(format!("f{i}.png"))).unwrap();
         }
         let csv = d.path().join(format!("n{n}.csv"));
-        let child = bin()
-            .args([
-                "measure",
-                dir.to_str().unwrap(),
-                "--fps",
-                "400",
-                "--sticker-color",
-                "red",
-                "--out",
-            ])
-            .arg(&csv)
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        let (st, kb) = peak_rss_kb(child);
-        assert!(st.success(), "{n} frames: {st:?}");
-        let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
-        (kb, rows)
+        let args = [
+            dir.to_str().unwrap(),
+            "--fps",
+            "400",
+            "--sticker-color",
+            "red",
+        ];
+        measure_peak(&args, &csv)
     };
     let (small, rows_small) = peak(500);
     let (big, rows_big) = peak(50_000);
@@ -416,8 +423,9 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
         rows_small >= 496 && rows_big >= 49_996,
         "{rows_small} {rows_big}"
     );
-    // Measured: 6.3 MB peak at 500 frames, 10.5 MB at 50 000; the list of
-    // 50 000 paths is the only thing that grows.
+    // Measured: 9.7 MB peak at 500 frames, 24 MB at 50 000 (about 290
+    // bytes a frame: the list of 50 000 paths, and what the summary and
+    // the bead table keep of each window).
     assert!(
         big < small + 16 * 1024,
         "peak {small} kB at 500 frames, {big} kB at 50000"
@@ -466,22 +474,8 @@ fn slow_a_100000_frame_photron_file_runs_in_flat_memory() {
             }
         }
         let csv = d.path().join(format!("r{n}.csv"));
-        let child = bin()
-            .args([
-                "measure",
-                cih.to_str().unwrap(),
-                "--fps",
-                "1000",
-                "--markers",
-                "dark",
-                "--out",
-            ])
-            .arg(&csv)
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        let (_, kb) = peak_rss_kb(child);
-        let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+        let args = [cih.to_str().unwrap(), "--fps", "1000", "--markers", "dark"];
+        let (kb, rows) = measure_peak(&args, &csv);
         std::fs::remove_file(cih.with_extension("mraw")).unwrap();
         (kb, rows)
     };
