@@ -423,9 +423,11 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
         rows_small >= 496 && rows_big >= 49_996,
         "{rows_small} {rows_big}"
     );
-    // Measured: 9.7 MB peak at 500 frames, 24 MB at 50 000 (about 290
-    // bytes a frame: the list of 50 000 paths, and what the summary and
-    // the bead table keep of each window).
+    // Measured: 9.8 MB peak at 500 frames, 19.6 MB at 50 000 (about 200
+    // bytes a frame: the list of files and the plan made from it, about
+    // 120 bytes a file, and what the summary and the bead table keep of
+    // each window, 48; 24 MB while each decoder held its own copy of
+    // its share of the plan).
     assert!(
         big < small + 16 * 1024,
         "peak {small} kB at 500 frames, {big} kB at 50000"

@@ -6,6 +6,7 @@
 //! bytes of plan).
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use super::Planned;
 
@@ -15,7 +16,9 @@ pub struct Plan(Kind);
 
 #[derive(Debug, Clone, PartialEq)]
 enum Kind {
-    Listed(Vec<Planned>),
+    /// (Shared with the decoders that read them ahead, so that the list is
+    /// held once however many threads read it.)
+    Listed(Arc<Vec<Planned>>),
     Even(Even),
 }
 
@@ -51,7 +54,7 @@ impl Even {
 impl Plan {
     /// A plan of the frames `frames`, in this order.
     pub fn listed(frames: Vec<Planned>) -> Plan {
-        Plan(Kind::Listed(frames))
+        Plan(Kind::Listed(Arc::new(frames)))
     }
 
     /// The `pages` pages of the camera file `path`, page `k` numbered
@@ -106,12 +109,21 @@ impl Plan {
         }
     }
 
+    /// The frames listed one by one, shared (see [`Plan::as_listed`]).
+    pub(crate) fn shared_list(&self) -> Option<Arc<Vec<Planned>>> {
+        match &self.0 {
+            Kind::Listed(v) => Some(Arc::clone(v)),
+            Kind::Even(_) => None,
+        }
+    }
+
     /// Keeps the frames numbered `lo..=hi`, then every `every`-th of them
     /// (the first kept; `every` ≥ 1).
     pub(crate) fn select(&mut self, lo: u32, hi: u32, every: usize) {
         let every = every.max(1);
         match &mut self.0 {
             Kind::Listed(v) => {
+                let v = Arc::make_mut(v);
                 v.retain(|p| (lo..=hi).contains(&p.number));
                 let mut k = 0;
                 v.retain(|_| {

@@ -253,7 +253,7 @@ impl Recording {
     /// decoded ahead by up to [`DECODERS`] threads (at most two frames
     /// ahead each, so memory stays flat), a stack page by page.
     pub fn frames(&self) -> Frames<'_> {
-        let files = (self.plan.as_listed()).filter(|v| v.iter().all(|p| p.page.is_none()));
+        let files = (self.plan.shared_list()).filter(|v| v.iter().all(|p| p.page.is_none()));
         Frames {
             plan: self.plan.iter(),
             stack: None,
@@ -342,7 +342,7 @@ struct Ahead {
 
 impl Ahead {
     /// Decoders for `plan`, or `None` on a single core (read in place).
-    fn start(plan: &[Planned]) -> Option<Ahead> {
+    fn start(plan: std::sync::Arc<Vec<Planned>>) -> Option<Ahead> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let n = cores.min(DECODERS).min(plan.len());
         if n < 2 {
@@ -352,10 +352,10 @@ impl Ahead {
         let channels = (0..n)
             .map(|i| {
                 let (tx, rx) = std::sync::mpsc::sync_channel(2);
-                let mine: Vec<Planned> = plan.iter().skip(i).step_by(n).cloned().collect();
+                let plan = std::sync::Arc::clone(&plan);
                 let spare = std::sync::Arc::clone(&spare);
                 std::thread::spawn(move || {
-                    for p in mine {
+                    for p in plan.iter().skip(i).step_by(n) {
                         // (A poisoned pool only costs the reuse.)
                         let buf = spare.lock().ok().and_then(|mut s| s.pop());
                         let frame =
