@@ -192,6 +192,10 @@ pub struct TrialRow {
     pub omega_se: Option<f64>,
     /// The ok windows' median standard error of the axis, degrees.
     pub axis_se_deg: Option<f64>,
+    /// The ok windows' median radius less the true radius, px (empty in
+    /// runs written before the column).
+    #[serde(default)]
+    pub radius_err_px: Option<f64>,
     /// The commonest failure of the failed windows (empty: none).
     pub failure: String,
     /// `color`, `dark` or `bright`.

@@ -666,3 +666,58 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
     assert!((0.90..=0.98).contains(&axis), "axis coverage {axis}");
     assert!(within >= 0.97, "within the tolerance {within}");
 }
+
+/// `trials.csv`'s `radius_err_px` reads each trial's outline against the
+/// truth: a light bead (ambient × albedo 0.2 at its shaded edge) on a
+/// floor of 0.05 is read to its radius; on a floor of 0.2, as bright as
+/// its shaded edge, that side's limb has no step and is read where the
+/// shading rises, inside, and the radius comes out short (measured: median
+/// −0.01 px and −0.72 px, each of 8 trials 0.5-1.6 px short on the even
+/// floor; the README's table of this failure gives −0.21 px at r 40 px
+/// over the default sweep's edges 0.85-1.2 × the background).
+#[test]
+fn a_bead_edge_as_bright_as_the_floor_reads_its_radius_short() {
+    use spinbench::sweep::compare::median;
+    let cfg = |floor: f64| {
+        SweepConfig::from_toml(&format!(
+            r#"
+seed = 5
+trials = 8
+fps = 1000
+polar_deg = [45]
+azimuth_deg = [30]
+deg_per_frame = [12]
+sticker_count = [20]
+sticker_size = [0.1]
+noise_dn = [2]
+radius_px = [40]
+window = [5]
+methods = ["auto"]
+[look]
+marks = ["dark"]
+sphere_rgb = [0.8, 0.8, 0.8]
+ambient = [0.25, 0.25]
+background = [{floor}, {floor}]
+light_tilt_deg = [10, 40]
+wall_share = 0.0
+exposure_share = [0, 0]
+bump_deg = [0, 0]
+"#
+        ))
+        .unwrap()
+    };
+    let radius_errors = |floor: f64| -> Vec<f64> {
+        let c = cfg(floor);
+        run_cell(&c, &c.cells()[0])
+            .iter()
+            .filter_map(|o| o.radius_error_px)
+            .collect()
+    };
+    let dark = radius_errors(0.05);
+    let even = radius_errors(0.2);
+    eprintln!("radius errors, floor 0.05: {dark:?}; floor 0.2: {even:?}");
+    assert!(dark.len() >= 6 && even.len() >= 6, "{dark:?} {even:?}");
+    let (md, me) = (median(&dark).unwrap(), median(&even).unwrap());
+    assert!(md.abs() < 0.05, "dark floor: median radius error {md} px");
+    assert!(me < -0.3, "floor as bright as the edge: median {me} px");
+}

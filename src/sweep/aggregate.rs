@@ -176,6 +176,7 @@ mod tests {
             speed_error: (ok > 0).then_some(speed),
             axis_error_deg: (ok > 0).then_some(axis),
             stickers_used: None,
+            radius_error_px: None,
             covered: None,
             spread: None,
             failure: None,

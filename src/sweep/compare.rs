@@ -21,6 +21,9 @@ pub struct Compared {
     pub truth_sphere: Option<usize>,
     /// True ω at the window's middle, rad/s, camera frame.
     pub truth_omega: Option<DVec3>,
+    /// The image radius of that sphere at the window's middle frame (its
+    /// outline's equal-area radius), px.
+    pub truth_radius_px: Option<f64>,
     /// Relative |ω| error, signed: (|ω_m| − |ω_t|) / |ω_t|.
     pub speed_error: Option<f64>,
     /// Angle between measured and true ω, rad.
@@ -171,6 +174,9 @@ fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<C
                         * (scene.camera.frame_time_s(r.frame_start)
                             + scene.camera.frame_time_s(r.frame_end));
                     scene.omega_camera(k, t_mid)
+                }),
+                truth_radius_px: k.and_then(|k| {
+                    (truth.iter().find(|t| t.sphere == k)).and_then(|t| t.radius_px())
                 }),
                 result: r,
                 truth_sphere: k,

@@ -60,6 +60,7 @@ impl TrialRow {
             outside99: o.covered.map(|c| round6(c.missed99)),
             omega_se: o.spread.map(|c| round6(c.omega_rel)),
             axis_se_deg: o.spread.map(|c| round6(c.axis_deg)),
+            radius_err_px: o.radius_error_px.map(round6),
             failure: o.failure.unwrap_or("").to_string(),
             mark: l.mark.to_string(),
             mark_r: r3(l.mark_rgb[0]),

@@ -76,6 +76,9 @@ pub struct Outcome {
     pub axis_error_deg: Option<f64>,
     /// Mean number of stickers (tracks) used by the ok windows.
     pub stickers_used: Option<f64>,
+    /// Median over the ok windows of their radius less the true one, px:
+    /// how the outline was read (the lift's radius).
+    pub radius_error_px: Option<f64>,
     /// Of the ok windows with standard errors, the shares whose truth
     /// lies inside their 95 % intervals.
     pub covered: Option<Coverage>,
@@ -359,6 +362,7 @@ fn unanswered(cell: &Cell, trial: u32, seed: u64, method: SweepMethod, look: &Lo
         speed_error: None,
         axis_error_deg: None,
         stickers_used: None,
+        radius_error_px: None,
         covered: None,
         spread: None,
         failure: None,
@@ -422,6 +426,11 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: SweepMethod, all: &[Com
         .iter()
         .filter_map(|c| c.result.outcome.as_ref().ok().map(|e| e.stickers as f64))
         .collect();
+    let radius: Vec<f64> = compared
+        .iter()
+        .filter(|c| c.result.outcome.is_ok())
+        .filter_map(|c| Some(c.result.radius? - c.truth_radius_px?))
+        .collect();
     let fails = super::compare::failure_counts(all);
     let covered = coverage(&compared);
     let ses: Vec<(f64, f64)> = compared
@@ -456,6 +465,7 @@ fn summarize(cell: &Cell, trial: u32, seed: u64, method: SweepMethod, all: &[Com
         speed_error: super::compare::median(&speed),
         axis_error_deg: super::compare::median(&axis),
         stickers_used: (!used.is_empty()).then(|| used.iter().sum::<f64>() / used.len() as f64),
+        radius_error_px: super::compare::median(&radius),
         covered,
         spread,
         // No window at all of the measured bead: it was never found where
