@@ -161,13 +161,14 @@ fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<C
         .map(|r| {
             let mid = (r.frame_start + r.frame_end) / 2;
             let truth = sphere_truth(scene, &renderer.camera, mid.min(n - 1));
-            let k = r.center.and_then(|c| {
+            let nearest = r.center.and_then(|c| {
                 truth
                     .iter()
-                    .filter_map(|t| t.outline.map(|o| ((o.center - c).length(), t.sphere)))
+                    .filter_map(|t| t.outline.map(|o| ((o.center - c).length(), t)))
                     .min_by(|a, b| a.0.total_cmp(&b.0))
                     .map(|x| x.1)
             });
+            let k = nearest.map(|t| t.sphere);
             score(Compared {
                 truth_omega: k.map(|k| {
                     let t_mid = 0.5
@@ -175,9 +176,7 @@ fn pair(scene: &Scene, renderer: &Renderer, results: Vec<WindowResult>) -> Vec<C
                             + scene.camera.frame_time_s(r.frame_end));
                     scene.omega_camera(k, t_mid)
                 }),
-                truth_radius_px: k.and_then(|k| {
-                    (truth.iter().find(|t| t.sphere == k)).and_then(|t| t.radius_px())
-                }),
+                truth_radius_px: nearest.and_then(|t| t.radius_px()),
                 result: r,
                 truth_sphere: k,
                 speed_error: None,
