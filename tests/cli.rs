@@ -362,6 +362,21 @@ fn peak_rss_kb(mut child: std::process::Child) -> (std::process::ExitStatus, u64
     }
 }
 
+/// The peak memory (kB) of `peak` on `small` frames and on `big` (each
+/// a `measure_peak` run giving its peak and rows written), each of which
+/// must write a row for every window but the first four frames' (a
+/// header and windows of 5).
+fn small_and_big(peak: impl Fn(usize) -> (u64, usize), small: usize, big: usize) -> (u64, u64) {
+    let (small_kb, rows_small) = peak(small);
+    let (big_kb, rows_big) = peak(big);
+    eprintln!("peak RSS: {small_kb} kB at {small} frames, {big_kb} kB at {big} ({rows_big} rows)");
+    assert!(
+        rows_small >= small - 4 && rows_big >= big - 4,
+        "{rows_small} rows of {small} frames, {rows_big} of {big}"
+    );
+    (small_kb, big_kb)
+}
+
 /// Peak resident memory (kB) of `spinbench measure ARGS --out CSV`, which
 /// must succeed, and the lines it wrote to `csv`.
 fn measure_peak(args: &[&str], csv: &Path) -> (u64, usize) {
@@ -416,13 +431,7 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
         ];
         measure_peak(&args, &csv)
     };
-    let (small, rows_small) = peak(500);
-    let (big, rows_big) = peak(50_000);
-    eprintln!("peak RSS: {small} kB at 500 frames, {big} kB at 50000 ({rows_big} rows)");
-    assert!(
-        rows_small >= 496 && rows_big >= 49_996,
-        "{rows_small} {rows_big}"
-    );
+    let (small, big) = small_and_big(peak, 500, 50_000);
     // Measured: 9.8 MB peak at 500 frames, 19.6 MB at 50 000 (about 200
     // bytes a frame: the list of files and the plan made from it, about
     // 120 bytes a file, and what the summary and the bead table keep of
@@ -481,13 +490,7 @@ fn slow_a_100000_frame_photron_file_runs_in_flat_memory() {
         std::fs::remove_file(cih.with_extension("mraw")).unwrap();
         (kb, rows)
     };
-    let (small, rows_small) = peak(500);
-    let (big, rows_big) = peak(100_000);
-    eprintln!("peak RSS: {small} kB at 500 frames, {big} kB at 100000 ({rows_big} rows)");
-    assert!(
-        rows_small >= 496 && rows_big >= 99_996,
-        "{rows_small} {rows_big}"
-    );
+    let (small, big) = small_and_big(peak, 500, 100_000);
     // Measured: 9.0 MB peak at 500 frames, 13.7 MB at 100 000. The frames'
     // plan is a few bytes whatever their count (listed one by one it took
     // 12 MB); what grows is what the summary and the bead table keep of
