@@ -1,5 +1,6 @@
 //! Shared builders for test scenes and image statistics.
 
+use spinbench::frame::{Frame, Samples};
 use spinbench::scene::Scene;
 use spinbench::sweep::compare::{Compared, median};
 
@@ -71,4 +72,24 @@ pub fn medians(c: &[Compared]) -> (f64, f64, usize) {
         median(&a).unwrap_or(f64::INFINITY).to_degrees(),
         s.len(),
     )
+}
+
+/// The `w` × `h` pixels of an 8-bit RGB `frame` from `(x0, y0)` on, as a
+/// frame of their own (a camera's or a ball detector's crop).
+pub fn crop(frame: &Frame, x0: u32, y0: u32, w: u32, h: u32) -> Frame {
+    let Samples::Eight(src) = &frame.data else {
+        panic!("an 8-bit frame")
+    };
+    let mut data = Vec::with_capacity((w * h * 3) as usize);
+    for v in y0..y0 + h {
+        let row = ((v * frame.width + x0) * 3) as usize;
+        data.extend_from_slice(&src[row..row + (w * 3) as usize]);
+    }
+    Frame {
+        index: frame.index,
+        time_s: frame.time_s,
+        width: w,
+        height: h,
+        data: Samples::Eight(data),
+    }
 }

@@ -284,6 +284,108 @@ fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
     assert!(nums[0].abs() <= 1.0 && nums[1].abs() <= 2.0, "{line}");
 }
 
+/// SpinDOE's frames cut around the ball as its own `data/Img/Cropped`
+/// crops are (166 × 166 px, the ball's left and right limb 3-5 px outside
+/// the crop, its lower limb 13 px: only the top and the corners show),
+/// measured with `--ball-fills-crop` against the full frames with the
+/// same orthographic lift (`--telecentric`). (SpinDOE's own crops are
+/// these, but named in the order of the full frames' names sorted as
+/// text, `_0, _1, _10, _100`: out of time order.) Measured: 151 of 151
+/// windows, |ω| +0.54 % in the median and 2.1 % at worst against the full
+/// frames', the same turns (53.14 -> 48.58 rad/s against 53.10 -> 48.61).
+#[test]
+#[ignore = "needs SpinDOE's real frames: SPINBENCH_SPINDOE=/path/to/data/Img/Uncropped cargo test -- --ignored real_"]
+fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
+    use spinbench::frame::Frame;
+    use spinbench::measure::image::Image;
+    use spinbench::measure::sphere::{SphereOptions, detect};
+    let dir = std::env::var_os("SPINBENCH_SPINDOE").expect("SPINBENCH_SPINDOE is not set");
+    let mut files: Vec<(u32, std::path::PathBuf)> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter_map(|p| {
+            let stem = p.file_stem()?.to_str()?.to_string();
+            Some((stem.rsplit('_').next()?.parse().ok()?, p))
+        })
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 155, "SpinDOE's 155 frames");
+    let crops = tempfile::tempdir().unwrap();
+    let sphere = SphereOptions {
+        radius_px: Some((60.0, 120.0)),
+        ..SphereOptions::default()
+    };
+    for (n, path) in &files {
+        let f = Frame::load(path, *n, 0.0).unwrap();
+        let ball = detect(&Image::new(&f), &sphere).unwrap()[0];
+        let (x0, y0) = (ball.center.x.round() - 82.0, ball.center.y.round() - 92.0);
+        let c = crate::helpers::crop(&f, x0 as u32, y0 as u32, 166, 166);
+        c.save_png(&crops.path().join(format!("crop_{n:04}.png")))
+            .unwrap();
+    }
+    let run = |frames: &std::path::Path, cut: bool| {
+        let out = crops.path().join(if cut { "cut.csv" } else { "full.csv" });
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+            .arg("measure")
+            .arg(frames)
+            .args(["--fps", "300", "--out"])
+            .arg(&out)
+            .arg(if cut {
+                "--ball-fills-crop"
+            } else {
+                "--telecentric"
+            })
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        let turns = (err.lines())
+            .find(|l| l.starts_with("recurrence: sphere 0"))
+            .and_then(|l| l.split("|omega| ").nth(1))
+            .map(|t| {
+                t.split([' ', '-', '>'])
+                    .filter_map(|x| x.parse::<f64>().ok())
+                    .take(2)
+                    .collect::<Vec<f64>>()
+            })
+            .unwrap_or_else(|| panic!("no turns: {err}"));
+        let omega: std::collections::HashMap<String, f64> = std::fs::read_to_string(&out)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<&str>>())
+            .filter(|r| r[0] == "0" && r[21] == "ok")
+            .map(|r| (r[3].to_string(), r[11].parse().unwrap()))
+            .collect();
+        (omega, turns)
+    };
+    let (full, full_turns) = run(std::path::Path::new(&dir), false);
+    let (cut, cut_turns) = run(crops.path(), true);
+    assert!(
+        full.len() >= 150 && cut.len() >= 150,
+        "{} and {} windows ok",
+        full.len(),
+        cut.len()
+    );
+    let mut d: Vec<f64> = (cut.iter())
+        .filter_map(|(k, w)| Some(w / full.get(k)? - 1.0))
+        .collect();
+    assert!(d.len() >= 150, "{} windows in both", d.len());
+    let m = median(&d).unwrap();
+    d.sort_by(f64::total_cmp);
+    let worst = d[0].abs().max(d[d.len() - 1].abs());
+    // (Measured +0.54 % and 2.1 %: the crop's limb reads the radius
+    // 0.46 px shorter than the whole limb does.)
+    eprintln!("crops against full frames: median {m}, worst {worst}");
+    assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
+    for (a, b) in full_turns.iter().zip(&cut_turns) {
+        assert!(
+            (a / b - 1.0).abs() < 0.01,
+            "turns {full_turns:?} and {cut_turns:?}"
+        );
+    }
+}
+
 /// Crops that the ball fills (a ball detector's, as SpinDOE's 60 px test
 /// crops): a 44 mm ball at 1.5 px/mm in frames of 64 × 64 px, its limb at
 /// or past every edge, dark dots of a known layout, 120°/frame. The circle
@@ -334,4 +436,67 @@ fn crops_the_ball_fills_measure_with_the_layout() {
     );
     let m = median(&errors).unwrap();
     assert!(m < 0.01, "median |w| error {m}");
+}
+
+/// Crops cut inside the ball (as SpinDOE's full-frame crops are: the ball
+/// a few pixels larger than the crop and off its centre): a ball of r 80
+/// px in crops of 152 × 152 px, its centre 8 px below the crop's and
+/// wandering by ±2 px from frame to frame, so the limb shows only at the
+/// top and the corners, and the rays there run off the crop.
+/// `ball_fills_frame` fits the limb the crop shows (its edges continued
+/// outward, no limb read at them). Measured: 12 of 12 windows, radius
+/// −0.007 px and |ω| +0.06 % in the median, as the full frames (−0.008 px,
+/// +0.04 %); before, the limb rays that ran off the crop were lost, the
+/// inscribed circle (8 px off) stood and no window answered.
+#[test]
+fn crops_cut_inside_the_ball_measure_as_the_full_frames() {
+    use crate::helpers::crop;
+    let s = scene(&format!(
+        "seed = 3\n{}[light]\nambient = 0.25\n[[light.directional]]\ndirection = [0.3, 0.5, 1]\nintensity = 0.75\n\
+         [background]\ncolor = 0.05\n[[spheres]]\ndiameter_mm = 40\nposition_mm = [0, 0, 0]\norientation = {{ random = true }}\n\
+         spin = {{ polar_deg = 50, azimuth_deg = 30, deg_per_frame = 6 }}\n[spheres.material]\nalbedo = 0.9\n\
+         [[spheres.stickers]]\ncount = 20\nlayout = \"spread\"\ndiameter_mm = 5\ncolor = 0.05\n[sensor]\nread_noise_dn = 2\n",
+        crate::helpers::ortho(220, 220, 0.25, 300.0, 16)
+    ));
+    let truth = s.omega_camera(0, 0.0).length();
+    // (answered windows, of all; median |w| error; median radius error, px)
+    let measure = |cut: bool| {
+        let mut o = MeasureOptions::new(300.0);
+        o.stickers.kinds = vec![StickerKind::Dark];
+        o.ball_fills_frame = cut;
+        o.crops = cut;
+        let r = Renderer::new(&s);
+        let mut m = Measurer::new(o).unwrap();
+        let mut w = Vec::new();
+        for k in 0..s.camera.frames {
+            let f = r.frame(k);
+            let f = if cut {
+                crop(&f, 32 + (k * 2) % 5, 24 + (k * 3) % 5, 152, 152)
+            } else {
+                f
+            };
+            w.extend(m.push(&f).unwrap());
+        }
+        w.extend(m.finish());
+        let (mut dw, mut dr) = (Vec::new(), Vec::new());
+        for w in &w {
+            if let (Ok(e), Some(r)) = (&w.outcome, w.radius) {
+                dw.push(e.omega.length() / truth - 1.0);
+                // (The ball's image radius: 20 mm at 0.25 mm/px.)
+                dr.push(r - 80.0);
+            }
+        }
+        let m = |v: &[f64]| median(v).unwrap_or(f64::NAN);
+        ((dw.len(), w.len()), m(&dw), m(&dr))
+    };
+    for cut in [false, true] {
+        let (answered, dw, dr) = measure(cut);
+        let what = if cut { "crops" } else { "full frames" };
+        assert!(
+            answered.0 + 1 >= answered.1,
+            "{what}: {answered:?} windows answered"
+        );
+        assert!(dw.abs() < 0.003, "{what}: median |w| error {dw}");
+        assert!(dr.abs() < 0.1, "{what}: median radius error {dr} px");
+    }
 }

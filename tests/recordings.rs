@@ -11,7 +11,7 @@ use spinbench::frame::{Frame, Samples};
 use spinbench::measure::stickers::kind::StickerKind;
 use spinbench::measure::{MeasureOptions, measure_frames};
 
-use crate::helpers::scene;
+use crate::helpers::{crop, scene};
 
 const SCENE: &str = r#"
 seed = 11
@@ -302,21 +302,7 @@ fn crops_of_varying_size_measure_like_the_full_frames() {
             (104 + 72 + m).min(f.width) - x0,
             (91 + 72 + m).min(f.height) - y0,
         );
-        let Samples::Eight(src) = &f.data else {
-            panic!("8-bit scene")
-        };
-        let mut data = Vec::with_capacity((w * h * 3) as usize);
-        for v in y0..y0 + h {
-            let row = ((v * f.width + x0) * 3) as usize;
-            data.extend_from_slice(&src[row..row + (w * 3) as usize]);
-        }
-        let c = Frame {
-            index: i,
-            time_s: 0.0,
-            width: w,
-            height: h,
-            data: Samples::Eight(data),
-        };
+        let c = crop(&f, x0, y0, w, h);
         let name = format!("ball_{i:04}.png");
         c.save_png(&crops.join(&name)).unwrap();
         stamps.push_str(&format!("{name},{},{x0},{y0}\n", i as f64 / 1000.0));

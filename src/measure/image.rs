@@ -32,6 +32,13 @@ pub trait Luma {
         }
     }
 
+    /// Whether the image shows the point `(u, v)`: always, but for a view
+    /// that pads an image (a crop seen with its edges continued), where a
+    /// limb read outside the real pixels is not the limb.
+    fn shows(&self, _u: f64, _v: f64) -> bool {
+        true
+    }
+
     /// Bilinear sample at `(u, v)`; `None` outside `[0, w − 1] × [0, h − 1]`.
     #[inline]
     fn bilinear(&self, u: f64, v: f64) -> Option<f32> {

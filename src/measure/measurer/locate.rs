@@ -135,7 +135,7 @@ impl Measurer {
         // does not reach): fitted from the inscribed circle, kept when it
         // stays near it (a ball detector's crop is centred on the ball
         // within a few pixels).
-        let fitted = sphere::track(image, &c, &self.opts.sphere)
+        let fitted = sphere::fit_in_crop(image, &c, &self.opts.sphere)
             .filter(|f| (f.center - c.center).length() < 0.15 * c.radius)
             .filter(|f| (f.radius / c.radius - 1.0).abs() < 0.15);
         let c = fitted.unwrap_or(c);

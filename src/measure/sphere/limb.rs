@@ -141,6 +141,7 @@ pub(super) fn limb_pass<L: Luma>(
                 .then(|| crossing(&prof, i, ring, leave, precise))
                 .flatten()
                 .map(|at| (point(at), d, plain && may_be_terminator(&prof, i, leave)))
+                .filter(|(p, ..)| luma.shows(p.x, p.y))
         };
         steepest.push(read(steps.steepest, None));
         // (Coarse and wide passes read the steepest step only.)

@@ -21,6 +21,7 @@
 
 use glam::DVec2;
 
+mod crop;
 mod detect;
 mod edges;
 mod fit;
@@ -31,6 +32,7 @@ mod peaks;
 mod profile;
 mod track;
 
+pub(crate) use crop::fit_in_crop;
 pub use detect::detect;
 
 pub(crate) use limb::limb_points;
