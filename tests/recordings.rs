@@ -726,3 +726,42 @@ fn a_video_without_ffmpeg_names_the_program_to_install() {
     );
     assert_eq!(err.lines().count(), 1, "{err}");
 }
+
+/// Frames out of time order, as SpinDOE's cropped frames are: numbered in
+/// the text order of the true frames' names (`_0, _1, _10, …, _19, _2,
+/// _20, …`). Every window across a jump fails to link; stderr names the
+/// places (a step, or a frame out of its place) and does not send the
+/// user to the lens. In time order: no such note.
+#[test]
+fn frames_out_of_time_order_are_named_as_jumps() {
+    let s = scene(&SCENE.replace("frames = 16", "frames = 30"));
+    let r = Renderer::new(&s);
+    let mut text: Vec<String> = (0..30).map(|i| format!("_{i}")).collect();
+    text.sort();
+    let (sorted, scrambled) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    for (k, name) in text.iter().enumerate() {
+        let f = r.frame(name[1..].parse().unwrap());
+        f.save_png(&scrambled.path().join(format!("img{k:04}.png")))
+            .unwrap();
+        f.save_png(&sorted.path().join(format!("img{:04}.png", f.index)))
+            .unwrap();
+    }
+    let run = |d: &Path| {
+        let (code, _, err) = measure(&[d.to_str().unwrap(), "--fps", "1000", "--markers", "dark"]);
+        assert_eq!(code, 0, "{err}");
+        err
+    };
+    let err = run(scrambled.path());
+    // Text order: 0 1 10..19 2 20..29 3..9, so frame 12 (_2) is out of its
+    // place and 22|23 (_29 to _3) a step; 1|2 has no answer before it.
+    let line = (err.lines())
+        .find(|l| l.starts_with("frames: sphere 0's marks jump"))
+        .unwrap_or_else(|| panic!("no jump named: {err}"));
+    assert!(
+        line.contains("frame 12") && line.contains("22|23"),
+        "{line}"
+    );
+    assert!(!err.contains("check the lens"), "{err}");
+    let err = run(sorted.path());
+    assert!(!err.contains("jump"), "{err}");
+}

@@ -14,9 +14,10 @@ use spinbench::measure::{
     CSV_HEADER, MeasureOptions, Measurer, OrientationRow, PrepareError, RecordingRun, RunErrorKind,
 };
 
+mod jumps;
 mod notes;
 
-use notes::{Tally, closing_notes, recurrence_notes};
+use notes::{Tally, closing_notes, jump_notes, recurrence_notes};
 
 use super::args::{MethodArgs, TimingArgs, progress_bar, settings};
 use super::error::{CliError, error, exit, fail};
@@ -137,6 +138,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let measurer = measured?;
     if let Some(m) = &measurer {
         closing_notes(m);
+        jump_notes(m, &tally);
         recurrence_notes(m, &tally);
     }
     eprintln!("{}", tally.summary(plan.len()));
