@@ -291,8 +291,10 @@ fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
 /// same orthographic lift (`--telecentric`). (SpinDOE's own crops are
 /// these, but named in the order of the full frames' names sorted as
 /// text, `_0, _1, _10, _100`: out of time order.) Measured: 151 of 151
-/// windows, |ω| +0.54 % in the median and 2.1 % at worst against the full
-/// frames', the same turns (53.14 -> 48.58 rad/s against 53.10 -> 48.61).
+/// windows, |ω| +0.63 % in the median and 2.0 % at worst against the full
+/// frames', the same turns (53.1 -> 48.6 rad/s); through the lens the turns
+/// pin (1116 px), with the crops' origins and `--principal-px` at the
+/// sensor's centre, −0.2 % and 1.2 %.
 #[test]
 #[ignore = "needs SpinDOE's real frames: SPINBENCH_SPINDOE=/path/to/data/Img/Uncropped cargo test -- --ignored real_"]
 fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
@@ -315,26 +317,28 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
         radius_px: Some((60.0, 120.0)),
         ..SphereOptions::default()
     };
+    let mut stamps = String::from("file,time_s,x0_px,y0_px\n");
     for (n, path) in &files {
         let f = Frame::load(path, *n, 0.0).unwrap();
         let ball = detect(&Image::new(&f), &sphere).unwrap()[0];
         let (x0, y0) = (ball.center.x.round() - 82.0, ball.center.y.round() - 92.0);
         let c = crate::helpers::crop(&f, x0 as u32, y0 as u32, 166, 166);
-        c.save_png(&crops.path().join(format!("crop_{n:04}.png")))
-            .unwrap();
+        let name = format!("crop_{n:04}.png");
+        c.save_png(&crops.path().join(&name)).unwrap();
+        stamps += &format!("{name},{},{x0},{y0}\n", *n as f64 / 300.0);
     }
-    let run = |frames: &std::path::Path, cut: bool| {
-        let out = crops.path().join(if cut { "cut.csv" } else { "full.csv" });
+    let times = crops.path().join("times.csv");
+    std::fs::write(&times, stamps).unwrap();
+    // Each ok window's |w| by its middle frame, and the turns' first and
+    // last |w|.
+    let run = |frames: &std::path::Path, args: &[&str]| {
+        let out = crops.path().join("rows.csv");
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
             .arg("measure")
             .arg(frames)
             .args(["--fps", "300", "--out"])
             .arg(&out)
-            .arg(if cut {
-                "--ball-fills-crop"
-            } else {
-                "--telecentric"
-            })
+            .args(args)
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr).to_string();
@@ -359,31 +363,56 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
             .collect();
         (omega, turns)
     };
-    let (full, full_turns) = run(std::path::Path::new(&dir), false);
-    let (cut, cut_turns) = run(crops.path(), true);
-    assert!(
-        full.len() >= 150 && cut.len() >= 150,
-        "{} and {} windows ok",
-        full.len(),
-        cut.len()
-    );
-    let mut d: Vec<f64> = (cut.iter())
-        .filter_map(|(k, w)| Some(w / full.get(k)? - 1.0))
-        .collect();
-    assert!(d.len() >= 150, "{} windows in both", d.len());
-    let m = median(&d).unwrap();
-    d.sort_by(f64::total_cmp);
-    let worst = d[0].abs().max(d[d.len() - 1].abs());
-    // (Measured +0.54 % and 2.1 %: the crop's limb reads the radius
-    // 0.46 px shorter than the whole limb does.)
-    eprintln!("crops against full frames: median {m}, worst {worst}");
-    assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
-    for (a, b) in full_turns.iter().zip(&cut_turns) {
+    // The crops (`cut`, read with `extra`) against the full frames read
+    // with `lens`: (median, worst) of the windows' |w| ratio less 1.
+    let against = |lens: &[&str], extra: &[&str]| {
+        let (full, full_turns) = run(std::path::Path::new(&dir), lens);
+        let args: Vec<&str> = ["--ball-fills-crop"].iter().chain(extra).copied().collect();
+        let (cut, cut_turns) = run(crops.path(), &args);
         assert!(
-            (a / b - 1.0).abs() < 0.01,
-            "turns {full_turns:?} and {cut_turns:?}"
+            full.len() >= 150 && cut.len() >= 150,
+            "{} and {} windows ok",
+            full.len(),
+            cut.len()
         );
-    }
+        for (a, b) in full_turns.iter().zip(&cut_turns) {
+            assert!(
+                (a / b - 1.0).abs() < 0.01,
+                "turns {full_turns:?} and {cut_turns:?}"
+            );
+        }
+        let mut d: Vec<f64> = (cut.iter())
+            .filter_map(|(k, w)| Some(w / full.get(k)? - 1.0))
+            .collect();
+        assert!(d.len() >= 150, "{} windows in both", d.len());
+        let m = median(&d).unwrap();
+        d.sort_by(f64::total_cmp);
+        (m, d[0].abs().max(d[d.len() - 1].abs()))
+    };
+    // The orthographic lift. (Measured +0.63 % and 2.0 %: the crop's limb
+    // reads the radius 0.46 px shorter than the whole limb does.)
+    let (m, worst) = against(&["--telecentric"], &[]);
+    eprintln!("orthographic: crops against full frames: median {m}, worst {worst}");
+    assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
+    // Through the lens the turns pin (1116 px), the crops' origins and the
+    // sensor's centre given. (Measured -0.2 % and 1.2 %.)
+    let t = times.to_str().unwrap();
+    let (m, worst) = against(
+        &["--focal-px", "1116"],
+        &[
+            "--focal-px",
+            "1116",
+            "--timestamps",
+            t,
+            "--principal-px",
+            "639.5,511.5",
+        ],
+    );
+    eprintln!("through the lens: crops against full frames: median {m}, worst {worst}");
+    assert!(
+        m.abs() < 0.01 && worst < 0.03,
+        "through the lens: median {m}, worst {worst}"
+    );
 }
 
 /// Crops that the ball fills (a ball detector's, as SpinDOE's 60 px test
@@ -499,4 +528,104 @@ fn crops_cut_inside_the_ball_measure_as_the_full_frames() {
         assert!(dw.abs() < 0.003, "{what}: median |w| error {dw}");
         assert!(dr.abs() < 0.1, "{what}: median radius error {dr} px");
     }
+}
+
+/// Crops cut inside the ball through a lens: a ball of 40 mm at 14 radii,
+/// 250 px right of and 150 px above the axis of a 1100 px lens, cut to
+/// 150 × 150 px crops (its limb showing at the top and the corners) with
+/// their origins in the timestamps file, measured with `--focal-px` and
+/// `--ball-fills-crop`. With `--principal-px` (where the axis meets the
+/// full frame) the crops read |ω| and the axis as the full frames do;
+/// without it the ball is taken to lie on the axis, and the axis turns by
+/// about the ball's angle off it (15°; |ω| moves too, its outline's
+/// stretch read as the lens's). Measured: 16 of 16 windows, |ω| −0.18 %,
+/// axis 0.47° with it (the full frames −0.15 %, 0.31°); without it |ω|
+/// −4.5 %, axis 13.2°.
+#[test]
+fn crops_through_a_lens_need_the_principal_point_for_their_axis() {
+    let s = scene(&closeup(14.0, 1100.0, 250.0, 8.0, 20, [0.05, 0.05, 0.05]));
+    let r = Renderer::new(&s);
+    let d = tempfile::tempdir().unwrap();
+    let (full, crops) = (d.path().join("full"), d.path().join("crops"));
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::create_dir_all(&crops).unwrap();
+    let mut stamps = String::from("file,time_s,x0_px,y0_px\n");
+    for k in 0..s.camera.frames {
+        let f = r.frame(k);
+        f.save_png(&full.join(format!("f{k:03}.png"))).unwrap();
+        let (t, _) = spinbench::truth::frame_truth(&s, &r.camera, k);
+        let c = t[0].outline.unwrap().center;
+        let (x0, y0) = (c.x.round() - 73.0, c.y.round() - 81.0);
+        let name = format!("c{k:03}.png");
+        crate::helpers::crop(&f, x0 as u32, y0 as u32, 150, 150)
+            .save_png(&crops.join(&name))
+            .unwrap();
+        stamps += &format!("{name},{},{x0},{y0}\n", k as f64 / 500.0);
+    }
+    let times = d.path().join("times.csv");
+    std::fs::write(&times, stamps).unwrap();
+    let truth = s.omega_camera(0, 0.0);
+    // Median |w| error and axis error (deg) of the ok windows, and their count.
+    let run = |frames: &std::path::Path, extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_spinbench"))
+            .arg("measure")
+            .arg(frames)
+            .args(["--fps", "500", "--markers", "dark", "--focal-px", "1100"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        let (mut dw, mut da) = (Vec::new(), Vec::new());
+        for r in out
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<&str>>())
+        {
+            if r[21] == "ok" {
+                let w = glam::DVec3::new(
+                    r[8].parse().unwrap(),
+                    r[9].parse().unwrap(),
+                    r[10].parse().unwrap(),
+                );
+                dw.push(w.length() / truth.length() - 1.0);
+                da.push(w.angle_between(truth).to_degrees());
+            }
+        }
+        (
+            median(&dw).unwrap_or(f64::NAN),
+            median(&da).unwrap_or(f64::NAN),
+            dw.len(),
+            err.contains("no --principal-px"),
+        )
+    };
+    let t = times.to_str().unwrap();
+    let whole = run(&full, &[]);
+    let told = run(
+        &crops,
+        &[
+            "--ball-fills-crop",
+            "--timestamps",
+            t,
+            "--principal-px",
+            "399.5,299.5",
+        ],
+    );
+    let guessed = run(&crops, &["--ball-fills-crop", "--timestamps", t]);
+    for (what, (dw, da, n, warned)) in [("full frames", whole), ("crops", told)] {
+        assert!(n >= 15 && !warned, "{what}: {n} of 16 windows ok");
+        assert!(
+            dw.abs() < 0.005 && da < 1.0,
+            "{what}: |w| {dw}, axis {da} deg"
+        );
+    }
+    let (dw, da, _, warned) = guessed;
+    assert!(
+        da > 5.0,
+        "without the principal point: axis {da} deg, |w| {dw}"
+    );
+    assert!(warned, "no note that the ball was taken to lie on the axis");
 }

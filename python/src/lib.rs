@@ -102,6 +102,7 @@ fn settings_of(fps: f64, kw: &Bound<'_, PyDict>) -> PyResult<Settings> {
             "index_c" => s.index_c = v.extract().map_err(named)?,
             "radius_px" => s.radius_px = Some(v.extract().map_err(named)?),
             "focal_px" => s.focal_px = Some(v.extract().map_err(named)?),
+            "principal_px" => s.principal_px = Some(v.extract().map_err(named)?),
             "lens_mm" => s.lens_mm = Some(v.extract().map_err(named)?),
             "pixel_um" => s.pixel_um = Some(v.extract().map_err(named)?),
             "telecentric" => s.telecentric = v.extract().map_err(named)?,
@@ -456,8 +457,13 @@ impl Stream {
         let m = match &mut self.inner {
             Some(m) => m,
             None => self.inner.insert(
-                Measurer::new(options_for_frame(self.opts.clone(), self.focal, frame))
-                    .map_err(bad)?,
+                Measurer::new(options_for_frame(
+                    self.opts.clone(),
+                    self.focal,
+                    frame,
+                    origin,
+                ))
+                .map_err(bad)?,
             ),
         };
         let rows = m.push_at(frame, origin);

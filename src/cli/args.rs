@@ -127,6 +127,13 @@ pub struct MethodArgs {
     /// says so.
     #[arg(long, conflicts_with_all = ["lens_mm", "telecentric"])]
     pub focal_px: Option<f64>,
+    /// Where the lens's optical axis meets the full frame, pixels (with
+    /// --focal-px or --lens-mm): the sensor's centre for most cameras.
+    /// Default the first frame's centre; for crops (--crops with their
+    /// origins, --ball-fills-crop) give it, or the ball is taken to lie on
+    /// the axis (|omega| holds, the axis turns by the ball's angle off it).
+    #[arg(long, value_name = "X,Y", value_parser = spinbench::measure::settings::parse_point)]
+    pub principal_px: Option<(f64, f64)>,
     /// The lens's focal length in mm (with --pixel-um, the sensor's pixel
     /// pitch): the same as --focal-px LENS_MM / PIXEL_UM * 1000.
     #[arg(long, requires = "pixel_um", conflicts_with = "telecentric")]
@@ -221,6 +228,7 @@ pub fn settings(
     s.index_c = m.index_c;
     s.radius_px = m.radius_px;
     s.focal_px = m.focal_px;
+    s.principal_px = m.principal_px;
     s.lens_mm = m.lens_mm;
     s.pixel_um = m.pixel_um;
     s.telecentric = m.telecentric;

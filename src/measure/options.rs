@@ -98,6 +98,10 @@ pub struct MeasureOptions {
     pub track: TrackOptions,
     /// Pixel → sphere lift. Default orthographic (the paper's).
     pub lifter: Lifter,
+    /// Where a given focal length's optical axis meets the full frame,
+    /// pixels ([`super::recording::options_for_frame`]); `None`: the first
+    /// frame's centre (of a crop: the ball taken to lie on the axis).
+    pub principal_px: Option<glam::DVec2>,
     /// Paper method: largest fitted axis angle from the optical axis, degrees.
     /// Default 85.
     pub paper_limit_deg: f64,
@@ -190,6 +194,7 @@ impl MeasureOptions {
             stickers: StickerOptions::default(),
             track: TrackOptions::default(),
             lifter: Lifter::Orthographic,
+            principal_px: None,
             paper_limit_deg: 85.0,
             redetect_every: 25,
             centroid_floor_px: 0.05,

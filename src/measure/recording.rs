@@ -128,11 +128,11 @@ impl<'a> RecordingRun<'a> {
 
     /// The measurer, made at the first frame (whose size places a given
     /// focal length's principal point).
-    fn measurer_for(&mut self, frame: &Frame) -> Result<&mut Measurer, RunError> {
+    fn measurer_for(&mut self, frame: &Frame, origin: DVec2) -> Result<&mut Measurer, RunError> {
         let m = match self.measurer.take() {
             Some(m) => m,
             None => {
-                let opts = options_for_frame(self.opts.clone(), self.focal_px, frame);
+                let opts = options_for_frame(self.opts.clone(), self.focal_px, frame, origin);
                 Measurer::new(opts).map_err(|e| self.stop(RunErrorKind::Options(e)))?
             }
         };
@@ -140,17 +140,22 @@ impl<'a> RecordingRun<'a> {
     }
 }
 
-/// `opts` for frames like `frame`: a focal length given in pixels becomes
-/// a pinhole about the frame's centre (the principal point needs its
-/// size), else the options stay as they are.
+/// `opts` for frames like `frame`, whose pixel (0, 0) lies at `origin` of
+/// the full frame (a crop's origin; zero for whole frames): a focal length
+/// given in pixels becomes a pinhole about `opts.principal_px`, or else
+/// about the frame's centre (the principal point needs its size; of a
+/// crop, the ball is then taken to lie on the axis); else the options stay
+/// as they are.
 pub fn options_for_frame(
     mut opts: MeasureOptions,
     focal_px: Option<f64>,
     frame: &Frame,
+    origin: DVec2,
 ) -> MeasureOptions {
     if let Some(f) = focal_px {
         let (cx, cy) = principal_point(frame.width, frame.height);
-        opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(f, DVec2::new(cx, cy)));
+        let principal = opts.principal_px.unwrap_or(origin + DVec2::new(cx, cy));
+        opts.lifter = Lifter::Pinhole(Pinhole::from_focal_px(f, principal));
     }
     opts
 }
@@ -179,7 +184,7 @@ impl Iterator for RecordingRun<'_> {
         let origin = planned
             .origin
             .map_or(DVec2::ZERO, |(x, y)| DVec2::new(x, y));
-        let m = match self.measurer_for(&frame) {
+        let m = match self.measurer_for(&frame, origin) {
             Ok(m) => m,
             Err(e) => return Some(Err(e)),
         };

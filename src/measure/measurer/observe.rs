@@ -191,11 +191,17 @@ pub(super) fn prior_orientations<'a>(
 
 /// The lift for this frame: with pinhole intrinsics from a cone fitted to
 /// the limb rays (a circle is not a perspective outline, least of all part
-/// of one cut by the frame edge); else from the circle.
+/// of one cut by the frame edge); else from the circle. (In a crop the
+/// ball fills, the limb the crop shows: its edges continued, see
+/// `sphere::fit_in_crop`.)
 fn lift_for(image: &Image, circle: &Circle, lifter: &Lifter, opts: &MeasureOptions) -> SphereLift {
     let pinhole = matches!(lifter, Lifter::Pinhole(_));
+    let limb = |i: &Image| match opts.ball_fills_frame {
+        true => sphere::limb_points_in_crop(i, circle, &opts.sphere),
+        false => sphere::limb_points(i, circle, &opts.sphere),
+    };
     pinhole
-        .then(|| sphere::limb_points(image, circle, &opts.sphere))
+        .then(|| limb(image))
         .flatten()
         .and_then(|limb| lift::fit_cone_to_limb(lifter, circle, &limb))
         .and_then(|cone| lifter.for_cone(&cone))

@@ -11,8 +11,9 @@ use glam::DVec2;
 
 use crate::measure::image::{Luma, Plane};
 
+use super::limb::limb_points;
 use super::track::track;
-use super::{Circle, SphereOptions};
+use super::{Circle, LimbPoints, SphereOptions};
 
 /// Limb points this close to the crop's edge, or outside it, are not
 /// read: the bilinear sample's neighbour and the continued edge pixel
@@ -72,6 +73,26 @@ impl Luma for Continued {
     }
 }
 
+/// `crop` continued far enough for limb searches around `near` (room for
+/// the wide first pass's band, at most 8 px, around a ball up to 15 %
+/// larger), and the shift from crop pixels to the view's.
+fn view_around<L: Luma>(crop: &L, near: &Circle) -> Option<(Continued, DVec2)> {
+    let (w, h) = crop.dims();
+    if w == 0 || h == 0 || !near.radius.is_finite() {
+        return None;
+    }
+    let pad = (0.15 * near.radius.max(0.0) + 12.0).ceil() as usize;
+    Some((Continued::new(crop, pad), DVec2::splat(pad as f64)))
+}
+
+/// `c` moved by `by`.
+fn moved(c: &Circle, by: DVec2) -> Circle {
+    Circle {
+        center: c.center + by,
+        ..*c
+    }
+}
+
 /// The ball's circle in `crop` (crop pixels), refined from `guess` on
 /// the limb the crop shows; `None` when too little of it shows (less than
 /// `opts.min_support` of the limb).
@@ -80,21 +101,21 @@ pub(crate) fn fit_in_crop<L: Luma>(
     guess: &Circle,
     opts: &SphereOptions,
 ) -> Option<Circle> {
-    let (w, h) = crop.dims();
-    if w == 0 || h == 0 {
-        return None;
+    let (view, shift) = view_around(crop, guess)?;
+    track(&view, &moved(guess, shift), opts).map(|c| moved(&c, -shift))
+}
+
+/// The limb points the crop shows around `circle` (crop pixels), for a
+/// perspective model of the limb (see `limb_points`).
+pub(crate) fn limb_points_in_crop<L: Luma>(
+    crop: &L,
+    circle: &Circle,
+    opts: &SphereOptions,
+) -> Option<LimbPoints> {
+    let (view, shift) = view_around(crop, circle)?;
+    let mut limb = limb_points(&view, &moved(circle, shift), opts)?;
+    for p in &mut limb.pts {
+        *p -= shift;
     }
-    // Room for the wide first pass's band (at most 8 px) around a ball up
-    // to 15 % larger than the guess.
-    let pad = (0.15 * guess.radius + 12.0).ceil() as usize;
-    let view = Continued::new(crop, pad);
-    let shift = DVec2::splat(pad as f64);
-    let moved = Circle {
-        center: guess.center + shift,
-        ..*guess
-    };
-    track(&view, &moved, opts).map(|c| Circle {
-        center: c.center - shift,
-        ..c
-    })
+    Some(limb)
 }

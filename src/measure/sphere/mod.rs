@@ -32,7 +32,7 @@ mod peaks;
 mod profile;
 mod track;
 
-pub(crate) use crop::fit_in_crop;
+pub(crate) use crop::{fit_in_crop, limb_points_in_crop};
 pub use detect::detect;
 
 pub(crate) use limb::limb_points;

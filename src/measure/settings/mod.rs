@@ -15,7 +15,11 @@ use super::known_layout::Layout;
 use super::sphere::HoughMethod;
 use super::stickers::ColorRule;
 use super::stickers::kind::StickerKind;
-use super::{MeasureOptions, Method, Tolerance};
+use super::{MeasureOptions, Method};
+
+mod text;
+
+pub use text::{parse_point, parse_radius_range, parse_tolerance};
 
 /// How sticker pixels are told from the ball (`--rule`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,6 +129,9 @@ pub struct Settings {
     pub radius_px: Option<(f64, f64)>,
     /// Pinhole focal length, pixels.
     pub focal_px: Option<f64>,
+    /// Where the lens's axis meets the full frame, pixels (with a focal
+    /// length given; default the first frame's centre).
+    pub principal_px: Option<(f64, f64)>,
     /// The lens's focal length, mm (with `pixel_um`).
     pub lens_mm: Option<f64>,
     /// The sensor's pixel pitch, µm (with `lens_mm`).
@@ -169,6 +176,7 @@ impl Settings {
             index_c: 40.0,
             radius_px: None,
             focal_px: None,
+            principal_px: None,
             lens_mm: None,
             pixel_um: None,
             telecentric: false,
@@ -233,6 +241,31 @@ impl Settings {
             (None, Some(_)) => Err(refuse("pixel_um", "--pixel-um needs --lens-mm")),
             (None, None) => Ok(None),
         }
+    }
+
+    /// Where a given focal length's axis meets the full frame, checked
+    /// (with the focal length itself).
+    ///
+    /// # Errors
+    /// A focal length refused, a point without one, or not a point.
+    fn principal(&self) -> Result<Option<glam::DVec2>, SettingError> {
+        let focal = self.focal()?;
+        let Some((x, y)) = self.principal_px else {
+            return Ok(None);
+        };
+        if focal.is_none() {
+            return Err(refuse(
+                "principal_px",
+                "--principal-px needs --focal-px (or --lens-mm with --pixel-um)",
+            ));
+        }
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(refuse(
+                "principal_px",
+                format!("--principal-px {x},{y} is not a point"),
+            ));
+        }
+        Ok(Some(glam::DVec2::new(x, y)))
     }
 
     /// The measurement's options with the marks given (`kinds`: the
@@ -301,7 +334,7 @@ impl Settings {
             o.sphere.radius_px = Some((lo, hi));
         }
         o.sphere.method = self.hough;
-        self.focal()?;
+        o.principal_px = self.principal()?;
         o.estimate_focal = !self.telecentric;
         // Stickers are linked across up to `max_gap_frames` missing frames:
         // of the frames read, so across the ones `every` skips too.
@@ -373,6 +406,16 @@ impl Settings {
         let mut r = Recording::open(paths, self.fps, &timing).map_err(PrepareError::Recording)?;
         r.select(self.start, self.end, self.every)
             .map_err(|e| refuse("start", e))?;
+        let cropped = self.crops || self.ball_fills_crop || r.has_origins();
+        if cropped && self.principal_px.is_none() && matches!(self.focal(), Ok(Some(_))) {
+            r.notes.push(
+                "lens: crops through a given focal length, and no --principal-px: the ball is taken \
+                 to lie on the lens's axis; say where the axis meets the full frame (--principal-px X,Y, \
+                 the sensor's centre for most cameras, with the crops' origins), or the axis may be \
+                 off by the ball's angle off it, and |omega| by a few %"
+                    .to_string(),
+            );
+        }
         Ok(r)
     }
 }
@@ -380,47 +423,6 @@ impl Settings {
 /// A setting's flag: `max_window` as `max-window`.
 fn flag(setting: &str) -> String {
     setting.replace('_', "-")
-}
-
-/// `MIN:MAX` pixels, 0 < MIN <= MAX (`--radius-px`).
-///
-/// # Errors
-/// Text that is not two such numbers.
-pub fn parse_radius_range(s: &str) -> Result<(f64, f64), String> {
-    let v: Result<Vec<f64>, _> = s.split(':').map(|x| x.trim().parse::<f64>()).collect();
-    match v.as_deref() {
-        Ok([a, b]) if *a > 0.0 && b >= a => Ok((*a, *b)),
-        Ok([_, _]) => Err(format!("{s}: expected 0 < MIN <= MAX")),
-        _ => Err(format!("{s}: expected MIN:MAX in pixels")),
-    }
-}
-
-/// `P%,Ddeg` (or `none`: every answer ok), as `--tolerance` takes it.
-///
-/// # Errors
-/// Text of another shape, or a bound that is not > 0.
-pub fn parse_tolerance(text: &str) -> Result<Option<Tolerance>, String> {
-    if text.trim().eq_ignore_ascii_case("none") {
-        return Ok(None);
-    }
-    let bad = || format!("--tolerance wants P%,Ddeg (e.g. 5%,5deg) or none, got {text:?}");
-    let (w, a) = text.split_once(',').ok_or_else(bad)?;
-    let number = |t: &str, unit: &str| -> Result<f64, String> {
-        t.trim()
-            .strip_suffix(unit)
-            .ok_or_else(bad)?
-            .trim()
-            .parse()
-            .map_err(|_| bad())
-    };
-    let (w, a) = (number(w, "%")?, number(a, "deg")?);
-    if !(w > 0.0 && w.is_finite() && a > 0.0 && a.is_finite()) {
-        return Err(bad());
-    }
-    Ok(Some(Tolerance {
-        omega_rel: w / 100.0,
-        axis_deg: a,
-    }))
 }
 
 #[cfg(test)]
@@ -491,6 +493,21 @@ mod tests {
                     ..s.clone()
                 },
                 "lens_mm",
+            ),
+            (
+                Settings {
+                    principal_px: Some((640.0, 512.0)),
+                    ..s.clone()
+                },
+                "principal_px",
+            ),
+            (
+                Settings {
+                    focal_px: Some(1100.0),
+                    principal_px: Some((f64::NAN, 512.0)),
+                    ..s.clone()
+                },
+                "principal_px",
             ),
             (
                 Settings {
