@@ -234,6 +234,9 @@ pub struct TrialRow {
     /// Through a pinhole lens: the ball's angle off the optical axis,
     /// degrees.
     pub off_axis_deg: Option<f64>,
+    /// The quality the frames were stored at as JPEG (empty: lossless).
+    #[serde(default)]
+    pub jpeg_quality: Option<u8>,
 }
 
 /// The field names of a serde struct, nested structs' (such as

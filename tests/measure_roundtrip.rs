@@ -43,6 +43,29 @@ fn paper_method_meets_the_papers_five_percent_on_calibration() {
     );
 }
 
+/// A camera that stores JPEG: the calibration rig's frames stored at
+/// quality 95, 75 and 50 (blocks and ringing at the limb and the
+/// stickers' edges). Measured (auto, medians over 26 of 26 windows): |ω|
+/// 0.056 % and axis 0.10° lossless; 0.075 % / 0.12° at 95, 0.090 % /
+/// 0.20° at 75, 0.18 % / 0.18° at 50: within the lossless test's bounds.
+#[test]
+fn jpeg_frames_measure_as_the_lossless_ones_do() {
+    let lossless = calibration();
+    let plain = Renderer::new(&lossless).frame(3);
+    for q in [95, 75, 50] {
+        let mut s = lossless.clone();
+        s.sensor.jpeg_quality = Some(q);
+        assert_ne!(
+            Renderer::new(&s).frame(3),
+            plain,
+            "quality {q} left the frame as it was"
+        );
+        let (w, a, n) = medians(&run(&s, Method::Auto));
+        assert_eq!(n, 26, "quality {q}: every window should succeed");
+        assert!(w <= 0.005 && a <= 0.5, "quality {q}: |w| {w}, axis {a} deg");
+    }
+}
+
 #[test]
 fn best_method_reaches_half_a_percent_and_half_a_degree() {
     for m in [Method::Rigid, Method::Tls, Method::Auto] {

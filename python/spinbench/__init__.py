@@ -512,6 +512,7 @@ def advise(
     working_distance_mm: Optional[float] = None,
     lens_mm: Optional[float] = None,
     pixel_um: Optional[float] = None,
+    jpeg_quality: Optional[int] = None,
 ) -> Advice:
     """``spinbench advise``: which stickers to glue on for a rig, from a
     focused sweep in the rig's looks (the arguments are the CLI's flags).
@@ -539,6 +540,7 @@ def advise(
         working_distance_mm,
         lens_mm,
         pixel_um,
+        jpeg_quality,
     )
     setups = pd.DataFrame(d["setups"])
     i = d["recommendation"]

@@ -804,7 +804,7 @@ fn sweep_report(py: Python<'_>, out: PathBuf) -> PyResult<()> {
 #[pyfunction]
 #[pyo3(signature = (sphere_diameter_mm, px_per_mm, fps, max_rpm, noise=2.0, axis=(0.0, 90.0), trials=8,
     marker_color=None, ball_color=None, background="any", blur="any", working_distance_mm=None,
-    lens_mm=None, pixel_um=None))]
+    lens_mm=None, pixel_um=None, jpeg_quality=None))]
 #[allow(clippy::too_many_arguments)]
 fn advise<'py>(
     py: Python<'py>,
@@ -822,6 +822,7 @@ fn advise<'py>(
     working_distance_mm: Option<f64>,
     lens_mm: Option<f64>,
     pixel_um: Option<f64>,
+    jpeg_quality: Option<u8>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use spinbench::measure::stickers::kind::StickerKind;
     use spinbench::sweep::advise::{Rig, advise, check};
@@ -835,7 +836,11 @@ fn advise<'py>(
         .map(ball_rgb)
         .transpose()
         .map_err(|e| bad(format!("ball_color: {e}")))?;
-    let look = LookRanges::for_rig(marks, ball, background, blur).map_err(bad)?;
+    let mut look = LookRanges::for_rig(marks, ball, background, blur).map_err(bad)?;
+    if jpeg_quality.is_some_and(|q| !(1..=100).contains(&q)) {
+        return Err(bad("jpeg_quality must be 1 to 100"));
+    }
+    look.store_as_jpeg(jpeg_quality);
     let rig = Rig {
         diameter_mm: sphere_diameter_mm,
         px_per_mm,

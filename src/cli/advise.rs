@@ -69,17 +69,23 @@ pub struct LookArgs {
     /// Motion blur: none (a short shutter) or any (up to half the frame period).
     #[arg(long, default_value = "any", value_parser = ["none", "any"])]
     pub blur: String,
+    /// Your camera stores JPEG (a webcam, a phone, an MJPEG camera) at this
+    /// quality, 1-100: every trial's frames are stored so. Default: lossless.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub jpeg_quality: Option<u8>,
 }
 
 impl LookArgs {
     /// The sweep's default look ranges narrowed by these flags.
     pub fn ranges(&self) -> Result<spinbench::sweep::look::LookRanges, String> {
-        spinbench::sweep::look::LookRanges::for_rig(
+        let mut r = spinbench::sweep::look::LookRanges::for_rig(
             self.marker_color,
             self.ball_color,
             &self.background,
             &self.blur,
-        )
+        )?;
+        r.store_as_jpeg(self.jpeg_quality);
+        Ok(r)
     }
 }
 
@@ -156,7 +162,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         polar_deg.1
     );
     println!(
-        "looks: marks {}, ball {}, background {}, blur {} (each trial drawn from these; see the sweep's [look])",
+        "looks: marks {}, ball {}, background {}, blur {}{} (each trial drawn from these; see the sweep's [look])",
         look.marker_color
             .map(|m| m.name())
             .unwrap_or_else(|| "of any kind and colour".into()),
@@ -169,7 +175,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             ))
             .unwrap_or_else(|| "of any colour".into()),
         look.background,
-        look.blur
+        look.blur,
+        look.jpeg_quality.map_or(String::new(), |q| format!(
+            ", stored as JPEG of quality {q}"
+        ))
     );
     print_setups(&a.setups);
     println!("{lens}");

@@ -248,6 +248,8 @@ pub struct Sensor {
     pub bayer: bool,
     /// Gaussian defocus σ, pixels.
     pub defocus_sigma_px: f64,
+    /// JPEG quality each frame is stored at (1-100; `None`: lossless).
+    pub jpeg_quality: Option<u8>,
     /// Seed of noise and jitter.
     pub seed: u64,
 }

@@ -350,6 +350,11 @@ pub struct RawSensor {
     /// Gaussian defocus blur σ, pixels. Default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub defocus_sigma_px: Option<f64>,
+    /// The camera stores each frame as a JPEG of this quality (1-100, 8-bit
+    /// sensors), as webcams, phones and MJPEG cameras do: the frames carry
+    /// its blocks and ringing. Default none (lossless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jpeg_quality: Option<i64>,
     /// Seed of the sensor noise and sample jitter (default: the scene seed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,

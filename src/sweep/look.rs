@@ -69,6 +69,12 @@ pub struct LookRanges {
     /// (the frame widens to hold it: the principal point stays at the
     /// image centre).
     pub off_axis_deg: [f64; 2],
+    /// Share of trials whose camera stores JPEG (webcams, phones, MJPEG
+    /// cameras): each frame encoded and decoded at a drawn quality.
+    /// Default 0.
+    pub jpeg_share: f64,
+    /// The quality of such a camera's JPEGs (1-100).
+    pub jpeg_quality: [f64; 2],
 }
 
 impl LookRanges {
@@ -118,6 +124,17 @@ impl LookRanges {
     }
 }
 
+impl LookRanges {
+    /// Every trial's frames stored as JPEG of `quality` (a user's camera
+    /// that compresses); `None` leaves the ranges as they are.
+    pub fn store_as_jpeg(&mut self, quality: Option<u8>) {
+        if let Some(q) = quality {
+            self.jpeg_share = 1.0;
+            self.jpeg_quality = [f64::from(q); 2];
+        }
+    }
+}
+
 /// A ball's colour word (a colour name, `R,G,B` 0-255, `dark` or
 /// `bright`) as linear albedo 0-1.
 ///
@@ -154,6 +171,8 @@ impl Default for LookRanges {
             lens_share: 0.0,
             distance_radii: [8.0, 60.0],
             off_axis_deg: [0.0, 15.0],
+            jpeg_share: 0.0,
+            jpeg_quality: [50.0, 95.0],
         }
     }
 }
@@ -188,6 +207,8 @@ pub struct Look {
     /// Through a pinhole lens: the camera's distance in ball radii and the
     /// ball's angle off the optical axis, degrees (`None`: telecentric).
     pub lens: Option<(f64, f64)>,
+    /// The quality the camera's JPEGs are stored at (`None`: lossless).
+    pub jpeg: Option<u8>,
 }
 
 impl Look {
@@ -207,6 +228,7 @@ impl Look {
             bump_deg: 0.0,
             neighbours: Vec::new(),
             lens: None,
+            jpeg: None,
         }
     }
 
@@ -259,6 +281,9 @@ impl Look {
         // (Drawn after the clutter, for the same reason.)
         let lens = (r.lens_share > 0.0 && u([0.0, 1.0]) < r.lens_share)
             .then(|| (u(r.distance_radii), u(r.off_axis_deg)));
+        // (Drawn last, for the same reason.)
+        let jpeg = (r.jpeg_share > 0.0 && u([0.0, 1.0]) < r.jpeg_share)
+            .then(|| u(r.jpeg_quality).round().clamp(1.0, 100.0) as u8);
         Look {
             mark,
             mark_rgb,
@@ -272,6 +297,7 @@ impl Look {
             bump_deg,
             neighbours,
             lens,
+            jpeg,
         }
     }
 }

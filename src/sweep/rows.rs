@@ -79,6 +79,7 @@ impl TrialRow {
             neighbours: l.neighbours.len(),
             distance_radii: l.lens.map(|(d, _)| (d * 100.0).round() / 100.0),
             off_axis_deg: l.lens.map(|(_, a)| (a * 100.0).round() / 100.0),
+            jpeg_quality: l.jpeg,
         }
     }
 }

@@ -165,6 +165,7 @@ fn trial_raw(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look, frames: u32
             supersampling: Some(2),
             time_samples: Some(time_samples),
             read_noise_dn: Some(cell.noise_dn),
+            jpeg_quality: look.jpeg.map(i64::from),
             seed: Some(seed),
             ..RawSensor::default()
         },

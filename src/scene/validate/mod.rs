@@ -308,7 +308,18 @@ fn sensor(s: &RawSensor, seed: u64) -> Check<Sensor> {
             format!("must be <= 50, got {defocus}"),
         );
     }
+    let jpeg_quality = match s.jpeg_quality {
+        None => None,
+        Some(_) if bit_depth != 8 => {
+            return bad(
+                "sensor.jpeg_quality",
+                "JPEG holds 8-bit frames: needs bit_depth = 8",
+            );
+        }
+        Some(q) => Some(int_in("sensor.jpeg_quality", q, 1, 100)? as u8),
+    };
     Ok(Sensor {
+        jpeg_quality,
         supersampling: int_in("sensor.supersampling", s.supersampling.unwrap_or(2), 1, 16)?,
         time_samples: int_in("sensor.time_samples", s.time_samples.unwrap_or(1), 1, 64)?,
         read_noise_dn: non_negative("sensor.read_noise_dn", s.read_noise_dn.unwrap_or(0.0))?,
@@ -519,6 +530,17 @@ frames = 2
         );
         assert_eq!(k, "spheres[2].diameter_mm");
         assert_eq!(m, "must be > 0, got -3");
+    }
+
+    #[test]
+    fn jpeg_needs_an_8_bit_sensor_and_a_quality_of_1_to_100() {
+        let (k, m) = err("[sensor]\nbit_depth = 12\njpeg_quality = 80\n");
+        assert_eq!(k, "sensor.jpeg_quality");
+        assert!(m.contains("bit_depth = 8"), "{m}");
+        let (k, _) = err("[sensor]\njpeg_quality = 0\n");
+        assert_eq!(k, "sensor.jpeg_quality");
+        let ok = Scene::from_toml(&format!("{BASE}[sensor]\njpeg_quality = 80\n"), None).unwrap();
+        assert_eq!(ok.sensor.jpeg_quality, Some(80));
     }
 
     #[test]
