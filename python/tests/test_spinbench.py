@@ -126,6 +126,7 @@ def test_bad_arguments_name_themselves():
         (dict(markers="teal-ish"), "teal-ish"),
         (dict(tolerance="5"), "tolerance wants P%,Ddeg"),
         (dict(focal_px=-3.0), "focal_px must be > 0, got -3"),
+        (dict(principal_px=(640.0, 512.0)), "principal_px needs focal_px"),
         (dict(rule="index"), "rule index needs a sticker colour"),
         (dict(method="layout"), "method layout needs layout FILE.csv"),
     ]
