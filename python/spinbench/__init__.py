@@ -168,7 +168,7 @@ def measure(
     and dtypes; with ``beads=True``, also the bead table (``--beads``: one
     row per bead over the recording, its speeds in mm/s too with
     ``mm_per_px``) as a second DataFrame; ``df.attrs["notes"]`` holds what the CLI prints to stderr
-    about the frames (skipped files, gaps). A frame that stops the run
+    about the frames (skipped files, gaps, where the recording jumps). A frame that stops the run
     raises :class:`SpinbenchError` whose ``rows`` attribute holds the
     windows measured before it.
 

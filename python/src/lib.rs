@@ -149,6 +149,7 @@ fn push_rows(text: &mut String, rows: &[WindowResult]) {
 struct Written {
     text: String,
     beads: BeadTable,
+    jumps: spinbench::measure::jumps::Jumps,
 }
 
 impl Written {
@@ -161,12 +162,14 @@ impl Written {
         Ok(Written {
             text: format!("{CSV_HEADER}\n"),
             beads: BeadTable::new(mm_per_px),
+            jumps: spinbench::measure::jumps::Jumps::default(),
         })
     }
 
     fn rows(&mut self, rows: &[WindowResult]) {
         for r in rows {
             self.beads.add_window(r);
+            self.jumps.add(r);
         }
         push_rows(&mut self.text, rows);
     }
@@ -224,8 +227,10 @@ fn measure_files(
                 Err(e) => return Err(out.stopped(&e.to_string(), &e.rows)),
             }
         }
+        let mut notes = recording.notes.clone();
+        notes.extend(out.jumps.notes(s.fps));
         let (text, beads) = out.texts()?;
-        Ok((text, beads, recording.notes.clone()))
+        Ok((text, beads, notes))
     })
 }
 

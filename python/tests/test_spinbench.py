@@ -257,3 +257,21 @@ def test_advise_recommends_what_the_cli_does():
 def test_the_docstring_examples_run():
     failures, tried = doctest.testmod(spinbench, optionflags=doctest.ELLIPSIS)
     assert tried >= 8 and failures == 0
+
+
+def test_frames_out_of_time_order_are_named_in_the_notes(tmp_path):
+    """Frames numbered in the text order of their names (0, 1, 10..19, 2,
+    20..29, 3..9): the notes name the jumps, as the CLI prints them."""
+    rendered = tmp_path / "rendered"
+    run("render", str(SCENE), "--out", str(rendered), "--frames", "30")
+    pngs = sorted(rendered.glob("*.png"))
+    assert len(pngs) == 30, pngs
+    scrambled = tmp_path / "scrambled"
+    scrambled.mkdir()
+    for k, name in enumerate(sorted(str(i) for i in range(30))):
+        (scrambled / f"img{k:04}.png").write_bytes(pngs[int(name)].read_bytes())
+    df = spinbench.measure(scrambled, fps=500)
+    jumps = [n for n in df.attrs["notes"] if "jump" in n]
+    assert len(jumps) == 1 and "frame 12" in jumps[0] and "22|23" in jumps[0], df.attrs["notes"]
+    ordered = spinbench.measure(rendered, fps=500)
+    assert not [n for n in ordered.attrs["notes"] if "jump" in n]

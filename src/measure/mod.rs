@@ -31,6 +31,7 @@ mod estimate;
 pub mod estimators;
 mod failure;
 pub mod image;
+pub mod jumps;
 pub mod known_layout;
 pub mod lens;
 pub mod lift;

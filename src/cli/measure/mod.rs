@@ -14,7 +14,6 @@ use spinbench::measure::{
     CSV_HEADER, MeasureOptions, Measurer, OrientationRow, PrepareError, RecordingRun, RunErrorKind,
 };
 
-mod jumps;
 mod notes;
 
 use notes::{Tally, closing_notes, jump_notes, recurrence_notes};

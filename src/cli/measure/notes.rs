@@ -7,9 +7,8 @@ use spinbench::measure::beads::BeadTable;
 use std::collections::{BTreeMap, BTreeSet};
 
 use glam::DVec2;
-use spinbench::measure::{Ambiguity, Failure, Measurer, WhiteLevel, WindowResult};
-
-use super::jumps::{Span, Went, jumps};
+use spinbench::measure::jumps::Jumps;
+use spinbench::measure::{Measurer, WhiteLevel, WindowResult};
 
 /// What the measurement found out about the recording, for the user.
 pub(super) fn closing_notes(m: &Measurer) {
@@ -52,6 +51,8 @@ pub(super) struct Tally {
     each: BTreeMap<usize, SphereTally>,
     /// Every bead over the recording (`--beads`).
     pub(super) beads: BeadTable,
+    /// Where each sphere's recording jumps.
+    jumps: Jumps,
 }
 
 /// One sphere's windows, for the summary.
@@ -60,13 +61,12 @@ struct SphereTally {
     ok: usize,
     failed: BTreeMap<&'static str, usize>,
     circle: Option<(DVec2, f64)>,
-    /// Its windows, in order, for finding jumps.
-    spans: Vec<Span>,
 }
 
 impl Tally {
     pub(super) fn add(&mut self, r: &WindowResult) {
         self.beads.add_window(r);
+        self.jumps.add(r);
         if let Some(s) = r.sphere {
             self.spheres.insert(s);
             let e = self.each.entry(s).or_default();
@@ -78,16 +78,6 @@ impl Tally {
             if let (Some(c), Some(rad)) = (r.center, r.radius) {
                 e.circle = Some((c, rad));
             }
-            let went = match &r.outcome {
-                Ok(_) => Went::Answered,
-                Err(Failure::TrackAmbiguous(Ambiguity::Links { .. })) => Went::LinksBroke,
-                Err(_) => Went::Other,
-            };
-            e.spans.push(Span {
-                start: r.frame_start,
-                end: r.frame_end,
-                went,
-            });
         }
         match &r.outcome {
             Ok(_) if r.uncertain => *self.failed.entry("uncertain").or_default() += 1,
@@ -162,33 +152,11 @@ fn why_never(e: &SphereTally) -> &'static str {
     }
 }
 
-/// Each sphere's jumps (see [`super::jumps`]), when it has any: where,
-/// and the spin per frame of the windows between them, which aliasing
-/// would not leave to answer.
+/// Each sphere's jumps (see [`spinbench::measure::jumps`]), when it has
+/// any.
 pub(super) fn jump_notes(m: &Measurer, tally: &Tally) {
-    for (id, e) in &tally.each {
-        let found = jumps(&e.spans);
-        if found.is_empty() {
-            continue;
-        }
-        let per_frame = tally
-            .speeds
-            .get(id)
-            .and_then(|v| {
-                spinbench::stats::median(&v.iter().map(|(_, w)| *w).collect::<Vec<f64>>())
-            })
-            .map(|w| (w / m.options().fps).to_degrees());
-        let at: Vec<String> = found.iter().take(4).map(|j| j.to_string()).collect();
-        eprintln!(
-            "frames: sphere {id}'s marks jump at {} place{} ({}{}): every window across one fails to link \
-             while those between answer{}; a cut in the recording, or frames out of time order \
-             (names made in text order, _1, _10, _100?)",
-            found.len(),
-            if found.len() == 1 { "" } else { "s" },
-            at.join(", "),
-            if found.len() > 4 { ", ..." } else { "" },
-            per_frame.map_or(String::new(), |d| format!(" at {d:.1} deg/frame"))
-        );
+    for line in tally.jumps.notes(m.options().fps) {
+        eprintln!("{line}");
     }
 }
 
@@ -211,11 +179,7 @@ pub(super) fn recurrence_notes(m: &Measurer, tally: &Tally) {
             && a.worst.abs() <= 0.02_f64.max(a.median.abs() + half)
         {
             "agree"
-        } else if tally
-            .each
-            .get(&id)
-            .is_some_and(|e| !jumps(&e.spans).is_empty())
-        {
+        } else if tally.jumps.any(id) {
             "DISAGREE: the frames jump (above), and turns are timed across the jumps"
         } else {
             "DISAGREE: check the lens (--focal-px), the radius range and the markers"

@@ -6,19 +6,93 @@
 //! spin so fast that the marks move about their spacing per frame) fails
 //! every window alike instead; a run of failures that shares one pair of
 //! neighbouring frames, with answers on both sides, is a jump.
+//!
+//! [`Jumps`] collects a run's windows and says, per sphere, where its
+//! recording jumps, in the words `spinbench measure` prints (the CLI and
+//! the Python package both give the note).
+
+use std::collections::BTreeMap;
+
+use super::{Ambiguity, Failure, WindowResult};
+
+/// A run's windows, per sphere, for finding its jumps.
+#[derive(Debug, Clone, Default)]
+pub struct Jumps {
+    spans: BTreeMap<usize, Vec<Span>>,
+    /// The answered windows' |ω|, rad/s, per sphere.
+    speeds: BTreeMap<usize, Vec<f64>>,
+}
+
+impl Jumps {
+    /// Takes in one window.
+    pub fn add(&mut self, r: &WindowResult) {
+        let Some(id) = r.sphere else { return };
+        let went = match &r.outcome {
+            Ok(e) => {
+                self.speeds.entry(id).or_default().push(e.omega.length());
+                Went::Answered
+            }
+            Err(Failure::TrackAmbiguous(Ambiguity::Links { .. })) => Went::LinksBroke,
+            Err(_) => Went::Other,
+        };
+        self.spans.entry(id).or_default().push(Span {
+            start: r.frame_start,
+            end: r.frame_end,
+            went,
+        });
+    }
+
+    /// Whether sphere `id`'s recording jumps.
+    pub fn any(&self, id: usize) -> bool {
+        self.spans.get(&id).is_some_and(|s| !jumps(s).is_empty())
+    }
+
+    /// One line per sphere whose recording jumps: where (the first four
+    /// places), and the spin per frame of the windows between them at
+    /// `fps`, which aliasing would not leave to answer.
+    pub fn notes(&self, fps: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        for (id, spans) in &self.spans {
+            let found = jumps(spans);
+            if found.is_empty() {
+                continue;
+            }
+            let per_frame = self
+                .speeds
+                .get(id)
+                .and_then(|v| crate::stats::median(v))
+                .map(|w| (w / fps).to_degrees());
+            let at: Vec<String> = found.iter().take(4).map(Jump::to_string).collect();
+            out.push(format!(
+                "frames: sphere {id}'s marks jump at {} place{} ({}{}): every window across one fails to link \
+                 while those between answer{}; a cut in the recording, or frames out of time order \
+                 (names made in text order, _1, _10, _100?)",
+                found.len(),
+                if found.len() == 1 { "" } else { "s" },
+                at.join(", "),
+                if found.len() > 4 { ", ..." } else { "" },
+                per_frame.map_or(String::new(), |d| format!(" at {d:.1} deg/frame"))
+            ));
+        }
+        out
+    }
+}
 
 /// One window of one sphere, for finding jumps: its first and last frame
 /// numbers and how it went.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Span {
-    pub(super) start: u32,
-    pub(super) end: u32,
-    pub(super) went: Went,
+pub struct Span {
+    /// Its first frame number.
+    pub start: u32,
+    /// Its last frame number.
+    pub end: u32,
+    /// How it went.
+    pub went: Went,
 }
 
 /// How a window went, as far as jumps care.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Went {
+pub enum Went {
     /// Answered (`ok` or `uncertain`).
     Answered,
     /// Its sticker links failed (`track_ambiguous` on links).
@@ -29,7 +103,7 @@ pub(super) enum Went {
 
 /// A place where the recording jumps.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Jump {
+pub enum Jump {
     /// Between these two frames (numbers; dropped frames may lie between).
     Step(u32, u32),
     /// This one frame does not follow from the frames on either side (a
@@ -52,7 +126,7 @@ impl std::fmt::Display for Jump {
 /// numbers with no frame read between) or one frame. Only windows of the
 /// common length count (a window grown past a rank-deficient stretch may
 /// answer across a jump from the tracks on either side).
-pub(super) fn jumps(spans: &[Span]) -> Vec<Jump> {
+pub fn jumps(spans: &[Span]) -> Vec<Jump> {
     let mut lengths: Vec<u32> = spans
         .iter()
         .map(|s| s.end.saturating_sub(s.start))
