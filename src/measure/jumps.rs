@@ -11,31 +11,32 @@
 //! recording jumps, in the words `spinbench measure` prints (the CLI and
 //! the Python package both give the note).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 
 use super::{Ambiguity, Failure, WindowResult};
 
-/// A run's windows, per sphere, for finding its jumps.
+/// A run's windows, per sphere, for finding its jumps, as they come: it
+/// holds a few windows per sphere whatever the recording's length.
 #[derive(Debug, Clone, Default)]
 pub struct Jumps {
-    spans: BTreeMap<usize, Vec<Span>>,
-    /// The answered windows' |ω|, rad/s, per sphere.
-    speeds: BTreeMap<usize, Vec<f64>>,
+    spheres: BTreeMap<usize, Finder>,
 }
 
 impl Jumps {
     /// Takes in one window.
     pub fn add(&mut self, r: &WindowResult) {
         let Some(id) = r.sphere else { return };
+        let f = self.spheres.entry(id).or_default();
         let went = match &r.outcome {
             Ok(e) => {
-                self.speeds.entry(id).or_default().push(e.omega.length());
+                f.speed_sum += e.omega.length();
+                f.answered += 1;
                 Went::Answered
             }
             Err(Failure::TrackAmbiguous(Ambiguity::Links { .. })) => Went::LinksBroke,
             Err(_) => Went::Other,
         };
-        self.spans.entry(id).or_default().push(Span {
+        f.push(Span {
             start: r.frame_start,
             end: r.frame_end,
             went,
@@ -44,24 +45,21 @@ impl Jumps {
 
     /// Whether sphere `id`'s recording jumps.
     pub fn any(&self, id: usize) -> bool {
-        self.spans.get(&id).is_some_and(|s| !jumps(s).is_empty())
+        self.spheres.get(&id).is_some_and(|f| !f.found.is_empty())
     }
 
     /// One line per sphere whose recording jumps: where (the first four
-    /// places), and the spin per frame of the windows between them at
+    /// places), and the mean spin per frame of its answered windows at
     /// `fps`, which aliasing would not leave to answer.
     pub fn notes(&self, fps: f64) -> Vec<String> {
         let mut out = Vec::new();
-        for (id, spans) in &self.spans {
-            let found = jumps(spans);
+        for (id, f) in &self.spheres {
+            let found = &f.found;
             if found.is_empty() {
                 continue;
             }
-            let per_frame = self
-                .speeds
-                .get(id)
-                .and_then(|v| crate::stats::median(v))
-                .map(|w| (w / fps).to_degrees());
+            let per_frame =
+                (f.answered > 0).then(|| (f.speed_sum / f.answered as f64 / fps).to_degrees());
             let at: Vec<String> = found.iter().take(4).map(Jump::to_string).collect();
             out.push(format!(
                 "frames: sphere {id}'s marks jump at {} place{} ({}{}): every window across one fails to link \
@@ -75,6 +73,67 @@ impl Jumps {
             ));
         }
         out
+    }
+}
+
+/// Plain windows held for the one-step check: more than any window spans.
+const RECENT: usize = 64;
+
+/// One sphere's jumps, found as its windows come (in the order a
+/// measurement gives them: plain windows by their first frame).
+#[derive(Debug, Clone, Default)]
+struct Finder {
+    /// The shortest window seen: the plain length (a window grown past a
+    /// rank-deficient stretch, or across dropped frames, is longer, and
+    /// may answer across a jump from the tracks on either side).
+    shortest: Option<u32>,
+    /// The latest plain windows.
+    recent: VecDeque<Span>,
+    /// Whether the plain window before the current run answered.
+    answered_before: bool,
+    /// The run of windows whose links broke, under way: the latest start,
+    /// the earliest end, and whether an answer came just before it.
+    run: Option<(u32, u32, bool)>,
+    found: Vec<Jump>,
+    speed_sum: f64,
+    answered: usize,
+}
+
+impl Finder {
+    fn push(&mut self, s: Span) {
+        let len = s.end.saturating_sub(s.start);
+        let shortest = self.shortest.map_or(len, |m| m.min(len));
+        self.shortest = Some(shortest);
+        if len > shortest {
+            return;
+        }
+        self.recent.push_back(s);
+        if self.recent.len() > RECENT {
+            self.recent.pop_front();
+        }
+        match s.went {
+            Went::LinksBroke => {
+                let r = self
+                    .run
+                    .get_or_insert((s.start, s.end, self.answered_before));
+                r.0 = r.0.max(s.start);
+                r.1 = r.1.min(s.end);
+            }
+            Went::Answered => {
+                if let Some((from, to, true)) = self.run.take() {
+                    if from == to {
+                        self.found.push(Jump::Frame(from));
+                    } else if from < to && single_step(&self.recent, from, to) {
+                        self.found.push(Jump::Step(from, to));
+                    }
+                }
+                self.answered_before = true;
+            }
+            Went::Other => {
+                self.run = None;
+                self.answered_before = false;
+            }
+        }
     }
 }
 
@@ -120,57 +179,22 @@ impl std::fmt::Display for Jump {
     }
 }
 
-/// The jumps among a sphere's windows `spans`: for each run of windows
-/// whose links broke, with an answered window just before it and just
-/// after it, what all of them span, when that is one step (two frame
-/// numbers with no frame read between) or one frame. Only windows of the
-/// common length count (a window grown past a rank-deficient stretch may
-/// answer across a jump from the tracks on either side).
+/// The jumps among a sphere's windows `spans`, in the order a
+/// measurement gives them: for each run of plain windows whose links
+/// broke, with an answered one just before it and just after it, what all
+/// of them span, when that is one step (two frame numbers with no frame
+/// read between) or one frame.
 pub fn jumps(spans: &[Span]) -> Vec<Jump> {
-    let mut lengths: Vec<u32> = spans
-        .iter()
-        .map(|s| s.end.saturating_sub(s.start))
-        .collect();
-    lengths.sort_unstable();
-    let Some(&common) = lengths.get(lengths.len() / 2) else {
-        return Vec::new();
-    };
-    let mut plain: Vec<Span> = (spans.iter().copied())
-        .filter(|s| s.end.saturating_sub(s.start) <= common)
-        .collect();
-    plain.sort_by_key(|s| (s.start, s.end));
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < plain.len() {
-        if plain[i].went != Went::LinksBroke {
-            i += 1;
-            continue;
-        }
-        let mut j = i;
-        while j + 1 < plain.len() && plain[j + 1].went == Went::LinksBroke {
-            j += 1;
-        }
-        let answered = |k: Option<usize>| {
-            k.and_then(|k| plain.get(k))
-                .is_some_and(|s| s.went == Went::Answered)
-        };
-        if answered(i.checked_sub(1)) && answered(Some(j + 1)) {
-            let from = plain[i..=j].iter().map(|s| s.start).max().unwrap_or(0);
-            let to = plain[i..=j].iter().map(|s| s.end).min().unwrap_or(0);
-            if from == to {
-                out.push(Jump::Frame(from));
-            } else if from < to && single_step(&plain, from, to) {
-                out.push(Jump::Step(from, to));
-            }
-        }
-        i = j + 1;
+    let mut f = Finder::default();
+    for s in spans {
+        f.push(*s);
     }
-    out
+    f.found
 }
 
 /// Whether no window starts or ends strictly between frames `from` and
 /// `to` (no frame read between them: a step of the recording).
-fn single_step(spans: &[Span], from: u32, to: u32) -> bool {
+fn single_step(spans: &VecDeque<Span>, from: u32, to: u32) -> bool {
     !spans
         .iter()
         .any(|s| (s.start > from && s.start < to) || (s.end > from && s.end < to))
