@@ -842,10 +842,7 @@ fn advise<'py>(
         .transpose()
         .map_err(|e| bad(format!("ball_color: {e}")))?;
     let mut look = LookRanges::for_rig(marks, ball, background, blur).map_err(bad)?;
-    if jpeg_quality.is_some_and(|q| !(1..=100).contains(&q)) {
-        return Err(bad("jpeg_quality must be 1 to 100"));
-    }
-    look.store_as_jpeg(jpeg_quality);
+    look.store_as_jpeg(jpeg_quality).map_err(bad)?;
     let rig = Rig {
         diameter_mm: sphere_diameter_mm,
         px_per_mm,

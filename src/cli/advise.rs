@@ -84,7 +84,7 @@ impl LookArgs {
             &self.background,
             &self.blur,
         )?;
-        r.store_as_jpeg(self.jpeg_quality);
+        r.store_as_jpeg(self.jpeg_quality)?;
         Ok(r)
     }
 }

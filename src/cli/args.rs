@@ -131,7 +131,8 @@ pub struct MethodArgs {
     /// --focal-px or --lens-mm): the sensor's centre for most cameras.
     /// Default the first frame's centre; for crops (--crops with their
     /// origins, --ball-fills-crop) give it, or the ball is taken to lie on
-    /// the axis (|omega| holds, the axis turns by the ball's angle off it).
+    /// the axis (the axis then turns by the ball's angle off it, and |omega|
+    /// may move by a few %).
     #[arg(long, value_name = "X,Y", value_parser = spinbench::measure::settings::parse_point)]
     pub principal_px: Option<(f64, f64)>,
     /// The lens's focal length in mm (with --pixel-um, the sensor's pixel

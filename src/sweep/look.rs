@@ -122,16 +122,21 @@ impl LookRanges {
         }
         Ok(r)
     }
-}
 
-impl LookRanges {
     /// Every trial's frames stored as JPEG of `quality` (a user's camera
     /// that compresses); `None` leaves the ranges as they are.
-    pub fn store_as_jpeg(&mut self, quality: Option<u8>) {
+    ///
+    /// # Errors
+    /// A quality outside 1-100.
+    pub fn store_as_jpeg(&mut self, quality: Option<u8>) -> Result<(), String> {
         if let Some(q) = quality {
+            if !(1..=100).contains(&q) {
+                return Err(format!("jpeg_quality must be 1 to 100, got {q}"));
+            }
             self.jpeg_share = 1.0;
             self.jpeg_quality = [f64::from(q); 2];
         }
+        Ok(())
     }
 }
 
