@@ -432,11 +432,9 @@ fn slow_a_50000_frame_folder_runs_in_bounded_memory() {
         measure_peak(&args, &csv)
     };
     let (small, big) = small_and_big(peak, 500, 50_000);
-    // Measured: 9.8 MB peak at 500 frames, 19.6 MB at 50 000 (about 200
-    // bytes a frame: the list of files and the plan made from it, about
-    // 120 bytes a file, and what the summary and the bead table keep of
-    // each window, 48; 24 MB while each decoder held its own copy of
-    // its share of the plan).
+    // Measured: 9.8 MB peak at 500 frames, 19.4 MB at 50 000 (about 195
+    // bytes a frame: the list of files and the plan made from it; 24 MB
+    // while each decoder held its own copy of its share of the plan).
     assert!(
         big < small + 16 * 1024,
         "peak {small} kB at 500 frames, {big} kB at 50000"
@@ -491,13 +489,14 @@ fn slow_a_100000_frame_photron_file_runs_in_flat_memory() {
         (kb, rows)
     };
     let (small, big) = small_and_big(peak, 500, 100_000);
-    // Measured: 9.0 MB peak at 500 frames, 13.7 MB at 100 000. The frames'
-    // plan is a few bytes whatever their count (listed one by one it took
-    // 12 MB); what grows is what the summary and the bead table keep of
-    // each window for their medians (|ω|, radius, speed, rolling ratio,
-    // time: about 48 bytes a window). Held here at 64 bytes a frame.
+    // Measured: 9.4 MB peak at 500 frames, 9.6 MB at 100 000 (2 bytes a
+    // frame). The frames' plan is a few bytes whatever their count (listed
+    // one by one it took 12 MB), and the summary and the bead table keep
+    // each window's values for their medians only up to 4096 windows, in
+    // a sketch beyond (keeping all, 48 bytes a window, it peaked at 13.7
+    // MB). Held here at 8 bytes a frame.
     assert!(
-        (big - small.min(big)) * 1024 < 64 * 99_500,
+        (big - small.min(big)) * 1024 < 8 * 99_500,
         "peak {small} kB at 500 frames, {big} kB at 100000"
     );
 }

@@ -1,8 +1,9 @@
 //! What a granular physicist reads next to ω (our addition; #25): each
 //! bead over the whole recording, as one row. Fed the frames' spheres and
-//! the windows as they are made, it keeps per bead a few sums and one
-//! number per window (so its memory grows by 8 bytes a window, not by a
-//! frame's observations), and gives the bead table:
+//! the windows as they are made, it keeps per bead a few sums and the
+//! windows' values for their medians (exactly up to 4096 windows, in a
+//! sketch of 0.01 % accuracy beyond: see [`Quantiles`], so its memory is
+//! flat in the recording's length), and gives the bead table:
 //!
 //! - frames seen, the first and last frame;
 //! - windows made and windows `ok`, and what the others failed as;
@@ -20,7 +21,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::WindowResult;
-use crate::stats::{median, quantile};
+use crate::stats::Quantiles;
 
 /// Header of the bead table (what a table of no bead is written as).
 pub const BEADS_HEADER: &str = "sphere,first_frame,last_frame,frames_seen,windows,windows_ok,omega_rad_s,omega_spread_rad_s,radius_px,speed_px_s,speed_mm_s,rolling_ratio,failures";
@@ -73,10 +74,11 @@ struct Bead {
     last: u32,
     frames: usize,
     windows: usize,
-    omega: Vec<f64>,
-    radius: Vec<f64>,
-    speed: Vec<f64>,
-    rolling: Vec<f64>,
+    ok: usize,
+    omega: Quantiles,
+    radius: Quantiles,
+    speed: Quantiles,
+    rolling: Quantiles,
     failures: BTreeMap<&'static str, usize>,
 }
 
@@ -104,12 +106,17 @@ impl BeadTable {
         let Some(id) = w.sphere else { return };
         let b = self.beads.entry(id).or_default();
         b.windows += 1;
-        b.radius.extend(w.radius);
+        if let Some(r) = w.radius {
+            b.radius.push(r);
+        }
         let speed = w.velocity.map(|v| v.length());
-        b.speed.extend(speed);
+        if let Some(v) = speed {
+            b.speed.push(v);
+        }
         match (&w.outcome, w.uncertain) {
             (Ok(e), false) => {
                 let wl = e.omega.length();
+                b.ok += 1;
                 b.omega.push(wl);
                 if let (Some(r), Some(v)) = (w.radius, speed.filter(|v| *v > 0.0)) {
                     b.rolling.push(wl * r / v);
@@ -125,7 +132,7 @@ impl BeadTable {
         let r6 = |x: f64| (x * 1e6).round() / 1e6;
         (self.beads.iter())
             .map(|(&sphere, b)| {
-                let speed = median(&b.speed);
+                let speed = b.speed.median();
                 let mut failures: Vec<(&str, usize)> =
                     b.failures.iter().map(|(k, v)| (*k, *v)).collect();
                 failures.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
@@ -135,15 +142,15 @@ impl BeadTable {
                     last_frame: b.last,
                     frames_seen: b.frames,
                     windows: b.windows,
-                    windows_ok: b.omega.len(),
-                    omega_rad_s: median(&b.omega).map(r6),
-                    omega_spread_rad_s: quantile(&b.omega, 0.75)
-                        .zip(quantile(&b.omega, 0.25))
+                    windows_ok: b.ok,
+                    omega_rad_s: b.omega.median().map(r6),
+                    omega_spread_rad_s: (b.omega.quantile(0.75))
+                        .zip(b.omega.quantile(0.25))
                         .map(|(hi, lo)| r6((hi - lo) / 2.0)),
-                    radius_px: median(&b.radius).map(r6),
+                    radius_px: b.radius.median().map(r6),
                     speed_px_s: speed.map(r6),
                     speed_mm_s: speed.zip(self.mm_per_px).map(|(v, s)| r6(v * s)),
-                    rolling_ratio: median(&b.rolling).map(r6),
+                    rolling_ratio: b.rolling.median().map(r6),
                     failures: (failures.iter())
                         .map(|(k, v)| format!("{k}:{v}"))
                         .collect::<Vec<_>>()

@@ -280,7 +280,13 @@ fn measure_all(
             }
         }
         if let (Some(f), Some(m)) = (&step.frame, run.measurer()) {
-            tally.beads.add_frame(f.index, m.found());
+            let found = m.found();
+            tally.beads.add_frame(f.index, found.iter().copied());
+            for id in found {
+                if let Some(last) = m.recurrence_last_frame(id) {
+                    tally.recurrence_ends(id, last);
+                }
+            }
         }
         if let Some(f) = step.frame {
             run.recycle(f);

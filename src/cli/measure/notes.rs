@@ -44,8 +44,11 @@ pub(super) struct Tally {
     spheres: BTreeSet<usize>,
     /// Windows answered ok.
     pub(super) ok: usize,
-    /// Per sphere, the ok windows' (middle time s, |ω| rad/s).
+    /// Per sphere, the ok windows' (middle time s, |ω| rad/s), for the
+    /// recurrence check: those that start within its appearances.
     speeds: BTreeMap<usize, Vec<(f64, f64)>>,
+    /// Per sphere, the last frame of its appearances once gathered.
+    recurrence_ends: BTreeMap<usize, u32>,
     failed: BTreeMap<&'static str, usize>,
     /// Per sphere: windows ok, failures by name, the last centre and radius.
     each: BTreeMap<usize, SphereTally>,
@@ -64,6 +67,13 @@ struct SphereTally {
 }
 
 impl Tally {
+    /// Sphere `id`'s appearances end at frame `last` (see
+    /// `Measurer::recurrence_last_frame`): its later windows are not kept
+    /// for the recurrence check, whose turns end there.
+    pub(super) fn recurrence_ends(&mut self, id: usize, last: u32) {
+        self.recurrence_ends.insert(id, last);
+    }
+
     pub(super) fn add(&mut self, r: &WindowResult) {
         self.beads.add_window(r);
         self.jumps.add(r);
@@ -83,7 +93,12 @@ impl Tally {
             Ok(_) if r.uncertain => *self.failed.entry("uncertain").or_default() += 1,
             Ok(e) => {
                 self.ok += 1;
-                if let Some(s) = r.sphere {
+                if let Some(s) = r.sphere
+                    && self
+                        .recurrence_ends
+                        .get(&s)
+                        .is_none_or(|l| r.frame_start <= *l)
+                {
                     let speeds = self.speeds.entry(s).or_default();
                     speeds.push((r.time_s, e.omega.length()));
                 }

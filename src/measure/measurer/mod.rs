@@ -396,6 +396,17 @@ impl Measurer {
             .collect()
     }
 
+    /// The last frame of sphere `id`'s appearances once all
+    /// `RECURRENCE_FRAMES` of them are gathered (`None` before): the turns
+    /// of [`Measurer::turns`] end by then, so windows that start later are
+    /// not compared with them and need not be kept for it.
+    pub fn recurrence_last_frame(&self, id: usize) -> Option<u32> {
+        let a = self.appearances.get(&id)?;
+        (a.len() >= RECURRENCE_FRAMES)
+            .then(|| a.last().map(|x| x.index))
+            .flatten()
+    }
+
     /// Each sphere's turns (by id): the lags after which its image repeats,
     /// from its first `RECURRENCE_FRAMES` frames (empty for a sphere seen
     /// for less than a turn). See [`recurrence`](super::recurrence).
