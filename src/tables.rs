@@ -237,6 +237,13 @@ pub struct TrialRow {
     /// The quality the frames were stored at as JPEG (empty: lossless).
     #[serde(default)]
     pub jpeg_quality: Option<u8>,
+    /// The length of the pen lines drawn as marks, degrees (empty: round
+    /// stickers).
+    #[serde(default)]
+    pub stroke_deg: Option<f64>,
+    /// Their width, a share of the diameter (empty: round stickers).
+    #[serde(default)]
+    pub pen_width: Option<f64>,
 }
 
 /// The field names of a serde struct, nested structs' (such as

@@ -174,3 +174,53 @@ fn a_shading_misfit_at_the_terminator_is_not_a_dark_mark() {
     eprintln!("terminator look: {ok} ok, {:.2} % {ax:.2} deg", 100.0 * sp);
     assert!(ok == 5 && sp < 0.01 && ax < 1.0, "{ok} ok, {sp} {ax}");
 }
+
+/// Lines drawn by hand on a table-tennis ball (`scenes/pen_dashes.toml`,
+/// six lines of a 1.2 mm pen): dashes of 20° measure as stickers do, and
+/// lines of 50°, which reach the limb in most frames, answer in fewer
+/// windows and each answer holds the truth within its 99 % interval.
+#[test]
+fn hand_drawn_lines_answer_within_their_intervals() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/pen_dashes.toml"
+    ))
+    .unwrap();
+    let p99 = spinbench::measure::Interval::P99;
+    let mut ok_counts = Vec::new();
+    for length in [20, 50] {
+        let s = scene(&text.replace("stroke_deg = 20", &format!("stroke_deg = {length}")));
+        // (The CLI's defaults: windows that grow, the markers learned.)
+        let o = spinbench::measure::settings::Settings::new(s.camera.fps)
+            .options()
+            .unwrap();
+        let c = verify(&s, o, |_, _| {}).unwrap();
+        let ok: Vec<&Compared> = c
+            .iter()
+            .filter(|w| w.result.outcome.is_ok() && !w.result.uncertain)
+            .collect();
+        for w in &ok {
+            let se = w.result.standard_errors().unwrap();
+            let truth = w.truth_omega.unwrap().length();
+            let off = (w.speed_error.unwrap() * truth).abs();
+            // Measured at 50°: 6.5 % off at a standard error of 3.1 %.
+            assert!(
+                off <= p99.omega * se.omega_rad_s
+                    && w.axis_error.unwrap() <= p99.axis * se.axis_rad,
+                "{length}°: {:.2} % off ({:.2} % se), axis {:.2}° ({:.2}° se)",
+                100.0 * w.speed_error.unwrap(),
+                100.0 * se.omega_rad_s / truth,
+                w.axis_error.unwrap().to_degrees(),
+                se.axis_rad.to_degrees()
+            );
+        }
+        if length == 20 {
+            // Measured: 10 of 12 windows, 0.19 % and 0.37° in the median.
+            let (w, a, n) = medians(&c);
+            assert!(n >= 9 && w < 0.01 && a < 1.0, "{n} ok, {w:.4} {a:.2}°");
+        }
+        ok_counts.push(ok.len());
+    }
+    // Measured: 10 and 7 windows ok.
+    assert!(ok_counts[1] < ok_counts[0], "{ok_counts:?}");
+}

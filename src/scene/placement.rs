@@ -54,6 +54,32 @@ pub fn random(count: usize, seed: u64) -> Vec<DVec3> {
     (0..count).map(|_| uniform_direction(&mut rng)).collect()
 }
 
+/// A pen stroke through `center` (unit): the centres of the round dots,
+/// `step` rad apart, that draw an arc of `length` rad along a great circle
+/// turned at a seeded angle about `center`, bent sideways by a seeded
+/// wobble of the hand (one or two half-waves of up to `wobble` rad). Its
+/// dots overlap (`step` is a quarter of the pen's width) into one mark, as
+/// a line drawn with a pen on a ball is (our addition: real balls carry
+/// hand-drawn lines, PiTrac's golf balls among them).
+pub fn stroke(center: DVec3, length: f64, step: f64, wobble: f64, seed: u64) -> Vec<DVec3> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let (e1, e2) = center.any_orthonormal_pair();
+    let turn: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+    let along = e1 * turn.cos() + e2 * turn.sin();
+    let side = center.cross(along);
+    let bend = wobble * rng.gen_range(0.0..=1.0);
+    let waves = f64::from(rng.gen_range(1u8..=2));
+    let phase: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+    let n = (length / step).ceil().max(1.0) as usize;
+    (0..=n)
+        .map(|i| {
+            let s = length * (i as f64 / n as f64 - 0.5);
+            let off = bend * (std::f64::consts::PI * waves * (s / length + 0.5) + phase).sin();
+            (center * s.cos() + along * s.sin() + side * off).normalize()
+        })
+        .collect()
+}
+
 /// One direction uniform on the unit sphere (Archimedes: z uniform in [−1, 1]).
 pub(crate) fn uniform_direction<R: Rng>(rng: &mut R) -> DVec3 {
     let z: f64 = rng.gen_range(-1.0..=1.0);
@@ -80,7 +106,7 @@ pub(crate) fn uniform_rotation<R: Rng>(rng: &mut R) -> glam::DQuat {
 mod tests {
     use glam::DVec3;
 
-    use super::{fibonacci, random, spread};
+    use super::{fibonacci, random, spread, stroke};
 
     #[test]
     fn spread_stickers_keep_their_distance() {
@@ -105,6 +131,28 @@ mod tests {
         let mean: DVec3 = d.iter().copied().sum::<DVec3>() / 40.0;
         assert!(d.iter().all(|v| (v.length() - 1.0).abs() < 1e-12));
         assert!(mean.length() < 0.03, "mean {mean:?}");
+    }
+
+    /// A stroke's dots run `length` end to end (the wobble bends it by at
+    /// most `wobble`), no two neighbours farther apart than `step`, its
+    /// middle on the centre, all unit; seeded.
+    #[test]
+    fn strokes_draw_a_line_of_overlapping_dots() {
+        let c = DVec3::new(0.2, -0.5, 0.8).normalize();
+        let (len, step, wobble) = (40f64.to_radians(), 0.02, 0.04);
+        for seed in 0..20 {
+            let d = stroke(c, len, step, wobble, seed);
+            assert!(d.iter().all(|v| (v.length() - 1.0).abs() < 1e-12));
+            let ends = d[0].angle_between(d[d.len() - 1]);
+            assert!((ends - len).abs() < 0.01, "{seed}: {ends} of {len}");
+            assert!(d.windows(2).all(|w| w[0].angle_between(w[1]) <= step * 1.1));
+            assert!(d[d.len() / 2].angle_between(c) <= wobble + 1e-9);
+            assert_eq!(d, stroke(c, len, step, wobble, seed), "seeded");
+        }
+        assert_ne!(
+            stroke(c, len, step, wobble, 1),
+            stroke(c, len, step, wobble, 2)
+        );
     }
 
     #[test]

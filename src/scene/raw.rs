@@ -307,6 +307,12 @@ pub struct RawStickers {
     pub angular_radius_deg: Option<f64>,
     /// Sticker albedo.
     pub color: RawColor,
+    /// Each mark a pen stroke instead of a round sticker: an arc this many
+    /// degrees long through the mark's centre (along a great circle turned
+    /// at a seeded angle, bent by a seeded wobble of up to half the pen's
+    /// width), as wide as `diameter_mm` (or twice `angular_radius_deg`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stroke_deg: Option<f64>,
     /// Seed for the `random` layout (default: derived from the scene seed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,

@@ -364,6 +364,7 @@ impl SweepConfig {
         {
             return Err(format!("radius_px must be in 8..=400, got {r}"));
         }
+        self.look.check()?;
         if let Some(w) = self.window.iter().find(|w| **w < 2 || **w > 50) {
             return Err(format!("window must be in 2..=50, got {w}"));
         }

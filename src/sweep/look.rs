@@ -75,6 +75,15 @@ pub struct LookRanges {
     pub jpeg_share: f64,
     /// The quality of such a camera's JPEGs (1-100).
     pub jpeg_quality: [f64; 2],
+    /// Share of trials whose marks are drawn with a pen: each mark a line
+    /// (an arc through the mark's centre, as wide as the sticker size,
+    /// bent a little by the hand) instead of a round sticker. Default 0.
+    pub pen_share: f64,
+    /// The length of such a line, degrees of the ball's great circle.
+    pub pen_stroke_deg: [f64; 2],
+    /// Its width, a share of the ball's diameter (in place of the cell's
+    /// sticker size): a 1-3 mm pen on a 40 mm ball.
+    pub pen_width: [f64; 2],
 }
 
 impl LookRanges {
@@ -121,6 +130,27 @@ impl LookRanges {
             other => return Err(format!("blur must be none or any, got {other:?}")),
         }
         Ok(r)
+    }
+
+    /// The pen lines' ranges make lines (see [`LookRanges::pen_share`]).
+    ///
+    /// # Errors
+    /// A length outside (0°, 180°) or a width outside (0, 1), or a range
+    /// whose low end is above its high one, named.
+    pub fn check(&self) -> Result<(), String> {
+        let [lo, hi] = self.pen_stroke_deg;
+        if !(lo > 0.0 && lo <= hi && hi < 180.0) {
+            return Err(format!(
+                "look.pen_stroke_deg must be a range within (0, 180), got [{lo}, {hi}]"
+            ));
+        }
+        let [lo, hi] = self.pen_width;
+        if !(lo > 0.0 && lo <= hi && hi < 1.0) {
+            return Err(format!(
+                "look.pen_width must be a range within (0, 1), got [{lo}, {hi}]"
+            ));
+        }
+        Ok(())
     }
 
     /// Every trial's frames stored as JPEG of `quality` (a user's camera
@@ -178,6 +208,9 @@ impl Default for LookRanges {
             off_axis_deg: [0.0, 15.0],
             jpeg_share: 0.0,
             jpeg_quality: [50.0, 95.0],
+            pen_share: 0.0,
+            pen_stroke_deg: [20.0, 60.0],
+            pen_width: [0.025, 0.075],
         }
     }
 }
@@ -214,6 +247,9 @@ pub struct Look {
     pub lens: Option<(f64, f64)>,
     /// The quality the camera's JPEGs are stored at (`None`: lossless).
     pub jpeg: Option<u8>,
+    /// The pen lines drawn as marks: their length, degrees, and width, a
+    /// share of the diameter (`None`: round stickers).
+    pub pen: Option<(f64, f64)>,
 }
 
 impl Look {
@@ -234,6 +270,7 @@ impl Look {
             neighbours: Vec::new(),
             lens: None,
             jpeg: None,
+            pen: None,
         }
     }
 
@@ -289,6 +326,9 @@ impl Look {
         // (Drawn last, for the same reason.)
         let jpeg = (r.jpeg_share > 0.0 && u([0.0, 1.0]) < r.jpeg_share)
             .then(|| u(r.jpeg_quality).round().clamp(1.0, 100.0) as u8);
+        // (Drawn last, for the same reason.)
+        let pen = (r.pen_share > 0.0 && u([0.0, 1.0]) < r.pen_share)
+            .then(|| (u(r.pen_stroke_deg), u(r.pen_width)));
         Look {
             mark,
             mark_rgb,
@@ -303,6 +343,7 @@ impl Look {
             neighbours,
             lens,
             jpeg,
+            pen,
         }
     }
 }
@@ -386,5 +427,50 @@ mod tests {
             ..r
         };
         assert_eq!(Look::draw(&off, 9), Look::fixed());
+    }
+
+    /// Pen lines are drawn in their share of trials, within their ranges,
+    /// and leave every other draw of a trial as it was.
+    #[test]
+    fn pen_lines_take_their_share_and_leave_the_rest_of_the_look() {
+        let plain = LookRanges::default();
+        let pens = LookRanges {
+            pen_share: 0.5,
+            ..LookRanges::default()
+        };
+        let mut drawn = 0;
+        for seed in 0..300 {
+            let (a, b) = (Look::draw(&plain, seed), Look::draw(&pens, seed));
+            assert_eq!(a.pen, None);
+            assert_eq!(
+                Look {
+                    pen: None,
+                    ..b.clone()
+                },
+                a,
+                "{seed}"
+            );
+            if let Some((len, width)) = b.pen {
+                drawn += 1;
+                assert!((20.0..=60.0).contains(&len) && (0.025..=0.075).contains(&width));
+            }
+        }
+        assert!((120..=180).contains(&drawn), "{drawn} of 300");
+        assert_eq!(pens.check(), Ok(()));
+        for (len, width, key) in [
+            ([10.0, 200.0], [0.03, 0.05], "pen_stroke_deg"),
+            ([0.0, 20.0], [0.03, 0.05], "pen_stroke_deg"),
+            ([10.0, 20.0], [0.05, 0.03], "pen_width"),
+        ] {
+            let bad = LookRanges {
+                pen_stroke_deg: len,
+                pen_width: width,
+                ..LookRanges::default()
+            };
+            assert!(
+                bad.check().is_err_and(|e| e.contains(key)),
+                "{len:?} {width:?}"
+            );
+        }
     }
 }

@@ -80,6 +80,8 @@ impl TrialRow {
             distance_radii: l.lens.map(|(d, _)| (d * 100.0).round() / 100.0),
             off_axis_deg: l.lens.map(|(_, a)| (a * 100.0).round() / 100.0),
             jpeg_quality: l.jpeg,
+            stroke_deg: l.pen.map(|p| (p.0 * 10.0).round() / 10.0),
+            pen_width: l.pen.map(|p| (p.1 * 1e4).round() / 1e4),
         }
     }
 }

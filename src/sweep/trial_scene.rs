@@ -257,9 +257,10 @@ fn bead(
             count: Some(cell.sticker_count as i64),
             layout: Some(cfg.sticker_layout.clone()),
             directions: None,
-            diameter_mm: Some(cell.sticker_size * diameter),
+            diameter_mm: Some(look.pen.map_or(cell.sticker_size, |p| rounded(p.1, 4)) * diameter),
             angular_radius_deg: None,
             color: RawColor::Rgb(rounded3(look.mark_rgb, 4)),
+            stroke_deg: look.pen.map(|p| rounded(p.0, 1)),
             seed: None,
         }],
     }

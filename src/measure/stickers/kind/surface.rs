@@ -310,6 +310,19 @@ impl Classes<'_> {
         })
     }
 
+    /// How far the dark (or bright) samples depart from the shading in
+    /// all: the sum of `|ratio − 1|`, at most 1 each (a dark mark's full
+    /// contrast; where the shading predicts almost nothing, at the limb, a
+    /// ratio is unbounded), over the samples past 4 σ.
+    fn departure(&self, dark: bool) -> f32 {
+        let lim = 4.0 * self.model.ratio_sigma;
+        (self.ratios.iter())
+            .map(|&r| r - 1.0)
+            .filter(|&d| if dark { d < -lim } else { d > lim })
+            .map(|d| d.abs().min(1.0))
+            .sum()
+    }
+
     /// `auto`: the colour classes at the hue peaks of the departing
     /// chromatic samples, or a level class when it outweighs them.
     fn auto(&self) -> Vec<StickerClass> {
@@ -319,8 +332,18 @@ impl Classes<'_> {
         // three times (the near-black pixels of black dots have a noisy hue
         // and can gather a faint colour class; a highlight is a smaller
         // bright blob than the colour marks it sits among).
+        // Of dark and bright, the one that departs more from the shading
+        // (each sample by how far its ratio lies past 1): marks depart by
+        // tens of per cent, a shading misfit (the quadratic's across a
+        // terminator) by a few, over however many pixels; counted by
+        // pixels, thin dark lines lost to such a misfit and were read as
+        // bright marks at the limb.
         let level = match (self.level(true), self.level(false)) {
-            (Some(d), Some(b)) => Some(if d.pixels >= b.pixels { d } else { b }),
+            (Some(d), Some(b)) => Some(if self.departure(true) >= self.departure(false) {
+                d
+            } else {
+                b
+            }),
             (d, b) => d.or(b),
         };
         let colour = found.iter().map(|c| c.pixels).max().unwrap_or(0);
