@@ -721,3 +721,23 @@ bump_deg = [0, 0]
     assert!(md.abs() < 0.05, "dark floor: median radius error {md} px");
     assert!(me < -0.3, "floor as bright as the edge: median {me} px");
 }
+
+/// Every sweep config shipped under `scenes/sweeps/` parses and validates
+/// (they are the commands the README gives), and none is empty.
+#[test]
+fn every_shipped_sweep_config_loads() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/sweeps");
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let c =
+                SweepConfig::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            assert!(c.trials > 0 && !c.radius_px.is_empty(), "{}", p.display());
+            n += 1;
+        }
+    }
+    // default, fast_spin, lens, quick, small_beads.
+    assert!(n >= 5, "{n} configs");
+}
