@@ -219,8 +219,19 @@ fn hand_drawn_lines_answer_within_their_intervals() {
             let (w, a, n) = medians(&c);
             assert!(n >= 9 && w < 0.01 && a < 1.0, "{n} ok, {w:.4} {a:.2}°");
         }
+        // No answer is given twice (a window grown over frames that added
+        // no mark repeats its sphere's last answer to the bit: measured at
+        // 50°, frames 0-4 answered again as 0-5, ..., 0-9).
+        let mut answers: Vec<[u64; 3]> = (c.iter())
+            .filter_map(|w| w.result.outcome.as_ref().ok())
+            .map(|e| e.omega.to_array().map(f64::to_bits))
+            .collect();
+        let n = answers.len();
+        answers.dedup();
+        assert_eq!(answers.len(), n, "{length}°: an answer given twice");
         ok_counts.push(ok.len());
     }
-    // Measured: 10 and 7 windows ok.
+    // Measured: 10 and 2 windows ok (the 50° lines answer over frames 0-4
+    // and 0-12 only).
     assert!(ok_counts[1] < ok_counts[0], "{ok_counts:?}");
 }

@@ -6,7 +6,10 @@
 //! too, so that they come out in the order they were made. Windows so
 //! grown from the same first frame can come to the same frames (and the
 //! window made where they end, grown back, to the same again): each set
-//! of frames answered is given once, as the earliest window's.
+//! of frames answered is given once, as the earliest window's; and an
+//! answer the same to the bit as its sphere's last one given (a window
+//! grown over frames that added no usable mark: the same sightings) is not
+//! given again, so no row names frames its answer did not use.
 
 use std::collections::VecDeque;
 
@@ -42,9 +45,24 @@ impl Measurer {
         }
         self.mark_same();
         let ready = self.waiting.iter().take_while(|w| !w.grows).count();
-        (self.waiting.drain(..ready))
+        let out: Vec<WindowResult> = (self.waiting.drain(..ready))
             .filter(|w| !w.same)
             .map(|w| w.window)
+            .collect();
+        self.new_answers(out)
+    }
+
+    /// `out` without the answers the same as their sphere's last one given
+    /// (see the module docs).
+    fn new_answers(&mut self, out: Vec<WindowResult>) -> Vec<WindowResult> {
+        out.into_iter()
+            .filter(|w| {
+                let (Some(s), Ok(e)) = (w.sphere, &w.outcome) else {
+                    return true;
+                };
+                let bits = e.omega.to_array().map(f64::to_bits);
+                self.given.insert(s, bits) != Some(bits)
+            })
             .collect()
     }
 
@@ -66,10 +84,11 @@ impl Measurer {
     pub(super) fn flush(&mut self) -> Vec<WindowResult> {
         self.grow_waiting(true);
         self.mark_same();
-        (self.waiting.drain(..))
+        let out: Vec<WindowResult> = (self.waiting.drain(..))
             .filter(|w| !w.same)
             .map(|w| w.window)
-            .collect()
+            .collect();
+        self.new_answers(out)
     }
 
     /// The frames the sphere of `w` holds, where they can still grow `w`

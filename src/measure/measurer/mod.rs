@@ -74,6 +74,9 @@ pub struct Measurer {
     /// Windows made but not yet given out: growing over the frames after
     /// them, or behind one that is.
     waiting: std::collections::VecDeque<forward::Waiting>,
+    /// Each sphere's last answer given out (ω's bits), so that a window
+    /// grown over frames that added no mark is not given again.
+    given: std::collections::BTreeMap<usize, [u64; 3]>,
 }
 
 /// Frames per sphere kept for the recurrence check: 400 frames of a
@@ -145,6 +148,7 @@ impl Measurer {
             appearances: Default::default(),
             full_detections: 0,
             waiting: forward::none(),
+            given: Default::default(),
         })
     }
 
