@@ -2,7 +2,7 @@
 //! bead over the whole recording, as one row. Fed the frames' spheres and
 //! the windows as they are made, it keeps per bead a few sums and the
 //! windows' values for their medians (exactly up to 4096 windows, in a
-//! sketch of 0.01 % accuracy beyond: see [`Quantiles`], so its memory is
+//! sketch of 0.05 % accuracy beyond: see [`Quantiles`], so its memory is
 //! flat in the recording's length), and gives the bead table:
 //!
 //! - frames seen, the first and last frame;

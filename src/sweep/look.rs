@@ -76,8 +76,8 @@ pub struct LookRanges {
     /// The quality of such a camera's JPEGs (1-100).
     pub jpeg_quality: [f64; 2],
     /// Share of trials whose marks are drawn with a pen: each mark a line
-    /// (an arc through the mark's centre, as wide as the sticker size,
-    /// bent a little by the hand) instead of a round sticker. Default 0.
+    /// (an arc through the mark's centre, `pen_width` wide, bent a little
+    /// by the hand) instead of a round sticker. Default 0.
     pub pen_share: f64,
     /// The length of such a line, degrees of the ball's great circle.
     pub pen_stroke_deg: [f64; 2],
@@ -132,7 +132,8 @@ impl LookRanges {
         Ok(r)
     }
 
-    /// The pen lines' ranges make lines (see [`LookRanges::pen_share`]).
+    /// Whether the pen lines' ranges can be drawn (see
+    /// [`LookRanges::pen_share`]).
     ///
     /// # Errors
     /// A length outside (0°, 180°) or a width outside (0, 1), or a range
