@@ -183,7 +183,23 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         "{wrong} of {} ok windows beyond 10 % or 10 deg",
         ok.len()
     );
-    // Grown windows say which frames they used: some span more than 5.
+    // Grown windows say which frames they used: some span more than 5, and
+    // each answer's first and last frames hold sightings it used (a
+    // window grown over frames that added no usable mark does not name
+    // them).
+    for c in &grown {
+        if let Ok(e) = &c.result.outcome {
+            let t = |f: u32| f64::from(f) / 1000.0;
+            assert!(
+                (t(c.result.frame_start) - e.span_s.0).abs() < 1e-9
+                    && (t(c.result.frame_end) - e.span_s.1).abs() < 1e-9,
+                "frames {}-{} named, sightings at {:?} s",
+                c.result.frame_start,
+                c.result.frame_end,
+                e.span_s
+            );
+        }
+    }
     let longest = ok
         .iter()
         .map(|c| c.result.frame_end - c.result.frame_start + 1)
@@ -194,10 +210,11 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
         "longest window {longest} frames"
     );
     let paper = measured_by(1, 12, 24.0, 7, 15, Method::Paper);
+    // (Its rows name the frames of the track it used: 5 or fewer.)
     assert!(
         paper
             .iter()
-            .all(|c| c.result.frame_end - c.result.frame_start + 1 == 5),
+            .all(|c| c.result.frame_end - c.result.frame_start < 5),
         "the paper's windows grew"
     );
 }

@@ -23,6 +23,8 @@ pub struct Estimate {
     /// [`Spread`]); the lens's share is added by
     /// [`WindowResult::standard_errors`].
     pub spread: Spread,
+    /// The times of the first and last sightings it used, s.
+    pub span_s: (f64, f64),
 }
 
 /// A window's standard errors from the scatter of its marks about the
@@ -100,12 +102,18 @@ impl Spread {
 pub struct WindowResult {
     /// Sphere id, stable across frames; `None` when no sphere was found at all.
     pub sphere: Option<usize>,
-    /// First frame index of the window.
+    /// First frame index of the window: of an answer, the first frame
+    /// whose marks it used.
     pub frame_start: u32,
-    /// Last frame index of the window.
+    /// Last frame index of the window: of an answer, the last frame whose
+    /// marks it used.
     pub frame_end: u32,
-    /// Middle of the window, s.
+    /// Middle of the window's first and last frame times, s.
     pub time_s: f64,
+    /// The first and last frame indices the window was tried over (a
+    /// window grown over frames that added no usable mark reaches past
+    /// `frame_start..=frame_end`): where its growth goes on from.
+    pub(crate) reach: (u32, u32),
     /// Mean detected centre over the window, pixels.
     pub center: Option<DVec2>,
     /// Mean detected radius, pixels.
@@ -376,6 +384,7 @@ mod tests {
             frame_start: 4,
             frame_end: 8,
             time_s: 0.006,
+            reach: (4, 8),
             center: Some(DVec2::new(10.0, 20.0)),
             radius: Some(30.0),
             velocity: None,
@@ -388,6 +397,7 @@ mod tests {
                     omega_rad_s: 0.05,
                     axis_rad: 0.01,
                 },
+                span_s: (0.004, 0.008),
             }),
             also: Vec::new(),
             lens: Some(LensUsed {

@@ -51,6 +51,8 @@ pub(super) fn from_layout(
             method,
             spread: layout_spread(&chain, omega, residual, orientation_error(&oriented))
                 .with_tilt(omega, circle_error(h)),
+            // (The first and last frames oriented.)
+            span_s: (oriented[0].0, oriented[oriented.len() - 1].0),
         }),
         Err(known_layout::SpinError::TooFewFrames(n)) => Err(Failure::LayoutUnmatched {
             oriented: n,

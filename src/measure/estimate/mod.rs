@@ -292,6 +292,7 @@ fn tls(h: &[FrameObs], tracks: &[Track], o: &MeasureOptions) -> Result<Estimate,
         residual: res,
         method: Method::Tls,
         spread: sp,
+        span_s: span_of(&kept),
     })
 }
 
@@ -346,7 +347,15 @@ pub(super) fn rigid(tracks: &[Track]) -> Result<Estimate, Failure> {
         residual: res,
         method: Method::Rigid,
         spread: spread(tracks, w, res, false),
+        span_s: span_of(tracks),
     })
+}
+
+/// The times of the first and last sightings of `tracks`, s.
+fn span_of(tracks: &[Track]) -> (f64, f64) {
+    let times = tracks.iter().flatten().map(|(t, _)| *t);
+    let first = times.clone().fold(f64::INFINITY, f64::min);
+    (first, times.fold(f64::NEG_INFINITY, f64::max))
 }
 
 /// `paper`: Lin & Yang eq. (1)–(2) on the window's longest track of 2D
@@ -370,6 +379,7 @@ fn paper(t: &[Track], o: &MeasureOptions) -> Result<Estimate, Failure> {
         residual: res,
         method: Method::Paper,
         spread: spread(std::slice::from_ref(longest), axis * w, res, true),
+        span_s: span_of(std::slice::from_ref(longest)),
     })
 }
 

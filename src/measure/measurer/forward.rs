@@ -6,10 +6,11 @@
 //! too, so that they come out in the order they were made. Windows so
 //! grown from the same first frame can come to the same frames (and the
 //! window made where they end, grown back, to the same again): each set
-//! of frames answered is given once, as the earliest window's; and an
-//! answer the same to the bit as its sphere's last one given (a window
-//! grown over frames that added no usable mark: the same sightings) is not
-//! given again, so no row names frames its answer did not use.
+//! of frames answered (the frames whose marks an answer used, see
+//! [`WindowResult::frame_start`]) is given once, as the earliest window's;
+//! and an answer the same to the bit as its sphere's last one given (a
+//! window grown over frames that added no usable mark: the same
+//! sightings) is not given again.
 
 use std::collections::VecDeque;
 
@@ -99,7 +100,7 @@ impl Measurer {
     fn growing(&self, w: &WindowResult) -> Option<usize> {
         let s = self.spheres.iter().find(|s| Some(s.id) == w.sphere)?;
         let n = s.history.len();
-        (n < self.opts.longest_window() && s.history.iter().any(|o| o.index == w.frame_end))
+        (n < self.opts.longest_window() && s.history.iter().any(|o| o.index == w.reach.1))
             .then_some(n)
     }
 
@@ -122,7 +123,7 @@ impl Measurer {
             };
             let n = st.history.len();
             let h = st.history.make_contiguous();
-            let Some(end) = h.iter().position(|o| o.index == wt.window.frame_end) else {
+            let Some(end) = h.iter().position(|o| o.index == wt.window.reach.1) else {
                 wt.grows = false;
                 continue;
             };

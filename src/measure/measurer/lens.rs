@@ -337,7 +337,7 @@ impl Measurer {
         windows.par_iter_mut().for_each(|w| {
             let Some(id) = w.sphere else { return };
             let Some(f) = held.get(&id) else { return };
-            let Some(j) = f.iter().position(|o| o.index == w.frame_end) else {
+            let Some(j) = f.iter().position(|o| o.index == w.reach.1) else {
                 return;
             };
             if j + 1 < k || (cut_only && (j + 1 >= longest || answers(w, &self.opts))) {

@@ -223,6 +223,7 @@ impl Measurer {
                 frame_start: frame.index,
                 frame_end: frame.index,
                 time_s,
+                reach: (frame.index, frame.index),
                 center: None,
                 radius: None,
                 velocity: None,
@@ -381,11 +382,17 @@ impl Measurer {
     fn too_short(&self) -> Vec<WindowResult> {
         self.spheres
             .iter()
-            .map(|s| WindowResult {
+            .map(|s| {
+                let first = s.history.front().map(|h| h.index).unwrap_or(0);
+                let last = s.history.back().map(|h| h.index).unwrap_or(0);
+                (s, first, last)
+            })
+            .map(|(s, first, last)| WindowResult {
                 sphere: Some(s.id),
-                frame_start: s.history.front().map(|h| h.index).unwrap_or(0),
-                frame_end: s.history.back().map(|h| h.index).unwrap_or(0),
+                frame_start: first,
+                frame_end: last,
                 time_s: 0.0,
+                reach: (first, last),
                 center: Some(s.last.center),
                 radius: Some(s.last.radius),
                 velocity: None,

@@ -19,7 +19,7 @@ pub(super) fn window(st: &mut SphereState, opts: &MeasureOptions) -> Option<Wind
     }
     let h = st.history.make_contiguous();
     let w = window_of(h, h.len() - 1, st.id, opts);
-    let predicted = if opts.link_method == opts.method && w.frame_start == h[h.len() - k].index {
+    let predicted = if opts.link_method == opts.method && w.reach.0 == h[h.len() - k].index {
         w.outcome.clone()
     } else {
         estimate::estimate(
@@ -195,7 +195,9 @@ fn velocity(h: &[FrameObs]) -> Option<DVec2> {
 /// The window of exactly the observations `h` (oldest first) of sphere
 /// `id`: ω by `opts.method` and by each of `opts.also`, from the blobs
 /// `marks` takes; with `probe`, the main answer may skip what only a window
-/// that answers needs (see [`estimate::estimate`]).
+/// that answers needs (see [`estimate::estimate`]). An answer's frames,
+/// centre, radius and velocity are those of the frames from its first
+/// sighting used to its last.
 fn fixed_window(
     h: &[FrameObs],
     id: usize,
@@ -203,27 +205,40 @@ fn fixed_window(
     marks: Marks,
     probe: bool,
 ) -> WindowResult {
-    let k = h.len();
-    let (first, last) = (h[0].index, h[k - 1].index);
-    let time_s = 0.5 * (h[0].time_s + h[k - 1].time_s);
-    let circles: Vec<Circle> = h.iter().filter_map(|o| o.circle.ok()).collect();
+    let outcome = estimate::estimate(h, opts, opts.method, marks, probe);
+    let also = (opts.also.iter())
+        .map(|&m| (m, estimate::estimate(h, opts, m, marks, false)))
+        .collect();
+    let used = outcome.as_ref().map_or(h, |e| sighted(h, e.span_s));
+    let k = used.len();
+    let circles: Vec<Circle> = used.iter().filter_map(|o| o.circle.ok()).collect();
     let center = (!circles.is_empty())
         .then(|| circles.iter().map(|c| c.center).sum::<DVec2>() / circles.len() as f64);
     let radius = (!circles.is_empty())
         .then(|| circles.iter().map(|c| c.radius).sum::<f64>() / circles.len() as f64);
     WindowResult {
         sphere: Some(id),
-        frame_start: first,
-        frame_end: last,
-        time_s,
+        frame_start: used[0].index,
+        frame_end: used[k - 1].index,
+        time_s: 0.5 * (used[0].time_s + used[k - 1].time_s),
+        reach: (h[0].index, h[h.len() - 1].index),
         center,
         radius,
-        velocity: velocity(h),
-        outcome: estimate::estimate(h, opts, opts.method, marks, probe),
-        also: (opts.also.iter())
-            .map(|&m| (m, estimate::estimate(h, opts, m, marks, false)))
-            .collect(),
+        velocity: velocity(used),
+        outcome,
+        also,
         lens: None,
         uncertain: false,
+    }
+}
+
+/// The observations of `h` from the first to the last sighting an answer
+/// used (`span_s`, their times); all of `h` where none falls within.
+fn sighted(h: &[FrameObs], span_s: (f64, f64)) -> &[FrameObs] {
+    let first = h.iter().position(|o| o.time_s >= span_s.0);
+    let last = h.iter().rposition(|o| o.time_s <= span_s.1);
+    match (first, last) {
+        (Some(a), Some(b)) if a <= b => &h[a..=b],
+        _ => h,
     }
 }
