@@ -891,6 +891,14 @@ fn advise_writes_the_layout_a_fast_rig_needs() {
     assert!(out.status.success(), "{text}");
     assert!(text.contains("this rig needs a known layout"), "{text}");
     assert!(text.contains("placement guide"), "{text}");
+    // The recommendation measured again on fresh trials follows it.
+    let rec = text
+        .find("recommendation: ")
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        text[rec..].contains("\non fresh trials (2x as many, another seed): "),
+        "{text}"
+    );
     // The recommended count, e.g. "recommendation: 12 stickers of 6.00 mm".
     let count: usize = text
         .lines()

@@ -511,6 +511,14 @@ fn advise_says_when_a_rig_needs_a_layout() {
         .map(|s| s.success)
         .fold(0.0, f64::max);
     assert!(best_tracking < 0.8, "{best_tracking}");
+    // The recommendation measured again on fresh trials (another seed,
+    // twice the trials) is the same setup, and holds up (measured: 100 %
+    // success on the first draw, 94 % on the fresh one).
+    let c = a.confirmed.as_ref().expect("a recommendation is confirmed");
+    let s = &a.setups[i];
+    assert_eq!((c.method, c.count), (s.method, s.count));
+    assert!((c.diameter_mm - s.diameter_mm).abs() < 1e-12);
+    assert!(c.success > 0.8, "{c:?}");
 }
 
 /// Clutter: a look with neighbours puts one or two twins of the bead

@@ -488,6 +488,10 @@ class Advice:
     recommendation: Optional[dict[str, Any]]
     #: Why nothing is recommended (None when something is).
     reason: Optional[str]
+    #: The recommended setup measured again on fresh trials (another seed,
+    #: twice the trials), with the same keys as its row: what to expect
+    #: of it. None without a recommendation.
+    confirmed: Optional[dict[str, Any]]
     #: The speeds the focused sweep tried, degrees per frame.
     speeds_deg_per_frame: list[float]
     #: What the lens costs the orthographic lift (distance_radii,
@@ -548,6 +552,7 @@ def advise(
         setups=setups,
         recommendation=None if i is None else dict(d["setups"][i]),
         reason=d["reason"],
+        confirmed=None if d["confirmed"] is None else dict(d["confirmed"]),
         speeds_deg_per_frame=list(d["speeds_deg_per_frame"]),
         lens=d["lens"],
     )

@@ -804,8 +804,10 @@ fn sweep_report(py: Python<'_>, out: PathBuf) -> PyResult<()> {
 
 /// `spinbench advise`: the focused sweep for a rig in its looks, and what
 /// it recommends. A dict: `setups` (one dict per setup), `recommendation`
-/// (an index into them, or None with `reason`), `speeds_deg_per_frame`,
-/// and `lens` (what the lens costs, when its distance is known).
+/// (an index into them, or None with `reason`), `confirmed` (the
+/// recommended setup measured again on fresh trials: what to expect of
+/// it; None without a recommendation), `speeds_deg_per_frame`, and `lens`
+/// (what the lens costs, when its distance is known).
 #[pyfunction]
 #[pyo3(signature = (sphere_diameter_mm, px_per_mm, fps, max_rpm, noise=2.0, axis=(0.0, 90.0), trials=8,
     marker_color=None, ball_color=None, background="any", blur="any", working_distance_mm=None,
@@ -830,7 +832,7 @@ fn advise<'py>(
     jpeg_quality: Option<u8>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use spinbench::measure::stickers::kind::StickerKind;
-    use spinbench::sweep::advise::{Rig, advise, check};
+    use spinbench::sweep::advise::{MAX_ERROR, MIN_SUCCESS, Rig, advise, check};
     use spinbench::sweep::lens_advice::{distance_of, lens_advice};
     use spinbench::sweep::look::{LookRanges, ball_rgb};
     let marks = marker_color
@@ -876,26 +878,17 @@ fn advise<'py>(
         ),
         None => None,
     };
-    let a = py.detach(|| advise(&rig, 0.95, 0.01));
+    let a = py.detach(|| advise(&rig, MIN_SUCCESS, MAX_ERROR));
     let out = PyDict::new(py);
     let setups = PyList::empty(py);
     for s in &a.setups {
-        let d = PyDict::new(py);
-        d.set_item("method", s.method.name())?;
-        d.set_item("stickers", s.count)?;
-        d.set_item("diameter_mm", s.diameter_mm)?;
-        d.set_item("success", s.success)?;
-        d.set_item("success_lo", s.success_interval.0)?;
-        d.set_item("success_hi", s.success_interval.1)?;
-        d.set_item("correct", s.correct)?;
-        d.set_item("confidently_wrong", s.confidently_wrong)?;
-        d.set_item("coverage", s.coverage)?;
-        d.set_item("median_error", s.median_error)?;
-        d.set_item("p90_error", s.p90_error)?;
-        d.set_item("median_axis_deg", s.median_axis_deg)?;
-        setups.append(d)?;
+        setups.append(setup_dict(py, s)?)?;
     }
     out.set_item("setups", setups)?;
+    match &a.confirmed {
+        Some(c) => out.set_item("confirmed", setup_dict(py, c)?)?,
+        None => out.set_item("confirmed", py.None())?,
+    }
     match &a.recommendation {
         Ok(i) => {
             out.set_item("recommendation", *i)?;
@@ -919,6 +912,27 @@ fn advise<'py>(
         None => out.set_item("lens", py.None())?,
     }
     Ok(out)
+}
+
+/// One of `advise`'s setups as a dict.
+fn setup_dict<'py>(
+    py: Python<'py>,
+    s: &spinbench::sweep::advise::Setup,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("method", s.method.name())?;
+    d.set_item("stickers", s.count)?;
+    d.set_item("diameter_mm", s.diameter_mm)?;
+    d.set_item("success", s.success)?;
+    d.set_item("success_lo", s.success_interval.0)?;
+    d.set_item("success_hi", s.success_interval.1)?;
+    d.set_item("correct", s.correct)?;
+    d.set_item("confidently_wrong", s.confidently_wrong)?;
+    d.set_item("coverage", s.coverage)?;
+    d.set_item("median_error", s.median_error)?;
+    d.set_item("p90_error", s.p90_error)?;
+    d.set_item("median_axis_deg", s.median_axis_deg)?;
+    Ok(d)
 }
 
 /// The Rust side of the `spinbench` package.

@@ -247,6 +247,9 @@ def test_advise_recommends_what_the_cli_does():
     if a.recommendation is not None:
         r = a.recommendation
         assert f"recommendation: {r['stickers']} stickers of {r['diameter_mm']:.2f} mm" in text
+        c = a.confirmed
+        assert (c["method"], c["stickers"], c["diameter_mm"]) == (r["method"], r["stickers"], r["diameter_mm"])
+        assert f"on fresh trials (2x as many, another seed): {100 * c['success']:.0f} % success" in text
     assert abs(a.lens["distance_radii"] - 15.0) < 1e-12 and abs(a.lens["focal_px"] - 750.0) < 1e-9
     with pytest.raises(ValueError, match="px_per_mm must be > 0"):
         spinbench.advise(40, -1, 1000, 1000)

@@ -121,7 +121,7 @@ fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
 /// Runs `advise`: the focused sweep, the setups it found, the layout and
 /// the lens to use.
 pub fn run(args: &Args) -> Result<(), CliError> {
-    use spinbench::sweep::advise::{Rig, advise, check};
+    use spinbench::sweep::advise::{MAX_ERROR, MIN_SUCCESS, Rig, advise, check};
     let look = &args.look;
     let rig = Rig {
         diameter_mm: args.sphere_diameter_mm,
@@ -144,7 +144,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Ok(l) => l,
         Err(e) => return fail(exit::USAGE, e),
     };
-    let a = advise(&rig, 0.95, 0.01);
+    let a = advise(&rig, MIN_SUCCESS, MAX_ERROR);
     let Rig {
         diameter_mm,
         px_per_mm,
@@ -182,6 +182,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     );
     print_setups(&a.setups);
     println!("{lens}");
+    recommend(args, &a)
+}
+
+/// Prints the recommendation (and the setup on fresh trials), and what a
+/// rig that needs a known layout is told.
+fn recommend(args: &Args, a: &spinbench::sweep::advise::Advice) -> Result<(), CliError> {
+    use spinbench::sweep::advise::MIN_SUCCESS;
     match &a.recommendation {
         Ok(i) => {
             let s = &a.setups[*i];
@@ -192,13 +199,41 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 100.0 * s.success,
                 100.0 * s.median_error.unwrap_or(0.0)
             );
-            if let Some(code) = layout_advice(args, &a, s) {
+            if let Some(c) = &a.confirmed {
+                println!("{}", confirmed_note(c, MIN_SUCCESS));
+            }
+            if let Some(code) = layout_advice(args, a, s) {
                 return code;
             }
         }
         Err(why) => println!("recommendation: none. {why}"),
     }
     Ok(())
+}
+
+/// The recommended setup on fresh trials (see `Advice::confirmed`), and
+/// whether it still reaches `min_success` there.
+fn confirmed_note(c: &spinbench::sweep::advise::Setup, min_success: f64) -> String {
+    let pct = |x: Option<f64>| x.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v));
+    format!(
+        "on fresh trials ({}x as many, another seed): {:.0} % success ({:.0}-{:.0} %), {:.0} % correct within 2 % and 2 deg, {:.0} % confidently wrong, intervals covering {}, median |omega| error {:.2} %{}",
+        spinbench::sweep::advise::CONFIRM_TRIALS,
+        100.0 * c.success,
+        100.0 * c.success_interval.0,
+        100.0 * c.success_interval.1,
+        100.0 * c.correct,
+        100.0 * c.confidently_wrong,
+        pct(c.coverage),
+        100.0 * c.median_error.unwrap_or(f64::NAN),
+        if c.success < min_success {
+            format!(
+                " (below the {:.0} % it was chosen for: expect this)",
+                100.0 * min_success
+            )
+        } else {
+            String::new()
+        }
+    )
 }
 
 /// What a recommendation that needs a known layout tells the user (and,

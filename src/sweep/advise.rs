@@ -7,13 +7,17 @@
 //! ball's known layout (`layout`), and gives a table of success rate and
 //! error per setup plus a recommendation: the tracking setup with the fewest
 //! stickers, then the smallest, that reaches the success and error targets;
-//! else the layout setup that does (the rig needs a known layout).
+//! else the layout setup that does (the rig needs a known layout). The
+//! recommended setup is then measured again on fresh trials, which say
+//! what to expect of it: the first setup to pass on one draw of trials is
+//! favoured by that draw.
 
 use rayon::prelude::*;
 
 use super::aggregate::{Rates, trial_ok};
 use super::grid::SweepConfig;
-use super::run::run_cell;
+use super::grid::SweepMethod;
+use super::run::{Outcome, run_cell};
 use crate::stats::wilson;
 
 /// The rig a user describes.
@@ -77,6 +81,9 @@ pub struct Advice {
     /// a tracking (`auto`) setup when one qualifies, else a layout one (the
     /// rig needs a known layout).
     pub recommendation: Result<usize, String>,
+    /// The recommended setup measured again on fresh trials (another
+    /// seed, [`CONFIRM_TRIALS`] × the trials): what to expect of it.
+    pub confirmed: Option<Setup>,
     /// Speeds tried, degrees per frame.
     pub speeds_deg_per_frame: Vec<f64>,
 }
@@ -163,6 +170,16 @@ fn coverage(ok: &[&&super::run::Outcome]) -> Option<f64> {
     super::run::Coverage::mean(&covered).map(|c| c.omega.min(c.axis))
 }
 
+/// The share of trials a recommended setup must answer (`spinbench
+/// advise`'s target).
+pub const MIN_SUCCESS: f64 = 0.95;
+/// The median |ω| error a recommended setup must stay within.
+pub const MAX_ERROR: f64 = 0.01;
+
+/// How many times the focused sweep's trials the recommended setup is
+/// measured again with (see [`Advice::confirmed`]).
+pub const CONFIRM_TRIALS: u32 = 2;
+
 /// The least coverage of a recommended setup's nominal 95 % intervals:
 /// 90 %, the lower end of honest (an interval that holds the truth less
 /// often claims more than the frames know).
@@ -180,33 +197,14 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
     for method in cfg.methods() {
         for &count in &COUNTS {
             for &size in &SIZES {
-                let mine: Vec<_> = cells
+                let mine: Vec<&Outcome> = cells
                     .iter()
                     .zip(&outcomes)
                     .filter(|(c, _)| c.sticker_count == count && c.sticker_size == size)
                     .flat_map(|(_, o)| o.iter())
                     .filter(|o| o.method == method)
                     .collect();
-                let ok: Vec<_> = mine.iter().filter(|o| trial_ok(o)).collect();
-                let errs: Vec<f64> = ok
-                    .iter()
-                    .filter_map(|o| o.speed_error.map(f64::abs))
-                    .collect();
-                let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
-                let r = Rates::of(&mine, &super::grid::Tolerance::default());
-                setups.push(Setup {
-                    method,
-                    count,
-                    diameter_mm: size * rig.diameter_mm,
-                    success: r.fraction(r.answered),
-                    success_interval: wilson(r.answered, r.n),
-                    correct: r.fraction(r.correct),
-                    confidently_wrong: r.fraction(r.wrong),
-                    coverage: coverage(&ok),
-                    median_axis_deg: super::compare::quantile(&axes, 0.5),
-                    median_error: super::compare::quantile(&errs, 0.5),
-                    p90_error: super::compare::quantile(&errs, 0.9),
-                });
+                setups.push(setup_of(method, count, size * rig.diameter_mm, &mine));
             }
         }
     }
@@ -240,9 +238,59 @@ pub fn advise(rig: &Rig, min_success: f64, max_error: f64) -> Advice {
             ))
         }
     };
+    let confirmed = (recommendation.as_ref().ok()).and_then(|&i| confirm(&cfg, rig, &setups[i]));
     Advice {
         setups,
         recommendation,
+        confirmed,
         speeds_deg_per_frame: cfg.deg_per_frame,
     }
+}
+
+/// The rates of one setup over its trials' outcomes `mine`.
+fn setup_of(method: SweepMethod, count: u32, diameter_mm: f64, mine: &[&Outcome]) -> Setup {
+    let ok: Vec<_> = mine.iter().filter(|o| trial_ok(o)).collect();
+    let errs: Vec<f64> = ok
+        .iter()
+        .filter_map(|o| o.speed_error.map(f64::abs))
+        .collect();
+    let axes: Vec<f64> = ok.iter().filter_map(|o| o.axis_error_deg).collect();
+    let r = Rates::of(mine, &super::grid::Tolerance::default());
+    Setup {
+        method,
+        count,
+        diameter_mm,
+        success: r.fraction(r.answered),
+        success_interval: wilson(r.answered, r.n),
+        correct: r.fraction(r.correct),
+        confidently_wrong: r.fraction(r.wrong),
+        coverage: coverage(&ok),
+        median_axis_deg: super::compare::quantile(&axes, 0.5),
+        median_error: super::compare::quantile(&errs, 0.5),
+        p90_error: super::compare::quantile(&errs, 0.9),
+    }
+}
+
+/// Setup `s` of the focused sweep `cfg` measured again on fresh trials:
+/// the next seed, [`CONFIRM_TRIALS`] × the trials (`None` if its size is
+/// not one the sweep tries).
+fn confirm(cfg: &SweepConfig, rig: &Rig, s: &Setup) -> Option<Setup> {
+    let size = *SIZES
+        .iter()
+        .find(|&&x| (x * rig.diameter_mm - s.diameter_mm).abs() < 1e-9)?;
+    let again = SweepConfig {
+        seed: cfg.seed + 1,
+        trials: CONFIRM_TRIALS * cfg.trials,
+        sticker_count: vec![s.count],
+        sticker_size: vec![size],
+        methods: vec![s.method.name().into()],
+        ..cfg.clone()
+    };
+    let outcomes: Vec<_> = (again.cells().par_iter())
+        .map(|c| run_cell(&again, c))
+        .collect();
+    let mine: Vec<&Outcome> = (outcomes.iter().flatten())
+        .filter(|o| o.method == s.method)
+        .collect();
+    Some(setup_of(s.method, s.count, s.diameter_mm, &mine))
 }
