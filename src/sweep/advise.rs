@@ -15,8 +15,7 @@
 use rayon::prelude::*;
 
 use super::aggregate::{Rates, trial_ok};
-use super::grid::SweepConfig;
-use super::grid::SweepMethod;
+use super::grid::{SweepConfig, SweepMethod};
 use super::run::{Outcome, run_cell};
 use crate::stats::wilson;
 
@@ -165,7 +164,7 @@ pub fn config(rig: &Rig) -> SweepConfig {
 }
 
 /// The answered trials' mean coverage, the worse of |ω|'s and the axis's.
-fn coverage(ok: &[&&super::run::Outcome]) -> Option<f64> {
+fn coverage(ok: &[&&Outcome]) -> Option<f64> {
     let covered: Vec<_> = ok.iter().filter_map(|o| o.covered).collect();
     super::run::Coverage::mean(&covered).map(|c| c.omega.min(c.axis))
 }

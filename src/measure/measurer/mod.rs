@@ -383,26 +383,25 @@ impl Measurer {
         self.spheres
             .iter()
             .map(|s| {
-                let first = s.history.front().map(|h| h.index).unwrap_or(0);
-                let last = s.history.back().map(|h| h.index).unwrap_or(0);
-                (s, first, last)
-            })
-            .map(|(s, first, last)| WindowResult {
-                sphere: Some(s.id),
-                frame_start: first,
-                frame_end: last,
-                time_s: 0.0,
-                reach: (first, last),
-                center: Some(s.last.center),
-                radius: Some(s.last.radius),
-                velocity: None,
-                also: Vec::new(),
-                lens: None,
-                uncertain: false,
-                outcome: Err(Failure::TooFewFrames {
-                    got: self.frames_seen,
-                    need: self.opts.window,
-                }),
+                let index = |o: Option<&FrameObs>| o.map_or(0, |h| h.index);
+                let (first, last) = (index(s.history.front()), index(s.history.back()));
+                WindowResult {
+                    sphere: Some(s.id),
+                    frame_start: first,
+                    frame_end: last,
+                    time_s: 0.0,
+                    reach: (first, last),
+                    center: Some(s.last.center),
+                    radius: Some(s.last.radius),
+                    velocity: None,
+                    also: Vec::new(),
+                    lens: None,
+                    uncertain: false,
+                    outcome: Err(Failure::TooFewFrames {
+                        got: self.frames_seen,
+                        need: self.opts.window,
+                    }),
+                }
             })
             .collect()
     }
