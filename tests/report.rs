@@ -66,7 +66,16 @@ fn correct_in_trials(
 #[test]
 fn summary_numbers_are_the_sweeps_own() {
     let (dir, cfg) = sweep(RIG_SWEEP);
-    summary_matches_its_trials(dir.path(), &cfg);
+    let sum = summary_matches_its_trials(dir.path(), &cfg);
+    // The page says how many regions its stated ones were chosen among
+    // (on the trials it reports them on).
+    let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    assert!(sum.candidates > 1, "{}", sum.candidates);
+    let said = format!(
+        "<p id=\"chosen\">These regions are chosen among {} on the same trials",
+        sum.candidates
+    );
+    assert!(page.contains(&said), "{said}");
 }
 
 /// The target of the bench: the embedded default sweep (24 000 trials per

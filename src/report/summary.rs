@@ -173,6 +173,8 @@ pub struct Summary {
     /// speed, noise and window (at least [`MIN_TRIALS`] trials) where
     /// `method` is most often correct, wrong at most [`MAX_WRONG`].
     pub stickers: Vec<Region>,
+    /// The regions `region`, `best` and `stickers` were chosen among.
+    pub candidates: usize,
 }
 
 fn uniq<T: PartialOrd + Copy>(rows: &[CellRow], f: impl Fn(&CellRow) -> T) -> Vec<T> {
@@ -297,6 +299,7 @@ pub fn summarise(rows: &[CellRow]) -> Summary {
         use_where,
         dangers,
         stickers,
+        candidates: boxes.len(),
     }
 }
 
@@ -399,6 +402,13 @@ impl Summary {
         s.push_str(&self.totals_html());
         s.push_str(&self.region_html());
         s.push_str(&self.stickers_html());
+        if self.region.is_some() || self.best.is_some() || !self.stickers.is_empty() {
+            let _ = write!(
+                s,
+                "<p id=\"chosen\">These regions are chosen among {} on the same trials they are reported on, which favours them: a fresh draw of trials (the config's <code>seed</code> changed) says what to expect of one.</p>",
+                self.candidates
+            );
+        }
         s.push_str(&self.dangers_html());
         s.push_str(&self.use_html());
         s.push_str("</section>");
