@@ -34,7 +34,11 @@ pub(super) fn spread(
     if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
         return Spread::UNKNOWN;
     }
-    let sigma2 = residual * residual * sightings as f64 / dof;
+    // σ² is itself estimated from `dof` degrees of freedom (a 3-frame
+    // window of two tracks leaves 5): the information's variances are
+    // scaled by (t / z)², so that their ±1.96 interval is Student's.
+    let t_dof = student_t975(dof) / Z_975;
+    let sigma2 = residual * residual * sightings as f64 / dof * t_dof * t_dof;
     let info = information(tracks);
     let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
     // One track (the paper's estimator) cannot pin a turn about its own
