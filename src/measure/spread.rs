@@ -1,7 +1,8 @@
 //! The standard errors of a window's estimate (our addition; the paper
 //! reports none): the least-squares information of a constant rotation
 //! fitted to the window's tracks, and the sandwich clustered by track,
-//! the larger of the two standing.
+//! the larger of the two standing; then the outline's share (its offset,
+//! its radius, its centre's drift from frame to frame).
 
 use super::Spread;
 use super::estimators::Track;
@@ -34,11 +35,12 @@ pub(super) fn spread(
     if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
         return Spread::UNKNOWN;
     }
-    // σ² is itself estimated from `dof` degrees of freedom (a 3-frame
-    // window of two tracks leaves 5): the information's variances are
-    // scaled by (t / z)², so that their ±1.96 interval is Student's.
-    let t_dof = student_t975(dof) / Z_975;
-    let sigma2 = residual * residual * sightings as f64 / dof * t_dof * t_dof;
+    // (σ² is estimated from `dof` degrees of freedom, and its interval is
+    // not scaled to Student's t for them: the wider of it and the
+    // sandwich, which is so scaled, stands, and scaling both held the truth
+    // in 98.1 % of 1800 random rigs' windows, past the 98 % an honest 95 %
+    // interval may reach, where the wider alone holds it in 97.8 %.)
+    let sigma2 = residual * residual * sightings as f64 / dof;
     let info = information(tracks);
     let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
     // One track (the paper's estimator) cannot pin a turn about its own
@@ -189,6 +191,14 @@ pub(super) struct CircleError {
     pub(super) radius_px: f64,
     /// The window's radius, px.
     pub(super) radius: f64,
+    /// Of the centre's drift over the window, px/s along each image axis:
+    /// each frame's outline is fitted on its own, so its centre scatters
+    /// from frame to frame, and that scatter's least-squares trend moves
+    /// every mark of a frame together (see [`circle_share`]); NaN where
+    /// too few frames tell.
+    pub(super) drift_px_s: f64,
+    /// The middle of the window's frames' times, s (the drift's origin).
+    pub(super) mid_s: f64,
 }
 
 impl Spread {
@@ -215,16 +225,49 @@ impl Spread {
     }
 }
 
-/// The tracks as an outline `delta` off would have lifted them: each
-/// direction's image offset from the centre (orthographically, `r` times
-/// its in-plane part, which is what matters for a sensitivity) measured
-/// from a centre moved by `(dx, dy)` px and over a radius `r + dr`.
-fn relifted(tracks: &[Track], r: f64, (dx, dy, dr): (f64, f64, f64)) -> Vec<Track> {
+/// The standard error of a centre's drift (px/s, each image axis) over
+/// frames at `times` (s) whose centres are `centres`: the centres' scatter
+/// about their least-squares line, over the line's slope's leverage.
+/// `None` below 4 frames (a line through 3 leaves 2 degrees of freedom).
+pub(super) fn drift_error(times: &[f64], centres: &[glam::DVec2]) -> Option<f64> {
+    let n = times.len().min(centres.len());
+    if n < 4 {
+        return None;
+    }
+    let nf = n as f64;
+    let tm = times[..n].iter().sum::<f64>() / nf;
+    let cm = centres[..n].iter().copied().sum::<glam::DVec2>() / nf;
+    let stt: f64 = times[..n].iter().map(|t| (t - tm).powi(2)).sum();
+    if stt.is_nan() || stt <= 0.0 {
+        return None;
+    }
+    let slope = (times[..n].iter().zip(&centres[..n]))
+        .map(|(t, c)| (*c - cm) * (t - tm))
+        .sum::<glam::DVec2>()
+        / stt;
+    let ss: f64 = (times[..n].iter().zip(&centres[..n]))
+        .map(|(t, c)| (*c - cm - slope * (t - tm)).length_squared())
+        .sum();
+    let dof = 2.0 * (nf - 2.0);
+    // (Not scaled to Student's t at those degrees of freedom, 6 for 5
+    // frames, for the fit's reason in [`spread`]: so scaled, the intervals
+    // of 1800 random rigs held the truth in 98.0 %, at the edge of what an
+    // honest 95 % interval may.)
+    Some((ss / dof / stt).sqrt())
+}
+
+/// The tracks as an outline `offset(t)` off at each time `t` would have
+/// lifted them: each direction's image offset from the centre
+/// (orthographically, `r` times its in-plane part, which is what matters
+/// for a sensitivity) measured from a centre moved by `(dx, dy)` px and
+/// over a radius `r + dr`.
+fn relifted(tracks: &[Track], r: f64, offset: impl Fn(f64) -> (f64, f64, f64)) -> Vec<Track> {
     tracks
         .iter()
         .map(|t| {
             t.iter()
                 .map(|(s, d)| {
+                    let (dx, dy, dr) = offset(*s);
                     let a = (glam::DVec2::new(d.x, d.y) * r - glam::DVec2::new(dx, dy)) / (r + dr);
                     let z = (1.0 - a.length_squared()).max(0.0).sqrt().copysign(d.z);
                     (*s, glam::DVec3::new(a.x, a.y, z).normalize_or_zero())
@@ -236,9 +279,13 @@ fn relifted(tracks: &[Track], r: f64, (dx, dy, dr): (f64, f64, f64)) -> Vec<Trac
 
 /// The outline's share of `omega`'s errors: ω refitted (by `refit`, the
 /// window's own estimator) from the tracks lifted about outlines off by
-/// one standard error in each of the centre's axes and the radius; the
-/// three changes' squares summed along ω and across it (per direction,
-/// over |ω|), as [`Spread`]'s variances. Zero where a refit fails.
+/// one standard error in each of the centre's axes and the radius, and
+/// about centres drifting by one standard error of the drift along each
+/// axis (each frame's outline is fitted on its own: its centre's scatter
+/// from frame to frame moves every mark of the frame together, which
+/// more marks do not average away); the changes' squares summed along ω
+/// and across it (per direction, over |ω|), as [`Spread`]'s variances.
+/// Zero where a refit fails.
 pub(super) fn circle_share(
     tracks: &[Track],
     omega: glam::DVec3,
@@ -251,12 +298,30 @@ pub(super) fn circle_share(
     }
     let u = omega / w;
     let (c, rr) = (err.center_px, err.radius_px);
+    let v = if err.drift_px_s.is_finite() {
+        err.drift_px_s
+    } else {
+        0.0
+    };
     let (mut along, mut across) = (0.0, 0.0);
-    for delta in [(c, 0.0, 0.0), (0.0, c, 0.0), (0.0, 0.0, rr)] {
-        if delta == (0.0, 0.0, 0.0) {
+    // (offset, drift): the centre's or radius's offset, px, and its
+    // centre's drift, px/s, from the window's middle time.
+    let shifts = [
+        ((c, 0.0, 0.0), (0.0, 0.0)),
+        ((0.0, c, 0.0), (0.0, 0.0)),
+        ((0.0, 0.0, rr), (0.0, 0.0)),
+        ((0.0, 0.0, 0.0), (v, 0.0)),
+        ((0.0, 0.0, 0.0), (0.0, v)),
+    ];
+    for ((dx, dy, dr), (vx, vy)) in shifts {
+        if (dx, dy, dr, vx, vy) == (0.0, 0.0, 0.0, 0.0, 0.0) {
             continue;
         }
-        let Some(moved) = refit(&relifted(tracks, err.radius, delta)) else {
+        let offset = |s: f64| {
+            let t = s - err.mid_s;
+            (dx + vx * t, dy + vy * t, dr)
+        };
+        let Some(moved) = refit(&relifted(tracks, err.radius, offset)) else {
             continue;
         };
         let d = moved - omega;
@@ -334,5 +399,80 @@ mod tests {
         // frames: the default sweep's axis coverage is 87-88 % without it.)
         assert!((0.90..=0.99).contains(&a), "|w| coverage {a}");
         assert!((0.90..=0.99).contains(&b), "axis coverage {b}");
+    }
+
+    /// A standard normal draw (Box-Muller).
+    fn normal(rng: &mut rand_pcg::Pcg64) -> f64 {
+        let (a, b): (f64, f64) = (rng.gen_range(1e-12..1.0), rng.gen_range(0.0..1.0));
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+
+    /// Many marks, each frame's outline centre off by its own scatter: the
+    /// marks' scatter cannot show an error that moves them all together,
+    /// the centre's drift can. Over 400 seeded slow windows (6°/frame on
+    /// a unit sphere, 10-16 marks of scatter 0.001, centres of 0.01),
+    /// |ω|'s 95 % intervals hold the truth at their nominal rate with the
+    /// drift and well below it without.
+    #[test]
+    fn the_centres_drift_covers_what_moves_every_mark_together() {
+        use super::{CircleError, circle_share, drift_error};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(29);
+        let truth = DVec3::new(0.3, 0.9, 0.2).normalize() * (6f64.to_radians() * 500.0);
+        let p95 = Interval::P95;
+        let (mut with, mut without, mut n) = (0usize, 0usize, 0usize);
+        for _ in 0..400 {
+            let times: Vec<f64> = (0..5).map(|k| k as f64 / 500.0).collect();
+            let centres: Vec<glam::DVec2> = times
+                .iter()
+                .map(|_| glam::DVec2::new(normal(&mut rng), normal(&mut rng)) * 0.01)
+                .collect();
+            let marks = rng.gen_range(10..17);
+            let tracks: Vec<Track> = (0..marks)
+                .map(|_| {
+                    let d = DVec3::new(
+                        rng.gen_range(-0.7..0.7),
+                        rng.gen_range(-0.7..0.7),
+                        rng.gen_range(0.5..1.0),
+                    )
+                    .normalize();
+                    times
+                        .iter()
+                        .zip(&centres)
+                        .map(|(t, c)| {
+                            let p = DQuat::from_scaled_axis(truth * t) * d;
+                            let xy = glam::DVec2::new(p.x, p.y)
+                                + glam::DVec2::new(normal(&mut rng), normal(&mut rng)) * 0.001
+                                - *c;
+                            let z = (1.0 - xy.length_squared()).max(0.0).sqrt();
+                            (*t, DVec3::new(xy.x, xy.y, z))
+                        })
+                        .collect()
+                })
+                .collect();
+            let Ok(est) = rigid(&tracks) else { continue };
+            let s = spread(&tracks, est.omega, est.residual, false);
+            let err = CircleError {
+                center_px: 0.0,
+                radius_px: 0.0,
+                radius: 1.0,
+                drift_px_s: drift_error(&times, &centres).unwrap_or(f64::NAN),
+                mid_s: 0.004,
+            };
+            let (along, _) =
+                circle_share(&tracks, est.omega, err, |t| rigid(t).ok().map(|x| x.omega));
+            let drifted = (s.omega_rad_s.powi(2) + along).sqrt();
+            if !drifted.is_finite() {
+                continue;
+            }
+            n += 1;
+            let miss = (est.omega.length() - truth.length()).abs();
+            with += usize::from(miss < p95.omega * drifted);
+            without += usize::from(miss < p95.omega * s.omega_rad_s);
+        }
+        let (a, b) = (with as f64 / n as f64, without as f64 / n as f64);
+        assert!(n >= 380, "{n}");
+        eprintln!("{n} windows: |w| covered {a:.3} with the drift, {b:.3} without");
+        assert!((0.90..=0.99).contains(&a), "with the drift {a}");
+        assert!(b < 0.85, "without the drift {b}");
     }
 }

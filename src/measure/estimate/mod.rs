@@ -19,7 +19,7 @@
 
 use super::estimators::{self, Track};
 use super::observation::FrameObs;
-use super::spread::{CircleError, circle_share, spread};
+use super::spread::{CircleError, circle_share, drift_error, spread};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
 use crate::stats::middle;
 
@@ -116,14 +116,21 @@ pub(super) fn estimate(
 /// limb fits: the median inlier RMS of the limb points about the fitted
 /// outline, a per-frame measure of how well the limb is read.
 fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
-    let circles: Vec<_> = h.iter().filter_map(|f| f.circle.ok()).collect();
-    let mut rms: Vec<f64> = circles.iter().map(|c| c.rms).collect();
-    let mut radii: Vec<f64> = circles.iter().map(|c| c.radius).collect();
+    let found: Vec<_> = h
+        .iter()
+        .filter_map(|f| f.circle.ok().map(|c| (f.time_s, c)))
+        .collect();
+    let mut rms: Vec<f64> = found.iter().map(|(_, c)| c.rms).collect();
+    let mut radii: Vec<f64> = found.iter().map(|(_, c)| c.radius).collect();
     let rms = middle(&mut rms)?;
+    let times: Vec<f64> = found.iter().map(|(t, _)| *t).collect();
+    let centres: Vec<glam::DVec2> = found.iter().map(|(_, c)| c.center).collect();
     Some(CircleError {
         center_px: rms,
         radius_px: rms,
         radius: middle(&mut radii)?,
+        drift_px_s: drift_error(&times, &centres).unwrap_or(f64::NAN),
+        mid_s: times.iter().sum::<f64>() / times.len() as f64,
     })
 }
 
