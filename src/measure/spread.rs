@@ -356,24 +356,15 @@ mod tests {
             let sigma = rng.gen_range(0.002..0.01);
             let tracks: Vec<Track> = (0..marks)
                 .map(|_| {
-                    let d = DVec3::new(
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(0.3..1.0),
-                    )
-                    .normalize();
+                    let d = direction(&mut rng, 1.0, 0.3);
                     (0..5)
                         .map(|k| {
                             let t = k as f64 / 500.0;
                             let p = DQuat::from_scaled_axis(truth * t) * d;
                             let e = p.any_orthonormal_vector();
                             let f = p.cross(e);
-                            let g = |rng: &mut rand_pcg::Pcg64| {
-                                let (a, b): (f64, f64) =
-                                    (rng.gen_range(1e-12..1.0), rng.gen_range(0.0..1.0));
-                                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-                            };
-                            let q = (p + (e * g(&mut rng) + f * g(&mut rng)) * sigma).normalize();
+                            let q = (p + (e * normal(&mut rng) + f * normal(&mut rng)) * sigma)
+                                .normalize();
                             (t, q)
                         })
                         .collect()
@@ -407,6 +398,17 @@ mod tests {
         (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     }
 
+    /// A mark's direction toward the camera: x and y within `reach`, z at
+    /// least `z_min`, normalised.
+    fn direction(rng: &mut rand_pcg::Pcg64, reach: f64, z_min: f64) -> DVec3 {
+        DVec3::new(
+            rng.gen_range(-reach..reach),
+            rng.gen_range(-reach..reach),
+            rng.gen_range(z_min..1.0),
+        )
+        .normalize()
+    }
+
     /// Many marks, each frame's outline centre off by its own scatter: the
     /// marks' scatter cannot show an error that moves them all together,
     /// the centre's drift can. Over 400 seeded slow windows (6°/frame on
@@ -429,12 +431,7 @@ mod tests {
             let marks = rng.gen_range(10..17);
             let tracks: Vec<Track> = (0..marks)
                 .map(|_| {
-                    let d = DVec3::new(
-                        rng.gen_range(-0.7..0.7),
-                        rng.gen_range(-0.7..0.7),
-                        rng.gen_range(0.5..1.0),
-                    )
-                    .normalize();
+                    let d = direction(&mut rng, 0.7, 0.5);
                     times
                         .iter()
                         .zip(&centres)
