@@ -413,8 +413,10 @@ mod tests {
     /// marks' scatter cannot show an error that moves them all together,
     /// the centre's drift can. Over 400 seeded slow windows (6°/frame on
     /// a unit sphere, 10-16 marks of scatter 0.001, centres of 0.01),
-    /// |ω|'s 95 % intervals hold the truth at their nominal rate with the
-    /// drift and well below it without.
+    /// |ω|'s 95 % intervals hold the truth in 90-99 % with the drift and
+    /// in under 85 % without (measured: 91.5 % and 36.7 %; 97.3 % with the
+    /// drift's true standard error, so most of the shortfall is its
+    /// estimate's, from 6 degrees of freedom).
     #[test]
     fn the_centres_drift_covers_what_moves_every_mark_together() {
         use super::{CircleError, circle_share, drift_error};

@@ -114,7 +114,8 @@ pub(super) fn estimate(
 
 /// The window's outline error (see [`CircleError`]), from its frames'
 /// limb fits: the median inlier RMS of the limb points about the fitted
-/// outline, a per-frame measure of how well the limb is read.
+/// outline, a per-frame measure of how well the limb is read, and the
+/// drift of the frames' centres ([`drift_error`]).
 fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
     let found: Vec<_> = h
         .iter()
