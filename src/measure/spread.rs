@@ -226,26 +226,27 @@ impl Spread {
 }
 
 /// The standard error of a centre's drift (px/s, each image axis) over
-/// frames at `times` (s) whose centres are `centres`: the centres' scatter
+/// frames whose times (s) and centres are `points`: the centres' scatter
 /// about their least-squares line, over the line's slope's leverage.
 /// `None` below 4 frames (a line through 3 leaves 2 degrees of freedom).
-pub(super) fn drift_error(times: &[f64], centres: &[glam::DVec2]) -> Option<f64> {
-    let n = times.len().min(centres.len());
-    if n < 4 {
+pub(super) fn drift_error(points: &[(f64, glam::DVec2)]) -> Option<f64> {
+    if points.len() < 4 {
         return None;
     }
-    let nf = n as f64;
-    let tm = times[..n].iter().sum::<f64>() / nf;
-    let cm = centres[..n].iter().copied().sum::<glam::DVec2>() / nf;
-    let stt: f64 = times[..n].iter().map(|t| (t - tm).powi(2)).sum();
+    let nf = points.len() as f64;
+    let tm = points.iter().map(|(t, _)| t).sum::<f64>() / nf;
+    let cm = points.iter().map(|(_, c)| *c).sum::<glam::DVec2>() / nf;
+    let stt: f64 = points.iter().map(|(t, _)| (t - tm).powi(2)).sum();
     if stt.is_nan() || stt <= 0.0 {
         return None;
     }
-    let slope = (times[..n].iter().zip(&centres[..n]))
+    let slope = points
+        .iter()
         .map(|(t, c)| (*c - cm) * (t - tm))
         .sum::<glam::DVec2>()
         / stt;
-    let ss: f64 = (times[..n].iter().zip(&centres[..n]))
+    let ss: f64 = points
+        .iter()
         .map(|(t, c)| (*c - cm - slope * (t - tm)).length_squared())
         .sum();
     let dof = 2.0 * (nf - 2.0);
@@ -425,18 +426,19 @@ mod tests {
         let p95 = Interval::P95;
         let (mut with, mut without, mut n) = (0usize, 0usize, 0usize);
         for _ in 0..400 {
-            let times: Vec<f64> = (0..5).map(|k| k as f64 / 500.0).collect();
-            let centres: Vec<glam::DVec2> = times
-                .iter()
-                .map(|_| glam::DVec2::new(normal(&mut rng), normal(&mut rng)) * 0.01)
+            // (time, outline centre) of each frame.
+            let frames: Vec<(f64, glam::DVec2)> = (0..5)
+                .map(|k| {
+                    let c = glam::DVec2::new(normal(&mut rng), normal(&mut rng));
+                    (k as f64 / 500.0, c * 0.01)
+                })
                 .collect();
             let marks = rng.gen_range(10..17);
             let tracks: Vec<Track> = (0..marks)
                 .map(|_| {
                     let d = direction(&mut rng, 0.7, 0.5);
-                    times
+                    frames
                         .iter()
-                        .zip(&centres)
                         .map(|(t, c)| {
                             let p = DQuat::from_scaled_axis(truth * t) * d;
                             let xy = glam::DVec2::new(p.x, p.y)
@@ -454,7 +456,7 @@ mod tests {
                 center_px: 0.0,
                 radius_px: 0.0,
                 radius: 1.0,
-                drift_px_s: drift_error(&times, &centres).unwrap_or(f64::NAN),
+                drift_px_s: drift_error(&frames).unwrap_or(f64::NAN),
                 mid_s: 0.004,
             };
             let (along, _) =

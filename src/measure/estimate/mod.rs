@@ -124,14 +124,13 @@ fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
     let mut rms: Vec<f64> = found.iter().map(|(_, c)| c.rms).collect();
     let mut radii: Vec<f64> = found.iter().map(|(_, c)| c.radius).collect();
     let rms = middle(&mut rms)?;
-    let times: Vec<f64> = found.iter().map(|(t, _)| *t).collect();
-    let centres: Vec<glam::DVec2> = found.iter().map(|(_, c)| c.center).collect();
+    let centres: Vec<(f64, glam::DVec2)> = found.iter().map(|(t, c)| (*t, c.center)).collect();
     Some(CircleError {
         center_px: rms,
         radius_px: rms,
         radius: middle(&mut radii)?,
-        drift_px_s: drift_error(&times, &centres).unwrap_or(f64::NAN),
-        mid_s: times.iter().sum::<f64>() / times.len() as f64,
+        drift_px_s: drift_error(&centres).unwrap_or(f64::NAN),
+        mid_s: centres.iter().map(|(t, _)| t).sum::<f64>() / centres.len() as f64,
     })
 }
 
