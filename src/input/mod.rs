@@ -11,6 +11,7 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod ahead;
 pub mod photron;
 mod plan;
 mod recording;

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use crate::frame::{Frame, FrameError, FrameErrorKind};
 
+use super::ahead::Ahead;
 use super::photron::{PhotronFile, is_photron};
 use super::times::{Clash, number_by_time};
 use super::video::{VideoInfo, VideoReader, is_video};
@@ -250,8 +251,9 @@ impl Recording {
     }
 
     /// The frames, read in plan order, each with its plan. Image files are
-    /// decoded ahead by up to [`DECODERS`] threads (at most two frames
-    /// ahead each, so memory stays flat), a stack page by page.
+    /// decoded ahead by up to [`DECODERS`](super::ahead::DECODERS)
+    /// threads (at most three frames ahead each, so memory stays flat), a
+    /// stack page by page.
     pub fn frames(&self) -> Frames<'_> {
         let files = (self.plan.shared_list()).filter(|v| v.iter().all(|p| p.page.is_none()));
         Frames {
@@ -317,80 +319,6 @@ impl Iterator for Frames<'_> {
             None => self.read(&p),
         };
         Some((p, frame))
-    }
-}
-
-/// Most threads that decode image files ahead of the measurement: decoding
-/// a PNG is about half a real frame's cost (155 frames of 1280 × 1024:
-/// 1.1 s in all), and the measurement itself runs in order on one.
-pub const DECODERS: usize = 4;
-
-/// Image files decoded ahead, in order: decoder `i` of `n` reads planned
-/// frames `i, i + n, ...` into its own channel of two, and frames are taken
-/// from the channels in turn, so the order (and every result) is the plan's
-/// whatever the threads' timing. A decoder stops when its frames are taken
-/// or the reader is dropped.
-struct Ahead {
-    channels: Vec<std::sync::mpsc::Receiver<Result<Frame, FrameError>>>,
-    next: usize,
-    /// Buffers of frames given back ([`Frames::recycle`]), decoded into
-    /// again: a frame decoded on one thread and freed on another would
-    /// otherwise come back as fresh pages (SpinDOE's 155 frames of
-    /// 1280 × 1024 on 2 cores: 55 700 page faults against 4 300 on one).
-    spare: std::sync::Arc<std::sync::Mutex<Vec<Vec<u8>>>>,
-}
-
-impl Ahead {
-    /// Decoders for `plan`, or `None` on a single core (read in place).
-    fn start(plan: std::sync::Arc<Vec<Planned>>) -> Option<Ahead> {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let n = cores.min(DECODERS).min(plan.len());
-        if n < 2 {
-            return None;
-        }
-        let spare = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-        let channels = (0..n)
-            .map(|i| {
-                let (tx, rx) = std::sync::mpsc::sync_channel(2);
-                let plan = std::sync::Arc::clone(&plan);
-                let spare = std::sync::Arc::clone(&spare);
-                std::thread::spawn(move || {
-                    for p in plan.iter().skip(i).step_by(n) {
-                        // (A poisoned pool only costs the reuse.)
-                        let buf = spare.lock().ok().and_then(|mut s| s.pop());
-                        let frame =
-                            Frame::load_into(&p.path, p.number, p.time_s, buf.unwrap_or_default());
-                        if tx.send(frame).is_err() {
-                            return;
-                        }
-                    }
-                });
-                rx
-            })
-            .collect();
-        Some(Ahead {
-            channels,
-            next: 0,
-            spare,
-        })
-    }
-
-    /// Keeps `frame`'s buffer for a decoder to decode into (as many as
-    /// can be decoding or waiting at once; others are freed).
-    fn recycle(&self, frame: Frame) {
-        if let (crate::frame::Samples::Eight(buf), Ok(mut spare)) = (frame.data, self.spare.lock())
-            && spare.len() < 3 * self.channels.len()
-        {
-            spare.push(buf);
-        }
-    }
-
-    /// The next planned frame, decoded.
-    fn next(&mut self) -> Option<Result<Frame, FrameError>> {
-        let n = self.channels.len();
-        let f = self.channels[self.next % n].recv().ok();
-        self.next += 1;
-        f
     }
 }
 
