@@ -244,6 +244,10 @@ pub struct TrialRow {
     /// Their width, a share of the diameter (empty: round stickers).
     #[serde(default)]
     pub pen_width: Option<f64>,
+    /// The lens's blur the frames were rendered with, σ in pixels (empty:
+    /// sharp).
+    #[serde(default)]
+    pub defocus_px: Option<f64>,
 }
 
 /// The field names of a serde struct, nested structs' (such as

@@ -84,6 +84,15 @@ pub struct LookRanges {
     /// Its width, a share of the ball's diameter (in place of the cell's
     /// sticker size): a 1-3 mm pen on a 40 mm ball.
     pub pen_width: [f64; 2],
+    /// Share of trials filmed through a lens that blurs (focus, depth of
+    /// field, the optics' own spread): each frame blurred by a Gaussian
+    /// of `defocus_px`. Default 0 (sharp to the pixel).
+    pub defocus_share: f64,
+    /// The blur's σ, pixels. Default 0.5-1.5: the spread fitted to the
+    /// limb of SpinDOE's real 1280 x 1024 frames (a blurred edge of step
+    /// and Lambert falloff, 8 sectors of the ball's outline) came out
+    /// 0.8-1.7 px.
+    pub defocus_px: [f64; 2],
 }
 
 impl LookRanges {
@@ -151,6 +160,18 @@ impl LookRanges {
                 "look.pen_width must be a range within (0, 1), got [{lo}, {hi}]"
             ));
         }
+        let [lo, hi] = self.defocus_px;
+        if !(lo >= 0.0 && lo <= hi && hi <= 10.0) {
+            return Err(format!(
+                "look.defocus_px must be a range within [0, 10] px, got [{lo}, {hi}]"
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.defocus_share) {
+            return Err(format!(
+                "look.defocus_share must be within [0, 1], got {}",
+                self.defocus_share
+            ));
+        }
         Ok(())
     }
 
@@ -212,6 +233,8 @@ impl Default for LookRanges {
             pen_share: 0.0,
             pen_stroke_deg: [20.0, 60.0],
             pen_width: [0.025, 0.075],
+            defocus_share: 0.0,
+            defocus_px: [0.5, 1.5],
         }
     }
 }
@@ -251,6 +274,8 @@ pub struct Look {
     /// The pen lines drawn as marks: their length, degrees, and width, a
     /// share of the diameter (`None`: round stickers).
     pub pen: Option<(f64, f64)>,
+    /// The lens's blur, σ in pixels (`None`: sharp).
+    pub defocus: Option<f64>,
 }
 
 impl Look {
@@ -272,6 +297,7 @@ impl Look {
             lens: None,
             jpeg: None,
             pen: None,
+            defocus: None,
         }
     }
 
@@ -330,6 +356,9 @@ impl Look {
         // (Drawn last, for the same reason.)
         let pen = (r.pen_share > 0.0 && u([0.0, 1.0]) < r.pen_share)
             .then(|| (u(r.pen_stroke_deg), u(r.pen_width)));
+        // (Drawn last, for the same reason.)
+        let defocus =
+            (r.defocus_share > 0.0 && u([0.0, 1.0]) < r.defocus_share).then(|| u(r.defocus_px));
         Look {
             mark,
             mark_rgb,
@@ -345,6 +374,7 @@ impl Look {
             lens,
             jpeg,
             pen,
+            defocus,
         }
     }
 }
@@ -428,6 +458,47 @@ mod tests {
             ..r
         };
         assert_eq!(Look::draw(&off, 9), Look::fixed());
+    }
+
+    /// A lens's blur is drawn in its share of trials, within its range,
+    /// and leaves every other draw of a trial as it was.
+    #[test]
+    fn blur_takes_its_share_and_leaves_the_rest_of_the_look() {
+        let sharp = LookRanges::default();
+        let blurred = LookRanges {
+            defocus_share: 0.5,
+            ..LookRanges::default()
+        };
+        let mut drawn = 0;
+        for seed in 0..300 {
+            let (a, b) = (Look::draw(&sharp, seed), Look::draw(&blurred, seed));
+            assert_eq!(a.defocus, None);
+            assert_eq!(
+                Look {
+                    defocus: None,
+                    ..b.clone()
+                },
+                a,
+                "{seed}"
+            );
+            if let Some(s) = b.defocus {
+                drawn += 1;
+                assert!((0.5..=1.5).contains(&s), "{s}");
+            }
+        }
+        assert!((120..=180).contains(&drawn), "{drawn} of 300");
+        assert_eq!(blurred.check(), Ok(()));
+        for (range, share) in [([1.0, 0.5], 0.5), ([-0.1, 1.0], 0.5), ([0.5, 1.5], 1.5)] {
+            let bad = LookRanges {
+                defocus_px: range,
+                defocus_share: share,
+                ..LookRanges::default()
+            };
+            assert!(
+                bad.check().is_err_and(|e| e.contains("defocus")),
+                "{range:?} {share}"
+            );
+        }
     }
 
     /// Pen lines are drawn in their share of trials, within their ranges,

@@ -82,6 +82,7 @@ impl TrialRow {
             jpeg_quality: l.jpeg,
             stroke_deg: l.pen.map(|p| (p.0 * 10.0).round() / 10.0),
             pen_width: l.pen.map(|p| (p.1 * 1e4).round() / 1e4),
+            defocus_px: l.defocus.map(|d| (d * 1e3).round() / 1e3),
         }
     }
 }

@@ -166,6 +166,7 @@ fn trial_raw(cfg: &SweepConfig, cell: &Cell, seed: u64, look: &Look, frames: u32
             time_samples: Some(time_samples),
             read_noise_dn: Some(cell.noise_dn),
             jpeg_quality: look.jpeg.map(i64::from),
+            defocus_sigma_px: look.defocus.map(|d| rounded(d, 3)),
             seed: Some(seed),
             ..RawSensor::default()
         },
