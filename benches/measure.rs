@@ -281,6 +281,7 @@ fn lens(c: &mut Criterion) {
                     support: 1.0,
                     rms: 0.0,
                     edge_sigma: 0.0,
+                    edge_width: 0.0,
                     elongation: 0.0,
                     axes: None,
                 },

@@ -115,3 +115,81 @@ fn the_limb_of_a_bead_darker_than_the_floor_at_its_edge_is_its_outer_edge() {
         "mean radius off {dr:.3} px, centre off {dc:.3} px"
     );
 }
+
+/// A rig of the default sweep drawn through a blurring lens: 20 dark dots
+/// of 0.2 × the diameter on a bead of r 40 px, noise 6 DN, 6°/frame.
+const BLUR_RIG: &str = "seed = 1\ntrials = 20\nfps = 1000\npolar_deg = [45]\n\
+    azimuth_deg = [30]\ndeg_per_frame = [6]\nsticker_count = [20]\nsticker_size = [0.2]\n\
+    noise_dn = [6]\nradius_px = [40]\nwindow = [5]\nmethods = [\"auto\"]\n";
+
+/// The pink bead of that rig against a grain wall (the sweep's trial
+/// 6050148699584811 of its cell 623), its lens blurring by `defocus` px:
+/// per frame the outline's (centre off, radius off, step width), px.
+fn blurred_outlines(defocus: Option<f64>) -> Vec<Option<(f64, f64, f64)>> {
+    let cfg = SweepConfig::from_toml(BLUR_RIG).unwrap();
+    let cell = cfg.cells().into_iter().next().unwrap();
+    let look = Look {
+        mark: "dark",
+        mark_rgb: [0.04, 0.04, 0.04],
+        sphere_rgb: [0.9126, 0.7324, 0.8927],
+        light: [0.2975, -0.3410, 0.8917],
+        ambient: 0.3325,
+        background: 0.0493,
+        wall: true,
+        velocity_px: [-0.187, 0.669],
+        bump_deg: 0.874,
+        defocus,
+        ..Look::fixed()
+    };
+    let scene = trial_scene_with(&cfg, &cell, 6050148699584811, &look).unwrap();
+    let r = Renderer::new(&scene);
+    (0..scene.camera.frames)
+        .map(|i| {
+            let c = detect(&Image::new(&r.frame(i)), &SphereOptions::default()).ok()?;
+            let (t, _) = frame_truth(&scene, &r.camera, i);
+            let o = t[0].outline.unwrap();
+            let c = c.iter().min_by(|a, b| {
+                (a.center - o.center)
+                    .length()
+                    .total_cmp(&(b.center - o.center).length())
+            })?;
+            Some((
+                (c.center - o.center).length(),
+                c.radius - o.semi_major,
+                c.edge_width,
+            ))
+        })
+        .collect()
+}
+
+/// A lens's blur spreads the dots near the limb into it: through a blur of
+/// σ 0.7 px this bead's outline scatters 0.75-0.9 px (0.47-0.58 px sharp),
+/// past the sharp limb's floor of 0.6 px: 3 of its 6 frames were refused
+/// (`sphere_not_found`) and 2 read as a dot's 10 px outline. The floor
+/// grows with the limb step's width (measured: 1.2 px sharp, 1.8-2.1 px
+/// at σ 0.7): 5 of the 6 found, each centre and radius within 1 px (the
+/// radius 0.2-0.9 px short: the blurred dots pull the limb in; the last
+/// frame, at 0.90 px, is still refused).
+#[test]
+fn a_blurred_bead_whose_limb_scatters_with_the_blur_is_found() {
+    let sharp = blurred_outlines(None);
+    let blurred = blurred_outlines(Some(0.7));
+    let found: Vec<&(f64, f64, f64)> = blurred.iter().flatten().collect();
+    assert!(found.len() >= 5, "{blurred:?}");
+    for (dc, dr, _) in &found {
+        assert!(
+            *dc < 1.0 && dr.abs() < 1.0,
+            "centre off {dc:.3} px, radius off {dr:.3} px: {blurred:?}"
+        );
+    }
+    let width = |o: &[Option<(f64, f64, f64)>]| {
+        let w: Vec<f64> = o.iter().flatten().map(|g| g.2).collect();
+        w.iter().sum::<f64>() / w.len() as f64
+    };
+    let (ws, wb) = (width(&sharp), width(&blurred));
+    assert!(
+        (1.0..1.5).contains(&ws),
+        "sharp width {ws:.3} px: {sharp:?}"
+    );
+    assert!((1.6..2.2).contains(&wb), "blurred width {wb:.3} px");
+}

@@ -8,7 +8,7 @@ use crate::measure::image::{Luma, RingPatch};
 use crate::stats::middle;
 
 use super::outline::{FitLimits, LimbPoints, fit_outline};
-use super::profile::{crossing, may_be_terminator, steepness, step_index};
+use super::profile::{crossing, may_be_terminator, outer_level, steepness, step_index, width};
 use super::{Circle, Pass, SphereOptions};
 
 /// Refines a circle at full resolution from its approximate centre and
@@ -37,6 +37,7 @@ pub(crate) fn refine_from<L: Luma>(
         support: 0.0,
         rms: f64::INFINITY,
         edge_sigma: 0.0,
+        edge_width: 0.0,
         elongation: 0.0,
         axes: None,
     };
@@ -140,7 +141,16 @@ pub(super) fn limb_pass<L: Luma>(
             (d >= opts.min_contrast)
                 .then(|| crossing(&prof, i, ring, leave, precise))
                 .flatten()
-                .map(|at| (point(at), d, plain && may_be_terminator(&prof, i, leave)))
+                .map(|(at, inside)| {
+                    // (Every 4th ray's width: its median is all that is
+                    // used, and reading every ray's cost 7 % of a tracked
+                    // frame.)
+                    let w = (k % 4 == 0)
+                        .then(|| width(&prof, at, inside, outer_level(&prof)))
+                        .flatten()
+                        .map_or(f64::NAN, |w| w * step);
+                    (point(at), d, plain && may_be_terminator(&prof, i, leave), w)
+                })
                 .filter(|(p, ..)| luma.shows(p.x, p.y))
         };
         steepest.push(read(steps.steepest, None));
@@ -156,6 +166,7 @@ pub(super) fn limb_pass<L: Luma>(
         opts,
         pass,
         textured: leave > 1.5 * thr,
+        edge_width: 0.0,
     };
     let outline = |r: Readings| r.outline(&limits);
     if !precise || toward.pts == steepest.pts {
@@ -179,7 +190,7 @@ fn less_biased(
 ) -> Option<(Circle, LimbPoints)> {
     match (steepest, toward) {
         (Some(a), Some(b)) => {
-            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma);
+            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma, b.0.edge_width);
             Some(if accepted || b.0.rms < a.0.rms { b } else { a })
         }
         (a, b) => a.or(b),
@@ -192,6 +203,8 @@ struct Readings {
     pts: Vec<DVec2>,
     contrast: Vec<f32>,
     faint: Vec<bool>,
+    /// Each reading's step width, pixels (NaN where not read).
+    width: Vec<f64>,
 }
 
 impl Readings {
@@ -200,15 +213,28 @@ impl Readings {
             pts: Vec::with_capacity(n),
             contrast: Vec::with_capacity(n),
             faint: Vec::with_capacity(n),
+            width: Vec::with_capacity(n),
         }
     }
 
-    fn push(&mut self, r: Option<(DVec2, f32, bool)>) {
-        if let Some((p, d, f)) = r {
+    fn push(&mut self, r: Option<(DVec2, f32, bool, f64)>) {
+        if let Some((p, d, f, w)) = r {
             self.pts.push(p);
             self.contrast.push(d);
             self.faint.push(f);
+            self.width.push(w);
         }
+    }
+
+    /// The median step width of the readings (0 where none was read).
+    fn edge_width(&self) -> f64 {
+        let mut w: Vec<f64> = self
+            .width
+            .iter()
+            .copied()
+            .filter(|w| w.is_finite())
+            .collect();
+        middle(&mut w).unwrap_or(0.0)
     }
 
     /// The fitted outline of these points, and its inliers.
@@ -216,6 +242,10 @@ impl Readings {
         if self.pts.len() < limits.min_pts {
             return None;
         }
+        let limits = &FitLimits {
+            edge_width: self.edge_width(),
+            ..*limits
+        };
         let outline = |pts: &[DVec2], contrast: &[f32]| fit_outline(pts, contrast, limits);
         let fit = outline(&self.pts, &self.contrast)?;
         // (Circles only: an ellipse's own shape, a sphere off the axis of a

@@ -93,6 +93,11 @@ pub struct SphereOptions {
     pub axes: bool,
 }
 
+/// How wide a sharp limb's step reads ([`Circle::edge_width`]), pixels:
+/// 1.23-1.34 px on our renders without blur (2 × 2 samples a pixel), 1.15-1.43
+/// px on another renderer's six shared sequences.
+pub const SHARP_EDGE_PX: f64 = 1.25;
+
 impl SphereOptions {
     /// The largest RMS scatter accepted for a limb whose scatter predicted
     /// from the noise and its contrast is `edge_sigma` px: texture and
@@ -100,8 +105,16 @@ impl SphereOptions {
     /// more whatever the noise, a real limb by what its noise explains.
     /// The factor 2.5 covers shading and the sampling of the profile
     /// (measured: limb rms 0.9–1.6 × predicted on noisy renders of σ 5–20 DN).
-    pub fn rms_limit(&self, edge_sigma: f64) -> f64 {
-        self.max_rms_px.max(2.5 * edge_sigma)
+    /// A limb blurred by the lens to `edge_width` px (see
+    /// [`Circle::edge_width`]) spreads what lies near it (marks, shading)
+    /// over as much more of the rays, so the floor `max_rms_px`, set for a
+    /// sharp limb, grows with the width past a sharp one's
+    /// ([`SHARP_EDGE_PX`]): on renders blurred by σ 0.7 px a lit bead's limb
+    /// scattered 0.72 px, 1.5 × its sharp 0.47 px, and SpinDOE's real
+    /// limb, 2.2 px wide, scatters 0.56 px.
+    pub fn rms_limit(&self, edge_sigma: f64, edge_width: f64) -> f64 {
+        let blur = (edge_width / SHARP_EDGE_PX).max(1.0);
+        (self.max_rms_px * blur).max(2.5 * edge_sigma)
     }
 }
 
@@ -134,6 +147,10 @@ pub struct Circle {
     /// RMS scatter of the limb points that the image noise and the limb's
     /// contrast predict, pixels (0 for a circle not fitted to an image).
     pub edge_sigma: f64,
+    /// How wide the limb's step is, pixels: the median over the rays of
+    /// the distance between its 90 % and 10 % levels (a Gaussian blur of
+    /// σ makes it 2.56 σ; a sharp edge about a pixel). 0 where not read.
+    pub edge_width: f64,
     /// Half the difference of the outline's axes when it was fitted as an
     /// ellipse (a pinhole's image of a sphere off the axis), pixels; 0 for
     /// a circle. `radius` is then the axes' geometric mean.
@@ -180,6 +197,7 @@ impl Circle {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            edge_width: 0.0,
             elongation: 0.0,
             axes: None,
         }

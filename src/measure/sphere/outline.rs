@@ -20,6 +20,9 @@ pub(super) struct FitLimits<'a> {
     /// Whether the background around the limb is textured (its variation
     /// 3 px apart beyond 1.5 × the pixel noise's, see `limb::thresholds`).
     pub(super) textured: bool,
+    /// The limb step's width read on the pass's rays (see
+    /// [`Circle::edge_width`]).
+    pub(super) edge_width: f64,
 }
 
 /// The outline through a ray's limb points: a circle, trimmed of outliers
@@ -43,6 +46,7 @@ pub(super) fn fit_outline(
         opts,
         pass,
         textured,
+        edge_width,
     } = *limits;
     let precise = pass == Pass::Precise;
     let w = weights(contrast, textured);
@@ -54,7 +58,7 @@ pub(super) fn fit_outline(
         let n = k.iter().filter(|&&x| x).count();
         n as f64 >= 0.8 * rays as f64
             && rms_of(pts, &w, k, |p| residual(f, p))
-                <= opts.rms_limit(edge_sigma(k, contrast, &w, sigma))
+                <= opts.rms_limit(edge_sigma(k, contrast, &w, sigma), edge_width)
     });
     let (fit, keep) = match plain {
         Some(p) if clean || !precise => p,
@@ -74,6 +78,7 @@ pub(super) fn fit_outline(
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
         rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
+        edge_width,
         elongation: 0.0,
         axes: None,
     };
@@ -84,7 +89,7 @@ pub(super) fn fit_outline(
         circle.axes = fit_ellipse(&inliers.pts, &inliers.weight).map(|e| e.axes());
     }
     if pass != Pass::Coarse
-        && circle.rms > opts.rms_limit(predicted)
+        && circle.rms > opts.rms_limit(predicted, edge_width)
         && let Some((e, ekeep)) = trimmed(pts, &w, None, min_pts, fit_ellipse, Ellipse::distance)
     {
         let erms = rms_of(pts, &w, &ekeep, |p| e.distance(p));
@@ -99,6 +104,7 @@ pub(super) fn fit_outline(
                 support,
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, &w, sigma),
+                edge_width,
                 elongation: 0.5 * (e.a - e.b),
                 axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
             };

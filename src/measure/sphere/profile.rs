@@ -122,14 +122,15 @@ pub(super) fn step_index(prof: &[f32], pass: Pass, leave: f32) -> Option<Steps> 
 /// (robust to a poor guess). `ring`: the side the profile left the
 /// background to (see [`Steps`]), for a reading that allows the surface to
 /// turn back within 1.5 px of its limb; `None` takes the side of the
-/// surface 1.1 px inside the step.
+/// surface 1.1 px inside the step. Also the surface's level the crossing
+/// was taken against (NaN for coarse passes).
 pub(super) fn crossing(
     prof: &[f32],
     i: usize,
     ring: Option<f32>,
     leave: f32,
     precise: bool,
-) -> Option<f64> {
+) -> Option<(f64, f32)> {
     let n = prof.len();
     let d = steepness(prof, i);
     let bg = outer_level(prof);
@@ -142,7 +143,7 @@ pub(super) fn crossing(
         } else {
             0.0
         };
-        return Some(i as f64 + off);
+        return Some((i as f64 + off, f32::NAN));
     }
     if i < 6 {
         return None;
@@ -197,5 +198,30 @@ pub(super) fn crossing(
     } else {
         0.5
     };
-    Some((j - 1) as f64 + t.clamp(0.0, 1.0))
+    Some(((j - 1) as f64 + t.clamp(0.0, 1.0), inside))
+}
+
+/// The width of a ray's limb step, samples: how far apart the profile
+/// crosses 90 % and 10 % of the way from the background's level `bg` to
+/// the surface's `inside`, walking inward and outward from sample `at`
+/// (the limb's crossing). A step blurred by a Gaussian of σ is 2.56 σ
+/// wide; a sharp one, spread only by the pixel and its anti-aliasing,
+/// about a pixel. `None` where either level is not reached on the profile.
+pub(super) fn width(prof: &[f32], at: f64, inside: f32, bg: f32) -> Option<f64> {
+    let side = if inside > bg { 1.0 } else { -1.0 };
+    let (hi, lo) = (bg + 0.9 * (inside - bg), bg + 0.1 * (inside - bg));
+    let j0 = (at.floor() as usize).min(prof.len().checked_sub(2)?);
+    // (Between samples j and j + 1, where the profile passes `level`.)
+    let cut = |j: usize, level: f32| {
+        let (a, b) = (prof[j] - level, prof[j + 1] - level);
+        j as f64
+            + if (a - b).abs() > 1e-6 {
+                f64::from(a / (a - b)).clamp(0.0, 1.0)
+            } else {
+                0.5
+            }
+    };
+    let inner = (0..=j0).rev().find(|&j| side * (prof[j] - hi) >= 0.0)?;
+    let outer = (j0..prof.len() - 1).find(|&j| side * (prof[j + 1] - lo) <= 0.0)?;
+    Some(cut(outer, lo) - cut(inner, hi))
 }
