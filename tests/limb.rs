@@ -193,3 +193,43 @@ fn a_blurred_bead_whose_limb_scatters_with_the_blur_is_found() {
     );
     assert!((1.6..2.2).contains(&wb), "blurred width {wb:.3} px");
 }
+
+/// A real camera's limb: PiTrac's strobed golf frames (PiTracLM/PiTrac,
+/// `Software/LMSourceCode/Testing/TestSuite_2025_02_07`, the three
+/// `gs_log_img__log_cam2_last_strobed_img_Shot_*.png`), each six to eight
+/// exposures of one dimpled, motion-smeared white ball of r 57-65 px on
+/// one 1456 × 1088 frame, some behind the golfer's leg or smeared into
+/// each other. Their limbs are 2-3 px wide and scatter 0.6-0.95 px: with a
+/// fixed 0.6 px floor 3, 0 and 1 of the exposures were found; the floor
+/// grown with the limb's width finds 7, 5 and 6, every one a ball (checked
+/// by eye on the overlays: no circle on the leg, the mat or the smear).
+#[test]
+#[ignore = "needs PiTrac's strobed frames: SPINBENCH_PITRAC=/folder/holding/the/three/Shot_*.png cargo test -- --ignored real_pitrac"]
+fn real_pitrac_strobed_exposures_are_found() {
+    let dir = std::env::var_os("SPINBENCH_PITRAC").expect("SPINBENCH_PITRAC is not set");
+    let mut shots: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("strobed_img_Shot_"))
+        .collect();
+    shots.sort();
+    assert_eq!(shots.len(), 3, "{shots:?}");
+    let opts = SphereOptions {
+        radius_px: Some((50.0, 70.0)),
+        ..SphereOptions::default()
+    };
+    for (shot, want) in shots.iter().zip([7, 5, 6]) {
+        let f = spinbench::Frame::load(shot, 0, 0.0).unwrap();
+        let found = detect(&Image::new(&f), &opts).unwrap_or_default();
+        assert!(found.len() >= want, "{}: {found:?}", shot.display());
+        for c in &found {
+            // The ball's exposures run along its flight, low left to high
+            // right, all of one size.
+            assert!(
+                (55.0..67.0).contains(&c.radius),
+                "{}: {c:?}",
+                shot.display()
+            );
+        }
+    }
+}
