@@ -27,18 +27,28 @@ fn outlines_in(cell: usize, seed: u64, look: &Look) -> Vec<Option<(f64, f64)>> {
     let cfg = SweepConfig::from_toml(RIG).unwrap();
     let cell = cfg.cells().into_iter().find(|c| c.index == cell).unwrap();
     let scene = trial_scene_with(&cfg, &cell, seed, look).unwrap();
-    let r = Renderer::new(&scene);
+    found(&scene)
+        .into_iter()
+        .map(|f| f.map(|(dc, dr, _)| (dc, dr)))
+        .collect()
+}
+
+/// Per frame of `scene`: the outline detected nearest the first sphere's
+/// (centre off, radius off, px, and the outline), or `None` where none
+/// was found.
+fn found(scene: &spinbench::Scene) -> Vec<Option<(f64, f64, spinbench::measure::sphere::Circle)>> {
+    let r = Renderer::new(scene);
     (0..scene.camera.frames)
         .map(|i| {
             let c = detect(&Image::new(&r.frame(i)), &SphereOptions::default()).ok()?;
-            let (t, _) = frame_truth(&scene, &r.camera, i);
+            let (t, _) = frame_truth(scene, &r.camera, i);
             let o = t[0].outline.unwrap();
             let c = c.iter().min_by(|a, b| {
                 (a.center - o.center)
                     .length()
                     .total_cmp(&(b.center - o.center).length())
             })?;
-            Some(((c.center - o.center).length(), c.radius - o.semi_major))
+            Some(((c.center - o.center).length(), c.radius - o.semi_major, *c))
         })
         .collect()
 }
@@ -142,23 +152,9 @@ fn blurred_outlines(defocus: Option<f64>) -> Vec<Option<(f64, f64, f64)>> {
         ..Look::fixed()
     };
     let scene = trial_scene_with(&cfg, &cell, 6050148699584811, &look).unwrap();
-    let r = Renderer::new(&scene);
-    (0..scene.camera.frames)
-        .map(|i| {
-            let c = detect(&Image::new(&r.frame(i)), &SphereOptions::default()).ok()?;
-            let (t, _) = frame_truth(&scene, &r.camera, i);
-            let o = t[0].outline.unwrap();
-            let c = c.iter().min_by(|a, b| {
-                (a.center - o.center)
-                    .length()
-                    .total_cmp(&(b.center - o.center).length())
-            })?;
-            Some((
-                (c.center - o.center).length(),
-                c.radius - o.semi_major,
-                c.edge_width,
-            ))
-        })
+    found(&scene)
+        .into_iter()
+        .map(|f| f.map(|(dc, dr, c)| (dc, dr, c.edge_width)))
         .collect()
 }
 
