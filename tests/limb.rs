@@ -197,8 +197,10 @@ fn a_blurred_bead_whose_limb_scatters_with_the_blur_is_found() {
 /// one 1456 × 1088 frame, some behind the golfer's leg or smeared into
 /// each other. Their limbs are 2-3 px wide and scatter 0.6-0.95 px: with a
 /// fixed 0.6 px floor 3, 0 and 1 of the exposures were found; the floor
-/// grown with the limb's width finds 7, 5 and 6, every one a ball (checked
-/// by eye on the overlays: no circle on the leg, the mat or the smear).
+/// grown with the limb's width finds 7, 5 and 5, every one a ball (checked
+/// by eye on the overlays: no circle on the leg, the mat or the smear; an
+/// exposure cut by the frame's edge, seen on 0.47 of its rays, keeps the
+/// sharp floor and is refused).
 #[test]
 #[ignore = "needs PiTrac's strobed frames: SPINBENCH_PITRAC=/folder/holding/the/three/Shot_*.png cargo test -- --ignored real_pitrac"]
 fn real_pitrac_strobed_exposures_are_found() {
@@ -214,7 +216,7 @@ fn real_pitrac_strobed_exposures_are_found() {
         radius_px: Some((50.0, 70.0)),
         ..SphereOptions::default()
     };
-    for (shot, want) in shots.iter().zip([7, 5, 6]) {
+    for (shot, want) in shots.iter().zip([7, 5, 5]) {
         let f = spinbench::Frame::load(shot, 0, 0.0).unwrap();
         let found = detect(&Image::new(&f), &opts).unwrap_or_default();
         assert!(found.len() >= want, "{}: {found:?}", shot.display());

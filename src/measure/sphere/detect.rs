@@ -286,7 +286,7 @@ fn coarse(plane: &Plane, (a, b, r): (f64, f64, f64), opts: &SphereOptions) -> Op
         first = Some(next);
     }
     first.filter(|c| {
-        c.rms <= 2.0 * opts.rms_limit(c.edge_sigma, c.edge_width) && c.radius < 1.5 * r + 2.0
+        c.rms <= 2.0 * opts.rms_limit(c.edge_sigma, c.blur_width()) && c.radius < 1.5 * r + 2.0
     })
 }
 
@@ -308,7 +308,7 @@ fn descend(pyramid: &[(f64, Plane)], k: usize, c: Circle, opts: &SphereOptions) 
             Pass::Coarse,
             opts,
         ) {
-            Some(next) if next.rms <= 2.0 * opts.rms_limit(next.edge_sigma, next.edge_width) => {
+            Some(next) if next.rms <= 2.0 * opts.rms_limit(next.edge_sigma, next.blur_width()) => {
                 c = next;
                 kk -= 1;
             }
@@ -329,7 +329,7 @@ fn judge(
     refused: &mut Vec<Refused>,
     opts: &SphereOptions,
 ) -> bool {
-    let limit = opts.rms_limit(c.edge_sigma, c.edge_width);
+    let limit = opts.rms_limit(c.edge_sigma, c.blur_width());
     if found.iter().any(|f| explains(f, &c)) {
         return false;
     }
@@ -376,7 +376,7 @@ fn drop_marks_inside(
         if let Some(m) = outer {
             dropped.push(Refused {
                 circle: *f,
-                rms_limit: opts.rms_limit(f.edge_sigma, f.edge_width),
+                rms_limit: opts.rms_limit(f.edge_sigma, f.blur_width()),
                 min_support: opts.min_support,
                 inside: Some((m.center, m.radius)),
             });

@@ -190,7 +190,7 @@ fn less_biased(
 ) -> Option<(Circle, LimbPoints)> {
     match (steepest, toward) {
         (Some(a), Some(b)) => {
-            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma, b.0.edge_width);
+            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma, b.0.blur_width());
             Some(if accepted || b.0.rms < a.0.rms { b } else { a })
         }
         (a, b) => a.or(b),

@@ -98,6 +98,27 @@ pub struct SphereOptions {
 /// px on another renderer's six shared sequences.
 pub const SHARP_EDGE_PX: f64 = 1.25;
 
+/// The least share of its limb rays an outline must be supported on for
+/// its step's width to widen the floor of its scatter limit
+/// ([`SphereOptions::rms_limit`]): a limb seen over half its circle or
+/// more, as a ball not cut by the frame or hidden by another is. Arcs of
+/// texture that happen to fit a circle are seen over less (a real Photron
+/// recording's textured floor: 0.30-0.45 of their rays, edges 1.4-2.4 px
+/// wide, scattering 0.5-1.3 px; the ball above it 0.67-0.74) and keep a
+/// sharp limb's floor. PiTrac's blurred golf exposures: 0.47-0.92.
+pub const BLUR_SUPPORT: f64 = 0.5;
+
+/// The limb step's width that widens an outline's scatter floor: its
+/// `edge_width` where it is supported on at least [`BLUR_SUPPORT`] of its
+/// rays, else 0 (a sharp limb's floor).
+pub fn blur_width(edge_width: f64, support: f64) -> f64 {
+    if support >= BLUR_SUPPORT {
+        edge_width
+    } else {
+        0.0
+    }
+}
+
 impl SphereOptions {
     /// The largest RMS scatter accepted for a limb whose scatter predicted
     /// from the noise and its contrast is `edge_sigma` px: texture and
@@ -106,7 +127,7 @@ impl SphereOptions {
     /// The factor 2.5 covers shading and the sampling of the profile
     /// (measured: limb rms 0.9–1.6 × predicted on noisy renders of σ 5–20 DN).
     /// A limb blurred by the lens to `edge_width` px (see
-    /// [`Circle::edge_width`]) spreads what lies near it (marks, shading)
+    /// [`Circle::blur_width`]) spreads what lies near it (marks, shading)
     /// over as much more of the rays, so the floor `max_rms_px`, set for a
     /// sharp limb, grows with the width past a sharp one's
     /// ([`SHARP_EDGE_PX`]): on renders blurred by σ 0.7 px a lit bead's limb
@@ -201,6 +222,12 @@ impl Circle {
             elongation: 0.0,
             axes: None,
         }
+    }
+
+    /// The width of its limb step that widens its scatter floor (see
+    /// [`blur_width`]).
+    pub fn blur_width(&self) -> f64 {
+        blur_width(self.edge_width, self.support)
     }
 
     /// The half-width of the band a precise limb search needs around this

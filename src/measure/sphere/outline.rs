@@ -53,6 +53,7 @@ pub(super) fn fit_outline(
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
     // A clean, well supported plain fit needs no consensus start (the
     // common case, and the cheap one); otherwise start from the consensus.
+    // (Supported on 0.8 of its rays, past `BLUR_SUPPORT`: its width counts.)
     let plain = trimmed(pts, &w, None, min_pts, fit_circle_weighted, residual);
     let clean = plain.as_ref().is_some_and(|(f, k)| {
         let n = k.iter().filter(|&&x| x).count();
@@ -89,7 +90,7 @@ pub(super) fn fit_outline(
         circle.axes = fit_ellipse(&inliers.pts, &inliers.weight).map(|e| e.axes());
     }
     if pass != Pass::Coarse
-        && circle.rms > opts.rms_limit(predicted, edge_width)
+        && circle.rms > opts.rms_limit(predicted, circle.blur_width())
         && let Some((e, ekeep)) = trimmed(pts, &w, None, min_pts, fit_ellipse, Ellipse::distance)
     {
         let erms = rms_of(pts, &w, &ekeep, |p| e.distance(p));

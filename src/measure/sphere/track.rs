@@ -35,7 +35,7 @@ pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Opt
     }
     let quick = quick.filter(|c| {
         (c.center - predicted.center).length() < 0.25 * predicted.radius
-            && c.rms <= opts.rms_limit(c.edge_sigma, c.edge_width)
+            && c.rms <= opts.rms_limit(c.edge_sigma, c.blur_width())
     });
     let c = match quick {
         Some(c) => c,
