@@ -168,9 +168,11 @@ pub struct Circle {
     /// RMS scatter of the limb points that the image noise and the limb's
     /// contrast predict, pixels (0 for a circle not fitted to an image).
     pub edge_sigma: f64,
-    /// How wide the limb's step is, pixels: the median over the rays of
-    /// the distance between its 90 % and 10 % levels (a Gaussian blur of
-    /// σ makes it 2.56 σ; a sharp edge about a pixel). 0 where not read.
+    /// How wide the limb's step is, pixels: the median, over every fourth
+    /// ray of the pass that fitted the outline, of the distance between
+    /// its 90 % and 10 % levels (a Gaussian blur of σ alone makes it
+    /// 2.56 σ; a sharp edge, spread only by the pixel and the sampling,
+    /// reads 1.15-1.43 px: [`SHARP_EDGE_PX`]). 0 where not read.
     pub edge_width: f64,
     /// Half the difference of the outline's axes when it was fitted as an
     /// ellipse (a pinhole's image of a sphere off the axis), pixels; 0 for
