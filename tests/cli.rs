@@ -364,14 +364,17 @@ fn peak_rss_kb(mut child: std::process::Child) -> (std::process::ExitStatus, u64
 
 /// The peak memory (kB) of `peak` on `small` frames and on `big` (each
 /// a `measure_peak` run giving its peak and rows written), each of which
-/// must write a row for every window but the first four frames' (a
-/// header and windows of 5).
+/// must write a row for every window but the first 15 frames' (windows
+/// of 5: the first ends on frame 4; a window that does not answer grows,
+/// up to 15 frames by default, and windows grown to the same frames, or
+/// to the same answer, are written once: a still ball's first windows,
+/// uncertain at 5 frames, give one row for frames 0-12).
 fn small_and_big(peak: impl Fn(usize) -> (u64, usize), small: usize, big: usize) -> (u64, u64) {
     let (small_kb, rows_small) = peak(small);
     let (big_kb, rows_big) = peak(big);
     eprintln!("peak RSS: {small_kb} kB at {small} frames, {big_kb} kB at {big} ({rows_big} rows)");
     assert!(
-        rows_small >= small - 4 && rows_big >= big - 4,
+        rows_small >= small - 15 && rows_big >= big - 15,
         "{rows_small} rows of {small} frames, {rows_big} of {big}"
     );
     (small_kb, big_kb)

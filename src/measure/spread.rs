@@ -191,6 +191,10 @@ pub(super) struct CircleError {
     pub(super) radius_px: f64,
     /// The window's radius, px.
     pub(super) radius: f64,
+    /// The limb points' own scatter about the outline, px (the frames'
+    /// median inlier RMS): the tilt in the known-layout mode
+    /// ([`Spread::with_tilt`]), wider than `center_px`.
+    pub(super) scatter_px: f64,
     /// Of the centre's drift over the window, px/s along each image axis:
     /// each frame's outline is fitted on its own, so its centre scatters
     /// from frame to frame, and that scatter's least-squares trend moves
@@ -209,6 +213,13 @@ impl Spread {
     /// direction across `ω`, `(σ_c / r)² (1 + u_z²) / 2` (the two image
     /// axes' tilts, each moving `u` by its cross product). A tilt turns
     /// every orientation alike, which leaves |ω| as it was.
+    ///
+    /// `σ_c` is the limb points' scatter, not the outline's offset error
+    /// that the tracked estimators take: a layout's orientations err by
+    /// more than their misfits say (a learned layout's, at 120 deg/frame
+    /// in the fast-spin sweep, axes 0.35-2.7 deg off where the offset
+    /// error's tilt gave 0.1-0.3 deg and the scatter's 0.2-0.5 deg), and
+    /// the wider bound covers part of that.
     pub(super) fn with_tilt(self, omega: glam::DVec3, err: Option<CircleError>) -> Spread {
         let (Some(err), w) = (err, omega.length()) else {
             return self;
@@ -216,7 +227,7 @@ impl Spread {
         if !(w > 0.0 && err.radius > 0.0) {
             return self;
         }
-        let tilt = err.center_px / err.radius;
+        let tilt = err.scatter_px / err.radius;
         let uz = omega.z / w;
         Spread {
             axis_rad: (self.axis_rad.powi(2) + tilt * tilt * (1.0 + uz * uz) / 2.0).sqrt(),
@@ -456,6 +467,7 @@ mod tests {
                 center_px: 0.0,
                 radius_px: 0.0,
                 radius: 1.0,
+                scatter_px: 0.0,
                 drift_px_s: drift_error(&frames).unwrap_or(f64::NAN),
                 mid_s: 0.004,
             };

@@ -113,22 +113,27 @@ pub(super) fn estimate(
 }
 
 /// The window's outline error (see [`CircleError`]), from its frames'
-/// limb fits: the median inlier RMS of the limb points about the fitted
-/// outline, a per-frame measure of how well the limb is read, and the
-/// drift of the frames' centres ([`drift_error`]).
+/// limb fits: the median of their offset errors ([`error_px`]:
+/// the part of the limb points' scatter about the outline that moves the
+/// outline as a whole), a per-frame measure of how well the limb is read,
+/// and the drift of the frames' centres ([`drift_error`]).
+///
+/// [`error_px`]: crate::measure::sphere::Circle::error_px
 fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
     let found: Vec<_> = h
         .iter()
         .filter_map(|f| f.circle.ok().map(|c| (f.time_s, c)))
         .collect();
-    let mut rms: Vec<f64> = found.iter().map(|(_, c)| c.rms).collect();
+    let mut error: Vec<f64> = found.iter().map(|(_, c)| c.error_px).collect();
     let mut radii: Vec<f64> = found.iter().map(|(_, c)| c.radius).collect();
-    let rms = middle(&mut rms)?;
+    let error = middle(&mut error)?;
+    let mut rms: Vec<f64> = found.iter().map(|(_, c)| c.rms).collect();
     let centres: Vec<(f64, glam::DVec2)> = found.iter().map(|(t, c)| (*t, c.center)).collect();
     Some(CircleError {
-        center_px: rms,
-        radius_px: rms,
+        center_px: error,
+        radius_px: error,
         radius: middle(&mut radii)?,
+        scatter_px: middle(&mut rms)?,
         drift_px_s: drift_error(&centres).unwrap_or(f64::NAN),
         mid_s: centres.iter().map(|(t, _)| t).sum::<f64>() / centres.len() as f64,
     })

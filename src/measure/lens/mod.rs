@@ -431,6 +431,7 @@ mod tests {
                         support: 1.0,
                         rms: 0.0,
                         edge_sigma: 0.0,
+                        error_px: 0.0,
                         edge_width: 0.0,
                         elongation: 0.5 * (a - b),
                         // The free ellipse, its axes read to 0.05 px.

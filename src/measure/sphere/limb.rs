@@ -7,6 +7,7 @@ use glam::DVec2;
 use crate::measure::image::{Luma, RingPatch};
 use crate::stats::middle;
 
+use super::onset::onset;
 use super::outline::{FitLimits, LimbPoints, fit_outline};
 use super::profile::{crossing, may_be_terminator, outer_level, steepness, step_index, width};
 use super::{Circle, Pass, SphereOptions};
@@ -37,6 +38,7 @@ pub(crate) fn refine_from<L: Luma>(
         support: 0.0,
         rms: f64::INFINITY,
         edge_sigma: 0.0,
+        error_px: 0.0,
         edge_width: 0.0,
         elongation: 0.0,
         axes: None,
@@ -109,10 +111,12 @@ pub(super) fn limb_pass<L: Luma>(
     let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
     let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
     let (thr, leave) = thresholds(&patch, center, radius + 0.8 * band, pass, opts);
-    // The terminator trim (below) takes the background for a plain level:
-    // not on a textured wall, whose grain (the lag-3 variation beyond 1.5 x
-    // the pixel noise's) makes a real limb look faint.
+    // The terminator trim (below) and, on a small sphere, the model of a
+    // lit edge (`onset`) take the background for a plain level: not on a
+    // textured wall, whose grain (the lag-3 variation beyond 1.5 x the
+    // pixel noise's) makes a real limb look faint.
     let plain = precise && leave <= 1.5 * thr;
+    let modelled = plain && radius <= ONSET_MAX_RADIUS_PX;
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
@@ -136,21 +140,19 @@ pub(super) fn limb_pass<L: Luma>(
             continue;
         };
         let point = |at: f64| center + dir * (radius - band + at * step);
+        let how = Reading {
+            precise,
+            plain,
+            modelled,
+            leave,
+            step,
+            min_contrast: opts.min_contrast,
+            // (Every 4th ray's width: its median is all that is used.)
+            width: k % 4 == 0,
+        };
         let read = |i: usize, ring: Option<f32>| {
-            let d = steepness(&prof, i);
-            (d >= opts.min_contrast)
-                .then(|| crossing(&prof, i, ring, leave, precise))
-                .flatten()
-                .map(|(at, inside)| {
-                    // (Every 4th ray's width: its median is all that is
-                    // used, and reading every ray's cost 7 % of a tracked
-                    // frame.)
-                    let w = (k % 4 == 0)
-                        .then(|| width(&prof, at, inside, outer_level(&prof)))
-                        .flatten()
-                        .map_or(f64::NAN, |w| w * step);
-                    (point(at), d, plain && may_be_terminator(&prof, i, leave), w)
-                })
+            how.read(&prof, i, ring)
+                .map(|(at, d, faint, w)| (point(at), d, faint, w))
                 .filter(|(p, ..)| luma.shows(p.x, p.y))
         };
         steepest.push(read(steps.steepest, None));
@@ -174,6 +176,58 @@ pub(super) fn limb_pass<L: Luma>(
     }
     less_biased(outline(steepest), outline(toward), opts)
 }
+
+/// How a pass reads the limb on one ray's profile.
+struct Reading {
+    precise: bool,
+    /// A plain background (see `limb_pass`), and whether the limb is read
+    /// by the model of a lit edge.
+    plain: bool,
+    modelled: bool,
+    /// The background's variation that counts as leaving it.
+    leave: f32,
+    /// The profile's sample spacing, px.
+    step: f64,
+    min_contrast: f32,
+    /// Whether to read the step's width too (reading every ray's cost 7 %
+    /// of a tracked frame).
+    width: bool,
+}
+
+impl Reading {
+    /// The limb about the step at sample `i` (see `crossing`; `ring` the
+    /// side the profile left the background to): its position (samples),
+    /// the step's height, whether it may be a terminator, and its width
+    /// (px, NaN where not read).
+    fn read(&self, prof: &[f32], i: usize, ring: Option<f32>) -> Option<(f64, f32, bool, f64)> {
+        let d = steepness(prof, i);
+        if d < self.min_contrast {
+            return None;
+        }
+        let (at, inside) = crossing(prof, i, ring, self.leave, self.precise)?;
+        let bg = outer_level(prof);
+        let w = (self.width)
+            .then(|| width(prof, at, inside, bg))
+            .flatten()
+            .map_or(f64::NAN, |w| w * self.step);
+        let at = match self.modelled {
+            true => onset(prof, at, self.step, bg).unwrap_or(at),
+            false => at,
+        };
+        let faint = self.plain && may_be_terminator(prof, i, self.leave);
+        Some((at, d, faint, w))
+    }
+}
+
+/// The largest sphere whose limb is read by the model of a lit edge
+/// (`onset`), px: the radii it was measured to help. On the small-bead
+/// map's best rig at r 20 px it lifted the trials within 2 % and 2°
+/// (900 trials); at r 40 px a bead's unlit ring (a floor brighter than its
+/// shaded surface) is 1-2 px wide, the crossing reads its outer edge, and
+/// the model put one frame's centre 0.8 px off (the ring's regression
+/// test); on a ball of r 100 px it moved the limb by 0.02 px and doubled a
+/// tracked frame's time. Between 24 and 40 px it was not measured.
+const ONSET_MAX_RADIUS_PX: f64 = 24.0;
 
 /// Of the outlines through the steepest steps and through the steps toward
 /// the side each profile left the background: the latter are never

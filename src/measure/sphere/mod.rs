@@ -27,6 +27,7 @@ mod edges;
 mod fit;
 mod hough;
 mod limb;
+mod onset;
 mod outline;
 mod peaks;
 mod profile;
@@ -168,6 +169,12 @@ pub struct Circle {
     /// RMS scatter of the limb points that the image noise and the limb's
     /// contrast predict, pixels (0 for a circle not fitted to an image).
     pub edge_sigma: f64,
+    /// How far the outline may sit off the limb as a whole, pixels, for
+    /// its centre or radius: the part of the residuals that neighbouring
+    /// rays share (a limb misread along an arc moves the fit with it),
+    /// with the part they do not share averaged over the inliers (see
+    /// `outline::offset_error`); at most `rms`, 0 where not fitted.
+    pub error_px: f64,
     /// How wide the limb's step is, pixels: the median, over every fourth
     /// ray of the pass that fitted the outline, of the distance between
     /// its 90 % and 10 % levels (a Gaussian blur of σ alone makes it
@@ -220,6 +227,7 @@ impl Circle {
             support: 1.0,
             rms: 0.0,
             edge_sigma: 0.0,
+            error_px: 0.0,
             edge_width: 0.0,
             elongation: 0.0,
             axes: None,

@@ -79,15 +79,13 @@ pub(super) fn fit_outline(
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
         rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
+        error_px: offset_error(pts, &w, &keep, |p| residual(&fit, p)),
         edge_width,
         elongation: 0.0,
         axes: None,
     };
-    // The free ellipse through the circle's inliers, as lens evidence
-    // (a fit of a few hundred points: microseconds).
     if precise && opts.axes && circle.support >= 0.5 {
-        let inliers = LimbPoints::kept(pts, &w, &keep);
-        circle.axes = fit_ellipse(&inliers.pts, &inliers.weight).map(|e| e.axes());
+        circle.axes = free_axes(&LimbPoints::kept(pts, &w, &keep));
     }
     if pass != Pass::Coarse
         && circle.rms > opts.rms_limit(predicted, circle.blur_width())
@@ -105,6 +103,7 @@ pub(super) fn fit_outline(
                 support,
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, &w, sigma),
+                error_px: offset_error(pts, &w, &ekeep, |p| e.distance(p)),
                 edge_width,
                 elongation: 0.5 * (e.a - e.b),
                 axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
@@ -113,6 +112,12 @@ pub(super) fn fit_outline(
         }
     }
     Some((circle, LimbPoints::kept(pts, &w, &keep)))
+}
+
+/// The free ellipse through an outline's inliers, as lens evidence (a
+/// fit of a few hundred points: microseconds).
+fn free_axes(inliers: &LimbPoints) -> Option<super::Axes> {
+    fit_ellipse(&inliers.pts, &inliers.weight).map(|e| e.axes())
 }
 
 /// Limb points with their weights in the outline fits, each point's
@@ -255,6 +260,51 @@ pub(super) fn rms_of(
     if n > 0.0 { (s / n).sqrt() } else { 0.0 }
 }
 
+/// How far the outline may sit off the limb as a whole, pixels (see
+/// [`Circle::error_px`]). The inliers' residuals, in ray order, hold a
+/// part that neighbouring rays share (the limb read inside along an arc:
+/// a shaded side read on its terminator, a rise taken for the step) and
+/// a part they do not (each ray's noise). Half the mean square difference
+/// of neighbours' residuals estimates the unshared part's variance `v`
+/// (neighbours 1.5 px apart share some of their pixels' noise too, so it
+/// errs small, and the error it leaves errs large); the shared part
+/// `rms² − v` moves a fit of the whole outline with it, the unshared part
+/// only by `v` over the inliers. Weighted as [`rms_of`] weighs them.
+pub(super) fn offset_error(
+    pts: &[DVec2],
+    w: &[f64],
+    keep: &[bool],
+    residual: impl Fn(DVec2) -> f64,
+) -> f64 {
+    let kept: Vec<(f64, f64)> = pts
+        .iter()
+        .zip(w)
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|((p, w), _)| (residual(*p), *w))
+        .collect();
+    let n: f64 = kept.iter().map(|(_, w)| w).sum();
+    if kept.len() < 3 || n <= 0.0 {
+        return rms_of(pts, w, keep, residual);
+    }
+    let mean_square = kept.iter().map(|(r, w)| w * r * r).sum::<f64>() / n;
+    let (mut d, mut m) = (0.0, 0.0);
+    for (a, b) in kept.iter().zip(kept.iter().cycle().skip(1)) {
+        let wab = a.1.min(b.1);
+        d += wab * (a.0 - b.0).powi(2);
+        m += wab;
+    }
+    let unshared = if m > 0.0 {
+        (0.5 * d / m).min(mean_square)
+    } else {
+        mean_square
+    };
+    let effective = n * n / kept.iter().map(|(_, w)| w * w).sum::<f64>();
+    (mean_square - unshared + unshared / effective)
+        .max(0.0)
+        .sqrt()
+}
+
 /// The limb points' scatter that the image noise alone predicts, pixels:
 /// a crossing of a step of height `d` (per pixel) under noise σ lands
 /// within about σ / d of the edge, and the two levels it is taken between
@@ -268,4 +318,59 @@ pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], w: &[f64], sigma: f32)
         n += w;
     }
     if n > 0.0 { (s / n).sqrt() } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec2;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    use super::{offset_error, rms_of};
+
+    /// 120 limb points on a circle of r 20 px, each read `off(angle)` px
+    /// outward plus noise of σ `noise`; the offset error about the true
+    /// circle, and the RMS.
+    fn errors(off: impl Fn(f64) -> f64, noise: f64) -> (f64, f64) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+        let gauss = Normal::new(0.0, noise).unwrap();
+        let n = 120;
+        let pts: Vec<DVec2> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                DVec2::from_angle(a) * (20.0 + off(a) + gauss.sample(&mut rng))
+            })
+            .collect();
+        let (w, keep) = (vec![1.0; n], vec![true; n]);
+        let residual = |p: DVec2| p.length() - 20.0;
+        (
+            offset_error(&pts, &w, &keep, residual),
+            rms_of(&pts, &w, &keep, residual),
+        )
+    }
+
+    #[test]
+    fn noise_on_every_ray_averages_over_the_outline() {
+        // σ 0.3 px on 120 rays moves a fit by about 0.3 / √120 = 0.027 px.
+        let (e, rms) = errors(|_| 0.0, 0.3);
+        assert!((rms - 0.3).abs() < 0.05, "rms {rms}");
+        assert!(e > 0.015 && e < 0.06, "offset error {e}");
+    }
+
+    #[test]
+    fn a_misread_arc_counts_whole() {
+        // A quarter of the limb read 1 px inside (a shaded side read on
+        // its terminator), with σ 0.1 px noise: shared by neighbours, so
+        // almost all of the RMS (0.5 px) stays.
+        let arc = |a: f64| {
+            if a < std::f64::consts::FRAC_PI_2 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        let (e, rms) = errors(arc, 0.1);
+        assert!((rms - 0.51).abs() < 0.03, "rms {rms}");
+        assert!(e > 0.9 * rms && e <= rms, "offset error {e} of rms {rms}");
+    }
 }
