@@ -231,3 +231,74 @@ fn real_pitrac_strobed_exposures_are_found() {
         }
     }
 }
+
+/// The best rig for beads of r 20 px on the small-bead map (20 coloured
+/// stickers of 0.15 × the diameter, 12°/frame), as its trials draw it.
+const SMALL_RIG: &str = "seed = 11\ntrials = 100\nfps = 1000\npolar_deg = [0, 45, 85]\n\
+    azimuth_deg = [30]\ndeg_per_frame = [12]\nsticker_count = [20]\nsticker_size = [0.15]\n\
+    noise_dn = [2]\nradius_px = [20]\nwindow = [5]\nmethods = [\"auto\"]\n[look]\n\
+    clutter_share = 0.3\nmarks = [\"color\"]\n";
+
+/// Light beads of r 20 px whose shaded edge is about as bright as their
+/// plain floor (ambient × luminance over the background 0.5-1.2; 67 of
+/// the rig's 300 trials): the limb there has no step, the crossing reads
+/// the surface's rise within the limb's first pixel and, on the shaded
+/// side, the terminator. Before the limb was read by the model of a lit
+/// edge, the first frames' centres were 0.35 px off in the median and
+/// 0.85 px at the 75th percentile, and the radius 0.50 px short; measured
+/// now: 0.24, 0.79 and 0.26 px. The 75th percentile is the terminator's
+/// (shaded-side rays read 2-5 px inside and not flagged faint, which the
+/// one-sided trim leaves) and a lens's ellipse taken through the lit limb
+/// and the terminator (1.7-2.5 px off): not mended yet, held from growing.
+#[test]
+fn small_light_beads_whose_shaded_edge_meets_the_floor_are_centred() {
+    let cfg = SweepConfig::from_toml(SMALL_RIG).unwrap();
+    let (mut centre, mut radius, mut missed) = (Vec::new(), Vec::new(), 0);
+    for cell in cfg.cells() {
+        for trial in 0..cfg.trials {
+            let seed =
+                spinbench::scene::sub_seed(cfg.seed, ((cell.scene as u64) << 20) | trial as u64)
+                    & ((1 << 53) - 1);
+            let look = Look::draw(&cfg.look, seed);
+            let [r, g, b] = look.sphere_rgb;
+            let edge = look.ambient * (0.2126 * r + 0.7152 * g + 0.0722 * b) / look.background;
+            if look.wall || !(0.5..1.2).contains(&edge) {
+                continue;
+            }
+            let scene = trial_scene_with(&cfg, &cell, seed, &look).unwrap();
+            let renderer = Renderer::new(&scene);
+            let (t, _) = frame_truth(&scene, &renderer.camera, 0);
+            let o = t[0].outline.unwrap();
+            let found = detect(&Image::new(&renderer.frame(0)), &SphereOptions::default())
+                .unwrap_or_default();
+            let near = found.iter().min_by(|a, b| {
+                (a.center - o.center)
+                    .length()
+                    .total_cmp(&(b.center - o.center).length())
+            });
+            match near.filter(|c| (c.center - o.center).length() < 0.5 * o.semi_major) {
+                Some(c) => {
+                    centre.push((c.center - o.center).length());
+                    radius.push(c.radius - o.semi_major);
+                }
+                None => missed += 1,
+            }
+        }
+    }
+    let n = centre.len() + missed;
+    let q = |v: &mut Vec<f64>, p: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * p).round() as usize]
+    };
+    let (c50, c75, r50) = (
+        q(&mut centre, 0.5),
+        q(&mut centre, 0.75),
+        q(&mut radius, 0.5),
+    );
+    assert!(n >= 50, "only {n} such trials");
+    assert!(missed * 10 <= n, "{missed} of {n} not found");
+    assert!(
+        c50 <= 0.3 && c75 <= 0.9 && r50 >= -0.35,
+        "centres {c50:.3} px off in the median, {c75:.3} px at the 75th percentile, radius {r50:+.3} px ({n} trials)"
+    );
+}

@@ -116,7 +116,7 @@ pub(super) fn limb_pass<L: Luma>(
     // textured wall, whose grain (the lag-3 variation beyond 1.5 x the
     // pixel noise's) makes a real limb look faint.
     let plain = precise && leave <= 1.5 * thr;
-    let modelled = plain && radius <= ONSET_MAX_RADIUS_PX;
+    let modelled = if plain { model_share(radius) } else { 0.0 };
     // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
     let step = (2.0 * band / 254.0).max(0.25);
     let n = (2.0 * band / step) as usize + 1;
@@ -180,10 +180,10 @@ pub(super) fn limb_pass<L: Luma>(
 /// How a pass reads the limb on one ray's profile.
 struct Reading {
     precise: bool,
-    /// A plain background (see `limb_pass`), and whether the limb is read
-    /// by the model of a lit edge.
+    /// A plain background (see `limb_pass`), and the share of the limb's
+    /// reading taken from the model of a lit edge ([`model_share`]).
     plain: bool,
-    modelled: bool,
+    modelled: f64,
     /// The background's variation that counts as leaving it.
     leave: f32,
     /// The profile's sample spacing, px.
@@ -210,8 +210,11 @@ impl Reading {
             .then(|| width(prof, at, inside, bg))
             .flatten()
             .map_or(f64::NAN, |w| w * self.step);
-        let at = match self.modelled {
-            true => onset(prof, at, self.step, bg).unwrap_or(at),
+        let at = match self.modelled > 0.0 {
+            true => {
+                let m = onset(prof, at, self.step, bg).unwrap_or(at);
+                at + self.modelled * (m - at)
+            }
             false => at,
         };
         let faint = self.plain && may_be_terminator(prof, i, self.leave);
@@ -219,15 +222,28 @@ impl Reading {
     }
 }
 
-/// The largest sphere whose limb is read by the model of a lit edge
-/// (`onset`), px: the radii it was measured to help. On the small-bead
-/// map's best rig at r 20 px it lifted the trials within 2 % and 2°
-/// (900 trials); at r 40 px a bead's unlit ring (a floor brighter than its
-/// shaded surface) is 1-2 px wide, the crossing reads its outer edge, and
-/// the model put one frame's centre 0.8 px off (the ring's regression
-/// test); on a ball of r 100 px it moved the limb by 0.02 px and doubled a
-/// tracked frame's time. Between 24 and 40 px it was not measured.
-const ONSET_MAX_RADIUS_PX: f64 = 24.0;
+/// The share of a limb reading taken from the model of a lit edge
+/// (`onset`) rather than the half-way crossing, for a sphere of `radius`
+/// px: all of it up to [`MODEL_RADIUS_PX`]'s first, none from its second,
+/// and in between in proportion, so that a bead near the limit is read
+/// alike in every frame (a real 60 px crop's ball measures 32.3-32.4 px).
+fn model_share(radius: f64) -> f64 {
+    let [full, none] = MODEL_RADIUS_PX;
+    ((none - radius) / (none - full)).clamp(0.0, 1.0)
+}
+
+/// The radii, px, up to which the limb is read by the model of a lit
+/// edge alone, and from which by the crossing alone (see
+/// [`model_share`]): the radii it was measured to help. On the
+/// small-bead map's best rig at r 20 px it lifted the trials within 2 %
+/// and 2° from 69.9 to 74.0 % (900 trials); at r 30 px, where a light
+/// bead's radius read 0.38 px short at the crossing on a floor of its
+/// shaded edge's level, from 88 to 92 % (240 fresh trials). At r 40 px a
+/// bead's unlit ring (a floor brighter than its shaded surface) is 1-2 px
+/// wide, the crossing reads its outer edge, and the model put one frame's
+/// centre 0.8 px off (the ring's regression test); on a ball of r 100 px
+/// it moved the limb by 0.02 px and doubled a tracked frame's time.
+const MODEL_RADIUS_PX: [f64; 2] = [30.0, 36.0];
 
 /// Of the outlines through the steepest steps and through the steps toward
 /// the side each profile left the background: the latter are never
