@@ -275,16 +275,7 @@ fn lens(c: &mut Criterion) {
         .map(|k| {
             let q = DQuat::from_axis_angle(DVec3::new(0.1, 1.0, 0.1).normalize(), 0.17 * k as f64);
             LensFrame {
-                circle: Circle {
-                    center: c0,
-                    radius: 87.0,
-                    support: 1.0,
-                    rms: 0.0,
-                    edge_sigma: 0.0,
-                    edge_width: 0.0,
-                    elongation: 0.0,
-                    axes: None,
-                },
+                circle: Circle::given(c0, 87.0),
                 marks: marks
                     .iter()
                     .enumerate()
