@@ -238,11 +238,12 @@ fn model_share(radius: f64) -> f64 {
 /// small-bead map's best rig at r 20 px it lifted the trials within 2 %
 /// and 2° from 69.9 to 74.0 % (900 trials); at r 30 px, where a light
 /// bead's radius read 0.38 px short at the crossing on a floor of its
-/// shaded edge's level, from 88 to 92 % (240 fresh trials). At r 40 px a
-/// bead's unlit ring (a floor brighter than its shaded surface) is 1-2 px
-/// wide, the crossing reads its outer edge, and the model put one frame's
-/// centre 0.8 px off (the ring's regression test); on a ball of r 100 px
-/// it moved the limb by 0.02 px and doubled a tracked frame's time.
+/// shaded edge's level, the best rig's fresh trials from 88 to 93 %
+/// (120). At r 40 px a bead's unlit ring (a floor brighter than its
+/// shaded surface) is 1-2 px wide, the crossing reads its outer edge, and
+/// the model put one frame's centre 0.8 px off (the ring's regression
+/// test); on a ball of r 100 px it moved the limb by 0.02 px and doubled
+/// a tracked frame's time.
 const MODEL_RADIUS_PX: [f64; 2] = [30.0, 36.0];
 
 /// Of the outlines through the steepest steps and through the steps toward
