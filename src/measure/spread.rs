@@ -35,11 +35,15 @@ pub(super) fn spread(
     if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
         return Spread::UNKNOWN;
     }
-    // (σ² is estimated from `dof` degrees of freedom, and its interval is
-    // not scaled to Student's t for them: the wider of it and the
-    // sandwich, which is so scaled, stands, and scaling both held the truth
-    // in 98.1 % of 1800 random rigs' windows, past the 98 % an honest 95 %
-    // interval may reach, where the wider alone holds it in 97.8 %.)
+    // (σ² is estimated from `dof` degrees of freedom: its variance is
+    // scaled by (t / z)², so that its ±1.96 interval is the Student-t
+    // interval of `dof` degrees of freedom, as the sandwich's is of its
+    // tracks'. Measured on the default sweep, `auto`: windows on two
+    // tracks held the truth in 91 % (|ω|) and 93 % (axis) unscaled, 94 %
+    // scaled, and the answers confidently wrong went 27 -> 20 for 0.14
+    // points of correct trials; 1800 random rigs: 96.6 -> 97.2 %. With
+    // the outline's RMS for its error instead of its shared scatter,
+    // scaling had held 98.1 % of the random rigs, past 98 %.)
     let sigma2 = residual * residual * sightings as f64 / dof;
     let info = information(tracks);
     let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
@@ -73,7 +77,8 @@ pub(super) fn spread(
     let Some(inv) = info.try_inverse() else {
         return Spread::UNKNOWN;
     };
-    let cov = inv * sigma2;
+    let t = student_t975(dof) / Z_975;
+    let cov = inv * sigma2 * (t * t);
     // The same from the tracks' own residuals (the sandwich, clustered by
     // track: a mark's centroid errors repeat from frame to frame, and one
     // mark scatters more than another): each track's score `Σ τ p × e`
