@@ -23,6 +23,16 @@ use crate::stats::Z_975;
 /// `axis_given` (the paper's one track, its axis from its plane), a turn
 /// about the mark itself is not pinned, and only |ω| about the given axis
 /// has an error (the axis's is NaN).
+///
+/// σ² is estimated from `dof` degrees of freedom: its variance is scaled
+/// by (t / z)², so that its ±1.96 interval is the Student-t interval of
+/// `dof` degrees of freedom, as the sandwich's is of its tracks'. Measured
+/// on the default sweep, `auto`: windows on two tracks held the truth in
+/// 91 % (|ω|) and 93 % (axis) unscaled, 94 % scaled, and the answers
+/// confidently wrong went 27 -> 20 for 0.14 points of correct trials;
+/// 1800 random rigs: 96.6 -> 97.2 %. (With the outline's RMS for its
+/// error instead of its shared scatter, scaling had held 98.1 % of the
+/// random rigs, past 98 %.)
 pub(super) fn spread(
     tracks: &[Track],
     omega: glam::DVec3,
@@ -35,15 +45,6 @@ pub(super) fn spread(
     if !(dof > 0.0 && w > 0.0 && residual.is_finite()) {
         return Spread::UNKNOWN;
     }
-    // (σ² is estimated from `dof` degrees of freedom: its variance is
-    // scaled by (t / z)², so that its ±1.96 interval is the Student-t
-    // interval of `dof` degrees of freedom, as the sandwich's is of its
-    // tracks'. Measured on the default sweep, `auto`: windows on two
-    // tracks held the truth in 91 % (|ω|) and 93 % (axis) unscaled, 94 %
-    // scaled, and the answers confidently wrong went 27 -> 20 for 0.14
-    // points of correct trials; 1800 random rigs: 96.6 -> 97.2 %. With
-    // the outline's RMS for its error instead of its shared scatter,
-    // scaling had held 98.1 % of the random rigs, past 98 %.)
     let sigma2 = residual * residual * sightings as f64 / dof;
     let info = information(tracks);
     let u = nalgebra::Vector3::new(omega.x, omega.y, omega.z) / w;
