@@ -349,10 +349,11 @@ fn many_beads_measure_alike_on_one_core_and_on_all() {
 /// A bead whose first frames show one sticker (a second one turns into
 /// view at frame 7): the windows ending at frames 4-7 cannot answer alone
 /// and have no frames before them to grow over, so they grow over the
-/// frames after them, from the first frame, and answer as frames 0-12
-/// (measured: before, 4 windows `degenerate_fit`). The windows that came
-/// to the same frames (those ending at 9-11, uncertain alone, and the one
-/// made at frame 12) are given once: every row names its own frames.
+/// frames after them, from the first frame, and answer as frames 0-14
+/// (measured: before, 4 windows `degenerate_fit`; frames 0-12 before the
+/// 99 % interval took Student's tail at its few degrees of freedom). The
+/// windows that came to the same frames (uncertain alone) are given once:
+/// every row names its own frames.
 #[test]
 fn windows_of_the_first_frames_grow_over_the_frames_after_them() {
     let s = scene(
@@ -370,7 +371,7 @@ fn windows_of_the_first_frames_grow_over_the_frames_after_them() {
         .map(|c| (c.result.frame_start, c.result.frame_end))
         .collect();
     let first = &rows[0];
-    assert_eq!(frames[0], (0, 12), "{frames:?}");
+    assert_eq!(frames[0], (0, 14), "{frames:?}");
     let (speed, axis) = (first.speed_error.unwrap(), first.axis_error.unwrap());
     assert!(first.result.is_ok(), "{:?}", first.result.outcome);
     // (Measured 0.4 % and 0.54 deg; the scene's tolerance is 5 % and 5 deg.)

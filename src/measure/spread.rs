@@ -33,6 +33,18 @@ use crate::stats::Z_975;
 /// 1800 random rigs: 96.6 -> 97.2 %. (With the outline's RMS for its
 /// error instead of its shared scatter, scaling had held 98.1 % of the
 /// random rigs, past 98 %.)
+///
+/// The 99 % interval an `ok` answer is judged by is t's too: its
+/// [`Spread::tail`] is [`tail99`] at the residual's degrees of freedom
+/// (the windows picked as `ok` for a small interval were, at few degrees
+/// of freedom, the ones whose residual happened to read small: a 3-frame
+/// window on two tracks, 5 degrees of freedom, 11.7 % off with a standard
+/// error of 2.8 %). Measured on the default sweep, `auto`: confidently
+/// wrong 20 -> 13 (of them, beyond the 99 % interval 160 -> 111), correct
+/// 24.44 -> 23.71 %, the good region 65.0 -> 64.8 %. The sandwich's tail at
+/// its n − 1 degrees of freedom where it stands (3.8 at two tracks) would
+/// have cost 5 points of correct for 5 confidently wrong more refused:
+/// it stands at its 95 % scaling alone.
 pub(super) fn spread(
     tracks: &[Track],
     omega: glam::DVec3,
@@ -73,6 +85,7 @@ pub(super) fn spread(
                 f64::NAN
             },
             axis_rad: f64::NAN,
+            tail: tail99(dof),
         };
     }
     let Some(inv) = info.try_inverse() else {
@@ -105,6 +118,7 @@ pub(super) fn spread(
     Spread {
         omega_rad_s: along.max(0.0).sqrt(),
         axis_rad: (0.5 * across).sqrt() / w,
+        tail: tail99(dof),
     }
 }
 
@@ -174,15 +188,41 @@ pub(super) fn student_t975(dof: f64) -> f64 {
     const TABLE: [f64; 10] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
     ];
+    student_t(dof, &TABLE, Z_975)
+}
+
+/// The 99.5 % quantile of Student's t, as [`student_t975`] (the expansion
+/// within 0.1 % from 10 up: 3.105 at 11 against 3.106).
+fn student_t995(dof: f64) -> f64 {
+    const TABLE: [f64; 10] = [
+        63.657, 9.925, 5.841, 4.604, 4.032, 3.707, 3.499, 3.355, 3.250, 3.169,
+    ];
+    student_t(dof, &TABLE, Z_995)
+}
+
+/// The normal's 99.5 % quantile.
+const Z_995: f64 = 2.5758;
+
+fn student_t(dof: f64, table: &[f64; 10], z: f64) -> f64 {
     if dof.is_nan() || dof < 1.0 {
         return f64::INFINITY;
     }
     if dof < 10.5 {
-        return TABLE[(dof.round() as usize).clamp(1, 10) - 1];
+        return table[(dof.round() as usize).clamp(1, 10) - 1];
     }
-    let z = Z_975;
-    let (z3, z5) = (z.powi(3), z.powi(5));
-    z + (z3 + z) / (4.0 * dof) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
+    let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+    z + (z3 + z) / (4.0 * dof)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * dof.powi(3))
+}
+
+/// The [`Spread::tail`] of errors scaled to Student's t at 95 % with `dof`
+/// degrees of freedom: how much further t's 99 % quantile lies, relative
+/// to its 95 % one, than the normal's (1.19 at 5 degrees of freedom, 1.76
+/// at 2, 1.01 at 50).
+pub(super) fn tail99(dof: f64) -> f64 {
+    let k = (student_t995(dof) / Z_995) / (student_t975(dof) / Z_975);
+    if k.is_finite() { k.max(1.0) } else { 1.0 }
 }
 
 /// How far a window's outlines may be off, pixels: the circle's centre
@@ -235,10 +275,7 @@ impl Spread {
         }
         let tilt = err.scatter_px / err.radius;
         let uz = omega.z / w;
-        Spread {
-            axis_rad: (self.axis_rad.powi(2) + tilt * tilt * (1.0 + uz * uz) / 2.0).sqrt(),
-            ..self
-        }
+        self.plus(0.0, tilt * tilt * (1.0 + uz * uz) / 2.0)
     }
 }
 
@@ -354,6 +391,26 @@ pub(super) fn circle_share(
 mod tests {
     use glam::{DQuat, DVec3};
     use rand::{Rng, SeedableRng};
+
+    /// Student's t quantiles beyond the tables against published values
+    /// (to 0.1 %), and the 99 % tails they give.
+    #[test]
+    fn t_quantiles_and_tails() {
+        use super::{student_t975, student_t995, tail99};
+        for (dof, t975, t995) in [
+            (11.0, 2.201, 3.106),
+            (20.0, 2.086, 2.845),
+            (30.0, 2.042, 2.750),
+            (60.0, 2.000, 2.660),
+        ] {
+            assert!((student_t975(dof) / t975 - 1.0).abs() < 1e-3, "{dof}");
+            assert!((student_t995(dof) / t995 - 1.0).abs() < 1e-3, "{dof}");
+        }
+        assert!((tail99(5.0) - 1.193).abs() < 2e-3, "{}", tail99(5.0));
+        assert!((tail99(2.0) - 1.755).abs() < 2e-3, "{}", tail99(2.0));
+        assert!((tail99(50.0) - 1.014).abs() < 3e-3, "{}", tail99(50.0));
+        assert_eq!(tail99(0.0), 1.0);
+    }
 
     use super::spread;
     use crate::measure::Interval;

@@ -37,6 +37,12 @@ pub struct Spread {
     /// Of the axis, rad: the standard error of its direction along each of
     /// the two directions across it (a 95 % cone has 2.45 × this half-angle).
     pub axis_rad: f64,
+    /// How much wider the 99 % interval is than a normal's of these errors
+    /// (≥ 1). The errors above are scaled to Student's t at 95 % where the
+    /// marks' scatter is estimated from few degrees of freedom; t's tail is
+    /// heavier still at 99 %, where an `ok` answer's interval is judged
+    /// (see [`Interval::P99`]). 1 where the errors' own uncertainty is small.
+    pub tail: f64,
 }
 
 /// The multipliers of a [`Spread`]'s intervals, as the window's status and
@@ -57,11 +63,21 @@ impl Interval {
         omega: 1.96,
         axis: 2.45,
     };
-    /// The 99 % interval an `ok` answer must keep within the tolerance.
+    /// The 99 % interval an `ok` answer must keep within the tolerance,
+    /// for errors estimated from many degrees of freedom.
     pub const P99: Interval = Interval {
         omega: 2.576,
         axis: 3.035,
     };
+
+    /// The 99 % interval of `se` (`P99` widened by its [`Spread::tail`]).
+    pub fn p99(se: &Spread) -> Interval {
+        let k = if se.tail.is_finite() { se.tail.max(1.0) } else { 1.0 };
+        Interval {
+            omega: Self::P99.omega * k,
+            axis: Self::P99.axis * k,
+        }
+    }
 }
 
 impl Estimate {
@@ -80,7 +96,7 @@ impl Estimate {
         let Interval {
             omega: z,
             axis: cone,
-        } = Interval::P99;
+        } = Interval::p99(&se);
         if w > z * se_w {
             !se_a.is_finite() || z * se_w > tol.omega_rel * w || cone * se_a > axis
         } else {
@@ -94,7 +110,29 @@ impl Spread {
     pub const UNKNOWN: Spread = Spread {
         omega_rad_s: f64::NAN,
         axis_rad: f64::NAN,
+        tail: 1.0,
     };
+
+    /// These errors with `along` (rad²/s², of |ω|) and `across` (rad², per
+    /// direction across the axis) added in quadrature: errors of a known
+    /// size (the outline's, the lens's), whose tail is a normal's, so that
+    /// the widened 99 % tail applies to this spread's own share alone.
+    pub(crate) fn plus(self, along: f64, across: f64) -> Spread {
+        let (w2, a2) = (self.omega_rad_s.powi(2), self.axis_rad.powi(2));
+        let k2 = self.tail * self.tail;
+        let blend = |own: f64, added: f64| {
+            if own + added > 0.0 {
+                ((own * k2 + added) / (own + added)).sqrt()
+            } else {
+                self.tail
+            }
+        };
+        Spread {
+            omega_rad_s: (w2 + along).sqrt(),
+            axis_rad: (a2 + across).sqrt(),
+            tail: blend(w2, along).max(blend(a2, across)),
+        }
+    }
 }
 
 /// One sphere's result for one window.
@@ -255,11 +293,7 @@ impl WindowResult {
                 _ => 0.0,
             }
         });
-        let omega = (e.spread.omega_rad_s.powi(2) + (w * lens).powi(2)).sqrt();
-        Some(Spread {
-            omega_rad_s: omega,
-            axis_rad: e.spread.axis_rad,
-        })
+        Some(e.spread.plus((w * lens).powi(2), 0.0))
     }
 
     /// Whether the answer's 99 % interval reaches past `tol` (see
@@ -396,6 +430,7 @@ mod tests {
                 spread: super::Spread {
                     omega_rad_s: 0.05,
                     axis_rad: 0.01,
+                    tail: 1.0,
                 },
                 span_s: (0.004, 0.008),
             }),
@@ -422,5 +457,44 @@ mod tests {
             )
         );
         assert_eq!(r.csv_row(), text.lines().nth(1).unwrap());
+    }
+
+    /// An answer whose normal 99 % interval (2.576 se) keeps within 10 %
+    /// but whose heavier tail does not is beyond the tolerance; the quadrature
+    /// of an error of known size thins the tail toward the normal's.
+    #[test]
+    fn a_heavy_tail_widens_the_judged_interval() {
+        let e = Estimate {
+            omega: DVec3::new(0.0, 0.0, 100.0),
+            stickers: 2,
+            residual: 1e-3,
+            method: Method::Rigid,
+            spread: super::Spread {
+                omega_rad_s: 3.5,
+                axis_rad: 0.001,
+                tail: 1.0,
+            },
+            span_s: (0.0, 0.002),
+        };
+        let tol = crate::measure::Tolerance {
+            omega_rel: 0.10,
+            axis_deg: 10.0,
+        };
+        // 2.576 x 3.5 = 9.0 % within; x 1.193 (5 degrees of freedom) 10.8 %.
+        assert!(!e.beyond(e.spread, &tol, 0.002));
+        let heavy = super::Spread {
+            tail: 1.193,
+            ..e.spread
+        };
+        assert!(e.beyond(heavy, &tol, 0.002));
+        // Half of each variance of known size: the tail sqrt((1.423 + 1) / 2).
+        let mixed = super::Spread {
+            omega_rad_s: 3.5 / 2f64.sqrt(),
+            axis_rad: 0.001 / 2f64.sqrt(),
+            ..heavy
+        }
+        .plus(3.5 * 3.5 / 2.0, 1e-6 / 2.0);
+        assert!((mixed.omega_rad_s - 3.5).abs() < 1e-12);
+        assert!((mixed.tail - 1.1007).abs() < 1e-3, "{}", mixed.tail);
     }
 }

@@ -388,11 +388,12 @@ fn unlearned(cell: &Cell, t: &Trial, method: SweepMethod, frames: usize) -> Outc
 fn coverage(compared: &[&Compared]) -> Option<Coverage> {
     // Each ok window against its intervals (see `Interval`): the truth
     // inside the 95 % ones, and outside either 99 % one.
-    let (p95, p99) = (Interval::P95, Interval::P99);
+    let p95 = Interval::P95;
     let judged: Vec<[bool; 3]> = compared
         .iter()
         .filter_map(|c| {
             let se = c.result.standard_errors()?;
+            let p99 = Interval::p99(&se);
             let (se_w, se_a) = (se.omega_rad_s, se.axis_rad);
             let truth = c.truth_omega?.length();
             let (speed, axis) = (c.speed_error?, c.axis_error?);

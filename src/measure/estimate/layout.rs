@@ -102,6 +102,7 @@ fn layout_spread(
     Spread {
         omega_rad_s: se,
         axis_rad: se / w,
+        tail: super::super::spread::tail99(dof),
     }
 }
 

@@ -20,7 +20,7 @@
 use super::estimators::{self, Track};
 use super::observation::FrameObs;
 use super::spread::{CircleError, circle_share, drift_error, spread};
-use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method, Spread};
+use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method};
 use crate::stats::middle;
 
 mod layout;
@@ -162,10 +162,7 @@ fn with_circle_error(
         }),
         _ => (0.0, 0.0),
     };
-    e.spread = Spread {
-        omega_rad_s: (e.spread.omega_rad_s.powi(2) + along).sqrt(),
-        axis_rad: (e.spread.axis_rad.powi(2) + across).sqrt(),
-    };
+    e.spread = e.spread.plus(along, across);
     e
 }
 
