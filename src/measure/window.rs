@@ -72,7 +72,11 @@ impl Interval {
 
     /// The 99 % interval of `se` (`P99` widened by its [`Spread::tail`]).
     pub fn p99(se: &Spread) -> Interval {
-        let k = if se.tail.is_finite() { se.tail.max(1.0) } else { 1.0 };
+        let k = if se.tail.is_finite() {
+            se.tail.max(1.0)
+        } else {
+            1.0
+        };
         Interval {
             omega: Self::P99.omega * k,
             axis: Self::P99.axis * k,

@@ -125,13 +125,14 @@ fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
         .filter_map(|f| f.circle.ok().map(|c| (f.time_s, c)))
         .collect();
     let mut error: Vec<f64> = found.iter().map(|(_, c)| c.error_px).collect();
+    let mut radius_error: Vec<f64> = found.iter().map(|(_, c)| c.radius_error_px).collect();
     let mut radii: Vec<f64> = found.iter().map(|(_, c)| c.radius).collect();
     let error = middle(&mut error)?;
     let mut rms: Vec<f64> = found.iter().map(|(_, c)| c.rms).collect();
     let centres: Vec<(f64, glam::DVec2)> = found.iter().map(|(t, c)| (*t, c.center)).collect();
     Some(CircleError {
         center_px: error,
-        radius_px: error,
+        radius_px: middle(&mut radius_error)?.max(error),
         radius: middle(&mut radii)?,
         scatter_px: middle(&mut rms)?,
         drift_px_s: drift_error(&centres).unwrap_or(f64::NAN),

@@ -432,6 +432,7 @@ mod tests {
                         rms: 0.0,
                         edge_sigma: 0.0,
                         error_px: 0.0,
+                        radius_error_px: 0.0,
                         edge_width: 0.0,
                         elongation: 0.5 * (a - b),
                         // The free ellipse, its axes read to 0.05 px.

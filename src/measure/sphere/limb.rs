@@ -39,6 +39,7 @@ pub(crate) fn refine_from<L: Luma>(
         rms: f64::INFINITY,
         edge_sigma: 0.0,
         error_px: 0.0,
+        radius_error_px: 0.0,
         edge_width: 0.0,
         elongation: 0.0,
         axes: None,

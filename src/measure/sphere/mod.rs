@@ -175,6 +175,11 @@ pub struct Circle {
     /// with the part they do not share averaged over the inliers (see
     /// `outline::offset_error`); at most `rms`, 0 where not fitted.
     pub error_px: f64,
+    /// How far the radius may be off, pixels: at least `error_px`, and the
+    /// spread of the radii fitted to each half of the limb (a side misread
+    /// inward pulls the whole fit in, which its residuals hide; see
+    /// `outline::arc_error`); 0 where not fitted.
+    pub radius_error_px: f64,
     /// How wide the limb's step is, pixels: the median, over every fourth
     /// ray of the pass that fitted the outline, of the distance between
     /// its 90 % and 10 % levels (a Gaussian blur of σ alone makes it
@@ -228,6 +233,7 @@ impl Circle {
             rms: 0.0,
             edge_sigma: 0.0,
             error_px: 0.0,
+            radius_error_px: 0.0,
             edge_width: 0.0,
             elongation: 0.0,
             axes: None,

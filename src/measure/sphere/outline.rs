@@ -31,9 +31,11 @@ pub(super) struct FitLimits<'a> {
 /// changing; then, for a full-resolution pass whose circle scatters more
 /// than the noise explains, an ellipse (a sphere off the axis of a
 /// wide-angle lens images as one), kept when it explains the points and is
-/// near round. The ellipse's elongation widens the next pass's band, so
-/// that its ends (up to 5 px off the mean circle for a ball 40° off the
-/// axis of a 94° lens) stay inside the search.
+/// near round (a sphere 45° off the axis of a pinhole lens images with
+/// axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the "ellipse" is something
+/// else: two touching beads, a shadow). The ellipse's elongation widens
+/// the next pass's band, so that its ends (up to 5 px off the mean circle
+/// for a ball 40° off the axis of a 94° lens) stay inside the search.
 pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
@@ -73,13 +75,15 @@ pub(super) fn fit_outline(
         )?,
     };
     let predicted = edge_sigma(&keep, contrast, &w, sigma);
+    let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p));
     let mut circle = Circle {
         center: fit.0,
         radius: fit.1,
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
         rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
-        error_px: offset_error(pts, &w, &keep, |p| residual(&fit, p)),
+        error_px,
+        radius_error_px: error_px.max(arc_error(pts, &w, &keep, fit.0).unwrap_or(0.0)),
         edge_width,
         elongation: 0.0,
         axes: None,
@@ -93,17 +97,16 @@ pub(super) fn fit_outline(
     {
         let erms = rms_of(pts, &w, &ekeep, |p| e.distance(p));
         let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
-        // Near round: a sphere 45° off the axis of a pinhole lens
-        // images with axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the
-        // "ellipse" is something else (two touching beads, a shadow).
         if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
+            let error_px = offset_error(pts, &w, &ekeep, |p| e.distance(p));
             circle = Circle {
                 center: e.center,
                 radius: (e.a * e.b).sqrt(),
                 support,
                 rms: erms,
                 edge_sigma: edge_sigma(&ekeep, contrast, &w, sigma),
-                error_px: offset_error(pts, &w, &ekeep, |p| e.distance(p)),
+                error_px,
+                radius_error_px: error_px,
                 edge_width,
                 elongation: 0.5 * (e.a - e.b),
                 axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
@@ -305,6 +308,39 @@ pub(super) fn offset_error(
         .sqrt()
 }
 
+/// How far the outline's radius moves between fits to each half of the
+/// limb in turn (the halves facing the
+/// four image directions from `center`): the four radii's standard
+/// deviation, pixels; `None`
+/// where a half holds fewer than 8 inliers. A limb misread inward along a
+/// whole side (a light bead's shaded edge against a floor as bright as it,
+/// read on its terminator) pulls the fitted circle toward it, and the fit
+/// absorbs most of the misread: its residuals, and `offset_error`, show
+/// less than the radius is off (measured on the default sweep: radii
+/// 0.7-1.0 px short where the offset error gave 0.2-0.4 px). The half
+/// away from that side fits the limb where it is, the half on it where it
+/// was misread, and the fits differ by about the misread.
+pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], center: DVec2) -> Option<f64> {
+    let mut fits = Vec::with_capacity(4);
+    for facing in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
+        let (half, hw): (Vec<DVec2>, Vec<f64>) = pts
+            .iter()
+            .zip(w)
+            .zip(keep)
+            .filter(|((p, _), k)| **k && (**p - center).dot(facing) > 0.0)
+            .map(|((p, w), _)| (*p, *w))
+            .unzip();
+        if half.len() < 8 {
+            return None;
+        }
+        fits.push(fit_circle_weighted(&half, &hw)?);
+    }
+    let k = fits.len() as f64;
+    let r = fits.iter().map(|f| f.1).sum::<f64>() / k;
+    let var_r = fits.iter().map(|f| (f.1 - r).powi(2)).sum::<f64>() / (k - 1.0);
+    Some(var_r.sqrt())
+}
+
 /// The limb points' scatter that the image noise alone predicts, pixels:
 /// a crossing of a step of height `d` (per pixel) under noise σ lands
 /// within about σ / d of the edge, and the two levels it is taken between
@@ -372,5 +408,54 @@ mod tests {
         let (e, rms) = errors(arc, 0.1);
         assert!((rms - 0.51).abs() < 0.03, "rms {rms}");
         assert!(e > 0.9 * rms && e <= rms, "offset error {e} of rms {rms}");
+    }
+
+    /// 120 limb points of a circle of r 20 px, each read `off(angle)` px
+    /// outward plus σ `noise`, fitted: the fit's radius error, its offset
+    /// error about itself, and the quarters' jackknife.
+    fn fitted(off: impl Fn(f64) -> f64, noise: f64, seed: u64) -> (f64, f64, f64) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let gauss = Normal::new(0.0, noise).unwrap();
+        let n = 120;
+        let pts: Vec<DVec2> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                DVec2::from_angle(a) * (20.0 + off(a) + gauss.sample(&mut rng))
+            })
+            .collect();
+        let (w, keep) = (vec![1.0; n], vec![true; n]);
+        let (c, r) = super::fit_circle_weighted(&pts, &w).unwrap();
+        let residual = |p: DVec2| (p - c).length() - r;
+        (
+            r - 20.0,
+            offset_error(&pts, &w, &keep, residual),
+            super::arc_error(&pts, &w, &keep, c).unwrap(),
+        )
+    }
+
+    #[test]
+    fn a_side_read_inside_moves_the_quarters_fits() {
+        // The left half read 1 px inside: the fit shrinks by about half a
+        // pixel and moves toward the right, and absorbs the misread: its
+        // residuals' offset error is well under the radius's error; the
+        // halves' fits differ by about as much as it is off.
+        let side = |a: f64| if a.cos() < 0.0 { -1.0 } else { 0.0 };
+        // (Measured: -0.50 px off, offset error 0.19 px, halves 0.35 px.)
+        let (dr, e, arc) = fitted(side, 0.1, 4);
+        assert!(dr < -0.4, "radius error {dr}");
+        assert!(e < 0.7 * dr.abs(), "offset error {e} against {dr}");
+        assert!(arc > 0.6 * dr.abs(), "quarters' error {arc} against {dr}");
+        // Noise alone: the halves' error is of the noise's size on a
+        // half-arc fit, a few hundredths of a pixel (measured 0.026-0.043
+        // px, where the whole fit is off by 0.013 px at most: the halves
+        // err wide, by about 3 x, which the random rigs' intervals show
+        // only as 97.0 -> 97.2 % held).
+        for seed in 0..5 {
+            let (dr, e, arc) = fitted(|_| 0.0, 0.1, seed);
+            assert!(
+                arc < 0.05,
+                "quarters' error {arc} (offset {e}, radius {dr})"
+            );
+        }
     }
 }
