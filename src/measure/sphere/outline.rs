@@ -364,20 +364,25 @@ mod tests {
 
     use super::{offset_error, rms_of};
 
-    /// 120 limb points on a circle of r 20 px, each read `off(angle)` px
-    /// outward plus noise of σ `noise`; the offset error about the true
-    /// circle, and the RMS.
-    fn errors(off: impl Fn(f64) -> f64, noise: f64) -> (f64, f64) {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+    /// 120 limb points on a circle of r 20 px about the origin, each read
+    /// `off(angle)` px outward plus noise of σ `noise` (seeded).
+    fn limb_points(off: impl Fn(f64) -> f64, noise: f64, seed: u64) -> Vec<DVec2> {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         let gauss = Normal::new(0.0, noise).unwrap();
         let n = 120;
-        let pts: Vec<DVec2> = (0..n)
+        (0..n)
             .map(|k| {
                 let a = std::f64::consts::TAU * k as f64 / n as f64;
                 DVec2::from_angle(a) * (20.0 + off(a) + gauss.sample(&mut rng))
             })
-            .collect();
-        let (w, keep) = (vec![1.0; n], vec![true; n]);
+            .collect()
+    }
+
+    /// The offset error of [`limb_points`] about the true circle, and the
+    /// RMS.
+    fn errors(off: impl Fn(f64) -> f64, noise: f64) -> (f64, f64) {
+        let pts = limb_points(off, noise, 4);
+        let (w, keep) = (vec![1.0; pts.len()], vec![true; pts.len()]);
         let residual = |p: DVec2| p.length() - 20.0;
         (
             offset_error(&pts, &w, &keep, residual),
@@ -410,20 +415,11 @@ mod tests {
         assert!(e > 0.9 * rms && e <= rms, "offset error {e} of rms {rms}");
     }
 
-    /// 120 limb points of a circle of r 20 px, each read `off(angle)` px
-    /// outward plus σ `noise`, fitted: the fit's radius error, its offset
-    /// error about itself, and the quarters' jackknife.
+    /// [`limb_points`] fitted: the fit's radius error, its offset error
+    /// about itself, and the halves' spread.
     fn fitted(off: impl Fn(f64) -> f64, noise: f64, seed: u64) -> (f64, f64, f64) {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-        let gauss = Normal::new(0.0, noise).unwrap();
-        let n = 120;
-        let pts: Vec<DVec2> = (0..n)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / n as f64;
-                DVec2::from_angle(a) * (20.0 + off(a) + gauss.sample(&mut rng))
-            })
-            .collect();
-        let (w, keep) = (vec![1.0; n], vec![true; n]);
+        let pts = limb_points(off, noise, seed);
+        let (w, keep) = (vec![1.0; pts.len()], vec![true; pts.len()]);
         let (c, r) = super::fit_circle_weighted(&pts, &w).unwrap();
         let residual = |p: DVec2| (p - c).length() - r;
         (
@@ -434,7 +430,7 @@ mod tests {
     }
 
     #[test]
-    fn a_side_read_inside_moves_the_quarters_fits() {
+    fn a_side_read_inside_parts_the_halves_fits() {
         // The left half read 1 px inside: the fit shrinks by about half a
         // pixel and moves toward the right, and absorbs the misread: its
         // residuals' offset error is well under the radius's error; the
@@ -444,7 +440,7 @@ mod tests {
         let (dr, e, arc) = fitted(side, 0.1, 4);
         assert!(dr < -0.4, "radius error {dr}");
         assert!(e < 0.7 * dr.abs(), "offset error {e} against {dr}");
-        assert!(arc > 0.6 * dr.abs(), "quarters' error {arc} against {dr}");
+        assert!(arc > 0.6 * dr.abs(), "halves' error {arc} against {dr}");
         // Noise alone: the halves' error is of the noise's size on a
         // half-arc fit, a few hundredths of a pixel (measured 0.026-0.043
         // px, where the whole fit is off by 0.013 px at most: the halves
@@ -452,10 +448,7 @@ mod tests {
         // only as 97.0 -> 97.2 % held).
         for seed in 0..5 {
             let (dr, e, arc) = fitted(|_| 0.0, 0.1, seed);
-            assert!(
-                arc < 0.05,
-                "quarters' error {arc} (offset {e}, radius {dr})"
-            );
+            assert!(arc < 0.05, "halves' error {arc} (offset {e}, radius {dr})");
         }
     }
 }
