@@ -139,10 +139,33 @@ fn ok_share(c: &[Compared]) -> f64 {
 #[test]
 fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
     let (mut fixed, mut grown) = (Vec::new(), Vec::new());
+    // Each bead's windows, and how many of them are ok.
+    let mut beads = std::collections::BTreeMap::<(u64, usize), (usize, usize)>::new();
     for seed in 1..=4 {
         fixed.extend(measured(seed, 12, 24.0, 7, 5));
-        grown.extend(measured(seed, 12, 24.0, 7, 15));
+        let g = measured(seed, 12, 24.0, 7, 15);
+        for c in &g {
+            if let Some(b) = c.truth_sphere {
+                let e = beads.entry((seed, b)).or_default();
+                *e = (e.0 + 1, e.1 + usize::from(c.result.is_ok()));
+            }
+        }
+        grown.extend(g);
     }
+    let well = beads
+        .values()
+        .filter(|(n, ok)| *ok as f64 >= 0.8 * *n as f64)
+        .count();
+    eprintln!(
+        "{well} of {} beads with 80 % of their windows ok",
+        beads.len()
+    );
+    // (Measured: 34 of 48; the rest show one sticker or none at a time.)
+    assert!(
+        well >= 30,
+        "{well} of {} beads with 80 % of their windows ok",
+        beads.len()
+    );
     let (f, g) = (ok_share(&fixed), ok_share(&grown));
     eprintln!(
         "ok share fixed {f:.3} of {}, grown {g:.3} of {}",
@@ -223,7 +246,7 @@ fn growing_windows_answer_avalanche_beads_that_five_frames_cannot() {
 /// rendered avalanches in randomised looks (12 beads each, r 24 px, 7
 /// stickers), the median bead's |ω| is within 1 % of the truth, its
 /// centre speed (0.1–0.4 px/frame of drift) within 2 % and its radius
-/// within 0.1 px (measured: 0.46 %, 0.97 %, 0.03 px), each bead keeps one
+/// within 0.1 px (measured: 0.47 %, 1.00 %, 0.03 px), each bead keeps one
 /// id through the recording, and a bead without an `ok` window names why
 /// (`no_markers`, `degenerate_fit`, ...). The worst
 /// beads are those of light beads on a dark wall, whose limb is read short
