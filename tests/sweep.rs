@@ -666,7 +666,7 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
         judged.len(),
         outcomes.len()
     );
-    // (Measured: 785 of 1800 answered, |w| 0.972, axis 0.975, all within.
+    // (Measured: 791 of 1800 answered, |w| 0.970, axis 0.974, all within.
     // 1800 rigs: with some 800 answered the shares are known to ±0.5 %;
     // 600 rigs left ±1 %, about the distance to the bounds.)
     assert!(judged.len() >= 500, "{} answered", judged.len());

@@ -36,6 +36,9 @@ pub(super) struct FitLimits<'a> {
 /// else: two touching beads, a shadow). The ellipse's elongation widens
 /// the next pass's band, so that its ends (up to 5 px off the mean circle
 /// for a ball 40° off the axis of a 94° lens) stay inside the search.
+/// A clean, well supported plain fit needs no consensus start (the common
+/// case, and the cheap one); otherwise it starts from the consensus
+/// (supported on 0.8 of its rays, past `BLUR_SUPPORT`: its width counts).
 pub(super) fn fit_outline(
     pts: &[DVec2],
     contrast: &[f32],
@@ -53,9 +56,6 @@ pub(super) fn fit_outline(
     let precise = pass == Pass::Precise;
     let w = weights(contrast, textured);
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    // A clean, well supported plain fit needs no consensus start (the
-    // common case, and the cheap one); otherwise start from the consensus.
-    // (Supported on 0.8 of its rays, past `BLUR_SUPPORT`: its width counts.)
     let plain = trimmed(pts, &w, None, min_pts, fit_circle_weighted, residual);
     let clean = plain.as_ref().is_some_and(|(f, k)| {
         let n = k.iter().filter(|&&x| x).count();
@@ -76,6 +76,7 @@ pub(super) fn fit_outline(
     };
     let predicted = edge_sigma(&keep, contrast, &w, sigma);
     let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p));
+    let arc = precise.then(|| arc_error(pts, &w, &keep, fit.0)).flatten();
     let mut circle = Circle {
         center: fit.0,
         radius: fit.1,
@@ -83,7 +84,7 @@ pub(super) fn fit_outline(
         rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma: predicted,
         error_px,
-        radius_error_px: error_px.max(arc_error(pts, &w, &keep, fit.0).unwrap_or(0.0)),
+        radius_error_px: error_px.max(arc.unwrap_or(0.0)),
         edge_width,
         elongation: 0.0,
         axes: None,
@@ -311,8 +312,11 @@ pub(super) fn offset_error(
 /// How far the outline's radius moves between fits to each half of the
 /// limb in turn (the halves facing the
 /// four image directions from `center`): the four radii's standard
-/// deviation, pixels; `None`
-/// where a half holds fewer than 8 inliers. A limb misread inward along a
+/// deviation, pixels; `None` where a half holds fewer than 8 inliers or
+/// under 0.4 of them: the halves compare the limb's sides only where it
+/// is seen all round (on a limb cut by a crop, each half's fit errs by its
+/// own arc's geometry: SpinDOE's crops cut inside the ball went 151 ->
+/// 97 windows `ok` without this bound). A limb misread inward along a
 /// whole side (a light bead's shaded edge against a floor as bright as it,
 /// read on its terminator) pulls the fitted circle toward it, and the fit
 /// absorbs most of the misread: its residuals, and `offset_error`, show
@@ -321,6 +325,7 @@ pub(super) fn offset_error(
 /// away from that side fits the limb where it is, the half on it where it
 /// was misread, and the fits differ by about the misread.
 pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], center: DVec2) -> Option<f64> {
+    let kept = keep.iter().filter(|k| **k).count();
     let mut fits = Vec::with_capacity(4);
     for facing in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
         let (half, hw): (Vec<DVec2>, Vec<f64>) = pts
@@ -330,7 +335,7 @@ pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], center: DVec2) 
             .filter(|((p, _), k)| **k && (**p - center).dot(facing) > 0.0)
             .map(|((p, w), _)| (*p, *w))
             .unzip();
-        if half.len() < 8 {
+        if half.len() < 8 || (half.len() as f64) < 0.4 * kept as f64 {
             return None;
         }
         fits.push(fit_circle_weighted(&half, &hw)?);
@@ -444,8 +449,8 @@ mod tests {
         // Noise alone: the halves' error is of the noise's size on a
         // half-arc fit, a few hundredths of a pixel (measured 0.026-0.043
         // px, where the whole fit is off by 0.013 px at most: the halves
-        // err wide, by about 3 x, which the random rigs' intervals show
-        // only as 97.0 -> 97.2 % held).
+        // err wide, by about 3 x; the random rigs' intervals held 97.0 %
+        // with the halves and without).
         for seed in 0..5 {
             let (dr, e, arc) = fitted(|_| 0.0, 0.1, seed);
             assert!(arc < 0.05, "halves' error {arc} (offset {e}, radius {dr})");
