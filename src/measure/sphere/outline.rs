@@ -310,10 +310,9 @@ pub(super) fn offset_error(
 }
 
 /// How far the outline's radius moves between fits to each half of the
-/// limb in turn (the halves facing the
-/// four image directions from `center`): the four radii's standard
-/// deviation, pixels; `None` where a half holds fewer than 8 inliers or
-/// under 0.4 of them: the halves compare the limb's sides only where it
+/// limb in turn (the halves facing the four image directions from
+/// `center`): the four radii's standard deviation, pixels; `None` where a
+/// half holds fewer than 8 inliers or under 0.4 of them: the halves compare the limb's sides only where it
 /// is seen all round (on a limb cut by a crop, each half's fit errs by its
 /// own arc's geometry: SpinDOE's crops cut inside the ball went 151 ->
 /// 97 windows `ok` without this bound). A limb misread inward along a
