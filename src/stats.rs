@@ -138,6 +138,9 @@ pub fn middle<T: TotalOrder>(x: &mut [T]) -> Option<T> {
 /// The 97.5 % quantile of the standard normal: the two-sided 95 % `z`.
 pub const Z_975: f64 = 1.959_963_984_540_054;
 
+/// The 99.5 % quantile of the standard normal: the two-sided 99 % `z`.
+pub const Z_995: f64 = 2.575_829_303_548_901;
+
 /// The 95 % Wilson score interval of `k` successes in `n` trials,
 /// `(0, 1)` when `n = 0`.
 pub fn wilson(k: usize, n: usize) -> (f64, f64) {

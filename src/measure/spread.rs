@@ -6,7 +6,7 @@
 
 use super::Spread;
 use super::estimators::Track;
-use crate::stats::Z_975;
+use crate::stats::{Z_975, Z_995};
 
 /// The standard errors of a constant rotation `omega` (rad/s) fitted to
 /// `tracks` with RMS misfit `residual` (rad on the unit sphere), from the
@@ -199,9 +199,6 @@ fn student_t995(dof: f64) -> f64 {
     ];
     student_t(dof, &TABLE, Z_995)
 }
-
-/// The normal's 99.5 % quantile.
-const Z_995: f64 = 2.5758;
 
 fn student_t(dof: f64, table: &[f64; 10], z: f64) -> f64 {
     if dof.is_nan() || dof < 1.0 {

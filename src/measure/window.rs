@@ -60,13 +60,13 @@ pub struct Interval {
 impl Interval {
     /// The nominal 95 % interval (the one the CSV's errors are read with).
     pub const P95: Interval = Interval {
-        omega: 1.96,
+        omega: crate::stats::Z_975,
         axis: 2.45,
     };
     /// The 99 % interval an `ok` answer must keep within the tolerance,
     /// for errors estimated from many degrees of freedom.
     pub const P99: Interval = Interval {
-        omega: 2.576,
+        omega: crate::stats::Z_995,
         axis: 3.035,
     };
 

@@ -132,6 +132,9 @@ fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
     let centres: Vec<(f64, glam::DVec2)> = found.iter().map(|(t, c)| (*t, c.center)).collect();
     Some(CircleError {
         center_px: error,
+        // (`fit_outline` makes radius errors >= the offset error; the max
+        // holds that for circles built elsewhere, `Circle`'s fields being
+        // public.)
         radius_px: middle(&mut radius_error)?.max(error),
         radius: middle(&mut radii)?,
         scatter_px: middle(&mut rms)?,

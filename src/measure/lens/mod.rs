@@ -38,6 +38,7 @@
 use glam::{DVec2, DVec3};
 
 use crate::geom::Pinhole;
+use crate::stats::Z_975;
 
 use super::lift::{Lifter, SphereLift};
 use super::sphere::Circle;
@@ -323,7 +324,7 @@ pub fn with_outline(rigidity: FocalEstimate, outline: Reading, r_max: f64) -> Fo
         let u = (wr * ur + wo * uo) / (wr + wo);
         let sigma = (wr + wo).recip().sqrt();
         if ir.0 <= io.1 && io.0 <= ir.1 {
-            (u, (u - 1.96 * sigma, u + 1.96 * sigma))
+            (u, (u - Z_975 * sigma, u + Z_975 * sigma))
         } else {
             (u, (ir.0.min(io.0), ir.1.max(io.1)))
         }

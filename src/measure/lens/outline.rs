@@ -8,6 +8,7 @@
 use glam::DVec2;
 
 use crate::geom::Pinhole;
+use crate::stats::Z_975;
 
 use super::{LensFrame, LensOptions, LensVerdict, Reading, cone_of_outline};
 
@@ -116,7 +117,7 @@ pub fn estimate_from_outline(
         return Reading::unpinned();
     }
     let (q, se) = (sum / weight, weight.sqrt().recip());
-    let (lo, hi) = (q - 1.96 * se, q + 1.96 * se);
+    let (lo, hi) = (q - Z_975 * se, q + Z_975 * se);
     let u_max = opts.max_radius_over_focal / r_max;
     if hi > u_max * u_max {
         return Reading {

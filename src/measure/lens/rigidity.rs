@@ -13,6 +13,7 @@ use rayon::iter::{IntoParallelIterator, ParallelIterator};
 use crate::measure::estimators::kabsch;
 use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
+use crate::stats::Z_975;
 
 use super::{FocalEstimate, LensFrame, LensOptions, LensVerdict, Reading, lift_at};
 
@@ -369,7 +370,7 @@ pub fn estimate_focal(
     let window = best.saturating_sub(reach)..=(best + reach).min(opts.steps);
     let sigma_jack = jackknife_sigma(&kept, principal, h, window, opts.blocks.max(2));
     let sigma = sigma_curv.max(sigma_jack);
-    let (mut lo_u, mut hi_u) = (vertex - 1.96 * sigma, vertex + 1.96 * sigma);
+    let (mut lo_u, mut hi_u) = (vertex - Z_975 * sigma, vertex + Z_975 * sigma);
     // A limb read half a pixel in or out (the bias of the limb on shaded,
     // blurred outlines in our limb tests: 0.4-0.9 px) trades against the
     // lens: the interval spans the estimates at both radii.

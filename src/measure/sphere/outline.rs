@@ -2,6 +2,7 @@
 //! ellipse where a wide-angle lens makes one), its inliers and scatter.
 
 use glam::DVec2;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::stats::middle;
 
@@ -76,7 +77,7 @@ pub(super) fn fit_outline(
     };
     let predicted = edge_sigma(&keep, contrast, &w, sigma);
     let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p));
-    let arc = precise.then(|| arc_error(pts, &w, &keep, fit.0)).flatten();
+    let arc = precise.then(|| arc_error(pts, &w, &keep, fit)).flatten();
     let mut circle = Circle {
         center: fit.0,
         radius: fit.1,
@@ -310,39 +311,75 @@ pub(super) fn offset_error(
 }
 
 /// How far the outline's radius moves between fits to each half of the
-/// limb in turn (the halves facing the four image directions from
-/// `center`): the four radii's standard deviation, pixels; `None` where a
-/// half holds fewer than 8 inliers or under 0.4 of them: the halves compare the limb's sides only where it
-/// is seen all round (on a limb cut by a crop, each half's fit errs by its
-/// own arc's geometry: SpinDOE's crops cut inside the ball went 151 ->
-/// 97 windows `ok` without this bound). A limb misread inward along a
-/// whole side (a light bead's shaded edge against a floor as bright as it,
-/// read on its terminator) pulls the fitted circle toward it, and the fit
-/// absorbs most of the misread: its residuals, and `offset_error`, show
-/// less than the radius is off (measured on the default sweep: radii
-/// 0.7-1.0 px short where the offset error gave 0.2-0.4 px). The half
-/// away from that side fits the limb where it is, the half on it where it
-/// was misread, and the fits differ by about the misread.
-pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], center: DVec2) -> Option<f64> {
-    let kept = keep.iter().filter(|k| **k).count();
-    let mut fits = Vec::with_capacity(4);
-    for facing in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
-        let (half, hw): (Vec<DVec2>, Vec<f64>) = pts
-            .iter()
-            .zip(w)
-            .zip(keep)
-            .filter(|((p, _), k)| **k && (**p - center).dot(facing) > 0.0)
-            .map(|((p, w), _)| (*p, *w))
-            .unzip();
-        if half.len() < 8 || (half.len() as f64) < 0.4 * kept as f64 {
+/// limb in turn (the halves facing the four image directions from the
+/// whole fit's centre): the four radii's standard deviation, pixels;
+/// `None` where a half holds fewer than 8 inliers or under 0.4 of them:
+/// the halves compare the limb's sides only where it is seen all round
+/// (on a limb cut by a crop, each half's fit errs by its own arc's
+/// geometry: SpinDOE's crops cut inside the ball went 151 -> 97 windows
+/// `ok` without this bound). A limb misread inward along a whole side (a
+/// light bead's shaded edge against a floor as bright as it, read on its
+/// terminator) pulls the fitted circle toward it, and the fit absorbs
+/// most of the misread: its residuals, and `offset_error`, show less than
+/// the radius is off (measured on the default sweep: radii 0.7-1.0 px
+/// short where the offset error gave 0.2-0.4 px). The half away from that
+/// side fits the limb where it is, the half on it where it was misread,
+/// and the fits differ by about the misread.
+///
+/// Each half's fit is one Gauss–Newton step from the whole `fit` (the
+/// geometric fit's normal equations, as in `fit_circle_weighted`), all
+/// four summed in one pass over the points: the halves sit within a
+/// pixel or so of the whole fit, where one step leaves an error of order
+/// δ² / r, under a thousandth of a pixel on a side read 1 px inside (in the
+/// test).
+pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], fit: (DVec2, f64)) -> Option<f64> {
+    let (center, radius) = fit;
+    // Per half (+X, +Y, -X, -Y): JᵀWJ's six sums, JᵀW r's three, count.
+    let mut sums = [[0.0f64; 9]; 4];
+    let mut count = [0usize; 4];
+    for ((p, &wi), _) in pts.iter().zip(w).zip(keep).filter(|(_, k)| **k) {
+        let d = *p - center;
+        let len = d.length().max(1e-12);
+        let (res, u) = (len - radius, d / len);
+        let row = [
+            u.x * u.x,
+            u.x * u.y,
+            u.y * u.y,
+            u.x,
+            u.y,
+            1.0,
+            u.x * res,
+            u.y * res,
+            res,
+        ];
+        let halves = [
+            (d.x > 0.0).then_some(0),
+            (d.y > 0.0).then_some(1),
+            (d.x < 0.0).then_some(2),
+            (d.y < 0.0).then_some(3),
+        ];
+        for h in halves.into_iter().flatten() {
+            count[h] += 1;
+            for (s, v) in sums[h].iter_mut().zip(row) {
+                *s += wi * v;
+            }
+        }
+    }
+    let kept = keep.iter().filter(|k| **k).count() as f64;
+    let mut radii = [0.0f64; 4];
+    for ((r, s), &n) in radii.iter_mut().zip(&sums).zip(&count) {
+        if n < 8 || (n as f64) < 0.4 * kept {
             return None;
         }
-        fits.push(fit_circle_weighted(&half, &hw)?);
+        // Residuals |p - c| - r with the Jacobian rows (-u.x, -u.y, -1).
+        let [xx, xy, yy, x, y, one, xr, yr, r1] = *s;
+        let jtj = Matrix3::new(xx, xy, x, xy, yy, y, x, y, one);
+        let step = jtj.lu().solve(&Vector3::new(xr, yr, r1))?;
+        *r = radius + step[2];
     }
-    let k = fits.len() as f64;
-    let r = fits.iter().map(|f| f.1).sum::<f64>() / k;
-    let var_r = fits.iter().map(|f| (f.1 - r).powi(2)).sum::<f64>() / (k - 1.0);
-    Some(var_r.sqrt())
+    let mean = radii.iter().sum::<f64>() / 4.0;
+    let var = radii.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 3.0;
+    var.is_finite().then(|| var.sqrt())
 }
 
 /// The limb points' scatter that the image noise alone predicts, pixels:
@@ -429,8 +466,43 @@ mod tests {
         (
             r - 20.0,
             offset_error(&pts, &w, &keep, residual),
-            super::arc_error(&pts, &w, &keep, c).unwrap(),
+            super::arc_error(&pts, &w, &keep, (c, r)).unwrap(),
         )
+    }
+
+    #[test]
+    fn one_step_halves_match_converged_fits() {
+        // Each half fitted to convergence on its own points, against the
+        // one Gauss–Newton step from the whole fit, on a side read 1 px
+        // inside and on noise alone.
+        let side = |a: f64| if a.cos() < 0.0 { -1.0 } else { 0.0 };
+        for (off, seed) in [(&side as &dyn Fn(f64) -> f64, 4), (&|_| 0.0, 1)] {
+            let pts = limb_points(off, 0.1, seed);
+            let (w, keep) = (vec![1.0; pts.len()], vec![true; pts.len()]);
+            let (c, r) = super::fit_circle_weighted(&pts, &w).unwrap();
+            let radii: Vec<f64> = [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y]
+                .iter()
+                .map(|f| {
+                    let half: Vec<DVec2> = pts
+                        .iter()
+                        .copied()
+                        .filter(|p| (*p - c).dot(*f) > 0.0)
+                        .collect();
+                    super::fit_circle_weighted(&half, &vec![1.0; half.len()])
+                        .unwrap()
+                        .1
+                })
+                .collect();
+            let mean = radii.iter().sum::<f64>() / 4.0;
+            let sd = (radii.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 3.0).sqrt();
+            let step = super::arc_error(&pts, &w, &keep, (c, r)).unwrap();
+            // (Measured: 0.3546 / 0.3543 px on the side, 0.0435 / 0.0433
+            // px on noise.)
+            assert!(
+                (step - sd).abs() < 0.002 + 0.01 * sd,
+                "one step {step}, converged {sd}"
+            );
+        }
     }
 
     #[test]
