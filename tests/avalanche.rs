@@ -372,9 +372,9 @@ fn many_beads_measure_alike_on_one_core_and_on_all() {
 /// A bead whose first frames show one sticker (a second one turns into
 /// view at frame 7): the windows ending at frames 4-7 cannot answer alone
 /// and have no frames before them to grow over, so they grow over the
-/// frames after them, from the first frame, and answer as frames 0-14
-/// (measured: before, 4 windows `degenerate_fit`; frames 0-12 before the
-/// 99 % interval took Student's tail at its few degrees of freedom). The
+/// frames after them, from the first frame, and answer as frames 0-12
+/// (measured: before, 4 windows `degenerate_fit`; frames 0-14 while the
+/// limb's misread arc widened the radius's error). The
 /// windows that came to the same frames (uncertain alone) are given once:
 /// every row names its own frames.
 #[test]
@@ -394,10 +394,10 @@ fn windows_of_the_first_frames_grow_over_the_frames_after_them() {
         .map(|c| (c.result.frame_start, c.result.frame_end))
         .collect();
     let first = &rows[0];
-    assert_eq!(frames[0], (0, 14), "{frames:?}");
+    assert_eq!(frames[0], (0, 12), "{frames:?}");
     let (speed, axis) = (first.speed_error.unwrap(), first.axis_error.unwrap());
     assert!(first.result.is_ok(), "{:?}", first.result.outcome);
-    // (Measured 0.4 % and 0.54 deg; the scene's tolerance is 5 % and 5 deg.)
+    // (Measured 0.42 % and 0.53 deg; the scene's tolerance is 5 % and 5 deg.)
     assert!(
         speed.abs() < 0.02 && axis.to_degrees() < 2.0,
         "{speed} {axis}"
@@ -406,11 +406,11 @@ fn windows_of_the_first_frames_grow_over_the_frames_after_them() {
     distinct.sort_unstable();
     distinct.dedup();
     assert_eq!(distinct.len(), frames.len(), "{frames:?}");
-    // 16 windows of 5 frames; 10 rows, 9 of them ok (one at frame 18,
+    // 16 windows of 5 frames; 9 rows, 8 of them ok (one at frame 18,
     // whose sticker is leaving, with its frames before it, fails).
     let ok = rows.iter().filter(|c| c.result.is_ok()).count();
     assert!(
-        rows.len() == 10 && ok >= 9,
+        rows.len() == 9 && ok >= 8,
         "{} rows, {ok} ok: {frames:?}",
         rows.len()
     );

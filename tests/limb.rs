@@ -245,11 +245,12 @@ const SMALL_RIG: &str = "seed = 11\ntrials = 100\nfps = 1000\npolar_deg = [0, 45
 /// the surface's rise within the limb's first pixel and, on the shaded
 /// side, the terminator. Before the limb was read by the model of a lit
 /// edge, the first frames' centres were 0.35 px off in the median and
-/// 0.85 px at the 75th percentile, and the radius 0.50 px short; measured
-/// now: 0.24, 0.79 and 0.26 px. The 75th percentile is the terminator's
+/// 0.85 px at the 75th percentile, and the radius 0.50 px short; with it
+/// 0.24, 0.79 and 0.26 px, the 75th percentile the terminator's
 /// (shaded-side rays read 2-5 px inside and not flagged faint, which the
-/// one-sided trim leaves) and a lens's ellipse taken through the lit limb
-/// and the terminator (1.7-2.5 px off): not mended yet, held from growing.
+/// one-sided trim of faint rays leaves); since the outline is moved out to
+/// its outermost consistent arc (`outline::outermost`), 0.20, 0.34 and
+/// 0.13 px.
 #[test]
 fn small_light_beads_whose_shaded_edge_meets_the_floor_are_centred() {
     let cfg = SweepConfig::from_toml(SMALL_RIG).unwrap();
@@ -298,7 +299,7 @@ fn small_light_beads_whose_shaded_edge_meets_the_floor_are_centred() {
     assert!(n >= 50, "only {n} such trials");
     assert!(missed * 10 <= n, "{missed} of {n} not found");
     assert!(
-        c50 <= 0.3 && c75 <= 0.9 && r50 >= -0.35,
+        c50 <= 0.25 && c75 <= 0.45 && r50 >= -0.2,
         "centres {c50:.3} px off in the median, {c75:.3} px at the 75th percentile, radius {r50:+.3} px ({n} trials)"
     );
 }

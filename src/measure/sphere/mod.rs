@@ -28,6 +28,7 @@ mod fit;
 mod hough;
 mod limb;
 mod onset;
+mod outermost;
 mod outline;
 mod peaks;
 mod profile;

@@ -7,6 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::stats::middle;
 
 use super::fit::{Ellipse, circle_through, fit_circle_weighted, fit_ellipse};
+use super::outermost::outermost;
 use super::{Circle, Pass, SphereOptions};
 
 /// What a pass's outline fit is held to: the edge noise σ its scatter is
@@ -75,7 +76,21 @@ pub(super) fn fit_outline(
             residual,
         )?,
     };
-    let predicted = edge_sigma(&keep, contrast, &w, sigma);
+    // The whole fit's scatter and inliers judge the limb's shape (an
+    // ellipse) and are the lens's evidence (the limb points: with the
+    // outermost arc's, closeups at 20 radii through an unknown lens read
+    // their axes 0.56 deg off at the median, 0.24-0.46 deg with these);
+    // `outermost` moves the circle.
+    let whole = (
+        rms_of(pts, &w, &keep, |p| residual(&fit, p)),
+        edge_sigma(&keep, contrast, &w, sigma),
+        keep.clone(),
+    );
+    let limb = whole.0 <= opts.rms_limit(whole.1, edge_width);
+    let (fit, keep) = match precise {
+        true => outermost(pts, &w, (fit, keep), min_pts, limb, residual),
+        false => (fit, keep),
+    };
     let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p));
     let arc = precise.then(|| arc_error(pts, &w, &keep, fit)).flatten();
     let mut circle = Circle {
@@ -83,40 +98,58 @@ pub(super) fn fit_outline(
         radius: fit.1,
         support: keep.iter().filter(|&&k| k).count() as f64 / rays as f64,
         rms: rms_of(pts, &w, &keep, |p| residual(&fit, p)),
-        edge_sigma: predicted,
+        edge_sigma: edge_sigma(&keep, contrast, &w, sigma),
         error_px,
         radius_error_px: error_px.max(arc.unwrap_or(0.0)),
         edge_width,
         elongation: 0.0,
         axes: None,
     };
+    let keep = whole.2;
     if precise && opts.axes && circle.support >= 0.5 {
         circle.axes = free_axes(&LimbPoints::kept(pts, &w, &keep));
     }
-    if pass != Pass::Coarse
-        && circle.rms > opts.rms_limit(predicted, circle.blur_width())
-        && let Some((e, ekeep)) = trimmed(pts, &w, None, min_pts, fit_ellipse, Ellipse::distance)
-    {
-        let erms = rms_of(pts, &w, &ekeep, |p| e.distance(p));
-        let support = ekeep.iter().filter(|&&k| k).count() as f64 / rays as f64;
-        if erms < circle.rms && e.a <= 1.5 * e.b && support >= 0.9 * circle.support {
-            let error_px = offset_error(pts, &w, &ekeep, |p| e.distance(p));
-            circle = Circle {
-                center: e.center,
-                radius: (e.a * e.b).sqrt(),
-                support,
-                rms: erms,
-                edge_sigma: edge_sigma(&ekeep, contrast, &w, sigma),
-                error_px,
-                radius_error_px: error_px,
-                edge_width,
-                elongation: 0.5 * (e.a - e.b),
-                axes: (precise && opts.axes && support >= 0.5).then(|| e.axes()),
-            };
-            return Some((circle, LimbPoints::kept(pts, &w, &ekeep)));
+    if pass != Pass::Coarse && whole.0 > opts.rms_limit(whole.1, circle.blur_width()) {
+        let whole_support = keep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+        if let Some(e) = ellipse_instead(pts, &w, contrast, limits, (whole.0, whole_support)) {
+            return Some(e);
         }
     }
     Some((circle, LimbPoints::kept(pts, &w, &keep)))
+}
+
+/// The ellipse through the limb points where it fits them better than
+/// the whole circle fit did (`whole`: its RMS and support), is no more
+/// than 1.5 : 1 and keeps 0.9 of the circle's support: a sphere off the
+/// axis of a wide-angle lens.
+fn ellipse_instead(
+    pts: &[DVec2],
+    w: &[f64],
+    contrast: &[f32],
+    limits: &FitLimits,
+    whole: (f64, f64),
+) -> Option<(Circle, LimbPoints)> {
+    let (e, ekeep) = trimmed(pts, w, None, limits.min_pts, fit_ellipse, Ellipse::distance)?;
+    let erms = rms_of(pts, w, &ekeep, |p| e.distance(p));
+    let support = ekeep.iter().filter(|&&k| k).count() as f64 / limits.rays as f64;
+    if erms >= whole.0 || e.a > 1.5 * e.b || support < 0.9 * whole.1 {
+        return None;
+    }
+    let error_px = offset_error(pts, w, &ekeep, |p| e.distance(p));
+    let axes = limits.pass == Pass::Precise && limits.opts.axes && support >= 0.5;
+    let circle = Circle {
+        center: e.center,
+        radius: (e.a * e.b).sqrt(),
+        support,
+        rms: erms,
+        edge_sigma: edge_sigma(&ekeep, contrast, w, limits.sigma),
+        error_px,
+        radius_error_px: error_px,
+        edge_width: limits.edge_width,
+        elongation: 0.5 * (e.a - e.b),
+        axes: axes.then(|| e.axes()),
+    };
+    Some((circle, LimbPoints::kept(pts, w, &ekeep)))
 }
 
 /// The free ellipse through an outline's inliers, as lens evidence (a
@@ -468,6 +501,27 @@ mod tests {
             offset_error(&pts, &w, &keep, residual),
             super::arc_error(&pts, &w, &keep, (c, r)).unwrap(),
         )
+    }
+
+    #[test]
+    fn the_outermost_arc_of_a_clean_limb_is_the_whole_fit() {
+        // (The limb misread inside, which it mends, is a rendered bead's:
+        // `tests/limb.rs`. On 120 points with σ 0.1 px noise it keeps the
+        // plain fit: measured within 0.001 px of it on each seed.)
+        let residual = |f: &(DVec2, f64), p: DVec2| (p - f.0).length() - f.1;
+        for seed in 0..5 {
+            let pts = limb_points(|_| 0.0, 0.1, seed);
+            let w = vec![1.0; pts.len()];
+            let plain =
+                super::trimmed(&pts, &w, None, 30, super::fit_circle_weighted, residual).unwrap();
+            let ((c, r), _) = super::outermost(&pts, &w, plain.clone(), 30, true, residual);
+            let ((c0, r0), _) = plain;
+            assert!(
+                (r - r0).abs() < 0.005 && (c - c0).length() < 0.005,
+                "{r} {c} against {r0} {c0}"
+            );
+            assert!((r - 20.0).abs() < 0.02 && c.length() < 0.03, "{r} {c}");
+        }
     }
 
     #[test]
