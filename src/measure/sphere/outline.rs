@@ -76,22 +76,23 @@ pub(super) fn fit_outline(
             residual,
         )?,
     };
-    // The whole fit's scatter and inliers judge the limb's shape (an
-    // ellipse) and are the lens's evidence (the limb points: with the
-    // outermost arc's, closeups at 20 radii through an unknown lens read
-    // their axes 0.56 deg off at the median, 0.24-0.46 deg with these);
-    // `outermost` moves the circle.
+    // (The whole fit judges an ellipse and is the lens's evidence: see
+    // `outermost`.)
     let whole = (
         rms_of(pts, &w, &keep, |p| residual(&fit, p)),
         edge_sigma(&keep, contrast, &w, sigma),
         keep.clone(),
     );
     let limb = whole.0 <= opts.rms_limit(whole.1, edge_width);
-    let (fit, keep) = match precise {
+    let start = fit;
+    // (Plain floors only: see `outermost`.)
+    let (fit, keep) = match precise && !textured {
         true => outermost(pts, &w, (fit, keep), min_pts, limb, residual),
         false => (fit, keep),
     };
-    let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p));
+    // (Half the arc's move counts in the error: see `outermost`.)
+    let moved = 0.5 * (fit.0 - start.0).length().max((fit.1 - start.1).abs());
+    let error_px = offset_error(pts, &w, &keep, |p| residual(&fit, p)).hypot(moved);
     let arc = precise.then(|| arc_error(pts, &w, &keep, fit)).flatten();
     let mut circle = Circle {
         center: fit.0,
