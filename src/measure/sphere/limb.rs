@@ -8,7 +8,8 @@ use crate::measure::image::{Luma, RingPatch};
 use crate::stats::middle;
 
 use super::onset::onset;
-use super::outline::{FitLimits, LimbPoints, fit_outline};
+use super::outline::{FitLimits, fit_outline};
+use super::points::LimbPoints;
 use super::profile::{crossing, may_be_terminator, outer_level, steepness, step_index, width};
 use super::{Circle, Pass, SphereOptions};
 

@@ -31,6 +31,7 @@ mod onset;
 mod outermost;
 mod outline;
 mod peaks;
+mod points;
 mod profile;
 mod track;
 
@@ -39,7 +40,7 @@ pub use detect::detect;
 
 pub(crate) use limb::limb_points;
 pub use limb::refine;
-pub(crate) use outline::LimbPoints;
+pub(crate) use points::LimbPoints;
 pub use track::track;
 pub(crate) use track::track_sized;
 

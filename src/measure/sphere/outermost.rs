@@ -7,6 +7,7 @@ use glam::DVec2;
 use crate::stats::middle;
 
 use super::fit::fit_circle_weighted;
+use super::points::LimbPoints;
 
 /// The noise of limb readings about a fit, px: the unshared part of the
 /// inliers' residuals in ray order (the median of neighbouring rays'
@@ -95,14 +96,8 @@ pub(super) fn outermost(
                 break;
             }
             keep = next;
-            let (p, w): (Vec<DVec2>, Vec<f64>) = pts
-                .iter()
-                .zip(w)
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|((p, w), _)| (*p, *w))
-                .unzip();
-            fit = fit_circle_weighted(&p, &w)?;
+            let k = LimbPoints::kept(pts, w, &keep);
+            fit = fit_circle_weighted(&k.pts, &k.weight)?;
         }
         Some((fit, keep))
     };
