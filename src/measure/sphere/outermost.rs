@@ -39,32 +39,31 @@ const SHARE: [f64; 2] = [0.5, 0.6];
 /// floor, read on its terminator or the shading's fall 1-2.5 px in (a
 /// bead of the floor's level at its limb), a dark mark's inner edge, a
 /// sticker on the limb; seldom outside, on a plain floor (a grain wall's
-/// edges read outside too: there, where it is not used, a foreign rolling
-/// bead's axis went 0.80 -> 1.10 deg off with it). A fit through all of them is
-/// pulled in along that side and shrinks, and a trim symmetric about it
-/// keeps the misread arc (a quarter of the rays read 1.5-2.5 px inside
-/// left a bead of r 20 px 0.8 px short, its centre 1 px off). So readings
-/// more than 2.5 σ of the noise inside are dropped and those up to 4 σ
-/// outside kept (σ [`unshared_sigma`]; the bounds held to 0.3-0.8 and
-/// 0.5-1.5 px), and the circle refitted until that stops changing; then
-/// the same about the arc's fit within 2.5 σ on either side.
+/// edges read outside too, so `fit_outline` moves plain floors' outlines
+/// only: on a grain wall a foreign rolling bead's axis went 0.80 -> 1.10
+/// deg off with it). A fit through all of them is pulled in along that
+/// side and shrinks, and a trim symmetric about it keeps the misread arc
+/// (a quarter of the rays read 1.5-2.5 px inside left a bead of r 20 px
+/// 0.8 px short, its centre 1 px off). So readings more than 2.5 σ of the
+/// noise inside are dropped and those up to 4 σ outside kept (σ
+/// [`unshared_sigma`]; the bounds held to 0.3-0.8 and 0.5-1.5 px), and the
+/// circle refitted until that stops changing; then the same about the
+/// arc's fit within 2.5 σ on either side.
 /// Measured on the small-bead map's best rig at r 20 px (900 trials):
-/// within 2 % and 2 deg 73.3 -> 74.9 % (dark marks 60 -> 62 %); on the
-/// default sweep the radii at r 20 px went from 0.024 to 0.018 px short
-/// at the median, 0.21 to 0.15 px at the tenth percentile (the rig's
-/// trials with 2 or 3 σ inside, 0.5 or 1.2 px at most, 3 or 6 σ outside
-/// were all within 1.5 points of each other, 80.2 % before the share
-/// bound below, the whole fit's limb points for the lens and the move's
-/// error in the outline's, which took it to 75.2 %, and plain floors
-/// only, 74.9 %).
+/// within 2 % and 2 deg 74.9 %, against 73.3 % with the whole fit (2 or 3
+/// σ inside, 0.5 or 1.2 px at most, 3 or 6 σ outside came within 1.5
+/// points of each other); on the default sweep the radii at r 20 px read
+/// 0.018 px short at the median and 0.15 px at the tenth percentile,
+/// against 0.024 and 0.21 px.
 /// `fit_outline` counts half the distance the arc moved the outline in
 /// the outline's error: which of the two the limb is the points do not
 /// say for certain (default sweep: confidently wrong 22 without it, 19 at
-/// half, 14 whole; correct 24.35, 24.32, 24.27 %; whole, the random rigs'
-/// axis intervals held 98.05 %, wider than the 98 % bound). It keeps the
-/// whole fit to judge an ellipse and as the lens's evidence (with the
-/// arc's inliers, closeups at 20 radii through an unknown lens read their
-/// axes 0.56 deg off at the median, 0.24-0.46 deg with the whole fit's).
+/// half, 14 whole, where the random rigs' axis intervals held 98.05 %,
+/// wider than the 98 % bound). The whole fit still judges an ellipse and
+/// is the lens's evidence, and a centre refitted at the sequence's radius
+/// is fitted to its points too (with the arc's inliers, closeups at 20
+/// radii through an unknown lens read their axes 0.56 deg off at the
+/// median, 0.24-0.46 deg with the whole fit's).
 /// A lumpy outline's outer arc, or a short arc of the
 /// limb with a shading edge, is as clean as a limb's, so the arc must keep
 /// [`SHARE`] of the fit's inliers (`limb`: the whole fit's scatter is
