@@ -71,11 +71,32 @@ pub(crate) fn fit_circle_weighted(pts: &[DVec2], w: &[f64]) -> Option<(DVec2, f6
     if r0sq.is_nan() || r0sq <= 0.0 {
         return None;
     }
-    let mut c = c0 * scale + mean;
-    let mut r = r0sq.sqrt() * scale;
-    // Geometric refinement: Gauss–Newton on the residuals |p − c| − r, whose
-    // Jacobian rows are (−cos, −sin, −1) of each point's direction
-    // (normal equations JᵀWJ δ = −JᵀW r).
+    gauss_newton(pts, w, (c0 * scale + mean, r0sq.sqrt() * scale))
+}
+
+/// [`fit_circle_weighted`] started from `from` where given (a refit of
+/// most of the same points: the trimming rounds), without the algebraic
+/// start; from that start if its refinement fails.
+pub(super) fn fit_circle_from(
+    pts: &[DVec2],
+    w: &[f64],
+    from: Option<&(DVec2, f64)>,
+) -> Option<(DVec2, f64)> {
+    match from {
+        Some(&start) if pts.len() >= 3 && w.len() == pts.len() => {
+            gauss_newton(pts, w, start).or_else(|| fit_circle_weighted(pts, w))
+        }
+        _ => fit_circle_weighted(pts, w),
+    }
+}
+
+/// Geometric refinement of a circle from `start`: Gauss–Newton on the
+/// residuals |p − c| − r, whose Jacobian rows are (−cos, −sin, −1) of each
+/// point's direction (normal equations JᵀWJ δ = −JᵀW r), until a step
+/// moves the circle by less than [`CONVERGED_PX`].
+fn gauss_newton(pts: &[DVec2], w: &[f64], start: (DVec2, f64)) -> Option<(DVec2, f64)> {
+    let (mut c, mut r) = start;
+    let n: f64 = w.iter().sum();
     for _ in 0..10 {
         let (mut aa, mut ab, mut bb, mut a1, mut b1) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut ra, mut rb, mut r1) = (0.0, 0.0, 0.0);
@@ -93,12 +114,19 @@ pub(crate) fn fit_circle_weighted(pts: &[DVec2], w: &[f64]) -> Option<(DVec2, f6
         let delta = jtj.lu().solve(&Vector3::new(-ra, -rb, r1))?;
         c += DVec2::new(delta[0], delta[1]);
         r += delta[2];
-        if delta.norm() < 1e-9 {
+        if delta.norm() < CONVERGED_PX {
             break;
         }
     }
     (r > 0.0 && c.is_finite() && r.is_finite()).then_some((c, r))
 }
+
+/// A Gauss–Newton step that moves the circle by less than this, px, ends
+/// the refinement: each step is 27 to 10 000 times shorter than the one
+/// before (measured on the tracked bench's fits; 48-point arcs of a coarse
+/// pass shrink least), so the circle is then within 4e-7 px of the
+/// converged one, far below the limb's own scatter (0.01 px at best).
+const CONVERGED_PX: f64 = 1e-5;
 
 /// An ellipse in pixels: centre, semi-axes `a ≥ b`, and the conic it came
 /// from (on centred, scaled coordinates) for distances.

@@ -6,7 +6,7 @@ use glam::DVec2;
 
 use crate::stats::middle;
 
-use super::fit::fit_circle_weighted;
+use super::fit::fit_circle_from;
 use super::points::LimbPoints;
 
 /// The noise of limb readings about a fit, px: the unshared part of the
@@ -96,7 +96,7 @@ pub(super) fn outermost(
             }
             keep = next;
             let k = LimbPoints::kept(pts, w, &keep);
-            fit = fit_circle_weighted(&k.pts, &k.weight)?;
+            fit = fit_circle_from(&k.pts, &k.weight, Some(&fit))?;
         }
         Some((fit, keep))
     };

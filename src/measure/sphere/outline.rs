@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::stats::middle;
 
-use super::fit::{Ellipse, circle_through, fit_circle_weighted, fit_ellipse};
+use super::fit::{Ellipse, circle_through, fit_circle_from, fit_ellipse};
 use super::outermost::outermost;
 use super::points::{LimbPoints, weights};
 use super::{Circle, Pass, SphereOptions};
@@ -59,7 +59,7 @@ pub(super) fn fit_outline(
     let precise = pass == Pass::Precise;
     let w = weights(contrast, textured);
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    let plain = trimmed(pts, &w, None, min_pts, fit_circle_weighted, residual);
+    let plain = trimmed(pts, &w, None, min_pts, fit_circle_from, residual);
     let clean = plain.as_ref().is_some_and(|(f, k)| {
         let n = k.iter().filter(|&&x| x).count();
         n as f64 >= 0.8 * rays as f64
@@ -73,7 +73,7 @@ pub(super) fn fit_outline(
             &w,
             consensus_circle(pts),
             min_pts,
-            fit_circle_weighted,
+            fit_circle_from,
             residual,
         )?,
     };
@@ -131,7 +131,14 @@ fn ellipse_instead(
     limits: &FitLimits,
     whole: (f64, f64),
 ) -> Option<(Circle, LimbPoints)> {
-    let (e, ekeep) = trimmed(pts, w, None, limits.min_pts, fit_ellipse, Ellipse::distance)?;
+    let (e, ekeep) = trimmed(
+        pts,
+        w,
+        None,
+        limits.min_pts,
+        |p, w, _| fit_ellipse(p, w),
+        Ellipse::distance,
+    )?;
     let erms = rms_of(pts, w, &ekeep, |p| e.distance(p));
     let support = ekeep.iter().filter(|&&k| k).count() as f64 / limits.rays as f64;
     if erms >= whole.0 || e.a > 1.5 * e.b || support < 0.9 * whole.1 {
@@ -201,22 +208,23 @@ pub(super) fn consensus_circle(pts: &[DVec2]) -> Option<Vec<bool>> {
 /// Robust fit: fit the points of `start` (all if `None`), then repeatedly
 /// drop those farther than three robust σ (1.4826 × the median absolute
 /// residual, at least 0.5 px) and refit, until the inlier set stops
-/// changing (at most 6 rounds). Returns the model and which points are
-/// inliers.
+/// changing (at most 6 rounds), each refit started from the last (`fit`'s
+/// third argument: `None` for the first). Returns the model and which
+/// points are inliers.
 pub(super) fn trimmed<M>(
     pts: &[DVec2],
     w: &[f64],
     start: Option<Vec<bool>>,
     min_pts: usize,
-    fit: impl Fn(&[DVec2], &[f64]) -> Option<M>,
+    fit: impl Fn(&[DVec2], &[f64], Option<&M>) -> Option<M>,
     residual: impl Fn(&M, DVec2) -> f64,
 ) -> Option<(M, Vec<bool>)> {
     let mut keep = start.unwrap_or_else(|| vec![true; pts.len()]);
-    let fit_kept = |keep: &[bool]| {
+    let fit_kept = |keep: &[bool], from: Option<&M>| {
         let k = LimbPoints::kept(pts, w, keep);
-        fit(&k.pts, &k.weight)
+        fit(&k.pts, &k.weight, from)
     };
-    let mut model = fit_kept(&keep)?;
+    let mut model = fit_kept(&keep, None)?;
     for _ in 0..6 {
         let res: Vec<f64> = pts.iter().map(|p| residual(&model, *p)).collect();
         let mut abs: Vec<f64> = res
@@ -236,7 +244,7 @@ pub(super) fn trimmed<M>(
             break;
         }
         keep = next;
-        model = fit_kept(&keep)?;
+        model = fit_kept(&keep, Some(&model))?;
     }
     Some((model, keep))
 }
@@ -453,7 +461,7 @@ mod tests {
     fn fitted(off: impl Fn(f64) -> f64, noise: f64, seed: u64) -> (f64, f64, f64) {
         let pts = limb_points(off, noise, seed);
         let (w, keep) = (vec![1.0; pts.len()], vec![true; pts.len()]);
-        let (c, r) = super::fit_circle_weighted(&pts, &w).unwrap();
+        let (c, r) = super::super::fit::fit_circle_weighted(&pts, &w).unwrap();
         let residual = |p: DVec2| (p - c).length() - r;
         (
             r - 20.0,
@@ -472,7 +480,7 @@ mod tests {
             let pts = limb_points(|_| 0.0, 0.1, seed);
             let w = vec![1.0; pts.len()];
             let plain =
-                super::trimmed(&pts, &w, None, 30, super::fit_circle_weighted, residual).unwrap();
+                super::trimmed(&pts, &w, None, 30, super::fit_circle_from, residual).unwrap();
             let ((c, r), _) = super::outermost(&pts, &w, plain.clone(), 30, true, residual);
             let ((c0, r0), _) = plain;
             assert!(
@@ -492,7 +500,7 @@ mod tests {
         for (off, seed) in [(&side as &dyn Fn(f64) -> f64, 4), (&|_| 0.0, 1)] {
             let pts = limb_points(off, 0.1, seed);
             let (w, keep) = (vec![1.0; pts.len()], vec![true; pts.len()]);
-            let (c, r) = super::fit_circle_weighted(&pts, &w).unwrap();
+            let (c, r) = super::super::fit::fit_circle_weighted(&pts, &w).unwrap();
             let radii: Vec<f64> = [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y]
                 .iter()
                 .map(|f| {
@@ -501,7 +509,7 @@ mod tests {
                         .copied()
                         .filter(|p| (*p - c).dot(*f) > 0.0)
                         .collect();
-                    super::fit_circle_weighted(&half, &vec![1.0; half.len()])
+                    super::super::fit::fit_circle_weighted(&half, &vec![1.0; half.len()])
                         .unwrap()
                         .1
                 })
