@@ -293,7 +293,7 @@ fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
 /// text, `_0, _1, _10, _100`: out of time order.) Measured: 151 of 151
 /// windows, |ω| +0.55 % in the median and 2.2 % at worst against the full
 /// frames', the same turns (53.1 -> 48.6 rad/s); through the lens the turns
-/// pin (1141 px), with the crops' origins and `--principal-px` at the
+/// pin (1144 px), with the crops' origins and `--principal-px` at the
 /// sensor's centre, −0.29 % and 1.75 %.
 #[test]
 #[ignore = "needs SpinDOE's real frames: SPINBENCH_SPINDOE=/path/to/data/Img/Uncropped cargo test -- --ignored real_"]
@@ -394,14 +394,14 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
     let (m, worst) = against(&["--telecentric"], &[]);
     eprintln!("orthographic: crops against full frames: median {m}, worst {worst}");
     assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
-    // Through the lens the turns pin (1141 px), the crops' origins and the
+    // Through the lens the turns pin (1144 px), the crops' origins and the
     // sensor's centre given. (Measured -0.29 % and 1.75 %.)
     let t = times.to_str().unwrap();
     let (m, worst) = against(
-        &["--focal-px", "1141"],
+        &["--focal-px", "1144"],
         &[
             "--focal-px",
-            "1141",
+            "1144",
             "--timestamps",
             t,
             "--principal-px",

@@ -13,12 +13,25 @@ use rayon::iter::{IntoParallelIterator, ParallelIterator};
 use crate::measure::estimators::kabsch;
 use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
-use crate::stats::Z_975;
+use crate::stats::{Z_975, middle};
 
 use super::{FocalEstimate, LensFrame, LensOptions, LensVerdict, Reading, lift_at};
 
 /// Fewest frames with 2 or more marks for an estimate.
 const MIN_FRAMES: usize = 8;
+
+/// A frame whose marks fit the chain's rotation worse than this many
+/// times the median of the last [`RECENT`] marks' residuals (once
+/// [`MIN_SEEN`] are known) starts a new segment: its links are wrong, as
+/// across a jump of frames out of time order. Measured, the median of a
+/// frame's residuals over that of the marks before it: at most 2.5 on a
+/// rendered take in time order, 6.9 on SpinDOE's real frames (7839 frame
+/// fits of the lens search), and 14-260 at the jumps of the same take's
+/// frames in the text order of their names, whose rigidity read 3.7 px of
+/// misfit through them (0.04 px cut there).
+const JUMP: f64 = 10.0;
+const RECENT: usize = 32;
+const MIN_SEEN: usize = 4;
 
 /// How far a limb may be read in or out, pixels (see [`estimate_focal`]).
 const LIMB_BIAS_PX: f64 = 0.5;
@@ -37,21 +50,49 @@ struct Misfit {
 /// Every frame's marks keyed and its rotation started by chaining Kabsch
 /// fits to the marks of earlier frames: a mark's key is its (segment,
 /// track), numbered densely as the chain meets it; a frame with fewer than
-/// 2 marks known starts a new segment (at the identity), one with fewer
-/// than 2 marks is left out.
+/// 2 marks known, or whose marks no rotation fits (see [`JUMP`]), starts a
+/// new segment (at the identity), one with fewer than 2 marks is left out.
 fn chain(dirs: &[Vec<(usize, DVec3)>]) -> Chained {
     let mut segment = 0usize;
     let mut key_of: HashMap<(usize, usize), usize> = HashMap::new();
     let mut sum: Vec<DVec3> = Vec::new();
     let mut rot: Vec<Option<DMat3>> = vec![None; dirs.len()];
     let mut keyed: Vec<Vec<(usize, DVec3)>> = vec![Vec::new(); dirs.len()];
+    // The marks' residuals about the last frames' fits, radians.
+    let mut seen: std::collections::VecDeque<f64> =
+        std::collections::VecDeque::with_capacity(RECENT);
     for (i, d) in dirs.iter().enumerate() {
         let pairs: Vec<(DVec3, DVec3)> = d
             .iter()
             .filter_map(|(t, x)| Some((sum[*key_of.get(&(segment, *t))?].normalize(), *x)))
             .collect();
-        let r = if pairs.len() >= 2 {
-            kabsch(&pairs).map(|(m, _)| m)
+        let fitted = (pairs.len() >= 2)
+            .then(|| kabsch(&pairs))
+            .flatten()
+            .map(|(m, _)| m);
+        // A frame whose marks no rotation of the chain's fits (its links
+        // wrong: a jump in the recording) starts a new segment.
+        let jumped = fitted.is_some_and(|m| {
+            let mut res: Vec<f64> = pairs.iter().map(|(a, b)| (m * *a - *b).length()).collect();
+            let here = middle(&mut res).unwrap_or(0.0);
+            let mut recent: Vec<f64> = seen.iter().copied().collect();
+            let typical = middle(&mut recent);
+            // (At least 1e-6 rad: far below any centre's error, 1e-4 px
+            // at r 100 px, so that noiseless marks do not split.)
+            let jumped =
+                seen.len() >= MIN_SEEN && typical.is_some_and(|t| here > JUMP * t.max(1e-6));
+            if !jumped {
+                for x in res {
+                    if seen.len() == RECENT {
+                        seen.pop_front();
+                    }
+                    seen.push_back(x);
+                }
+            }
+            jumped
+        });
+        let r = if pairs.len() >= 2 && !jumped {
+            fitted
         } else if d.len() >= 2 {
             segment += 1;
             Some(DMat3::IDENTITY)

@@ -8,6 +8,7 @@ use crate::measure::lift::SphereLift;
 use crate::measure::sphere::Circle;
 
 use super::labels::label_runs;
+use super::soft::soft_corrections;
 use super::{Blob, StickerOptions};
 use crate::stats::middle;
 
@@ -85,6 +86,14 @@ pub(super) fn class_blobs(
             a.limb = true;
         }
         a.near |= reach > near_r;
+    }
+    // The surface centre with the edge pixels counted by their cover (see
+    // `soft`); the paper's pixel mean stays binary.
+    let soft = soft_corrections(image, circle, lift, (u0, v0, w, h), (&runs, n), (m, blind));
+    for (a, s) in acc.iter_mut().zip(soft) {
+        if let Some(d) = s {
+            a.dir += d;
+        }
     }
     let mut blobs = blobs_of(acc, circle, lift, opts);
     mark_merged(&mut blobs);

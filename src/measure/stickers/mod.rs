@@ -30,6 +30,7 @@ pub use kind::{StickerKind, SurfaceModel};
 mod blobs;
 mod labels;
 mod mask;
+mod soft;
 
 use blobs::class_blobs;
 pub use labels::Run;
