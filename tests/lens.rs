@@ -291,10 +291,10 @@ fn real_spindoe_recording_in_the_layout_mode_has_no_flips() {
 /// same orthographic lift (`--telecentric`). (SpinDOE's own crops are
 /// these, but named in the order of the full frames' names sorted as
 /// text, `_0, _1, _10, _100`: out of time order.) Measured: 151 of 151
-/// windows, |ω| +0.55 % in the median and 2.2 % at worst against the full
+/// windows, |ω| +0.57 % in the median and 2.0 % at worst against the full
 /// frames', the same turns (53.1 -> 48.6 rad/s); through the lens the turns
 /// pin (1144 px), with the crops' origins and `--principal-px` at the
-/// sensor's centre, −0.29 % and 1.75 %.
+/// sensor's centre, −0.26 % and 1.36 %.
 #[test]
 #[ignore = "needs SpinDOE's real frames: SPINBENCH_SPINDOE=/path/to/data/Img/Uncropped cargo test -- --ignored real_"]
 fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
@@ -389,13 +389,13 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
         d.sort_by(f64::total_cmp);
         (m, d[0].abs().max(d[d.len() - 1].abs()))
     };
-    // The orthographic lift. (Measured +0.55 % and 2.2 %: the crop's limb
+    // The orthographic lift. (Measured +0.57 % and 2.0 %: the crop's limb
     // reads the radius 0.46 px shorter than the whole limb does.)
     let (m, worst) = against(&["--telecentric"], &[]);
     eprintln!("orthographic: crops against full frames: median {m}, worst {worst}");
     assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
     // Through the lens the turns pin (1144 px), the crops' origins and the
-    // sensor's centre given. (Measured -0.29 % and 1.75 %.)
+    // sensor's centre given. (Measured -0.26 % and 1.36 %.)
     let t = times.to_str().unwrap();
     let (m, worst) = against(
         &["--focal-px", "1144"],
