@@ -89,7 +89,13 @@ pub(super) fn class_blobs(
     }
     // The surface centre with the edge pixels counted by their cover (see
     // `soft`); the paper's pixel mean stays binary.
-    let soft = soft_corrections(image, circle, lift, (u0, v0, w, h), (&runs, n), (m, blind));
+    let soft = soft_corrections(
+        image,
+        (circle, lift),
+        (u0, v0, w, h),
+        (&runs, n, opts.min_area_px),
+        (m, blind),
+    );
     for (a, s) in acc.iter_mut().zip(soft) {
         if let Some(d) = s {
             a.dir += d;

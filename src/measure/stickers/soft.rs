@@ -36,13 +36,14 @@ struct Parts {
 /// whole): the ring's pixels added, and the edge's taken away, by the
 /// share of them the mark does and does not cover. `None` for a blob
 /// whose mark and surface colours cannot be told apart (no surface around
-/// it, or colours within 4 DN). The work is the edge's, not the area's.
+/// it, or colours within 4 DN), and for one of fewer than `min_px`
+/// pixels, which `class_blobs` drops. The work is the edge's, not the
+/// area's.
 pub(super) fn soft_corrections(
     image: &Image,
-    circle: &Circle,
-    lift: &SphereLift,
+    (circle, lift): (&Circle, &SphereLift),
     (u0, v0, w, h): (usize, usize, usize, usize),
-    (runs, n): (&[Run], u32),
+    (runs, n, min_px): (&[Run], u32, usize),
     (m, blind): (&[bool], &[bool]),
 ) -> Vec<Option<DVec3>> {
     let mut grid = Grid {
@@ -62,8 +63,9 @@ pub(super) fn soft_corrections(
     }
     (pixels.iter().enumerate())
         .map(|(k, px)| {
-            let parts = grid.parts(k as u32 + 1, px);
-            correction(image, lift, (u0, v0, w), &parts)
+            (px.len() >= min_px)
+                .then(|| grid.parts(k as u32 + 1, px))
+                .and_then(|parts| correction(image, lift, (u0, v0, w), &parts))
         })
         .collect()
 }
