@@ -666,7 +666,9 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
         judged.len(),
         outcomes.len()
     );
-    // (Measured: 791 of 1800 answered, |w| 0.970, axis 0.974, all within.
+    // (Measured: 822 of 1800 answered, |w| 0.979, axis 0.979, all within;
+    // 3-frame windows carry their centres' error as an upper bound, which
+    // took the shares from 0.971 and 0.972.
     // 1800 rigs: with some 800 answered the shares are known to ±0.5 %;
     // 600 rigs left ±1 %, about the distance to the bounds.)
     assert!(judged.len() >= 500, "{} answered", judged.len());

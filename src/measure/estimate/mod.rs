@@ -19,7 +19,7 @@
 
 use super::estimators::{self, Track};
 use super::observation::FrameObs;
-use super::spread::{CircleError, circle_share, drift_error, spread};
+use super::spread::{CircleError, circle_share, drift_error, drift_of_offsets, spread};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method};
 use crate::stats::middle;
 
@@ -138,7 +138,11 @@ fn circle_error(h: &[FrameObs]) -> Option<CircleError> {
         radius_px: middle(&mut radius_error)?.max(error),
         radius: middle(&mut radii)?,
         scatter_px: middle(&mut rms)?,
-        drift_px_s: drift_error(&centres).unwrap_or(f64::NAN),
+        // (Too few frames to see the centres' scatter about their line:
+        // each centre's own error read from its limb stands for it.)
+        drift_px_s: drift_error(&centres)
+            .or_else(|| drift_of_offsets(&centres, error))
+            .unwrap_or(f64::NAN),
         mid_s: centres.iter().map(|(t, _)| t).sum::<f64>() / centres.len() as f64,
     })
 }
