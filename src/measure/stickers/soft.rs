@@ -13,6 +13,8 @@
 //! colour just inside it (each a plane fitted across the blob: see
 //! [`Colour`]), clamped to 0..1; the pixels inside weigh 1.
 
+use std::cell::RefCell;
+
 use glam::{DVec2, DVec3};
 
 use crate::measure::image::Image;
@@ -46,42 +48,65 @@ pub(super) fn soft_corrections(
     (runs, n, min_px): (&[Run], u32, usize),
     (m, blind): (&[bool], &[bool]),
 ) -> Vec<Option<DVec3>> {
-    let mut grid = Grid {
-        circle,
-        origin: (u0, v0),
-        dims: (w, h),
-        label: vec![0u32; w * h],
-        m,
-        blind,
-        claimed: vec![0u32; w * h],
-    };
     let mut pixels: Vec<Vec<usize>> = vec![Vec::new(); n as usize];
     for run in runs {
         let row = run.v * w;
-        grid.label[row + run.u0..row + run.u1].fill(run.label);
         pixels[run.label as usize - 1].extend(row + run.u0..row + run.u1);
     }
-    (pixels.iter().enumerate())
-        .map(|(k, px)| {
-            (px.len() >= min_px)
-                .then(|| grid.parts(k as u32 + 1, px))
-                .and_then(|parts| correction(image, lift, (u0, v0, w), &parts))
-        })
-        .collect()
+    CLAIMS.with_borrow_mut(|(claims, next)| {
+        // Fresh stamps for this call's blobs (a full wipe only when the
+        // stamps would wrap).
+        if u32::MAX - *next <= n {
+            claims.fill(0);
+            *next = 0;
+        }
+        if claims.len() < w * h {
+            claims.resize(w * h, 0);
+        }
+        let mut grid = Grid {
+            circle,
+            origin: (u0, v0),
+            dims: (w, h),
+            m,
+            blind,
+            claimed: &mut claims[..w * h],
+            stamp: *next,
+        };
+        *next += n;
+        (pixels.iter().enumerate())
+            .map(|(k, px)| {
+                (px.len() >= min_px)
+                    .then(|| grid.parts(k as u32 + 1, px))
+                    .and_then(|parts| correction(image, lift, (u0, v0, w), &parts))
+            })
+            .collect()
+    })
 }
 
-/// The mask's square about a sphere, its blobs labelled (mask
-/// coordinates).
+thread_local! {
+    /// Each thread's claim map (see [`Grid::claimed`]) and the next free
+    /// stamp: kept from call to call, so that a frame's classes do not
+    /// each allocate and clear a map of the sphere's square (they did: 5 %
+    /// of a tracked frame's instructions, by cachegrind). A map entry
+    /// equals a blob's stamp only where that blob claimed it: earlier
+    /// calls left smaller stamps, whatever the square's size was then.
+    static CLAIMS: RefCell<(Vec<u32>, u32)> = const { RefCell::new((Vec::new(), 0)) };
+}
+
+/// The mask's square about a sphere (mask coordinates). A blob's pixels'
+/// neighbours in the mask are its own (the blobs are the mask's connected
+/// parts), so the mask tells a blob from what is around it.
 struct Grid<'a> {
     circle: &'a Circle,
     origin: (usize, usize),
     dims: (usize, usize),
-    label: Vec<u32>,
     m: &'a [bool],
     blind: &'a [bool],
     /// Which blob last claimed a pixel for its ring (pixels outside the
-    /// mask) or as its edge (inside it): blobs in turn, so no clearing.
-    claimed: Vec<u32>,
+    /// mask) or as its edge (inside it), as the blob's label plus `stamp`:
+    /// blobs in turn, so no clearing.
+    claimed: &'a mut [u32],
+    stamp: u32,
 }
 
 impl Grid<'_> {
@@ -99,7 +124,7 @@ impl Grid<'_> {
     /// Whether pixel `p` is surface blob `l` has not claimed yet: not a
     /// mark, not blind, and on the sphere clear of the limb's blend.
     fn free_surface(&self, p: usize, l: u32) -> bool {
-        let w = self.dims.0;
+        let (w, l) = (self.dims.0, l + self.stamp);
         let q = DVec2::new(
             (self.origin.0 + p % w) as f64,
             (self.origin.1 + p / w) as f64,
@@ -112,6 +137,7 @@ impl Grid<'_> {
 
     /// The [`Parts`] of blob `l`, whose pixels are `px`.
     fn parts(&mut self, l: u32, px: &[usize]) -> Parts {
+        let mine = l + self.stamp;
         let mut parts = Parts {
             inner: Vec::new(),
             edge: Vec::new(),
@@ -123,11 +149,11 @@ impl Grid<'_> {
             let mut whole = true;
             for q in self.neighbours(p) {
                 match q {
-                    Some(q) if self.label[q] == l => {}
+                    Some(q) if self.m[q] => {}
                     Some(q) => {
                         whole = false;
                         if self.free_surface(q, l) {
-                            self.claimed[q] = l;
+                            self.claimed[q] = mine;
                             parts.ring.push(q);
                         }
                     }
@@ -137,20 +163,20 @@ impl Grid<'_> {
             if whole {
                 inside.push(p);
             } else {
-                self.claimed[p] = l;
+                self.claimed[p] = mine;
                 parts.edge.push(p);
             }
         }
         parts.inner = (inside.into_iter())
             .filter(|&p| {
                 (self.neighbours(p).into_iter().flatten())
-                    .any(|q| self.label[q] == l && self.claimed[q] == l)
+                    .any(|q| self.m[q] && self.claimed[q] == mine)
             })
             .collect();
         for i in 0..parts.ring.len() {
             for q in self.neighbours(parts.ring[i]).into_iter().flatten() {
-                if self.label[q] == 0 && self.free_surface(q, l) {
-                    self.claimed[q] = l;
+                if !self.m[q] && self.free_surface(q, l) {
+                    self.claimed[q] = mine;
                     parts.outer.push(q);
                 }
             }
