@@ -27,6 +27,7 @@
 //!   rigid against 1.5 % for tls), which is why `tls` comes first.
 
 pub mod beads;
+mod drift;
 mod estimate;
 pub mod estimators;
 mod failure;

@@ -276,60 +276,6 @@ impl Spread {
     }
 }
 
-/// The standard error of a centre's drift (px/s, each image axis) over
-/// frames whose times (s) and centres are `points`: the centres' scatter
-/// about their least-squares line, over the line's slope's leverage.
-/// `None` below 4 frames (a line through 3 leaves 2 degrees of freedom).
-pub(super) fn drift_error(points: &[(f64, glam::DVec2)]) -> Option<f64> {
-    if points.len() < 4 {
-        return None;
-    }
-    let nf = points.len() as f64;
-    let tm = points.iter().map(|(t, _)| t).sum::<f64>() / nf;
-    let cm = points.iter().map(|(_, c)| *c).sum::<glam::DVec2>() / nf;
-    let stt: f64 = points.iter().map(|(t, _)| (t - tm).powi(2)).sum();
-    if stt.is_nan() || stt <= 0.0 {
-        return None;
-    }
-    let slope = points
-        .iter()
-        .map(|(t, c)| (*c - cm) * (t - tm))
-        .sum::<glam::DVec2>()
-        / stt;
-    let ss: f64 = points
-        .iter()
-        .map(|(t, c)| (*c - cm - slope * (t - tm)).length_squared())
-        .sum();
-    let dof = 2.0 * (nf - 2.0);
-    // (Not scaled to Student's t at those degrees of freedom, 6 for 5
-    // frames, for the fit's reason in [`spread`]: so scaled, the intervals
-    // of 1800 random rigs held the truth in 98.0 %, at the edge of what an
-    // honest 95 % interval may.)
-    Some((ss / dof / stt).sqrt())
-}
-
-/// The standard error of a centre's drift (px/s, each image axis) over
-/// frames at `points`' times whose centres each err by `center_px` (each
-/// axis) on their own: `center_px` over the times' leverage. What a window
-/// of 3 frames, too few for [`drift_error`], carries: without it a 3-frame
-/// window's intervals held the truth in 75-92 % on the default sweep
-/// (`auto`, by speed; 85 % / 75 % at 1°/frame), and 27 of its 33 answers
-/// off by more than 10 % or 10° were such windows. With it they hold
-/// 97.6-98.6 %: an offset error is an upper bound of the centres' scatter
-/// from frame to frame, as it also holds the outline's offset that all
-/// frames share (on the sweep's 5-frame windows the centres scatter about
-/// their line by 0.62 (r 20 px) and 0.40 (r 40 px) of it, medians).
-/// `None` below 2 frames.
-pub(super) fn drift_of_offsets(points: &[(f64, glam::DVec2)], center_px: f64) -> Option<f64> {
-    if points.len() < 2 {
-        return None;
-    }
-    let nf = points.len() as f64;
-    let tm = points.iter().map(|(t, _)| t).sum::<f64>() / nf;
-    let stt: f64 = points.iter().map(|(t, _)| (t - tm).powi(2)).sum();
-    (stt > 0.0).then(|| center_px / stt.sqrt())
-}
-
 /// The tracks as an outline `offset(t)` off at each time `t` would have
 /// lifted them: each direction's image offset from the centre
 /// (orthographically, `r` times its in-plane part, which is what matters
@@ -513,7 +459,8 @@ mod tests {
     /// estimate's, from 6 degrees of freedom).
     #[test]
     fn the_centres_drift_covers_what_moves_every_mark_together() {
-        use super::{CircleError, circle_share, drift_error};
+        use super::{CircleError, circle_share};
+        use crate::measure::drift::drift_error;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(29);
         let truth = DVec3::new(0.3, 0.9, 0.2).normalize() * (6f64.to_radians() * 500.0);
         let p95 = Interval::P95;

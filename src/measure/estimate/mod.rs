@@ -17,9 +17,10 @@
 //!    degenerate one while some links were ambiguous fails as
 //!    `track_ambiguous` (the ambiguity is the cause), not as the symptom.
 
+use super::drift::{drift_error, drift_of_offsets};
 use super::estimators::{self, Track};
 use super::observation::FrameObs;
-use super::spread::{CircleError, circle_share, drift_error, drift_of_offsets, spread};
+use super::spread::{CircleError, circle_share, spread};
 use super::{Ambiguity, Estimate, Failure, MeasureOptions, Method};
 use crate::stats::middle;
 
