@@ -12,13 +12,9 @@ pub(super) fn drift_error(points: &[(f64, glam::DVec2)]) -> Option<f64> {
     if points.len() < 4 {
         return None;
     }
+    let (tm, stt) = leverage(points)?;
     let nf = points.len() as f64;
-    let tm = points.iter().map(|(t, _)| t).sum::<f64>() / nf;
     let cm = points.iter().map(|(_, c)| *c).sum::<glam::DVec2>() / nf;
-    let stt: f64 = points.iter().map(|(t, _)| (t - tm).powi(2)).sum();
-    if stt.is_nan() || stt <= 0.0 {
-        return None;
-    }
     let slope = points
         .iter()
         .map(|(t, c)| (*c - cm) * (t - tm))
@@ -30,9 +26,9 @@ pub(super) fn drift_error(points: &[(f64, glam::DVec2)]) -> Option<f64> {
         .sum();
     let dof = 2.0 * (nf - 2.0);
     // (Not scaled to Student's t at those degrees of freedom, 6 for 5
-    // frames, for the fit's reason in [`spread`](super::spread): so scaled, the intervals
-    // of 1800 random rigs held the truth in 98.0 %, at the edge of what an
-    // honest 95 % interval may.)
+    // frames, for the fit's reason in `spread::spread`: so scaled, the
+    // intervals of 1800 random rigs held the truth in 98.0 %, at the edge
+    // of what an honest 95 % interval may.)
     Some((ss / dof / stt).sqrt())
 }
 
@@ -55,10 +51,16 @@ pub(super) fn drift_of_offsets(points: &[(f64, glam::DVec2)], center_px: f64) ->
     if points.len() < 2 {
         return None;
     }
+    leverage(points).map(|(_, stt)| center_px / stt.sqrt())
+}
+
+/// The frames' mean time and their times' sum of squares about it (a
+/// line's slope's leverage); `None` where the times do not spread.
+fn leverage(points: &[(f64, glam::DVec2)]) -> Option<(f64, f64)> {
     let nf = points.len() as f64;
     let tm = points.iter().map(|(t, _)| t).sum::<f64>() / nf;
     let stt: f64 = points.iter().map(|(t, _)| (t - tm).powi(2)).sum();
-    (stt > 0.0).then(|| center_px / stt.sqrt())
+    (stt > 0.0).then_some((tm, stt))
 }
 
 #[cfg(test)]
