@@ -121,17 +121,18 @@ impl Grid<'_> {
         ]
     }
 
-    /// Whether pixel `p` is surface blob `l` has not claimed yet: not a
-    /// mark, not blind, and on the sphere clear of the limb's blend.
-    fn free_surface(&self, p: usize, l: u32) -> bool {
-        let (w, l) = (self.dims.0, l + self.stamp);
+    /// Whether pixel `p` is surface the blob stamped `mine` (see
+    /// [`Grid::claimed`]) has not claimed yet: not a mark, not blind, and
+    /// on the sphere clear of the limb's blend.
+    fn free_surface(&self, p: usize, mine: u32) -> bool {
+        let w = self.dims.0;
         let q = DVec2::new(
             (self.origin.0 + p % w) as f64,
             (self.origin.1 + p / w) as f64,
         );
         !self.m[p]
             && !self.blind[p]
-            && self.claimed[p] != l
+            && self.claimed[p] != mine
             && (q - self.circle.center).length() < self.circle.radius - 1.0
     }
 
@@ -152,7 +153,7 @@ impl Grid<'_> {
                     Some(q) if self.m[q] => {}
                     Some(q) => {
                         whole = false;
-                        if self.free_surface(q, l) {
+                        if self.free_surface(q, mine) {
                             self.claimed[q] = mine;
                             parts.ring.push(q);
                         }
@@ -175,7 +176,7 @@ impl Grid<'_> {
             .collect();
         for i in 0..parts.ring.len() {
             for q in self.neighbours(parts.ring[i]).into_iter().flatten() {
-                if !self.m[q] && self.free_surface(q, l) {
+                if !self.m[q] && self.free_surface(q, mine) {
                     self.claimed[q] = mine;
                     parts.outer.push(q);
                 }
