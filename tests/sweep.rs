@@ -666,9 +666,10 @@ fn nominal_intervals_cover_the_truth_on_random_rendered_rigs() {
         judged.len(),
         outcomes.len()
     );
-    // (Measured: 822 of 1800 answered, |w| 0.979, axis 0.979, all within;
+    // (Measured: 832 of 1800 answered, |w| 0.977, axis 0.978, all within;
     // 3-frame windows carry their centres' error as an upper bound, which
-    // took the shares from 0.971 and 0.972.
+    // took the shares from 0.971 and 0.972, and a partly seen limb's held
+    // centre its outermost arc's (0.979 and 0.979 before).
     // 1800 rigs: with some 800 answered the shares are known to ±0.5 %;
     // 600 rigs left ±1 %, about the distance to the bounds.)
     assert!(judged.len() >= 500, "{} answered", judged.len());

@@ -365,7 +365,7 @@ fn thresholds(
 /// ball's shaded edge on a dark floor, from another renderer), whose axis
 /// then moved 0.3° from frame-to-frame jitter of the outline; at 0.75 px
 /// it moved 0.1°, and the sweep's rescues stayed.
-const MIN_TERMINATOR_PX: f64 = 0.75;
+pub(super) const MIN_TERMINATOR_PX: f64 = 0.75;
 
 /// Drops the points that may be a terminator (`faint`) and lie inside the
 /// outline by more than three times its noise-predicted scatter (at least

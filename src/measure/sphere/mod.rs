@@ -33,6 +33,7 @@ mod outline;
 mod peaks;
 mod points;
 mod profile;
+mod scatter;
 mod track;
 
 pub(crate) use crop::{fit_in_crop, limb_points_in_crop};
@@ -175,12 +176,12 @@ pub struct Circle {
     /// its centre or radius: the part of the residuals that neighbouring
     /// rays share (a limb misread along an arc moves the fit with it),
     /// with the part they do not share averaged over the inliers (see
-    /// `outline::offset_error`); at most `rms`, 0 where not fitted.
+    /// `scatter::offset_error`); at most `rms`, 0 where not fitted.
     pub error_px: f64,
     /// How far the radius may be off, pixels: at least `error_px`, and the
     /// spread of the radii fitted to each half of the limb (a side misread
     /// inward pulls the whole fit in, which its residuals hide; see
-    /// `outline::arc_error`); 0 where not fitted.
+    /// `scatter::arc_error`); 0 where not fitted.
     pub radius_error_px: f64,
     /// How wide the limb's step is, pixels: the median, over every fourth
     /// ray of the pass that fitted the outline, of the distance between

@@ -25,6 +25,11 @@ fn unshared_sigma(pts: &[DVec2], keep: &[bool], residual: impl Fn(DVec2) -> f64)
     middle(&mut d2).map(|m| (m / 0.91).sqrt())
 }
 
+/// The free circle through `pts` from `from` (for [`outermost`]).
+pub(super) fn free_refit(pts: &[DVec2], w: &[f64], from: &(DVec2, f64)) -> Option<(DVec2, f64)> {
+    fit_circle_from(pts, w, Some(from))
+}
+
 /// The share of its inliers an outline must keep in its outermost arc:
 /// one the scatter limit takes for a limb, and one past it (see
 /// [`outermost`]). Measured: a lumpy outline (r 40 ± 1 px in 7 lobes)
@@ -67,7 +72,9 @@ const SHARE: [f64; 2] = [0.5, 0.6];
 /// A lumpy outline's outer arc, or a short arc of the
 /// limb with a shading edge, is as clean as a limb's, so the arc must keep
 /// [`SHARE`] of the fit's inliers (`limb`: the whole fit's scatter is
-/// within the limit).
+/// within the limit). Each refit is `refit` from the last fit: the free
+/// circle ([`free_refit`]), or the centre alone at a radius already known
+/// (see `track::track_sized`).
 pub(super) fn outermost(
     pts: &[DVec2],
     w: &[f64],
@@ -75,6 +82,7 @@ pub(super) fn outermost(
     min_pts: usize,
     limb: bool,
     residual: impl Fn(&(DVec2, f64), DVec2) -> f64 + Copy,
+    refit: impl Fn(&[DVec2], &[f64], &(DVec2, f64)) -> Option<(DVec2, f64)>,
 ) -> ((DVec2, f64), Vec<bool>) {
     let share = if limb { SHARE[0] } else { SHARE[1] };
     let least = min_pts.max((share * start.1.iter().filter(|k| **k).count() as f64) as usize);
@@ -96,7 +104,7 @@ pub(super) fn outermost(
             }
             keep = next;
             let k = LimbPoints::kept(pts, w, &keep);
-            fit = fit_circle_from(&k.pts, &k.weight, Some(&fit))?;
+            fit = refit(&k.pts, &k.weight, &fit)?;
         }
         Some((fit, keep))
     };

@@ -2,13 +2,13 @@
 //! ellipse where a wide-angle lens makes one), its inliers and scatter.
 
 use glam::DVec2;
-use nalgebra::{Matrix3, Vector3};
 
 use crate::stats::middle;
 
 use super::fit::{Ellipse, circle_through, fit_circle_from, fit_ellipse};
-use super::outermost::outermost;
+use super::outermost::{free_refit, outermost};
 use super::points::{LimbPoints, weights};
+use super::scatter::{arc_error, edge_sigma, offset_error, rms_of};
 use super::{Circle, Pass, SphereOptions};
 
 /// What a pass's outline fit is held to: the edge noise σ its scatter is
@@ -36,7 +36,8 @@ pub(super) struct FitLimits<'a> {
 /// wide-angle lens images as one), kept when it explains the points and is
 /// near round (a sphere 45° off the axis of a pinhole lens images with
 /// axes in ratio 1/cos 45° ≈ 1.41; past 1.5 the "ellipse" is something
-/// else: two touching beads, a shadow). The ellipse's elongation widens
+/// else: two touching beads, a shadow) and no arc of the limb fits a
+/// circle more closely (see [`rather_ellipse`]). The ellipse's elongation widens
 /// the next pass's band, so that its ends (up to 5 px off the mean circle
 /// for a ball 40° off the axis of a 94° lens) stay inside the search.
 /// A clean, well supported plain fit needs no consensus start (the common
@@ -59,24 +60,7 @@ pub(super) fn fit_outline(
     let precise = pass == Pass::Precise;
     let w = weights(contrast, textured);
     let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    let plain = trimmed(pts, &w, None, min_pts, fit_circle_from, residual);
-    let clean = plain.as_ref().is_some_and(|(f, k)| {
-        let n = k.iter().filter(|&&x| x).count();
-        n as f64 >= 0.8 * rays as f64
-            && rms_of(pts, &w, k, |p| residual(f, p))
-                <= opts.rms_limit(edge_sigma(k, contrast, &w, sigma), edge_width)
-    });
-    let (fit, keep) = match plain {
-        Some(p) if clean || !precise => p,
-        _ => trimmed(
-            pts,
-            &w,
-            consensus_circle(pts),
-            min_pts,
-            fit_circle_from,
-            residual,
-        )?,
-    };
+    let (fit, keep) = start_fit(pts, &w, contrast, limits)?;
     // (The whole fit judges an ellipse and is the lens's evidence: see
     // `outermost`.)
     let whole = (
@@ -88,7 +72,7 @@ pub(super) fn fit_outline(
     let start = fit;
     // (Plain floors only: see `outermost`.)
     let (fit, keep) = match precise && !textured {
-        true => outermost(pts, &w, (fit, keep), min_pts, limb, residual),
+        true => outermost(pts, &w, (fit, keep), min_pts, limb, residual, free_refit),
         false => (fit, keep),
     };
     // (Half the arc's move counts in the error: see `outermost`.)
@@ -111,13 +95,90 @@ pub(super) fn fit_outline(
     if precise && opts.axes && circle.support >= 0.5 {
         circle.axes = free_axes(&LimbPoints::kept(pts, &w, &keep));
     }
-    if pass != Pass::Coarse && whole.0 > opts.rms_limit(whole.1, circle.blur_width()) {
-        let whole_support = keep.iter().filter(|&&k| k).count() as f64 / rays as f64;
-        if let Some(e) = ellipse_instead(pts, &w, contrast, limits, (whole.0, whole_support)) {
-            return Some(e);
-        }
+    let support = keep.iter().filter(|&&k| k).count() as f64 / rays as f64;
+    let ellipse = (pass != Pass::Coarse)
+        .then(|| {
+            rather_ellipse(
+                pts,
+                &w,
+                contrast,
+                limits,
+                (whole.0, whole.1, support),
+                &circle,
+            )
+        })
+        .flatten();
+    Some(ellipse.unwrap_or((circle, LimbPoints::kept(pts, &w, &keep))))
+}
+
+/// The circle fit an outline starts from, with its inliers: the plain
+/// trimmed fit where it is clean and well supported (or the pass is not
+/// precise), else the trimmed fit from the consensus start (see
+/// [`fit_outline`]).
+fn start_fit(
+    pts: &[DVec2],
+    w: &[f64],
+    contrast: &[f32],
+    limits: &FitLimits,
+) -> Option<((DVec2, f64), Vec<bool>)> {
+    let FitLimits {
+        sigma,
+        rays,
+        min_pts,
+        opts,
+        pass,
+        edge_width,
+        ..
+    } = *limits;
+    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
+    let plain = trimmed(pts, w, None, min_pts, fit_circle_from, residual);
+    let clean = plain.as_ref().is_some_and(|(f, k)| {
+        let n = k.iter().filter(|&&x| x).count();
+        n as f64 >= 0.8 * rays as f64
+            && rms_of(pts, w, k, |p| residual(f, p))
+                <= opts.rms_limit(edge_sigma(k, contrast, w, sigma), edge_width)
+    });
+    match plain {
+        Some(p) if clean || pass != Pass::Precise => Some(p),
+        _ => trimmed(
+            pts,
+            w,
+            consensus_circle(pts),
+            min_pts,
+            fit_circle_from,
+            residual,
+        ),
     }
-    Some((circle, LimbPoints::kept(pts, &w, &keep)))
+}
+
+/// The ellipse instead of the outline's circle `arc` (the outermost
+/// arc's, or the whole fit's), where the whole circle fit scatters past
+/// its limit (`whole`: its RMS, edge σ and support) and an ellipse fits
+/// better ([`ellipse_instead`]): unless the arc's circle explains its
+/// inliers and scatters less than the ellipse. A quarter of a light
+/// bead's limb read 2.3 px inside on its shaded side scatters the whole
+/// fit past the limit too, and an ellipse through all of it shrinks and
+/// moves as that fit does, where the arc's circle is the limb (on the
+/// small-bead map's best rig at r 20 px, 900 trials, within 2 % and 2
+/// deg: 78.2 -> 79.7 %); a sphere off a lens's axis fits its ellipse
+/// more closely than any arc of it fits a circle (closeups of 60 px at
+/// 20 radii, 7 deg off the axis, read their axes 0.53 deg off at the
+/// median with the arcs).
+fn rather_ellipse(
+    pts: &[DVec2],
+    w: &[f64],
+    contrast: &[f32],
+    limits: &FitLimits,
+    whole: (f64, f64, f64),
+    arc: &Circle,
+) -> Option<(Circle, LimbPoints)> {
+    let limit = |rms: f64, sigma: f64| rms > limits.opts.rms_limit(sigma, arc.blur_width());
+    if !limit(whole.0, whole.1) {
+        return None;
+    }
+    let e = ellipse_instead(pts, w, contrast, limits, (whole.0, whole.2))?;
+    let arc_clean = !limit(arc.rms, arc.edge_sigma);
+    (!arc_clean || e.0.rms <= arc.rms).then_some(e)
 }
 
 /// The ellipse through the limb points where it fits them better than
@@ -249,161 +310,13 @@ pub(super) fn trimmed<M>(
     Some((model, keep))
 }
 
-/// Weighted RMS of `residual` over the inliers (weights `w`, see
-/// [`LimbPoints`]): the scatter of the points the fit leans on.
-pub(super) fn rms_of(
-    pts: &[DVec2],
-    w: &[f64],
-    keep: &[bool],
-    residual: impl Fn(DVec2) -> f64,
-) -> f64 {
-    let (mut s, mut n) = (0.0, 0.0);
-    for ((p, w), _) in pts.iter().zip(w).zip(keep).filter(|(_, k)| **k) {
-        s += w * residual(*p).powi(2);
-        n += w;
-    }
-    if n > 0.0 { (s / n).sqrt() } else { 0.0 }
-}
-
-/// How far the outline may sit off the limb as a whole, pixels (see
-/// [`Circle::error_px`]). The inliers' residuals, in ray order, hold a
-/// part that neighbouring rays share (the limb read inside along an arc:
-/// a shaded side read on its terminator, a rise taken for the step) and
-/// a part they do not (each ray's noise). Half the mean square difference
-/// of neighbours' residuals estimates the unshared part's variance `v`
-/// (neighbours 1.5 px apart share some of their pixels' noise too, so it
-/// errs small, and the error it leaves errs large); the shared part
-/// `rms² − v` moves a fit of the whole outline with it, the unshared part
-/// only by `v` over the inliers. Weighted as [`rms_of`] weighs them.
-pub(super) fn offset_error(
-    pts: &[DVec2],
-    w: &[f64],
-    keep: &[bool],
-    residual: impl Fn(DVec2) -> f64,
-) -> f64 {
-    let kept: Vec<(f64, f64)> = pts
-        .iter()
-        .zip(w)
-        .zip(keep)
-        .filter(|(_, k)| **k)
-        .map(|((p, w), _)| (residual(*p), *w))
-        .collect();
-    let n: f64 = kept.iter().map(|(_, w)| w).sum();
-    if kept.len() < 3 || n <= 0.0 {
-        return rms_of(pts, w, keep, residual);
-    }
-    let mean_square = kept.iter().map(|(r, w)| w * r * r).sum::<f64>() / n;
-    let (mut d, mut m) = (0.0, 0.0);
-    for (a, b) in kept.iter().zip(kept.iter().cycle().skip(1)) {
-        let wab = a.1.min(b.1);
-        d += wab * (a.0 - b.0).powi(2);
-        m += wab;
-    }
-    let unshared = if m > 0.0 {
-        (0.5 * d / m).min(mean_square)
-    } else {
-        mean_square
-    };
-    let effective = n * n / kept.iter().map(|(_, w)| w * w).sum::<f64>();
-    (mean_square - unshared + unshared / effective)
-        .max(0.0)
-        .sqrt()
-}
-
-/// How far the outline's radius moves between fits to each half of the
-/// limb in turn (the halves facing the four image directions from the
-/// whole fit's centre): the four radii's standard deviation, pixels;
-/// `None` where a half holds fewer than 8 inliers or under 0.4 of them:
-/// the halves compare the limb's sides only where it is seen all round
-/// (on a limb cut by a crop, each half's fit errs by its own arc's
-/// geometry: SpinDOE's crops cut inside the ball went 151 -> 97 windows
-/// `ok` without this bound). A limb misread inward along a whole side (a
-/// light bead's shaded edge against a floor as bright as it, read on its
-/// terminator) pulls the fitted circle toward it, and the fit absorbs
-/// most of the misread: its residuals, and `offset_error`, show less than
-/// the radius is off (measured on the default sweep: radii 0.7-1.0 px
-/// short where the offset error gave 0.2-0.4 px). The half away from that
-/// side fits the limb where it is, the half on it where it was misread,
-/// and the fits differ by about the misread.
-///
-/// Each half's fit is one Gauss–Newton step from the whole `fit` (the
-/// geometric fit's normal equations, as in `fit_circle_weighted`), all
-/// four summed in one pass over the points: the halves sit within a
-/// pixel or so of the whole fit, where one step leaves an error of order
-/// δ² / r, under a thousandth of a pixel on a side read 1 px inside (in the
-/// test).
-pub(super) fn arc_error(pts: &[DVec2], w: &[f64], keep: &[bool], fit: (DVec2, f64)) -> Option<f64> {
-    let (center, radius) = fit;
-    // Per half (+X, +Y, -X, -Y): JᵀWJ's six sums, JᵀW r's three, count.
-    let mut sums = [[0.0f64; 9]; 4];
-    let mut count = [0usize; 4];
-    for ((p, &wi), _) in pts.iter().zip(w).zip(keep).filter(|(_, k)| **k) {
-        let d = *p - center;
-        let len = d.length().max(1e-12);
-        let (res, u) = (len - radius, d / len);
-        let row = [
-            u.x * u.x,
-            u.x * u.y,
-            u.y * u.y,
-            u.x,
-            u.y,
-            1.0,
-            u.x * res,
-            u.y * res,
-            res,
-        ];
-        let halves = [
-            (d.x > 0.0).then_some(0),
-            (d.y > 0.0).then_some(1),
-            (d.x < 0.0).then_some(2),
-            (d.y < 0.0).then_some(3),
-        ];
-        for h in halves.into_iter().flatten() {
-            count[h] += 1;
-            for (s, v) in sums[h].iter_mut().zip(row) {
-                *s += wi * v;
-            }
-        }
-    }
-    let kept = keep.iter().filter(|k| **k).count() as f64;
-    let mut radii = [0.0f64; 4];
-    for ((r, s), &n) in radii.iter_mut().zip(&sums).zip(&count) {
-        if n < 8 || (n as f64) < 0.4 * kept {
-            return None;
-        }
-        // Residuals |p - c| - r with the Jacobian rows (-u.x, -u.y, -1).
-        let [xx, xy, yy, x, y, one, xr, yr, r1] = *s;
-        let jtj = Matrix3::new(xx, xy, x, xy, yy, y, x, y, one);
-        let step = jtj.lu().solve(&Vector3::new(xr, yr, r1))?;
-        *r = radius + step[2];
-    }
-    let mean = radii.iter().sum::<f64>() / 4.0;
-    let var = radii.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 3.0;
-    var.is_finite().then(|| var.sqrt())
-}
-
-/// The limb points' scatter that the image noise alone predicts, pixels:
-/// a crossing of a step of height `d` (per pixel) under noise σ lands
-/// within about σ / d of the edge, and the two levels it is taken between
-/// are each means of 4 noisy samples, which adds half as much again; RMS
-/// over the inlier rays, weighted by `w` as [`rms_of`] weighs the
-/// residuals.
-pub(super) fn edge_sigma(keep: &[bool], contrast: &[f32], w: &[f64], sigma: f32) -> f64 {
-    let (mut s, mut n) = (0.0f64, 0.0f64);
-    for ((_, &d), &w) in keep.iter().zip(contrast).zip(w).filter(|((k, _), _)| **k) {
-        s += w * (1.5 * f64::from(sigma) / f64::from(d.max(1e-3))).powi(2);
-        n += w;
-    }
-    if n > 0.0 { (s / n).sqrt() } else { 0.0 }
-}
-
 #[cfg(test)]
 mod tests {
     use glam::DVec2;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 
-    use super::{offset_error, rms_of};
+    use super::super::scatter::{arc_error, offset_error, rms_of};
 
     /// 120 limb points on a circle of r 20 px about the origin, each read
     /// `off(angle)` px outward plus noise of σ `noise` (seeded).
@@ -466,7 +379,7 @@ mod tests {
         (
             r - 20.0,
             offset_error(&pts, &w, &keep, residual),
-            super::arc_error(&pts, &w, &keep, (c, r)).unwrap(),
+            arc_error(&pts, &w, &keep, (c, r)).unwrap(),
         )
     }
 
@@ -481,7 +394,15 @@ mod tests {
             let w = vec![1.0; pts.len()];
             let plain =
                 super::trimmed(&pts, &w, None, 30, super::fit_circle_from, residual).unwrap();
-            let ((c, r), _) = super::outermost(&pts, &w, plain.clone(), 30, true, residual);
+            let ((c, r), _) = super::outermost(
+                &pts,
+                &w,
+                plain.clone(),
+                30,
+                true,
+                residual,
+                super::free_refit,
+            );
             let ((c0, r0), _) = plain;
             assert!(
                 (r - r0).abs() < 0.005 && (c - c0).length() < 0.005,
@@ -516,7 +437,7 @@ mod tests {
                 .collect();
             let mean = radii.iter().sum::<f64>() / 4.0;
             let sd = (radii.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 3.0).sqrt();
-            let step = super::arc_error(&pts, &w, &keep, (c, r)).unwrap();
+            let step = arc_error(&pts, &w, &keep, (c, r)).unwrap();
             // (Measured: 0.3546 / 0.3543 px on the side, 0.0435 / 0.0433
             // px on noise.)
             assert!(

@@ -5,7 +5,7 @@ use glam::DVec2;
 /// Limb points with their weights in the outline fits, each point's
 /// inverse variance up to a common factor. Against a textured wall a
 /// reading's scatter is the wall's variation over the step's height `d`
-/// (see `outline::edge_sigma`; measured on light beads on a dark grain
+/// (see `scatter::edge_sigma`; measured on light beads on a dark grain
 /// wall: RMS 0.1 px where the lit limb steps by 55 DN, 0.5-0.9 px where
 /// the shaded side's faint limb, 10 DN, is read on the terminator 1-4 px
 /// inside, as 1.5 σ / d predicts with the wall's σ of 3.5 DN), so there
