@@ -100,11 +100,11 @@ pub(crate) fn track_sized<L: Luma>(
 /// on its terminator, dark marks on the limb), and a least-squares centre
 /// at the true radius moves toward that arc by half the misread or more;
 /// at a held radius the arc cannot shrink to fit it, so dropping the
-/// readings inside is safe on a grain wall too (whose edges read outside:
+/// readings inside is mostly safe on a grain wall too (whose edges read outside:
 /// the free outline does not move there). Measured on the small-bead
 /// map's best rig at r 20 px (900 trials, within 2 % and 2 deg): 79.7 %
 /// with the least-squares centre, 82.8 % with the arc started from it,
-/// 84.9 % started from the free fit's centre, 84.4 % with the arc only
+/// 84.9 % started from the free fit's centre, 83.6 % with the arc only
 /// where the limb is misread (an arc of a closeup's limb, 60 px at 20
 /// radii 7 deg off an unknown lens's axis, whose points scatter 0.3 px
 /// about the held circle without reading inside, put its axes 0.53 deg
@@ -127,12 +127,17 @@ fn held_center(limb: &LimbPoints, r: f64, start: DVec2) -> Option<DVec2> {
 }
 
 /// The share of a held outline's points that must read inside it for the
-/// limb to count as misread (see [`held_center`]): 1 in 20. Measured on
-/// the small-bead rig there: 84.6 % within 2 % and 2 deg with the arc
-/// wherever the points scatter past 2.5 σ of the edge noise, 84.4 % at
-/// this share (83.2 and 82.7 % at 0.1 and 0.2, also held to that
-/// scatter); the closeups' axes 0.53, 0.29, 0.22 and 0.22 deg off.
-const MISREAD_SHARE: f64 = 0.05;
+/// limb to count as misread (see [`held_center`]): 1 in 10. Measured at
+/// shares of 0.05, 0.075 and 0.1: the small-bead rig there 84.4, 84.1 and
+/// 83.6 % within 2 % and 2 deg (r 15 px: 67.2, 66.9, 66.3 %; 82.0 % at
+/// r 20 px wherever the points scatter past the outline's limit, 84.6 %
+/// past 2.5 σ of the edge noise); the real SpinDOE crops cut inside the
+/// ball against its full frames, worst window 3.7, 3.4 and 2.6 % apart
+/// in |ω| (2.1 % with the least-squares centre always); a foreign
+/// rolling bead on a grain wall, whose edges read outside the limb too,
+/// axis 0.95, 1.12 and 0.84 deg off (0.84 with it always); the closeups'
+/// axes 0.29, -, 0.22 deg off (0.53 deg past 2.5 σ).
+const MISREAD_SHARE: f64 = 0.1;
 
 #[cfg(test)]
 mod tests {
