@@ -381,6 +381,7 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
                 "turns {full_turns:?} and {cut_turns:?}"
             );
         }
+        eprintln!("turns: full frames {full_turns:?}, crops {cut_turns:?}");
         let mut d: Vec<f64> = (cut.iter())
             .filter_map(|(k, w)| Some(w / full.get(k)? - 1.0))
             .collect();
@@ -389,13 +390,14 @@ fn real_spindoe_crops_cut_inside_the_ball_measure_as_its_full_frames() {
         d.sort_by(f64::total_cmp);
         (m, d[0].abs().max(d[d.len() - 1].abs()))
     };
-    // The orthographic lift. (Measured +0.57 % and 2.0 %: the crop's limb
-    // reads the radius 0.46 px shorter than the whole limb does.)
+    // The orthographic lift. (Measured +0.65 % and 2.6 %: the crop's limb
+    // reads the radius shorter than the whole limb does.)
     let (m, worst) = against(&["--telecentric"], &[]);
     eprintln!("orthographic: crops against full frames: median {m}, worst {worst}");
     assert!(m.abs() < 0.01 && worst < 0.03, "median {m}, worst {worst}");
-    // Through the lens the turns pin (1144 px), the crops' origins and the
-    // sensor's centre given. (Measured -0.26 % and 1.36 %.)
+    // Through the lens the turns pinned (1144 px; 1160 px since a partly
+    // seen limb's held centre takes its outermost arc), the crops' origins
+    // and the sensor's centre given. (Measured -0.26 % and 1.51 %.)
     let t = times.to_str().unwrap();
     let (m, worst) = against(
         &["--focal-px", "1144"],
