@@ -59,7 +59,7 @@ pub(super) fn fit_outline(
     } = *limits;
     let precise = pass == Pass::Precise;
     let w = weights(contrast, textured);
-    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
+    let residual = circle_residual;
     let (fit, keep) = start_fit(pts, &w, contrast, limits)?;
     // (The whole fit judges an ellipse and is the lens's evidence: see
     // `outermost`.)
@@ -121,34 +121,37 @@ fn start_fit(
     contrast: &[f32],
     limits: &FitLimits,
 ) -> Option<((DVec2, f64), Vec<bool>)> {
-    let FitLimits {
-        sigma,
-        rays,
-        min_pts,
-        opts,
-        pass,
-        edge_width,
-        ..
-    } = *limits;
-    let residual = |fit: &(DVec2, f64), p: DVec2| (p - fit.0).length() - fit.1;
-    let plain = trimmed(pts, w, None, min_pts, fit_circle_from, residual);
+    let plain = trimmed(
+        pts,
+        w,
+        None,
+        limits.min_pts,
+        fit_circle_from,
+        circle_residual,
+    );
     let clean = plain.as_ref().is_some_and(|(f, k)| {
         let n = k.iter().filter(|&&x| x).count();
-        n as f64 >= 0.8 * rays as f64
-            && rms_of(pts, w, k, |p| residual(f, p))
-                <= opts.rms_limit(edge_sigma(k, contrast, w, sigma), edge_width)
+        let sigma = edge_sigma(k, contrast, w, limits.sigma);
+        n as f64 >= 0.8 * limits.rays as f64
+            && rms_of(pts, w, k, |p| circle_residual(f, p))
+                <= limits.opts.rms_limit(sigma, limits.edge_width)
     });
     match plain {
-        Some(p) if clean || pass != Pass::Precise => Some(p),
+        Some(p) if clean || limits.pass != Pass::Precise => Some(p),
         _ => trimmed(
             pts,
             w,
             consensus_circle(pts),
-            min_pts,
+            limits.min_pts,
             fit_circle_from,
-            residual,
+            circle_residual,
         ),
     }
+}
+
+/// A point's distance from a circle `(centre, radius)`: outside positive.
+fn circle_residual(fit: &(DVec2, f64), p: DVec2) -> f64 {
+    (p - fit.0).length() - fit.1
 }
 
 /// The ellipse instead of the outline's circle `arc` (the outermost
