@@ -150,7 +150,7 @@ fn start_fit(
 }
 
 /// A point's distance from a circle `(centre, radius)`: outside positive.
-fn circle_residual(fit: &(DVec2, f64), p: DVec2) -> f64 {
+pub(super) fn circle_residual(fit: &(DVec2, f64), p: DVec2) -> f64 {
     (p - fit.0).length() - fit.1
 }
 
@@ -175,12 +175,12 @@ fn rather_ellipse(
     whole: (f64, f64, f64),
     arc: &Circle,
 ) -> Option<(Circle, LimbPoints)> {
-    let limit = |rms: f64, sigma: f64| rms > limits.opts.rms_limit(sigma, arc.blur_width());
-    if !limit(whole.0, whole.1) {
+    let past_limit = |rms: f64, sigma: f64| rms > limits.opts.rms_limit(sigma, arc.blur_width());
+    if !past_limit(whole.0, whole.1) {
         return None;
     }
     let e = ellipse_instead(pts, w, contrast, limits, (whole.0, whole.2))?;
-    let arc_clean = !limit(arc.rms, arc.edge_sigma);
+    let arc_clean = !past_limit(arc.rms, arc.edge_sigma);
     (!arc_clean || e.0.rms <= arc.rms).then_some(e)
 }
 

@@ -8,6 +8,7 @@ use crate::measure::image::Luma;
 use super::fit::fit_center_at_radius;
 use super::limb::{MIN_TERMINATOR_PX, limb_points, refine, refine_once};
 use super::outermost::outermost;
+use super::outline::circle_residual;
 use super::points::LimbPoints;
 use super::{Circle, Pass, SphereOptions};
 
@@ -59,9 +60,9 @@ pub fn track<L: Luma>(luma: &L, predicted: &Circle, opts: &SphereOptions) -> Opt
 /// bead: the centre jittered by 0.5 px from frame to frame with the radius
 /// by 0.6 px, in step); the sphere's size does not change between frames.
 /// Returns the refined circle (radius `radius_px`, or the free fit when
-/// the limb is well seen) and the free fit's radius. The centre is that
-/// of the limb's outermost consistent arc at the held radius
-/// ([`held_center`]).
+/// the limb is well seen) and the free fit's radius. The centre is
+/// [`held_center`]'s: the least-squares one at the held radius, or that
+/// of the limb's outermost consistent arc where an arc of it reads inside.
 pub(crate) fn track_sized<L: Luma>(
     luma: &L,
     predicted: &Circle,
@@ -111,7 +112,7 @@ pub(crate) fn track_sized<L: Luma>(
 /// off at the median, against 0.22 deg).
 fn held_center(limb: &LimbPoints, r: f64, start: DVec2) -> Option<DVec2> {
     let ls = fit_center_at_radius(&limb.pts, &limb.weight, r, start)?;
-    let residual = |f: &(DVec2, f64), p: DVec2| (p - f.0).length() - f.1;
+    let residual = circle_residual;
     let inside = (limb.pts.iter())
         .filter(|p| residual(&(ls, r), **p) < -MIN_TERMINATOR_PX)
         .count();
