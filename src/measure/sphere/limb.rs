@@ -176,7 +176,7 @@ pub(super) fn limb_pass<L: Luma>(
     if !precise || toward.pts == steepest.pts {
         return outline(steepest);
     }
-    less_biased(outline(steepest), outline(toward), opts)
+    less_biased(|| outline(steepest), outline(toward), opts)
 }
 
 /// How a pass reads the limb on one ray's profile.
@@ -255,17 +255,21 @@ const MODEL_RADIUS_PX: [f64; 2] = [30.0, 36.0];
 /// outline is taken when the noise explains its scatter; else the one that
 /// scatters less (a faint limb with dark marks just inside: their inner
 /// edges, the steepest steps, are clear outliers the trim drops, their
-/// outer edges subtle ones it keeps).
+/// outer edges subtle ones it keeps). The steepest steps' outline is only
+/// fitted when the other is not taken outright (a fit is most of a pass's
+/// cost).
 fn less_biased(
-    steepest: Option<(Circle, LimbPoints)>,
+    steepest: impl FnOnce() -> Option<(Circle, LimbPoints)>,
     toward: Option<(Circle, LimbPoints)>,
     opts: &SphereOptions,
 ) -> Option<(Circle, LimbPoints)> {
-    match (steepest, toward) {
-        (Some(a), Some(b)) => {
-            let accepted = b.0.rms <= opts.rms_limit(b.0.edge_sigma, b.0.blur_width());
-            Some(if accepted || b.0.rms < a.0.rms { b } else { a })
-        }
+    let accepted =
+        |b: &(Circle, LimbPoints)| b.0.rms <= opts.rms_limit(b.0.edge_sigma, b.0.blur_width());
+    if toward.as_ref().is_some_and(accepted) {
+        return toward;
+    }
+    match (steepest(), toward) {
+        (Some(a), Some(b)) => Some(if b.0.rms < a.0.rms { b } else { a }),
         (a, b) => a.or(b),
     }
 }
