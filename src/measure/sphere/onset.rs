@@ -190,19 +190,35 @@ fn tables() -> &'static Tables {
 /// summed over ±5 σ in steps of σ / 100 (a coarser sum puts kinks into
 /// the misfit as the limb moves past its nodes).
 fn shapes(d: f64) -> (f64, f64) {
-    let sigma = SAMPLING_SIGMA_PX;
-    const M: usize = 1001;
-    let (mut total, mut step, mut rise) = (0.0, 0.0, 0.0);
-    for k in 0..M {
-        let u = sigma * (-5.0 + 10.0 * k as f64 / (M - 1) as f64);
-        let w = (-0.5 * (u / sigma).powi(2)).exp();
-        total += w;
+    let (nodes, total) = kernel();
+    let (mut step, mut rise) = (0.0, 0.0);
+    for &(u, w) in nodes {
         if d > u {
             step += w;
             rise += w * (d - u).sqrt();
         }
     }
     (step / total, rise / total)
+}
+
+/// The sampling blur's nodes for [`shapes`] (offset px, Gaussian weight)
+/// and the weights' sum, computed once (their exponentials were nearly
+/// all of the tables' cost: 77 M instructions at a recording's first
+/// frame).
+fn kernel() -> &'static (Vec<(f64, f64)>, f64) {
+    static K: OnceLock<(Vec<(f64, f64)>, f64)> = OnceLock::new();
+    K.get_or_init(|| {
+        let sigma = SAMPLING_SIGMA_PX;
+        const M: usize = 1001;
+        let nodes: Vec<(f64, f64)> = (0..M)
+            .map(|k| {
+                let u = sigma * (-5.0 + 10.0 * k as f64 / (M - 1) as f64);
+                (u, (-0.5 * (u / sigma).powi(2)).exp())
+            })
+            .collect();
+        let total = nodes.iter().map(|n| n.1).sum();
+        (nodes, total)
+    })
 }
 
 #[cfg(test)]
