@@ -10,6 +10,7 @@ use crate::measure::lift::{self, Lifter, SphereLift};
 use crate::measure::sphere::Circle;
 use crate::measure::stickers::{self, Blob};
 use crate::measure::{MeasureOptions, estimate, link, recurrence, sphere};
+use crate::stats::middle;
 
 /// The previous observation's stickers: (track id, direction, class).
 type Previous = Vec<(usize, DVec3, u8)>;
@@ -95,7 +96,16 @@ fn observe(
             .filter(|m| !m.classes.is_empty());
         out.learned = st.model.as_ref().map(|m| (st.id, m.describe()));
     }
-    let all = stickers::stickers_lifted(image, &circle, &lift, st.model.as_ref(), &opts.stickers);
+    let mut all =
+        stickers::stickers_lifted(image, &circle, &lift, st.model.as_ref(), &opts.stickers);
+    let circle = match uncovered(st, image, &circle, &all, opts) {
+        Some(refit) => {
+            let to = lift_for(image, &refit, lifter, opts);
+            all.iter_mut().for_each(|b| b.relift(&lift, &to));
+            refit
+        }
+        None => circle,
+    };
     let no_markers = surface_rule && st.model.is_none();
     if !no_markers {
         out.blobs = Some(all.len());
@@ -187,6 +197,47 @@ pub(super) fn prior_orientations<'a>(
     }
     out.reverse();
     out
+}
+
+/// Sphere `st`'s circle this frame refitted without the limb rays that
+/// cross its marks `all` ([`sphere::refit_uncovered`]), and recorded as
+/// its circle, when the refit takes. Not in the chroma plane (whose marks
+/// are not those the luminance misreads) nor where the ball fills the
+/// frame (its circle is the crop's). Measured on the small-bead map's
+/// best rig at r 20 px (2700 trials, `small_beads.toml` at seeds 12-14,
+/// 12 deg/frame, 20 stickers of 0.15 D): 83.5 -> 84.5 % within 2 % and
+/// 2 deg (r 15 px: 65.5 -> 66.4 %), for 12 % more of the measurer's
+/// instructions on the pipeline bench's partly seen, marked bead (a read
+/// of the covered rays alone in each frame with marks on its limb, and a
+/// precise pass more where they read it inside). The marks near the limb
+/// count as well as those cut by it (with the cut ones alone 85.4 %
+/// against 86.3 %, measured before the refit was kept to partly seen
+/// limbs and to rays read inside).
+fn uncovered(
+    st: &mut SphereState,
+    image: &Image,
+    circle: &Circle,
+    all: &[stickers::Blob],
+    opts: &MeasureOptions,
+) -> Option<Circle> {
+    if st.chroma || opts.ball_fills_frame {
+        return None;
+    }
+    let covered: Vec<sphere::CoveredArc> = all.iter().filter_map(|b| b.limb_arc).collect();
+    let held = middle(&mut st.radii.iter().copied().collect::<Vec<f64>>());
+    let (refit, free) = sphere::refit_uncovered(image, circle, held, &covered, &opts.sphere)?;
+    // The refit replaces the tracked circle where it was kept: the frame's
+    // observation, the circle the next frame is tracked from and the
+    // radius the next frames hold. The velocity stays the tracked
+    // circles' (moved by the refit too, the rig above read 0.6 points
+    // fewer).
+    let cur = st.history.back_mut()?;
+    cur.circle = Ok(refit);
+    st.last = refit;
+    if let Some(r) = st.radii.back_mut() {
+        *r = free;
+    }
+    Some(refit)
 }
 
 /// The lift for this frame: with pinhole intrinsics from a cone fitted to

@@ -2,6 +2,8 @@
 //! Hough peak): radial profiles, the limb on each ray, a robust outline fit
 //! and its acceptance limit from the noise.
 
+use std::f64::consts::TAU;
+
 use glam::DVec2;
 
 use crate::measure::image::{Luma, RingPatch};
@@ -11,7 +13,7 @@ use super::onset::onset;
 use super::outline::{FitLimits, fit_outline};
 use super::points::LimbPoints;
 use super::profile::{crossing, may_be_terminator, outer_level, steepness, step_index, width};
-use super::{Circle, Pass, SphereOptions};
+use super::{Circle, CoveredArc, Pass, SphereOptions};
 
 /// Refines a circle at full resolution from its approximate centre and
 /// radius; `None` if too few limb rays find an edge.
@@ -76,7 +78,9 @@ pub(super) fn refine_once<L: Luma>(
     pass: Pass,
     opts: &SphereOptions,
 ) -> Option<Circle> {
-    limb_pass(luma, center, radius, band, pass, opts).map(|(c, _)| c)
+    limb_pass(luma, center, radius, band, pass, opts, Rays::All)
+        .0
+        .map(|(c, _)| c)
 }
 
 /// The limb points (inliers of the fit, pixels, with their weights) found
@@ -94,11 +98,16 @@ pub(crate) fn limb_points<L: Luma>(
         circle.band(),
         Pass::Precise,
         opts,
+        Rays::All,
     )
+    .0
     .map(|(_, p)| p)
 }
 
-/// One refinement pass: the fitted circle and its inlier limb points.
+/// One refinement pass: the fitted circle and its inlier limb points,
+/// and where the rays through covered arcs read the limb (their steepest
+/// step; those rays are left out of the fit, and out of its support's
+/// count). `rays_cast` says which rays are cast and fitted.
 pub(super) fn limb_pass<L: Luma>(
     luma: &L,
     center: DVec2,
@@ -106,21 +115,11 @@ pub(super) fn limb_pass<L: Luma>(
     band: f64,
     pass: Pass,
     opts: &SphereOptions,
-) -> Option<(Circle, LimbPoints)> {
-    let precise = pass == Pass::Precise;
-    // One ray per 1.5 px of limb; coarse passes only need a rough circle.
-    let max_rays = if precise { 1440 } else { 160 };
-    let rays = ((std::f64::consts::TAU * radius / 1.5) as usize).clamp(48, max_rays);
-    let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
-    let (thr, leave) = thresholds(&patch, center, radius + 0.8 * band, pass, opts);
-    // The terminator trim (below) and, on a small sphere, the model of a
-    // lit edge (`onset`) take the background for a plain level: not on a
-    // textured wall, whose grain (the lag-3 variation beyond 1.5 x the
-    // pixel noise's) makes a real limb look faint.
-    let plain = precise && leave <= 1.5 * thr;
-    let modelled = if plain { model_share(radius) } else { 0.0 };
-    // Quarter-pixel samples (coarser for very wide bands, at most 255 per ray).
-    let step = (2.0 * band / 254.0).max(0.25);
+    rays_cast: Rays,
+) -> (Option<(Circle, LimbPoints)>, Vec<DVec2>) {
+    let (covered, only_covered) = rays_cast.arcs();
+    let (patch, rays, base, thr) = setup(luma, center, radius, band, pass, opts);
+    let (precise, leave, step) = (base.precise, base.leave, base.step);
     let n = (2.0 * band / step) as usize + 1;
     // Two readings per ray (see `step_index`): the steepest step, and the
     // one that goes the way the profile left the background.
@@ -128,11 +127,17 @@ pub(super) fn limb_pass<L: Luma>(
     let mut toward = Readings::with_capacity(rays);
     let mut prof = vec![0.0f32; n];
     // Ray directions by repeated rotation (no trigonometry per ray).
-    let turn = DVec2::from_angle(std::f64::consts::TAU / rays as f64);
+    let turn = DVec2::from_angle(TAU / rays as f64);
     let mut dir = DVec2::X;
+    let (mut under_marks, mut covered_rays) = (Vec::new(), 0);
     for k in 0..rays {
         if k > 0 {
             dir = turn.rotate(dir);
+        }
+        let under_mark = (covered.iter()).any(|a| a.covers(TAU * k as f64 / rays as f64));
+        covered_rays += usize::from(under_mark);
+        if only_covered && !under_mark {
+            continue;
         }
         let start = center + dir * (radius - band);
         if !patch.profile((start.x, start.y), (dir.x, dir.y), step, &mut prof) {
@@ -142,44 +147,124 @@ pub(super) fn limb_pass<L: Luma>(
             continue;
         };
         let point = |at: f64| center + dir * (radius - band + at * step);
+        // (Every 4th ray's width: its median is all that is used.)
         let how = Reading {
-            precise,
-            plain,
-            modelled,
-            leave,
-            step,
-            min_contrast: opts.min_contrast,
-            // (Every 4th ray's width: its median is all that is used.)
             width: k % 4 == 0,
+            ..base
         };
         let read = |i: usize, ring: Option<f32>| {
             how.read(&prof, i, ring)
                 .map(|(at, d, faint, w)| (point(at), d, faint, w))
                 .filter(|(p, ..)| luma.shows(p.x, p.y))
         };
+        if under_mark {
+            under_marks.extend(read(steps.steepest, None).map(|(p, ..)| p));
+            continue;
+        }
         steepest.push(read(steps.steepest, None));
         // (Coarse and wide passes read the steepest step only.)
         if precise {
             toward.push(read(steps.toward, Some(steps.side)));
         }
     }
+    if only_covered {
+        return (None, under_marks);
+    }
+    // (The rays under marks count neither way.)
+    let seen = (thr, leave > 1.5 * thr, rays - covered_rays);
+    (
+        outline_of((steepest, toward), seen, pass, opts),
+        under_marks,
+    )
+}
+
+/// A pass's ring of the image, its ray count (one ray per 1.5 px of
+/// limb; coarse passes only need a rough circle), how its rays are read
+/// (`width` left to each ray) and its step threshold.
+fn setup<L: Luma>(
+    luma: &L,
+    center: DVec2,
+    radius: f64,
+    band: f64,
+    pass: Pass,
+    opts: &SphereOptions,
+) -> (RingPatch, usize, Reading, f32) {
+    let precise = pass == Pass::Precise;
+    let max_rays = if precise { 1440 } else { 160 };
+    let rays = ((TAU * radius / 1.5) as usize).clamp(48, max_rays);
+    let patch = RingPatch::new(luma, (center.x, center.y), radius - band, radius + band);
+    let (thr, leave) = thresholds(&patch, center, radius + 0.8 * band, pass, opts);
+    // The terminator trim and, on a small sphere, the model of a lit edge
+    // (`onset`) take the background for a plain level: not on a textured
+    // wall, whose grain (the lag-3 variation beyond 1.5 x the pixel
+    // noise's) makes a real limb look faint.
+    let plain = precise && leave <= 1.5 * thr;
+    let reading = Reading {
+        precise,
+        plain,
+        modelled: if plain { model_share(radius) } else { 0.0 },
+        leave,
+        // Quarter-pixel samples (coarser for very wide bands, at most 255
+        // per ray).
+        step: (2.0 * band / 254.0).max(0.25),
+        min_contrast: opts.min_contrast,
+        width: false,
+    };
+    (patch, rays, reading, thr)
+}
+
+/// Which of a pass's rays [`limb_pass`] casts and fits.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Rays<'a> {
+    /// Every ray, all fitted.
+    All,
+    /// Every ray; those through the arcs (marks on the limb) read apart
+    /// and not fitted.
+    Uncovered(&'a [CoveredArc]),
+    /// Only the rays through the arcs, read and not fitted (no outline).
+    Covered(&'a [CoveredArc]),
+}
+
+impl<'a> Rays<'a> {
+    /// The covered arcs, and whether only their rays are cast.
+    fn arcs(self) -> (&'a [CoveredArc], bool) {
+        match self {
+            Rays::All => (&[], false),
+            Rays::Uncovered(arcs) => (arcs, false),
+            Rays::Covered(arcs) => (arcs, true),
+        }
+    }
+}
+
+/// A pass's outline from its two readings of the limb (see `limb_pass`):
+/// the steepest steps' fit, or on a precise pass whose readings differ,
+/// the less biased of the two fits; at least `min_support` of the `rays`
+/// (and 6) kept. `thr` is the pass's step threshold, `textured` whether
+/// the background is.
+fn outline_of(
+    (steepest, toward): (Readings, Readings),
+    (thr, textured, rays): (f32, bool, usize),
+    pass: Pass,
+    opts: &SphereOptions,
+) -> Option<(Circle, LimbPoints)> {
     let limits = FitLimits {
         sigma: thr / 4.0,
         rays,
         min_pts: (opts.min_support * rays as f64).max(6.0) as usize,
         opts,
         pass,
-        textured: leave > 1.5 * thr,
+        textured,
         edge_width: 0.0,
     };
     let outline = |r: Readings| r.outline(&limits);
-    if !precise || toward.pts == steepest.pts {
+    if pass != Pass::Precise || toward.pts == steepest.pts {
         return outline(steepest);
     }
     less_biased(|| outline(steepest), outline(toward), opts)
 }
 
 /// How a pass reads the limb on one ray's profile.
+#[derive(Debug, Clone, Copy)]
 struct Reading {
     precise: bool,
     /// A plain background (see `limb_pass`), and the share of the limb's

@@ -43,7 +43,7 @@ pub(crate) use limb::limb_points;
 pub use limb::refine;
 pub(crate) use points::LimbPoints;
 pub use track::track;
-pub(crate) use track::track_sized;
+pub(crate) use track::{refit_uncovered, track_sized};
 
 /// Which Hough accumulator to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -198,6 +198,26 @@ pub struct Circle {
     /// of the lens (a sphere off the axis of a pinhole images elongated
     /// along the line to the principal point); `None` otherwise.
     pub axes: Option<Axes>,
+}
+
+/// An arc of a sphere's limb that a mark covers: the angles about the
+/// sphere's centre (radians, image axes) from `from` to `to`, the way of
+/// increasing angle. A limb ray there reads the mark's edge, not the
+/// limb's (see [`refit_uncovered`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoveredArc {
+    /// Where the arc starts, radians.
+    pub from: f64,
+    /// Where it ends, radians (the arc is at most a half turn).
+    pub to: f64,
+}
+
+impl CoveredArc {
+    /// Whether the ray at `angle` (radians) crosses the arc.
+    pub fn covers(&self, angle: f64) -> bool {
+        use std::f64::consts::TAU;
+        (angle - self.from).rem_euclid(TAU) <= (self.to - self.from).rem_euclid(TAU)
+    }
 }
 
 /// A free ellipse's semi-axes and the major axis's direction, pixels.

@@ -6,11 +6,11 @@ use glam::DVec2;
 use crate::measure::image::Luma;
 
 use super::fit::fit_center_at_radius;
-use super::limb::{MIN_TERMINATOR_PX, limb_points, refine, refine_once};
+use super::limb::{MIN_TERMINATOR_PX, Rays, limb_pass, limb_points, refine, refine_once};
 use super::outermost::outermost;
 use super::outline::circle_residual;
 use super::points::LimbPoints;
-use super::{Circle, Pass, SphereOptions};
+use super::{Circle, CoveredArc, Pass, SphereOptions};
 
 /// Re-finds a sphere near its predicted circle without a Hough transform;
 /// `None` if the refined circle lacks support or jumped in size.
@@ -91,6 +91,103 @@ pub(crate) fn track_sized<L: Luma>(
     Some((circle, free))
 }
 
+/// `circle` refitted without the limb's rays through marks (`covered`,
+/// arcs of the limb that marks the frame's segmentation found reach),
+/// where only part of the limb is seen and the rays there read the limb
+/// inside the refitted circle, as a dark mark's inner edge does: a limb
+/// ray that crosses a mark darker than the background reads its inner
+/// edge, 1-3 px inside on small beads (on a grain wall, where the outline
+/// does not move out to its outermost arc, they pull a bead's centre off
+/// and shrink its radius). Returns the refitted circle, its radius held at
+/// `radius_px` as [`track_sized`] holds it (centre by [`held_center`]),
+/// and the free fit's radius; `None` where nothing is covered, the refit
+/// fails or moves by a tenth of the radius, the uncovered limb is seen on
+/// 0.9 of its rays or more (no radius to hold), or the covered rays did
+/// not read inside (half of them or more by [`MIN_TERMINATOR_PX`]: a mark
+/// on a bright floor, or a light one, leaves the limb's step where it is).
+///
+/// Measured (small-bead rig and the random rigs of the error bars' test,
+/// see `measurer::observe::uncovered`): refitting whole limbs too read
+/// the small-bead rig 0.2 points better, but the random rigs' axis
+/// intervals then held the truth in 98.1 % (the honest bound is 98 %):
+/// where the limb is all seen, its trim already drops most rays across
+/// marks. Without the misread test the rig read 1.4 points better, but
+/// real and foreign frames worse: a foreign bead rolling on a grain wall
+/// had its axis 1.20 deg off (0.84 deg without the refit, and with it),
+/// SpinDOE's worst window against the ball's turns went to -2.05 %
+/// (+1.95 %), its crops' worst window against its full frames to 4.9 %
+/// (2.6 %); with a third of the rays instead of half, 1.23 deg and 3.0 %.
+pub(crate) fn refit_uncovered<L: Luma>(
+    luma: &L,
+    circle: &Circle,
+    radius_px: Option<f64>,
+    covered: &[CoveredArc],
+    opts: &SphereOptions,
+) -> Option<(Circle, f64)> {
+    if covered.is_empty() || radius_px.is_none() {
+        return None;
+    }
+    let pass = |c: &Circle, rays: Rays| {
+        limb_pass(
+            luma,
+            c.center,
+            c.radius,
+            c.band(),
+            Pass::Precise,
+            opts,
+            rays,
+        )
+    };
+    // (A pass of the covered rays alone first: where the marks do not
+    // read the limb inside the tracked circle, the refit would be
+    // refused below, and those rays are a small share of a pass's cost.)
+    if !misread(&pass(circle, Rays::Covered(covered)).1, circle) {
+        return None;
+    }
+    // As `track` does: passes around the last fit while it still moves.
+    let (mut free, mut under, mut limb) = (*circle, Vec::new(), LimbPoints::default());
+    for _ in 0..4 {
+        let from = free;
+        let (Some((c, p)), u) = pass(&from, Rays::Uncovered(covered)) else {
+            return None;
+        };
+        (free, under, limb) = (c, u, p);
+        if (c.center - from.center).length() + (c.radius - from.radius).abs() < 0.5 {
+            break;
+        }
+    }
+    let near = (free.center - circle.center).length() < 0.1 * circle.radius
+        && (free.radius - circle.radius).abs() < 0.1 * circle.radius;
+    let clean = free.rms <= opts.rms_limit(free.edge_sigma, free.blur_width());
+    if !near || !clean || free.support < opts.min_support {
+        return None;
+    }
+    let r = radius_px
+        .filter(|r| free.support < 0.9 && (r - free.radius).abs() < 0.1 * free.radius + 1.0)?;
+    // (From the last pass's points: a pass around the free fit, as
+    // `track_sized` makes, read the small-bead rig the same and cost 40 %
+    // more.)
+    let refit = match held_center(&limb, r, free.center) {
+        Some(center) => Circle {
+            center,
+            radius: r,
+            ..free
+        },
+        None => free,
+    };
+    misread(&under, &refit).then_some((refit, free.radius))
+}
+
+/// Whether half or more of the limb `readings` under marks lie more than
+/// [`MIN_TERMINATOR_PX`] inside `circle`: the marks there read the limb
+/// inside (see [`refit_uncovered`]).
+fn misread(readings: &[DVec2], circle: &Circle) -> bool {
+    let inside = (readings.iter())
+        .filter(|p| circle_residual(&(circle.center, circle.radius), **p) < -MIN_TERMINATOR_PX)
+        .count();
+    2 * inside >= readings.len().max(1)
+}
+
 /// The centre of the circle of radius `r` through the limb points, by
 /// least squares from `start` (the free fit's centre), unless an arc of
 /// them reads inside it as a terminator does ([`MISREAD_SHARE`] of the
@@ -147,7 +244,9 @@ mod tests {
 
     use super::super::fit::fit_center_at_radius;
     use super::super::points::LimbPoints;
-    use super::held_center;
+    use super::super::{Circle, CoveredArc, SphereOptions};
+    use super::{held_center, refit_uncovered, track};
+    use crate::measure::image::Plane;
 
     /// Limb points of a circle of r 20 px at the origin over the 0.6 of
     /// the limb a partial outline sees (as on the small-bead map, support
@@ -169,6 +268,142 @@ mod tests {
             weight: vec![1.0; pts.len()],
             pts,
         }
+    }
+
+    /// A light bead (180 DN) of r 20 px at (48.3, 47.6) on a grain wall
+    /// (60 DN, 3 px blocks of +-15 DN, seeded; `partial`: as light as the
+    /// bead 14 px above its centre and higher), with seven marks at `level`
+    /// along half the limb, each reaching 2.4 px in from it (a cap seen at
+    /// the limb), 4 x 4 samples a pixel; and
+    /// the arcs of the limb they cover (their reach, 1 px more at either
+    /// end, as `stickers` measures them).
+    fn bead_with_marks(level: f32, seed: u64, partial: bool) -> (Plane, Vec<CoveredArc>) {
+        let (w, h, c, r) = (96, 96, DVec2::new(48.3, 47.6), 20.0);
+        let angles = [0.3, 0.7, 1.1, 1.5, 1.9, 2.3, 2.7];
+        // (Seen at the limb, a cap is a sliver: 3 px along it, 1.2 across.)
+        let marks = angles.map(|a| (c + DVec2::from_angle(a) * (r - 1.2), DVec2::from_angle(a)));
+        let on_mark = |p: DVec2| {
+            (marks.iter()).any(|(m, n)| {
+                let q = p - *m;
+                (q.dot(*n) / 1.2).powi(2) + (q.perp_dot(*n) / 3.0).powi(2) < 1.0
+            })
+        };
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let grain: Vec<f32> = (0..(w / 3) * (h / 3))
+            .map(|_| rng.gen_range(-15.0..15.0))
+            .collect();
+        let mut data = vec![0.0f32; w * h];
+        for (i, d) in data.iter_mut().enumerate() {
+            let (u, v) = (i % w, i / w);
+            let mut sum = 0.0;
+            for k in 0..16 {
+                let p = DVec2::new(
+                    u as f64 + (k % 4) as f64 / 4.0 - 0.375,
+                    v as f64 + (k / 4) as f64 / 4.0 - 0.375,
+                );
+                sum += if partial && (p - c).length() > r && p.y < c.y - 14.0 {
+                    // (Above the bead the wall is as light as the bead:
+                    // a quarter of the limb shows no step.)
+                    180.0
+                } else if (p - c).length() > r {
+                    60.0 + grain[(v / 3) * (w / 3) + u / 3]
+                } else if on_mark(p) {
+                    level
+                } else {
+                    180.0
+                };
+            }
+            *d = sum / 16.0;
+        }
+        let half = (3.0 + 1.0) / r;
+        let covered = angles
+            .map(|a| CoveredArc {
+                from: a - half,
+                to: a + half,
+            })
+            .to_vec();
+        (
+            Plane {
+                width: w,
+                height: h,
+                data,
+            },
+            covered,
+        )
+    }
+
+    #[test]
+    fn dark_marks_on_the_limb_are_left_out_of_the_refit() {
+        let (truth, r) = (DVec2::new(48.3, 47.6), 20.0);
+        let opts = SphereOptions::default();
+        for seed in 0..3 {
+            let (plane, covered) = bead_with_marks(20.0, seed, true);
+            let tracked = track(&plane, &Circle::given(truth, r), &opts).unwrap();
+            // (The whole limb seen, no radius is held and nothing refitted.)
+            let (whole, _) = bead_with_marks(20.0, seed, false);
+            let seen = track(&whole, &Circle::given(truth, r), &opts).unwrap();
+            assert_eq!(
+                refit_uncovered(&whole, &seen, Some(r), &covered, &opts),
+                None
+            );
+            let (refit, free) = refit_uncovered(&plane, &tracked, Some(r), &covered, &opts)
+                .unwrap_or_else(|| panic!("no refit of {tracked:?}"));
+            eprintln!(
+                "seed {seed}: tracked {:.3} px off, r {:.3}; refit {:.3} px off, r {:.3}",
+                (tracked.center - truth).length(),
+                tracked.radius,
+                (refit.center - truth).length(),
+                refit.radius
+            );
+            // (Measured: tracked 0.09-0.19 px off, refitted 0.035-0.045 px;
+            // with the whole limb seen, tracked 1.3-1.4 px off, r 0.9 px
+            // short, where a refit of it came within 0.01 px.)
+            let off = (refit.center - truth).length();
+            assert!(
+                off < 0.06 && off < (tracked.center - truth).length(),
+                "{refit:?}"
+            );
+            assert!(
+                refit.radius == r && (free - r).abs() < 0.2,
+                "{refit:?}, free r {free}"
+            );
+        }
+    }
+
+    #[test]
+    fn light_marks_on_the_limb_leave_the_circle_as_tracked() {
+        // A mark lighter than the bead leaves the limb's step at the limb:
+        // the rays across it do not read inside, and nothing is refitted.
+        let opts = SphereOptions::default();
+        for seed in 0..3 {
+            let (plane, covered) = bead_with_marks(250.0, seed, true);
+            let tracked =
+                track(&plane, &Circle::given(DVec2::new(48.3, 47.6), 20.0), &opts).unwrap();
+            assert_eq!(
+                refit_uncovered(&plane, &tracked, Some(20.0), &covered, &opts),
+                None
+            );
+            assert_eq!(
+                refit_uncovered(&plane, &tracked, Some(20.0), &[], &opts),
+                None
+            );
+        }
+    }
+
+    #[test]
+    fn a_covered_arc_may_wrap_past_a_half_turn() {
+        use std::f64::consts::PI;
+        let a = CoveredArc {
+            from: PI - 0.1,
+            to: -PI + 0.1,
+        };
+        assert!(a.covers(PI) && a.covers(-PI + 0.05) && a.covers(PI - 0.05));
+        assert!(!a.covers(0.0) && !a.covers(PI - 0.15) && !a.covers(-PI + 0.15));
+        let b = CoveredArc {
+            from: -0.2,
+            to: 0.3,
+        };
+        assert!(b.covers(0.0) && b.covers(std::f64::consts::TAU - 0.1) && !b.covers(0.4));
     }
 
     #[test]

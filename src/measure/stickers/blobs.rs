@@ -5,7 +5,7 @@ use glam::{DVec2, DVec3};
 
 use crate::measure::image::{Image, Luma};
 use crate::measure::lift::SphereLift;
-use crate::measure::sphere::Circle;
+use crate::measure::sphere::{Circle, CoveredArc};
 
 use super::labels::label_runs;
 use super::soft::soft_corrections;
@@ -51,6 +51,10 @@ pub(super) fn class_blobs(
             a.n += 1;
             a.su += u;
             a.sv += v;
+            let off = DVec2::new(u, v) - circle.center;
+            if off.length_squared() > near_r * near_r {
+                a.arc.widen(off.y.atan2(off.x));
+            }
             let d = lift.direction(DVec2::new(u, v));
             // Each pixel covers surface area ∝ 1/z' (foreshortening); cap it at the limb.
             let weight = 1.0 / d.z.max(0.1);
@@ -119,7 +123,43 @@ struct Acc {
     lum_in: f64,
     lum_ring: f64,
     n_ring: usize,
+    arc: Span,
 }
+
+/// The angles about the sphere's centre that a blob's pixels within
+/// `limb_margin_px` of the limb take: the first one's, and the least and
+/// most of the others' offsets from it (within a half turn either way).
+#[derive(Default)]
+struct Span(Option<(f64, f64, f64)>);
+
+impl Span {
+    fn widen(&mut self, angle: f64) {
+        use std::f64::consts::{PI, TAU};
+        match &mut self.0 {
+            None => self.0 = Some((angle, 0.0, 0.0)),
+            Some((first, lo, hi)) => {
+                let d = (angle - *first + PI).rem_euclid(TAU) - PI;
+                (*lo, *hi) = (lo.min(d), hi.max(d));
+            }
+        }
+    }
+
+    /// The arc of the limb the pixels cover, widened by [`ARC_MARGIN_PX`]
+    /// at either end on a limb of `radius` px.
+    fn arc(&self, radius: f64) -> Option<CoveredArc> {
+        let (first, lo, hi) = self.0?;
+        let m = ARC_MARGIN_PX / radius;
+        Some(CoveredArc {
+            from: first + lo - m,
+            to: first + hi + m,
+        })
+    }
+}
+
+/// How far past its outermost pixels' centres a mark covers the limb, px:
+/// half a pixel for the pixel's own width, half for the blend of the
+/// mark's edge (its mask takes the pixels it covers more than half).
+const ARC_MARGIN_PX: f64 = 1.0;
 
 /// The blobs of at least `opts.min_area_px` pixels from their sums.
 fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOptions) -> Vec<Blob> {
@@ -153,6 +193,7 @@ fn blobs_of(acc: Vec<Acc>, circle: &Circle, lift: &SphereLift, opts: &StickerOpt
                 at_limb: cut,
                 near_limb: a.near && !cut,
                 surface_area,
+                limb_arc: a.arc.arc(circle.radius),
                 merged: false,
                 class: 0,
                 local_ratio: (a.n_ring > 0 && a.lum_ring > 0.0)

@@ -24,7 +24,7 @@ use super::image::Image;
 use super::lift::{Lifter, SphereLift};
 pub mod kind;
 
-use super::sphere::Circle;
+use super::sphere::{Circle, CoveredArc};
 pub use kind::{StickerKind, SurfaceModel};
 
 mod blobs;
@@ -115,6 +115,11 @@ pub struct Blob {
     /// beads: 1.2° median error against 0.5° for the blobs inside). Left
     /// out unless a window cannot answer without it.
     pub near_limb: bool,
+    /// The arc of the limb the blob covers: the angles its pixels within
+    /// `limb_margin_px` of the limb take about the sphere's centre, when
+    /// it reaches there (cut, or near the limb). Limb rays across it read
+    /// the mark's edge (see `sphere::refit_uncovered`).
+    pub limb_arc: Option<CoveredArc>,
     /// Surface area covered on the sphere, in units of the sphere radius²
     /// (Σ 1/z' over the pixels, divided by R²).
     pub surface_area: f64,
@@ -145,6 +150,16 @@ impl Blob {
             Some(r) if dark => r < threshold as f64,
             Some(r) => r > threshold as f64,
         }
+    }
+
+    /// The blob's directions lifted through `to` instead of `from`, the
+    /// lift of a circle refitted by a fraction of a pixel (the surface
+    /// centre's image point lifted again; its pixels are not summed anew).
+    pub(crate) fn relift(&mut self, from: &SphereLift, to: &SphereLift) {
+        if let Some(p) = from.project(self.surface_dir) {
+            self.surface_dir = to.direction(p);
+        }
+        self.mean_dir = to.direction(self.mean_px);
     }
 
     /// Whether the blob's centre can be trusted in a fit.
@@ -254,20 +269,20 @@ mod tests {
 
     use super::{StickerOptions, stickers};
 
-    #[test]
-    fn stickers_cut_by_the_frame_edge_are_flagged() {
-        // A grey sphere of radius 30 centred at (10, 25), two thirds out of
-        // a 60 x 50 frame, with green 6 x 6 squares: one touching the left
-        // edge, one wholly in view.
-        let (w, h) = (60u32, 50u32);
+    /// The blobs of a grey sphere of r 30 px about `center` in a `w` x `h`
+    /// frame, its pixels where `green(u, v)` green, left to right.
+    fn green_blobs(
+        (w, h): (u32, u32),
+        center: DVec2,
+        green: impl Fn(u32, u32) -> bool,
+    ) -> Vec<super::Blob> {
         let mut data = vec![0u8; (w * h * 3) as usize];
         for v in 0..h {
             for u in 0..w {
-                let (du, dv) = (u as f64 - 10.0, v as f64 - 25.0);
+                let (du, dv) = (u as f64 - center.x, v as f64 - center.y);
                 let i = ((v * w + u) * 3) as usize;
-                let green = (10..16).contains(&v) && (u < 6 || (18..24).contains(&u));
                 if du * du + dv * dv < 900.0 {
-                    data[i..i + 3].copy_from_slice(if green {
+                    data[i..i + 3].copy_from_slice(if green(u, v) {
                         &[30, 160, 40]
                     } else {
                         &[150, 150, 150]
@@ -282,7 +297,7 @@ mod tests {
             height: h,
             data: crate::frame::Samples::Eight(data),
         };
-        let c = Circle::given(DVec2::new(10.0, 25.0), 30.0);
+        let c = Circle::given(center, 30.0);
         let mut blobs = stickers(
             &Image::new(&f),
             &c,
@@ -290,9 +305,43 @@ mod tests {
             &StickerOptions::default(),
         );
         blobs.sort_by(|a, b| a.mean_px.x.total_cmp(&b.mean_px.x));
+        blobs
+    }
+
+    #[test]
+    fn stickers_cut_by_the_frame_edge_are_flagged() {
+        // A grey sphere of radius 30 centred at (10, 25), two thirds out of
+        // a 60 x 50 frame, with green 6 x 6 squares: one touching the left
+        // edge, one wholly in view.
+        let blobs = green_blobs((60, 50), DVec2::new(10.0, 25.0), |u, v| {
+            (10..16).contains(&v) && (u < 6 || (18..24).contains(&u))
+        });
         assert_eq!(blobs.len(), 2, "{blobs:?}");
         assert!(blobs[0].at_limb && !blobs[0].usable(), "{:?}", blobs[0]);
         assert!(!blobs[1].at_limb && blobs[1].usable(), "{:?}", blobs[1]);
+    }
+
+    #[test]
+    fn a_sticker_at_the_limb_covers_its_arc_of_it() {
+        // A grey sphere of r 30 px at (40, 40) in an 80 x 80 frame with
+        // green squares: one cut by the limb on the right (rows 37-43), one
+        // wholly inside.
+        let blobs = green_blobs((80, 80), DVec2::new(40.0, 40.0), |u, v| {
+            (37..44).contains(&v) && (u >= 64 || (30..36).contains(&u))
+        });
+        assert_eq!(blobs.len(), 2, "{blobs:?}");
+        assert_eq!(blobs[0].limb_arc, None, "{:?}", blobs[0]);
+        let arc = blobs[1]
+            .limb_arc
+            .unwrap_or_else(|| panic!("{:?}", blobs[1]));
+        // Its pixels at the limb span rows 37-43, 3 px either side of
+        // the axis: atan(3 / 30) = 0.10 rad, and 1 px more.
+        for a in [0.0, 0.09, -0.09, 0.12, -0.12] {
+            assert!(arc.covers(a), "{a} {arc:?}");
+        }
+        for a in [0.2, -0.2, std::f64::consts::PI] {
+            assert!(!arc.covers(a), "{a} {arc:?}");
+        }
     }
 
     #[test]
