@@ -224,6 +224,9 @@ fn uncovered(
         return None;
     }
     let covered: Vec<sphere::CoveredArc> = all.iter().filter_map(|b| b.limb_arc).collect();
+    if covered.is_empty() {
+        return None;
+    }
     let held = middle(&mut st.radii.iter().copied().collect::<Vec<f64>>());
     let (refit, free) = sphere::refit_uncovered(image, circle, held, &covered, &opts.sphere)?;
     // The refit replaces the tracked circle where it was kept: the frame's

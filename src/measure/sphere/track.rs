@@ -182,10 +182,15 @@ pub(crate) fn refit_uncovered<L: Luma>(
 /// [`MIN_TERMINATOR_PX`] inside `circle`: the marks there read the limb
 /// inside (see [`refit_uncovered`]).
 fn misread(readings: &[DVec2], circle: &Circle) -> bool {
-    let inside = (readings.iter())
-        .filter(|p| circle_residual(&(circle.center, circle.radius), **p) < -MIN_TERMINATOR_PX)
-        .count();
-    2 * inside >= readings.len().max(1)
+    2 * read_inside(readings, &(circle.center, circle.radius)) >= readings.len().max(1)
+}
+
+/// How many of `points` lie more than [`MIN_TERMINATOR_PX`] inside the
+/// circle `fit` (centre, radius): a terminator's least depth.
+fn read_inside(points: &[DVec2], fit: &(DVec2, f64)) -> usize {
+    (points.iter())
+        .filter(|p| circle_residual(fit, **p) < -MIN_TERMINATOR_PX)
+        .count()
 }
 
 /// The centre of the circle of radius `r` through the limb points, by
@@ -209,10 +214,7 @@ fn misread(readings: &[DVec2], circle: &Circle) -> bool {
 /// off at the median, against 0.22 deg).
 fn held_center(limb: &LimbPoints, r: f64, start: DVec2) -> Option<DVec2> {
     let ls = fit_center_at_radius(&limb.pts, &limb.weight, r, start)?;
-    let residual = circle_residual;
-    let inside = (limb.pts.iter())
-        .filter(|p| residual(&(ls, r), **p) < -MIN_TERMINATOR_PX)
-        .count();
+    let inside = read_inside(&limb.pts, &(ls, r));
     if (inside as f64) < MISREAD_SHARE * limb.pts.len() as f64 {
         return Some(ls);
     }
@@ -220,7 +222,15 @@ fn held_center(limb: &LimbPoints, r: f64, start: DVec2) -> Option<DVec2> {
         fit_center_at_radius(p, w, r, f.0).map(|c| (c, r))
     };
     let start = ((start, r), vec![true; limb.pts.len()]);
-    let (arc, _) = outermost(&limb.pts, &limb.weight, start, 6, true, residual, at_radius);
+    let (arc, _) = outermost(
+        &limb.pts,
+        &limb.weight,
+        start,
+        6,
+        true,
+        circle_residual,
+        at_radius,
+    );
     Some(arc.0)
 }
 
